@@ -1,0 +1,13 @@
+# The thesis experiment (DESIGN.md section 8), grip held. Calibration: docs/calibration.md.
+name: paper
+description: >
+  The 305 g silicone block, already grasped, is carried in circles in the horizontal plane:
+  a fast band (0.5 Hz, 20-45 s), then a slow band (0.12 Hz, 60-140 s), with rests between.
+  The grip is held at 3 mm penetration per finger.
+seed: 1
+duration: 150 s
+operator:
+  hold_width: 54 mm
+  motion:
+    - {start: 20 s, duration: 25 s, frequency: 0.5 Hz, amplitude: [75 mm, 75 mm], phase: [0.0, 1.5708]}
+    - {start: 60 s, duration: 80 s, frequency: 0.12 Hz, amplitude: [75 mm, 75 mm], phase: [0.0, 1.5708]}

@@ -1,0 +1,26 @@
+"""The package's exception hierarchy.
+
+Every error that a user can cause (a bad scenario, a damaged log, a malformed packet) is raised as
+one of these, with a message that names what was wrong and what would be valid. The CLI turns them
+into a one-line message and a non-zero exit status, never a traceback.
+"""
+
+
+class MmteleError(Exception):
+    """Base class of every error that mmtele raises on purpose."""
+
+
+class ScenarioError(MmteleError):
+    """A scenario file is missing, unreadable, or has an unknown key or an invalid value."""
+
+
+class SampleError(MmteleError):
+    """A sensor sample cannot be used (NaN, infinite, or outside the sensor's range)."""
+
+
+class PacketError(MmteleError):
+    """A channel packet is truncated, corrupt, of the wrong version, late or replayed."""
+
+
+class LogFileError(MmteleError):
+    """A recorded run (Parquet, metrics) is missing or damaged."""

@@ -1,0 +1,231 @@
+"""The builder: one scenario in, every block's arrays out, and the run that steps them.
+
+This is the only place that reads a :class:`~mmtele.scenario.Scenario` and turns it into the
+blocks' parameters and state. Experiments call :func:`build` and :meth:`Simulation.run`; they
+never reach into a block.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import signal
+
+from mmtele.channel.delay import CommandPacket, ParamPacket
+from mmtele.estimation.flexible import thesis_flexible_theta0
+from mmtele.experiment.loop import (
+    L_DROPPED_CMD,
+    L_DROPPED_PARAM,
+    L_PARAM_SEQ_TX,
+    N_LINK,
+    N_SENSOR,
+    Config,
+    Estimators,
+    Filters,
+    Link,
+    Script,
+    Sensors,
+    run_ticks,
+)
+from mmtele.experiment.record import COLUMNS, N_COLUMNS
+from mmtele.master.local_models import RenderParams
+from mmtele.master.operator import GripSegment, MotionSegment, script_operator
+from mmtele.scenario import GRAVITY, ScalarSensorConfig, Scenario, VectorSensorConfig
+from mmtele.signals.filters import design_lowpass
+from mmtele.sim.plant import (
+    CONTACT_HUNT_CROSSLEY,
+    CONTACT_KELVIN_VOIGT,
+    PlantParams,
+    plant_init,
+)
+
+SENSOR_NAMES = (
+    "finger_force", "grip_width", "ee_pose_x", "ee_pose_y", "ee_pose_z",
+    "ee_twist_x", "ee_twist_y", "ee_twist_z", "wrist_wrench_x", "wrist_wrench_y",
+    "wrist_wrench_z",
+)
+
+
+def plant_params(sc: Scenario) -> PlantParams:
+    """The plant's parameters from a scenario."""
+    obj = sc.object
+    c = obj.contact
+    return PlantParams(
+        ee_mass=sc.robot.ee_mass, kp=sc.robot.kp, kd=sc.robot.kd_value,
+        obj_mass=obj.mass, w0=obj.width,
+        contact=CONTACT_KELVIN_VOIGT if c.model == "kelvin_voigt" else CONTACT_HUNT_CROSSLEY,
+        K=c.K, B=c.B, n=c.n, shift_free=1.0 if obj.shift else 0.0,
+        mu=obj.friction.mu, k_t=obj.friction.stiffness, c_t=obj.friction.damping,
+        grip_gain=sc.robot.gripper.gain, grip_speed_max=sc.robot.gripper.speed_max,
+        grip_force_max=sc.robot.gripper.force_max,
+        g_x=GRAVITY[0], g_y=GRAVITY[1], g_z=GRAVITY[2],
+    )
+
+
+def _sensor_rows(sc: Scenario) -> list[tuple[float, float, float, float, float, float, float]]:
+    """(rate, latency, sigma, bias, resolution, lo, hi) per channel, in bank order."""
+    s = sc.sensors
+    rows = []
+
+    def scalar(cfg: ScalarSensorConfig) -> None:
+        rows.append((cfg.rate, cfg.latency, cfg.noise, cfg.bias, cfg.resolution, *cfg.range))
+
+    def vector(cfg: VectorSensorConfig) -> None:
+        for i in range(3):
+            rows.append((cfg.rate, cfg.latency, cfg.noise[i], cfg.bias[i], cfg.resolution,
+                         *cfg.range))
+
+    scalar(s.finger_force)
+    scalar(s.grip_width)
+    vector(s.ee_pose)
+    vector(s.ee_twist)
+    vector(s.wrist_wrench)
+    return rows
+
+
+@dataclass
+class RunResult:
+    """A finished run: the record (N, N_COLUMNS), its column names, and the run's counters."""
+
+    scenario: Scenario
+    record: NDArray[np.float64]
+    columns: tuple[str, ...] = tuple(COLUMNS)
+    counters: dict[str, Any] = field(default_factory=dict)
+    wall_s: float = 0.0
+
+    def col(self, name: str) -> NDArray[np.float64]:
+        """One column by name."""
+        return self.record[:, self.columns.index(name)]
+
+
+class Simulation:
+    """A built run: the blocks' arrays and the compiled loop that steps them."""
+
+    def __init__(self, sc: Scenario) -> None:
+        self.scenario = sc
+        n = sc.n_ticks
+        h = sc.dt
+        op = sc.operator
+        traj = script_operator(
+            sc.duration, h, np.array(sc.robot.start_position),
+            [MotionSegment(m.start, m.duration, m.frequency, m.amplitude, m.phase, m.ramp)
+             for m in op.motion],
+            op.hold_width,
+            [GripSegment(g.start, g.duration, g.frequency, g.amplitude, g.ramp) for g in op.grip],
+        )
+        self.script = Script(traj.p, traj.v, traj.a, traj.w, traj.wdot)
+        self.pp = plant_params(sc)
+        self.x = plant_init(self.pp, np.array(sc.robot.start_position), op.hold_width)
+
+        fwd = sc.ticks(sc.channel.delay_forward)
+        bwd = sc.ticks(sc.channel.delay_backward)
+        period = sc.ticks(1.0 / sc.estimation.packet_rate)
+        cmd0 = np.zeros(CommandPacket.N_FIELDS)
+        cmd0[CommandPacket.SEQ] = -1
+        cmd0[CommandPacket.P:CommandPacket.P + 3] = sc.robot.start_position
+        cmd0[CommandPacket.W] = op.hold_width
+        self.link = Link(
+            fwd_due=np.zeros(fwd + 2, dtype=np.int64),
+            fwd_payload=np.zeros((fwd + 2, CommandPacket.N_FIELDS)),
+            fwd_meta=np.zeros(3, dtype=np.int64),
+            bwd_due=np.zeros(bwd // period + 2, dtype=np.int64),
+            bwd_payload=np.zeros((bwd // period + 2, ParamPacket.N_FIELDS)),
+            bwd_meta=np.zeros(3, dtype=np.int64),
+            cmd_held=cmd0,
+            param_rx=np.zeros(ParamPacket.N_FIELDS),
+            counters=np.zeros(N_LINK, dtype=np.int64),
+        )
+
+        rows = np.array(_sensor_rows(sc))
+        decim = np.rint((1.0 / h) / rows[:, 0]).astype(np.int64)
+        latency = np.rint(rows[:, 1] / h).astype(np.int64)
+        rng = np.random.default_rng(sc.seed)
+        self.sensors = Sensors(
+            hist=np.zeros((int(latency.max()) + 1, N_SENSOR)), decim=decim, latency=latency,
+            sigma=rows[:, 2].copy(), bias=rows[:, 3].copy(), resolution=rows[:, 4].copy(),
+            lo=rows[:, 5].copy(), hi=rows[:, 6].copy(),
+            noise=rng.standard_normal((n, N_SENSOR)),
+            held=np.zeros(N_SENSOR), saturated=np.zeros(N_SENSOR, dtype=np.int64),
+        )
+
+        sos = design_lowpass(sc.signals.cutoff, 1.0 / h, sc.signals.order)
+        n_sec = sos.shape[0]
+        self.filters = Filters(
+            sos=sos, zi=np.ascontiguousarray(signal.sosfilt_zi(sos)),
+            z_meas=np.zeros((N_SENSOR, n_sec, 2)), z_rate=np.zeros((4, n_sec, 2)),
+            z_force=np.zeros((3, n_sec, 2)), d_prev=np.zeros(4),
+        )
+
+        fe = sc.estimation.flexible
+        ie = sc.estimation.inertial
+        self.est = Estimators(
+            flex_theta=thesis_flexible_theta0(fe.K0, fe.B0, fe.n0),
+            flex_P=fe.P0 * np.eye(3), flex_phi=np.zeros(3),
+            flex_counts=np.zeros(2, dtype=np.int64),
+            inert_m=np.full(3, ie.m0), inert_P=np.full(3, ie.P0),
+            inert_counts=np.zeros((3, 2), dtype=np.int64), g_W=np.array(GRAVITY),
+        )
+        self.cfg = Config(
+            h=h, fwd_delay=fwd, bwd_delay=bwd, packet_period=period,
+            flex_lam=fe.forgetting, flex_w0=fe.width if fe.width is not None else sc.object.width,
+            inert_lam=ie.forgetting, force_stages=sc.signals.force_stages,
+        )
+        m = sc.master
+        self.rp = RenderParams(
+            grip_force_scale=m.grip_force_scale, hand_force_scale=m.hand_force_scale,
+            grip_force_limit=m.grip_force_limit, hand_force_limit=m.hand_force_limit,
+            g_x=GRAVITY[0], g_y=GRAVITY[1], g_z=GRAVITY[2],
+        )
+        self.record = np.full((n, N_COLUMNS), np.nan)
+        self.k = 0
+
+    @property
+    def n_ticks(self) -> int:
+        return self.record.shape[0]
+
+    def advance(self, n_ticks: int) -> int:
+        """Run up to ``n_ticks`` more ticks; returns how many ran."""
+        k1 = min(self.k + n_ticks, self.n_ticks)
+        run_ticks(self.k, k1, self.cfg, self.script, self.link, self.x, self.pp, self.sensors,
+                  self.filters, self.est, self.rp, self.record)
+        ran = k1 - self.k
+        self.k = k1
+        return ran
+
+    def run(
+        self, chunk_ticks: int = 5000, progress: Callable[[int], None] | None = None
+    ) -> RunResult:
+        """Run to the end; ``progress(ticks_done)`` is called after each chunk."""
+        t0 = time.perf_counter()
+        while self.k < self.n_ticks:
+            ran = self.advance(chunk_ticks)
+            if progress is not None:
+                progress(ran)
+        wall = time.perf_counter() - t0
+        return RunResult(self.scenario, self.record, counters=self.counters(), wall_s=wall)
+
+    def counters(self) -> dict[str, Any]:
+        """Counts of what the blocks skipped, dropped or clipped."""
+        c = self.link.counters
+        return {
+            "flexible_used": int(self.est.flex_counts[0]),
+            "flexible_skipped": int(self.est.flex_counts[1]),
+            "inertial_used": [int(v) for v in self.est.inert_counts[:, 0]],
+            "inertial_skipped": [int(v) for v in self.est.inert_counts[:, 1]],
+            "commands_dropped": int(c[L_DROPPED_CMD]),
+            "params_dropped": int(c[L_DROPPED_PARAM]),
+            "params_sent": int(c[L_PARAM_SEQ_TX]),
+            "channel_overflows": int(self.link.fwd_meta[2] + self.link.bwd_meta[2]),
+            "sensor_saturated": {name: int(v) for name, v in
+                                 zip(SENSOR_NAMES, self.sensors.saturated, strict=True)},
+        }
+
+
+def build(sc: Scenario) -> Simulation:
+    """Assemble a scenario's blocks into a simulation ready to run."""
+    return Simulation(sc)

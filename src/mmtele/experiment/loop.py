@@ -1,0 +1,328 @@
+"""The tick loop of a simulated run: every block of DESIGN.md section 2, wired in one place.
+
+One tick ``k`` (time ``t = k h``), in the order the signals flow:
+
+1. operator side: the script's pose and grip go out as a command packet;
+2. channel, forward: the packets due now reach the robot side, which holds the newest;
+3. robot side: the plant steps under the held command; the sensors sample it;
+4. filters: low-pass of every measured channel; acceleration and width rate as
+   low-pass(d/dt(low-pass(.))), the thesis's chain; the wrist force through one or two low-pass
+   stages (two match the acceleration's lag);
+5. estimators: flexible and inertial, each predicting first (a priori) and then updating;
+6. channel, backward: a parameter packet every ``packet_period`` ticks; the operator side keeps the
+   newest that has arrived;
+7. operator side: the local models render finger and hand force;
+8. every signal, true and measured, goes into the record row ``k``.
+
+Each step calls the blocks' own compiled step functions; the loop is compiled with numba as a
+whole so a 150 s run at 1 kHz takes about a second (``benchmarks/run.py`` reports the multiple of
+real time, and the same loop interpreted for comparison). Its state lives in the arrays of the
+named tuples below, so a run can stop after any tick and go on (the CLI does that for its
+progress bar) with the same result to the bit.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from mmtele.channel.delay import CommandPacket, ParamPacket, queue_pop_ready, queue_push
+from mmtele.estimation.flexible import (
+    flexible_theta_to_physical,
+    thesis_flexible_predict,
+    thesis_flexible_step,
+)
+from mmtele.estimation.inertial import thesis_inertial_step
+from mmtele.experiment.record import Col
+from mmtele.master.local_models import Render, RenderParams, render_step
+from mmtele.signals.differentiate import diff_bank_step
+from mmtele.signals.filters import sos_bank_step
+from mmtele.sim.plant import PlantParams, Truth, X, plant_step
+from mmtele.sim.sensors import sensor_bank_step
+
+N_TRUTH = int(Truth.N_TRUTH)
+N_CMD = int(CommandPacket.N_FIELDS)
+N_PARAM = int(ParamPacket.N_FIELDS)
+N_RENDER = int(Render.N_OUT)
+
+# sensor channels of the robot side, in bank order
+S_F1 = 0
+S_W = 1
+S_P = 2  # 3 entries
+S_V = 5  # 3 entries
+S_F_WRIST = 8  # 3 entries
+N_SENSOR = 11
+
+# link state counters
+L_LAST_CMD_SEQ = 0
+L_HAVE_CMD = 1
+L_DROPPED_CMD = 2
+L_LAST_PARAM_SEQ = 3
+L_HAVE_PARAM = 4
+L_DROPPED_PARAM = 5
+L_PARAM_SEQ_TX = 6
+N_LINK = 7
+
+
+class Script(NamedTuple):
+    """The operator's sampled script: ``p``, ``v``, ``a`` (N, 3); ``w``, ``wdot`` (N,)."""
+
+    p: NDArray[np.float64]
+    v: NDArray[np.float64]
+    a: NDArray[np.float64]
+    w: NDArray[np.float64]
+    wdot: NDArray[np.float64]
+
+
+class Link(NamedTuple):
+    """Both directions of the channel and the receivers' state."""
+
+    fwd_due: NDArray[np.int64]
+    fwd_payload: NDArray[np.float64]
+    fwd_meta: NDArray[np.int64]
+    bwd_due: NDArray[np.int64]
+    bwd_payload: NDArray[np.float64]
+    bwd_meta: NDArray[np.int64]
+    cmd_held: NDArray[np.float64]  # CommandPacket row the robot side follows
+    param_rx: NDArray[np.float64]  # ParamPacket row the operator side renders with
+    counters: NDArray[np.int64]  # N_LINK entries
+
+
+class Sensors(NamedTuple):
+    hist: NDArray[np.float64]
+    decim: NDArray[np.int64]
+    latency: NDArray[np.int64]
+    sigma: NDArray[np.float64]
+    bias: NDArray[np.float64]
+    resolution: NDArray[np.float64]
+    lo: NDArray[np.float64]
+    hi: NDArray[np.float64]
+    noise: NDArray[np.float64]  # (N, N_SENSOR) unit normal draws
+    held: NDArray[np.float64]
+    saturated: NDArray[np.int64]
+
+
+class Filters(NamedTuple):
+    sos: NDArray[np.float64]
+    zi: NDArray[np.float64]  # unit-step steady state, (n_sections, 2)
+    z_meas: NDArray[np.float64]  # (N_SENSOR, n_sections, 2)
+    z_rate: NDArray[np.float64]  # (4, n_sections, 2): acceleration (3) and width rate
+    z_force: NDArray[np.float64]  # (3, n_sections, 2): the wrist force's second stage
+    d_prev: NDArray[np.float64]  # (4,)
+
+
+class Estimators(NamedTuple):
+    flex_theta: NDArray[np.float64]
+    flex_P: NDArray[np.float64]
+    flex_phi: NDArray[np.float64]
+    flex_counts: NDArray[np.int64]
+    inert_m: NDArray[np.float64]
+    inert_P: NDArray[np.float64]
+    inert_counts: NDArray[np.int64]
+    g_W: NDArray[np.float64]
+
+
+class Config(NamedTuple):
+    h: float  # step [s]
+    fwd_delay: int  # one-way delay operator to robot [ticks]
+    bwd_delay: int  # one-way delay robot to operator [ticks]
+    packet_period: int  # ticks between parameter packets
+    flex_lam: float
+    flex_w0: float  # object width the flexible estimator assumes [m]
+    inert_lam: float
+    force_stages: int  # low-pass stages on the wrist force before the inertial regression
+
+
+@njit(cache=True)
+def run_ticks(
+    k0: int,
+    k1: int,
+    cfg: Config,
+    script: Script,
+    link: Link,
+    x: NDArray[np.float64],
+    pp: PlantParams,
+    sensors: Sensors,
+    filters: Filters,
+    est: Estimators,
+    rp: RenderParams,
+    rec: NDArray[np.float64],
+) -> None:
+    """Run ticks ``k0`` to ``k1 - 1``, writing record rows ``k0`` to ``k1 - 1``."""
+    h = cfg.h
+    truth = np.zeros(N_TRUTH)
+    u = np.zeros(N_SENSOR)
+    y_meas = np.zeros(N_SENSOR)
+    y_filt = np.zeros(N_SENSOR)
+    d_in = np.zeros(4)
+    d_out = np.zeros(4)
+    d_filt = np.zeros(4)
+    f_in = np.zeros(3)
+    f_filt = np.zeros(3)
+    cmd_tx = np.zeros(N_CMD)
+    cmd_rx = np.zeros(N_CMD)
+    par_tx = np.zeros(N_PARAM)
+    par_rx = np.zeros(N_PARAM)
+    rend = np.zeros(N_RENDER)
+    a_m = np.zeros(3)
+    c = link.counters
+    held = link.cmd_held
+    for k in range(k0, k1):
+        t = k * h
+        # 1. operator side sends its command
+        cmd_tx[CommandPacket.SEQ] = k
+        cmd_tx[CommandPacket.STAMP] = t
+        for i in range(3):
+            cmd_tx[CommandPacket.P + i] = script.p[k, i]
+            cmd_tx[CommandPacket.V + i] = script.v[k, i]
+        cmd_tx[CommandPacket.W] = script.w[k]
+        queue_push(link.fwd_due, link.fwd_payload, link.fwd_meta, k + cfg.fwd_delay, cmd_tx)
+
+        # 2. robot side takes the newest command due
+        while queue_pop_ready(link.fwd_due, link.fwd_payload, link.fwd_meta, k, cmd_rx):
+            if c[L_HAVE_CMD] == 0 or cmd_rx[CommandPacket.SEQ] > c[L_LAST_CMD_SEQ]:
+                held[:] = cmd_rx
+                c[L_LAST_CMD_SEQ] = int(cmd_rx[CommandPacket.SEQ])
+                c[L_HAVE_CMD] = 1
+            else:
+                c[L_DROPPED_CMD] += 1
+
+        # 3. plant and sensors (position, velocity, width read at the start of the step)
+        u[S_W] = x[X.W]
+        for i in range(3):
+            u[S_P + i] = x[X.P_EE + i]
+            u[S_V + i] = x[X.V_EE + i]
+        rec[k, Col.W_TRUE] = x[X.W]
+        for i in range(3):
+            rec[k, Col.P_EE_X_TRUE + i] = x[X.P_EE + i]
+            rec[k, Col.V_EE_X_TRUE + i] = x[X.V_EE + i]
+        plant_step(x, held[CommandPacket.P:CommandPacket.P + 3],
+                   held[CommandPacket.V:CommandPacket.V + 3], held[CommandPacket.W], pp, h, truth)
+        u[S_F1] = truth[Truth.F1]
+        for i in range(3):
+            u[S_F_WRIST + i] = truth[Truth.F_WRIST + i]
+        sensor_bank_step(k, u, sensors.hist, sensors.decim, sensors.latency, sensors.sigma,
+                         sensors.bias, sensors.resolution, sensors.lo, sensors.hi,
+                         sensors.noise[k], sensors.held, sensors.saturated, y_meas)
+
+        # 4. filters: start at rest on the first sample
+        if k == 0:
+            for ch in range(N_SENSOR):
+                for s in range(filters.sos.shape[0]):
+                    filters.z_meas[ch, s, 0] = filters.zi[s, 0] * y_meas[ch]
+                    filters.z_meas[ch, s, 1] = filters.zi[s, 1] * y_meas[ch]
+        sos_bank_step(filters.sos, filters.z_meas, y_meas, y_filt)
+        for i in range(3):
+            d_in[i] = y_filt[S_V + i]
+        d_in[3] = y_filt[S_W]
+        if k == 0:
+            filters.d_prev[:] = d_in
+        diff_bank_step(filters.d_prev, d_in, h, d_out)
+        sos_bank_step(filters.sos, filters.z_rate, d_out, d_filt)
+        for i in range(3):
+            f_in[i] = y_filt[S_F_WRIST + i]
+        if cfg.force_stages == 2:
+            if k == 0:
+                for ch in range(3):
+                    for s in range(filters.sos.shape[0]):
+                        filters.z_force[ch, s, 0] = filters.zi[s, 0] * f_in[ch]
+                        filters.z_force[ch, s, 1] = filters.zi[s, 1] * f_in[ch]
+            sos_bank_step(filters.sos, filters.z_force, f_in, f_filt)
+        else:
+            f_filt[:] = f_in
+
+        # 5. estimators: predict with the current estimate, then update
+        x_pen = 0.5 * (cfg.flex_w0 - y_filt[S_W])  # x = (w0 - w) / 2
+        xdot_pen = -0.5 * d_filt[3]
+        F1_f = y_filt[S_F1]
+        rec[k, Col.F1_HAT] = thesis_flexible_predict(est.flex_theta, x_pen, xdot_pen)
+        thesis_flexible_step(est.flex_theta, est.flex_P, est.flex_phi, est.flex_counts,
+                             x_pen, xdot_pen, F1_f, cfg.flex_lam)
+        for i in range(3):
+            rec[k, Col.F_WRIST_X_HAT + i] = est.inert_m[i] * (d_filt[i] - est.g_W[i])
+        thesis_inertial_step(est.inert_m, est.inert_P, est.inert_counts, d_filt[0:3], f_filt,
+                             est.g_W, cfg.inert_lam)
+        K_hat, B_hat, n_hat = flexible_theta_to_physical(est.flex_theta)
+
+        # 6. parameter packets to the operator side, and what arrives there
+        if k % cfg.packet_period == 0:
+            c[L_PARAM_SEQ_TX] += 1
+            par_tx[ParamPacket.SEQ] = c[L_PARAM_SEQ_TX]
+            par_tx[ParamPacket.STAMP] = t
+            par_tx[ParamPacket.K] = K_hat
+            par_tx[ParamPacket.B] = B_hat
+            par_tx[ParamPacket.N_EXP] = n_hat
+            par_tx[ParamPacket.W0] = cfg.flex_w0
+            for i in range(3):
+                par_tx[ParamPacket.M + i] = est.inert_m[i]
+                par_tx[ParamPacket.VAR_0 + i] = est.flex_P[i, i]
+                par_tx[ParamPacket.VAR_M + i] = est.inert_P[i]
+            queue_push(link.bwd_due, link.bwd_payload, link.bwd_meta, k + cfg.bwd_delay, par_tx)
+        while queue_pop_ready(link.bwd_due, link.bwd_payload, link.bwd_meta, k, par_rx):
+            if c[L_HAVE_PARAM] == 0 or par_rx[ParamPacket.SEQ] > c[L_LAST_PARAM_SEQ]:
+                link.param_rx[:] = par_rx
+                c[L_LAST_PARAM_SEQ] = int(par_rx[ParamPacket.SEQ])
+                c[L_HAVE_PARAM] = 1
+            else:
+                c[L_DROPPED_PARAM] += 1
+
+        # 7. operator side renders from its local models
+        for i in range(3):
+            a_m[i] = script.a[k, i]
+        render_step(link.param_rx, c[L_HAVE_PARAM] == 1, script.w[k], script.wdot[k], a_m, rp,
+                    rend)
+
+        # 8. record
+        rec[k, Col.T] = t
+        for i in range(3):
+            rec[k, Col.P_CMD_X_TX + i] = script.p[k, i]
+            rec[k, Col.P_CMD_X_RX + i] = held[CommandPacket.P + i]
+            rec[k, Col.A_EE_X_TRUE + i] = truth[Truth.A_EE + i]
+            rec[k, Col.A_OBJ_X_TRUE + i] = truth[Truth.A_O + i]
+            rec[k, Col.F_WRIST_X_TRUE + i] = truth[Truth.F_WRIST + i]
+            rec[k, Col.P_EE_X_MEAS + i] = y_meas[S_P + i]
+            rec[k, Col.V_EE_X_MEAS + i] = y_meas[S_V + i]
+            rec[k, Col.F_WRIST_X_MEAS + i] = y_meas[S_F_WRIST + i]
+            rec[k, Col.A_EE_X_FILT + i] = d_filt[i]
+            rec[k, Col.F_WRIST_X_FILT + i] = f_filt[i]
+            rec[k, Col.M_X_HAT + i] = est.inert_m[i]
+            rec[k, Col.M_X_RX + i] = link.param_rx[ParamPacket.M + i]
+            rec[k, Col.F_HAND_X_RENDER + i] = rend[Render.F_HAND + i]
+            rec[k, Col.F_HAND_X_RAW + i] = rend[Render.F_HAND_RAW + i]
+            rec[k, Col.A_HAND_X_MASTER + i] = a_m[i]
+        rec[k, Col.W_CMD_TX] = script.w[k]
+        rec[k, Col.W_CMD_RX] = held[CommandPacket.W]
+        rec[k, Col.S_TRUE] = truth[Truth.S]
+        rec[k, Col.X1_TRUE] = truth[Truth.X1]
+        rec[k, Col.X2_TRUE] = truth[Truth.X2]
+        rec[k, Col.X1DOT_TRUE] = truth[Truth.X1DOT]
+        rec[k, Col.F1_TRUE] = truth[Truth.F1]
+        rec[k, Col.F2_TRUE] = truth[Truth.F2]
+        rec[k, Col.SLIP_TRUE] = truth[Truth.SLIP]
+        rec[k, Col.F1_MEAS] = y_meas[S_F1]
+        rec[k, Col.W_MEAS] = y_meas[S_W]
+        rec[k, Col.F1_FILT] = F1_f
+        rec[k, Col.W_FILT] = y_filt[S_W]
+        rec[k, Col.X_FILT] = x_pen
+        rec[k, Col.XDOT_FILT] = xdot_pen
+        rec[k, Col.K_HAT] = K_hat
+        rec[k, Col.B_HAT] = B_hat
+        rec[k, Col.N_HAT] = n_hat
+        if c[L_HAVE_PARAM] == 1:
+            rec[k, Col.K_RX] = link.param_rx[ParamPacket.K]
+            rec[k, Col.B_RX] = link.param_rx[ParamPacket.B]
+            rec[k, Col.N_RX] = link.param_rx[ParamPacket.N_EXP]
+            rec[k, Col.PARAM_AGE_RX] = t - link.param_rx[ParamPacket.STAMP]
+        else:
+            rec[k, Col.K_RX] = np.nan
+            rec[k, Col.B_RX] = np.nan
+            rec[k, Col.N_RX] = np.nan
+            rec[k, Col.PARAM_AGE_RX] = np.nan
+            for i in range(3):
+                rec[k, Col.M_X_RX + i] = np.nan
+        rec[k, Col.F_FINGER_RENDER] = rend[Render.F_FINGER]
+        rec[k, Col.F_FINGER_RAW] = rend[Render.F_FINGER_RAW]
+        rec[k, Col.W_GRIP_MASTER] = script.w[k]

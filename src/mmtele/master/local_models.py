@@ -1,0 +1,100 @@
+"""Local models of the operator side: finger force and hand force from the latest parameters.
+
+From the latest parameter packet and the device's own state (never the delayed measurements):
+
+- **Finger force** on the device's gripper: the local Hunt-Crossley object of width ``w0_hat``
+  penetrated by the commanded gripper width ``w_m`` [m]::
+
+      x_m = (w0_hat - w_m) / 2,   F_grip = K_hat x_m^n_hat + B_hat x_m^n_hat xdot_m
+
+  scaled to the device by ``1 / grip_force_scale`` and clamped to ``[0, grip_force_limit]``.
+- **Hand force** on the device's handle: the reaction of the carried object on the hand::
+
+      F_hand = -m_hat (a_m - g) / hand_force_scale
+
+  with ``m_hat`` per world axis as the packet carries it (the thesis estimates one per axis),
+
+  clamped in norm to ``hand_force_limit`` (omega.7-like: 12 N translational, 8 N gripper).
+
+Here the operator is a position source whose acceleration ``a_m`` is the script's own; rendering
+that a real hand closes the loop through (a proxy behind a virtual coupling) comes in a later
+stage. Before the first packet arrives nothing is rendered.
+"""
+
+from __future__ import annotations
+
+import math
+from enum import IntEnum
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from mmtele.channel.delay import ParamPacket
+from mmtele.models.hunt_crossley import hc_force
+
+
+class RenderParams(NamedTuple):
+    """Device scaling and limits."""
+
+    grip_force_scale: float  # robot finger force per device gripper force [-]
+    hand_force_scale: float  # robot wrist force per device handle force [-]
+    grip_force_limit: float  # device gripper force limit [N]
+    hand_force_limit: float  # device handle force limit (norm) [N]
+    g_x: float
+    g_y: float
+    g_z: float
+
+
+class Render(IntEnum):
+    """Index of each entry of the rendered output, shape (N_OUT,)."""
+
+    F_FINGER = 0  # device gripper force, clamped [N]
+    F_HAND = 1  # device handle force, clamped [N], 3 entries
+    F_FINGER_RAW = 4  # before the clamp [N]
+    F_HAND_RAW = 5  # before the clamp [N], 3 entries
+    N_OUT = 8
+
+
+@njit(cache=True)
+def render_step(
+    params: NDArray[np.float64],
+    have_params: bool,
+    w_m: float,
+    wdot_m: float,
+    a_m_W: NDArray[np.float64],
+    rp: RenderParams,
+    out: NDArray[np.float64],
+) -> None:
+    """Render finger and hand force from a parameter packet row ``params`` (ParamPacket layout).
+
+    Inputs: commanded width ``w_m`` [m] and its rate [m/s]; handle acceleration ``a_m_W``
+    [m/s^2], shape (3,). Output ``out``, shape (N_OUT,), layout :class:`Render`.
+    """
+    for i in range(out.shape[0]):
+        out[i] = 0.0
+    if not have_params:
+        return
+    x_m = 0.5 * (params[ParamPacket.W0] - w_m)  # x_m = (w0_hat - w_m) / 2
+    xdot_m = -0.5 * wdot_m
+    F_grip = hc_force(x_m, xdot_m, params[ParamPacket.K], params[ParamPacket.B],
+                      params[ParamPacket.N_EXP])
+    f_finger = F_grip / rp.grip_force_scale
+    if not math.isfinite(f_finger):
+        f_finger = 0.0
+    out[Render.F_FINGER_RAW] = f_finger
+    out[Render.F_FINGER] = min(max(f_finger, 0.0), rp.grip_force_limit)
+    g = (rp.g_x, rp.g_y, rp.g_z)
+    norm2 = 0.0
+    for i in range(3):
+        m_hat = params[ParamPacket.M + i]
+        f = -m_hat * (a_m_W[i] - g[i]) / rp.hand_force_scale  # F_hand = -m (a - g) / scale
+        if not math.isfinite(f):
+            f = 0.0
+        out[Render.F_HAND_RAW + i] = f
+        norm2 += f * f
+    norm = math.sqrt(norm2)
+    scale = rp.hand_force_limit / norm if norm > rp.hand_force_limit else 1.0
+    for i in range(3):
+        out[Render.F_HAND + i] = out[Render.F_HAND_RAW + i] * scale

@@ -1,0 +1,92 @@
+"""Contact models of a finger pressing into the object: Hunt-Crossley and Kelvin-Voigt.
+
+Hunt-Crossley (Hunt & Crossley 1975; as used for environment estimation by Diolaiti, Melchiorri &
+Stramigioli 2005 and Haddadi & Hashtrudi-Zaad 2008)::
+
+    F = K x^n + B x^n xdot    for x > 0,   F = 0 otherwise,   and F >= 0 always
+
+with penetration ``x`` [m], penetration rate ``xdot`` [m/s], stiffness ``K`` [N/m^n], damping
+``B`` [N s/m^(n+1)] and exponent ``n`` [-]. The contact only pushes: when the damping term would
+make the force negative (fast release) the force is clipped to zero, because a finger cannot pull
+on a surface it is not glued to.
+
+Kelvin-Voigt, the classic linear alternative::
+
+    F = k x + b xdot          for x > 0,   F = 0 otherwise,   and F >= 0 always
+
+Every function is a pure scalar function compiled with numba so that the simulator's inner loop and
+the estimators call the same code as a user does from Python.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+
+@njit(cache=True)
+def hc_force(x: float, xdot: float, K: float, B: float, n: float) -> float:
+    """Hunt-Crossley contact force [N] for penetration ``x`` [m] and rate ``xdot`` [m/s]."""
+    if x <= 0.0:
+        return 0.0
+    xn = x**n
+    f = K * xn + B * xn * xdot  # F = K x^n + B x^n xdot
+    return f if f > 0.0 else 0.0
+
+
+@njit(cache=True)
+def hc_jacobian(
+    x: float, xdot: float, K: float, B: float, n: float
+) -> tuple[float, float, float, float, float]:
+    """Partial derivatives of :func:`hc_force`.
+
+    Returns ``(dF/dK, dF/dB, dF/dn, dF/dx, dF/dxdot)``. Where the force is zero (no contact, or
+    the clipped release) every derivative is zero, matching the clipped function.
+    """
+    if x <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0, 0.0
+    xn = x**n
+    f = K * xn + B * xn * xdot
+    if f <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0, 0.0
+    lnx = math.log(x)
+    dF_dK = xn
+    dF_dB = xn * xdot
+    dF_dn = f * lnx  # d(x^n)/dn = x^n ln x
+    dF_dx = n * x ** (n - 1.0) * (K + B * xdot)
+    dF_dxdot = B * xn
+    return dF_dK, dF_dB, dF_dn, dF_dx, dF_dxdot
+
+
+@njit(cache=True)
+def hc_potential(x: float, K: float, n: float) -> float:
+    """Elastic energy [J] stored in a Hunt-Crossley contact: ``K x^(n+1) / (n+1)`` for x > 0."""
+    if x <= 0.0:
+        return 0.0
+    return K * x ** (n + 1.0) / (n + 1.0)
+
+
+@njit(cache=True)
+def kv_force(x: float, xdot: float, k: float, b: float) -> float:
+    """Kelvin-Voigt contact force [N]: ``k x + b xdot`` for x > 0, clipped at zero."""
+    if x <= 0.0:
+        return 0.0
+    f = k * x + b * xdot  # F = k x + b xdot
+    return f if f > 0.0 else 0.0
+
+
+@njit(cache=True)
+def kv_jacobian(x: float, xdot: float, k: float, b: float) -> tuple[float, float, float, float]:
+    """Partial derivatives of :func:`kv_force`: ``(dF/dk, dF/db, dF/dx, dF/dxdot)``."""
+    if x <= 0.0 or k * x + b * xdot <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0
+    return x, xdot, k, b
+
+
+@njit(cache=True)
+def kv_potential(x: float, k: float) -> float:
+    """Elastic energy [J] stored in a Kelvin-Voigt contact: ``k x^2 / 2`` for x > 0."""
+    if x <= 0.0:
+        return 0.0
+    return 0.5 * k * x * x

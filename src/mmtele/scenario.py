@@ -1,0 +1,476 @@
+"""Scenarios: typed, validated descriptions of one run, loaded from YAML.
+
+A scenario file names every block's parameters. Unknown keys and out-of-range values are
+rejected with a :class:`~mmtele.errors.ScenarioError` whose message names the key, the value and
+what would be valid. Values with physical units may be written as plain SI numbers or as strings
+with units (:mod:`mmtele.units`). A file may start from another with ``base: NAME`` and state only
+what differs; mappings merge key by key and lists are replaced whole.
+
+Defaults are the thesis's setup (DESIGN.md section 3): a 305 g Dragon Skin 30 block 60 mm wide
+with ``K = 8e4 N/m^1.5``, ``B = 2.4e4``, ``n = 1.5`` (plausible values, not measurements), a
+Franka-like end effector and gripper, and omega.7-like device limits.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from mmtele.errors import ScenarioError
+from mmtele.units import Force, Frequency, Length, Mass, Time, Velocity
+
+GRAVITY = (0.0, 0.0, -9.81)
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+# --------------------------------------------------------------------------- object
+class ContactConfig(_Strict):
+    """The finger-object contact. Hunt-Crossley: ``K`` [N/m^n], ``B`` [N s/m^(n+1)], ``n``;
+    Kelvin-Voigt: ``K`` [N/m] and ``B`` [N s/m], ``n`` unused."""
+
+    model: Literal["hunt_crossley", "kelvin_voigt"] = "hunt_crossley"
+    K: float = Field(8.0e4, gt=0.0, le=1e10)
+    B: float = Field(2.4e4, ge=0.0, le=1e10)
+    n: float = Field(1.5, ge=1.0, le=3.0)
+
+
+class FrictionConfig(_Strict):
+    """Friction carry across the closing axis: a stiff, damped spring that slips above
+    ``mu (F1 + F2)``. Dragon Skin on aluminium fingers: mu about 0.8 (silicone rubbers 0.6-1.2)."""
+
+    mu: float = Field(0.8, gt=0.0, le=5.0)
+    stiffness: float = Field(2.0e4, gt=0.0, le=1e8, description="[N/m]")
+    damping: float = Field(20.0, ge=0.0, le=1e5, description="[N s/m]")
+
+
+class ObjectConfig(_Strict):
+    mass: Mass = Field(0.305, gt=0.0, le=50.0)
+    width: Length = Field(0.060, gt=0.0, le=0.5)
+    contact: ContactConfig = ContactConfig()
+    shift: bool = Field(True, description="may the object shift along the closing axis")
+    friction: FrictionConfig = FrictionConfig()
+
+
+# --------------------------------------------------------------------------- robot
+class GripperConfig(_Strict):
+    """Franka Hand: 0.05 m/s per finger (0.1 m/s in width), 70 N continuous grasp force."""
+
+    gain: float = Field(40.0, gt=0.0, le=1e4, description="servo gain [1/s]")
+    speed_max: Velocity = Field(0.1, gt=0.0, le=10.0)
+    force_max: Force = Field(70.0, gt=0.0, le=1e4)
+
+
+class RobotConfig(_Strict):
+    """A Cartesian end effector under a passive PD tracking controller. 3 kg of apparent mass and
+    1500 N/m are typical of a Franka Panda in Cartesian impedance control; ``kd`` defaults to
+    critical damping of the end effector alone."""
+
+    ee_mass: Mass = Field(3.0, gt=0.0, le=100.0)
+    kp: float = Field(1500.0, gt=0.0, le=1e6, description="[N/m]")
+    kd: float | None = Field(None, ge=0.0, le=1e5, description="[N s/m]; None: critical")
+    start_position: tuple[Length, Length, Length] = (0.45, 0.0, 0.35)
+    gripper: GripperConfig = GripperConfig()
+
+    @property
+    def kd_value(self) -> float:
+        return self.kd if self.kd is not None else 2.0 * math.sqrt(self.kp * self.ee_mass)
+
+
+# --------------------------------------------------------------------------- sensors
+class _SensorBase(_Strict):
+    rate: Frequency = Field(1000.0, gt=0.0, le=1e5)
+    latency: Time = Field(0.001, ge=0.0, le=1.0)
+
+
+class ScalarSensorConfig(_SensorBase):
+    """One channel: ``noise`` is the white-noise standard deviation, ``bias`` a constant offset,
+    ``resolution`` the quantum (0: none), ``range`` the saturation limits, all in the sensor's
+    unit (N, m or m/s)."""
+
+    noise: float = Field(0.0, ge=0.0)
+    bias: float = 0.0
+    resolution: float = Field(0.0, ge=0.0)
+    range: tuple[float, float] = (-1e9, 1e9)
+
+    @model_validator(mode="after")
+    def _range_ordered(self) -> ScalarSensorConfig:
+        if not self.range[0] < self.range[1]:
+            raise ValueError(f"range must be [lo, hi] with lo < hi, got {list(self.range)}")
+        return self
+
+
+class VectorSensorConfig(_SensorBase):
+    """Three channels (world x, y, z) sharing rate and latency; as :class:`ScalarSensorConfig`
+    with ``noise`` and ``bias`` per axis."""
+
+    noise: tuple[float, float, float] = Field((0.0, 0.0, 0.0))
+    bias: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    resolution: float = Field(0.0, ge=0.0)
+    range: tuple[float, float] = (-1e9, 1e9)
+
+    @model_validator(mode="after")
+    def _checks(self) -> VectorSensorConfig:
+        if any(s < 0.0 for s in self.noise):
+            raise ValueError(f"noise must be >= 0 on every axis, got {list(self.noise)}")
+        if not self.range[0] < self.range[1]:
+            raise ValueError(f"range must be [lo, hi] with lo < hi, got {list(self.range)}")
+        return self
+
+
+class SensorsConfig(_Strict):
+    """Defaults and their sources:
+
+    - finger force: ATI Mini40 on finger 1, resolution 1/200 N, noise about 0.01 N, at 1 kHz
+      through its Net F/T box (1 ms).
+    - grip width: Franka Hand finger encoders, about 1e-5 m resolution; reported here at 1 kHz.
+    - end-effector pose and twist: Franka joint encoders through the forward kinematics,
+      1 kHz, noise 1e-5 m and 5e-4 m/s.
+    - wrist wrench: the force the hand applies to the object, from a wrist F/T sensor; 1 kHz,
+      noise 0.03 N per axis (calibrated against the thesis's figures, docs/calibration.md),
+      no bias unless a scenario sets one.
+    """
+
+    finger_force: ScalarSensorConfig = ScalarSensorConfig(
+        noise=0.01, resolution=0.005, range=(-40.0, 40.0))
+    grip_width: ScalarSensorConfig = ScalarSensorConfig(
+        noise=2e-6, resolution=1e-5, range=(0.0, 0.08))
+    ee_pose: VectorSensorConfig = VectorSensorConfig(noise=(1e-5, 1e-5, 1e-5))
+    ee_twist: VectorSensorConfig = VectorSensorConfig(noise=(5e-4, 5e-4, 5e-4))
+    wrist_wrench: VectorSensorConfig = VectorSensorConfig(
+        noise=(0.03, 0.03, 0.03), range=(-100.0, 100.0))
+
+
+# --------------------------------------------------------------------------- signals, estimation
+class SignalsConfig(_Strict):
+    """The thesis's pre-processing: a low-pass on position, velocity and force, and
+    acceleration as low-pass(d/dt(low-pass(velocity))).
+
+    ``force_stages`` is how many of those low-pass stages the wrist force passes before the
+    inertial regression. The thesis filters the force "to compensate for any phase lags"
+    (its Appendix C.2.2); two stages match the acceleration chain's lag, which is that intent.
+    One stage leaves the acceleration one filter's group delay (about 22 ms at 10 Hz) behind
+    the force, a phase error that grows with frequency."""
+
+    cutoff: Frequency = Field(10.0, gt=0.0)
+    order: int = Field(2, ge=1, le=8)
+    force_stages: int = Field(2, ge=1, le=2)
+
+
+class FlexibleEstimatorConfig(_Strict):
+    """The thesis's log-linear single-stage RLS and its initial guess."""
+
+    method: Literal["thesis"] = "thesis"
+    K0: float = Field(50.0, gt=0.0)
+    B0: float = Field(5.0, ge=0.0)
+    n0: float = Field(1.3, gt=0.0, le=5.0)
+    P0: float = Field(100.0, gt=0.0)
+    forgetting: float = Field(0.9998, gt=0.0, le=1.0)
+    width: Length | None = Field(
+        None, gt=0.0, description="object width the estimator assumes [m]; None: the true one")
+
+
+class InertialEstimatorConfig(_Strict):
+    """The thesis's per-axis RLS on ``F = m (a - g)`` and its initial guess."""
+
+    method: Literal["thesis"] = "thesis"
+    m0: Mass = Field(0.305, gt=0.0)
+    P0: float = Field(1.0, gt=0.0)
+    forgetting: float = Field(0.9998, gt=0.0, le=1.0)
+
+
+class EstimationConfig(_Strict):
+    flexible: FlexibleEstimatorConfig = FlexibleEstimatorConfig()
+    inertial: InertialEstimatorConfig = InertialEstimatorConfig()
+    packet_rate: Frequency = Field(100.0, gt=0.0, description="parameter packets per second")
+
+
+class ChannelConfig(_Strict):
+    """A constant one-way delay in each direction."""
+
+    delay_forward: Time = Field(0.05, ge=0.0, le=10.0, description="operator to robot [s]")
+    delay_backward: Time = Field(0.05, ge=0.0, le=10.0, description="robot to operator [s]")
+
+
+# --------------------------------------------------------------------------- operator side
+class MotionSegmentConfig(_Strict):
+    start: Time = Field(ge=0.0)
+    duration: Time = Field(gt=0.0)
+    frequency: Frequency = Field(gt=0.0, le=20.0)
+    amplitude: tuple[Length, Length] = Field(description="along x and y [m]")
+    phase: tuple[float, float] = Field((0.0, 0.0), description="along x and y [rad]")
+    ramp: Time = Field(1.0, ge=0.0)
+
+    @model_validator(mode="after")
+    def _amplitude(self) -> MotionSegmentConfig:
+        if any(abs(a) > 1.0 for a in self.amplitude):
+            raise ValueError(f"amplitude must be within 1 m per axis, got {list(self.amplitude)}")
+        return self
+
+
+class GripSegmentConfig(_Strict):
+    start: Time = Field(ge=0.0)
+    duration: Time = Field(gt=0.0)
+    frequency: Frequency = Field(gt=0.0, le=20.0)
+    amplitude: Length = Field(gt=0.0, le=0.05, description="width amplitude [m]")
+    ramp: Time = Field(1.0, ge=0.0)
+
+
+class OperatorConfig(_Strict):
+    """The scripted operator: motion segments and the grip."""
+
+    motion: list[MotionSegmentConfig] = []
+    hold_width: Length = Field(0.054, gt=0.0, le=0.08, description="held gripper width [m]")
+    grip: list[GripSegmentConfig] = []
+
+
+class MasterConfig(_Strict):
+    """omega.7-like device limits and the force scales between robot and device."""
+
+    grip_force_scale: float = Field(2.0, gt=0.0, description="robot finger N per device N")
+    hand_force_scale: float = Field(1.0, gt=0.0, description="robot wrist N per device N")
+    grip_force_limit: Force = Field(8.0, gt=0.0, le=100.0)
+    hand_force_limit: Force = Field(12.0, gt=0.0, le=100.0)
+
+
+class AnalysisConfig(_Strict):
+    """Windows [start, end] in seconds for the per-band metrics, and the convergence band."""
+
+    inertial_windows: dict[str, tuple[Time, Time]] = {"fast": (30.0, 45.0), "slow": (60.0, 140.0)}
+    flexible_windows: dict[str, tuple[Time, Time]] = {"fast": (20.0, 45.0), "slow": (60.0, 100.0)}
+    convergence_band: float = Field(0.05, gt=0.0, lt=1.0)
+
+
+# --------------------------------------------------------------------------- scenario
+class Scenario(_Strict):
+    """One run: every block's parameters, the script, and the seed."""
+
+    name: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")
+    description: str = ""
+    seed: int = Field(0, ge=0)
+    duration: Time = Field(150.0, gt=0.0, le=86400.0)
+    dt: Time = Field(0.001, ge=1e-5, le=0.01)
+    object: ObjectConfig = ObjectConfig()
+    robot: RobotConfig = RobotConfig()
+    sensors: SensorsConfig = SensorsConfig()
+    signals: SignalsConfig = SignalsConfig()
+    estimation: EstimationConfig = EstimationConfig()
+    channel: ChannelConfig = ChannelConfig()
+    operator: OperatorConfig = OperatorConfig()
+    master: MasterConfig = MasterConfig()
+    analysis: AnalysisConfig = AnalysisConfig()
+
+    @property
+    def n_ticks(self) -> int:
+        return int(round(self.duration / self.dt))
+
+    def ticks(self, seconds: float) -> int:
+        """A duration in whole ticks."""
+        return int(round(seconds / self.dt))
+
+    @model_validator(mode="after")
+    def _consistent(self) -> Scenario:
+        rate = 1.0 / self.dt
+        for key in ("finger_force", "grip_width", "ee_pose", "ee_twist", "wrist_wrench"):
+            s = getattr(self.sensors, key)
+            ratio = rate / s.rate
+            if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+                raise ValueError(
+                    f"sensors.{key}.rate: {s.rate} Hz must divide the base rate {rate:g} Hz")
+        ratio = rate / self.estimation.packet_rate
+        if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+            raise ValueError(f"estimation.packet_rate: {self.estimation.packet_rate} Hz must "
+                             f"divide the base rate {rate:g} Hz")
+        if not self.signals.cutoff < 0.5 * rate:
+            raise ValueError(f"signals.cutoff: {self.signals.cutoff} Hz must be below Nyquist "
+                             f"({0.5 * rate:g} Hz)")
+        w0 = self.object.width
+        hold = self.operator.hold_width
+        if not hold < w0:
+            raise ValueError(f"operator.hold_width: {hold} m must be below object.width {w0} m "
+                             f"so the fingers hold the object")
+        for i, g in enumerate(self.operator.grip):
+            if hold + g.amplitude >= w0:
+                raise ValueError(
+                    f"operator.grip[{i}].amplitude: {g.amplitude} m opens the gripper past the "
+                    f"object (hold_width + amplitude must be < object.width = {w0} m)")
+            if hold - g.amplitude <= 0.0:
+                raise ValueError(f"operator.grip[{i}].amplitude: {g.amplitude} m closes the "
+                                 f"gripper past zero width")
+        for label, segs in (("motion", self.operator.motion), ("grip", self.operator.grip)):
+            for i, seg in enumerate(segs):
+                if seg.start + seg.duration > self.duration + 1e-9:
+                    raise ValueError(f"operator.{label}[{i}]: ends at "
+                                     f"{seg.start + seg.duration} s, after the run "
+                                     f"({self.duration} s)")
+        for label, windows in (("inertial_windows", self.analysis.inertial_windows),
+                               ("flexible_windows", self.analysis.flexible_windows)):
+            for wname, (a, b) in windows.items():
+                if not 0.0 <= a < b <= self.duration + 1e-9:
+                    raise ValueError(f"analysis.{label}.{wname}: [{a}, {b}] s must satisfy "
+                                     f"0 <= start < end <= duration ({self.duration} s)")
+        omega = self.stiffest_mode()
+        if omega * self.dt >= 1.0:
+            raise ValueError(
+                f"object.contact: the stiffest mode, {omega:.0f} rad/s, breaks the integrator's "
+                f"stability margin at dt = {self.dt} s (need omega dt < 1, the bound is 2); "
+                f"lower K or dt")
+        return self
+
+    def stiffest_mode(self) -> float:
+        """Highest natural frequency [rad/s] of the plant at the held grip (linearised)."""
+        obj = self.object
+        x = 0.5 * (obj.width - self.operator.hold_width)
+        for g in self.operator.grip:
+            x = max(x, 0.5 * (obj.width - self.operator.hold_width + g.amplitude))
+        c = obj.contact
+        k_contact = c.K if c.model == "kelvin_voigt" else c.n * c.K * x ** (c.n - 1.0)
+        m = obj.mass
+        M = self.robot.ee_mass
+        mu_red = m * M / (m + M)
+        modes = [math.sqrt(obj.friction.stiffness / mu_red), math.sqrt(self.robot.kp / M)]
+        if obj.shift:
+            modes.append(math.sqrt(2.0 * k_contact / mu_red))
+        return max(modes)
+
+
+# --------------------------------------------------------------------------- loading
+def scenario_dirs() -> list[Path]:
+    """Where scenario names are looked up, in order."""
+    dirs = []
+    env = os.environ.get("MMTELE_SCENARIOS")
+    if env:
+        dirs.append(Path(env))
+    dirs.append(Path.cwd() / "scenarios")
+    dirs.append(Path(__file__).resolve().parents[2] / "scenarios")
+    seen: list[Path] = []
+    for d in dirs:
+        if d not in seen:
+            seen.append(d)
+    return seen
+
+
+def find_scenario(name_or_path: str | Path) -> Path:
+    """Resolve a scenario name (``paper``) or a path (``my.yaml``) to a file."""
+    p = Path(name_or_path)
+    if p.suffix in (".yaml", ".yml") or p.exists():
+        if not p.is_file():
+            raise ScenarioError(f"scenario file {str(p)!r} does not exist")
+        return p
+    for d in scenario_dirs():
+        for suffix in (".yaml", ".yml"):
+            candidate = d / f"{name_or_path}{suffix}"
+            if candidate.is_file():
+                return candidate
+    names = ", ".join(sorted(list_scenarios())) or "none found"
+    raise ScenarioError(f"no scenario named {str(name_or_path)!r} (known: {names})")
+
+
+def list_scenarios() -> dict[str, Path]:
+    """Every scenario found, by name."""
+    found: dict[str, Path] = {}
+    for d in scenario_dirs():
+        if d.is_dir():
+            for f in sorted(d.glob("*.y*ml")):
+                found.setdefault(f.stem, f)
+    return found
+
+
+def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for k, v in over.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = _merge(out[k], v)
+        else:
+            out[k] = v
+    return out
+
+
+def _read_yaml(path: Path) -> dict[str, Any]:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ScenarioError(f"cannot read scenario {str(path)!r}: {exc.strerror}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise ScenarioError(f"scenario {str(path)!r} is not valid YAML{where}") from None
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ScenarioError(f"scenario {str(path)!r} must be a mapping of keys, "
+                            f"got a {type(data).__name__}")
+    return data
+
+
+def _resolve(path: Path, depth: int = 0) -> dict[str, Any]:
+    if depth > 8:
+        raise ScenarioError(f"scenario {str(path)!r}: 'base' chain is too deep (a cycle?)")
+    data = _read_yaml(path)
+    base = data.pop("base", None)
+    if base is None:
+        return data
+    if not isinstance(base, str):
+        raise ScenarioError(f"scenario {str(path)!r}: 'base' must be a scenario name")
+    base_path = find_scenario(base) if not (path.parent / f"{base}.yaml").is_file() \
+        else path.parent / f"{base}.yaml"
+    return _merge(_resolve(base_path, depth + 1), data)
+
+
+def _format_errors(source: str, exc: ValidationError) -> str:
+    lines = []
+    for err in exc.errors():
+        loc = ".".join(str(p) for p in err["loc"])
+        if err["type"] == "extra_forbidden":
+            parent_loc = err["loc"][:-1]
+            lines.append(f"{loc}: unknown key '{err['loc'][-1]}'"
+                         + (f" in '{'.'.join(map(str, parent_loc))}'" if parent_loc else ""))
+            continue
+        msg = err["msg"].removeprefix("Value error, ")
+        got = err.get("input")
+        shown = "" if isinstance(got, dict | list) or got is None else f" (got {got!r})"
+        lines.append(f"{loc}: {msg}{shown}" if loc else f"{msg}{shown}")
+    return f"scenario {source}: " + "; ".join(lines)
+
+
+def scenario_from_dict(data: dict[str, Any], source: str = "<dict>") -> Scenario:
+    """Validate a mapping into a :class:`Scenario`, raising :class:`ScenarioError`."""
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as exc:
+        raise ScenarioError(_format_errors(source, exc)) from None
+
+
+def set_override(data: dict[str, Any], assignment: str) -> dict[str, Any]:
+    """Apply ``key.sub=value`` (value parsed as YAML) to a scenario mapping."""
+    if "=" not in assignment:
+        raise ScenarioError(f"override {assignment!r} must look like key.sub=value")
+    key, raw = assignment.split("=", 1)
+    try:
+        value = yaml.safe_load(raw)
+    except yaml.YAMLError:
+        raise ScenarioError(f"override {assignment!r}: value is not valid YAML") from None
+    parts = key.strip().split(".")
+    nested: Any = value
+    for part in reversed(parts):
+        nested = {part: nested}
+    return _merge(data, nested)
+
+
+def load_scenario(name_or_path: str | Path, overrides: list[str] | None = None) -> Scenario:
+    """Load, merge with its ``base``, apply ``overrides`` and validate a scenario."""
+    path = find_scenario(name_or_path)
+    data = _resolve(path)
+    data.setdefault("name", path.stem)
+    for assignment in overrides or []:
+        data = set_override(data, assignment)
+    return scenario_from_dict(data, source=repr(str(path)))

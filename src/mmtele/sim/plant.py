@@ -1,0 +1,295 @@
+"""The remote environment: a Cartesian end effector with a two-finger gripper holding an object.
+
+World frame ``W``, z up, gravity ``g_W``. The gripper's closing axis is the world y axis; the
+gripper does not rotate. Bodies and state (the layout is :class:`X`):
+
+- **End effector**, apparent Cartesian mass ``M_ee`` [kg], position ``p_ee_W`` and velocity
+  ``v_ee_W`` shape (3,). Its own weight is compensated by the robot. A passive PD tracking
+  controller pulls it toward the (delayed) command::
+
+      f_ctrl_W = kp (p_cmd - p_ee) + kd (v_cmd - v_ee)
+
+- **Gripper**, width ``w`` [m] (finger-to-finger), a position-controlled servo with a speed limit
+  and a force limit: ``wdot = clip(k_w (w_cmd - w), -v_max, v_max)``, and closing stalls while the
+  mean finger force is at or above ``f_max``.
+- **Object**, mass ``m`` [kg], undeformed width ``w0`` [m], position ``p_o_W`` and velocity
+  ``v_o_W``. Along the closing axis it shifts by ``s = p_o_y - p_ee_y`` between the fingers, so the
+  penetrations are (DESIGN.md section 3)::
+
+      x1 = (w0 - w)/2 + s,      x2 = (w0 - w)/2 - s
+
+  Finger 1 sits on the +y side and pushes the object toward -y with ``F1``; finger 2 pushes toward
+  +y with ``F2``; each is a Hunt-Crossley (or Kelvin-Voigt) contact that never pulls. Across the
+  closing axis (x and z) the object is carried by friction, modelled as a stiff, damped spring
+  from an anchor that slides when the tangential load exceeds ``mu (F1 + F2)`` (slip).
+  With ``shift_free = 0`` (the rigid control experiment) the object is locked to the gripper along
+  y and ``s = 0``.
+
+The force that the hand applies to the object, which the wrist sensor reads, is
+``f_o_W = (f_t_x, F2 - F1, f_t_z)``, so ``m a_o = f_o_W + m g_W``: the inertial sub-model
+``F = m (a - g)`` holds for the object's own acceleration, and differs from the end effector's by
+the shift dynamics. That is the coupling between the two sub-models.
+
+Integrator: semi-implicit (symplectic) Euler at a fixed step ``h`` (1 ms)::
+
+    v[k+1] = v[k] + h a(q[k], v[k]);   q[k+1] = q[k] + h v[k+1]
+
+It is the integrator of MuJoCo's and most robotics simulators' default for stiff contact: it is
+symplectic, so with damping off the energy oscillates within O(h) of its initial value without
+drift (explicit Euler gains energy every cycle, and RK4 loses it slowly), and it is stable for
+``omega h < 2`` where ``omega`` is the stiffest mode. At the default object (linearised grip
+stiffness about 1.3e4 N/m on 0.305 kg) ``omega h ~ 0.2``; the scenario loader rejects a contact
+stiff enough to break the bound. ``tests/test_sim.py`` checks the energy behaviour.
+"""
+
+from __future__ import annotations
+
+import math
+from enum import IntEnum
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from mmtele.models.hunt_crossley import (
+    hc_force,
+    hc_potential,
+    kv_force,
+    kv_potential,
+)
+
+CONTACT_HUNT_CROSSLEY = 0
+CONTACT_KELVIN_VOIGT = 1
+
+
+class X(IntEnum):
+    """Index of each entry of the plant state vector, shape (N_STATE,)."""
+
+    P_EE = 0  # end-effector position [m], 3 entries
+    V_EE = 3  # end-effector velocity [m/s], 3 entries
+    P_O = 6  # object position [m], 3 entries
+    V_O = 9  # object velocity [m/s], 3 entries
+    W = 12  # gripper width [m]
+    WDOT = 13  # gripper width rate [m/s]
+    ANCHOR_X = 14  # friction anchor, object-minus-gripper offset along x [m]
+    ANCHOR_Z = 15  # friction anchor, object-minus-gripper offset along z [m]
+    N_STATE = 16
+
+
+class Truth(IntEnum):
+    """Index of each entry of the plant's true output vector, shape (N_TRUTH,)."""
+
+    F1 = 0  # finger-1 normal force [N]
+    F2 = 1  # finger-2 normal force [N]
+    X1 = 2  # finger-1 penetration [m]
+    X2 = 3  # finger-2 penetration [m]
+    X1DOT = 4  # finger-1 penetration rate [m/s]
+    S = 5  # object shift along the closing axis [m]
+    F_WRIST = 6  # force of the hand on the object, f_o_W [N], 3 entries
+    A_EE = 9  # end-effector acceleration [m/s^2], 3 entries
+    A_O = 12  # object acceleration [m/s^2], 3 entries
+    SLIP = 15  # 1 while the object slips across the closing axis, else 0
+    F_CTRL = 16  # tracking controller force [N], 3 entries
+    N_TRUTH = 19
+
+
+class PlantParams(NamedTuple):
+    """Physical parameters of the end effector, gripper and object (SI units)."""
+
+    ee_mass: float  # M_ee, apparent Cartesian mass of the end effector [kg]
+    kp: float  # tracking stiffness [N/m]
+    kd: float  # tracking damping [N s/m]
+    obj_mass: float  # m [kg]
+    w0: float  # undeformed object width along the closing axis [m]
+    contact: int  # CONTACT_HUNT_CROSSLEY or CONTACT_KELVIN_VOIGT
+    K: float  # stiffness [N/m^n] (Kelvin-Voigt: [N/m])
+    B: float  # damping [N s/m^(n+1)] (Kelvin-Voigt: [N s/m])
+    n: float  # Hunt-Crossley exponent [-] (unused by Kelvin-Voigt)
+    shift_free: float  # 1.0: the object may shift along the closing axis; 0.0: locked
+    mu: float  # friction coefficient across the closing axis [-]
+    k_t: float  # tangential carry stiffness [N/m]
+    c_t: float  # tangential carry damping [N s/m]
+    grip_gain: float  # gripper servo gain k_w [1/s]
+    grip_speed_max: float  # gripper width speed limit [m/s]
+    grip_force_max: float  # gripper force limit (mean finger force) [N]
+    g_x: float  # gravity [m/s^2]
+    g_y: float
+    g_z: float
+
+
+@njit(cache=True)
+def _contact(p: PlantParams, x: float, xdot: float) -> float:
+    if p.contact == CONTACT_KELVIN_VOIGT:
+        return kv_force(x, xdot, p.K, p.B)
+    return hc_force(x, xdot, p.K, p.B, p.n)
+
+
+@njit(cache=True)
+def _contact_potential(p: PlantParams, x: float) -> float:
+    if p.contact == CONTACT_KELVIN_VOIGT:
+        return kv_potential(x, p.K)
+    return hc_potential(x, p.K, p.n)
+
+
+def plant_init(
+    p: PlantParams, p_ee_W: NDArray[np.float64], w: float
+) -> NDArray[np.float64]:
+    """State at rest: the end effector at ``p_ee_W``, the gripper at width ``w``, the object
+    centred and hanging in static equilibrium on the friction carry."""
+    x = np.zeros(X.N_STATE)
+    x[X.P_EE : X.P_EE + 3] = p_ee_W
+    x[X.P_O : X.P_O + 3] = p_ee_W
+    x[X.W] = w
+    # static sag of the friction spring under the object's weight: k_t d = m g
+    x[X.P_O] += p.obj_mass * p.g_x / p.k_t
+    x[X.P_O + 2] += p.obj_mass * p.g_z / p.k_t
+    # the end effector sags under the object's weight too: kp dp = m g
+    sag = p.obj_mass * np.array([p.g_x, p.g_y, p.g_z]) / p.kp
+    x[X.P_EE : X.P_EE + 3] += sag
+    x[X.P_O : X.P_O + 3] += sag
+    return x
+
+
+@njit(cache=True)
+def plant_step(
+    x: NDArray[np.float64],
+    p_cmd_W: NDArray[np.float64],
+    v_cmd_W: NDArray[np.float64],
+    w_cmd: float,
+    p: PlantParams,
+    h: float,
+    truth: NDArray[np.float64],
+) -> None:
+    """Advance the state ``x`` (shape (N_STATE,)) by one step ``h`` [s] in place.
+
+    Inputs: position command ``p_cmd_W`` [m] and velocity command ``v_cmd_W`` [m/s], shape (3,);
+    width command ``w_cmd`` [m]. Output: the true signals at the start of the step into ``truth``
+    (shape (N_TRUTH,), layout :class:`Truth`).
+    """
+    w = x[X.W]
+    wdot = x[X.WDOT]
+    # --- contact along the closing axis
+    if p.shift_free > 0.5:
+        s = x[X.P_O + 1] - x[X.P_EE + 1]
+        sdot = x[X.V_O + 1] - x[X.V_EE + 1]
+    else:
+        s = 0.0
+        sdot = 0.0
+    half = 0.5 * (p.w0 - w)
+    x1 = half + s  # x1 = (w0 - w)/2 + s
+    x2 = half - s  # x2 = (w0 - w)/2 - s
+    x1dot = -0.5 * wdot + sdot
+    x2dot = -0.5 * wdot - sdot
+    F1 = _contact(p, x1, x1dot)
+    F2 = _contact(p, x2, x2dot)
+
+    # --- friction carry across the closing axis (x and z), slip above mu (F1 + F2)
+    dx = x[X.P_O] - x[X.P_EE] - x[X.ANCHOR_X]
+    dz = x[X.P_O + 2] - x[X.P_EE + 2] - x[X.ANCHOR_Z]
+    dxdot = x[X.V_O] - x[X.V_EE]
+    dzdot = x[X.V_O + 2] - x[X.V_EE + 2]
+    ftx = -p.k_t * dx - p.c_t * dxdot
+    ftz = -p.k_t * dz - p.c_t * dzdot
+    f_lim = p.mu * (F1 + F2)
+    ft = math.sqrt(ftx * ftx + ftz * ftz)
+    slip = 0.0
+    if ft > f_lim:
+        slip = 1.0
+        scale = f_lim / ft if ft > 0.0 else 0.0
+        ftx *= scale
+        ftz *= scale
+        # the anchor slides so that the spring carries exactly the friction limit
+        x[X.ANCHOR_X] = x[X.P_O] - x[X.P_EE] + (ftx + p.c_t * dxdot) / p.k_t
+        x[X.ANCHOR_Z] = x[X.P_O + 2] - x[X.P_EE + 2] + (ftz + p.c_t * dzdot) / p.k_t
+
+    # --- forces and accelerations
+    g0 = p.g_x
+    g1 = p.g_y
+    g2 = p.g_z
+    m = p.obj_mass
+    M = p.ee_mass
+    fc0 = p.kp * (p_cmd_W[0] - x[X.P_EE]) + p.kd * (v_cmd_W[0] - x[X.V_EE])
+    fc1 = p.kp * (p_cmd_W[1] - x[X.P_EE + 1]) + p.kd * (v_cmd_W[1] - x[X.V_EE + 1])
+    fc2 = p.kp * (p_cmd_W[2] - x[X.P_EE + 2]) + p.kd * (v_cmd_W[2] - x[X.V_EE + 2])
+    fo0 = ftx
+    fo2 = ftz
+    ae0 = (fc0 - fo0) / M  # M_ee a_ee = f_ctrl - f_o
+    ae2 = (fc2 - fo2) / M
+    ao0 = fo0 / m + g0  # m a_o = f_o + m g
+    ao2 = fo2 / m + g2
+    if p.shift_free > 0.5:
+        fo1 = F2 - F1
+        ae1 = (fc1 - fo1) / M
+        ao1 = fo1 / m + g1
+    else:
+        ae1 = (fc1 + m * g1) / (M + m)  # locked: end effector and object move as one
+        ao1 = ae1
+        fo1 = m * (ae1 - g1)
+
+    truth[Truth.F1] = F1
+    truth[Truth.F2] = F2
+    truth[Truth.X1] = x1
+    truth[Truth.X2] = x2
+    truth[Truth.X1DOT] = x1dot
+    truth[Truth.S] = s
+    truth[Truth.F_WRIST] = fo0
+    truth[Truth.F_WRIST + 1] = fo1
+    truth[Truth.F_WRIST + 2] = fo2
+    truth[Truth.A_EE] = ae0
+    truth[Truth.A_EE + 1] = ae1
+    truth[Truth.A_EE + 2] = ae2
+    truth[Truth.A_O] = ao0
+    truth[Truth.A_O + 1] = ao1
+    truth[Truth.A_O + 2] = ao2
+    truth[Truth.SLIP] = slip
+    truth[Truth.F_CTRL] = fc0
+    truth[Truth.F_CTRL + 1] = fc1
+    truth[Truth.F_CTRL + 2] = fc2
+
+    # --- semi-implicit Euler: velocities first, then positions with the new velocities
+    x[X.V_EE] += h * ae0
+    x[X.V_EE + 1] += h * ae1
+    x[X.V_EE + 2] += h * ae2
+    x[X.V_O] += h * ao0
+    x[X.V_O + 1] += h * ao1
+    x[X.V_O + 2] += h * ao2
+    for i in range(3):
+        x[X.P_EE + i] += h * x[X.V_EE + i]
+        x[X.P_O + i] += h * x[X.V_O + i]
+
+    # --- gripper servo with speed and force limits
+    wdot_new = p.grip_gain * (w_cmd - w)
+    if wdot_new > p.grip_speed_max:
+        wdot_new = p.grip_speed_max
+    elif wdot_new < -p.grip_speed_max:
+        wdot_new = -p.grip_speed_max
+    if wdot_new < 0.0 and 0.5 * (F1 + F2) >= p.grip_force_max:
+        wdot_new = 0.0  # the gripper stalls at its force limit
+    x[X.WDOT] = wdot_new
+    x[X.W] = w + h * wdot_new
+
+
+@njit(cache=True)
+def plant_energy(x: NDArray[np.float64], p_cmd_W: NDArray[np.float64], p: PlantParams) -> float:
+    """Mechanical energy [J] of the plant with a fixed command: kinetic energy of both bodies,
+    the tracking spring, both contacts, the friction spring, and the object's gravity potential.
+
+    The end effector's own weight is compensated, so it has no gravity term. With every damping
+    term off and the gripper held, :func:`plant_step` keeps this within O(h) of its start.
+    """
+    e = 0.0
+    for i in range(3):
+        e += 0.5 * p.ee_mass * x[X.V_EE + i] ** 2
+        e += 0.5 * p.obj_mass * x[X.V_O + i] ** 2
+        e += 0.5 * p.kp * (p_cmd_W[i] - x[X.P_EE + i]) ** 2
+    g = (p.g_x, p.g_y, p.g_z)
+    for i in range(3):
+        e -= p.obj_mass * g[i] * x[X.P_O + i]
+    s = x[X.P_O + 1] - x[X.P_EE + 1] if p.shift_free > 0.5 else 0.0
+    half = 0.5 * (p.w0 - x[X.W])
+    e += _contact_potential(p, half + s) + _contact_potential(p, half - s)
+    dx = x[X.P_O] - x[X.P_EE] - x[X.ANCHOR_X]
+    dz = x[X.P_O + 2] - x[X.P_EE + 2] - x[X.ANCHOR_Z]
+    e += 0.5 * p.k_t * (dx * dx + dz * dz)
+    return e
