@@ -200,7 +200,12 @@ class Simulation:
     def run(
         self, chunk_ticks: int = 5000, progress: Callable[[int], None] | None = None
     ) -> RunResult:
-        """Run to the end; ``progress(ticks_done)`` is called after each chunk."""
+        """Run to the end; ``progress(ticks_done)`` is called after each chunk.
+
+        The loop is compiled (or loaded from numba's cache) before the clock starts, so
+        ``wall_s`` is the simulation's own time.
+        """
+        self.advance(0)
         t0 = time.perf_counter()
         while self.k < self.n_ticks:
             ran = self.advance(chunk_ticks)

@@ -1,0 +1,311 @@
+"""A run's report: the thesis's kinds of figure as PNG, and ``report.html`` that shows them.
+
+Figures (each named as in the report):
+
+- ``inertial_force_{x,y,z}.png``: measured against estimated wrist force per axis, whole run,
+  with a magnified view of each analysis window (the thesis's Figures 8 and E.2-E.4);
+- ``flexible_force.png``: measured against estimated finger force (Figure E.8);
+- ``parameters.png``: the evolution of ``m`` per axis and of ``K``, ``B``, ``n``, with the truth
+  (Figures E.7 and E.11-E.13);
+- ``spectra.png``: log-log amplitude spectra of the estimation error and of the measured force,
+  for the inertial x axis and the flexible model (Figures E.5, E.6, E.9, E.10);
+- ``rendered.png``: the forces the operator side renders on the device, with its limits.
+"""
+
+from __future__ import annotations
+
+import html
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from numpy.typing import NDArray  # noqa: E402
+
+from mmtele.analysis.metrics import amplitude_spectrum, window_mask  # noqa: E402
+from mmtele.analysis.summary import THESIS, Record  # noqa: E402
+from mmtele.scenario import Scenario  # noqa: E402
+
+DPI = 110
+C_MEAS = "#1f77b4"
+C_EST = "#d62728"
+C_TRUE = "#555555"
+
+
+def _magnified(window: tuple[float, float], span: float = 20.0) -> tuple[float, float]:
+    a, b = window
+    if b - a <= span:
+        return a, b
+    mid = 0.5 * (a + b)
+    return mid - 0.5 * span, mid + 0.5 * span
+
+
+def _force_figure(
+    path: Path, t: NDArray[np.float64], meas: NDArray[np.float64], est: NDArray[np.float64],
+    true: NDArray[np.float64], windows: dict[str, tuple[float, float]], title: str, ylabel: str,
+) -> None:
+    fig = plt.figure(figsize=(11, 6.2), dpi=DPI)
+    grid = fig.add_gridspec(2, max(1, len(windows)), height_ratios=[1.1, 1.0])
+    ax = fig.add_subplot(grid[0, :])
+    ax.plot(t, meas, color=C_MEAS, lw=0.8, label="measured (filtered)")
+    ax.plot(t, est, color=C_EST, lw=0.8, alpha=0.85, label="estimated")
+    for name, (a, b) in windows.items():
+        ax.axvspan(a, b, color="0.9", zorder=0)
+        ax.text(0.5 * (a + b), 1.0, name, transform=ax.get_xaxis_transform(), ha="center",
+                va="bottom", fontsize=8)
+    ax.set_title(title, pad=14)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(ylabel)
+    ax.legend(loc="upper right", fontsize=8)
+    ax.grid(alpha=0.3)
+    for i, (name, w) in enumerate(windows.items()):
+        a, b = _magnified(w)
+        m = window_mask(t, a, b)
+        sub = fig.add_subplot(grid[1, i])
+        sub.plot(t[m], meas[m], color=C_MEAS, lw=0.9, label="measured (filtered)")
+        sub.plot(t[m], est[m], color=C_EST, lw=0.9, label="estimated")
+        sub.plot(t[m], true[m], color=C_TRUE, lw=0.6, ls="--", label="true")
+        sub.set_title(f"{name} band, t = {a:g}-{b:g} s", fontsize=9)
+        sub.set_xlabel("t [s]")
+        sub.set_ylabel(ylabel)
+        sub.grid(alpha=0.3)
+        if i == 0:
+            sub.legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def _parameters_figure(path: Path, c: Record, sc: Scenario) -> None:
+    t = c("t")
+    obj = sc.object
+    fig, axes = plt.subplots(2, 2, figsize=(11, 6.5), dpi=DPI)
+    ax = axes[0, 0]
+    for axis, color in zip("xyz", ("#1f77b4", "#2ca02c", "#9467bd"), strict=True):
+        ax.plot(t, c(f"m_{axis}_hat"), lw=0.8, color=color, label=f"m ({axis})")
+    ax.axhline(obj.mass, color="k", ls="--", lw=0.8, label="truth")
+    ax.set_ylim(-0.5 * obj.mass, 2.5 * obj.mass)
+    ax.set_ylabel("m [kg]")
+    ax.legend(fontsize=7, ncol=2)
+    ax.set_title("inertial: mass per axis")
+    specs = [("K_hat", obj.contact.K, "K [N/m^n]", "log"), ("B_hat", obj.contact.B,
+             "B [N s/m^(n+1)]", "symlog"), ("n_hat", obj.contact.n, "n [-]", "linear")]
+    for ax, (name, truth, label, scale) in zip(
+            (axes[0, 1], axes[1, 0], axes[1, 1]), specs, strict=True):
+        v = c(name)
+        if scale == "log":
+            v = np.where(v > 0, v, np.nan)
+            ax.set_yscale("log")
+        elif scale == "symlog":
+            ax.set_yscale("symlog", linthresh=max(abs(truth) * 1e-3, 1e-6))
+        ax.plot(t, v, lw=0.8, color=C_EST, label="estimate")
+        ax.axhline(truth, color="k", ls="--", lw=0.8, label="truth")
+        ax.set_ylabel(label)
+        ax.set_title(f"flexible: {label.split()[0]}")
+        ax.legend(fontsize=7)
+    if obj.contact.model == "hunt_crossley":
+        axes[1, 1].set_ylim(-3.0, 5.0)
+    for ax in axes.flat:
+        ax.set_xlabel("t [s]")
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def _spectra_figure(path: Path, c: Record, dt: float) -> None:
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), dpi=DPI)
+    pairs = [("inertial, x axis", "f_wrist_x_filt", "f_wrist_x_hat"),
+             ("flexible", "F1_filt", "F1_hat")]
+    for ax, (title, meas, est) in zip(axes, pairs, strict=True):
+        m = c(meas)
+        e = m - c(est)
+        f, A_e = amplitude_spectrum(e, dt)
+        _, A_m = amplitude_spectrum(m, dt)
+        keep = (f > 0) & (f <= 50.0)
+        ax.loglog(f[keep], A_m[keep], color=C_MEAS, lw=0.7, label="measured force")
+        ax.loglog(f[keep], A_e[keep], color=C_EST, lw=0.7, alpha=0.85, label="estimation error")
+        ax.set_xlabel("f [Hz]")
+        ax.set_ylabel("amplitude [N]")
+        ax.set_title(title)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def _rendered_figure(path: Path, c: Record, sc: Scenario) -> None:
+    t = c("t")
+    fig, axes = plt.subplots(2, 1, figsize=(11, 5.0), dpi=DPI, sharex=True)
+    axes[0].plot(t, c("F_finger_raw"), color="0.6", lw=0.7, label="local model")
+    axes[0].plot(t, c("F_finger_render"), color=C_EST, lw=0.9, label="rendered (clamped)")
+    axes[0].axhline(sc.master.grip_force_limit, color="k", ls=":", lw=0.8, label="device limit")
+    axes[0].set_ylabel("gripper force [N]")
+    axes[0].legend(fontsize=7, loc="upper right")
+    for axis, color in zip("xyz", ("#1f77b4", "#2ca02c", "#9467bd"), strict=True):
+        axes[1].plot(t, c(f"f_hand_{axis}_render"), lw=0.8, color=color, label=f"hand {axis}")
+    axes[1].set_ylabel("handle force [N]")
+    axes[1].set_xlabel("t [s]")
+    axes[1].legend(fontsize=7, ncol=3, loc="upper right")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    axes[0].set_title("operator side: forces rendered on the device")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def write_figures(run_dir: Path, record: NDArray[np.float64], columns: tuple[str, ...],
+                  sc: Scenario) -> list[str]:
+    """Draw every figure into ``run_dir``; returns their file names."""
+    c = Record(record, columns)
+    t = c("t")
+    names = []
+    for ax in "xyz":
+        name = f"inertial_force_{ax}.png"
+        _force_figure(run_dir / name, t, c(f"f_wrist_{ax}_filt"), c(f"f_wrist_{ax}_hat"),
+                      c(f"f_wrist_{ax}_true"), sc.analysis.inertial_windows,
+                      f"inertial model: wrist force along {ax}", f"F_{ax} [N]")
+        names.append(name)
+    _force_figure(run_dir / "flexible_force.png", t, c("F1_filt"), c("F1_hat"), c("F1_true"),
+                  sc.analysis.flexible_windows, "flexible model: finger-1 force", "F1 [N]")
+    names.append("flexible_force.png")
+    _parameters_figure(run_dir / "parameters.png", c, sc)
+    _spectra_figure(run_dir / "spectra.png", c, sc.dt)
+    _rendered_figure(run_dir / "rendered.png", c, sc)
+    names += ["parameters.png", "spectra.png", "rendered.png"]
+    return names
+
+
+def _fmt(v: Any, digits: int = 2, unit: str = "") -> str:
+    if v is None or (isinstance(v, float) and not np.isfinite(v)):
+        return "not reached"
+    if isinstance(v, float):
+        return f"{v:.{digits}f}{unit}"
+    return html.escape(str(v))
+
+
+def _explanation(sc: Scenario, metrics: dict[str, Any]) -> str:
+    squeezing = bool(sc.operator.grip)
+    flex = metrics["flexible"]
+    pen = flex["penetration_range_mm"]
+    parts = [
+        "<p><b>Inertial model.</b> In the fast band the object's inertial force is well above "
+        "the wrist sensor's noise, so the per-axis RLS tracks it. In the slow band the "
+        "acceleration is (f_slow/f_fast)&sup2; smaller, the force falls towards the sensor's "
+        "noise floor, and each axis's estimate bends to fit the noise: the error grows against "
+        "the measured force and the mass wanders (DESIGN.md section 5). The rigid-object run "
+        "(<code>paper-rigid</code>) shows the same, so flexibility is not the cause: the "
+        "thesis's control experiment.</p>",
+    ]
+    if squeezing:
+        parts.append(
+            "<p><b>Flexible model, grip squeezed.</b> The operator squeezes and releases, so "
+            f"the penetration sweeps {pen[0]:.2f}-{pen[1]:.2f} mm and <code>ln x</code> varies: "
+            "the regressor <code>[1, xdot, ln x]</code> now has independent columns for "
+            "<code>ln K</code> and <code>n</code>, and the same log-linear RLS that wanders with a "
+            "held grip recovers <code>K</code> and <code>n</code> near the truth. <code>B</code> "
+            "stays poorly determined: the penetration rate is small, so "
+            "<code>(B/K) xdot</code> carries little of the force.</p>")
+    else:
+        parts.append(
+            "<p><b>Flexible model, grip held.</b> With the grip held the penetration hardly "
+            f"changes ({pen[0]:.2f}-{pen[1]:.2f} mm, only noise and the object's shift), so "
+            "<code>ln K</code> and <code>n ln x</code> cannot be told apart: the regression fits "
+            "the force while <code>K</code> and <code>n</code> slide along the ridge "
+            "<code>ln K + n ln x = ln F</code>, and with forgetting the covariance winds up in "
+            "the unexcited directions, so they never settle (see <i>parameters</i>). Squeezing "
+            "the grip (<code>paper-squeeze</code>) makes them identifiable.</p>")
+    return "\n".join(parts)
+
+
+def write_html(run_dir: Path, sc: Scenario, metrics: dict[str, Any], figures: list[str]) -> Path:
+    """Write ``report.html`` with the summary table beside the thesis's figures."""
+    h = metrics["headline"]
+    inert_x = metrics["inertial"]["x"]
+    flex = metrics["flexible"]
+
+    def vs_true(section: dict[str, Any], window: str) -> Any:
+        return section.get(window, {}).get("mean_error_vs_true_pct")
+
+    rows = [
+        ("Inertial error, fast band (x)", THESIS["inertial_error_fast_pct"],
+         h["inertial_error_fast_pct"], vs_true(inert_x, "fast"), " %"),
+        ("Inertial error, slow band (x)", THESIS["inertial_error_slow_pct"],
+         h["inertial_error_slow_pct"], vs_true(inert_x, "slow"), " %"),
+        ("Flexible error, fast band", THESIS["flexible_error_fast_pct"],
+         h["flexible_error_fast_pct"], vs_true(flex, "fast"), " %"),
+        ("Flexible error, slow band", THESIS["flexible_error_slow_pct"],
+         h["flexible_error_slow_pct"], vs_true(flex, "slow"), " %"),
+        ("Mass convergence (x, +-5 %)", THESIS["mass_convergence_s"],
+         h["mass_convergence_s"], None, " s"),
+    ]
+    table = "\n".join(
+        f"<tr><td>{html.escape(name)}</td><td>{_fmt(th, 2, unit)}</td>"
+        f"<td><b>{_fmt(ours, 2, unit)}</b></td><td>{_fmt(tr, 2, unit) if tr is not None else ''}"
+        f"</td></tr>" for name, th, ours, tr, unit in rows)
+    params = "\n".join(
+        f"<tr><td>{p}</td><td>{_fmt(truth, 4)}</td><td>{_fmt(flex[f'{p}_final'], 4)}</td>"
+        f"<td>{_fmt(flex[f'{p}_convergence_s'], 2, ' s')}</td>"
+        + "".join(f"<td>{_fmt(flex.get(w, {}).get(f'{p}_drift_pct'), 1, ' %')}</td>"
+                  for w in sc.analysis.flexible_windows)
+        + "</tr>"
+        for p, truth in (("K", sc.object.contact.K), ("B", sc.object.contact.B),
+                         ("n", sc.object.contact.n)))
+    drift_heads = "".join(f"<th>drift, {html.escape(w)} band</th>"
+                          for w in sc.analysis.flexible_windows)
+    imgs = "\n".join(f'<figure><img src="{f}" alt="{f}"><figcaption>{f}</figcaption></figure>'
+                     for f in figures)
+    counters = html.escape(str(metrics.get("counters", {})))
+    rtf = metrics.get("real_time_factor")
+    speed = f"{rtf:.0f}&times; real time" if rtf else "regenerated from the recording"
+    doc = f"""<!doctype html>
+<html lang="en"><head><meta charset="utf-8">
+<title>mmtele report: {html.escape(sc.name)}</title>
+<style>
+body {{ font-family: system-ui, sans-serif; max-width: 1200px; margin: 2em auto; padding: 0 1em;
+       color: #222; }}
+table {{ border-collapse: collapse; margin: 1em 0; }}
+td, th {{ border: 1px solid #ccc; padding: 4px 10px; text-align: right; }}
+td:first-child, th:first-child {{ text-align: left; }}
+th {{ background: #f3f3f3; }}
+figure {{ margin: 1.5em 0; }} img {{ max-width: 100%; }}
+figcaption {{ font-size: 0.8em; color: #666; }}
+code {{ background: #f5f5f5; padding: 0 3px; }}
+</style></head><body>
+<h1>mmtele report: {html.escape(sc.name)}</h1>
+<p>{html.escape(sc.description)}</p>
+<p>Seed {sc.seed}, {sc.duration:g} s at {1.0 / sc.dt:g} Hz, one-way delays
+{1e3 * sc.channel.delay_forward:g} ms / {1e3 * sc.channel.delay_backward:g} ms; {speed}.</p>
+<h2>Against the thesis</h2>
+<p>Mean tracking error, <code>mean|F_ref - F_est| / RMS(F_ref)</code>, over the scenario's
+windows. "Measured" is the sensor signal after the robot side's filters, the force the estimator
+fits and the thesis plotted; "true" is the simulator's force.</p>
+<table><tr><th>figure</th><th>thesis</th><th>this run, vs measured</th><th>this run, vs true</th>
+</tr>
+{table}
+</table>
+<h2>Flexible parameters</h2>
+<table><tr><th>parameter</th><th>truth</th><th>final estimate</th><th>convergence</th>
+{drift_heads}</tr>
+{params}
+</table>
+<h2>What the figures show</h2>
+{_explanation(sc, metrics)}
+<h2>Figures</h2>
+{imgs}
+<h2>Counters</h2>
+<p><code>{counters}</code></p>
+<p>All metrics are in <code>metrics.json</code>; the full time series is in
+<code>timeseries.parquet</code>; the resolved scenario is in <code>scenario.yaml</code>.</p>
+</body></html>
+"""
+    path = run_dir / "report.html"
+    tmp = path.with_name(".report.html.tmp")
+    tmp.write_text(doc, encoding="utf-8")
+    tmp.replace(path)
+    return path

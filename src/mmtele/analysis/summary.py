@@ -1,0 +1,149 @@
+"""A run's metrics (DESIGN.md section 9), computed from its record and scenario.
+
+"Measured" below is what the robot side's estimator sees and what the thesis plotted as measured:
+the sensor signal after the robot side's low-pass filters. The raw sensor signal, with its full
+white noise, and the simulator's truth are reported beside it.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mmtele.analysis.metrics import (
+    convergence_time,
+    drift,
+    mean_tracking_error,
+    parameter_error,
+    relative_error_percentiles,
+    window_mask,
+)
+from mmtele.scenario import Scenario
+
+THESIS = {
+    "inertial_error_fast_pct": 2.1,
+    "inertial_error_slow_pct": 20.41,
+    "flexible_error_fast_pct": 18.0,
+    "flexible_error_slow_pct": 7.4,
+    "mass_convergence_s": 10.56,
+}
+"""The thesis's figures (its section 4.2 and Appendix E), all against its measured force."""
+
+
+class Record:
+    """Named access to a run's columns."""
+
+    def __init__(self, record: NDArray[np.float64], columns: tuple[str, ...]) -> None:
+        self.record = record
+        self.index = {name: i for i, name in enumerate(columns)}
+
+    def __call__(self, name: str) -> NDArray[np.float64]:
+        return self.record[:, self.index[name]]
+
+
+def _errors(ref: dict[str, NDArray[np.float64]], est: NDArray[np.float64]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for label, r in ref.items():
+        out[f"mean_error_vs_{label}_pct"] = mean_tracking_error(r, est)
+    out["relative_error_vs_measured_pct"] = relative_error_percentiles(ref["measured"], est)
+    return out
+
+
+def first_excitation(sc: Scenario) -> float:
+    """Start [s] of the first motion or grip segment (0 if there is none)."""
+    starts = [m.start for m in sc.operator.motion] + [g.start for g in sc.operator.grip]
+    return min(starts) if starts else 0.0
+
+
+def compute_metrics(
+    record: NDArray[np.float64],
+    columns: tuple[str, ...],
+    sc: Scenario,
+    counters: dict[str, Any] | None = None,
+    wall_s: float | None = None,
+) -> dict[str, Any]:
+    """Every metric of the run, as a JSON-ready mapping."""
+    c = Record(record, columns)
+    t = c("t")
+    band = sc.analysis.convergence_band
+    t0 = first_excitation(sc)
+    obj = sc.object
+    truth = {"K": obj.contact.K, "B": obj.contact.B, "n": obj.contact.n, "m": obj.mass}
+
+    inertial: dict[str, Any] = {}
+    for ax in "xyz":
+        per_axis: dict[str, Any] = {}
+        for wname, (a, b) in sc.analysis.inertial_windows.items():
+            m = window_mask(t, a, b)
+            est = c(f"f_wrist_{ax}_hat")[m]
+            res = _errors({"measured": c(f"f_wrist_{ax}_filt")[m],
+                           "raw": c(f"f_wrist_{ax}_meas")[m],
+                           "true": c(f"f_wrist_{ax}_true")[m]}, est)
+            res["rms_force_true_N"] = float(np.sqrt(np.mean(c(f"f_wrist_{ax}_true")[m] ** 2)))
+            res["mass_error_pct"] = parameter_error(c(f"m_{ax}_hat")[m], truth["m"])
+            per_axis[wname] = res
+        first = min(sc.analysis.inertial_windows.values(), key=lambda w: w[0])
+        mm = window_mask(t, t0, first[1])
+        per_axis["mass_convergence_s"] = convergence_time(
+            t[mm], c(f"m_{ax}_hat")[mm], truth["m"], band, t0)
+        per_axis["mass_final_kg"] = float(c(f"m_{ax}_hat")[-1])
+        inertial[ax] = per_axis
+
+    flexible: dict[str, Any] = {}
+    for wname, (a, b) in sc.analysis.flexible_windows.items():
+        m = window_mask(t, a, b)
+        res = _errors({"measured": c("F1_filt")[m], "raw": c("F1_meas")[m],
+                       "true": c("F1_true")[m]}, c("F1_hat")[m])
+        for p in ("K", "B", "n"):
+            res[f"{p}_error_pct"] = parameter_error(c(f"{p}_hat")[m], truth[p])
+            res[f"{p}_drift_pct"] = drift(c(f"{p}_hat")[m])
+        flexible[wname] = res
+    after = t >= t0
+    for p in ("K", "B", "n"):
+        flexible[f"{p}_convergence_s"] = convergence_time(t[after], c(f"{p}_hat")[after],
+                                                          truth[p], band, t0)
+        flexible[f"{p}_final"] = float(c(f"{p}_hat")[-1])
+    flexible["penetration_range_mm"] = [float(1e3 * np.nanmin(c("x_filt"))),
+                                        float(1e3 * np.nanmax(c("x_filt")))]
+
+    rendered = {
+        "finger_max_N": float(np.nanmax(c("F_finger_render"))),
+        "finger_clamped_fraction": float(np.mean(c("F_finger_raw") > sc.master.grip_force_limit)),
+        "hand_max_N": float(np.nanmax(np.linalg.norm(
+            np.column_stack([c(f"f_hand_{ax}_render") for ax in "xyz"]), axis=1))),
+        "param_age_mean_s": float(np.nanmean(c("param_age_rx"))),
+    }
+    tracking = {
+        "ee_tracking_rms_mm": float(1e3 * np.sqrt(np.mean(
+            sum((c(f"p_cmd_{ax}_rx") - c(f"p_ee_{ax}_true")) ** 2 for ax in "xyz")))),
+        "object_shift_max_mm": float(1e3 * np.nanmax(np.abs(c("s_true")))),
+        "slip_fraction": float(np.mean(c("slip_true") > 0.5)),
+    }
+    headline = {
+        "inertial_error_fast_pct": inertial["x"].get("fast", {}).get(
+            "mean_error_vs_measured_pct"),
+        "inertial_error_slow_pct": inertial["x"].get("slow", {}).get(
+            "mean_error_vs_measured_pct"),
+        "flexible_error_fast_pct": flexible.get("fast", {}).get("mean_error_vs_measured_pct"),
+        "flexible_error_slow_pct": flexible.get("slow", {}).get("mean_error_vs_measured_pct"),
+        "mass_convergence_s": inertial["x"]["mass_convergence_s"],
+    }
+    out: dict[str, Any] = {
+        "scenario": sc.name,
+        "seed": sc.seed,
+        "duration_s": sc.duration,
+        "headline": headline,
+        "thesis": THESIS,
+        "inertial": inertial,
+        "flexible": flexible,
+        "rendered": rendered,
+        "tracking": tracking,
+    }
+    if counters is not None:
+        out["counters"] = counters
+    if wall_s is not None and wall_s > 0.0:
+        out["wall_s"] = wall_s
+        out["real_time_factor"] = sc.duration / wall_s
+    return out

@@ -1,0 +1,145 @@
+"""The ``mmtele`` command line.
+
+::
+
+    mmtele run [SCENARIO] [--out DIR] [--set key.sub=value ...]   run into runs/<name>/
+    mmtele report RUN_DIR                                         regenerate a run's report
+    mmtele scenarios                                              list the scenarios
+
+Errors a user can cause (a bad scenario, a missing run folder) print one line and exit with
+status 2; nothing prints a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from mmtele import __version__
+from mmtele.errors import MmteleError
+
+
+def _summary_table(metrics: dict[str, Any]) -> str:
+    h = metrics["headline"]
+    th = metrics["thesis"]
+    inert = metrics["inertial"]["x"]
+    flex = metrics["flexible"]
+
+    def f(v: Any, unit: str = " %") -> str:
+        return "  not reached" if v is None else f"{v:10.2f}{unit}"
+
+    def true(section: dict[str, Any], w: str) -> Any:
+        return section.get(w, {}).get("mean_error_vs_true_pct")
+
+    lines = [
+        f"{'figure':34s}{'thesis':>12s}{'vs measured':>14s}{'vs true':>13s}",
+        f"{'inertial error, fast band (x)':34s}{f(th['inertial_error_fast_pct'])}"
+        f"{f(h['inertial_error_fast_pct'])}{f(true(inert, 'fast'))}",
+        f"{'inertial error, slow band (x)':34s}{f(th['inertial_error_slow_pct'])}"
+        f"{f(h['inertial_error_slow_pct'])}{f(true(inert, 'slow'))}",
+        f"{'flexible error, fast band':34s}{f(th['flexible_error_fast_pct'])}"
+        f"{f(h['flexible_error_fast_pct'])}{f(true(flex, 'fast'))}",
+        f"{'flexible error, slow band':34s}{f(th['flexible_error_slow_pct'])}"
+        f"{f(h['flexible_error_slow_pct'])}{f(true(flex, 'slow'))}",
+        f"{'mass convergence (x, +-5 %)':34s}{f(th['mass_convergence_s'], ' s')}"
+        f"{f(h['mass_convergence_s'], ' s')}",
+        f"{'final K, B, n':34s}{flex['K_final']:12.4g}{flex['B_final']:14.4g}"
+        f"{flex['n_final']:13.4g}",
+    ]
+    if "real_time_factor" in metrics:
+        lines.append(f"{'simulation speed':34s}{metrics['real_time_factor']:12.0f} x real time")
+    return "\n".join(lines)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from mmtele.runs import execute
+    from mmtele.scenario import load_scenario
+
+    sc = load_scenario(args.scenario, args.set)
+    out = Path(args.out) if args.out else Path("runs") / sc.name
+    bar = None
+    progress = None
+    if not args.no_progress and sc.duration >= 10.0:
+        from tqdm import tqdm
+
+        bar = tqdm(total=sc.n_ticks, unit="tick", unit_scale=True, desc=f"run {sc.name}",
+                   file=sys.stderr, leave=False)
+        progress = bar.update
+    try:
+        metrics, run_dir = execute(sc, out, progress=progress, report=not args.no_report)
+    finally:
+        if bar is not None:
+            bar.close()
+    print(f"scenario {sc.name} ({sc.duration:g} s, seed {sc.seed})")
+    print(_summary_table(metrics))
+    print(f"report: {run_dir / 'report.html'}" if not args.no_report else f"run: {run_dir}")
+    return 0
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from mmtele.runs import regenerate
+
+    metrics, path = regenerate(Path(args.run_dir))
+    print(_summary_table(metrics))
+    print(f"report: {path}")
+    return 0
+
+
+def _cmd_scenarios(args: argparse.Namespace) -> int:
+    from mmtele.scenario import list_scenarios, load_scenario
+
+    found = list_scenarios()
+    if not found:
+        print("no scenarios found (looked in ./scenarios and the package's scenarios/)")
+        return 0
+    width = max(len(n) for n in found)
+    for name, path in found.items():
+        try:
+            sc = load_scenario(path)
+            desc = " ".join(sc.description.split()) or "-"
+            line = f"{name:{width}s}  {sc.duration:6.0f} s  {desc}"
+        except MmteleError as exc:
+            line = f"{name:{width}s}  INVALID: {exc}"
+        print(line if len(line) <= 160 else line[:157] + "...")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="mmtele", description="Model-mediated teleoperation of a flexible object.")
+    parser.add_argument("--version", action="version", version=f"mmtele {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="run a scenario and write its report")
+    run.add_argument("scenario", nargs="?", default="paper",
+                     help="scenario name or YAML path (default: paper)")
+    run.add_argument("--out", help="run folder (default: runs/<scenario name>)")
+    run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                     help="override a scenario key, e.g. --set duration=20 (repeatable)")
+    run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.add_argument("--no-report", action="store_true", help="skip figures and HTML")
+    run.set_defaults(func=_cmd_run)
+    rep = sub.add_parser("report", help="regenerate the figures and report of a run folder")
+    rep.add_argument("run_dir")
+    rep.set_defaults(func=_cmd_report)
+    sc = sub.add_parser("scenarios", help="list the scenarios")
+    sc.set_defaults(func=_cmd_scenarios)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except MmteleError as exc:
+        print(f"mmtele: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("mmtele: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

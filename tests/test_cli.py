@@ -1,0 +1,86 @@
+"""End to end: the CLI runs a short scenario into a temp folder, and regenerates its report."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from mmtele.analysis.timeseries import read_timeseries
+from mmtele.cli import main
+from mmtele.errors import LogFileError
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    short = Path(__file__).resolve().parent / "data" / "short.yaml"
+    out = tmp_path_factory.mktemp("run") / "short"
+    assert main(["run", str(short), "--out", str(out), "--no-progress"]) == 0
+    return out
+
+
+def test_run_writes_a_complete_folder(run_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    for name in ("timeseries.parquet", "scenario.yaml", "metrics.json", "report.html",
+                 "inertial_force_x.png", "flexible_force.png", "parameters.png", "spectra.png",
+                 "rendered.png"):
+        assert (run_dir / name).is_file(), name
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    assert metrics["scenario"] == "short"
+    assert metrics["counters"]["flexible_skipped"] == 0
+    assert 0.0 < metrics["headline"]["inertial_error_fast_pct"] < 10.0
+    table = pq.read_table(run_dir / "timeseries.parquet")
+    assert table.num_rows == 12_000
+    assert table.schema.field("F1_true").metadata[b"unit"] == b"N"
+    html = (run_dir / "report.html").read_text()
+    assert "2.10 %" in html and "20.41 %" in html and "10.56 s" in html
+    assert 'src="inertial_force_x.png"' in html
+
+
+def test_run_is_reproducible(run_dir: Path, tmp_path: Path) -> None:
+    again = tmp_path / "again"
+    assert main(["run", str(run_dir / "scenario.yaml"), "--out", str(again), "--no-progress",
+                 "--no-report"]) == 0
+    a, _ = read_timeseries(run_dir / "timeseries.parquet")
+    b, _ = read_timeseries(again / "timeseries.parquet")
+    np.testing.assert_array_equal(a, b)
+
+
+def test_report_regenerates(run_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    (run_dir / "parameters.png").unlink()
+    assert main(["report", str(run_dir)]) == 0
+    assert (run_dir / "parameters.png").is_file()
+    assert "inertial error, fast band" in capsys.readouterr().out
+
+
+def test_user_errors_exit_2_with_one_line(tmp_path: Path,
+                                          capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: bad\nobject: {mass: 3 m}\n")
+    assert main(["run", str(bad), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("mmtele: error:") and "object.mass" in err and "Traceback" not in err
+    assert main(["report", str(tmp_path / "nothing")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    assert main(["run", "no-such-scenario"]) == 2
+
+
+def test_damaged_recording_is_reported(run_dir: Path, tmp_path: Path,
+                                       capsys: pytest.CaptureFixture[str]) -> None:
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    (broken / "scenario.yaml").write_bytes((run_dir / "scenario.yaml").read_bytes())
+    data = (run_dir / "timeseries.parquet").read_bytes()
+    (broken / "timeseries.parquet").write_bytes(data[: len(data) // 2])
+    with pytest.raises(LogFileError, match="damaged"):
+        read_timeseries(broken / "timeseries.parquet")
+    assert main(["report", str(broken)]) == 2
+    assert "damaged" in capsys.readouterr().err
+
+
+def test_scenarios_lists_the_shipped_ones(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["scenarios"]) == 0
+    out = capsys.readouterr().out
+    assert "paper " in out and "paper-squeeze" in out and "paper-rigid" in out

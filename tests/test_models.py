@@ -1,0 +1,87 @@
+"""Contact and inertial models: closed forms, the no-pull property, finite-difference Jacobians."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from mmtele.models import (
+    hc_force,
+    hc_jacobian,
+    hc_potential,
+    inertial_force,
+    inertial_jacobian,
+    kv_force,
+    kv_jacobian,
+)
+
+finite = st.floats(-1.0, 1.0, allow_nan=False)
+positive = st.floats(1e-3, 1e6, allow_nan=False)
+
+
+def test_hunt_crossley_closed_form() -> None:
+    # 8e4 * 0.003^1.5 = 13.145 N at rest: DESIGN.md's "about 13 N per finger at 3 mm"
+    assert hc_force(0.003, 0.0, 8.0e4, 2.4e4, 1.5) == pytest.approx(8.0e4 * 0.003**1.5, rel=1e-14)
+    assert hc_force(0.003, 0.0, 8.0e4, 2.4e4, 1.5) == pytest.approx(13.145, abs=1e-3)
+    x, xd = 0.002, 0.01
+    assert hc_force(x, xd, 5e4, 1e4, 1.3) == pytest.approx(5e4 * x**1.3 + 1e4 * x**1.3 * xd)
+
+
+def test_no_contact_no_force() -> None:
+    assert hc_force(0.0, 1.0, 8e4, 2.4e4, 1.5) == 0.0
+    assert hc_force(-0.001, -1.0, 8e4, 2.4e4, 1.5) == 0.0
+    assert kv_force(-0.001, 5.0, 1e3, 10.0) == 0.0
+
+
+@settings(max_examples=300, deadline=None)
+@given(x=st.floats(-0.01, 0.02), xdot=st.floats(-10.0, 10.0), K=positive,
+       B=st.floats(0.0, 1e6), n=st.floats(1.0, 2.5))
+def test_hunt_crossley_never_pulls(x: float, xdot: float, K: float, B: float, n: float) -> None:
+    assert hc_force(x, xdot, K, B, n) >= 0.0
+
+
+@settings(max_examples=300, deadline=None)
+@given(x=st.floats(-0.01, 0.02), xdot=st.floats(-10.0, 10.0), k=positive, b=st.floats(0.0, 1e5))
+def test_kelvin_voigt_never_pulls(x: float, xdot: float, k: float, b: float) -> None:
+    assert kv_force(x, xdot, k, b) >= 0.0
+
+
+@pytest.mark.parametrize("x,xdot", [(0.003, 0.0), (0.002, 0.02), (0.004, -0.01)])
+def test_hunt_crossley_jacobian_finite_difference(x: float, xdot: float) -> None:
+    K, B, n = 8.0e4, 2.4e4, 1.5
+    analytic = hc_jacobian(x, xdot, K, B, n)
+    args = [K, B, n, x, xdot]
+    for i, d_analytic in enumerate(analytic):
+        h = 1e-6 * max(abs(args[i]), 1e-3)
+        up = list(args)
+        dn = list(args)
+        up[i] += h
+        dn[i] -= h
+        numeric = (hc_force(up[3], up[4], up[0], up[1], up[2])
+                   - hc_force(dn[3], dn[4], dn[0], dn[1], dn[2])) / (2 * h)
+        assert d_analytic == pytest.approx(numeric, rel=1e-6, abs=1e-9), i
+
+
+def test_kelvin_voigt_jacobian() -> None:
+    assert kv_jacobian(0.002, 0.01, 1e4, 50.0) == (0.002, 0.01, 1e4, 50.0)
+    assert kv_jacobian(-0.002, 0.01, 1e4, 50.0) == (0.0, 0.0, 0.0, 0.0)
+
+
+def test_potential_is_the_integral_of_the_elastic_force() -> None:
+    K, n = 8.0e4, 1.5
+    xs = np.linspace(0.0, 0.003, 20001)
+    work = np.trapezoid([hc_force(x, 0.0, K, 0.0, n) for x in xs], xs)
+    assert hc_potential(0.003, K, n) == pytest.approx(work, rel=1e-7)
+
+
+def test_inertial_model_holds_the_weight_at_rest() -> None:
+    F = inertial_force(0.305, np.zeros(3))
+    np.testing.assert_allclose(F, [0.0, 0.0, 0.305 * 9.81], rtol=1e-15)
+    a = np.array([1.0, -2.0, 0.5])
+    np.testing.assert_allclose(inertial_force(2.0, a), 2.0 * (a - [0, 0, -9.81]))
+    np.testing.assert_allclose(inertial_jacobian(a), a - np.array([0, 0, -9.81]))
+    assert math.isclose(float(np.linalg.norm(inertial_force(1.0, [0, 0, -9.81]))), 0.0)

@@ -1,0 +1,98 @@
+"""Scenario validation: every bad file fails with a message that names what is wrong."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from mmtele.errors import ScenarioError
+from mmtele.scenario import list_scenarios, load_scenario, scenario_from_dict
+from mmtele.units import parse_quantity
+
+
+def _write(tmp_path: Path, text: str, name: str = "s.yaml") -> Path:
+    p = tmp_path / name
+    p.write_text(text, encoding="utf-8")
+    return p
+
+
+def test_shipped_scenarios_load() -> None:
+    names = set(list_scenarios())
+    assert {"paper", "paper-squeeze", "paper-rigid"} <= names
+    paper = load_scenario("paper")
+    assert paper.duration == 150.0 and paper.n_ticks == 150_000
+    assert paper.object.mass == pytest.approx(0.305)
+    assert paper.operator.hold_width == pytest.approx(0.054)
+    squeeze = load_scenario("paper-squeeze")
+    assert squeeze.operator.grip and squeeze.operator.motion == paper.operator.motion
+    rigid = load_scenario("paper-rigid")
+    assert rigid.object.shift is False and rigid.object.contact.K > 50 * paper.object.contact.K
+
+
+def test_units_convert_to_si() -> None:
+    assert parse_quantity("305 g", "mass") == pytest.approx(0.305)
+    assert parse_quantity("50 ms", "time") == pytest.approx(0.05)
+    assert parse_quantity("1.5e-3", "length") == pytest.approx(1.5e-3)
+    assert parse_quantity(2, "frequency") == 2.0
+
+
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ("name: a\nobject: {mass: 0.3, colour: red}\n", r"object.colour: unknown key 'colour'"),
+        ("name: a\nbogus: 1\n", r"unknown key 'bogus'"),
+        ("name: a\nobject: {mass: -1}\n", r"object.mass: Input should be greater than 0"),
+        ("name: a\nobject: {mass: 3 m}\n", r"object.mass: unit 'm' is not a unit of mass"),
+        ("name: a\nchannel: {delay_forward: 20 kg}\n", r"channel.delay_forward: unit 'kg'"),
+        ("name: a\nduration: fast\n", r"duration: expected a time"),
+        ("name: a\nobject: {contact: {n: 7}}\n", r"object.contact.n: Input should be less than"),
+        ("name: a\nestimation: {flexible: {forgetting: 1.2}}\n",
+         r"estimation.flexible.forgetting"),
+        ("name: a\noperator: {hold_width: 70 mm}\n", r"operator.hold_width: 0.07 m must be below"),
+        ("name: a\nduration: 10\noperator: {motion: [{start: 5, duration: 10, frequency: 1, "
+         "amplitude: [0.01, 0.01]}]}\n", r"operator.motion\[0\]: ends at 15"),
+        ("name: a\nobject: {contact: {K: 1.0e9}}\n", r"stiffest mode"),
+        ("name: a\nsensors: {finger_force: {rate: 300 Hz}}\n", r"must divide the base rate"),
+        ("name: a\nsensors: {finger_force: {range: [5, 1]}}\n", r"lo < hi"),
+        ("name: a\nsignals: {cutoff: 800 Hz}\n", r"below Nyquist"),
+        ("name: a\nanalysis: {inertial_windows: {fast: [10, 200]}}\n",
+         r"analysis.inertial_windows.fast"),
+        ("name: a\nseed: -3\n", r"seed: Input should be greater than or equal to 0"),
+    ],
+)
+def test_bad_scenarios_are_rejected_by_name(tmp_path: Path, text: str, expected: str) -> None:
+    with pytest.raises(ScenarioError, match=expected):
+        load_scenario(_write(tmp_path, text))
+
+
+def test_broken_files_are_rejected(tmp_path: Path) -> None:
+    with pytest.raises(ScenarioError, match="not valid YAML at line 3"):
+        load_scenario(_write(tmp_path, "name: a\nobject: {mass: [\n"))
+    with pytest.raises(ScenarioError, match="must be a mapping"):
+        load_scenario(_write(tmp_path, "- 1\n- 2\n"))
+    with pytest.raises(ScenarioError, match="does not exist"):
+        load_scenario(tmp_path / "missing.yaml")
+    with pytest.raises(ScenarioError, match="no scenario named 'nope'.*paper"):
+        load_scenario("nope")
+
+
+def test_base_and_overrides_merge(tmp_path: Path) -> None:
+    p = _write(tmp_path, "base: paper\nname: mine\nchannel: {delay_forward: 200 ms}\n")
+    sc = load_scenario(p, ["object.mass=0.5", "seed=9"])
+    assert sc.name == "mine" and sc.seed == 9 and sc.object.mass == 0.5
+    assert sc.channel.delay_forward == pytest.approx(0.2)
+    assert sc.channel.delay_backward == pytest.approx(0.05)  # from the defaults
+    assert len(sc.operator.motion) == 2  # from paper
+    with pytest.raises(ScenarioError, match="key.sub=value"):
+        load_scenario(p, ["object.mass"])
+    cyc = _write(tmp_path, "base: cyc\nname: cyc\n", "cyc.yaml")
+    with pytest.raises(ScenarioError, match="too deep"):
+        load_scenario(cyc)
+
+
+def test_scenario_is_frozen_and_carries_its_seed() -> None:
+    sc = scenario_from_dict({"name": "x", "seed": 4})
+    assert sc.seed == 4
+    with pytest.raises(Exception, match="frozen"):
+        sc.seed = 5  # type: ignore[misc]
