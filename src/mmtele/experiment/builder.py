@@ -18,15 +18,19 @@ from scipy import signal
 
 from mmtele.channel.delay import CommandPacket, ParamPacket
 from mmtele.estimation.flexible import thesis_flexible_theta0
+from mmtele.estimation.pipeline import (
+    N_SENSOR,
+    N_WORK,
+    Estimators,
+    Filters,
+    RobotSideConfig,
+)
 from mmtele.experiment.loop import (
     L_DROPPED_CMD,
     L_DROPPED_PARAM,
     L_PARAM_SEQ_TX,
     N_LINK,
-    N_SENSOR,
     Config,
-    Estimators,
-    Filters,
     Link,
     Script,
     Sensors,
@@ -158,7 +162,7 @@ class Simulation:
         self.filters = Filters(
             sos=sos, zi=np.ascontiguousarray(signal.sosfilt_zi(sos)),
             z_meas=np.zeros((N_SENSOR, n_sec, 2)), z_rate=np.zeros((4, n_sec, 2)),
-            z_force=np.zeros((3, n_sec, 2)), d_prev=np.zeros(4),
+            z_force=np.zeros((3, n_sec, 2)), d_prev=np.zeros(4), work=np.zeros(N_WORK),
         )
 
         fe = sc.estimation.flexible
@@ -170,9 +174,10 @@ class Simulation:
             inert_m=np.full(3, ie.m0), inert_P=np.full(3, ie.P0),
             inert_counts=np.zeros((3, 2), dtype=np.int64), g_W=np.array(GRAVITY),
         )
-        self.cfg = Config(
-            h=h, fwd_delay=fwd, bwd_delay=bwd, packet_period=period,
-            flex_lam=fe.forgetting, flex_w0=fe.width if fe.width is not None else sc.object.width,
+        self.cfg = Config(h=h, fwd_delay=fwd, bwd_delay=bwd, packet_period=period)
+        self.rcfg = RobotSideConfig(
+            h=h, flex_lam=fe.forgetting,
+            flex_w0=fe.width if fe.width is not None else sc.object.width,
             inert_lam=ie.forgetting, force_stages=sc.signals.force_stages,
         )
         m = sc.master
@@ -192,7 +197,7 @@ class Simulation:
         """Run up to ``n_ticks`` more ticks; returns how many ran."""
         k1 = min(self.k + n_ticks, self.n_ticks)
         run_ticks(self.k, k1, self.cfg, self.script, self.link, self.x, self.pp, self.sensors,
-                  self.filters, self.est, self.rp, self.record)
+                  self.rcfg, self.filters, self.est, self.rp, self.record)
         ran = k1 - self.k
         self.k = k1
         return ran

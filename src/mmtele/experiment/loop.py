@@ -5,14 +5,12 @@ One tick ``k`` (time ``t = k h``), in the order the signals flow:
 1. operator side: the script's pose and grip go out as a command packet;
 2. channel, forward: the packets due now reach the robot side, which holds the newest;
 3. robot side: the plant steps under the held command; the sensors sample it;
-4. filters: low-pass of every measured channel; acceleration and width rate as
-   low-pass(d/dt(low-pass(.))), the thesis's chain; the wrist force through one or two low-pass
-   stages (two match the acceleration's lag);
-5. estimators: flexible and inertial, each predicting first (a priori) and then updating;
-6. channel, backward: a parameter packet every ``packet_period`` ticks; the operator side keeps the
+4. robot side: filters and both estimators, each predicting first (a priori) and then updating
+   (:func:`mmtele.estimation.pipeline.robot_side_tick`);
+5. channel, backward: a parameter packet every ``packet_period`` ticks; the operator side keeps the
    newest that has arrived;
-7. operator side: the local models render finger and hand force;
-8. every signal, true and measured, goes into the record row ``k``.
+6. operator side: the local models render finger and hand force;
+7. every signal, true and measured, goes into the record row ``k``.
 
 Each step calls the blocks' own compiled step functions; the loop is compiled with numba as a
 whole so a 150 s run at 1 kHz takes about a second (``benchmarks/run.py`` reports the multiple of
@@ -30,16 +28,22 @@ from numba import njit
 from numpy.typing import NDArray
 
 from mmtele.channel.delay import CommandPacket, ParamPacket, queue_pop_ready, queue_push
-from mmtele.estimation.flexible import (
-    flexible_theta_to_physical,
-    thesis_flexible_predict,
-    thesis_flexible_step,
+from mmtele.estimation.pipeline import (
+    N_OUT,
+    N_SENSOR,
+    S_F1,
+    S_F_WRIST,
+    S_P,
+    S_V,
+    S_W,
+    Estimators,
+    Filters,
+    RobotOut,
+    RobotSideConfig,
+    robot_side_tick,
 )
-from mmtele.estimation.inertial import thesis_inertial_step
 from mmtele.experiment.record import Col
 from mmtele.master.local_models import Render, RenderParams, render_step
-from mmtele.signals.differentiate import diff_bank_step
-from mmtele.signals.filters import sos_bank_step
 from mmtele.sim.plant import PlantParams, Truth, X, plant_step
 from mmtele.sim.sensors import sensor_bank_step
 
@@ -47,14 +51,6 @@ N_TRUTH = int(Truth.N_TRUTH)
 N_CMD = int(CommandPacket.N_FIELDS)
 N_PARAM = int(ParamPacket.N_FIELDS)
 N_RENDER = int(Render.N_OUT)
-
-# sensor channels of the robot side, in bank order
-S_F1 = 0
-S_W = 1
-S_P = 2  # 3 entries
-S_V = 5  # 3 entries
-S_F_WRIST = 8  # 3 entries
-N_SENSOR = 11
 
 # link state counters
 L_LAST_CMD_SEQ = 0
@@ -105,35 +101,11 @@ class Sensors(NamedTuple):
     saturated: NDArray[np.int64]
 
 
-class Filters(NamedTuple):
-    sos: NDArray[np.float64]
-    zi: NDArray[np.float64]  # unit-step steady state, (n_sections, 2)
-    z_meas: NDArray[np.float64]  # (N_SENSOR, n_sections, 2)
-    z_rate: NDArray[np.float64]  # (4, n_sections, 2): acceleration (3) and width rate
-    z_force: NDArray[np.float64]  # (3, n_sections, 2): the wrist force's second stage
-    d_prev: NDArray[np.float64]  # (4,)
-
-
-class Estimators(NamedTuple):
-    flex_theta: NDArray[np.float64]
-    flex_P: NDArray[np.float64]
-    flex_phi: NDArray[np.float64]
-    flex_counts: NDArray[np.int64]
-    inert_m: NDArray[np.float64]
-    inert_P: NDArray[np.float64]
-    inert_counts: NDArray[np.int64]
-    g_W: NDArray[np.float64]
-
-
 class Config(NamedTuple):
     h: float  # step [s]
     fwd_delay: int  # one-way delay operator to robot [ticks]
     bwd_delay: int  # one-way delay robot to operator [ticks]
     packet_period: int  # ticks between parameter packets
-    flex_lam: float
-    flex_w0: float  # object width the flexible estimator assumes [m]
-    inert_lam: float
-    force_stages: int  # low-pass stages on the wrist force before the inertial regression
 
 
 @njit(cache=True)
@@ -146,6 +118,7 @@ def run_ticks(
     x: NDArray[np.float64],
     pp: PlantParams,
     sensors: Sensors,
+    rcfg: RobotSideConfig,
     filters: Filters,
     est: Estimators,
     rp: RenderParams,
@@ -156,12 +129,7 @@ def run_ticks(
     truth = np.zeros(N_TRUTH)
     u = np.zeros(N_SENSOR)
     y_meas = np.zeros(N_SENSOR)
-    y_filt = np.zeros(N_SENSOR)
-    d_in = np.zeros(4)
-    d_out = np.zeros(4)
-    d_filt = np.zeros(4)
-    f_in = np.zeros(3)
-    f_filt = np.zeros(3)
+    ro = np.zeros(N_OUT)
     cmd_tx = np.zeros(N_CMD)
     cmd_rx = np.zeros(N_CMD)
     par_tx = np.zeros(N_PARAM)
@@ -208,56 +176,20 @@ def run_ticks(
                          sensors.bias, sensors.resolution, sensors.lo, sensors.hi,
                          sensors.noise[k], sensors.held, sensors.saturated, y_meas)
 
-        # 4. filters: start at rest on the first sample
-        if k == 0:
-            for ch in range(N_SENSOR):
-                for s in range(filters.sos.shape[0]):
-                    filters.z_meas[ch, s, 0] = filters.zi[s, 0] * y_meas[ch]
-                    filters.z_meas[ch, s, 1] = filters.zi[s, 1] * y_meas[ch]
-        sos_bank_step(filters.sos, filters.z_meas, y_meas, y_filt)
-        for i in range(3):
-            d_in[i] = y_filt[S_V + i]
-        d_in[3] = y_filt[S_W]
-        if k == 0:
-            filters.d_prev[:] = d_in
-        diff_bank_step(filters.d_prev, d_in, h, d_out)
-        sos_bank_step(filters.sos, filters.z_rate, d_out, d_filt)
-        for i in range(3):
-            f_in[i] = y_filt[S_F_WRIST + i]
-        if cfg.force_stages == 2:
-            if k == 0:
-                for ch in range(3):
-                    for s in range(filters.sos.shape[0]):
-                        filters.z_force[ch, s, 0] = filters.zi[s, 0] * f_in[ch]
-                        filters.z_force[ch, s, 1] = filters.zi[s, 1] * f_in[ch]
-            sos_bank_step(filters.sos, filters.z_force, f_in, f_filt)
-        else:
-            f_filt[:] = f_in
+        # 4. robot side: filters and both estimators
+        robot_side_tick(k, y_meas, rcfg, filters, est, ro)
 
-        # 5. estimators: predict with the current estimate, then update
-        x_pen = 0.5 * (cfg.flex_w0 - y_filt[S_W])  # x = (w0 - w) / 2
-        xdot_pen = -0.5 * d_filt[3]
-        F1_f = y_filt[S_F1]
-        rec[k, Col.F1_HAT] = thesis_flexible_predict(est.flex_theta, x_pen, xdot_pen)
-        thesis_flexible_step(est.flex_theta, est.flex_P, est.flex_phi, est.flex_counts,
-                             x_pen, xdot_pen, F1_f, cfg.flex_lam)
-        for i in range(3):
-            rec[k, Col.F_WRIST_X_HAT + i] = est.inert_m[i] * (d_filt[i] - est.g_W[i])
-        thesis_inertial_step(est.inert_m, est.inert_P, est.inert_counts, d_filt[0:3], f_filt,
-                             est.g_W, cfg.inert_lam)
-        K_hat, B_hat, n_hat = flexible_theta_to_physical(est.flex_theta)
-
-        # 6. parameter packets to the operator side, and what arrives there
+        # 5. parameter packets to the operator side, and what arrives there
         if k % cfg.packet_period == 0:
             c[L_PARAM_SEQ_TX] += 1
             par_tx[ParamPacket.SEQ] = c[L_PARAM_SEQ_TX]
             par_tx[ParamPacket.STAMP] = t
-            par_tx[ParamPacket.K] = K_hat
-            par_tx[ParamPacket.B] = B_hat
-            par_tx[ParamPacket.N_EXP] = n_hat
-            par_tx[ParamPacket.W0] = cfg.flex_w0
+            par_tx[ParamPacket.K] = ro[RobotOut.K]
+            par_tx[ParamPacket.B] = ro[RobotOut.B]
+            par_tx[ParamPacket.N_EXP] = ro[RobotOut.N_EXP]
+            par_tx[ParamPacket.W0] = rcfg.flex_w0
             for i in range(3):
-                par_tx[ParamPacket.M + i] = est.inert_m[i]
+                par_tx[ParamPacket.M + i] = ro[RobotOut.M + i]
                 par_tx[ParamPacket.VAR_0 + i] = est.flex_P[i, i]
                 par_tx[ParamPacket.VAR_M + i] = est.inert_P[i]
             queue_push(link.bwd_due, link.bwd_payload, link.bwd_meta, k + cfg.bwd_delay, par_tx)
@@ -269,13 +201,13 @@ def run_ticks(
             else:
                 c[L_DROPPED_PARAM] += 1
 
-        # 7. operator side renders from its local models
+        # 6. operator side renders from its local models
         for i in range(3):
             a_m[i] = script.a[k, i]
         render_step(link.param_rx, c[L_HAVE_PARAM] == 1, script.w[k], script.wdot[k], a_m, rp,
                     rend)
 
-        # 8. record
+        # 7. record
         rec[k, Col.T] = t
         for i in range(3):
             rec[k, Col.P_CMD_X_TX + i] = script.p[k, i]
@@ -286,9 +218,10 @@ def run_ticks(
             rec[k, Col.P_EE_X_MEAS + i] = y_meas[S_P + i]
             rec[k, Col.V_EE_X_MEAS + i] = y_meas[S_V + i]
             rec[k, Col.F_WRIST_X_MEAS + i] = y_meas[S_F_WRIST + i]
-            rec[k, Col.A_EE_X_FILT + i] = d_filt[i]
-            rec[k, Col.F_WRIST_X_FILT + i] = f_filt[i]
-            rec[k, Col.M_X_HAT + i] = est.inert_m[i]
+            rec[k, Col.A_EE_X_FILT + i] = ro[RobotOut.A_FILT + i]
+            rec[k, Col.F_WRIST_X_FILT + i] = ro[RobotOut.F_WRIST_FILT + i]
+            rec[k, Col.F_WRIST_X_HAT + i] = ro[RobotOut.F_WRIST_HAT + i]
+            rec[k, Col.M_X_HAT + i] = ro[RobotOut.M + i]
             rec[k, Col.M_X_RX + i] = link.param_rx[ParamPacket.M + i]
             rec[k, Col.F_HAND_X_RENDER + i] = rend[Render.F_HAND + i]
             rec[k, Col.F_HAND_X_RAW + i] = rend[Render.F_HAND_RAW + i]
@@ -304,13 +237,14 @@ def run_ticks(
         rec[k, Col.SLIP_TRUE] = truth[Truth.SLIP]
         rec[k, Col.F1_MEAS] = y_meas[S_F1]
         rec[k, Col.W_MEAS] = y_meas[S_W]
-        rec[k, Col.F1_FILT] = F1_f
-        rec[k, Col.W_FILT] = y_filt[S_W]
-        rec[k, Col.X_FILT] = x_pen
-        rec[k, Col.XDOT_FILT] = xdot_pen
-        rec[k, Col.K_HAT] = K_hat
-        rec[k, Col.B_HAT] = B_hat
-        rec[k, Col.N_HAT] = n_hat
+        rec[k, Col.F1_FILT] = ro[RobotOut.F1_FILT]
+        rec[k, Col.W_FILT] = ro[RobotOut.W_FILT]
+        rec[k, Col.X_FILT] = ro[RobotOut.X_PEN]
+        rec[k, Col.XDOT_FILT] = ro[RobotOut.XDOT_PEN]
+        rec[k, Col.F1_HAT] = ro[RobotOut.F1_HAT]
+        rec[k, Col.K_HAT] = ro[RobotOut.K]
+        rec[k, Col.B_HAT] = ro[RobotOut.B]
+        rec[k, Col.N_HAT] = ro[RobotOut.N_EXP]
         if c[L_HAVE_PARAM] == 1:
             rec[k, Col.K_RX] = link.param_rx[ParamPacket.K]
             rec[k, Col.B_RX] = link.param_rx[ParamPacket.B]

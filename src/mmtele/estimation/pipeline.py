@@ -1,0 +1,175 @@
+"""The robot side's processing, one tick: filters, then both estimators.
+
+Ports (one call per tick ``k``):
+
+- input ``y_meas``, shape (N_SENSOR,): finger-1 force [N], grip width [m], end-effector position
+  [m] (3) and velocity [m/s] (3), wrist force [N] (3), in that order (:data:`S_F1` ...);
+- output ``out``, shape (N_OUT,), layout :class:`RobotOut`: the filtered signals, the a-priori
+  predictions of both estimators, and the current parameters.
+
+The filter chain is the thesis's (its Appendix C.2): every measured channel low-passed; the
+acceleration and the width rate as low-pass(d/dt(low-pass(.))); the wrist force through
+``force_stages`` low-pass stages (two match the acceleration's lag). Each filter starts at rest
+on its first sample. Each estimator predicts with its current estimate before it updates, so the
+predictions are honest one-step-ahead forecasts.
+
+This is the function the simulation loop calls every tick, and the one a live robot side calls;
+``benchmarks/run.py`` times it.
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from mmtele.estimation.flexible import (
+    flexible_theta_to_physical,
+    thesis_flexible_predict,
+    thesis_flexible_step,
+)
+from mmtele.estimation.inertial import thesis_inertial_step
+from mmtele.signals.differentiate import diff_bank_step
+from mmtele.signals.filters import sos_bank_step
+
+# measured channels, in bank order
+S_F1 = 0
+S_W = 1
+S_P = 2  # 3 entries
+S_V = 5  # 3 entries
+S_F_WRIST = 8  # 3 entries
+N_SENSOR = 11
+
+
+class RobotOut(IntEnum):
+    """Index of each entry of the robot side's output, shape (N_OUT,)."""
+
+    F1_FILT = 0  # filtered finger-1 force [N]
+    W_FILT = 1  # filtered grip width [m]
+    A_FILT = 2  # filtered end-effector acceleration [m/s^2], 3 entries
+    F_WRIST_FILT = 5  # wrist force as the inertial estimator sees it [N], 3 entries
+    X_PEN = 8  # penetration the flexible estimator uses [m]
+    XDOT_PEN = 9  # its rate [m/s]
+    F1_HAT = 10  # a-priori prediction of the finger force [N]
+    F_WRIST_HAT = 11  # a-priori prediction of the wrist force [N], 3 entries
+    K = 14  # stiffness [N/m^n]
+    B = 15  # damping [N s/m^(n+1)]
+    N_EXP = 16  # exponent [-]
+    M = 17  # mass per axis [kg], 3 entries
+    N_OUT = 20
+
+
+N_OUT = int(RobotOut.N_OUT)
+_W_FILT = 0  # work array layout: filtered measurements (N_SENSOR)
+_W_DIN = N_SENSOR  # differentiator input (4)
+_W_DOUT = N_SENSOR + 4  # differentiator output (4)
+_W_DFILT = N_SENSOR + 8  # filtered rates (4)
+_W_FIN = N_SENSOR + 12  # wrist force into its second stage (3)
+_W_FFILT = N_SENSOR + 15  # wrist force out of it (3)
+N_WORK = N_SENSOR + 18
+
+
+class Filters(NamedTuple):
+    """Filter coefficients and state."""
+
+    sos: NDArray[np.float64]  # (n_sections, 6)
+    zi: NDArray[np.float64]  # unit-step steady state, (n_sections, 2)
+    z_meas: NDArray[np.float64]  # (N_SENSOR, n_sections, 2)
+    z_rate: NDArray[np.float64]  # (4, n_sections, 2): acceleration (3) and width rate
+    z_force: NDArray[np.float64]  # (3, n_sections, 2): the wrist force's second stage
+    d_prev: NDArray[np.float64]  # (4,)
+    work: NDArray[np.float64]  # (N_WORK,) scratch
+
+
+class Estimators(NamedTuple):
+    """State of both estimators."""
+
+    flex_theta: NDArray[np.float64]  # [ln K, B/K, n]
+    flex_P: NDArray[np.float64]  # (3, 3)
+    flex_phi: NDArray[np.float64]  # (3,) scratch
+    flex_counts: NDArray[np.int64]  # [used, skipped]
+    inert_m: NDArray[np.float64]  # (3,) [kg]
+    inert_P: NDArray[np.float64]  # (3,)
+    inert_counts: NDArray[np.int64]  # (3, 2)
+    g_W: NDArray[np.float64]  # (3,) [m/s^2]
+
+
+class RobotSideConfig(NamedTuple):
+    h: float  # step [s]
+    flex_lam: float  # forgetting factor of the flexible estimator
+    flex_w0: float  # object width the flexible estimator assumes [m]
+    inert_lam: float  # forgetting factor of the inertial estimator
+    force_stages: int  # low-pass stages on the wrist force (1 or 2)
+
+
+@njit(cache=True)
+def _start_at_rest(z: NDArray[np.float64], zi: NDArray[np.float64],
+                   x: NDArray[np.float64]) -> None:
+    for ch in range(x.shape[0]):
+        for s in range(zi.shape[0]):
+            z[ch, s, 0] = zi[s, 0] * x[ch]
+            z[ch, s, 1] = zi[s, 1] * x[ch]
+
+
+@njit(cache=True)
+def robot_side_tick(
+    k: int,
+    y_meas: NDArray[np.float64],
+    cfg: RobotSideConfig,
+    filters: Filters,
+    est: Estimators,
+    out: NDArray[np.float64],
+) -> None:
+    """Filter this tick's measurements and fold them into both estimators."""
+    w = filters.work
+    y_filt = w[_W_FILT:_W_FILT + N_SENSOR]
+    d_in = w[_W_DIN:_W_DIN + 4]
+    d_out = w[_W_DOUT:_W_DOUT + 4]
+    d_filt = w[_W_DFILT:_W_DFILT + 4]
+    f_in = w[_W_FIN:_W_FIN + 3]
+    f_filt = w[_W_FFILT:_W_FFILT + 3]
+    if k == 0:
+        _start_at_rest(filters.z_meas, filters.zi, y_meas)
+    sos_bank_step(filters.sos, filters.z_meas, y_meas, y_filt)
+    for i in range(3):
+        d_in[i] = y_filt[S_V + i]
+        f_in[i] = y_filt[S_F_WRIST + i]
+    d_in[3] = y_filt[S_W]
+    if k == 0:
+        filters.d_prev[:] = d_in
+    diff_bank_step(filters.d_prev, d_in, cfg.h, d_out)  # d/dt of the filtered signals
+    sos_bank_step(filters.sos, filters.z_rate, d_out, d_filt)
+    if cfg.force_stages == 2:
+        if k == 0:
+            _start_at_rest(filters.z_force, filters.zi, f_in)
+        sos_bank_step(filters.sos, filters.z_force, f_in, f_filt)
+    else:
+        f_filt[:] = f_in
+
+    # flexible: penetration from the width, x = (w0 - w) / 2
+    x_pen = 0.5 * (cfg.flex_w0 - y_filt[S_W])
+    xdot_pen = -0.5 * d_filt[3]
+    out[RobotOut.F1_HAT] = thesis_flexible_predict(est.flex_theta, x_pen, xdot_pen)
+    thesis_flexible_step(est.flex_theta, est.flex_P, est.flex_phi, est.flex_counts,
+                         x_pen, xdot_pen, y_filt[S_F1], cfg.flex_lam)
+    # inertial: F = m (a - g) per axis
+    for i in range(3):
+        out[RobotOut.F_WRIST_HAT + i] = est.inert_m[i] * (d_filt[i] - est.g_W[i])
+    thesis_inertial_step(est.inert_m, est.inert_P, est.inert_counts, d_filt[0:3], f_filt,
+                         est.g_W, cfg.inert_lam)
+
+    K, B, n = flexible_theta_to_physical(est.flex_theta)
+    out[RobotOut.F1_FILT] = y_filt[S_F1]
+    out[RobotOut.W_FILT] = y_filt[S_W]
+    out[RobotOut.X_PEN] = x_pen
+    out[RobotOut.XDOT_PEN] = xdot_pen
+    out[RobotOut.K] = K
+    out[RobotOut.B] = B
+    out[RobotOut.N_EXP] = n
+    for i in range(3):
+        out[RobotOut.A_FILT + i] = d_filt[i]
+        out[RobotOut.F_WRIST_FILT + i] = f_filt[i]
+        out[RobotOut.M + i] = est.inert_m[i]
