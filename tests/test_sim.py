@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from mmtele.experiment.builder import plant_params
 from mmtele.scenario import scenario_from_dict

@@ -304,12 +304,12 @@ class Scenario(_Strict):
             if hold - g.amplitude <= 0.0:
                 raise ValueError(f"operator.grip[{i}].amplitude: {g.amplitude} m closes the "
                                  f"gripper past zero width")
-        for label, segs in (("motion", self.operator.motion), ("grip", self.operator.grip)):
-            for i, seg in enumerate(segs):
-                if seg.start + seg.duration > self.duration + 1e-9:
-                    raise ValueError(f"operator.{label}[{i}]: ends at "
-                                     f"{seg.start + seg.duration} s, after the run "
-                                     f"({self.duration} s)")
+        spans = [("motion", i, m.start, m.duration) for i, m in enumerate(self.operator.motion)]
+        spans += [("grip", i, g.start, g.duration) for i, g in enumerate(self.operator.grip)]
+        for label, i, start, duration in spans:
+            if start + duration > self.duration + 1e-9:
+                raise ValueError(f"operator.{label}[{i}]: ends at {start + duration} s, after "
+                                 f"the run ({self.duration} s)")
         for label, windows in (("inertial_windows", self.analysis.inertial_windows),
                                ("flexible_windows", self.analysis.flexible_windows)):
             for wname, (a, b) in windows.items():

@@ -111,6 +111,6 @@ def amplitude_spectrum(
         x = x - x.mean()
     win = np.hanning(x.size)
     X = np.fft.rfft(x * win)
-    f = np.fft.rfftfreq(x.size, dt)
-    amp = 2.0 * np.abs(X) / win.sum()
+    f = np.asarray(np.fft.rfftfreq(x.size, dt), dtype=np.float64)
+    amp: NDArray[np.float64] = 2.0 * np.abs(X) / win.sum()
     return f, amp

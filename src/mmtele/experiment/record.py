@@ -79,7 +79,92 @@ _SPEC: list[tuple[str, int, str]] = [
 COLUMNS, _UNITS = _expand(_SPEC)
 UNITS: dict[str, str] = dict(zip(COLUMNS, _UNITS, strict=True))
 
-Col = IntEnum("Col", {name.upper(): i for i, name in enumerate(COLUMNS)}, start=0)  # type: ignore[misc]
-"""Index of each column in the record array, e.g. ``Col.F1_TRUE``."""
+
+class Col(IntEnum):
+    """Index of each column in the record array, e.g. ``Col.F1_TRUE``; the order of
+    :data:`COLUMNS` (``tests/test_record.py`` checks that the two agree)."""
+
+    T = 0
+    P_CMD_X_TX = 1
+    P_CMD_Y_TX = 2
+    P_CMD_Z_TX = 3
+    W_CMD_TX = 4
+    P_CMD_X_RX = 5
+    P_CMD_Y_RX = 6
+    P_CMD_Z_RX = 7
+    W_CMD_RX = 8
+    P_EE_X_TRUE = 9
+    P_EE_Y_TRUE = 10
+    P_EE_Z_TRUE = 11
+    V_EE_X_TRUE = 12
+    V_EE_Y_TRUE = 13
+    V_EE_Z_TRUE = 14
+    A_EE_X_TRUE = 15
+    A_EE_Y_TRUE = 16
+    A_EE_Z_TRUE = 17
+    A_OBJ_X_TRUE = 18
+    A_OBJ_Y_TRUE = 19
+    A_OBJ_Z_TRUE = 20
+    W_TRUE = 21
+    S_TRUE = 22
+    X1_TRUE = 23
+    X2_TRUE = 24
+    X1DOT_TRUE = 25
+    F1_TRUE = 26
+    F2_TRUE = 27
+    F_WRIST_X_TRUE = 28
+    F_WRIST_Y_TRUE = 29
+    F_WRIST_Z_TRUE = 30
+    SLIP_TRUE = 31
+    F1_MEAS = 32
+    W_MEAS = 33
+    P_EE_X_MEAS = 34
+    P_EE_Y_MEAS = 35
+    P_EE_Z_MEAS = 36
+    V_EE_X_MEAS = 37
+    V_EE_Y_MEAS = 38
+    V_EE_Z_MEAS = 39
+    F_WRIST_X_MEAS = 40
+    F_WRIST_Y_MEAS = 41
+    F_WRIST_Z_MEAS = 42
+    F1_FILT = 43
+    W_FILT = 44
+    A_EE_X_FILT = 45
+    A_EE_Y_FILT = 46
+    A_EE_Z_FILT = 47
+    F_WRIST_X_FILT = 48
+    F_WRIST_Y_FILT = 49
+    F_WRIST_Z_FILT = 50
+    X_FILT = 51
+    XDOT_FILT = 52
+    K_HAT = 53
+    B_HAT = 54
+    N_HAT = 55
+    F1_HAT = 56
+    M_X_HAT = 57
+    M_Y_HAT = 58
+    M_Z_HAT = 59
+    F_WRIST_X_HAT = 60
+    F_WRIST_Y_HAT = 61
+    F_WRIST_Z_HAT = 62
+    K_RX = 63
+    B_RX = 64
+    N_RX = 65
+    M_X_RX = 66
+    M_Y_RX = 67
+    M_Z_RX = 68
+    PARAM_AGE_RX = 69
+    F_FINGER_RENDER = 70
+    F_HAND_X_RENDER = 71
+    F_HAND_Y_RENDER = 72
+    F_HAND_Z_RENDER = 73
+    F_FINGER_RAW = 74
+    F_HAND_X_RAW = 75
+    F_HAND_Y_RAW = 76
+    F_HAND_Z_RAW = 77
+    W_GRIP_MASTER = 78
+    A_HAND_X_MASTER = 79
+    A_HAND_Y_MASTER = 80
+    A_HAND_Z_MASTER = 81
 
 N_COLUMNS = len(COLUMNS)

@@ -101,7 +101,7 @@ def script_operator(
 ) -> OperatorTrajectory:
     """Sample the operator's script at every tick of a run of ``duration_s``."""
     n = int(round(duration_s / dt_s))
-    t = np.arange(n) * dt_s
+    t: NDArray[np.float64] = np.arange(n, dtype=np.float64) * dt_s
     p = np.tile(np.asarray(start_W, dtype=float), (n, 1))
     v = np.zeros((n, 3))
     a = np.zeros((n, 3))

@@ -1,0 +1,213 @@
+"""Benchmarks of the real-time path and the simulator, as ratios against peers in the same run.
+
+Run with ``make bench`` (or ``python benchmarks/run.py``). Every figure is the best of several
+repeats on this machine, taken in one process so that the ratios compare like with like; the
+absolute microseconds vary between machines and with load, the ratios much less.
+
+1. RLS update, three parameters, the same data for every implementation: ours called from Python
+   per sample, ours inside a compiled loop, padasip's ``FilterRLS.adapt`` and a plain numpy RLS.
+2. One tick of the robot side (filters and both estimators) and of the operator side (local
+   models), each called from Python as a live loop would, and the streaming filter against
+   ``scipy.signal.sosfilt`` called per sample.
+3. The simulator on ``paper.yaml`` as a multiple of real time, compiled and, for the record of why
+   it is compiled, the same code interpreted (``NUMBA_DISABLE_JIT=1``) on a short run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+from numba import njit
+from scipy import signal
+
+from mmtele.channel.delay import ParamPacket
+from mmtele.estimation.pipeline import N_OUT, N_SENSOR, robot_side_tick
+from mmtele.estimation.rls import rls_update
+from mmtele.experiment import build
+from mmtele.master.local_models import Render, render_step
+from mmtele.scenario import load_scenario
+from mmtele.signals.filters import sos_bank_step
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def best_of(fn: Callable[[], None], repeats: int = 5) -> float:
+    """Best wall time [s] of ``repeats`` calls."""
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+@njit(cache=True)
+def _rls_batch(theta, P, Phi, y, lam):  # type: ignore[no-untyped-def]
+    for k in range(y.shape[0]):
+        rls_update(theta, P, Phi[k], y[k], lam)
+
+
+def _numpy_rls(theta, P, phi, y, lam):  # type: ignore[no-untyped-def]
+    Pphi = P @ phi
+    L = Pphi / (lam + phi @ Pphi)
+    theta += L * (y - phi @ theta)
+    P[:] = (P - np.outer(L, Pphi)) / lam
+
+
+def bench_rls(n: int) -> dict[str, float]:
+    import padasip as pa
+
+    rng = np.random.default_rng(0)
+    Phi = rng.standard_normal((n, 3))
+    y = Phi @ np.array([1.0, -2.0, 0.5]) + 0.01 * rng.standard_normal(n)
+    lam, p0 = 0.9998, 1e3
+    results: dict[str, np.ndarray] = {}
+
+    def ours() -> None:
+        th, P = np.zeros(3), p0 * np.eye(3)
+        for k in range(n):
+            rls_update(th, P, Phi[k], y[k], lam)
+        results["ours"] = th
+
+    def ours_compiled() -> None:
+        th, P = np.zeros(3), p0 * np.eye(3)
+        _rls_batch(th, P, Phi, y, lam)
+        results["compiled"] = th
+
+    def padasip() -> None:
+        f = pa.filters.FilterRLS(3, mu=lam, eps=1.0 / p0, w="zeros")
+        for k in range(n):
+            f.adapt(y[k], Phi[k])
+        results["padasip"] = f.w
+
+    def numpy_rls() -> None:
+        th, P = np.zeros(3), p0 * np.eye(3)
+        for k in range(n):
+            _numpy_rls(th, P, Phi[k], y[k], lam)
+        results["numpy"] = th
+
+    ours_compiled()
+    ours()
+    times = {name: best_of(fn, 3) / n * 1e6 for name, fn in
+             (("ours", ours), ("compiled", ours_compiled), ("padasip", padasip),
+              ("numpy", numpy_rls))}
+    for name in ("compiled", "padasip", "numpy"):
+        np.testing.assert_allclose(results[name], results["ours"], rtol=1e-8, atol=1e-10)
+    return times
+
+
+def bench_ticks(n: int) -> dict[str, float]:
+    sim = build(load_scenario("paper"))
+    sim.advance(0)  # compile
+    rng = np.random.default_rng(1)
+    y = np.tile([13.0, 0.054, 0.45, 0.0, 0.35, 0.0, 0.0, 0.0, 0.0, 0.0, 2.99], (n, 1))
+    y += 1e-3 * rng.standard_normal((n, N_SENSOR))
+    out = np.zeros(N_OUT)
+    robot_side_tick(0, y[0], sim.rcfg, sim.filters, sim.est, out)
+
+    def robot() -> None:
+        for k in range(n):
+            robot_side_tick(k + 1, y[k], sim.rcfg, sim.filters, sim.est, out)
+
+    params = np.zeros(int(ParamPacket.N_FIELDS))
+    params[[ParamPacket.K, ParamPacket.B, ParamPacket.N_EXP, ParamPacket.W0]] = (
+        8e4, 2.4e4, 1.5, 0.06)
+    params[ParamPacket.M:ParamPacket.M + 3] = 0.305
+    rend = np.zeros(int(Render.N_OUT))
+    a_m = np.array([0.1, -0.2, 0.0])
+    render_step(params, True, 0.054, 0.0, a_m, sim.rp, rend)
+
+    def operator() -> None:
+        for _ in range(n):
+            render_step(params, True, 0.054, 0.0, a_m, sim.rp, rend)
+
+    sos = sim.filters.sos
+    x = rng.standard_normal(n)
+    z = np.zeros((1, sos.shape[0], 2))
+    one = np.empty(1)
+
+    def ours_filter() -> None:
+        for k in range(n):
+            sos_bank_step(sos, z, x[k:k + 1], one)
+
+    zi = np.zeros((sos.shape[0], 2))
+
+    def scipy_filter() -> None:
+        nonlocal zi
+        for k in range(n):
+            _, zi = signal.sosfilt(sos, x[k:k + 1], zi=zi)
+
+    return {name: best_of(fn, 3) / n * 1e6 for name, fn in
+            (("robot", robot), ("operator", operator), ("filter_ours", ours_filter),
+             ("filter_sosfilt", scipy_filter))}
+
+
+def bench_simulator(repeats: int) -> dict[str, float]:
+    sc = load_scenario("paper")
+    walls = []
+    for _ in range(repeats):
+        walls.append(build(sc).run().wall_s)
+    wall = min(walls)
+    ticks = sc.n_ticks
+    code = ("import time; from mmtele.scenario import load_scenario; "
+            "from mmtele.experiment import build; "
+            "sc = load_scenario('paper', ['duration=3', 'operator.motion=[]', "
+            "'analysis.inertial_windows={}', 'analysis.flexible_windows={}']); "
+            "s = build(sc); t = time.perf_counter(); s.run(); "
+            "print(time.perf_counter() - t)")
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         check=True, cwd=REPO)
+    interp_wall = float(out.stdout.strip().splitlines()[-1])
+    return {"real_time_factor": sc.duration / wall, "us_per_tick": wall / ticks * 1e6,
+            "interpreted_real_time_factor": 3.0 / interp_wall,
+            "interpreted_us_per_tick": interp_wall / 3000 * 1e6}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer samples (a smoke run)")
+    parser.add_argument("--json", help="also write the figures to this JSON file")
+    args = parser.parse_args()
+    n = 2000 if args.quick else 20000
+    rls = bench_rls(n)
+    ticks = bench_ticks(n)
+    sim = bench_simulator(1 if args.quick else 3)
+
+    print("RLS update, 3 parameters, same data (us per update; ratio = padasip / this)")
+    for name, label in (("ours", "mmtele rls_update, called from Python"),
+                        ("compiled", "mmtele rls_update, inside a compiled loop"),
+                        ("numpy", "numpy RLS (textbook, per sample)"),
+                        ("padasip", "padasip FilterRLS.adapt")):
+        print(f"  {label:44s}{rls[name]:9.3f} us   x{rls['padasip'] / rls[name]:7.1f}")
+    print("Per tick, called from Python (us)")
+    print(f"  {'robot side: filters + both estimators':44s}{ticks['robot']:9.3f} us"
+          f"   {ticks['robot'] / 10:6.2f} % of a 1 kHz tick")
+    print(f"  {'operator side: local models + clamping':44s}{ticks['operator']:9.3f} us"
+          f"   {ticks['operator'] / 10:6.2f} % of a 1 kHz tick")
+    print(f"  {'low-pass, 1 channel, mmtele sos_bank_step':44s}{ticks['filter_ours']:9.3f} us")
+    print(f"  {'low-pass, 1 channel, scipy sosfilt per sample':44s}"
+          f"{ticks['filter_sosfilt']:9.3f} us   x"
+          f"{ticks['filter_sosfilt'] / ticks['filter_ours']:.1f} slower")
+    print("Simulator, paper.yaml (150 s at 1 kHz, all blocks, recording every signal)")
+    print(f"  {'compiled (numba)':44s}{sim['us_per_tick']:9.3f} us/tick"
+          f"   {sim['real_time_factor']:8.0f} x real time")
+    print(f"  {'same code interpreted (NUMBA_DISABLE_JIT=1)':44s}"
+          f"{sim['interpreted_us_per_tick']:9.1f} us/tick"
+          f"   {sim['interpreted_real_time_factor']:8.1f} x real time")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"rls_us": rls, "tick_us": ticks,
+                                               "simulator": sim}, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
