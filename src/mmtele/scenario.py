@@ -128,7 +128,8 @@ class VectorSensorConfig(_SensorBase):
 class SensorsConfig(_Strict):
     """Defaults and their sources:
 
-    - finger force: ATI Mini40 on finger 1, resolution 1/200 N, noise about 0.01 N, at 1 kHz
+    - finger force: ATI Mini40 (SI-40-2) on finger 1, its normal axis: range +-120 N,
+      resolution 1/200 N, noise about 0.01 N, at 1 kHz
       through its Net F/T box (1 ms).
     - grip width: Franka Hand finger encoders, about 1e-5 m resolution; reported here at 1 kHz.
     - end-effector pose and twist: Franka joint encoders through the forward kinematics,
@@ -139,7 +140,7 @@ class SensorsConfig(_Strict):
     """
 
     finger_force: ScalarSensorConfig = ScalarSensorConfig(
-        noise=0.01, resolution=0.005, range=(-40.0, 40.0))
+        noise=0.01, resolution=0.005, range=(-120.0, 120.0))
     grip_width: ScalarSensorConfig = ScalarSensorConfig(
         noise=2e-6, resolution=1e-5, range=(0.0, 0.08))
     ee_pose: VectorSensorConfig = VectorSensorConfig(noise=(1e-5, 1e-5, 1e-5))

@@ -192,16 +192,26 @@ def _fmt(v: Any, digits: int = 2, unit: str = "") -> str:
 def _explanation(sc: Scenario, metrics: dict[str, Any]) -> str:
     squeezing = bool(sc.operator.grip)
     flex = metrics["flexible"]
+    inert = metrics["inertial"]["x"]
     pen = flex["penetration_range_mm"]
-    parts = [
-        "<p><b>Inertial model.</b> In the fast band the object's inertial force is well above "
-        "the wrist sensor's noise, so the per-axis RLS tracks it. In the slow band the "
-        "acceleration is (f_slow/f_fast)&sup2; smaller, the force falls towards the sensor's "
-        "noise floor, and each axis's estimate bends to fit the noise: the error grows against "
-        "the measured force and the mass wanders (DESIGN.md section 5). The rigid-object run "
-        "(<code>paper-rigid</code>) shows the same, so flexibility is not the cause: the "
-        "thesis's control experiment.</p>",
-    ]
+    parts = []
+    if "fast" in inert and "slow" in inert:
+        fast, slow = inert["fast"], inert["slow"]
+        parts.append(
+            "<p><b>Inertial model.</b> In the fast band the object's inertial force "
+            f"(RMS {fast['rms_force_true_N']:.3f} N along x) stands well above the wrist "
+            "sensor's noise, and the per-axis RLS tracks the measured force to "
+            f"{_fmt(fast['mean_error_vs_measured_pct'])} %. In the slow band the acceleration is "
+            f"smaller by the square of the frequency ratio, the force (RMS "
+            f"{slow['rms_force_true_N']:.4f} N) sinks towards the sensor's noise floor, and the "
+            f"error against the measured force grows to {_fmt(slow['mean_error_vs_measured_pct'])}"
+            f" %. The mass estimate itself stays within {_fmt(slow['mass_error_pct']['mean_abs'])}"
+            " % of the truth on average there, and the estimate is closer to the true force "
+            f"({_fmt(slow['mean_error_vs_true_pct'])} %) than to the measured one: what the thesis "
+            "saw as a failure at low frequency is mostly the noise that the filtered measurement "
+            "still carries (DESIGN.md section 5). The rigid-object run (<code>paper-rigid</code>) "
+            "gives the same figures, so flexibility is not the cause: the thesis's control "
+            "experiment.</p>")
     if squeezing:
         parts.append(
             "<p><b>Flexible model, grip squeezed.</b> The operator squeezes and releases, so "
@@ -210,16 +220,22 @@ def _explanation(sc: Scenario, metrics: dict[str, Any]) -> str:
             "<code>ln K</code> and <code>n</code>, and the same log-linear RLS that wanders with a "
             "held grip recovers <code>K</code> and <code>n</code> near the truth. <code>B</code> "
             "stays poorly determined: the penetration rate is small, so "
-            "<code>(B/K) xdot</code> carries little of the force.</p>")
+            "<code>(B/K) xdot</code> carries little of the force and its estimate is noise.</p>")
     else:
         parts.append(
-            "<p><b>Flexible model, grip held.</b> With the grip held the penetration hardly "
-            f"changes ({pen[0]:.2f}-{pen[1]:.2f} mm, only noise and the object's shift), so "
-            "<code>ln K</code> and <code>n ln x</code> cannot be told apart: the regression fits "
-            "the force while <code>K</code> and <code>n</code> slide along the ridge "
+            "<p><b>Flexible model, grip held.</b> With the grip held the penetration the "
+            f"estimator sees hardly changes ({pen[0]:.3f}-{pen[1]:.3f} mm: sensor noise only; "
+            "the object's shift between the fingers is invisible to it), so <code>ln K</code> and "
+            "<code>n ln x</code> cannot be told apart. The regression fits the force while "
+            "<code>K</code> and <code>n</code> slide along the ridge "
             "<code>ln K + n ln x = ln F</code>, and with forgetting the covariance winds up in "
-            "the unexcited directions, so they never settle (see <i>parameters</i>). Squeezing "
-            "the grip (<code>paper-squeeze</code>) makes them identifiable.</p>")
+            "the unexcited directions, so they never settle (see <i>parameters.png</i>). "
+            "Squeezing the grip (<code>paper-squeeze</code>) makes them identifiable.</p>"
+            "<p>The flexible force error is far below the thesis's 18 % and 7.4 %: with a held "
+            "grip the simulated finger force varies by only a few percent (the object's shift "
+            "under acceleration), so a wandering but force-fitting estimate still predicts it "
+            "well. The thesis's large errors point to force variations its model does not "
+            "contain; the simulator does not contain them either.</p>")
     return "\n".join(parts)
 
 
@@ -248,19 +264,28 @@ def write_html(run_dir: Path, sc: Scenario, metrics: dict[str, Any], figures: li
         f"<tr><td>{html.escape(name)}</td><td>{_fmt(th, 2, unit)}</td>"
         f"<td><b>{_fmt(ours, 2, unit)}</b></td><td>{_fmt(tr, 2, unit) if tr is not None else ''}"
         f"</td></tr>" for name, th, ours, tr, unit in rows)
+    def span(w: str, p: str) -> str:
+        r = flex.get(w, {}).get(f"{p}_range")
+        return "" if r is None else f"{r[0]:.3g} to {r[1]:.3g}"
+
     params = "\n".join(
-        f"<tr><td>{p}</td><td>{_fmt(truth, 4)}</td><td>{_fmt(flex[f'{p}_final'], 4)}</td>"
+        f"<tr><td>{p}</td><td>{truth:.4g}</td><td>{flex[f'{p}_final']:.4g}</td>"
         f"<td>{_fmt(flex[f'{p}_convergence_s'], 2, ' s')}</td>"
-        + "".join(f"<td>{_fmt(flex.get(w, {}).get(f'{p}_drift_pct'), 1, ' %')}</td>"
-                  for w in sc.analysis.flexible_windows)
+        + "".join(f"<td>{span(w, p)}</td>" for w in sc.analysis.flexible_windows)
         + "</tr>"
         for p, truth in (("K", sc.object.contact.K), ("B", sc.object.contact.B),
                          ("n", sc.object.contact.n)))
-    drift_heads = "".join(f"<th>drift, {html.escape(w)} band</th>"
+    drift_heads = "".join(f"<th>range, {html.escape(w)} band</th>"
                           for w in sc.analysis.flexible_windows)
     imgs = "\n".join(f'<figure><img src="{f}" alt="{f}"><figcaption>{f}</figcaption></figure>'
                      for f in figures)
     counters = html.escape(str(metrics.get("counters", {})))
+    clipped = {k: v for k, v in metrics.get("counters", {}).get("sensor_saturated", {}).items()
+               if v}
+    warning = ("<p style='color:#b00'><b>Warning:</b> sensor samples clipped at their range: "
+               f"{html.escape(str(clipped))}. Estimates fitted to clipped samples are biased; "
+               "widen the sensor's range in the scenario if the hardware allows.</p>"
+               if clipped else "")
     rtf = metrics.get("real_time_factor")
     speed = f"{rtf:.0f}&times; real time" if rtf else "regenerated from the recording"
     doc = f"""<!doctype html>
@@ -281,6 +306,7 @@ code {{ background: #f5f5f5; padding: 0 3px; }}
 <p>{html.escape(sc.description)}</p>
 <p>Seed {sc.seed}, {sc.duration:g} s at {1.0 / sc.dt:g} Hz, one-way delays
 {1e3 * sc.channel.delay_forward:g} ms / {1e3 * sc.channel.delay_backward:g} ms; {speed}.</p>
+{warning}
 <h2>Against the thesis</h2>
 <p>Mean tracking error, <code>mean|F_ref - F_est| / RMS(F_ref)</code>, over the scenario's
 windows. "Measured" is the sensor signal after the robot side's filters, the force the estimator
@@ -290,7 +316,7 @@ fits and the thesis plotted; "true" is the simulator's force.</p>
 {table}
 </table>
 <h2>Flexible parameters</h2>
-<table><tr><th>parameter</th><th>truth</th><th>final estimate</th><th>convergence</th>
+<table><tr><th>parameter</th><th>truth</th><th>final estimate</th><th>convergence (&plusmn;5 %)</th>
 {drift_heads}</tr>
 {params}
 </table>

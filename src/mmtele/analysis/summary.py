@@ -51,10 +51,11 @@ def _errors(ref: dict[str, NDArray[np.float64]], est: NDArray[np.float64]) -> di
     return out
 
 
-def first_excitation(sc: Scenario) -> float:
-    """Start [s] of the first motion or grip segment (0 if there is none)."""
-    starts = [m.start for m in sc.operator.motion] + [g.start for g in sc.operator.grip]
-    return min(starts) if starts else 0.0
+def first_excitation(sc: Scenario, kind: str) -> float:
+    """Start [s] of the first segment that excites a sub-model: ``"motion"`` (inertial) or
+    ``"grip"`` (flexible); 0 if there is none (a held grip excites from the start)."""
+    segs = sc.operator.motion if kind == "motion" else sc.operator.grip
+    return min((s.start for s in segs), default=0.0)
 
 
 def compute_metrics(
@@ -68,7 +69,7 @@ def compute_metrics(
     c = Record(record, columns)
     t = c("t")
     band = sc.analysis.convergence_band
-    t0 = first_excitation(sc)
+    t0 = first_excitation(sc, "motion")
     obj = sc.object
     truth = {"K": obj.contact.K, "B": obj.contact.B, "n": obj.contact.n, "m": obj.mass}
 
@@ -99,11 +100,14 @@ def compute_metrics(
         for p in ("K", "B", "n"):
             res[f"{p}_error_pct"] = parameter_error(c(f"{p}_hat")[m], truth[p])
             res[f"{p}_drift_pct"] = drift(c(f"{p}_hat")[m])
+            res[f"{p}_range"] = [float(np.nanmin(c(f"{p}_hat")[m])),
+                                 float(np.nanmax(c(f"{p}_hat")[m]))]
         flexible[wname] = res
-    after = t >= t0
+    t0_flex = first_excitation(sc, "grip")
+    after = t >= t0_flex
     for p in ("K", "B", "n"):
         flexible[f"{p}_convergence_s"] = convergence_time(t[after], c(f"{p}_hat")[after],
-                                                          truth[p], band, t0)
+                                                          truth[p], band, t0_flex)
         flexible[f"{p}_final"] = float(c(f"{p}_hat")[-1])
     flexible["penetration_range_mm"] = [float(1e3 * np.nanmin(c("x_filt"))),
                                         float(1e3 * np.nanmax(c("x_filt")))]
