@@ -80,7 +80,8 @@ def parameter_error(
     v = v[np.isfinite(v)]
     if v.size == 0 or truth == 0.0:
         return {"final": float("nan"), "mean_abs": float("nan"), "max_abs": float("nan")}
-    rel = 100.0 * (v - truth) / abs(truth)
+    with np.errstate(over="ignore", invalid="ignore"):  # a wound-up estimate may be inf
+        rel = 100.0 * (v - truth) / abs(truth)
     return {"final": float(rel[-1]), "mean_abs": float(np.mean(np.abs(rel))),
             "max_abs": float(np.max(np.abs(rel)))}
 
@@ -94,7 +95,8 @@ def drift(value: NDArray[np.float64]) -> float:
     med = float(np.median(v))
     if med == 0.0:
         return float("nan")
-    return float(100.0 * (v.max() - v.min()) / abs(med))
+    with np.errstate(over="ignore", invalid="ignore"):
+        return float(100.0 * (v.max() - v.min()) / abs(med))
 
 
 def amplitude_spectrum(
