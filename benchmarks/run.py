@@ -111,11 +111,11 @@ def bench_ticks(n: int) -> dict[str, float]:
     y = np.tile([13.0, 0.054, 0.45, 0.0, 0.35, 0.0, 0.0, 0.0, 0.0, 0.0, 2.99], (n, 1))
     y += 1e-3 * rng.standard_normal((n, N_SENSOR))
     out = np.zeros(N_OUT)
-    robot_side_tick(0, y[0], sim.rcfg, sim.filters, sim.est, out)
+    robot_side_tick(0, y[0], sim.rcfg, sim.gate, sim.filters, sim.est, out)
 
     def robot() -> None:
         for k in range(n):
-            robot_side_tick(k + 1, y[k], sim.rcfg, sim.filters, sim.est, out)
+            robot_side_tick(k + 1, y[k], sim.rcfg, sim.gate, sim.filters, sim.est, out)
 
     params = np.zeros(int(ParamPacket.N_FIELDS))
     params[[ParamPacket.K, ParamPacket.B, ParamPacket.N_EXP, ParamPacket.W0]] = (

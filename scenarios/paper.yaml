@@ -11,3 +11,8 @@ operator:
   motion:
     - {start: 20 s, duration: 25 s, frequency: 0.5 Hz, amplitude: [75 mm, 75 mm], phase: [0.0, 1.5708]}
     - {start: 60 s, duration: 80 s, frequency: 0.12 Hz, amplitude: [75 mm, 75 mm], phase: [0.0, 1.5708]}
+analysis:
+  # the thesis's windows: inertial fast from its magnified plot (30-45 s), slow 60-140 s;
+  # flexible fast 20-45 s, slow 60-100 s (its section 4.2)
+  inertial_windows: {fast: [30 s, 45 s], slow: [60 s, 140 s]}
+  flexible_windows: {fast: [20 s, 45 s], slow: [60 s, 100 s]}

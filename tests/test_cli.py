@@ -84,3 +84,25 @@ def test_scenarios_lists_the_shipped_ones(capsys: pytest.CaptureFixture[str]) ->
     assert main(["scenarios"]) == 0
     out = capsys.readouterr().out
     assert "paper " in out and "paper-squeeze" in out and "paper-rigid" in out
+
+
+def test_interrupted_run_leaves_a_readable_recording(tmp_path: Path) -> None:
+    from mmtele.runs import execute, regenerate
+    from mmtele.scenario import load_scenario
+
+    sc = load_scenario(Path(__file__).resolve().parent / "data" / "short.yaml")
+    calls = []
+
+    def stop_after_first_chunk(ticks: int) -> None:
+        calls.append(ticks)
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        execute(sc, tmp_path / "cut", progress=stop_after_first_chunk)
+    record, _ = read_timeseries(tmp_path / "cut" / "timeseries.parquet")
+    assert record.shape[0] == calls[0] == 5000
+    assert np.all(np.isfinite(record[:, 0]))
+    metrics = json.loads((tmp_path / "cut" / "metrics.json").read_text())
+    assert metrics["incomplete"] == {"ticks": 5000, "of": 12000}
+    metrics, report = regenerate(tmp_path / "cut")
+    assert report.is_file() and metrics["incomplete"]["ticks"] == 5000

@@ -3,7 +3,8 @@
 This is the imperative shell around the simulation: it owns the files and the progress bar; the
 blocks it drives know nothing of either. A run folder holds::
 
-    timeseries.parquet   every column of the record, one row per tick
+    timeseries.parquet   every column of the record, one row per tick (only the ticks that ran,
+                         if the run was interrupted; metrics.json then says "incomplete")
     scenario.yaml        the resolved scenario, every default filled in
     metrics.json         every metric of DESIGN.md section 9 that applies
     *.png, report.html   the figures and the report that shows them
@@ -28,7 +29,10 @@ from mmtele.analysis.timeseries import (
 )
 from mmtele.errors import LogFileError
 from mmtele.experiment import build
+from mmtele.experiment.record import COLUMNS
 from mmtele.scenario import Scenario
+
+COLUMNS_T = tuple(COLUMNS)
 
 
 def write_report(run_dir: Path, record: Any, columns: tuple[str, ...], sc: Scenario,
@@ -53,7 +57,17 @@ def execute(
     except OSError as exc:
         raise LogFileError(f"cannot create run folder {str(run_dir)!r}: {exc.strerror}") from None
     write_scenario(run_dir / SCENARIO, sc)
-    result = build(sc).run(progress=progress)
+    sim = build(sc)
+    try:
+        result = sim.run(progress=progress)
+    except KeyboardInterrupt:
+        # keep what ran: the rows so far are a readable, shorter recording
+        done = sim.record[: sim.k]
+        write_timeseries(run_dir / TIMESERIES, done, COLUMNS_T)
+        partial = compute_metrics(done, COLUMNS_T, sc, sim.counters())
+        partial["incomplete"] = {"ticks": int(sim.k), "of": sc.n_ticks}
+        write_metrics(run_dir / METRICS, partial)
+        raise
     write_timeseries(run_dir / TIMESERIES, result.record, result.columns)
     metrics = compute_metrics(result.record, result.columns, sc, result.counters, result.wall_s)
     write_metrics(run_dir / METRICS, metrics)
@@ -69,9 +83,9 @@ def regenerate(run_dir: Path) -> tuple[dict[str, Any], Path]:
         raise LogFileError(f"run folder {str(run_dir)!r} does not exist")
     sc = read_scenario(run_dir / SCENARIO)
     record, columns = read_timeseries(run_dir / TIMESERIES)
-    if record.shape[0] != sc.n_ticks:
+    if record.shape[0] > sc.n_ticks or record.shape[0] == 0:
         raise LogFileError(f"time series in {str(run_dir)!r} has {record.shape[0]} rows, its "
-                           f"scenario {sc.n_ticks}: the recording is incomplete")
+                           f"scenario {sc.n_ticks}: they do not belong together")
     old: dict[str, Any] = {}
     if (run_dir / METRICS).is_file():
         from mmtele.analysis.timeseries import read_metrics
@@ -81,6 +95,8 @@ def regenerate(run_dir: Path) -> tuple[dict[str, Any], Path]:
         except LogFileError:
             old = {}
     metrics = compute_metrics(record, columns, sc, old.get("counters"), old.get("wall_s"))
+    if record.shape[0] < sc.n_ticks:
+        metrics["incomplete"] = {"ticks": int(record.shape[0]), "of": sc.n_ticks}
     write_metrics(run_dir / METRICS, metrics)
     path = write_report(run_dir, record, columns, sc, metrics)
     return metrics, path

@@ -242,10 +242,11 @@ class MasterConfig(_Strict):
 
 
 class AnalysisConfig(_Strict):
-    """Windows [start, end] in seconds for the per-band metrics, and the convergence band."""
+    """Windows [start, end] in seconds for the per-band metrics, and the convergence band.
+    With no windows, the metrics cover the whole run as one window named ``all``."""
 
-    inertial_windows: dict[str, tuple[Time, Time]] = {"fast": (30.0, 45.0), "slow": (60.0, 140.0)}
-    flexible_windows: dict[str, tuple[Time, Time]] = {"fast": (20.0, 45.0), "slow": (60.0, 100.0)}
+    inertial_windows: dict[str, tuple[Time, Time]] = {}
+    flexible_windows: dict[str, tuple[Time, Time]] = {}
     convergence_band: float = Field(0.05, gt=0.0, lt=1.0)
 
 
@@ -267,6 +268,12 @@ class Scenario(_Strict):
     operator: OperatorConfig = OperatorConfig()
     master: MasterConfig = MasterConfig()
     analysis: AnalysisConfig = AnalysisConfig()
+
+    def windows(self, kind: Literal["inertial", "flexible"]) -> dict[str, tuple[float, float]]:
+        """The analysis windows of a sub-model; the whole run if the scenario names none."""
+        named = (self.analysis.inertial_windows if kind == "inertial"
+                 else self.analysis.flexible_windows)
+        return dict(named) if named else {"all": (0.0, self.duration)}
 
     @property
     def n_ticks(self) -> int:

@@ -168,11 +168,11 @@ def write_figures(run_dir: Path, record: NDArray[np.float64], columns: tuple[str
     for ax in "xyz":
         name = f"inertial_force_{ax}.png"
         _force_figure(run_dir / name, t, c(f"f_wrist_{ax}_filt"), c(f"f_wrist_{ax}_hat"),
-                      c(f"f_wrist_{ax}_true"), sc.analysis.inertial_windows,
+                      c(f"f_wrist_{ax}_true"), sc.windows("inertial"),
                       f"inertial model: wrist force along {ax}", f"F_{ax} [N]")
         names.append(name)
     _force_figure(run_dir / "flexible_force.png", t, c("F1_filt"), c("F1_hat"), c("F1_true"),
-                  sc.analysis.flexible_windows, "flexible model: finger-1 force", "F1 [N]")
+                  sc.windows("flexible"), "flexible model: finger-1 force", "F1 [N]")
     names.append("flexible_force.png")
     _parameters_figure(run_dir / "parameters.png", c, sc)
     _spectra_figure(run_dir / "spectra.png", c, sc.dt)
@@ -271,12 +271,12 @@ def write_html(run_dir: Path, sc: Scenario, metrics: dict[str, Any], figures: li
     params = "\n".join(
         f"<tr><td>{p}</td><td>{truth:.4g}</td><td>{flex[f'{p}_final']:.4g}</td>"
         f"<td>{_fmt(flex[f'{p}_convergence_s'], 2, ' s')}</td>"
-        + "".join(f"<td>{span(w, p)}</td>" for w in sc.analysis.flexible_windows)
+        + "".join(f"<td>{span(w, p)}</td>" for w in sc.windows("flexible"))
         + "</tr>"
         for p, truth in (("K", sc.object.contact.K), ("B", sc.object.contact.B),
                          ("n", sc.object.contact.n)))
     drift_heads = "".join(f"<th>range, {html.escape(w)} band</th>"
-                          for w in sc.analysis.flexible_windows)
+                          for w in sc.windows("flexible"))
     imgs = "\n".join(f'<figure><img src="{f}" alt="{f}"><figcaption>{f}</figcaption></figure>'
                      for f in figures)
     counters = html.escape(str(metrics.get("counters", {})))
@@ -288,6 +288,13 @@ def write_html(run_dir: Path, sc: Scenario, metrics: dict[str, Any], figures: li
                if clipped else "")
     rtf = metrics.get("real_time_factor")
     speed = f"{rtf:.0f}&times; real time" if rtf else "regenerated from the recording"
+    inc = metrics.get("incomplete")
+    if inc:
+        warning_inc = (f"<p style='color:#b00'><b>Incomplete run:</b> {inc['ticks']} of "
+                       f"{inc['of']} ticks were recorded; windows past the end show no figure."
+                       "</p>")
+    else:
+        warning_inc = ""
     doc = f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8">
 <title>mmtele report: {html.escape(sc.name)}</title>
@@ -306,7 +313,7 @@ code {{ background: #f5f5f5; padding: 0 3px; }}
 <p>{html.escape(sc.description)}</p>
 <p>Seed {sc.seed}, {sc.duration:g} s at {1.0 / sc.dt:g} Hz, one-way delays
 {1e3 * sc.channel.delay_forward:g} ms / {1e3 * sc.channel.delay_backward:g} ms; {speed}.</p>
-{warning}
+{warning}{warning_inc}
 <h2>Against the thesis</h2>
 <p>Mean tracking error, <code>mean|F_ref - F_est| / RMS(F_ref)</code>, over the scenario's
 windows. "Measured" is the sensor signal after the robot side's filters, the force the estimator

@@ -51,6 +51,16 @@ def _errors(ref: dict[str, NDArray[np.float64]], est: NDArray[np.float64]) -> di
     return out
 
 
+def _rms(x: NDArray[np.float64]) -> float:
+    return float(np.sqrt(np.mean(x**2))) if x.size else float("nan")
+
+
+def _range(x: NDArray[np.float64]) -> list[float]:
+    """``[min, max]`` of the finite values; NaN for none."""
+    x = x[np.isfinite(x)]
+    return [float(x.min()), float(x.max())] if x.size else [float("nan"), float("nan")]
+
+
 def first_excitation(sc: Scenario, kind: str) -> float:
     """Start [s] of the first segment that excites a sub-model: ``"motion"`` (inertial) or
     ``"grip"`` (flexible); 0 if there is none (a held grip excites from the start)."""
@@ -76,16 +86,16 @@ def compute_metrics(
     inertial: dict[str, Any] = {}
     for ax in "xyz":
         per_axis: dict[str, Any] = {}
-        for wname, (a, b) in sc.analysis.inertial_windows.items():
+        for wname, (a, b) in sc.windows("inertial").items():
             m = window_mask(t, a, b)
             est = c(f"f_wrist_{ax}_hat")[m]
             res = _errors({"measured": c(f"f_wrist_{ax}_filt")[m],
                            "raw": c(f"f_wrist_{ax}_meas")[m],
                            "true": c(f"f_wrist_{ax}_true")[m]}, est)
-            res["rms_force_true_N"] = float(np.sqrt(np.mean(c(f"f_wrist_{ax}_true")[m] ** 2)))
+            res["rms_force_true_N"] = _rms(c(f"f_wrist_{ax}_true")[m])
             res["mass_error_pct"] = parameter_error(c(f"m_{ax}_hat")[m], truth["m"])
             per_axis[wname] = res
-        first = min(sc.analysis.inertial_windows.values(), key=lambda w: w[0])
+        first = min(sc.windows("inertial").values(), key=lambda w: w[0])
         mm = window_mask(t, t0, first[1])
         per_axis["mass_convergence_s"] = convergence_time(
             t[mm], c(f"m_{ax}_hat")[mm], truth["m"], band, t0)
@@ -93,15 +103,14 @@ def compute_metrics(
         inertial[ax] = per_axis
 
     flexible: dict[str, Any] = {}
-    for wname, (a, b) in sc.analysis.flexible_windows.items():
+    for wname, (a, b) in sc.windows("flexible").items():
         m = window_mask(t, a, b)
         res = _errors({"measured": c("F1_filt")[m], "raw": c("F1_meas")[m],
                        "true": c("F1_true")[m]}, c("F1_hat")[m])
         for p in ("K", "B", "n"):
             res[f"{p}_error_pct"] = parameter_error(c(f"{p}_hat")[m], truth[p])
             res[f"{p}_drift_pct"] = drift(c(f"{p}_hat")[m])
-            res[f"{p}_range"] = [float(np.nanmin(c(f"{p}_hat")[m])),
-                                 float(np.nanmax(c(f"{p}_hat")[m]))]
+            res[f"{p}_range"] = _range(c(f"{p}_hat")[m])
         flexible[wname] = res
     t0_flex = first_excitation(sc, "grip")
     after = t >= t0_flex
@@ -109,8 +118,7 @@ def compute_metrics(
         flexible[f"{p}_convergence_s"] = convergence_time(t[after], c(f"{p}_hat")[after],
                                                           truth[p], band, t0_flex)
         flexible[f"{p}_final"] = float(c(f"{p}_hat")[-1])
-    flexible["penetration_range_mm"] = [float(1e3 * np.nanmin(c("x_filt"))),
-                                        float(1e3 * np.nanmax(c("x_filt")))]
+    flexible["penetration_range_mm"] = [1e3 * v for v in _range(c("x_filt"))]
 
     rendered = {
         "finger_max_N": float(np.nanmax(c("F_finger_render"))),

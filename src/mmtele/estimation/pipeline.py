@@ -7,10 +7,14 @@ Ports (one call per tick ``k``):
 - output ``out``, shape (N_OUT,), layout :class:`RobotOut`: the filtered signals, the a-priori
   predictions of both estimators, and the current parameters.
 
+Bad samples: a measurement that is NaN, infinite or outside its sensor's range is not fed to the
+filters; the channel's last good value is held in its place and the sample is counted in
+``InputGate.rejected``. Until every channel has delivered one good sample the tick does nothing
+but count, and its outputs are NaN; the filters then start at rest on that first good set.
+
 The filter chain is the thesis's (its Appendix C.2): every measured channel low-passed; the
 acceleration and the width rate as low-pass(d/dt(low-pass(.))); the wrist force through
-``force_stages`` low-pass stages (two match the acceleration's lag). Each filter starts at rest
-on its first sample. Each estimator predicts with its current estimate before it updates, so the
+``force_stages`` low-pass stages (two match the acceleration's lag). Each estimator predicts with its current estimate before it updates, so the
 predictions are honest one-step-ahead forecasts.
 
 This is the function the simulation loop calls every tick, and the one a live robot side calls;
@@ -19,6 +23,7 @@ This is the function the simulation loop calls every tick, and the one a live ro
 
 from __future__ import annotations
 
+import math
 from enum import IntEnum
 from typing import NamedTuple
 
@@ -69,7 +74,8 @@ _W_DOUT = N_SENSOR + 4  # differentiator output (4)
 _W_DFILT = N_SENSOR + 8  # filtered rates (4)
 _W_FIN = N_SENSOR + 12  # wrist force into its second stage (3)
 _W_FFILT = N_SENSOR + 15  # wrist force out of it (3)
-N_WORK = N_SENSOR + 18
+_W_CLEAN = N_SENSOR + 18  # measurements after the input gate (N_SENSOR)
+N_WORK = 2 * N_SENSOR + 18
 
 
 class Filters(NamedTuple):
@@ -82,6 +88,23 @@ class Filters(NamedTuple):
     z_force: NDArray[np.float64]  # (3, n_sections, 2): the wrist force's second stage
     d_prev: NDArray[np.float64]  # (4,)
     work: NDArray[np.float64]  # (N_WORK,) scratch
+
+
+class InputGate(NamedTuple):
+    """Validity limits of each measured channel and the gate's state."""
+
+    lo: NDArray[np.float64]  # (N_SENSOR,) lowest valid value, the sensor's range
+    hi: NDArray[np.float64]  # (N_SENSOR,) highest valid value
+    last_good: NDArray[np.float64]  # (N_SENSOR,) NaN until the channel's first good sample
+    rejected: NDArray[np.int64]  # (N_SENSOR,) bad samples per channel
+    started: NDArray[np.int64]  # (1,) 1 once the filters run
+
+
+def input_gate(lo: NDArray[np.float64], hi: NDArray[np.float64]) -> InputGate:
+    """A fresh gate for channels with valid ranges ``[lo, hi]``, each shape (N_SENSOR,)."""
+    return InputGate(lo=np.asarray(lo, float).copy(), hi=np.asarray(hi, float).copy(),
+                     last_good=np.full(N_SENSOR, np.nan), rejected=np.zeros(N_SENSOR, np.int64),
+                     started=np.zeros(1, np.int64))
 
 
 class Estimators(NamedTuple):
@@ -119,31 +142,51 @@ def robot_side_tick(
     k: int,
     y_meas: NDArray[np.float64],
     cfg: RobotSideConfig,
+    gate: InputGate,
     filters: Filters,
     est: Estimators,
     out: NDArray[np.float64],
 ) -> None:
-    """Filter this tick's measurements and fold them into both estimators."""
+    """Gate and filter this tick's measurements and fold them into both estimators."""
     w = filters.work
+    clean = w[_W_CLEAN:_W_CLEAN + N_SENSOR]
+    have_all = True
+    for c in range(N_SENSOR):
+        v = y_meas[c]
+        if math.isfinite(v) and gate.lo[c] <= v <= gate.hi[c]:
+            gate.last_good[c] = v
+        else:
+            gate.rejected[c] += 1
+        clean[c] = gate.last_good[c]  # hold the last good value
+        if not math.isfinite(clean[c]):
+            have_all = False
+    first = False
+    if gate.started[0] == 0:
+        if not have_all:
+            for i in range(out.shape[0]):
+                out[i] = np.nan
+            return
+        gate.started[0] = 1
+        first = True
     y_filt = w[_W_FILT:_W_FILT + N_SENSOR]
     d_in = w[_W_DIN:_W_DIN + 4]
     d_out = w[_W_DOUT:_W_DOUT + 4]
     d_filt = w[_W_DFILT:_W_DFILT + 4]
     f_in = w[_W_FIN:_W_FIN + 3]
     f_filt = w[_W_FFILT:_W_FFILT + 3]
-    if k == 0:
-        _start_at_rest(filters.z_meas, filters.zi, y_meas)
-    sos_bank_step(filters.sos, filters.z_meas, y_meas, y_filt)
+    if first:
+        _start_at_rest(filters.z_meas, filters.zi, clean)
+    sos_bank_step(filters.sos, filters.z_meas, clean, y_filt)
     for i in range(3):
         d_in[i] = y_filt[S_V + i]
         f_in[i] = y_filt[S_F_WRIST + i]
     d_in[3] = y_filt[S_W]
-    if k == 0:
+    if first:
         filters.d_prev[:] = d_in
     diff_bank_step(filters.d_prev, d_in, cfg.h, d_out)  # d/dt of the filtered signals
     sos_bank_step(filters.sos, filters.z_rate, d_out, d_filt)
     if cfg.force_stages == 2:
-        if k == 0:
+        if first:
             _start_at_rest(filters.z_force, filters.zi, f_in)
         sos_bank_step(filters.sos, filters.z_force, f_in, f_filt)
     else:

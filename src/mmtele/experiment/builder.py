@@ -24,6 +24,7 @@ from mmtele.estimation.pipeline import (
     Estimators,
     Filters,
     RobotSideConfig,
+    input_gate,
 )
 from mmtele.experiment.loop import (
     L_DROPPED_CMD,
@@ -157,6 +158,7 @@ class Simulation:
             held=np.zeros(N_SENSOR), saturated=np.zeros(N_SENSOR, dtype=np.int64),
         )
 
+        self.gate = input_gate(rows[:, 5], rows[:, 6])
         sos = design_lowpass(sc.signals.cutoff, 1.0 / h, sc.signals.order)
         n_sec = sos.shape[0]
         self.filters = Filters(
@@ -197,7 +199,7 @@ class Simulation:
         """Run up to ``n_ticks`` more ticks; returns how many ran."""
         k1 = min(self.k + n_ticks, self.n_ticks)
         run_ticks(self.k, k1, self.cfg, self.script, self.link, self.x, self.pp, self.sensors,
-                  self.rcfg, self.filters, self.est, self.rp, self.record)
+                  self.rcfg, self.gate, self.filters, self.est, self.rp, self.record)
         ran = k1 - self.k
         self.k = k1
         return ran
@@ -231,6 +233,8 @@ class Simulation:
             "params_dropped": int(c[L_DROPPED_PARAM]),
             "params_sent": int(c[L_PARAM_SEQ_TX]),
             "channel_overflows": int(self.link.fwd_meta[2] + self.link.bwd_meta[2]),
+            "samples_rejected": {name: int(v) for name, v in
+                                 zip(SENSOR_NAMES, self.gate.rejected, strict=True)},
             "sensor_saturated": {name: int(v) for name, v in
                                  zip(SENSOR_NAMES, self.sensors.saturated, strict=True)},
         }

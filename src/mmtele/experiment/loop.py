@@ -38,6 +38,7 @@ from mmtele.estimation.pipeline import (
     S_W,
     Estimators,
     Filters,
+    InputGate,
     RobotOut,
     RobotSideConfig,
     robot_side_tick,
@@ -119,6 +120,7 @@ def run_ticks(
     pp: PlantParams,
     sensors: Sensors,
     rcfg: RobotSideConfig,
+    gate: InputGate,
     filters: Filters,
     est: Estimators,
     rp: RenderParams,
@@ -177,7 +179,7 @@ def run_ticks(
                          sensors.noise[k], sensors.held, sensors.saturated, y_meas)
 
         # 4. robot side: filters and both estimators
-        robot_side_tick(k, y_meas, rcfg, filters, est, ro)
+        robot_side_tick(k, y_meas, rcfg, gate, filters, est, ro)
 
         # 5. parameter packets to the operator side, and what arrives there
         if k % cfg.packet_period == 0:

@@ -1,0 +1,54 @@
+"""The robot side's tick: bad samples are held over and counted, never fed to the filters."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from mmtele.estimation.pipeline import N_OUT, N_SENSOR, RobotOut, robot_side_tick
+from mmtele.experiment import build
+from mmtele.scenario import scenario_from_dict
+
+GOOD = np.array([13.0, 0.054, 0.45, 0.0, 0.35, 0.0, 0.0, 0.0, 0.0, 0.0, 2.99])
+
+
+def _robot_side():  # type: ignore[no-untyped-def]
+    sim = build(scenario_from_dict({"name": "t", "duration": 1.0}))
+    return sim.rcfg, sim.gate, sim.filters, sim.est
+
+
+def test_nan_inf_and_out_of_range_samples_are_held_and_counted() -> None:
+    rcfg, gate, filters, est = _robot_side()
+    out = np.zeros(N_OUT)
+    for k in range(200):
+        robot_side_tick(k, GOOD, rcfg, gate, filters, est, out)
+    reference = out.copy()
+    bad = GOOD.copy()
+    bad[0] = math.nan  # finger force
+    bad[1] = math.inf  # width
+    bad[8] = 1e6  # wrist force far outside the sensor's range
+    robot_side_tick(200, bad, rcfg, gate, filters, est, out)
+    assert np.all(np.isfinite(out))
+    assert gate.rejected[0] == 1 and gate.rejected[1] == 1 and gate.rejected[8] == 1
+    assert gate.rejected.sum() == 3
+    # the held values are the last good ones, so the outputs carry on as if the sample repeated
+    np.testing.assert_allclose(out[RobotOut.F1_FILT], reference[RobotOut.F1_FILT], rtol=1e-9)
+    np.testing.assert_allclose(out[RobotOut.W_FILT], reference[RobotOut.W_FILT], rtol=1e-12)
+
+
+def test_nothing_runs_until_every_channel_has_a_good_sample() -> None:
+    rcfg, gate, filters, est = _robot_side()
+    out = np.zeros(N_OUT)
+    theta = est.flex_theta.copy()
+    first = GOOD.copy()
+    first[3] = math.nan
+    robot_side_tick(0, first, rcfg, gate, filters, est, out)
+    assert np.all(np.isnan(out)) and gate.started[0] == 0
+    np.testing.assert_array_equal(est.flex_theta, theta)
+    robot_side_tick(1, GOOD, rcfg, gate, filters, est, out)
+    assert gate.started[0] == 1 and np.all(np.isfinite(out))
+    # the filters start at rest on the first good set
+    assert out[RobotOut.F1_FILT] == pytest.approx(GOOD[0], rel=1e-12)
+    assert out.shape == (N_OUT,) and GOOD.shape == (N_SENSOR,)
