@@ -14,8 +14,9 @@ but count, and its outputs are NaN; the filters then start at rest on that first
 
 The filter chain is the thesis's (its Appendix C.2): every measured channel low-passed; the
 acceleration and the width rate as low-pass(d/dt(low-pass(.))); the wrist force through
-``force_stages`` low-pass stages (two match the acceleration's lag). Each estimator predicts with its current estimate before it updates, so the
-predictions are honest one-step-ahead forecasts.
+``force_stages`` low-pass stages (two match the acceleration's lag). Each estimator predicts
+with its current estimate before it updates, so the predictions are honest one-step-ahead
+forecasts.
 
 This is the function the simulation loop calls every tick, and the one a live robot side calls;
 ``benchmarks/run.py`` times it.
