@@ -96,3 +96,10 @@ def test_scenario_is_frozen_and_carries_its_seed() -> None:
     assert sc.seed == 4
     with pytest.raises(Exception, match="frozen"):
         sc.seed = 5  # type: ignore[misc]
+
+
+def test_override_replaces_a_mapping_whole() -> None:
+    sc = load_scenario("paper", ["duration=5", "operator.motion=[]",
+                                 "analysis.inertial_windows={}", "analysis.flexible_windows={}"])
+    assert sc.windows("inertial") == {"all": (0.0, 5.0)}
+    assert sc.operator.hold_width == pytest.approx(0.054)  # siblings untouched

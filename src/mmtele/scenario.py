@@ -459,7 +459,11 @@ def scenario_from_dict(data: dict[str, Any], source: str = "<dict>") -> Scenario
 
 
 def set_override(data: dict[str, Any], assignment: str) -> dict[str, Any]:
-    """Apply ``key.sub=value`` (value parsed as YAML) to a scenario mapping."""
+    """Apply ``key.sub=value`` (value parsed as YAML) to a scenario mapping.
+
+    The value replaces the key's whole value, mappings included: ``analysis.inertial_windows={}``
+    empties them.
+    """
     if "=" not in assignment:
         raise ScenarioError(f"override {assignment!r} must look like key.sub=value")
     key, raw = assignment.split("=", 1)
@@ -468,10 +472,14 @@ def set_override(data: dict[str, Any], assignment: str) -> dict[str, Any]:
     except yaml.YAMLError:
         raise ScenarioError(f"override {assignment!r}: value is not valid YAML") from None
     parts = key.strip().split(".")
-    nested: Any = value
-    for part in reversed(parts):
-        nested = {part: nested}
-    return _merge(data, nested)
+    out = _merge(data, {})
+    node = out
+    for part in parts[:-1]:
+        child = node.get(part)
+        node[part] = dict(child) if isinstance(child, dict) else {}
+        node = node[part]
+    node[parts[-1]] = value
+    return out
 
 
 def load_scenario(name_or_path: str | Path, overrides: list[str] | None = None) -> Scenario:
