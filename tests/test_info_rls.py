@@ -1,0 +1,96 @@
+"""The information-form RLS core: equals batch least squares, stays healthy, holds what it
+cannot identify."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mmtele.estimation.info_rls import InformationRLS, ir_accumulate, ir_forget, ir_step
+
+
+def test_equals_batch_least_squares_without_forgetting() -> None:
+    rng = np.random.default_rng(3)
+    n, p = 400, 3
+    Phi = rng.standard_normal((n, p)) * np.array([1e-3, 1.0, 1e3])  # badly scaled on purpose
+    theta = np.array([2e3, -1.0, 5e-4])
+    y = Phi @ theta + 0.01 * rng.standard_normal(n)
+    scale = np.array([1e3, 1.0, 1e-3])
+    est = InformationRLS(np.zeros(p), scale=scale, P0=1e6, lam=1.0, sigma=1.0, tol=np.inf)
+    for k in range(n):
+        est.update(Phi[k], y[k])
+    Phis = Phi * scale
+    A = Phis.T @ Phis + np.eye(p) / 1e6
+    batch = np.linalg.solve(A, Phis.T @ y) * scale
+    np.testing.assert_allclose(est.theta, batch, rtol=1e-10)
+
+
+def test_stays_symmetric_positive_definite_over_ten_million_updates() -> None:
+    from numba import njit
+
+    @njit(cache=False)
+    def run(n, theta_s, R, R0, g, lo, hi, flags, var):  # type: ignore[no-untyped-def]
+        phi = np.zeros(3)
+        seed = 12345
+        for k in range(n):
+            seed = (1103515245 * seed + 12345) % 2147483648  # cheap LCG, deterministic
+            u = seed / 2147483648.0
+            phi[0] = 1.0
+            phi[1] = 1e-4 * (u - 0.5)  # a nearly unexcited direction
+            phi[2] = -5.8 + 1e-3 * (u - 0.5)
+            e = 2.5 + 1e-3 * (u - 0.5) - (phi[0] * theta_s[0] + phi[1] * theta_s[1]
+                                          + phi[2] * theta_s[2])
+            ir_forget(R, R0, 0.999)
+            ir_accumulate(R, g, phi, e, 1.0)
+            ir_step(theta_s, R, g, 1e-6, 0.05, lo, hi, flags, var)
+
+    theta_s = np.array([3.9, 0.1, 1.3])
+    R0 = np.eye(3) / 100.0
+    R = R0.copy()
+    g = np.zeros(3)
+    lo, hi = np.full(3, -np.inf), np.full(3, np.inf)
+    flags = np.zeros(3, dtype=np.int64)
+    var = np.zeros(3)
+    run(10_000_000, theta_s, R, R0, g, lo, hi, flags, var)
+    np.testing.assert_array_equal(R, R.T)
+    # lam R + (1 - lam) R0 >= R0 whenever R >= R0, and R starts at R0
+    assert np.linalg.eigvalsh(R).min() >= R0[0, 0] * (1 - 1e-9)
+    np.linalg.cholesky(R)
+    assert np.all(np.isfinite(theta_s)) and np.all(np.abs(theta_s) < 1e3)
+
+
+def test_unexcited_parameter_is_flagged_and_held() -> None:
+    rng = np.random.default_rng(4)
+    est = InformationRLS([1.0, 1.0], P0=1.0, lam=0.99, sigma=0.01, tol=0.05)
+    for _ in range(3000):  # only the first regressor is excited
+        phi = np.array([rng.standard_normal(), 0.0])
+        est.update(phi, 3.0 * phi[0] + 0.01 * rng.standard_normal())
+    assert est.flags.tolist() == [1, 0]
+    assert est.theta[0] == pytest.approx(3.0, rel=1e-2)
+    assert est.theta[1] == 1.0  # held exactly at its value
+    assert est.variance[1] <= 1.0 + 1e-9  # bounded by the prior: no wind-up
+
+
+def test_projection_and_bad_samples() -> None:
+    est = InformationRLS([1.0], P0=1e6, lam=1.0, tol=np.inf, lo=[0.5], hi=[2.0])
+    for _ in range(50):
+        est.update(np.array([1.0]), 10.0)
+    assert est.theta[0] == 2.0
+    before = (est.theta.copy(), est.R.copy())
+    assert np.isnan(est.update(np.array([np.nan]), 1.0))
+    assert np.isnan(est.update(np.array([1.0]), np.inf))
+    np.testing.assert_array_equal(est.theta, before[0])
+    np.testing.assert_array_equal(est.R, before[1])
+
+
+def test_dead_zone_keeps_a_converged_estimate_stiller() -> None:
+    spread = []
+    for dz in (0.0, 3.0):
+        rng = np.random.default_rng(5)
+        est = InformationRLS([2.0], P0=1.0, lam=0.99, sigma=0.1, tol=np.inf, dead_zone=dz)
+        track = []
+        for _ in range(3000):
+            est.update(np.array([1.0]), 2.0 + 0.1 * rng.standard_normal())
+            track.append(est.theta[0])
+        spread.append(np.std(track[1000:]))
+    assert spread[1] < 0.4 * spread[0]  # 3.7 times stiller at 3 sigma
