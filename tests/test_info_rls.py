@@ -32,7 +32,7 @@ def test_stays_symmetric_positive_definite_over_ten_million_updates() -> None:
     def run(n, theta_s, R, R0, g, lo, hi, flags, var):  # type: ignore[no-untyped-def]
         phi = np.zeros(3)
         seed = 12345
-        for k in range(n):
+        for _ in range(n):
             seed = (1103515245 * seed + 12345) % 2147483648  # cheap LCG, deterministic
             u = seed / 2147483648.0
             phi[0] = 1.0

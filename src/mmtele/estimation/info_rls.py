@@ -4,8 +4,10 @@ hold, dead zone, scaling and projection: the robust core the improved estimators
 State: the scaled estimate ``theta_s = theta / s`` (shape (p,)) and its information matrix
 ``R`` (shape (p, p)) in the RLS normalisation, ``R = sigma^2 I_F`` with ``I_F`` the Fisher
 information: ``R^-1`` is the RLS ``P``, and ``sigma^2 R^-1`` the covariance of the estimate. The
-prior is ``R0 = sigma^2 / P0`` for a prior variance ``P0`` of each scaled parameter. Per tick, with scaled regressors
-``phi_s = phi * s`` of the tick's measurements ``y = phi^T theta + e``::
+prior is ``R0 = sigma^2 / P0`` for a prior variance ``P0`` of each scaled parameter.
+
+Per tick, with scaled regressors ``phi_s = phi * s`` of the tick's measurements
+``y = phi^T theta + e``::
 
     R     <- lam R + (1 - lam) R0                     stabilised forgetting
     R     <- R + sum_j phi_s,j phi_s,j^T              information of this tick's samples
@@ -29,8 +31,8 @@ Why this form:
 - **Identifiability, live.** ``sigma^2 R^-1`` is the covariance of the estimate given the recent
   window (time constant ``1 / (1 - lam)`` samples) and the measurement noise variance
   ``sigma^2``: the Cramer-Rao bound of that window's data. A parameter whose relative standard
-  deviation ``sqrt(C_ii) / max(|theta_i|, s_i)`` exceeds ``tol`` is flagged not identifiable, and the
-  step is solved with it held at its value (``R_II d_I = g_I``).
+  deviation ``sqrt(C_ii) / max(|theta_i|, s_i)`` exceeds ``tol`` is flagged not identifiable,
+  and the step is solved with it held at its value (``R_II d_I = g_I``).
 - **Dead zone.** A sample whose a-priori error is below ``dead_zone * sigma`` adds information but
   no correction (Egardt 1979), so noise alone does not move a converged estimate.
 - **Projection.** The estimate is clipped to the physical box ``[lo, hi]`` after each step.
