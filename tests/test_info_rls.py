@@ -94,3 +94,35 @@ def test_dead_zone_keeps_a_converged_estimate_stiller() -> None:
             track.append(est.theta[0])
         spread.append(np.std(track[1000:]))
     assert spread[1] < 0.4 * spread[0]  # 3.7 times stiller at 3 sigma
+
+
+def test_jacobi_eigen_matches_numpy() -> None:
+    from mmtele.estimation.info_rls import MAX_P, ir_eigen
+
+    rng = np.random.default_rng(6)
+    for p in (1, 2, 3, 4, 6):
+        A = rng.standard_normal((p, p))
+        R = A @ A.T + np.diag(10.0 ** rng.uniform(-6, 6, p))  # wide spread of eigenvalues
+        w = np.empty(MAX_P)
+        V = np.empty((MAX_P, MAX_P))
+        ir_eigen(R, w, V)
+        np.testing.assert_allclose(np.sort(w[:p]), np.linalg.eigvalsh(R), rtol=1e-10)
+        recon = V[:p, :p] @ np.diag(w[:p]) @ V[:p, :p].T
+        np.testing.assert_allclose(recon, R, rtol=1e-10, atol=1e-10 * np.abs(R).max())
+
+
+def test_ridge_fits_the_combination_and_holds_the_rest() -> None:
+    """y = a + b c with c nearly constant: a + b c is determined, a and b separately are not."""
+    rng = np.random.default_rng(7)
+    est = InformationRLS([0.0, 0.0], P0=1.0, lam=0.999, sigma=0.01, tol=0.05)
+    for _ in range(20_000):
+        c = -5.8 + 1e-4 * rng.standard_normal()
+        est.update(np.array([1.0, c]), 2.5 + 0.01 * rng.standard_normal())
+    a, b = est.theta
+    assert a + b * -5.8 == pytest.approx(2.5, abs=2e-3)
+    assert est.flags.tolist() == [0, 0]
+    start = est.theta.copy()
+    for _ in range(60_000):  # another minute at 1 kHz of the same poor excitation
+        c = -5.8 + 1e-4 * rng.standard_normal()
+        est.update(np.array([1.0, c]), 2.5 + 0.01 * rng.standard_normal())
+    np.testing.assert_allclose(est.theta, start, atol=0.01)  # no wandering along the ridge

@@ -30,9 +30,12 @@ Why this form:
   forgotten information is centred at the current estimate, so an unexcited parameter holds.
 - **Identifiability, live.** ``sigma^2 R^-1`` is the covariance of the estimate given the recent
   window (time constant ``1 / (1 - lam)`` samples) and the measurement noise variance
-  ``sigma^2``: the Cramer-Rao bound of that window's data. A parameter whose relative standard
-  deviation ``sqrt(C_ii) / max(|theta_i|, s_i)`` exceeds ``tol`` is flagged not identifiable,
-  and the step is solved with it held at its value (``R_II d_I = g_I``).
+  ``sigma^2``: the Cramer-Rao bound of that window's data. A parameter whose marginal relative
+  standard deviation ``sqrt(C_ii) / max(|theta_i|, s_i)`` exceeds ``tol`` is flagged not
+  identifiable. The step moves the estimate only along the eigen-directions of ``R`` that are
+  determined to ``tol`` (``d = sum_i v_i v_i^T g / w_i`` over them) and holds it along the
+  others. A held grip thus still fits the force (the direction ``ln K + n ln x`` is well
+  determined) while ``K`` and ``n`` are flagged and do not slide along the ridge.
 - **Dead zone.** A sample whose a-priori error is below ``dead_zone * sigma`` adds information but
   no correction (Egardt 1979), so noise alone does not move a converged estimate.
 - **Projection.** The estimate is clipped to the physical box ``[lo, hi]`` after each step.
@@ -79,51 +82,50 @@ def ir_accumulate(
 
 
 @njit(cache=True)
-def _cholesky_solve(
-    A: NDArray[np.float64], b: NDArray[np.float64], idx: NDArray[np.int64], m: int,
-    L: NDArray[np.float64], x: NDArray[np.float64],
-) -> bool:
-    """Solve ``A[idx, idx] x = b[idx]`` for the first ``m`` indices by Cholesky; False if the
-    sub-matrix is not positive definite."""
-    for i in range(m):
-        for j in range(i + 1):
-            s = A[idx[i], idx[j]]
-            for k in range(j):
-                s -= L[i, k] * L[j, k]
-            if i == j:
-                if s <= 0.0:
-                    return False
-                L[i, i] = math.sqrt(s)
-            else:
-                L[i, j] = s / L[j, j]
-    for i in range(m):  # forward: L z = b
-        s = b[idx[i]]
-        for k in range(i):
-            s -= L[i, k] * x[k]
-        x[i] = s / L[i, i]
-    for i in range(m - 1, -1, -1):  # back: L^T x = z
-        s = x[i]
-        for k in range(i + 1, m):
-            s -= L[k, i] * x[k]
-        x[i] = s / L[i, i]
-    return True
-
-
-@njit(cache=True)
-def ir_covariance_diag(R: NDArray[np.float64], out: NDArray[np.float64]) -> bool:
-    """Diagonal of ``R^-1`` into ``out``; False if ``R`` is not positive definite."""
+def ir_eigen(R: NDArray[np.float64], w: NDArray[np.float64], V: NDArray[np.float64]) -> None:
+    """Eigenvalues ``w`` and eigenvectors, the columns of ``V``, of the symmetric ``R`` (p, p)
+    by cyclic Jacobi rotations (Golub & Van Loan 2013, sec. 8.5): accurate to rounding for the
+    p <= 6 matrices here, with no allocation beyond one work matrix."""
     p = R.shape[0]
-    idx = np.arange(p)
-    L = np.zeros((MAX_P, MAX_P))
-    x = np.zeros(MAX_P)
-    e = np.zeros(p)
+    A = np.empty((MAX_P, MAX_P))
     for i in range(p):
-        e[:] = 0.0
-        e[i] = 1.0
-        if not _cholesky_solve(R, e, idx, p, L, x):
-            return False
-        out[i] = x[i]
-    return True
+        for j in range(p):
+            A[i, j] = R[i, j]
+            V[i, j] = 1.0 if i == j else 0.0
+    for _sweep in range(50):
+        off = 0.0
+        diag = 0.0
+        for i in range(p):
+            diag += A[i, i] * A[i, i]
+            for j in range(i + 1, p):
+                off += A[i, j] * A[i, j]
+        if off <= 1e-30 * diag:
+            break
+        for i in range(p):
+            for j in range(i + 1, p):
+                if A[i, j] == 0.0:
+                    continue
+                tau = (A[j, j] - A[i, i]) / (2.0 * A[i, j])
+                t = (1.0 if tau >= 0.0 else -1.0) / (abs(tau) + math.sqrt(1.0 + tau * tau))
+                c = 1.0 / math.sqrt(1.0 + t * t)
+                sn = t * c
+                for k in range(p):  # A <- A J
+                    aki = A[k, i]
+                    akj = A[k, j]
+                    A[k, i] = c * aki - sn * akj
+                    A[k, j] = sn * aki + c * akj
+                for k in range(p):  # A <- J^T A
+                    aik = A[i, k]
+                    ajk = A[j, k]
+                    A[i, k] = c * aik - sn * ajk
+                    A[j, k] = sn * aik + c * ajk
+                for k in range(p):  # V <- V J
+                    vki = V[k, i]
+                    vkj = V[k, j]
+                    V[k, i] = c * vki - sn * vkj
+                    V[k, j] = sn * vki + c * vkj
+    for i in range(p):
+        w[i] = A[i, i]
 
 
 @njit(cache=True)
@@ -138,38 +140,40 @@ def ir_step(
     flags: NDArray[np.int64],
     var_s: NDArray[np.float64],
 ) -> bool:
-    """Flag identifiability from ``sigma^2 R^-1``, then take the step ``R^-1 g`` over the
-    identifiable parameters (the others held) and project onto ``[lo_s, hi_s]``.
+    """Flag identifiability from ``sigma^2 R^-1``, step along the determined eigen-directions of
+    ``R``, and project onto ``[lo_s, hi_s]``.
 
     ``var_s`` receives the scaled marginal variances ``sigma^2 (R^-1)_ii``; ``g`` is cleared.
-    Returns False (and changes nothing but ``g``) if ``R`` has lost definiteness.
+    Returns False (and leaves ``theta_s`` unchanged) if ``R`` is not positive definite.
     """
     p = theta_s.shape[0]
-    if not ir_covariance_diag(R, var_s):
-        g[:] = 0.0
-        return False
-    idx = np.zeros(p, dtype=np.int64)
-    m = 0
+    w = np.empty(MAX_P)
+    V = np.empty((MAX_P, MAX_P))
+    ir_eigen(R, w, V)
     for i in range(p):
-        var_s[i] *= sigma2
-        ref = max(abs(theta_s[i]), 1.0)  # scaled: s_i is the parameter's natural size
-        if math.sqrt(var_s[i]) <= tol * ref:
-            flags[i] = FLAG_IDENTIFIABLE
-            idx[m] = i
-            m += 1
-        else:
-            flags[i] = 0
-    if m > 0:
-        L = np.zeros((MAX_P, MAX_P))
-        d = np.zeros(MAX_P)
-        if _cholesky_solve(R, g, idx, m, L, d):
-            for k in range(m):
-                i = idx[k]
-                v = theta_s[i] + d[k]
-                theta_s[i] = min(max(v, lo_s[i]), hi_s[i])  # projection
+        if not w[i] > 0.0:
+            g[:] = 0.0
+            return False
+    for j in range(p):
+        acc = 0.0
+        for i in range(p):
+            acc += V[j, i] * V[j, i] / w[i]
+        var_s[j] = sigma2 * acc  # C = sigma^2 V diag(1/w) V^T
+        ref = max(abs(theta_s[j]), 1.0)  # scaled: s_j is the parameter's natural size
+        flags[j] = FLAG_IDENTIFIABLE if math.sqrt(var_s[j]) <= tol * ref else 0
+    for i in range(p):
+        if sigma2 / w[i] > tol * tol:
+            continue  # too little information along v_i: hold
+        proj = 0.0
+        for k in range(p):
+            proj += V[k, i] * g[k]
+        proj /= w[i]
+        for k in range(p):
+            theta_s[k] += V[k, i] * proj  # d = v_i v_i^T g / w_i
+    for k in range(p):
+        theta_s[k] = min(max(theta_s[k], lo_s[k]), hi_s[k])  # projection
     g[:] = 0.0
     return True
-
 
 class InformationRLS:
     """Object form of the core for one linear regression ``y = phi^T theta``.
