@@ -29,7 +29,7 @@ def test_stays_symmetric_positive_definite_over_ten_million_updates() -> None:
     from numba import njit
 
     @njit(cache=False)
-    def run(n, theta_s, R, R0, g, lo, hi, flags, var):  # type: ignore[no-untyped-def]
+    def run(n, theta_s, R, R0, b, lo, hi, flags, var):  # type: ignore[no-untyped-def]
         phi = np.zeros(3)
         seed = 12345
         for _ in range(n):
@@ -38,20 +38,18 @@ def test_stays_symmetric_positive_definite_over_ten_million_updates() -> None:
             phi[0] = 1.0
             phi[1] = 1e-4 * (u - 0.5)  # a nearly unexcited direction
             phi[2] = -5.8 + 1e-3 * (u - 0.5)
-            e = 2.5 + 1e-3 * (u - 0.5) - (phi[0] * theta_s[0] + phi[1] * theta_s[1]
-                                          + phi[2] * theta_s[2])
-            ir_forget(R, R0, 0.999)
-            ir_accumulate(R, g, phi, e, 1.0)
-            ir_step(theta_s, R, g, 1e-6, 0.05, lo, hi, flags, var)
+            ir_forget(R, b, R0, theta_s, 0.999)
+            ir_accumulate(R, b, phi, 2.5 + 1e-3 * (u - 0.5))
+            ir_step(theta_s, R, b, 1e-6, 0.05, lo, hi, flags, var)
 
     theta_s = np.array([3.9, 0.1, 1.3])
     R0 = np.eye(3) / 100.0
     R = R0.copy()
-    g = np.zeros(3)
+    b = R0 @ theta_s
     lo, hi = np.full(3, -np.inf), np.full(3, np.inf)
     flags = np.zeros(3, dtype=np.int64)
     var = np.zeros(3)
-    run(10_000_000, theta_s, R, R0, g, lo, hi, flags, var)
+    run(10_000_000, theta_s, R, R0, b, lo, hi, flags, var)
     np.testing.assert_array_equal(R, R.T)
     # lam R + (1 - lam) R0 >= R0 whenever R >= R0, and R starts at R0
     assert np.linalg.eigvalsh(R).min() >= R0[0, 0] * (1 - 1e-9)

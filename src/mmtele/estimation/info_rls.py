@@ -9,13 +9,20 @@ prior is ``R0 = sigma^2 / P0`` for a prior variance ``P0`` of each scaled parame
 Per tick, with scaled regressors ``phi_s = phi * s`` of the tick's measurements
 ``y = phi^T theta + e``::
 
-    R     <- lam R + (1 - lam) R0                     stabilised forgetting
-    R     <- R + sum_j phi_s,j phi_s,j^T              information of this tick's samples
-    g      = sum_j phi_s,j (y_j - phi_j^T theta)       gradient at the current estimate
-    theta <- theta + R^-1 g                            (restricted to the identifiable set)
+    R     <- lam R + (1 - lam) R0,   b <- lam b + (1 - lam) R0 theta    stabilised forgetting
+    R     <- R + sum_j phi_s,j phi_s,j^T,  b <- b + sum_j phi_s,j y_j  this tick's samples
+    theta <- theta + R^-1 (b - R theta)       restricted to the determined directions of R
 
-Without forgetting (``lam = 1``) this is exactly RLS from ``theta0`` with ``P0 = R0^-1`` (the
-update ``theta += P_k phi e`` with the a-posteriori ``P_k``; Ljung & Soderstrom 1983).
+``R theta = b`` are the normal equations of the exponentially weighted least-squares problem, so
+without forgetting and with every direction determined this is exactly RLS from ``theta0`` with
+``P0 = R0^-1``, that is batch least squares with that prior; a correction held back (an
+undetermined direction, a capped step) stays in ``b - R theta`` and is applied when it can be.
+
+For a nonlinear model (``gradient`` mode) the step is the recursive Gauss-Newton one,
+``theta <- theta + R^-1 sum_j phi_j e_j`` with ``phi`` the Jacobian and ``e`` the error at the
+current estimate (Ljung & Soderstrom 1983): past samples enter only through ``R``, because their
+linearisations are stale once the estimate moves. Each step is capped at ``step_max`` per scaled
+parameter, a trust region for the first samples after a poor initial guess.
 
 Why this form:
 
@@ -36,8 +43,10 @@ Why this form:
   determined to ``tol`` (``d = sum_i v_i v_i^T g / w_i`` over them) and holds it along the
   others. A held grip thus still fits the force (the direction ``ln K + n ln x`` is well
   determined) while ``K`` and ``n`` are flagged and do not slide along the ridge.
-- **Dead zone.** A sample whose a-priori error is below ``dead_zone * sigma`` adds information but
-  no correction (Egardt 1979), so noise alone does not move a converged estimate.
+- **Dead zone.** A sample whose a-priori error is below ``dead_zone * sigma`` adds its information
+  but no correction (Egardt 1979; Peterson & Narendra 1982), so noise alone does not move a
+  converged estimate. (Leaving such samples out altogether would keep only the large errors and
+  make the estimate noisier, not stiller.)
 - **Projection.** The estimate is clipped to the physical box ``[lo, hi]`` after each step.
 
 The inner loops are hand-written for p <= 6 because numpy's per-call overhead (about 1 us per
@@ -47,6 +56,7 @@ operation) would cost more than the arithmetic; the compiled update takes about 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -54,27 +64,33 @@ from numpy.typing import NDArray
 
 FLAG_IDENTIFIABLE = 1
 MAX_P = 6
+MODE_LINEAR = 0  # b holds the normal equations' right-hand side
+MODE_GRADIENT = 1  # b holds this tick's Gauss-Newton gradient
 
 
 @njit(cache=True)
-def ir_forget(R: NDArray[np.float64], R0: NDArray[np.float64], lam: float) -> None:
-    """``R <- lam R + (1 - lam) R0``: stabilised forgetting, once per tick."""
+def ir_forget(R: NDArray[np.float64], b: NDArray[np.float64], R0: NDArray[np.float64],
+              theta_s: NDArray[np.float64], lam: float) -> None:
+    """Stabilised forgetting, once per tick: ``R <- lam R + (1 - lam) R0`` and
+    ``b <- lam b + (1 - lam) R0 theta`` (the forgotten information centred on the estimate)."""
     p = R.shape[0]
     for i in range(p):
+        acc = 0.0
         for j in range(p):
             R[i, j] = lam * R[i, j] + (1.0 - lam) * R0[i, j]
+            acc += R0[i, j] * theta_s[j]
+        b[i] = lam * b[i] + (1.0 - lam) * acc
 
 
 @njit(cache=True)
 def ir_accumulate(
-    R: NDArray[np.float64], g: NDArray[np.float64], phi_s: NDArray[np.float64], e: float,
-    weight: float,
+    R: NDArray[np.float64], b: NDArray[np.float64], phi_s: NDArray[np.float64], y: float,
 ) -> None:
-    """Add one sample's information ``w phi phi^T`` to ``R`` and its gradient ``w phi e`` to
-    ``g`` (``phi_s`` scaled, ``e`` the a-priori error, ``w = 1`` or 0 in the dead zone)."""
+    """Add one sample ``(phi_s, y)`` (scaled regressor) to the normal equations ``R theta = b``,
+    keeping ``R`` exactly symmetric."""
     p = R.shape[0]
     for i in range(p):
-        g[i] += weight * phi_s[i] * e
+        b[i] += phi_s[i] * y
         for j in range(i, p):
             v = R[i, j] + phi_s[i] * phi_s[j]
             R[i, j] = v
@@ -132,28 +148,38 @@ def ir_eigen(R: NDArray[np.float64], w: NDArray[np.float64], V: NDArray[np.float
 def ir_step(
     theta_s: NDArray[np.float64],
     R: NDArray[np.float64],
-    g: NDArray[np.float64],
+    b: NDArray[np.float64],
     sigma2: float,
     tol: float,
     lo_s: NDArray[np.float64],
     hi_s: NDArray[np.float64],
     flags: NDArray[np.int64],
     var_s: NDArray[np.float64],
+    normal_equations: bool = True,
+    step_max: float = math.inf,
 ) -> bool:
     """Flag identifiability from ``sigma^2 R^-1``, step along the determined eigen-directions of
-    ``R``, and project onto ``[lo_s, hi_s]``.
+    ``R`` (toward the solution of ``R theta = b``, or by ``R^-1 b`` with ``b`` a gradient when
+    ``normal_equations`` is False), cap the step at ``step_max``, and project onto
+    ``[lo_s, hi_s]``.
 
-    ``var_s`` receives the scaled marginal variances ``sigma^2 (R^-1)_ii``; ``g`` is cleared.
-    Returns False (and leaves ``theta_s`` unchanged) if ``R`` is not positive definite.
+    ``var_s`` receives the scaled marginal variances ``sigma^2 (R^-1)_ii``. Returns False (and
+    leaves ``theta_s`` unchanged) if ``R`` is not positive definite.
     """
     p = theta_s.shape[0]
     w = np.empty(MAX_P)
     V = np.empty((MAX_P, MAX_P))
+    g = np.empty(MAX_P)
     ir_eigen(R, w, V)
     for i in range(p):
         if not w[i] > 0.0:
-            g[:] = 0.0
             return False
+    for i in range(p):
+        acc = b[i]
+        if normal_equations:
+            for j in range(p):
+                acc -= R[i, j] * theta_s[j]
+        g[i] = acc  # g = b - R theta: every correction not yet applied (or the gradient)
     for j in range(p):
         acc = 0.0
         for i in range(p):
@@ -161,6 +187,7 @@ def ir_step(
         var_s[j] = sigma2 * acc  # C = sigma^2 V diag(1/w) V^T
         ref = max(abs(theta_s[j]), 1.0)  # scaled: s_j is the parameter's natural size
         flags[j] = FLAG_IDENTIFIABLE if math.sqrt(var_s[j]) <= tol * ref else 0
+    d = np.zeros(MAX_P)
     for i in range(p):
         if sigma2 / w[i] > tol * tol:
             continue  # too little information along v_i: hold
@@ -169,11 +196,117 @@ def ir_step(
             proj += V[k, i] * g[k]
         proj /= w[i]
         for k in range(p):
-            theta_s[k] += V[k, i] * proj  # d = v_i v_i^T g / w_i
+            d[k] += V[k, i] * proj  # d = v_i v_i^T g / w_i
+    big = 0.0
     for k in range(p):
-        theta_s[k] = min(max(theta_s[k], lo_s[k]), hi_s[k])  # projection
-    g[:] = 0.0
+        big = max(big, abs(d[k]))
+    shrink = step_max / big if big > step_max else 1.0  # trust region
+    for k in range(p):
+        theta_s[k] = min(max(theta_s[k] + shrink * d[k], lo_s[k]), hi_s[k])  # projection
     return True
+
+class IRState(NamedTuple):
+    """State of one information-form regression, for the compiled estimators."""
+
+    theta_s: NDArray[np.float64]  # (p,) scaled estimate, theta / s
+    R: NDArray[np.float64]  # (p, p) information, RLS normalisation
+    R0: NDArray[np.float64]  # (p, p) prior information
+    b: NDArray[np.float64]  # (p,) right-hand side of the normal equations R theta = b
+    s: NDArray[np.float64]  # (p,) scale: each parameter's natural size
+    lo_s: NDArray[np.float64]  # (p,) scaled lower bounds
+    hi_s: NDArray[np.float64]  # (p,) scaled upper bounds
+    flags: NDArray[np.int64]  # (p,) FLAG_IDENTIFIABLE or 0
+    var_s: NDArray[np.float64]  # (p,) scaled marginal variances
+    phi_s: NDArray[np.float64]  # (p,) scratch
+    counts: NDArray[np.int64]  # [samples used, samples skipped, tick open]
+    mode: NDArray[np.int64]  # (1,) MODE_LINEAR or MODE_GRADIENT
+
+
+class IRConfig(NamedTuple):
+    lam: float  # forgetting factor in (0, 1]
+    sigma2: float  # measurement noise variance [unit of y ^2]
+    tol: float  # relative standard deviation below which a parameter is identifiable
+    dead_zone: float  # errors below dead_zone * sigma correct nothing (0: off)
+    step_max: float = math.inf  # largest step per tick of any scaled parameter
+
+
+def ir_state(
+    theta0: NDArray[np.float64] | list[float],
+    scale: NDArray[np.float64] | list[float],
+    P0: float | NDArray[np.float64],
+    sigma: float,
+    lo: NDArray[np.float64] | list[float],
+    hi: NDArray[np.float64] | list[float],
+    mode: int = MODE_LINEAR,
+) -> IRState:
+    """A fresh state at ``theta0`` with prior variance ``P0`` of each scaled parameter."""
+    theta0 = np.asarray(theta0, dtype=float)
+    s = np.asarray(scale, dtype=float)
+    p = theta0.size
+    R0 = np.diag(np.broadcast_to(sigma * sigma / np.asarray(P0, dtype=float), (p,)).copy())
+    b = R0 @ (theta0 / s) if mode == MODE_LINEAR else np.zeros(p)
+    return IRState(theta_s=theta0 / s, R=R0.copy(), R0=R0, b=b, s=s,
+                   lo_s=np.asarray(lo, float) / s, hi_s=np.asarray(hi, float) / s,
+                   flags=np.zeros(p, np.int64), var_s=np.full(p, np.inf), phi_s=np.zeros(p),
+                   counts=np.zeros(3, np.int64), mode=np.array([mode], np.int64))
+
+
+@njit(cache=True)
+def ir_begin(st: IRState, cfg: IRConfig) -> None:
+    """Start a tick. Forgetting waits for the tick's first sample, so a tick whose samples were
+    all rejected as invalid changes nothing at all."""
+    st.counts[2] = 0
+
+
+@njit(cache=True)
+def ir_add(st: IRState, cfg: IRConfig, e: float) -> None:
+    """Add one sample whose scaled regressor is in ``st.phi_s`` and whose a-priori error at the
+    current estimate is ``e`` (its pseudo-measurement is ``e + phi_s^T theta_s``)."""
+    if abs(e) < cfg.dead_zone * math.sqrt(cfg.sigma2):
+        e = 0.0  # dead zone: the sample's information counts, its correction does not
+    if st.counts[2] == 0:
+        ir_forget(st.R, st.b, st.R0, st.theta_s, cfg.lam)
+        if st.mode[0] == MODE_GRADIENT:
+            st.b[:] = 0.0  # the gradient starts afresh each tick
+        st.counts[2] = 1
+    y = e
+    if st.mode[0] == MODE_LINEAR:
+        for i in range(st.theta_s.shape[0]):
+            y += st.phi_s[i] * st.theta_s[i]  # pseudo-measurement: the sample itself
+    ir_accumulate(st.R, st.b, st.phi_s, y)  # gradient mode: b += phi e
+    st.counts[0] += 1
+
+
+@njit(cache=True)
+def ir_end(st: IRState, cfg: IRConfig) -> None:
+    """End a tick: flag, step, project (nothing if no sample was added)."""
+    if st.counts[2] == 0:
+        return
+    ir_step(st.theta_s, st.R, st.b, cfg.sigma2, cfg.tol, st.lo_s, st.hi_s, st.flags, st.var_s,
+            st.mode[0] == MODE_LINEAR, cfg.step_max)
+
+
+@njit(cache=True)
+def ir_theta(st: IRState, i: int) -> float:
+    """Parameter ``i`` in its own units."""
+    return st.theta_s[i] * st.s[i]
+
+
+@njit(cache=True)
+def ir_std(st: IRState, i: int) -> float:
+    """Standard deviation of parameter ``i`` in its own units."""
+    return math.sqrt(st.var_s[i]) * st.s[i]
+
+
+@njit(cache=True)
+def ir_flag_mask(st: IRState) -> int:
+    """Bit ``i`` set where parameter ``i`` is identifiable."""
+    mask = 0
+    for i in range(st.flags.shape[0]):
+        if st.flags[i] == FLAG_IDENTIFIABLE:
+            mask |= 1 << i
+    return mask
+
 
 class InformationRLS:
     """Object form of the core for one linear regression ``y = phi^T theta``.
@@ -200,38 +333,37 @@ class InformationRLS:
             raise ValueError(f"1 to {MAX_P} parameters, got {p}")
         if not 0.0 < lam <= 1.0:
             raise ValueError(f"forgetting factor lam must lie in (0, 1], got {lam}")
-        self.s = np.ones(p) if scale is None else np.asarray(scale, dtype=float)
-        self.theta_s = theta0 / self.s
-        self.sigma2 = sigma * sigma
-        self.R0 = np.eye(p) * (self.sigma2 / P0)  # prior variance P0 of each scaled parameter
-        self.R = self.R0.copy()
-        self.g = np.zeros(p)
-        self.lam = lam
-        self.tol = tol
-        self.dead_zone = dead_zone
-        self.lo_s = np.full(p, -np.inf) if lo is None else np.asarray(lo, float) / self.s
-        self.hi_s = np.full(p, np.inf) if hi is None else np.asarray(hi, float) / self.s
-        self.flags = np.zeros(p, dtype=np.int64)
-        self.var_s = np.zeros(p)
+        self.st = ir_state(theta0, np.ones(p) if scale is None else scale, P0, sigma,
+                           np.full(p, -np.inf) if lo is None else lo,
+                           np.full(p, np.inf) if hi is None else hi)
+        self.cfg = IRConfig(lam=lam, sigma2=sigma * sigma, tol=tol, dead_zone=dead_zone)
 
     @property
     def theta(self) -> NDArray[np.float64]:
-        return np.asarray(self.theta_s * self.s)
+        return np.asarray(self.st.theta_s * self.st.s)
 
     @property
     def variance(self) -> NDArray[np.float64]:
         """Marginal variances of ``theta`` in its own units."""
-        return np.asarray(self.var_s * self.s**2)
+        return np.asarray(self.st.var_s * self.st.s**2)
+
+    @property
+    def flags(self) -> NDArray[np.int64]:
+        return self.st.flags
+
+    @property
+    def R(self) -> NDArray[np.float64]:
+        return self.st.R
 
     def update(self, phi: NDArray[np.float64], y: float) -> float:
         """Fold in one sample; returns the a-priori error. NaN input changes nothing."""
         phi = np.asarray(phi, dtype=float)
         if not (np.all(np.isfinite(phi)) and math.isfinite(y)):
+            self.st.counts[1] += 1
             return float("nan")
         e = float(y - phi @ self.theta)
-        ir_forget(self.R, self.R0, self.lam)
-        w = 0.0 if abs(e) < self.dead_zone * math.sqrt(self.sigma2) else 1.0
-        ir_accumulate(self.R, self.g, phi * self.s, e, w)
-        ir_step(self.theta_s, self.R, self.g, self.sigma2, self.tol, self.lo_s, self.hi_s,
-                self.flags, self.var_s)
+        ir_begin(self.st, self.cfg)
+        self.st.phi_s[:] = phi * self.st.s
+        ir_add(self.st, self.cfg, e)
+        ir_end(self.st, self.cfg)
         return e

@@ -1,0 +1,242 @@
+"""Flexible (contact) estimators beyond the thesis's log trick, on the information-form core.
+
+Each is a compiled step function ``*_step(states, cfg, x, xdot, F) -> used`` over penetration
+``x`` [m] (from the grip width and the object's width), its rate ``xdot`` [m/s] and the finger
+force ``F`` [N], plus a prediction ``*_predict`` and the physical parameters ``*_physical``. A
+sample that is not finite, or has ``x <= 0`` (no contact), is skipped and counted, and the state is
+left unchanged.
+
+**Gauss-Newton** (``FLEX_GAUSS_NEWTON``), recommended. The recursive Gauss-Newton
+(recursive prediction-error) method of Ljung & Soderstrom (1983) on the Hunt-Crossley model itself,
+``F = K x^n + B x^n xdot = exp(theta_0) x^theta_2 (1 + theta_1 xdot)``, with
+``theta = [ln K, B/K, n]`` and optionally the object's width ``w0`` (``x = (w0 - w) / 2``). Each
+tick linearises at the current estimate, ``J = dF/dtheta = F [1, xdot / (1 + theta_1 xdot),
+ln x (, n / 2x)]``, and folds ``(J, F_meas - F_hat)`` into the core. The force is fitted, not its
+log, so additive force noise stays additive and Gaussian: there is no transform bias, and the
+core's ``sigma^2 R^-1`` is the Cramer-Rao covariance of the window. The log-parametrisation of
+``K`` is what makes Gauss-Newton converge from a guess four decades off (the thesis's ``K = 50``):
+in ``[K, B, n]`` the model is linear in ``K`` but its curvature along the ``K``-``n`` ridge
+defeats the linearisation, while in ``ln K`` the Jacobian is the log-linear regressor weighted by
+``F``, nearly constant along the ridge; the core's trust region caps the first steps. Chosen over an EKF/UKF because
+the parameters are constant (an EKF with random-walk parameters and process noise ``Q`` reduces to
+this estimator with forgetting, with ``Q`` as one more thing to tune), and because the model is
+linear in ``K`` and ``B`` so the only nonlinearity, ``n``, is mild: Gauss-Newton steps converge in
+a few samples once ``x`` is excited. The eigen-direction hold of the core keeps ``K`` and ``n`` from
+sliding along ``ln K + n ln x = ln F`` under a held grip, and flags them.
+
+**Double stage** (``FLEX_DOUBLE_STAGE``), after Diolaiti, Melchiorri & Stramigioli (2005). Stage 1
+estimates ``[K, B]`` by linear least squares on ``F = K x^n_hat + B x^n_hat xdot`` at the current
+``n_hat``, which fixes the damping ratio ``B/K``; stage 2 estimates ``[ln K, n]`` by linear least
+squares on ``ln F - ln(1 + (B/K)_hat xdot) = ln K + n ln x``, the log-linear regression with the
+damping removed exactly instead of by the thesis's ``ln(1 + u) ~ u``. The stages are coupled
+through ``n_hat`` and ``(B/K)_hat`` each tick; the reported ``K`` and ``n`` are stage 2's and
+``B = (B/K)_hat K``. A first version that let stage 2 estimate ``n`` alone, with ``K`` from stage
+1, converged like block coordinate descent along the ``K``-``n`` ridge: minutes instead of
+seconds.
+
+**Kelvin-Voigt** (``FLEX_KELVIN_VOIGT``): the classic linear baseline ``F = k x + b xdot``,
+reported as ``K = k``, ``B = b``, ``n = 1``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from mmtele.estimation.info_rls import (
+    MODE_GRADIENT,
+    MODE_LINEAR,
+    IRConfig,
+    IRState,
+    ir_add,
+    ir_begin,
+    ir_end,
+    ir_state,
+)
+from mmtele.models.hunt_crossley import hc_force, kv_force
+
+FLEX_THESIS = 0
+FLEX_DOUBLE_STAGE = 1
+FLEX_GAUSS_NEWTON = 2
+FLEX_KELVIN_VOIGT = 3
+FLEX_METHODS = {"thesis": FLEX_THESIS, "double_stage": FLEX_DOUBLE_STAGE,
+                "gauss_newton": FLEX_GAUSS_NEWTON, "kelvin_voigt": FLEX_KELVIN_VOIGT}
+
+
+@njit(cache=True)
+def gn_width(st: IRState, w0_fixed: float) -> float:
+    """The object width [m] the estimator uses: its estimate if it has four parameters."""
+    return st.theta_s[3] * st.s[3] if st.theta_s.shape[0] == 4 else w0_fixed
+
+
+@njit(cache=True)
+def gauss_newton_step(st: IRState, cfg: IRConfig, x: float, xdot: float, F: float) -> bool:
+    """One recursive Gauss-Newton update of ``[ln K, B/K, n(, w0)]``."""
+    if not (math.isfinite(x) and math.isfinite(xdot) and math.isfinite(F)) or x <= 0.0:
+        st.counts[1] += 1
+        return False
+    lnK = st.theta_s[0] * st.s[0]
+    beta = st.theta_s[1] * st.s[1]
+    n = st.theta_s[2] * st.s[2]
+    damp = 1.0 + beta * xdot
+    f = math.exp(lnK + n * math.log(x)) * damp  # F = K x^n (1 + (B/K) xdot)
+    if not damp > 0.0:
+        st.counts[1] += 1  # a release faster than the damping allows: the contact is not pushing
+        return False
+    ir_begin(st, cfg)
+    st.phi_s[0] = f * st.s[0]  # dF/d ln K = F
+    st.phi_s[1] = f / damp * xdot * st.s[1]  # dF/d(B/K) = K x^n xdot
+    st.phi_s[2] = f * math.log(x) * st.s[2]  # dF/dn = F ln x
+    if st.theta_s.shape[0] == 4:
+        st.phi_s[3] = 0.5 * f * n / x * st.s[3]  # dF/dw0 = (dF/dx) / 2 at fixed xdot
+    ir_add(st, cfg, F - f)
+    ir_end(st, cfg)
+    return True
+
+
+@njit(cache=True)
+def double_stage_step(st1: IRState, st2: IRState, cfg1: IRConfig, cfg2: IRConfig, x: float,
+                      xdot: float, F: float) -> bool:
+    """Stage 1 on ``[K, B]`` at the current ``n``, then stage 2 on ``[ln K, n]``."""
+    if not (math.isfinite(x) and math.isfinite(xdot) and math.isfinite(F)) or x <= 0.0:
+        st1.counts[1] += 1
+        return False
+    n = st2.theta_s[1] * st2.s[1]
+    xn = x**n
+    K = st1.theta_s[0] * st1.s[0]
+    B = st1.theta_s[1] * st1.s[1]
+    ir_begin(st1, cfg1)
+    st1.phi_s[0] = xn * st1.s[0]
+    st1.phi_s[1] = xn * xdot * st1.s[1]
+    ir_add(st1, cfg1, F - (K * xn + B * xn * xdot))  # stage 1: F = K x^n + B x^n xdot
+    ir_end(st1, cfg1)
+    ratio = st1.theta_s[1] * st1.s[1] / max(st1.theta_s[0] * st1.s[0], 1e-300)  # B/K
+    damp = 1.0 + ratio * xdot
+    ir_begin(st2, cfg2)
+    if F > 0.0 and damp > 0.0:
+        lnx = math.log(x)
+        y2 = math.log(F) - math.log(damp)  # ln F - ln(1 + (B/K) xdot) = ln K + n ln x
+        st2.phi_s[0] = st2.s[0]
+        st2.phi_s[1] = lnx * st2.s[1]
+        ir_add(st2, cfg2, y2 - (st2.theta_s[0] * st2.s[0] + n * lnx))
+    else:
+        st2.counts[1] += 1
+    ir_end(st2, cfg2)
+    return True
+
+
+@njit(cache=True)
+def kelvin_voigt_step(st: IRState, cfg: IRConfig, x: float, xdot: float, F: float) -> bool:
+    """One update of ``[k, b]`` on ``F = k x + b xdot``."""
+    if not (math.isfinite(x) and math.isfinite(xdot) and math.isfinite(F)) or x <= 0.0:
+        st.counts[1] += 1
+        return False
+    k = st.theta_s[0] * st.s[0]
+    b = st.theta_s[1] * st.s[1]
+    ir_begin(st, cfg)
+    st.phi_s[0] = x * st.s[0]
+    st.phi_s[1] = xdot * st.s[1]
+    ir_add(st, cfg, F - (k * x + b * xdot))
+    ir_end(st, cfg)
+    return True
+
+
+@njit(cache=True)
+def robust_flexible_physical(method: int, st1: IRState, st2: IRState) -> tuple[float, float, float]:
+    """``(K, B, n)`` of a robust flexible estimator."""
+    if method == FLEX_DOUBLE_STAGE:
+        K = math.exp(st2.theta_s[0] * st2.s[0])
+        ratio = st1.theta_s[1] * st1.s[1] / max(st1.theta_s[0] * st1.s[0], 1e-300)
+        return K, ratio * K, st2.theta_s[1] * st2.s[1]
+    if method == FLEX_KELVIN_VOIGT:
+        return st1.theta_s[0] * st1.s[0], st1.theta_s[1] * st1.s[1], 1.0
+    K = math.exp(st1.theta_s[0] * st1.s[0])
+    return K, st1.theta_s[1] * st1.s[1] * K, st1.theta_s[2] * st1.s[2]
+
+
+@njit(cache=True)
+def robust_flexible_predict(method: int, st1: IRState, st2: IRState, x: float,
+                            xdot: float) -> float:
+    """Force [N] a robust flexible estimator predicts at ``(x, xdot)``."""
+    K, B, n = robust_flexible_physical(method, st1, st2)
+    if method == FLEX_KELVIN_VOIGT:
+        return kv_force(x, xdot, K, B)
+    return hc_force(x, xdot, K, B, n)
+
+
+@njit(cache=True)
+def robust_flexible_step(method: int, st1: IRState, st2: IRState, cfg1: IRConfig,
+                         cfg2: IRConfig, x: float, xdot: float, F: float) -> bool:
+    """Dispatch one update to the selected method."""
+    if method == FLEX_DOUBLE_STAGE:
+        return double_stage_step(st1, st2, cfg1, cfg2, x, xdot, F)
+    if method == FLEX_KELVIN_VOIGT:
+        return kelvin_voigt_step(st1, cfg1, x, xdot, F)
+    return gauss_newton_step(st1, cfg1, x, xdot, F)
+
+
+def default_scales(method: int) -> np.ndarray:
+    """Natural sizes of each method's parameters, for scaling."""
+    if method == FLEX_KELVIN_VOIGT:
+        return np.array([1e4, 1e2])  # k [N/m], b [N s/m]
+    if method == FLEX_DOUBLE_STAGE:
+        return np.array([1e5, 1e4])  # K, B
+    return np.array([1.0, 1.0, 1.0, 0.01])  # ln K, B/K [s/m], n, w0 [m]
+
+
+def flexible_states(
+    method: int,
+    K0: float,
+    B0: float,
+    n0: float,
+    sigma: float,
+    P0: float = 100.0,
+    n_range: tuple[float, float] = (1.0, 2.5),
+    w0: float | None = None,
+) -> tuple[IRState, IRState]:
+    """Fresh states ``(stage 1, stage 2)`` of a robust flexible method (stage 2 is used by the
+    double-stage method only). ``w0`` adds the object's width as a fourth Gauss-Newton parameter.
+    The bounds are the physical range: ``K > 0``, ``B >= 0``, ``n`` in ``n_range``."""
+    if not (K0 > 0.0 and B0 >= 0.0):
+        raise ValueError(f"initial guess needs K0 > 0 and B0 >= 0, got K0={K0}, B0={B0}")
+    scale = default_scales(method)
+    if method == FLEX_KELVIN_VOIGT:
+        st1 = ir_state([K0, B0], scale, P0, sigma, [1e-9, 0.0], [np.inf, np.inf], MODE_LINEAR)
+    elif method == FLEX_DOUBLE_STAGE:
+        st1 = ir_state([K0, B0], scale[:2], P0, sigma, [1e-9, 0.0], [np.inf, np.inf],
+                       MODE_GRADIENT)
+    else:
+        theta0 = [math.log(K0), B0 / K0, n0] + ([] if w0 is None else [w0])
+        lo = [-np.inf, 0.0, n_range[0]] + ([] if w0 is None else [0.0])
+        hi = [np.inf, np.inf, n_range[1]] + ([] if w0 is None else [np.inf])
+        st1 = ir_state(theta0, scale[: len(theta0)], P0, sigma, lo, hi, MODE_GRADIENT)
+    # stage 2 regresses ln F on [1, ln x]: its noise is the relative force noise, taken at 10 N
+    st2 = ir_state([math.log(K0), n0], [1.0, 1.0], P0, sigma / 10.0, [-np.inf, n_range[0]],
+                   [np.inf, n_range[1]], MODE_LINEAR)
+    return st1, st2
+
+
+def width_from_onset(w_at_onset: float, F_threshold: float, K: float, n: float) -> float:
+    """Undeformed width [m] from the grip width at contact onset.
+
+    At the first tick where the finger force crosses ``F_threshold`` the penetration is
+    ``x_th = (F_th / K)^(1/n)``, so ``w0 = w + 2 x_th`` (each finger penetrates ``x_th``).
+    """
+    if not (K > 0.0 and n > 0.0 and F_threshold >= 0.0):
+        raise ValueError("need K > 0, n > 0 and F_threshold >= 0")
+    return w_at_onset + 2.0 * (F_threshold / K) ** (1.0 / n)
+
+
+@njit(cache=True)
+def onset_step(state: np.ndarray, w: float, F: float, F_threshold: float) -> bool:
+    """Watch for contact onset: ``state = [onset_seen, w_at_onset]``. Returns True on the tick
+    the finger force first rises through ``F_threshold`` while the gripper closes."""
+    if state[0] > 0.5 or not (math.isfinite(w) and math.isfinite(F)):
+        return False
+    if F >= F_threshold:
+        state[0] = 1.0
+        state[1] = w
+        return True
+    return False

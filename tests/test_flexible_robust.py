@@ -1,0 +1,132 @@
+"""The robust flexible estimators: recovery, identifiability under a held grip, bad samples,
+numerical health."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from mmtele.estimation.flexible_robust import (
+    FLEX_DOUBLE_STAGE,
+    FLEX_GAUSS_NEWTON,
+    FLEX_KELVIN_VOIGT,
+    flexible_states,
+    onset_step,
+    robust_flexible_physical,
+    robust_flexible_predict,
+    robust_flexible_step,
+    width_from_onset,
+)
+from mmtele.estimation.info_rls import IRConfig
+from mmtele.models import hc_force, kv_force
+
+K, B, N = 8.0e4, 2.4e4, 1.5
+
+
+def _states(method: int, theta0: list[float], sigma: float = 0.01, P0: float = 100.0,  # type: ignore[no-untyped-def]
+            lam: float = 0.999):
+    w0 = theta0[3] if len(theta0) == 4 else None
+    st1, st2 = flexible_states(method, theta0[0], theta0[1], theta0[2], sigma, P0, w0=w0)
+    cfg1 = IRConfig(lam=lam, sigma2=sigma**2, tol=0.05, dead_zone=0.0, step_max=0.25)
+    cfg2 = IRConfig(lam=lam, sigma2=(sigma / 10.0) ** 2, tol=0.05, dead_zone=0.0, step_max=0.25)
+    return st1, st2, cfg1, cfg2
+
+
+def _squeeze(n: int = 20000):  # type: ignore[no-untyped-def]
+    t = np.arange(n) * 1e-3
+    x = 0.003 + 0.0015 * np.sin(2 * np.pi * 0.5 * t)
+    xdot = 0.0015 * np.pi * np.cos(2 * np.pi * 0.5 * t)
+    return x, xdot
+
+
+@pytest.mark.parametrize("method", [FLEX_GAUSS_NEWTON, FLEX_DOUBLE_STAGE])
+def test_hunt_crossley_methods_recover_parameters_from_noise_free_squeeze(method: int) -> None:
+    st1, st2, cfg1, cfg2 = _states(method, [5e4, 1e4, 1.3])
+    x, xdot = _squeeze()
+    for xk, vk in zip(x, xdot, strict=True):
+        assert robust_flexible_step(method, st1, st2, cfg1, cfg2, xk, vk,
+                                    hc_force(xk, vk, K, B, N))
+    K_hat, B_hat, n_hat = robust_flexible_physical(method, st1, st2)
+    assert K_hat == pytest.approx(K, rel=1e-4)
+    assert n_hat == pytest.approx(N, rel=1e-5)
+    assert B_hat == pytest.approx(B, rel=1e-2)
+    assert robust_flexible_predict(method, st1, st2, 0.004, 0.0) == pytest.approx(
+        hc_force(0.004, 0.0, K, B, N), rel=1e-3)
+
+
+def test_gauss_newton_from_the_thesis_guess() -> None:
+    st1, st2, cfg1, cfg2 = _states(FLEX_GAUSS_NEWTON, [50.0, 5.0, 1.3], P0=1e4)
+    x, xdot = _squeeze()
+    for xk, vk in zip(x, xdot, strict=True):
+        robust_flexible_step(FLEX_GAUSS_NEWTON, st1, st2, cfg1, cfg2, xk, vk,
+                             hc_force(xk, vk, K, B, N))
+    K_hat, _, n_hat = robust_flexible_physical(FLEX_GAUSS_NEWTON, st1, st2)
+    assert K_hat == pytest.approx(K, rel=1e-3) and n_hat == pytest.approx(N, rel=1e-3)
+
+
+def test_gauss_newton_refines_the_width() -> None:
+    w0 = 0.060
+    st1, st2, cfg1, cfg2 = _states(FLEX_GAUSS_NEWTON, [7e4, 2e4, 1.4, 0.0605], P0=100.0)
+    x, xdot = _squeeze()
+    w = w0 - 2 * x
+    for wk, vk in zip(w, xdot, strict=True):
+        x_est = 0.5 * (st1.theta_s[3] * st1.s[3] - wk)
+        robust_flexible_step(FLEX_GAUSS_NEWTON, st1, st2, cfg1, cfg2, x_est, vk,
+                             hc_force(0.5 * (w0 - wk), vk, K, B, N))
+    assert st1.theta_s[3] * st1.s[3] == pytest.approx(w0, abs=2e-5)
+
+
+def test_kelvin_voigt_recovers_linear_contact() -> None:
+    st1, st2, cfg1, cfg2 = _states(FLEX_KELVIN_VOIGT, [1e3, 1.0, 1.0])
+    x, xdot = _squeeze()
+    for xk, vk in zip(x, xdot, strict=True):
+        robust_flexible_step(FLEX_KELVIN_VOIGT, st1, st2, cfg1, cfg2, xk, vk,
+                             kv_force(xk, vk, 4e3, 30.0))
+    k_hat, b_hat, n_hat = robust_flexible_physical(FLEX_KELVIN_VOIGT, st1, st2)
+    assert (k_hat, b_hat, n_hat) == pytest.approx((4e3, 30.0, 1.0), rel=1e-6)
+
+
+@pytest.mark.parametrize("method", [FLEX_GAUSS_NEWTON, FLEX_DOUBLE_STAGE])
+def test_held_grip_flags_and_holds_K_and_n_while_fitting_the_force(method: int) -> None:
+    rng = np.random.default_rng(11)
+    st1, st2, cfg1, cfg2 = _states(method, [5e4, 1e4, 1.3], lam=0.9998)
+    F_true = hc_force(0.003, 0.0, K, B, N)
+    track = []
+    for k in range(80_000):
+        xk = 0.003 + 2e-7 * rng.standard_normal()  # held: noise only
+        vk = 1e-5 * rng.standard_normal()
+        robust_flexible_step(method, st1, st2, cfg1, cfg2, xk, vk,
+                             F_true + 0.01 * rng.standard_normal())
+        if k >= 20_000:
+            track.append(robust_flexible_physical(method, st1, st2))
+    assert robust_flexible_predict(method, st1, st2, 0.003, 0.0) == pytest.approx(F_true,
+                                                                                  rel=0.01)
+    track_arr = np.array(track)
+    drift = (track_arr.max(axis=0) - track_arr.min(axis=0)) / np.abs(track_arr.mean(axis=0))
+    assert drift[0] < 0.05 and drift[2] < 0.05  # K and n: no wandering over 60 s
+    if method == FLEX_GAUSS_NEWTON:
+        assert st1.flags[0] == 0 and st1.flags[2] == 0  # flagged: not separately identifiable
+
+
+@pytest.mark.parametrize("method", [FLEX_GAUSS_NEWTON, FLEX_DOUBLE_STAGE, FLEX_KELVIN_VOIGT])
+def test_bad_samples_are_skipped_and_leave_the_state_unchanged(method: int) -> None:
+    st1, st2, cfg1, cfg2 = _states(method, [5e4, 1e4, 1.3])
+    before = [a.copy() for a in (st1.theta_s, st1.R, st2.theta_s, st2.R)]
+    for x, xdot, F in [(math.nan, 0.0, 5.0), (0.003, math.inf, 5.0), (0.003, 0.0, math.nan),
+                       (-1e-3, 0.0, 5.0), (0.0, 0.0, 0.0)]:
+        assert not robust_flexible_step(method, st1, st2, cfg1, cfg2, x, xdot, F)
+    assert st1.counts[1] == 5
+    for a, b in zip(before, (st1.theta_s, st1.R, st2.theta_s, st2.R), strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_contact_onset_gives_the_width() -> None:
+    state = np.zeros(2)
+    w = np.linspace(0.070, 0.055, 1501)
+    F = np.array([hc_force(0.5 * (0.060 - wk), 0.0, K, B, N) for wk in w])
+    hits = [k for k in range(w.size) if onset_step(state, w[k], F[k], 0.2)]
+    assert len(hits) == 1
+    w0 = width_from_onset(state[1], 0.2, K, N)
+    assert w0 == pytest.approx(0.060, abs=2e-5)  # to the width sampling, 10 um
