@@ -1,4 +1,5 @@
-"""The thesis's inertial estimator: one scalar RLS per axis on ``F = m (a - g)``.
+"""Inertial estimators: the thesis's per-axis RLS on ``F = m (a - g)``, and one mass with sensor
+bias from all three axes on the information-form core (:func:`mass_bias_step`).
 
 For each axis ``j`` of the world frame (thesis eq. 4 and 6)::
 
@@ -21,6 +22,15 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from mmtele.estimation.info_rls import (
+    MODE_LINEAR,
+    IRConfig,
+    IRState,
+    ir_add,
+    ir_begin,
+    ir_end,
+    ir_state,
+)
 from mmtele.estimation.rls import rls_scalar_update
 
 THESIS_M0 = 0.305
@@ -85,3 +95,67 @@ class ThesisInertialEstimator:
     def predict(self, a_W: NDArray[np.float64]) -> NDArray[np.float64]:
         """Force [N], shape (3,), the current per-axis masses predict."""
         return np.asarray(self.m_hat * (np.asarray(a_W, dtype=float) - self.g_W))
+
+
+INERT_THESIS = 0
+INERT_MASS_BIAS = 1
+INERT_METHODS = {"thesis": INERT_THESIS, "mass_bias": INERT_MASS_BIAS}
+
+
+def mass_bias_state(m0: float, sigma: float, P0: float = 100.0, bias: bool = True,
+                    m_max: float = 100.0) -> IRState:
+    """A fresh state of :func:`mass_bias_step`: ``[m, b_x, b_y, b_z]`` (or ``[m]``), with
+    ``m`` in ``(0, m_max]`` and free biases. Scales: 1 kg and 0.1 N."""
+    if bias:
+        return ir_state([m0, 0.0, 0.0, 0.0], [1.0, 0.1, 0.1, 0.1], P0, sigma,
+                        [1e-6, -np.inf, -np.inf, -np.inf], [m_max, np.inf, np.inf, np.inf],
+                        MODE_LINEAR)
+    return ir_state([m0], [1.0], P0, sigma, [1e-6], [m_max], MODE_LINEAR)
+
+
+@njit(cache=True)
+def mass_bias_step(st: IRState, cfg: IRConfig, a_W: NDArray[np.float64],
+                   F_W: NDArray[np.float64], g_W: NDArray[np.float64],
+                   accel_gate: float = 0.0) -> int:
+    """One mass from all three axes, with a constant sensor bias per axis::
+
+        F_j = m (a_j - g_j) + b_j,   j = x, y, z,   theta = [m, b_x, b_y, b_z]
+
+    The three axes are three samples of one regression, folded in per tick; an axis whose sample
+    is not finite is skipped and counted. The update is excitation-aware in two ways. An
+    acceleration below ``accel_gate`` [m/s^2] (set it a few times the acceleration's noise) is
+    taken as zero: at rest the measured acceleration is only noise, and regressing force noise on
+    it would move ``m`` without information about it (an excitation gate on the regressor). And the
+    core's eigen-direction hold then finds that at rest only ``m 9.81 + b_z`` is determined, so
+    ``m`` and ``b_z`` are flagged and held instead of drifting. Returns the number of axes used.
+    """
+    used = 0
+    with_bias = st.theta_s.shape[0] == 4
+    ir_begin(st, cfg)
+    for j in range(3):
+        if not (math.isfinite(a_W[j]) and math.isfinite(F_W[j])):
+            st.counts[1] += 1
+            continue
+        a = a_W[j] if abs(a_W[j]) >= accel_gate else 0.0  # excitation gate
+        phi = a - g_W[j]
+        pred = st.theta_s[0] * st.s[0] * phi
+        st.phi_s[0] = phi * st.s[0]
+        if with_bias:
+            for i in range(3):
+                st.phi_s[1 + i] = st.s[1 + i] if i == j else 0.0
+            pred += st.theta_s[1 + j] * st.s[1 + j]
+        ir_add(st, cfg, F_W[j] - pred)  # e = F - (m (a - g) + b)
+        used += 1
+    ir_end(st, cfg)
+    return used
+
+
+@njit(cache=True)
+def mass_bias_predict(st: IRState, a_W: NDArray[np.float64], g_W: NDArray[np.float64],
+                      out: NDArray[np.float64]) -> None:
+    """Force [N], shape (3,), the estimate predicts: ``m (a - g) + b``."""
+    m = st.theta_s[0] * st.s[0]
+    for j in range(3):
+        out[j] = m * (a_W[j] - g_W[j])
+        if st.theta_s.shape[0] == 4:
+            out[j] += st.theta_s[1 + j] * st.s[1 + j]

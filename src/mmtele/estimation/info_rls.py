@@ -40,8 +40,10 @@ Why this form:
   ``sigma^2``: the Cramer-Rao bound of that window's data. A parameter whose marginal relative
   standard deviation ``sqrt(C_ii) / max(|theta_i|, s_i)`` exceeds ``tol`` is flagged not
   identifiable. The step moves the estimate only along the eigen-directions of ``R`` that are
-  determined to ``tol`` (``d = sum_i v_i v_i^T g / w_i`` over them) and holds it along the
-  others. A held grip thus still fits the force (the direction ``ln K + n ln x`` is well
+  determined to ``tol_step`` in scaled units (``d = sum_i v_i v_i^T g / w_i`` over them) and
+  holds it along the others. The two tolerances differ on purpose: a parameter is reported
+  trustworthy at 5 % (``tol``), but a direction known to half a natural unit (``tol_step``)
+  already carries a correction worth applying. A held grip thus still fits the force (the direction ``ln K + n ln x`` is well
   determined) while ``K`` and ``n`` are flagged and do not slide along the ridge.
 - **Dead zone.** A sample whose a-priori error is below ``dead_zone * sigma`` adds its information
   but no correction (Egardt 1979; Peterson & Narendra 1982), so noise alone does not move a
@@ -157,11 +159,13 @@ def ir_step(
     var_s: NDArray[np.float64],
     normal_equations: bool = True,
     step_max: float = math.inf,
+    tol_step: float = -1.0,
 ) -> bool:
     """Flag identifiability from ``sigma^2 R^-1``, step along the determined eigen-directions of
     ``R`` (toward the solution of ``R theta = b``, or by ``R^-1 b`` with ``b`` a gradient when
     ``normal_equations`` is False), cap the step at ``step_max``, and project onto
-    ``[lo_s, hi_s]``.
+    ``[lo_s, hi_s]``. A direction is determined when its standard deviation, in scaled units, is
+    at most ``tol_step`` (``tol`` if negative).
 
     ``var_s`` receives the scaled marginal variances ``sigma^2 (R^-1)_ii``. Returns False (and
     leaves ``theta_s`` unchanged) if ``R`` is not positive definite.
@@ -188,8 +192,9 @@ def ir_step(
         ref = max(abs(theta_s[j]), 1.0)  # scaled: s_j is the parameter's natural size
         flags[j] = FLAG_IDENTIFIABLE if math.sqrt(var_s[j]) <= tol * ref else 0
     d = np.zeros(MAX_P)
+    ts = tol if tol_step < 0.0 else tol_step
     for i in range(p):
-        if sigma2 / w[i] > tol * tol:
+        if sigma2 / w[i] > ts * ts:
             continue  # too little information along v_i: hold
         proj = 0.0
         for k in range(p):
@@ -228,6 +233,7 @@ class IRConfig(NamedTuple):
     tol: float  # relative standard deviation below which a parameter is identifiable
     dead_zone: float  # errors below dead_zone * sigma correct nothing (0: off)
     step_max: float = math.inf  # largest step per tick of any scaled parameter
+    tol_step: float = 0.5  # directions known worse than this (scaled std) are held
 
 
 def ir_state(
@@ -283,7 +289,7 @@ def ir_end(st: IRState, cfg: IRConfig) -> None:
     if st.counts[2] == 0:
         return
     ir_step(st.theta_s, st.R, st.b, cfg.sigma2, cfg.tol, st.lo_s, st.hi_s, st.flags, st.var_s,
-            st.mode[0] == MODE_LINEAR, cfg.step_max)
+            st.mode[0] == MODE_LINEAR, cfg.step_max, cfg.tol_step)
 
 
 @njit(cache=True)
@@ -336,7 +342,8 @@ class InformationRLS:
         self.st = ir_state(theta0, np.ones(p) if scale is None else scale, P0, sigma,
                            np.full(p, -np.inf) if lo is None else lo,
                            np.full(p, np.inf) if hi is None else hi)
-        self.cfg = IRConfig(lam=lam, sigma2=sigma * sigma, tol=tol, dead_zone=dead_zone)
+        self.cfg = IRConfig(lam=lam, sigma2=sigma * sigma, tol=tol, dead_zone=dead_zone,
+                            tol_step=tol)
 
     @property
     def theta(self) -> NDArray[np.float64]:
