@@ -30,7 +30,7 @@ def test_nan_inf_and_out_of_range_samples_are_held_and_counted() -> None:
     bad[1] = math.inf  # width
     bad[8] = 1e6  # wrist force far outside the sensor's range
     robot_side_tick(200, bad, rcfg, gate, filters, est, out)
-    assert np.all(np.isfinite(out))
+    assert np.all(np.isfinite(out[: RobotOut.STD_K]))  # the thesis methods report no std
     assert gate.rejected[0] == 1 and gate.rejected[1] == 1 and gate.rejected[8] == 1
     assert gate.rejected.sum() == 3
     # the held values are the last good ones, so the outputs carry on as if the sample repeated
@@ -48,7 +48,7 @@ def test_nothing_runs_until_every_channel_has_a_good_sample() -> None:
     assert np.all(np.isnan(out)) and gate.started[0] == 0
     np.testing.assert_array_equal(est.flex_theta, theta)
     robot_side_tick(1, GOOD, rcfg, gate, filters, est, out)
-    assert gate.started[0] == 1 and np.all(np.isfinite(out))
+    assert gate.started[0] == 1 and np.all(np.isfinite(out[: RobotOut.STD_K]))
     # the filters start at rest on the first good set
     assert out[RobotOut.F1_FILT] == pytest.approx(GOOD[0], rel=1e-12)
     assert out.shape == (N_OUT,) and GOOD.shape == (N_SENSOR,)

@@ -51,12 +51,22 @@ class FrictionConfig(_Strict):
     damping: float = Field(20.0, ge=0.0, le=1e5, description="[N s/m]")
 
 
+class ObjectChange(_Strict):
+    """A step change of the object at time ``at``: the contact parameters given are replaced."""
+
+    at: Time = Field(gt=0.0)
+    K: float | None = Field(None, gt=0.0, le=1e10)
+    B: float | None = Field(None, ge=0.0, le=1e10)
+    n: float | None = Field(None, ge=1.0, le=3.0)
+
+
 class ObjectConfig(_Strict):
     mass: Mass = Field(0.305, gt=0.0, le=50.0)
     width: Length = Field(0.060, gt=0.0, le=0.5)
     contact: ContactConfig = ContactConfig()
     shift: bool = Field(True, description="may the object shift along the closing axis")
     friction: FrictionConfig = FrictionConfig()
+    changes: list[ObjectChange] = []
 
 
 # --------------------------------------------------------------------------- robot
@@ -165,10 +175,26 @@ class SignalsConfig(_Strict):
     force_stages: int = Field(2, ge=1, le=2)
 
 
-class FlexibleEstimatorConfig(_Strict):
-    """The thesis's log-linear single-stage RLS and its initial guess."""
+class _RobustCoreConfig(_Strict):
+    """Settings of the information-form core (mmtele.estimation.info_rls), unused by ``thesis``:
+    ``tol`` is the relative standard deviation at which a parameter is reported identifiable,
+    ``tol_step`` the scaled standard deviation above which a direction is held, ``dead_zone`` in
+    multiples of the noise, ``noise`` the measurement noise the bounds assume (None: the sensor's
+    white noise)."""
 
-    method: Literal["thesis"] = "thesis"
+    tol: float = Field(0.05, gt=0.0, le=10.0)
+    tol_step: float = Field(0.5, gt=0.0, le=100.0)
+    dead_zone: float = Field(0.0, ge=0.0, le=10.0)
+    noise: float | None = Field(None, gt=0.0)
+
+
+class FlexibleEstimatorConfig(_RobustCoreConfig):
+    """The flexible estimator: the thesis's log-linear single-stage RLS (``thesis``), recursive
+    Gauss-Newton on the force (``gauss_newton``), the double-stage method (``double_stage``) or
+    a Kelvin-Voigt RLS (``kelvin_voigt``); its initial guess (the thesis's by default), and for
+    the robust methods the physical range of ``n``, the trust region and width refinement."""
+
+    method: Literal["thesis", "gauss_newton", "double_stage", "kelvin_voigt"] = "thesis"
     K0: float = Field(50.0, gt=0.0)
     B0: float = Field(5.0, ge=0.0)
     n0: float = Field(1.3, gt=0.0, le=5.0)
@@ -176,15 +202,34 @@ class FlexibleEstimatorConfig(_Strict):
     forgetting: float = Field(0.9998, gt=0.0, le=1.0)
     width: Length | None = Field(
         None, gt=0.0, description="object width the estimator assumes [m]; None: the true one")
+    refine_width: bool = Field(False, description="gauss_newton: estimate the width online")
+    n_range: tuple[float, float] = (1.0, 2.5)
+    step_max: float = Field(0.25, gt=0.0, description="trust region, scaled units per tick")
+
+    @model_validator(mode="after")
+    def _ranges(self) -> FlexibleEstimatorConfig:
+        lo, hi = self.n_range
+        if not 0.0 < lo < hi <= 5.0:
+            raise ValueError(f"n_range must satisfy 0 < lo < hi <= 5, got {list(self.n_range)}")
+        if self.method != "thesis" and not lo <= self.n0 <= hi:
+            raise ValueError(f"n0 = {self.n0} must lie in n_range {list(self.n_range)}")
+        if self.refine_width and self.method != "gauss_newton":
+            raise ValueError("refine_width needs method gauss_newton")
+        return self
 
 
-class InertialEstimatorConfig(_Strict):
-    """The thesis's per-axis RLS on ``F = m (a - g)`` and its initial guess."""
+class InertialEstimatorConfig(_RobustCoreConfig):
+    """The inertial estimator: the thesis's per-axis RLS (``thesis``) or one mass from all three
+    axes with a sensor bias per axis (``mass_bias``); its initial guess, and for ``mass_bias`` the
+    excitation gate on the acceleration."""
 
-    method: Literal["thesis"] = "thesis"
+    method: Literal["thesis", "mass_bias"] = "thesis"
     m0: Mass = Field(0.305, gt=0.0)
     P0: float = Field(1.0, gt=0.0)
     forgetting: float = Field(0.9998, gt=0.0, le=1.0)
+    bias: bool = True
+    accel_gate: float = Field(0.01, ge=0.0, le=10.0, description="[m/s^2]")
+    m_max: Mass = Field(100.0, gt=0.0)
 
 
 class EstimationConfig(_Strict):
@@ -324,6 +369,10 @@ class Scenario(_Strict):
                 if not 0.0 <= a < b <= self.duration + 1e-9:
                     raise ValueError(f"analysis.{label}.{wname}: [{a}, {b}] s must satisfy "
                                      f"0 <= start < end <= duration ({self.duration} s)")
+        for i, ch in enumerate(self.object.changes):
+            if ch.at >= self.duration:
+                raise ValueError(f"object.changes[{i}].at: {ch.at} s is not inside the run "
+                                 f"({self.duration} s)")
         omega = self.stiffest_mode()
         if omega * self.dt >= 1.0:
             raise ValueError(
@@ -340,6 +389,9 @@ class Scenario(_Strict):
             x = max(x, 0.5 * (obj.width - self.operator.hold_width + g.amplitude))
         c = obj.contact
         k_contact = c.K if c.model == "kelvin_voigt" else c.n * c.K * x ** (c.n - 1.0)
+        for ch in obj.changes:
+            K, n = ch.K or c.K, ch.n or c.n
+            k_contact = max(k_contact, K if c.model == "kelvin_voigt" else n * K * x ** (n - 1.0))
         m = obj.mass
         M = self.robot.ee_mass
         mu_red = m * M / (m + M)

@@ -35,7 +35,8 @@ class CommandPacket(IntEnum):
 
 
 class ParamPacket(IntEnum):
-    """Robot-to-operator parameter packet: both sub-models, their variances, the geometry."""
+    """Robot-to-operator parameter packet: both sub-models, how far to trust each parameter
+    (standard deviation and identifiability bits), the geometry."""
 
     SEQ = 0
     STAMP = 1  # time of the estimate [s]
@@ -44,8 +45,12 @@ class ParamPacket(IntEnum):
     N_EXP = 4  # Hunt-Crossley exponent [-]
     W0 = 5  # undeformed object width [m]
     M = 6  # mass [kg] per world axis, 3 entries (equal when one mass is estimated)
-    VAR_0 = 9  # flexible estimator's P diagonal, 3 entries (in its own parametrisation)
-    VAR_M = 12  # inertial estimator's P per axis, 3 entries
+    STD_K = 9  # standard deviations of the estimates (NaN: not assessed)
+    STD_B = 10
+    STD_N = 11
+    STD_M = 12
+    FLAGS_FLEX = 13  # identifiable bits: K, B, n, w0 (-1: not assessed)
+    FLAGS_INERT = 14  # identifiable bits: m, b_x, b_y, b_z (-1: not assessed)
     N_FIELDS = 15
 
 

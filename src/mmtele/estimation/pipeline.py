@@ -37,7 +37,23 @@ from mmtele.estimation.flexible import (
     thesis_flexible_predict,
     thesis_flexible_step,
 )
-from mmtele.estimation.inertial import thesis_inertial_step
+from mmtele.estimation.flexible_robust import (
+    FLEX_DOUBLE_STAGE,
+    FLEX_GAUSS_NEWTON,
+    FLEX_KELVIN_VOIGT,
+    FLEX_THESIS,
+    gn_width,
+    robust_flexible_physical,
+    robust_flexible_predict,
+    robust_flexible_step,
+)
+from mmtele.estimation.inertial import (
+    INERT_THESIS,
+    mass_bias_predict,
+    mass_bias_step,
+    thesis_inertial_step,
+)
+from mmtele.estimation.info_rls import IRConfig, IRState, ir_flag_mask, ir_std
 from mmtele.signals.differentiate import diff_bank_step
 from mmtele.signals.filters import sos_bank_step
 
@@ -65,7 +81,15 @@ class RobotOut(IntEnum):
     B = 15  # damping [N s/m^(n+1)]
     N_EXP = 16  # exponent [-]
     M = 17  # mass per axis [kg], 3 entries
-    N_OUT = 20
+    W0 = 20  # object width the flexible estimator uses [m]
+    STD_K = 21  # standard deviations from the window's information (NaN: thesis methods)
+    STD_B = 22
+    STD_N = 23
+    STD_M = 24
+    FLEX_FLAGS = 25  # bit set per identifiable parameter: K, B, n, w0 (-1: not assessed)
+    INERT_FLAGS = 26  # m, b_x, b_y, b_z (-1: not assessed)
+    BIAS = 27  # estimated wrist-force bias [N], 3 entries
+    N_OUT = 30
 
 
 N_OUT = int(RobotOut.N_OUT)
@@ -109,24 +133,33 @@ def input_gate(lo: NDArray[np.float64], hi: NDArray[np.float64]) -> InputGate:
 
 
 class Estimators(NamedTuple):
-    """State of both estimators."""
+    """State of both estimators: the thesis's and the robust ones (only the selected runs)."""
 
-    flex_theta: NDArray[np.float64]  # [ln K, B/K, n]
-    flex_P: NDArray[np.float64]  # (3, 3)
-    flex_phi: NDArray[np.float64]  # (3,) scratch
-    flex_counts: NDArray[np.int64]  # [used, skipped]
-    inert_m: NDArray[np.float64]  # (3,) [kg]
-    inert_P: NDArray[np.float64]  # (3,)
-    inert_counts: NDArray[np.int64]  # (3, 2)
+    flex_theta: NDArray[np.float64]  # thesis: [ln K, B/K, n]
+    flex_P: NDArray[np.float64]  # thesis: (3, 3)
+    flex_phi: NDArray[np.float64]  # thesis: (3,) scratch
+    flex_counts: NDArray[np.int64]  # thesis: [used, skipped]
+    inert_m: NDArray[np.float64]  # thesis: (3,) [kg]
+    inert_P: NDArray[np.float64]  # thesis: (3,)
+    inert_counts: NDArray[np.int64]  # thesis: (3, 2)
     g_W: NDArray[np.float64]  # (3,) [m/s^2]
+    flex_st1: IRState  # robust flexible, stage 1 (the only one but for double_stage)
+    flex_st2: IRState  # robust flexible, stage 2 of double_stage
+    inert_st: IRState  # robust inertial: [m(, b_x, b_y, b_z)]
 
 
 class RobotSideConfig(NamedTuple):
     h: float  # step [s]
-    flex_lam: float  # forgetting factor of the flexible estimator
+    flex_lam: float  # forgetting factor of the thesis flexible estimator
     flex_w0: float  # object width the flexible estimator assumes [m]
-    inert_lam: float  # forgetting factor of the inertial estimator
+    inert_lam: float  # forgetting factor of the thesis inertial estimator
     force_stages: int  # low-pass stages on the wrist force (1 or 2)
+    flex_method: int  # FLEX_THESIS, FLEX_GAUSS_NEWTON, FLEX_DOUBLE_STAGE, FLEX_KELVIN_VOIGT
+    inert_method: int  # INERT_THESIS or INERT_MASS_BIAS
+    flex_cfg1: IRConfig
+    flex_cfg2: IRConfig
+    inert_cfg: IRConfig
+    accel_gate: float  # mass_bias: accelerations below this are taken as zero [m/s^2]
 
 
 @njit(cache=True)
@@ -136,6 +169,29 @@ def _start_at_rest(z: NDArray[np.float64], zi: NDArray[np.float64],
         for s in range(zi.shape[0]):
             z[ch, s, 0] = zi[s, 0] * x[ch]
             z[ch, s, 1] = zi[s, 1] * x[ch]
+
+
+@njit(cache=True)
+def _flexible_confidence(method: int, st1: IRState, st2: IRState, K: float,
+                         out: NDArray[np.float64]) -> None:
+    """Standard deviations of ``K``, ``B``, ``n`` and the identifiability bits of a robust
+    flexible method, mapped from its own parametrisation (bit 0 K, 1 B, 2 n, 3 w0)."""
+    if method == FLEX_KELVIN_VOIGT:
+        out[RobotOut.STD_K] = ir_std(st1, 0)
+        out[RobotOut.STD_B] = ir_std(st1, 1)
+        out[RobotOut.STD_N] = 0.0
+        out[RobotOut.FLEX_FLAGS] = ir_flag_mask(st1) | 4  # n = 1 by the model
+    elif method == FLEX_DOUBLE_STAGE:
+        out[RobotOut.STD_K] = K * ir_std(st2, 0)  # from ln K
+        out[RobotOut.STD_B] = ir_std(st1, 1)
+        out[RobotOut.STD_N] = ir_std(st2, 1)
+        m2 = ir_flag_mask(st2)
+        out[RobotOut.FLEX_FLAGS] = (m2 & 1) | (ir_flag_mask(st1) & 2) | ((m2 & 2) << 1)
+    else:
+        out[RobotOut.STD_K] = K * ir_std(st1, 0)  # from ln K
+        out[RobotOut.STD_B] = K * ir_std(st1, 1)  # from B/K
+        out[RobotOut.STD_N] = ir_std(st1, 2)
+        out[RobotOut.FLEX_FLAGS] = ir_flag_mask(st1)
 
 
 @njit(cache=True)
@@ -194,18 +250,55 @@ def robot_side_tick(
         f_filt[:] = f_in
 
     # flexible: penetration from the width, x = (w0 - w) / 2
-    x_pen = 0.5 * (cfg.flex_w0 - y_filt[S_W])
+    fm = cfg.flex_method
+    w0 = cfg.flex_w0 if fm != FLEX_GAUSS_NEWTON else gn_width(est.flex_st1, cfg.flex_w0)
+    x_pen = 0.5 * (w0 - y_filt[S_W])
     xdot_pen = -0.5 * d_filt[3]
-    out[RobotOut.F1_HAT] = thesis_flexible_predict(est.flex_theta, x_pen, xdot_pen)
-    thesis_flexible_step(est.flex_theta, est.flex_P, est.flex_phi, est.flex_counts,
-                         x_pen, xdot_pen, y_filt[S_F1], cfg.flex_lam)
-    # inertial: F = m (a - g) per axis
-    for i in range(3):
-        out[RobotOut.F_WRIST_HAT + i] = est.inert_m[i] * (d_filt[i] - est.g_W[i])
-    thesis_inertial_step(est.inert_m, est.inert_P, est.inert_counts, d_filt[0:3], f_filt,
-                         est.g_W, cfg.inert_lam)
+    F1 = y_filt[S_F1]
+    if fm == FLEX_THESIS:
+        out[RobotOut.F1_HAT] = thesis_flexible_predict(est.flex_theta, x_pen, xdot_pen)
+        thesis_flexible_step(est.flex_theta, est.flex_P, est.flex_phi, est.flex_counts,
+                             x_pen, xdot_pen, F1, cfg.flex_lam)
+        K, B, n = flexible_theta_to_physical(est.flex_theta)
+        out[RobotOut.STD_K] = np.nan
+        out[RobotOut.STD_B] = np.nan
+        out[RobotOut.STD_N] = np.nan
+        out[RobotOut.FLEX_FLAGS] = -1
+    else:
+        st1 = est.flex_st1
+        st2 = est.flex_st2
+        out[RobotOut.F1_HAT] = robust_flexible_predict(fm, st1, st2, x_pen, xdot_pen)
+        if robust_flexible_step(fm, st1, st2, cfg.flex_cfg1, cfg.flex_cfg2, x_pen, xdot_pen, F1):
+            est.flex_counts[0] += 1
+        else:
+            est.flex_counts[1] += 1
+        K, B, n = robust_flexible_physical(fm, st1, st2)
+        _flexible_confidence(fm, st1, st2, K, out)
+    # inertial: F = m (a - g) (+ b)
+    a_f = d_filt[0:3]
+    if cfg.inert_method == INERT_THESIS:
+        for i in range(3):
+            out[RobotOut.F_WRIST_HAT + i] = est.inert_m[i] * (a_f[i] - est.g_W[i])
+        thesis_inertial_step(est.inert_m, est.inert_P, est.inert_counts, a_f, f_filt,
+                             est.g_W, cfg.inert_lam)
+        for i in range(3):
+            out[RobotOut.M + i] = est.inert_m[i]
+            out[RobotOut.BIAS + i] = 0.0
+        out[RobotOut.STD_M] = np.nan
+        out[RobotOut.INERT_FLAGS] = -1
+    else:
+        st = est.inert_st
+        mass_bias_predict(st, a_f, est.g_W, out[RobotOut.F_WRIST_HAT:RobotOut.F_WRIST_HAT + 3])
+        used = mass_bias_step(st, cfg.inert_cfg, a_f, f_filt, est.g_W, cfg.accel_gate)
+        for i in range(3):
+            est.inert_counts[i, 0 if i < used else 1] += 1
+            out[RobotOut.M + i] = st.theta_s[0] * st.s[0]
+            out[RobotOut.BIAS + i] = st.theta_s[1 + i] * st.s[1 + i] if st.s.shape[0] == 4 \
+                else 0.0
+        out[RobotOut.STD_M] = ir_std(st, 0)
+        out[RobotOut.INERT_FLAGS] = ir_flag_mask(st)
+    out[RobotOut.W0] = w0
 
-    K, B, n = flexible_theta_to_physical(est.flex_theta)
     out[RobotOut.F1_FILT] = y_filt[S_F1]
     out[RobotOut.W_FILT] = y_filt[S_W]
     out[RobotOut.X_PEN] = x_pen
@@ -216,4 +309,3 @@ def robot_side_tick(
     for i in range(3):
         out[RobotOut.A_FILT + i] = d_filt[i]
         out[RobotOut.F_WRIST_FILT + i] = f_filt[i]
-        out[RobotOut.M + i] = est.inert_m[i]

@@ -18,6 +18,9 @@ from scipy import signal
 
 from mmtele.channel.delay import CommandPacket, ParamPacket
 from mmtele.estimation.flexible import thesis_flexible_theta0
+from mmtele.estimation.flexible_robust import FLEX_METHODS, FLEX_THESIS, flexible_states
+from mmtele.estimation.inertial import INERT_METHODS, mass_bias_state
+from mmtele.estimation.info_rls import IRConfig
 from mmtele.estimation.pipeline import (
     N_SENSOR,
     N_WORK,
@@ -169,18 +172,37 @@ class Simulation:
 
         fe = sc.estimation.flexible
         ie = sc.estimation.inertial
+        w0 = fe.width if fe.width is not None else sc.object.width
+        flex_method = FLEX_METHODS[fe.method]
+        sigma_f = fe.noise if fe.noise is not None else max(sc.sensors.finger_force.noise, 1e-6)
+        sigma_i = ie.noise if ie.noise is not None else max(max(sc.sensors.wrist_wrench.noise),
+                                                            1e-6)
+        st1, st2 = flexible_states(
+            flex_method if flex_method != FLEX_THESIS else FLEX_METHODS["gauss_newton"],
+            fe.K0, fe.B0, min(max(fe.n0, fe.n_range[0]), fe.n_range[1]), sigma_f, fe.P0,
+            fe.n_range, w0 if fe.refine_width else None)
         self.est = Estimators(
             flex_theta=thesis_flexible_theta0(fe.K0, fe.B0, fe.n0),
             flex_P=fe.P0 * np.eye(3), flex_phi=np.zeros(3),
             flex_counts=np.zeros(2, dtype=np.int64),
             inert_m=np.full(3, ie.m0), inert_P=np.full(3, ie.P0),
             inert_counts=np.zeros((3, 2), dtype=np.int64), g_W=np.array(GRAVITY),
+            flex_st1=st1, flex_st2=st2,
+            inert_st=mass_bias_state(ie.m0, sigma_i, ie.P0, ie.bias, ie.m_max),
         )
+
+        def core(c: Any, lam: float, sigma: float, step_max: float) -> IRConfig:
+            return IRConfig(lam=lam, sigma2=sigma * sigma, tol=c.tol, dead_zone=c.dead_zone,
+                            step_max=step_max, tol_step=c.tol_step)
         self.cfg = Config(h=h, fwd_delay=fwd, bwd_delay=bwd, packet_period=period)
         self.rcfg = RobotSideConfig(
-            h=h, flex_lam=fe.forgetting,
-            flex_w0=fe.width if fe.width is not None else sc.object.width,
-            inert_lam=ie.forgetting, force_stages=sc.signals.force_stages,
+            h=h, flex_lam=fe.forgetting, flex_w0=w0, inert_lam=ie.forgetting,
+            force_stages=sc.signals.force_stages, flex_method=flex_method,
+            inert_method=INERT_METHODS[ie.method],
+            flex_cfg1=core(fe, fe.forgetting, sigma_f, fe.step_max),
+            flex_cfg2=core(fe, fe.forgetting, sigma_f / 10.0, fe.step_max),
+            inert_cfg=core(ie, ie.forgetting, sigma_i, np.inf),
+            accel_gate=ie.accel_gate,
         )
         m = sc.master
         self.rp = RenderParams(
@@ -190,19 +212,29 @@ class Simulation:
         )
         self.record = np.full((n, N_COLUMNS), np.nan)
         self.k = 0
+        self.changes = sorted((sc.ticks(ch.at), ch) for ch in sc.object.changes)
 
     @property
     def n_ticks(self) -> int:
         return self.record.shape[0]
 
     def advance(self, n_ticks: int) -> int:
-        """Run up to ``n_ticks`` more ticks; returns how many ran."""
-        k1 = min(self.k + n_ticks, self.n_ticks)
-        run_ticks(self.k, k1, self.cfg, self.script, self.link, self.x, self.pp, self.sensors,
-                  self.rcfg, self.gate, self.filters, self.est, self.rp, self.record)
-        ran = k1 - self.k
-        self.k = k1
-        return ran
+        """Run up to ``n_ticks`` more ticks; returns how many ran. A step change of the object
+        (``object.changes``) takes effect at the start of its tick."""
+        k_end = min(self.k + n_ticks, self.n_ticks)
+        start = self.k
+        while True:
+            while self.changes and self.changes[0][0] <= self.k:
+                _, ch = self.changes.pop(0)
+                self.pp = self.pp._replace(**{p: getattr(ch, p) for p in ("K", "B", "n")
+                                              if getattr(ch, p) is not None})
+            k1 = min(k_end, self.changes[0][0]) if self.changes else k_end
+            run_ticks(self.k, k1, self.cfg, self.script, self.link, self.x, self.pp,
+                      self.sensors, self.rcfg, self.gate, self.filters, self.est, self.rp,
+                      self.record)
+            self.k = k1
+            if self.k >= k_end:
+                return self.k - start
 
     def run(
         self, chunk_ticks: int = 5000, progress: Callable[[int], None] | None = None
@@ -225,6 +257,8 @@ class Simulation:
         """Counts of what the blocks skipped, dropped or clipped."""
         c = self.link.counters
         return {
+            "flexible_method": self.scenario.estimation.flexible.method,
+            "inertial_method": self.scenario.estimation.inertial.method,
             "flexible_used": int(self.est.flex_counts[0]),
             "flexible_skipped": int(self.est.flex_counts[1]),
             "inertial_used": [int(v) for v in self.est.inert_counts[:, 0]],

@@ -189,11 +189,15 @@ def run_ticks(
             par_tx[ParamPacket.K] = ro[RobotOut.K]
             par_tx[ParamPacket.B] = ro[RobotOut.B]
             par_tx[ParamPacket.N_EXP] = ro[RobotOut.N_EXP]
-            par_tx[ParamPacket.W0] = rcfg.flex_w0
+            par_tx[ParamPacket.W0] = ro[RobotOut.W0]
             for i in range(3):
                 par_tx[ParamPacket.M + i] = ro[RobotOut.M + i]
-                par_tx[ParamPacket.VAR_0 + i] = est.flex_P[i, i]
-                par_tx[ParamPacket.VAR_M + i] = est.inert_P[i]
+            par_tx[ParamPacket.STD_K] = ro[RobotOut.STD_K]
+            par_tx[ParamPacket.STD_B] = ro[RobotOut.STD_B]
+            par_tx[ParamPacket.STD_N] = ro[RobotOut.STD_N]
+            par_tx[ParamPacket.STD_M] = ro[RobotOut.STD_M]
+            par_tx[ParamPacket.FLAGS_FLEX] = ro[RobotOut.FLEX_FLAGS]
+            par_tx[ParamPacket.FLAGS_INERT] = ro[RobotOut.INERT_FLAGS]
             queue_push(link.bwd_due, link.bwd_payload, link.bwd_meta, k + cfg.bwd_delay, par_tx)
         while queue_pop_ready(link.bwd_due, link.bwd_payload, link.bwd_meta, k, par_rx):
             if c[L_HAVE_PARAM] == 0 or par_rx[ParamPacket.SEQ] > c[L_LAST_PARAM_SEQ]:
@@ -224,6 +228,7 @@ def run_ticks(
             rec[k, Col.F_WRIST_X_FILT + i] = ro[RobotOut.F_WRIST_FILT + i]
             rec[k, Col.F_WRIST_X_HAT + i] = ro[RobotOut.F_WRIST_HAT + i]
             rec[k, Col.M_X_HAT + i] = ro[RobotOut.M + i]
+            rec[k, Col.B_WRIST_X_HAT + i] = ro[RobotOut.BIAS + i]
             rec[k, Col.M_X_RX + i] = link.param_rx[ParamPacket.M + i]
             rec[k, Col.F_HAND_X_RENDER + i] = rend[Render.F_HAND + i]
             rec[k, Col.F_HAND_X_RAW + i] = rend[Render.F_HAND_RAW + i]
@@ -247,12 +252,26 @@ def run_ticks(
         rec[k, Col.K_HAT] = ro[RobotOut.K]
         rec[k, Col.B_HAT] = ro[RobotOut.B]
         rec[k, Col.N_HAT] = ro[RobotOut.N_EXP]
+        rec[k, Col.K_TRUE] = pp.K
+        rec[k, Col.B_TRUE] = pp.B
+        rec[k, Col.N_TRUE] = pp.n
+        rec[k, Col.W0_HAT] = ro[RobotOut.W0]
+        rec[k, Col.K_STD_HAT] = ro[RobotOut.STD_K]
+        rec[k, Col.B_STD_HAT] = ro[RobotOut.STD_B]
+        rec[k, Col.N_STD_HAT] = ro[RobotOut.STD_N]
+        rec[k, Col.M_STD_HAT] = ro[RobotOut.STD_M]
+        rec[k, Col.FLEX_FLAGS_HAT] = ro[RobotOut.FLEX_FLAGS]
+        rec[k, Col.INERT_FLAGS_HAT] = ro[RobotOut.INERT_FLAGS]
         if c[L_HAVE_PARAM] == 1:
             rec[k, Col.K_RX] = link.param_rx[ParamPacket.K]
             rec[k, Col.B_RX] = link.param_rx[ParamPacket.B]
             rec[k, Col.N_RX] = link.param_rx[ParamPacket.N_EXP]
             rec[k, Col.PARAM_AGE_RX] = t - link.param_rx[ParamPacket.STAMP]
+            rec[k, Col.FLEX_FLAGS_RX] = link.param_rx[ParamPacket.FLAGS_FLEX]
+            rec[k, Col.INERT_FLAGS_RX] = link.param_rx[ParamPacket.FLAGS_INERT]
         else:
+            rec[k, Col.FLEX_FLAGS_RX] = np.nan
+            rec[k, Col.INERT_FLAGS_RX] = np.nan
             rec[k, Col.K_RX] = np.nan
             rec[k, Col.B_RX] = np.nan
             rec[k, Col.N_RX] = np.nan

@@ -57,16 +57,29 @@ _SPEC: list[tuple[str, int, str]] = [
     ("f_wrist_filt", 3, "N"),
     ("x_filt", 1, "m"),  # penetration the flexible estimator uses
     ("xdot_filt", 1, "m/s"),
+    ("K_true", 1, "N/m^n"),  # the object's parameters, which may step mid-run
+    ("B_true", 1, "N s/m^(n+1)"),
+    ("n_true", 1, "-"),
     ("K_hat", 1, "N/m^n"),
     ("B_hat", 1, "N s/m^(n+1)"),
     ("n_hat", 1, "-"),
     ("F1_hat", 1, "N"),  # a-priori prediction of the finger force
     ("m_hat", 3, "kg"),
     ("f_wrist_hat", 3, "N"),  # a-priori prediction of the wrist force
+    ("b_wrist_hat", 3, "N"),  # estimated wrist-force bias
+    ("w0_hat", 1, "m"),  # object width the flexible estimator uses
+    ("K_std_hat", 1, "N/m^n"),  # standard deviations from the window's information
+    ("B_std_hat", 1, "N s/m^(n+1)"),
+    ("n_std_hat", 1, "-"),
+    ("m_std_hat", 1, "kg"),
+    ("flex_flags_hat", 1, "-"),  # identifiable bits K, B, n, w0 (-1: not assessed)
+    ("inert_flags_hat", 1, "-"),  # identifiable bits m, b_x, b_y, b_z
     ("K_rx", 1, "N/m^n"),
     ("B_rx", 1, "N s/m^(n+1)"),
     ("n_rx", 1, "-"),
     ("m_rx", 3, "kg"),
+    ("flex_flags_rx", 1, "-"),
+    ("inert_flags_rx", 1, "-"),
     ("param_age_rx", 1, "s"),  # age of the parameters the operator side renders with
     ("F_finger_render", 1, "N"),
     ("f_hand_render", 3, "N"),
@@ -137,34 +150,50 @@ class Col(IntEnum):
     F_WRIST_Z_FILT = 50
     X_FILT = 51
     XDOT_FILT = 52
-    K_HAT = 53
-    B_HAT = 54
-    N_HAT = 55
-    F1_HAT = 56
-    M_X_HAT = 57
-    M_Y_HAT = 58
-    M_Z_HAT = 59
-    F_WRIST_X_HAT = 60
-    F_WRIST_Y_HAT = 61
-    F_WRIST_Z_HAT = 62
-    K_RX = 63
-    B_RX = 64
-    N_RX = 65
-    M_X_RX = 66
-    M_Y_RX = 67
-    M_Z_RX = 68
-    PARAM_AGE_RX = 69
-    F_FINGER_RENDER = 70
-    F_HAND_X_RENDER = 71
-    F_HAND_Y_RENDER = 72
-    F_HAND_Z_RENDER = 73
-    F_FINGER_RAW = 74
-    F_HAND_X_RAW = 75
-    F_HAND_Y_RAW = 76
-    F_HAND_Z_RAW = 77
-    W_GRIP_MASTER = 78
-    A_HAND_X_MASTER = 79
-    A_HAND_Y_MASTER = 80
-    A_HAND_Z_MASTER = 81
+    K_TRUE = 53
+    B_TRUE = 54
+    N_TRUE = 55
+    K_HAT = 56
+    B_HAT = 57
+    N_HAT = 58
+    F1_HAT = 59
+    M_X_HAT = 60
+    M_Y_HAT = 61
+    M_Z_HAT = 62
+    F_WRIST_X_HAT = 63
+    F_WRIST_Y_HAT = 64
+    F_WRIST_Z_HAT = 65
+    B_WRIST_X_HAT = 66
+    B_WRIST_Y_HAT = 67
+    B_WRIST_Z_HAT = 68
+    W0_HAT = 69
+    K_STD_HAT = 70
+    B_STD_HAT = 71
+    N_STD_HAT = 72
+    M_STD_HAT = 73
+    FLEX_FLAGS_HAT = 74
+    INERT_FLAGS_HAT = 75
+    K_RX = 76
+    B_RX = 77
+    N_RX = 78
+    M_X_RX = 79
+    M_Y_RX = 80
+    M_Z_RX = 81
+    FLEX_FLAGS_RX = 82
+    INERT_FLAGS_RX = 83
+    PARAM_AGE_RX = 84
+    F_FINGER_RENDER = 85
+    F_HAND_X_RENDER = 86
+    F_HAND_Y_RENDER = 87
+    F_HAND_Z_RENDER = 88
+    F_FINGER_RAW = 89
+    F_HAND_X_RAW = 90
+    F_HAND_Y_RAW = 91
+    F_HAND_Z_RAW = 92
+    W_GRIP_MASTER = 93
+    A_HAND_X_MASTER = 94
+    A_HAND_Y_MASTER = 95
+    A_HAND_Z_MASTER = 96
+
 
 N_COLUMNS = len(COLUMNS)
