@@ -49,7 +49,10 @@ Why this form:
   but no correction (Egardt 1979; Peterson & Narendra 1982), so noise alone does not move a
   converged estimate. (Leaving such samples out altogether would keep only the large errors and
   make the estimate noisier, not stiller.)
-- **Projection.** The estimate is clipped to the physical box ``[lo, hi]`` after each step.
+- **Projection.** The estimate stays in the physical box ``[lo, hi]``: a parameter that a step
+  would push through its bound is fixed there and the step is solved again for the others, the
+  first pass of an active-set method. (Clipping alone would throw the fit away: under a held
+  grip from the thesis's guess, the step is mostly along ``n``, which hits ``n = 1`` first.)
 
 The inner loops are hand-written for p <= 6 because numpy's per-call overhead (about 1 us per
 operation) would cost more than the arithmetic; the compiled update takes about 0.1 us.
@@ -147,6 +150,22 @@ def ir_eigen(R: NDArray[np.float64], w: NDArray[np.float64], V: NDArray[np.float
 
 
 @njit(cache=True)
+def _subspace_step(R: NDArray[np.float64], g: NDArray[np.float64], w: NDArray[np.float64],
+                   V: NDArray[np.float64], p: int, sigma2: float, ts: float,
+                   free: NDArray[np.bool_], d: NDArray[np.float64]) -> None:
+    """``d = sum_i v_i v_i^T g / w_i`` over the eigen-directions known to ``ts``."""
+    for i in range(p):
+        if sigma2 / w[i] > ts * ts:
+            continue  # too little information along v_i: hold
+        proj = 0.0
+        for k in range(p):
+            proj += V[k, i] * g[k]
+        proj /= w[i]
+        for k in range(p):
+            d[k] += V[k, i] * proj
+
+
+@njit(cache=True)
 def ir_step(
     theta_s: NDArray[np.float64],
     R: NDArray[np.float64],
@@ -191,17 +210,49 @@ def ir_step(
         var_s[j] = sigma2 * acc  # C = sigma^2 V diag(1/w) V^T
         ref = max(abs(theta_s[j]), 1.0)  # scaled: s_j is the parameter's natural size
         flags[j] = FLAG_IDENTIFIABLE if math.sqrt(var_s[j]) <= tol * ref else 0
-    d = np.zeros(MAX_P)
     ts = tol if tol_step < 0.0 else tol_step
-    for i in range(p):
-        if sigma2 / w[i] > ts * ts:
-            continue  # too little information along v_i: hold
-        proj = 0.0
+    d = np.zeros(MAX_P)
+    free = np.ones(MAX_P, dtype=np.bool_)
+    _subspace_step(R, g, w, V, p, sigma2, ts, free, d)
+    # active set: a parameter that the step pushes through a bound is fixed there, and the
+    # step is solved again for the others (one pass), so the fit is not lost to the clamp
+    clamped = False
+    for k in range(p):
+        v = theta_s[k] + d[k]
+        if v < lo_s[k] or v > hi_s[k]:
+            free[k] = False
+            clamped = True
+    if clamped:
+        gc = np.empty(MAX_P)
+        for i in range(p):
+            gc[i] = g[i]
         for k in range(p):
-            proj += V[k, i] * g[k]
-        proj /= w[i]
+            if not free[k]:
+                dk = min(max(theta_s[k] + d[k], lo_s[k]), hi_s[k]) - theta_s[k]
+                d[k] = dk
+                for i in range(p):
+                    gc[i] -= R[i, k] * dk  # move the clamped part to the right-hand side
+        m = 0
+        idx = np.empty(MAX_P, dtype=np.int64)
         for k in range(p):
-            d[k] += V[k, i] * proj  # d = v_i v_i^T g / w_i
+            if free[k]:
+                idx[m] = k
+                m += 1
+        if m > 0:
+            Rs = np.empty((m, m))
+            gs = np.empty(MAX_P)
+            for a in range(m):
+                gs[a] = gc[idx[a]]
+                for c in range(m):
+                    Rs[a, c] = R[idx[a], idx[c]]
+            ws = np.empty(MAX_P)
+            Vs = np.empty((MAX_P, MAX_P))
+            ir_eigen(Rs, ws, Vs)
+            ds = np.zeros(MAX_P)
+            all_free = np.ones(MAX_P, dtype=np.bool_)
+            _subspace_step(Rs, gs, ws, Vs, m, sigma2, ts, all_free, ds)
+            for a in range(m):
+                d[idx[a]] = ds[a]
     big = 0.0
     for k in range(p):
         big = max(big, abs(d[k]))
