@@ -20,7 +20,8 @@ from mmtele.analysis.metrics import (
     relative_error_percentiles,
     window_mask,
 )
-from mmtele.scenario import Scenario
+from mmtele.analysis.crlb import hunt_crossley_force
+from mmtele.scenario import GRAVITY, Scenario
 
 THESIS = {
     "inertial_error_fast_pct": 2.1,
@@ -55,6 +56,17 @@ def _rms(x: NDArray[np.float64]) -> float:
     return float(np.sqrt(np.mean(x**2))) if x.size else float("nan")
 
 
+def _tracked_error(value: NDArray[np.float64], truth: NDArray[np.float64]) -> dict[str, float]:
+    """Relative error [%] of a parameter against a truth that may step: at the end, mean, worst."""
+    ok = np.isfinite(value) & np.isfinite(truth) & (truth != 0.0)
+    if not ok.any():
+        return {"final": float("nan"), "mean_abs": float("nan"), "max_abs": float("nan")}
+    with np.errstate(over="ignore", invalid="ignore"):
+        rel = 100.0 * (value[ok] - truth[ok]) / np.abs(truth[ok])
+    return {"final": float(rel[-1]), "mean_abs": float(np.mean(np.abs(rel))),
+            "max_abs": float(np.max(np.abs(rel)))}
+
+
 def _range(x: NDArray[np.float64]) -> list[float]:
     """``[min, max]`` of the finite values; NaN for none."""
     x = x[np.isfinite(x)]
@@ -83,6 +95,13 @@ def compute_metrics(
     obj = sc.object
     truth = {"K": obj.contact.K, "B": obj.contact.B, "n": obj.contact.n, "m": obj.mass}
 
+    # the model's force at the true state: what a local model with these parameters would render
+    g = np.array(GRAVITY)
+    f_model = {ax: c(f"m_{ax}_hat") * (c(f"a_ee_{ax}_true") - g[j]) for j, ax in enumerate("xyz")}
+    w_true = c("w_true")
+    x_w = 0.5 * (c("w0_hat") - w_true)
+    xdot_w = -0.5 * np.gradient(w_true, sc.dt) if w_true.size > 1 else np.zeros_like(w_true)
+    F1_model = hunt_crossley_force(x_w, xdot_w, c("K_hat"), c("B_hat"), c("n_hat"))
     inertial: dict[str, Any] = {}
     for ax in "xyz":
         per_axis: dict[str, Any] = {}
@@ -92,6 +111,8 @@ def compute_metrics(
             res = _errors({"measured": c(f"f_wrist_{ax}_filt")[m],
                            "raw": c(f"f_wrist_{ax}_meas")[m],
                            "true": c(f"f_wrist_{ax}_true")[m]}, est)
+            res["model_error_vs_true_pct"] = mean_tracking_error(c(f"f_wrist_{ax}_true")[m],
+                                                                 f_model[ax][m])
             res["rms_force_true_N"] = _rms(c(f"f_wrist_{ax}_true")[m])
             res["mass_error_pct"] = parameter_error(c(f"m_{ax}_hat")[m], truth["m"])
             per_axis[wname] = res
@@ -107,8 +128,9 @@ def compute_metrics(
         m = window_mask(t, a, b)
         res = _errors({"measured": c("F1_filt")[m], "raw": c("F1_meas")[m],
                        "true": c("F1_true")[m]}, c("F1_hat")[m])
+        res["model_error_vs_true_pct"] = mean_tracking_error(c("F1_true")[m], F1_model[m])
         for p in ("K", "B", "n"):
-            res[f"{p}_error_pct"] = parameter_error(c(f"{p}_hat")[m], truth[p])
+            res[f"{p}_error_pct"] = _tracked_error(c(f"{p}_hat")[m], c(f"{p}_true")[m])
             res[f"{p}_drift_pct"] = drift(c(f"{p}_hat")[m])
             res[f"{p}_range"] = _range(c(f"{p}_hat")[m])
         flexible[wname] = res
@@ -116,9 +138,21 @@ def compute_metrics(
     after = t >= t0_flex
     for p in ("K", "B", "n"):
         flexible[f"{p}_convergence_s"] = convergence_time(t[after], c(f"{p}_hat")[after],
-                                                          truth[p], band, t0_flex)
+                                                          float(c(f"{p}_true")[-1]), band, t0_flex)
         flexible[f"{p}_final"] = float(c(f"{p}_hat")[-1])
+    for i, ch in enumerate(sc.object.changes):
+        after_ch = t >= ch.at
+        flexible[f"change_{i}"] = {
+            "at_s": ch.at,
+            **{f"{p}_reconvergence_s": convergence_time(
+                t[after_ch], c(f"{p}_hat")[after_ch], float(c(f"{p}_true")[after_ch][0]), band,
+                ch.at) for p in ("K", "B", "n") if getattr(ch, p) is not None}}
     flexible["penetration_range_mm"] = [1e3 * v for v in _range(c("x_filt"))]
+    flags = c("flex_flags_hat")
+    if np.all(flags[np.isfinite(flags)] >= 0) and np.isfinite(flags).any():
+        fl = flags[np.isfinite(flags)].astype(int)
+        flexible["identifiable_fraction"] = {p: float(np.mean((fl >> b) & 1))
+                                             for b, p in enumerate(("K", "B", "n"))}
 
     rendered = {
         "finger_max_N": float(np.nanmax(c("F_finger_render"))),

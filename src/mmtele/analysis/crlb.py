@@ -1,0 +1,91 @@
+"""The physical limit of estimation: Cramer-Rao bounds for the scenario's excitation and noise,
+and the model's force error at the true state.
+
+For measurements ``y_k = f(u_k; theta) + e_k`` with white Gaussian noise ``e_k ~ N(0, sigma^2)``
+and the inputs ``u_k`` known exactly, the Fisher information of ``theta`` is
+``I = sum_k J_k J_k^T / sigma^2`` with ``J_k = df/dtheta`` at the true ``theta`` (Kay 1993,
+ch. 3), and every unbiased estimator has ``cov(theta_hat) >= I^-1``. Here:
+
+- **inertial**: ``F_j = m (a_j - g_j) (+ b_j)`` per axis, with the true accelerations and the wrist
+  sensor's white noise: the bound of ``m`` (and the biases);
+- **flexible**: ``F1 = K x1^n + B x1^n x1dot`` with the true penetration of finger 1 (which the
+  estimator does not know: it sees the width, not the object's shift) and the finger sensor's
+  white noise: the bound of ``[K, B, n]``.
+
+Knowing the inputs exactly makes these bounds lower bounds for our estimators, which see noisy,
+filtered inputs. A parameter whose bound is large against its value is not identifiable from the
+data, whatever the estimator.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+GRAVITY_W = np.array([0.0, 0.0, -9.81])
+
+
+def _inverse_diag(info: NDArray[np.float64]) -> NDArray[np.float64]:
+    try:
+        return np.diag(np.linalg.inv(info))
+    except np.linalg.LinAlgError:
+        return np.full(info.shape[0], np.inf)
+
+
+def inertial_crlb(a_W: NDArray[np.float64], sigma: float, bias: bool = True) -> dict[str, float]:
+    """Bound of ``m`` (and per-axis biases) from true accelerations ``a_W`` (N, 3) and white
+    force noise ``sigma`` [N] per axis. Returns variances."""
+    phi_m = np.asarray(a_W, float) - GRAVITY_W  # (N, 3)
+    if bias:
+        info = np.zeros((4, 4))
+        info[0, 0] = np.sum(phi_m**2)
+        for j in range(3):
+            info[0, 1 + j] = info[1 + j, 0] = np.sum(phi_m[:, j])
+            info[1 + j, 1 + j] = phi_m.shape[0]
+    else:
+        info = np.array([[np.sum(phi_m**2)]])
+    var = _inverse_diag(info / sigma**2)
+    out = {"m": float(var[0])}
+    if bias:
+        out.update({f"b_{ax}": float(var[1 + j]) for j, ax in enumerate("xyz")})
+    return out
+
+
+def inertial_axis_crlb(a: NDArray[np.float64], g: float, sigma: float) -> float:
+    """Bound of ``m`` from one axis alone (the thesis's per-axis model)."""
+    return float(sigma**2 / np.sum((np.asarray(a, float) - g) ** 2))
+
+
+def hunt_crossley_jacobian(x: NDArray[np.float64], xdot: NDArray[np.float64], K: float,
+                           B: float, n: float) -> NDArray[np.float64]:
+    """``dF/d[K, B, n]`` of the Hunt-Crossley force, shape (N, 3), zero out of contact."""
+    x = np.asarray(x, float)
+    xdot = np.asarray(xdot, float)
+    on = x > 0.0
+    xn = np.where(on, np.abs(x) ** n, 0.0)
+    f = K * xn + B * xn * xdot
+    on &= f > 0.0
+    J = np.zeros((x.size, 3))
+    J[on, 0] = xn[on]
+    J[on, 1] = xn[on] * xdot[on]
+    J[on, 2] = f[on] * np.log(x[on])
+    return J
+
+
+def flexible_crlb(x: NDArray[np.float64], xdot: NDArray[np.float64], K: float, B: float,
+                  n: float, sigma: float) -> dict[str, float]:
+    """Bound of ``[K, B, n]`` from the true penetration and its rate and white force noise
+    ``sigma`` [N]. Returns variances."""
+    J = hunt_crossley_jacobian(x, xdot, K, B, n)
+    var = _inverse_diag(J.T @ J / sigma**2)
+    return {"K": float(var[0]), "B": float(var[1]), "n": float(var[2])}
+
+
+def hunt_crossley_force(x: NDArray[np.float64], xdot: NDArray[np.float64],
+                        K: NDArray[np.float64] | float, B: NDArray[np.float64] | float,
+                        n: NDArray[np.float64] | float) -> NDArray[np.float64]:
+    """Vectorised Hunt-Crossley force that never pulls (parameters may vary per sample)."""
+    x = np.asarray(x, float)
+    with np.errstate(invalid="ignore", over="ignore"):
+        xn = np.where(x > 0.0, np.abs(x) ** n, 0.0)
+        return np.maximum(K * xn + B * xn * np.asarray(xdot, float), 0.0)
