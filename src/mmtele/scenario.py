@@ -203,8 +203,18 @@ class FlexibleEstimatorConfig(_RobustCoreConfig):
     width: Length | None = Field(
         None, gt=0.0, description="object width the estimator assumes [m]; None: the true one")
     refine_width: bool = Field(False, description="gauss_newton: estimate the width online")
+    shift_compensation: Literal["auto", "none", "wrist", "inertial"] = Field(
+        "auto", description="remove the object's shift load -m a_y/2 from the finger force, "
+        "with the inertial estimate (inertial) or the wrist sensor (wrist); auto: inertial for "
+        "the robust methods, none for the thesis's")
     n_range: tuple[float, float] = (1.0, 2.5)
     step_max: float = Field(0.25, gt=0.0, description="trust region, scaled units per tick")
+
+    @property
+    def shift_compensation_used(self) -> str:
+        if self.shift_compensation == "auto":
+            return "none" if self.method == "thesis" else "inertial"
+        return self.shift_compensation
 
     @model_validator(mode="after")
     def _ranges(self) -> FlexibleEstimatorConfig:
@@ -215,6 +225,9 @@ class FlexibleEstimatorConfig(_RobustCoreConfig):
             raise ValueError(f"n0 = {self.n0} must lie in n_range {list(self.n_range)}")
         if self.refine_width and self.method != "gauss_newton":
             raise ValueError("refine_width needs method gauss_newton")
+        if self.shift_compensation not in ("auto", "none") and self.method == "thesis":
+            raise ValueError("shift_compensation is for the robust methods; the thesis's "
+                             "estimator is kept as it was")
         return self
 
 

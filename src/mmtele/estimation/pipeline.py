@@ -93,14 +93,18 @@ class RobotOut(IntEnum):
 
 
 N_OUT = int(RobotOut.N_OUT)
+SHIFT_NONE = 0
+SHIFT_WRIST = 1
+SHIFT_INERTIAL = 2
+SHIFT_METHODS = {"none": SHIFT_NONE, "wrist": SHIFT_WRIST, "inertial": SHIFT_INERTIAL}
 _W_FILT = 0  # work array layout: filtered measurements (N_SENSOR)
 _W_DIN = N_SENSOR  # differentiator input (4)
 _W_DOUT = N_SENSOR + 4  # differentiator output (4)
 _W_DFILT = N_SENSOR + 8  # filtered rates (4)
-_W_FIN = N_SENSOR + 12  # wrist force into its second stage (3)
-_W_FFILT = N_SENSOR + 15  # wrist force out of it (3)
-_W_CLEAN = N_SENSOR + 18  # measurements after the input gate (N_SENSOR)
-N_WORK = 2 * N_SENSOR + 18
+_W_FIN = N_SENSOR + 12  # wrist force (3), finger force, width into their second stage
+_W_FFILT = N_SENSOR + 17  # and out of it (5)
+_W_CLEAN = N_SENSOR + 22  # measurements after the input gate (N_SENSOR)
+N_WORK = 2 * N_SENSOR + 22
 
 
 class Filters(NamedTuple):
@@ -110,7 +114,7 @@ class Filters(NamedTuple):
     zi: NDArray[np.float64]  # unit-step steady state, (n_sections, 2)
     z_meas: NDArray[np.float64]  # (N_SENSOR, n_sections, 2)
     z_rate: NDArray[np.float64]  # (4, n_sections, 2): acceleration (3) and width rate
-    z_force: NDArray[np.float64]  # (3, n_sections, 2): the wrist force's second stage
+    z_force: NDArray[np.float64]  # (5, n_sections, 2): second stage of wrist force, F1, width
     d_prev: NDArray[np.float64]  # (4,)
     work: NDArray[np.float64]  # (N_WORK,) scratch
 
@@ -160,6 +164,7 @@ class RobotSideConfig(NamedTuple):
     flex_cfg2: IRConfig
     inert_cfg: IRConfig
     accel_gate: float  # mass_bias: accelerations below this are taken as zero [m/s^2]
+    shift_compensation: int  # SHIFT_NONE, SHIFT_WRIST or SHIFT_INERTIAL
 
 
 @njit(cache=True)
@@ -229,14 +234,17 @@ def robot_side_tick(
     d_in = w[_W_DIN:_W_DIN + 4]
     d_out = w[_W_DOUT:_W_DOUT + 4]
     d_filt = w[_W_DFILT:_W_DFILT + 4]
-    f_in = w[_W_FIN:_W_FIN + 3]
-    f_filt = w[_W_FFILT:_W_FFILT + 3]
+    f_in = w[_W_FIN:_W_FIN + 5]
+    f_all = w[_W_FFILT:_W_FFILT + 5]
+    f_filt = f_all[0:3]
     if first:
         _start_at_rest(filters.z_meas, filters.zi, clean)
     sos_bank_step(filters.sos, filters.z_meas, clean, y_filt)
     for i in range(3):
         d_in[i] = y_filt[S_V + i]
         f_in[i] = y_filt[S_F_WRIST + i]
+    f_in[3] = y_filt[S_F1]
+    f_in[4] = y_filt[S_W]
     d_in[3] = y_filt[S_W]
     if first:
         filters.d_prev[:] = d_in
@@ -245,16 +253,28 @@ def robot_side_tick(
     if cfg.force_stages == 2:
         if first:
             _start_at_rest(filters.z_force, filters.zi, f_in)
-        sos_bank_step(filters.sos, filters.z_force, f_in, f_filt)
+        sos_bank_step(filters.sos, filters.z_force, f_in, f_all)
     else:
-        f_filt[:] = f_in
+        f_all[:] = f_in
 
     # flexible: penetration from the width, x = (w0 - w) / 2
     fm = cfg.flex_method
     w0 = cfg.flex_w0 if fm != FLEX_GAUSS_NEWTON else gn_width(est.flex_st1, cfg.flex_w0)
-    x_pen = 0.5 * (w0 - y_filt[S_W])
+    # the robust methods take force and width through the same two stages as the width rate,
+    # so that all three regressors carry the same lag; the thesis's method takes one stage
+    matched = fm != FLEX_THESIS and cfg.force_stages == 2
+    w_used = f_all[4] if matched else y_filt[S_W]
+    F1 = f_all[3] if matched else y_filt[S_F1]
+    x_pen = 0.5 * (w0 - w_used)
     xdot_pen = -0.5 * d_filt[3]
-    F1 = y_filt[S_F1]
+    # the object's shift under acceleration along the closing axis (y) loads finger 1 by
+    # (F1 - F2)/2 = -m a_y/2 beyond the grip; remove it so the contact model sees the grip alone
+    if cfg.shift_compensation == SHIFT_WRIST:
+        F1 += 0.5 * f_filt[1]  # F2 - F1 = f_wrist_y, measured
+    elif cfg.shift_compensation == SHIFT_INERTIAL:
+        m_now = est.inert_st.theta_s[0] * est.inert_st.s[0] if cfg.inert_method != INERT_THESIS \
+            else est.inert_m[1]
+        F1 += 0.5 * m_now * d_filt[1]  # F2 - F1 = m a_y, modelled
     if fm == FLEX_THESIS:
         out[RobotOut.F1_HAT] = thesis_flexible_predict(est.flex_theta, x_pen, xdot_pen)
         thesis_flexible_step(est.flex_theta, est.flex_P, est.flex_phi, est.flex_counts,
@@ -299,8 +319,8 @@ def robot_side_tick(
         out[RobotOut.INERT_FLAGS] = ir_flag_mask(st)
     out[RobotOut.W0] = w0
 
-    out[RobotOut.F1_FILT] = y_filt[S_F1]
-    out[RobotOut.W_FILT] = y_filt[S_W]
+    out[RobotOut.F1_FILT] = F1
+    out[RobotOut.W_FILT] = w_used
     out[RobotOut.X_PEN] = x_pen
     out[RobotOut.XDOT_PEN] = xdot_pen
     out[RobotOut.K] = K

@@ -26,6 +26,7 @@ from mmtele.estimation.pipeline import (
     N_WORK,
     Estimators,
     Filters,
+    SHIFT_METHODS,
     RobotSideConfig,
     input_gate,
 )
@@ -167,7 +168,7 @@ class Simulation:
         self.filters = Filters(
             sos=sos, zi=np.ascontiguousarray(signal.sosfilt_zi(sos)),
             z_meas=np.zeros((N_SENSOR, n_sec, 2)), z_rate=np.zeros((4, n_sec, 2)),
-            z_force=np.zeros((3, n_sec, 2)), d_prev=np.zeros(4), work=np.zeros(N_WORK),
+            z_force=np.zeros((5, n_sec, 2)), d_prev=np.zeros(4), work=np.zeros(N_WORK),
         )
 
         fe = sc.estimation.flexible
@@ -202,7 +203,7 @@ class Simulation:
             flex_cfg1=core(fe, fe.forgetting, sigma_f, fe.step_max),
             flex_cfg2=core(fe, fe.forgetting, sigma_f / 10.0, fe.step_max),
             inert_cfg=core(ie, ie.forgetting, sigma_i, np.inf),
-            accel_gate=ie.accel_gate,
+            accel_gate=ie.accel_gate, shift_compensation=SHIFT_METHODS[fe.shift_compensation_used],
         )
         m = sc.master
         self.rp = RenderParams(
