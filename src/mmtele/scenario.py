@@ -180,12 +180,14 @@ class _RobustCoreConfig(_Strict):
     ``tol`` is the relative standard deviation at which a parameter is reported identifiable,
     ``tol_step`` the scaled standard deviation above which a direction is held, ``dead_zone`` in
     multiples of the noise, ``noise`` the measurement noise the bounds assume (None: the sensor's
-    white noise)."""
+    white noise), ``reset_threshold`` the mean normalised squared error that signals a change of
+    the object and resets the information."""
 
     tol: float = Field(0.05, gt=0.0, le=10.0)
     tol_step: float = Field(0.5, gt=0.0, le=100.0)
     dead_zone: float = Field(0.0, ge=0.0, le=10.0)
     noise: float | None = Field(None, gt=0.0)
+    reset_threshold: float = Field(100.0, gt=1.0, description="change detection, (e/sigma)^2")
 
 
 class FlexibleEstimatorConfig(_RobustCoreConfig):

@@ -49,6 +49,10 @@ Why this form:
   but no correction (Egardt 1979; Peterson & Narendra 1982), so noise alone does not move a
   converged estimate. (Leaving such samples out altogether would keep only the large errors and
   make the estimate noisier, not stiller.)
+- **Change detection.** A 100-sample average of ``(e / sigma)^2`` above ``reset_threshold``
+  means the errors are no longer noise: the object changed. The information is reset to the
+  prior (covariance resetting; Astrom & Wittenmark 1995, sec. 11.5), and the estimate
+  re-converges at the rate of fresh data instead of the forgetting's time constant.
 - **Projection.** The estimate stays in the physical box ``[lo, hi]``: a parameter that a step
   would push through its bound is fixed there and the step is solved again for the others, the
   first pass of an active-set method. (Clipping alone would throw the fit away: under a held
@@ -274,7 +278,8 @@ class IRState(NamedTuple):
     flags: NDArray[np.int64]  # (p,) FLAG_IDENTIFIABLE or 0
     var_s: NDArray[np.float64]  # (p,) scaled marginal variances
     phi_s: NDArray[np.float64]  # (p,) scratch
-    counts: NDArray[np.int64]  # [samples used, samples skipped, tick open]
+    counts: NDArray[np.int64]  # [samples used, samples skipped, tick open, resets]
+    alarm: NDArray[np.float64]  # (1,) short average of the normalised squared error
     mode: NDArray[np.int64]  # (1,) MODE_LINEAR or MODE_GRADIENT
 
 
@@ -285,6 +290,7 @@ class IRConfig(NamedTuple):
     dead_zone: float  # errors below dead_zone * sigma correct nothing (0: off)
     step_max: float = math.inf  # largest step per tick of any scaled parameter
     tol_step: float = 0.5  # directions known worse than this (scaled std) are held
+    reset_threshold: float = math.inf  # mean normalised squared error that signals a change
 
 
 def ir_state(
@@ -305,7 +311,8 @@ def ir_state(
     return IRState(theta_s=theta0 / s, R=R0.copy(), R0=R0, b=b, s=s,
                    lo_s=np.asarray(lo, float) / s, hi_s=np.asarray(hi, float) / s,
                    flags=np.zeros(p, np.int64), var_s=np.full(p, np.inf), phi_s=np.zeros(p),
-                   counts=np.zeros(3, np.int64), mode=np.array([mode], np.int64))
+                   counts=np.zeros(4, np.int64), mode=np.array([mode], np.int64),
+                   alarm=np.zeros(1))
 
 
 @njit(cache=True)
@@ -319,6 +326,20 @@ def ir_begin(st: IRState, cfg: IRConfig) -> None:
 def ir_add(st: IRState, cfg: IRConfig, e: float) -> None:
     """Add one sample whose scaled regressor is in ``st.phi_s`` and whose a-priori error at the
     current estimate is ``e`` (its pseudo-measurement is ``e + phi_s^T theta_s``)."""
+    # change detection: a short average of (e / sigma)^2 far above 1 means the object changed,
+    # not the noise; the information is then reset to the prior so the estimate re-converges
+    z = e * e / cfg.sigma2
+    st.alarm[0] = 0.99 * st.alarm[0] + 0.01 * min(z, 1e6)
+    if st.alarm[0] > cfg.reset_threshold:
+        p = st.theta_s.shape[0]
+        for i in range(p):
+            acc = 0.0
+            for j in range(p):
+                st.R[i, j] = st.R0[i, j]
+                acc += st.R0[i, j] * st.theta_s[j]
+            st.b[i] = acc if st.mode[0] == MODE_LINEAR else 0.0
+        st.alarm[0] = 0.0
+        st.counts[3] += 1
     if abs(e) < cfg.dead_zone * math.sqrt(cfg.sigma2):
         e = 0.0  # dead zone: the sample's information counts, its correction does not
     if st.counts[2] == 0:

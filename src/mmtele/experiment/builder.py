@@ -194,7 +194,8 @@ class Simulation:
 
         def core(c: Any, lam: float, sigma: float, step_max: float) -> IRConfig:
             return IRConfig(lam=lam, sigma2=sigma * sigma, tol=c.tol, dead_zone=c.dead_zone,
-                            step_max=step_max, tol_step=c.tol_step)
+                            step_max=step_max, tol_step=c.tol_step,
+                            reset_threshold=c.reset_threshold)
         self.cfg = Config(h=h, fwd_delay=fwd, bwd_delay=bwd, packet_period=period)
         self.rcfg = RobotSideConfig(
             h=h, flex_lam=fe.forgetting, flex_w0=w0, inert_lam=ie.forgetting,
@@ -260,6 +261,8 @@ class Simulation:
         return {
             "flexible_method": self.scenario.estimation.flexible.method,
             "inertial_method": self.scenario.estimation.inertial.method,
+            "flexible_resets": int(self.est.flex_st1.counts[3] + self.est.flex_st2.counts[3]),
+            "inertial_resets": int(self.est.inert_st.counts[3]),
             "flexible_used": int(self.est.flex_counts[0]),
             "flexible_skipped": int(self.est.flex_counts[1]),
             "inertial_used": [int(v) for v in self.est.inert_counts[:, 0]],
