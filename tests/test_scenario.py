@@ -103,3 +103,10 @@ def test_override_replaces_a_mapping_whole() -> None:
                                  "analysis.inertial_windows={}", "analysis.flexible_windows={}"])
     assert sc.windows("inertial") == {"all": (0.0, 5.0)}
     assert sc.operator.hold_width == pytest.approx(0.054)  # siblings untouched
+
+
+def test_a_sensor_given_in_part_keeps_its_defaults() -> None:
+    sc = load_scenario("paper", ["sensors.wrist_wrench.bias=[0.02, -0.02, 0.05]"])
+    assert sc.sensors.wrist_wrench.noise == (0.03, 0.03, 0.03)
+    assert sc.sensors.wrist_wrench.bias == (0.02, -0.02, 0.05)
+    assert sc.sensors.finger_force.noise == 0.01

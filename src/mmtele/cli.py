@@ -5,6 +5,7 @@
     mmtele run [SCENARIO] [--out DIR] [--set key.sub=value ...]   run into runs/<name>/
     mmtele report RUN_DIR                                         regenerate a run's report
     mmtele scenarios                                              list the scenarios
+    mmtele study estimators [--seeds N]                           the estimator study
 
 Errors a user can cause (a bad scenario, a missing run folder) print one line and exit with
 status 2; nothing prints a traceback.
@@ -106,6 +107,21 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_study(args: argparse.Namespace) -> int:
+    from mmtele.studies.estimators import run_study, summary_lines
+
+    out = Path(args.out) if args.out else Path("runs") / f"study-{args.study}"
+
+    def say(msg: str) -> None:
+        if not args.quiet:
+            print(f"  {msg}", file=sys.stderr)
+
+    results = run_study(out, seeds=args.seeds, progress=say)
+    print("\n".join(summary_lines(results)))
+    print(f"report: {out / 'report.html'}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="mmtele", description="Model-mediated teleoperation of a flexible object.")
@@ -123,6 +139,12 @@ def build_parser() -> argparse.ArgumentParser:
     rep = sub.add_parser("report", help="regenerate the figures and report of a run folder")
     rep.add_argument("run_dir")
     rep.set_defaults(func=_cmd_report)
+    st = sub.add_parser("study", help="run a study and write its report")
+    st.add_argument("study", choices=["estimators"])
+    st.add_argument("--out", help="study folder (default: runs/study-<name>)")
+    st.add_argument("--seeds", type=int, default=16, help="seeds for the efficiency runs")
+    st.add_argument("--quiet", action="store_true", help="no progress lines")
+    st.set_defaults(func=_cmd_study)
     sc = sub.add_parser("scenarios", help="list the scenarios")
     sc.set_defaults(func=_cmd_scenarios)
     return parser

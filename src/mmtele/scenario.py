@@ -158,6 +158,20 @@ class SensorsConfig(_Strict):
     wrist_wrench: VectorSensorConfig = VectorSensorConfig(
         noise=(0.03, 0.03, 0.03), range=(-100.0, 100.0))
 
+    @model_validator(mode="before")
+    @classmethod
+    def _start_from_the_defaults(cls, data: Any) -> Any:
+        """A sensor given in part keeps its documented defaults for the rest: ``wrist_wrench:
+        {bias: [...]}`` changes the bias, not the noise to zero."""
+        if not isinstance(data, dict):
+            return data
+        out = dict(data)
+        for name, field in cls.model_fields.items():
+            given = out.get(name)
+            if isinstance(given, dict) and isinstance(field.default, BaseModel):
+                out[name] = {**field.default.model_dump(), **given}
+        return out
+
 
 # --------------------------------------------------------------------------- signals, estimation
 class SignalsConfig(_Strict):

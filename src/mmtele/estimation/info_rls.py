@@ -158,9 +158,12 @@ def _subspace_step(R: NDArray[np.float64], g: NDArray[np.float64], w: NDArray[np
                    V: NDArray[np.float64], p: int, sigma2: float, ts: float,
                    free: NDArray[np.bool_], d: NDArray[np.float64]) -> None:
     """``d = sum_i v_i v_i^T g / w_i`` over the eigen-directions known to ``ts``."""
+    w_max = 0.0
     for i in range(p):
-        if sigma2 / w[i] > ts * ts:
-            continue  # too little information along v_i: hold
+        w_max = max(w_max, w[i])
+    for i in range(p):
+        if sigma2 / w[i] > ts * ts or w[i] <= 1e-12 * w_max:
+            continue  # too little information along v_i (or only rounding): hold
         proj = 0.0
         for k in range(p):
             proj += V[k, i] * g[k]
@@ -190,17 +193,24 @@ def ir_step(
     ``[lo_s, hi_s]``. A direction is determined when its standard deviation, in scaled units, is
     at most ``tol_step`` (``tol`` if negative).
 
-    ``var_s`` receives the scaled marginal variances ``sigma^2 (R^-1)_ii``. Returns False (and
-    leaves ``theta_s`` unchanged) if ``R`` is not positive definite.
+    ``var_s`` receives the scaled marginal variances ``sigma^2 (R^-1)_ii``. Eigenvalues below
+    ``1e-12`` of the largest are rounding, not information: their directions are held. Returns
+    False (and leaves ``theta_s`` unchanged) if ``R`` has no positive eigenvalue.
     """
     p = theta_s.shape[0]
     w = np.empty(MAX_P)
     V = np.empty((MAX_P, MAX_P))
     g = np.empty(MAX_P)
     ir_eigen(R, w, V)
+    w_max = 0.0
     for i in range(p):
-        if not w[i] > 0.0:
-            return False
+        w_max = max(w_max, w[i])
+    if not w_max > 0.0:
+        return False
+    floor = 1e-12 * w_max  # below this an eigenvalue is rounding, not information
+    for i in range(p):
+        if not w[i] > floor:
+            w[i] = floor
     for i in range(p):
         acc = b[i]
         if normal_equations:

@@ -1,0 +1,1 @@
+"""Studies: many runs of the simulator, compared, and written to one report."""

@@ -1,0 +1,277 @@
+"""``mmtele study estimators``: every estimator on every case, against the truth, the Cramer-Rao
+bound, outside reference implementations and the thesis.
+
+Cases (each a shipped scenario, some with overrides): the thesis experiment with the grip held
+(``paper``), with the grip squeezed (``paper-squeeze``), a noise sweep on the squeeze (every
+sensor's noise times 0.5, 2 and 4), a wrist-sensor bias, a step of the object's stiffness
+(``paper-stiffness-step``) and a heavier object (``paper-heavy``). Every method starts from the
+same guess: the thesis's ``K = 50``, ``B = 5``, ``n = 1.3`` and ``m = 0.5 kg`` (the thesis's own
+mass guess was the true mass, which would make convergence trivial).
+
+Methods (flexible / inertial): ``thesis`` / ``thesis`` (the baseline), ``gauss_newton`` /
+``mass_bias``, ``double_stage`` / ``mass_bias`` and ``kelvin_voigt`` / ``mass_bias``; the
+inertial figures of ``mass_bias`` come from the Gauss-Newton run (the two sub-models' estimators
+are independent).
+
+Efficiency: ``seeds`` runs of ``paper-squeeze`` without forgetting (so every estimator uses all
+the data, as the bound does) give the spread of the final estimates; efficiency is
+``CRLB / variance``.
+
+References: padasip's ``FilterRLS`` and statsmodels' ``RecursiveLS`` run on the same filtered
+data as our RLS for the linear regressions (inertial per axis, Kelvin-Voigt, the thesis's
+log-linear model), with batch least squares as the arbiter.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mmtele.analysis.crlb import flexible_crlb, inertial_axis_crlb, inertial_crlb
+from mmtele.analysis.metrics import convergence_time, window_mask
+from mmtele.analysis.summary import THESIS, Record, compute_metrics
+from mmtele.analysis.timeseries import write_metrics
+from mmtele.estimation.rls import RecursiveLeastSquares
+from mmtele.experiment import build
+from mmtele.scenario import Scenario, load_scenario
+
+METHODS: list[tuple[str, str]] = [
+    ("thesis", "thesis"),
+    ("gauss_newton", "mass_bias"),
+    ("double_stage", "mass_bias"),
+    ("kelvin_voigt", "mass_bias"),
+]
+COMMON = ["estimation.inertial.m0=0.5"]
+
+
+def _noise(k: float) -> list[str]:
+    return [f"sensors.finger_force.noise={0.01 * k}",
+            f"sensors.wrist_wrench.noise=[{0.03 * k}, {0.03 * k}, {0.03 * k}]",
+            f"sensors.ee_twist.noise=[{5e-4 * k}, {5e-4 * k}, {5e-4 * k}]"]
+
+
+CASES: list[tuple[str, str, list[str]]] = [
+    ("grip held", "paper", []),
+    ("grip squeezed", "paper-squeeze", []),
+    ("noise x0.5", "paper-squeeze", _noise(0.5)),
+    ("noise x2", "paper-squeeze", _noise(2.0)),
+    ("noise x4", "paper-squeeze", _noise(4.0)),
+    ("wrist bias", "paper-squeeze", ["sensors.wrist_wrench.bias=[0.02, -0.02, 0.05]"]),
+    ("stiffness step", "paper-stiffness-step", []),
+    ("heavy object", "paper-heavy", []),
+]
+
+
+def _scenario(base: str, extra: list[str], flex: str, inert: str,
+              more: list[str] | None = None) -> Scenario:
+    return load_scenario(base, [*COMMON, *extra, f"estimation.flexible.method={flex}",
+                                f"estimation.inertial.method={inert}", *(more or [])])
+
+
+def _mass_convergence(t: NDArray[np.float64], m: NDArray[np.float64], truth: float,
+                      t0: float, band: float = 0.01) -> float:
+    return convergence_time(t, m, truth, band, t0)
+
+
+def _case_figures(sc: Scenario, rec: Record, metrics: dict[str, Any]) -> dict[str, Any]:
+    """The study's figures of one run."""
+    t = rec("t")
+    flex = metrics["flexible"]
+    t0 = min((m.start for m in sc.operator.motion), default=0.0)
+    m_hat = rec("m_x_hat")
+    out: dict[str, Any] = {
+        "mass_final_error_pct": 100.0 * (m_hat[-1] - sc.object.mass) / sc.object.mass,
+        "mass_convergence_1pct_s": _mass_convergence(t, m_hat, sc.object.mass, t0),
+        "inertial_model_error_pct": {w: metrics["inertial"]["x"][w]["model_error_vs_true_pct"]
+                                     for w in sc.windows("inertial")},
+        "inertial_error_vs_measured_pct": {
+            w: metrics["inertial"]["x"][w]["mean_error_vs_measured_pct"]
+            for w in sc.windows("inertial")},
+        "flexible_model_error_pct": {w: flex[w]["model_error_vs_true_pct"]
+                                     for w in sc.windows("flexible")},
+        "flexible_error_vs_measured_pct": {w: flex[w]["mean_error_vs_measured_pct"]
+                                           for w in sc.windows("flexible")},
+        "identifiable_fraction": flex.get("identifiable_fraction"),
+        "resets": metrics.get("counters", {}).get("flexible_resets"),
+    }
+    for p in ("K", "B", "n"):
+        truth = rec(f"{p}_true")
+        out[f"{p}_final_error_pct"] = 100.0 * (rec(f"{p}_hat")[-1] - truth[-1]) / truth[-1]
+        out[f"{p}_convergence_2pct_s"] = convergence_time(t, rec(f"{p}_hat"), float(truth[-1]),
+                                                          0.02, 0.0)
+        last = window_mask(t, t[-1] - 60.0, t[-1] + 1.0)  # the last minute
+        v = rec(f"{p}_hat")[last]
+        with np.errstate(over="ignore", invalid="ignore"):
+            out[f"{p}_drift_last_60s_pct"] = float(100.0 * (np.nanmax(v) - np.nanmin(v))
+                                                   / abs(np.nanmedian(v)))
+    for i, _ in enumerate(sc.object.changes):
+        out[f"change_{i}"] = flex.get(f"change_{i}")
+    rest = window_mask(t, 0.0, t0) if t0 > 0 else np.zeros_like(t, dtype=bool)
+    if rest.any():
+        v = m_hat[rest]
+        out["mass_drift_first_rest_pct"] = float(100.0 * (v.max() - v.min()) / sc.object.mass)
+    return out
+
+
+def _efficiency(seeds: int, progress: Callable[[str], None]) -> dict[str, Any]:
+    """Spread of the final estimates over seeds, without forgetting, against the bound."""
+    no_forget = ["estimation.flexible.forgetting=1.0", "estimation.inertial.forgetting=1.0"]
+    out: dict[str, Any] = {}
+    bound: dict[str, float] | None = None
+    for flex, inert in METHODS[:2]:
+        finals: dict[str, list[float]] = {"K": [], "B": [], "n": [], "m": []}
+        for seed in range(1, seeds + 1):
+            sc = _scenario("paper-squeeze", [f"seed={seed}"], flex, inert, no_forget)
+            r = build(sc).run()
+            rec = Record(r.record, r.columns)
+            for p in ("K", "B", "n"):
+                finals[p].append(float(rec(f"{p}_hat")[-1]))
+            finals["m"].append(float(rec("m_x_hat")[-1]))
+            if bound is None:
+                c = sc.object.contact
+                a = np.column_stack([rec(f"a_obj_{ax}_true") for ax in "xyz"])
+                fb = flexible_crlb(rec("x1_true"), rec("x1dot_true"), c.K, c.B, c.n,
+                                   sc.sensors.finger_force.noise)
+                sig_w = sc.sensors.wrist_wrench.noise[0]
+                bound = {**fb, "m": inertial_crlb(a, sig_w, bias=True)["m"],
+                         "m_axis_x": inertial_axis_crlb(a[:, 0], 0.0, sig_w)}
+            progress(f"efficiency {flex}/{inert} seed {seed}")
+        assert bound is not None
+        sc0 = load_scenario("paper-squeeze")
+        truth = {"K": sc0.object.contact.K, "B": sc0.object.contact.B,
+                 "n": sc0.object.contact.n, "m": sc0.object.mass}
+        res = {}
+        for p, vals in finals.items():
+            arr = np.array(vals)
+            var = float(np.var(arr, ddof=1)) if arr.size > 1 else float("nan")
+            crlb = bound["m_axis_x"] if (p == "m" and inert == "thesis") else bound[p]
+            res[p] = {"mean": float(arr.mean()), "bias_pct": 100.0 * (arr.mean() - truth[p])
+                      / truth[p], "std": math.sqrt(var) if var == var else float("nan"),
+                      "crlb_std": math.sqrt(crlb), "efficiency": crlb / var if var > 0 else
+                      float("nan")}
+        out[f"{flex}/{inert}"] = res
+    return out
+
+
+def _references(progress: Callable[[str], None]) -> dict[str, Any]:
+    """Our RLS, padasip and statsmodels on the same filtered data, against batch LS."""
+    sc = load_scenario("paper-squeeze")
+    r = build(sc).run()
+    rec = Record(r.record, r.columns)
+    x, xdot, F = rec("x_filt"), rec("xdot_filt"), rec("F1_filt")
+    ok = (x > 0) & (F > 0)
+    problems = {
+        "inertial, x axis: F = m a": (rec("a_ee_x_filt")[:, None], rec("f_wrist_x_filt")),
+        "Kelvin-Voigt: F = k x + b xdot": (np.column_stack([x, xdot])[ok], F[ok]),
+        "thesis log-linear: ln F = ln K + (B/K) xdot + n ln x": (
+            np.column_stack([np.ones(ok.sum()), xdot[ok], np.log(x[ok])]), np.log(F[ok])),
+    }
+    out: dict[str, Any] = {}
+    for name, (Phi, y) in problems.items():
+        Phi = np.ascontiguousarray(Phi, dtype=float)
+        batch, *_ = np.linalg.lstsq(Phi, y, rcond=None)
+        ours = RecursiveLeastSquares(np.zeros(Phi.shape[1]), P0=1e8, lam=1.0)
+        t0 = time.perf_counter()
+        for k in range(y.size):
+            ours.update(Phi[k], y[k])
+        entry: dict[str, Any] = {"batch": batch.tolist(), "mmtele": ours.theta.tolist(),
+                                 "mmtele_s": time.perf_counter() - t0}
+        try:
+            import padasip as pa
+
+            f = pa.filters.FilterRLS(Phi.shape[1], mu=1.0, eps=1e-8, w="zeros")
+            t0 = time.perf_counter()
+            for k in range(y.size):
+                f.adapt(y[k], Phi[k])
+            entry["padasip"] = np.asarray(f.w).tolist()
+            entry["padasip_s"] = time.perf_counter() - t0
+        except ImportError:
+            entry["padasip"] = None
+        try:
+            import warnings
+
+            from statsmodels.regression.recursive_ls import RecursiveLS
+
+            t0 = time.perf_counter()
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                res = RecursiveLS(y, Phi).fit()
+            entry["statsmodels"] = np.asarray(res.params).tolist()
+            entry["statsmodels_s"] = time.perf_counter() - t0
+        except ImportError:
+            entry["statsmodels"] = None
+        for impl in ("mmtele", "padasip", "statsmodels"):
+            if entry.get(impl) is not None:
+                diff = np.abs(np.array(entry[impl]) - batch) / np.maximum(np.abs(batch), 1e-12)
+                entry[f"{impl}_max_rel_diff"] = float(diff.max())
+        out[name] = entry
+        progress(f"reference {name}")
+    return out
+
+
+def run_study(out_dir: Path, seeds: int = 16, progress: Callable[[str], None] | None = None,
+              report: bool = True) -> dict[str, Any]:
+    """Run the whole study into ``out_dir``; returns its results."""
+    say = progress or (lambda _msg: None)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    t_start = time.perf_counter()
+    cases: dict[str, Any] = {}
+    traces: dict[str, dict[str, Any]] = {}
+    for label, base, extra in CASES:
+        cases[label] = {}
+        for flex, inert in METHODS:
+            sc = _scenario(base, extra, flex, inert)
+            r = build(sc).run()
+            metrics = compute_metrics(r.record, r.columns, sc, r.counters, r.wall_s)
+            rec = Record(r.record, r.columns)
+            cases[label][f"{flex}/{inert}"] = _case_figures(sc, rec, metrics)
+            if label in ("grip squeezed", "stiffness step", "grip held"):
+                keep = slice(None, None, 20)  # 50 Hz is plenty for the figures
+                traces.setdefault(label, {})[f"{flex}/{inert}"] = {
+                    name: rec(name)[keep] for name in ("t", "K_hat", "n_hat", "B_hat",
+                                                       "m_x_hat", "K_true")}
+            say(f"{label}: {flex}/{inert}")
+    results: dict[str, Any] = {
+        "cases": cases,
+        "efficiency": _efficiency(seeds, say),
+        "references": _references(say),
+        "thesis": THESIS,
+        "seeds": seeds,
+    }
+    results["wall_s"] = time.perf_counter() - t_start
+    write_metrics(out_dir / "study.json", results)
+    if report:
+        from mmtele.studies.estimators_report import write_study_report
+
+        write_study_report(out_dir, results, traces)
+    return results
+
+
+def summary_lines(results: dict[str, Any]) -> list[str]:
+    """The headline table for the terminal."""
+    lines = [f"{'case':16s}{'method':28s}{'K err':>9s}{'n err':>9s}{'B err':>9s}"
+             f"{'m err':>9s}{'F flex':>9s}{'F inert':>9s}"]
+    for label, methods in results["cases"].items():
+        for name, v in methods.items():
+            fl = v["flexible_model_error_pct"]
+            il = v["inertial_model_error_pct"]
+            lines.append(
+                f"{label:16s}{name:28s}{_p(v['K_final_error_pct'])}{_p(v['n_final_error_pct'])}"
+                f"{_p(v['B_final_error_pct'])}{_p(v['mass_final_error_pct'])}"
+                f"{_p(fl.get('slow', fl.get('all')))}{_p(il.get('fast', il.get('all')))}")
+    return lines
+
+
+def _p(v: Any) -> str:
+    if v is None or not isinstance(v, int | float) or not math.isfinite(v):
+        return f"{'-':>9s}"
+    return f"{v:8.2f}%" if abs(v) < 1e4 else f"{v:8.1e}%"
+
+
+__all__ = ["CASES", "METHODS", "run_study", "summary_lines"]

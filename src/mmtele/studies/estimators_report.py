@@ -1,0 +1,224 @@
+"""Figures and HTML of ``mmtele study estimators``."""
+
+from __future__ import annotations
+
+import html
+import math
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+COLORS = {"thesis/thesis": "#7f7f7f", "gauss_newton/mass_bias": "#d62728",
+          "double_stage/mass_bias": "#1f77b4", "kelvin_voigt/mass_bias": "#2ca02c"}
+DPI = 110
+
+
+def _fmt(v: Any, digits: int = 2, unit: str = "") -> str:
+    if v is None or not isinstance(v, int | float) or not math.isfinite(v):
+        return "&ndash;"
+    if abs(v) >= 1e4:
+        return f"{v:.2e}{unit}"
+    return f"{v:.{digits}f}{unit}"
+
+
+def _traces_figure(path: Path, traces: dict[str, Any], title: str, window: tuple[float, float],
+                   truth: dict[str, float]) -> None:
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8), dpi=DPI)
+    for name, tr in traces.items():
+        t = tr["t"]
+        m = (t >= window[0]) & (t <= window[1])
+        color = COLORS.get(name, "k")
+        axes[0].plot(t[m], tr["K_hat"][m], color=color, lw=1.0, label=name)
+        axes[1].plot(t[m], tr["n_hat"][m], color=color, lw=1.0)
+        axes[2].plot(t[m], tr["m_x_hat"][m], color=color, lw=1.0)
+    any_tr = next(iter(traces.values()))
+    tt = any_tr["t"]
+    mm = (tt >= window[0]) & (tt <= window[1])
+    axes[0].plot(tt[mm], any_tr["K_true"][mm], "k--", lw=0.8, label="truth")
+    axes[1].axhline(truth["n"], color="k", ls="--", lw=0.8)
+    axes[2].axhline(truth["m"], color="k", ls="--", lw=0.8)
+    axes[0].set_yscale("log")
+    axes[0].set_ylabel("K [N/m^n]")
+    axes[1].set_ylabel("n [-]")
+    axes[1].set_ylim(0.5, 2.6)
+    axes[2].set_ylabel("m [kg] (x axis for the thesis)")
+    axes[2].set_ylim(0.0, 0.7)
+    for ax in axes:
+        ax.set_xlabel("t [s]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def _errors_figure(path: Path, cases: dict[str, Any]) -> None:
+    labels = list(cases)
+    methods = list(next(iter(cases.values())))
+    params = [("K_final_error_pct", "K"), ("n_final_error_pct", "n"), ("B_final_error_pct", "B"),
+              ("mass_final_error_pct", "m")]
+    fig, axes = plt.subplots(1, 4, figsize=(15, 4.4), dpi=DPI, sharey=True)
+    y = np.arange(len(labels))
+    h = 0.8 / len(methods)
+    for ax, (key, pname) in zip(axes, params, strict=True):
+        for i, meth in enumerate(methods):
+            vals = [abs(cases[c][meth][key]) if math.isfinite(cases[c][meth][key]) else np.nan
+                    for c in labels]
+            ax.barh(y + (i - len(methods) / 2 + 0.5) * h, np.clip(vals, 1e-3, 1e6), height=h,
+                    color=COLORS.get(meth, "k"), label=meth)
+        ax.set_xscale("log")
+        ax.set_xlim(1e-3, 1e6)
+        ax.axvline(2.0 if pname in ("K", "n") else 10.0 if pname == "B" else 1.0, color="k",
+                   ls=":", lw=0.8)
+        ax.set_title(f"|{pname} error| at the end [%]")
+        ax.grid(alpha=0.3, axis="x")
+    axes[0].set_yticks(y, labels)
+    axes[0].invert_yaxis()
+    axes[-1].legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def _noise_figure(path: Path, cases: dict[str, Any]) -> None:
+    levels = [("noise x0.5", 0.5), ("grip squeezed", 1.0), ("noise x2", 2.0), ("noise x4", 4.0)]
+    methods = list(cases["grip squeezed"])
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8), dpi=DPI)
+    for meth in methods:
+        k = [lv for _, lv in levels]
+        K = [abs(cases[c][meth]["K_final_error_pct"]) for c, _ in levels]
+        F = [cases[c][meth]["flexible_model_error_pct"].get("slow", np.nan) for c, _ in levels]
+        Fi = [cases[c][meth]["inertial_model_error_pct"].get("slow", np.nan) for c, _ in levels]
+        for ax, v in zip(axes, (K, F, Fi), strict=True):
+            ax.loglog(k, np.clip(v, 1e-4, None), "o-", color=COLORS.get(meth, "k"), label=meth)
+    for ax, title in zip(axes, ("|K error| at the end [%]", "finger model force error, slow [%]",
+                                "wrist model force error, slow [%]"), strict=True):
+        ax.set_xlabel("noise, times the default")
+        ax.set_title(title)
+        ax.grid(alpha=0.3, which="both")
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def write_study_report(out_dir: Path, results: dict[str, Any],
+                       traces: dict[str, dict[str, Any]]) -> Path:
+    """Figures and ``report.html`` of the study."""
+    cases = results["cases"]
+    truth = {"n": 1.5, "m": 0.305}
+    figs = []
+    if "grip squeezed" in traces:
+        _traces_figure(out_dir / "convergence_squeeze.png", traces["grip squeezed"],
+                       "grip squeezed: the first 30 s", (0.0, 30.0), truth)
+        figs.append("convergence_squeeze.png")
+    if "grip held" in traces:
+        _traces_figure(out_dir / "held_grip.png", traces["grip held"],
+                       "grip held: the whole run", (0.0, 150.0), truth)
+        figs.append("held_grip.png")
+    if "stiffness step" in traces:
+        _traces_figure(out_dir / "stiffness_step.png", traces["stiffness step"],
+                       "stiffness step at 75 s", (70.0, 85.0), truth)
+        figs.append("stiffness_step.png")
+    _errors_figure(out_dir / "parameter_errors.png", cases)
+    figs.append("parameter_errors.png")
+    if all(c in cases for c in ("noise x0.5", "noise x2", "noise x4")):
+        _noise_figure(out_dir / "noise_sweep.png", cases)
+        figs.append("noise_sweep.png")
+
+    rows = []
+    for label, methods in cases.items():
+        for name, v in methods.items():
+            fl, il = v["flexible_model_error_pct"], v["inertial_model_error_pct"]
+            fm = v["flexible_error_vs_measured_pct"]
+            im = v["inertial_error_vs_measured_pct"]
+            ch = v.get("change_0") or {}
+            ident = v.get("identifiable_fraction") or {}
+            rows.append(
+                f"<tr><td>{html.escape(label)}</td><td>{html.escape(name)}</td>"
+                f"<td>{_fmt(v['K_final_error_pct'])}</td><td>{_fmt(v['n_final_error_pct'])}</td>"
+                f"<td>{_fmt(v['B_final_error_pct'])}</td>"
+                f"<td>{_fmt(fl.get('fast'))} / {_fmt(fl.get('slow'))}</td>"
+                f"<td>{_fmt(fm.get('fast'))} / {_fmt(fm.get('slow'))}</td>"
+                f"<td>{_fmt(v['K_convergence_2pct_s'], 1)}</td>"
+                f"<td>{_fmt(ch.get('K_reconvergence_s'), 2)}</td>"
+                f"<td>{_fmt(ident.get('K'), 2)}</td>"
+                f"<td>{_fmt(v['mass_final_error_pct'])}</td>"
+                f"<td>{_fmt(il.get('fast'))} / {_fmt(il.get('slow'))}</td>"
+                f"<td>{_fmt(im.get('fast'))} / {_fmt(im.get('slow'))}</td>"
+                f"<td>{_fmt(v['mass_convergence_1pct_s'], 2)}</td></tr>")
+    eff_rows = []
+    for name, res in results["efficiency"].items():
+        for p, e in res.items():
+            eff_rows.append(
+                f"<tr><td>{html.escape(name)}</td><td>{p}</td><td>{_fmt(e['mean'], 4)}</td>"
+                f"<td>{_fmt(e['bias_pct'], 3)}</td><td>{_fmt(e['std'], 5)}</td>"
+                f"<td>{_fmt(e['crlb_std'], 5)}</td><td><b>{_fmt(e['efficiency'], 3)}</b></td>"
+                f"</tr>")
+    ref_rows = []
+    for name, e in results["references"].items():
+        ref_rows.append(
+            f"<tr><td>{html.escape(name)}</td>"
+            + "".join(f"<td>{_fmt(e.get(f'{impl}_max_rel_diff'), 2)}"
+                      f"{'' if e.get(f'{impl}_s') is None else f' ({e[impl + chr(95) + chr(115)]:.2f} s)'}</td>"
+                      for impl in ("mmtele", "padasip", "statsmodels"))
+            + "</tr>")
+    imgs = "\n".join(f'<figure><img src="{f}" alt="{f}"><figcaption>{f}</figcaption></figure>'
+                     for f in figs)
+    th = results["thesis"]
+    doc = f"""<!doctype html>
+<html lang="en"><head><meta charset="utf-8"><title>mmtele study: estimators</title>
+<style>
+body {{ font-family: system-ui, sans-serif; max-width: 1400px; margin: 2em auto; padding: 0 1em;
+       color: #222; }}
+table {{ border-collapse: collapse; margin: 1em 0; font-size: 0.9em; }}
+td, th {{ border: 1px solid #ccc; padding: 3px 8px; text-align: right; }}
+td:first-child, td:nth-child(2), th:first-child {{ text-align: left; }}
+th {{ background: #f3f3f3; }} img {{ max-width: 100%; }}
+</style></head><body>
+<h1>mmtele study: estimators</h1>
+<p>Every estimator on every case, from the same initial guess (K = 50, B = 5, n = 1.3,
+m = 0.5 kg). Errors are relative to the truth at the end of the run; "model force error" is
+<code>mean|F(theta_hat, true state) - F_true| / RMS(F_true)</code> over the fast / slow window,
+what a local model with these parameters would render; "vs measured" is the thesis's measure
+against the filtered measurement. The thesis had {th['inertial_error_fast_pct']} % /
+{th['inertial_error_slow_pct']} % (inertial) and {th['flexible_error_fast_pct']} % /
+{th['flexible_error_slow_pct']} % (flexible) against measured, and its mass settled after
+{th['mass_convergence_s']} s. The study took {results['wall_s']:.0f} s.</p>
+<h2>Cases</h2>
+<table><tr><th>case</th><th>method (flexible/inertial)</th><th>K err %</th><th>n err %</th>
+<th>B err %</th><th>finger model force err %, fast / slow</th><th>finger vs measured %</th>
+<th>K to 2 % [s]</th><th>K re-converged after step [s]</th><th>K identifiable (fraction of run)</th>
+<th>m err %</th><th>wrist model force err %, fast / slow</th><th>wrist vs measured %</th>
+<th>m to 1 % after first motion [s]</th></tr>
+{''.join(rows)}
+</table>
+<h2>Efficiency against the Cramer-Rao bound</h2>
+<p>{results['seeds']} seeds of the squeezed grip, without forgetting; the bound uses the true
+inputs and the sensors' white noise, so it is a lower bound for estimators that see filtered,
+noisy inputs.</p>
+<table><tr><th>method</th><th>parameter</th><th>mean</th><th>bias %</th><th>std</th>
+<th>CRLB std</th><th>efficiency</th></tr>
+{''.join(eff_rows)}
+</table>
+<h2>Outside references on the same data</h2>
+<p>Largest relative difference of each implementation's final estimate from batch least squares
+(and its time) on the filtered data of one run of the squeezed grip.</p>
+<table><tr><th>regression</th><th>mmtele RLS</th><th>padasip FilterRLS</th>
+<th>statsmodels RecursiveLS</th></tr>
+{''.join(ref_rows)}
+</table>
+<h2>Figures</h2>
+{imgs}
+<p>All numbers are in <code>study.json</code>. Findings: <code>docs/estimation.md</code>.</p>
+</body></html>
+"""
+    path = out_dir / "report.html"
+    path.write_text(doc, encoding="utf-8")
+    return path
