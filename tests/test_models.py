@@ -85,3 +85,18 @@ def test_inertial_model_holds_the_weight_at_rest() -> None:
     np.testing.assert_allclose(inertial_force(2.0, a), 2.0 * (a - [0, 0, -9.81]))
     np.testing.assert_allclose(inertial_jacobian(a), a - np.array([0, 0, -9.81]))
     assert math.isclose(float(np.linalg.norm(inertial_force(1.0, [0, 0, -9.81]))), 0.0)
+
+
+def test_operator_script_derivatives_are_consistent_and_smooth() -> None:
+    from mmtele.master.operator import GripSegment, MotionSegment, script_operator
+
+    h = 1e-3
+    tr = script_operator(10.0, h, np.array([0.4, 0.0, 0.3]),
+                         [MotionSegment(1.0, 6.0, 0.5, (0.07, 0.05), (0.0, 1.5708), 1.0)],
+                         0.054, [GripSegment(2.0, 5.0, 0.25, 0.003, 1.0)])
+    # velocity and acceleration are the derivatives of position (central differences)
+    np.testing.assert_allclose(np.gradient(tr.p[:, 1], h)[1:-1], tr.v[1:-1, 1], atol=2e-5)
+    np.testing.assert_allclose(np.gradient(tr.v[:, 1], h)[1:-1], tr.a[1:-1, 1], atol=1e-3)
+    np.testing.assert_allclose(np.gradient(tr.w, h)[1:-1], tr.wdot[1:-1], atol=2e-6)
+    # no acceleration step anywhere, the ramps' ends included
+    assert np.max(np.abs(np.diff(tr.a[:, :2], axis=0))) < 0.01

@@ -6,8 +6,8 @@ position scale is applied before). Each motion segment adds::
 
     p(t) = A e(t - t0) sin(2 pi f (t - t0) + phi)     per horizontal axis
 
-with a raised-cosine envelope ``e`` that ramps in and out over ``ramp_s`` so that acceleration
-never steps. The grip is a commanded gripper width: held at ``hold_width`` [m], plus squeeze
+with an envelope ``e`` that ramps in and out over ``ramp_s`` with zero slope and curvature at
+its ends, so that acceleration never steps. The grip is a commanded gripper width: held at ``hold_width`` [m], plus squeeze
 segments ``-A e(t - t0) sin(2 pi f (t - t0))`` that squeeze and release the object around the held
 width. Velocity and acceleration are the analytic derivatives.
 """
@@ -58,7 +58,12 @@ class OperatorTrajectory:
 def _envelope(
     tau: NDArray[np.float64], duration: float, ramp: float
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """Raised-cosine window over [0, duration] and its first two derivatives."""
+    """Window over [0, duration] that ramps in and out over ``ramp`` with the quintic
+    ``10 u^3 - 15 u^4 + 6 u^5`` ("smootherstep"), and its first two derivatives.
+
+    Value, slope and curvature are all zero at the ends, so the handle's acceleration never steps
+    (a raised cosine's curvature does not vanish at its ends: the acceleration would jump there
+    and shake the object between the fingers, as a hand does not)."""
     e = np.zeros_like(tau)
     de = np.zeros_like(tau)
     dde = np.zeros_like(tau)
@@ -66,13 +71,12 @@ def _envelope(
     inside = (tau >= 0.0) & (tau <= duration)
     e[inside] = 1.0
     if ramp > 0.0:
-        w = np.pi / ramp
-        for r in (tau, duration - tau):
-            sgn = 1.0 if r is tau else -1.0
+        for r, sgn in ((tau, 1.0), (duration - tau, -1.0)):
             m = inside & (r < ramp)
-            e[m] = 0.5 * (1.0 - np.cos(w * r[m]))  # e = (1 - cos(pi r / T)) / 2
-            de[m] = sgn * 0.5 * w * np.sin(w * r[m])
-            dde[m] = 0.5 * w * w * np.cos(w * r[m])
+            u = r[m] / ramp
+            e[m] = u**3 * (10.0 - 15.0 * u + 6.0 * u * u)  # smootherstep
+            de[m] = sgn * 30.0 * u**2 * (1.0 - u) ** 2 / ramp
+            dde[m] = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / ramp**2
     return e, de, dde
 
 
