@@ -101,7 +101,12 @@ def compute_metrics(
     w_true = c("w_true")
     x_w = 0.5 * (c("w0_hat") - w_true)
     xdot_w = -0.5 * np.gradient(w_true, sc.dt) if w_true.size > 1 else np.zeros_like(w_true)
-    F1_model = hunt_crossley_force(x_w, xdot_w, c("K_hat"), c("B_hat"), c("n_hat"))
+    if sc.estimation.flexible.method == "kelvin_voigt":  # F = k x + b xdot
+        with np.errstate(invalid="ignore"):
+            F1_model = np.where(x_w > 0.0, np.maximum(c("K_hat") * x_w + c("B_hat") * xdot_w,
+                                                      0.0), 0.0)
+    else:
+        F1_model = hunt_crossley_force(x_w, xdot_w, c("K_hat"), c("B_hat"), c("n_hat"))
     inertial: dict[str, Any] = {}
     for ax in "xyz":
         per_axis: dict[str, Any] = {}

@@ -192,17 +192,20 @@ class Simulation:
             inert_st=mass_bias_state(ie.m0, sigma_i, ie.P0, ie.bias, ie.m_max),
         )
 
-        def core(c: Any, lam: float, sigma: float, step_max: float) -> IRConfig:
+        def core(c: Any, lam: float, sigma: float, step_max: float,
+                 detect: bool = True) -> IRConfig:
             return IRConfig(lam=lam, sigma2=sigma * sigma, tol=c.tol, dead_zone=c.dead_zone,
                             step_max=step_max, tol_step=c.tol_step,
-                            reset_threshold=c.reset_threshold)
+                            reset_threshold=c.reset_threshold if detect else np.inf)
         self.cfg = Config(h=h, fwd_delay=fwd, bwd_delay=bwd, packet_period=period)
         self.rcfg = RobotSideConfig(
             h=h, flex_lam=fe.forgetting, flex_w0=w0, inert_lam=ie.forgetting,
             force_stages=sc.signals.force_stages, flex_method=flex_method,
             inert_method=INERT_METHODS[ie.method],
             flex_cfg1=core(fe, fe.forgetting, sigma_f, fe.step_max),
-            flex_cfg2=core(fe, fe.forgetting, sigma_f / 10.0, fe.step_max),
+            # stage 2 of double_stage regresses ln F, whose residual mixes noise and the model's
+            # curvature: stage 1, on F itself, does the change detection for both
+            flex_cfg2=core(fe, fe.forgetting, sigma_f / 10.0, fe.step_max, detect=False),
             inert_cfg=core(ie, ie.forgetting, sigma_i, np.inf),
             accel_gate=ie.accel_gate, shift_compensation=SHIFT_METHODS[fe.shift_compensation_used],
         )

@@ -75,19 +75,24 @@ def _scenario(base: str, extra: list[str], flex: str, inert: str,
 
 
 def _mass_convergence(t: NDArray[np.float64], m: NDArray[np.float64], truth: float,
-                      t0: float, band: float = 0.01) -> float:
-    return convergence_time(t, m, truth, band, t0)
+                      t0: float, t1: float, band: float = 0.01) -> float:
+    """Time from the first motion ``t0`` after which ``m`` stays within ``band`` until the end
+    of that first band ``t1``."""
+    sel = (t >= t0) & (t <= t1)
+    return convergence_time(t[sel], m[sel], truth, band, t0)
 
 
 def _case_figures(sc: Scenario, rec: Record, metrics: dict[str, Any]) -> dict[str, Any]:
     """The study's figures of one run."""
     t = rec("t")
     flex = metrics["flexible"]
-    t0 = min((m.start for m in sc.operator.motion), default=0.0)
+    first = min(sc.operator.motion, key=lambda m: m.start, default=None)
+    t0 = first.start if first else 0.0
+    t1 = first.start + first.duration if first else float(t[-1])
     m_hat = rec("m_x_hat")
     out: dict[str, Any] = {
         "mass_final_error_pct": 100.0 * (m_hat[-1] - sc.object.mass) / sc.object.mass,
-        "mass_convergence_1pct_s": _mass_convergence(t, m_hat, sc.object.mass, t0),
+        "mass_convergence_1pct_s": _mass_convergence(t, m_hat, sc.object.mass, t0, t1),
         "inertial_model_error_pct": {w: metrics["inertial"]["x"][w]["model_error_vs_true_pct"]
                                      for w in sc.windows("inertial")},
         "inertial_error_vs_measured_pct": {
@@ -107,7 +112,7 @@ def _case_figures(sc: Scenario, rec: Record, metrics: dict[str, Any]) -> dict[st
                                                           0.02, 0.0)
         last = window_mask(t, t[-1] - 60.0, t[-1] + 1.0)  # the last minute
         v = rec(f"{p}_hat")[last]
-        with np.errstate(over="ignore", invalid="ignore"):
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
             out[f"{p}_drift_last_60s_pct"] = float(100.0 * (np.nanmax(v) - np.nanmin(v))
                                                    / abs(np.nanmedian(v)))
     for i, _ in enumerate(sc.object.changes):
