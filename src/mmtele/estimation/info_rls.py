@@ -15,9 +15,8 @@ Per tick, with scaled regressors ``phi_s = phi * s`` of the tick's measurements
 
 ``R theta = b`` are the normal equations of the exponentially weighted least-squares problem, so
 without forgetting and with every direction determined this is exactly RLS from ``theta0`` with
-``P0 = R0^-1``, that is batch least squares with that prior. A capped step's remainder stays in
-``b - R theta`` and is applied on the next ticks; along a held (undetermined) direction the
-correction is dropped and ``b`` re-centred on the estimate, so it cannot land later all at once.
+``P0 = R0^-1``, that is batch least squares with that prior; a correction held back (an
+undetermined direction, a capped step) stays in ``b - R theta`` and is applied when it can be.
 
 For a nonlinear model (``gradient`` mode) the step is the recursive Gauss-Newton one,
 ``theta <- theta + R^-1 sum_j phi_j e_j`` with ``phi`` the Jacobian and ``e`` the error at the
@@ -229,17 +228,6 @@ def ir_step(
     d = np.zeros(MAX_P)
     free = np.ones(MAX_P, dtype=np.bool_)
     _subspace_step(R, g, w, V, p, sigma2, ts, free, d)
-    if normal_equations:
-        # a held direction's correction is dropped, not deferred: the current estimate is the
-        # answer along it, so the normal equations are re-centred there. Deferring would let the
-        # backlog land all at once when the direction becomes determined.
-        for i in range(p):
-            if sigma2 / w[i] > ts * ts or w[i] <= 1e-12 * w_max:
-                proj = 0.0
-                for k in range(p):
-                    proj += V[k, i] * g[k]
-                for k in range(p):
-                    b[k] -= V[k, i] * proj
     # active set: a parameter that the step pushes through a bound is fixed there, and the
     # step is solved again for the others (one pass), so the fit is not lost to the clamp
     clamped = False

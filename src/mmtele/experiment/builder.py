@@ -264,7 +264,7 @@ class Simulation:
         return {
             "flexible_method": self.scenario.estimation.flexible.method,
             "inertial_method": self.scenario.estimation.inertial.method,
-            "flexible_resets": int(self.est.flex_st1.counts[3] + self.est.flex_st2.counts[3]),
+            "flexible_resets": int(self.est.flex_st1.counts[3]),
             "inertial_resets": int(self.est.inert_st.counts[3]),
             "flexible_used": int(self.est.flex_counts[0]),
             "flexible_skipped": int(self.est.flex_counts[1]),
