@@ -29,6 +29,16 @@ from numba import njit
 from scipy import signal
 
 from mmtele.channel.delay import ParamPacket
+from mmtele.estimation.flexible import thesis_flexible_step, thesis_flexible_theta0
+from mmtele.estimation.flexible_robust import (
+    FLEX_DOUBLE_STAGE,
+    FLEX_GAUSS_NEWTON,
+    FLEX_KELVIN_VOIGT,
+    flexible_states,
+    robust_flexible_step,
+)
+from mmtele.estimation.inertial import mass_bias_state, mass_bias_step, thesis_inertial_step
+from mmtele.estimation.info_rls import IRConfig
 from mmtele.estimation.pipeline import N_OUT, N_SENSOR, robot_side_tick
 from mmtele.estimation.rls import rls_update
 from mmtele.experiment import build
@@ -102,6 +112,104 @@ def bench_rls(n: int) -> dict[str, float]:
     for name in ("compiled", "padasip", "numpy"):
         np.testing.assert_allclose(results[name], results["ours"], rtol=1e-8, atol=1e-10)
     return times
+
+
+@njit(cache=True)
+def _flex_batch(method, st1, st2, c1, c2, x, xd, F):  # type: ignore[no-untyped-def]
+    for k in range(x.shape[0]):
+        robust_flexible_step(method, st1, st2, c1, c2, x[k], xd[k], F[k])
+
+
+@njit(cache=True)
+def _thesis_flex_batch(theta, P, phi, counts, x, xd, F, lam):  # type: ignore[no-untyped-def]
+    for k in range(x.shape[0]):
+        thesis_flexible_step(theta, P, phi, counts, x[k], xd[k], F[k], lam)
+
+
+@njit(cache=True)
+def _mass_batch(st, cfg, a, F, g):  # type: ignore[no-untyped-def]
+    for k in range(a.shape[0]):
+        mass_bias_step(st, cfg, a[k], F[k], g, 0.01)
+
+
+@njit(cache=True)
+def _thesis_inert_batch(m, P, counts, a, F, g, lam):  # type: ignore[no-untyped-def]
+    for k in range(a.shape[0]):
+        thesis_inertial_step(m, P, counts, a[k], F[k], g, lam)
+
+
+def bench_estimators(n: int) -> dict[str, dict[str, float]]:
+    """us per update of each estimator: called from Python, and inside a compiled loop."""
+    t = np.arange(n) * 1e-3
+    x = 0.003 + 0.0015 * np.sin(2 * np.pi * 0.25 * t)
+    xd = 0.0015 * 2 * np.pi * 0.25 * np.cos(2 * np.pi * 0.25 * t)
+    F = 8e4 * x**1.5 + 2.4e4 * x**1.5 * xd
+    a = np.column_stack([np.sin(3.0 * t), np.cos(3.0 * t), np.zeros(n)])
+    g = np.array([0.0, 0.0, -9.81])
+    Fw = 0.305 * (a - g)
+    out: dict[str, dict[str, float]] = {}
+    for name, method in (("gauss_newton", FLEX_GAUSS_NEWTON), ("double_stage", FLEX_DOUBLE_STAGE),
+                         ("kelvin_voigt", FLEX_KELVIN_VOIGT)):
+        def fresh(method: int = method):  # type: ignore[no-untyped-def]
+            st1, st2 = flexible_states(method, 5e4, 1e4, 1.3, 0.01)
+            c = IRConfig(0.9998, 1e-4, 0.05, 0.0, 0.25, 0.5, 100.0)
+            return st1, st2, c
+
+        st1, st2, c = fresh()
+        _flex_batch(method, st1, st2, c, c, x[:10], xd[:10], F[:10])
+
+        def py_calls(method: int = method) -> None:
+            s1, s2, cc = fresh(method)
+            for k in range(n):
+                robust_flexible_step(method, s1, s2, cc, cc, x[k], xd[k], F[k])
+
+        def compiled(method: int = method) -> None:
+            s1, s2, cc = fresh(method)
+            _flex_batch(method, s1, s2, cc, cc, x, xd, F)
+
+        out[f"flexible {name}"] = {"python": best_of(py_calls, 3) / n * 1e6,
+                                   "compiled": best_of(compiled, 3) / n * 1e6}
+
+    def th_py() -> None:
+        th, P = thesis_flexible_theta0(), 100 * np.eye(3)
+        phi, cnt = np.zeros(3), np.zeros(2, np.int64)
+        for k in range(n):
+            thesis_flexible_step(th, P, phi, cnt, x[k], xd[k], F[k], 0.9998)
+
+    def th_c() -> None:
+        _thesis_flex_batch(thesis_flexible_theta0(), 100 * np.eye(3), np.zeros(3),
+                           np.zeros(2, np.int64), x, xd, F, 0.9998)
+
+    th_c()
+    out["flexible thesis"] = {"python": best_of(th_py, 3) / n * 1e6,
+                              "compiled": best_of(th_c, 3) / n * 1e6}
+    cfg = IRConfig(0.9998, 9e-4, 0.05, 0.0, np.inf, 0.5, 100.0)
+
+    def mb_py() -> None:
+        st = mass_bias_state(0.5, 0.03)
+        for k in range(n):
+            mass_bias_step(st, cfg, a[k], Fw[k], g, 0.01)
+
+    def mb_c() -> None:
+        _mass_batch(mass_bias_state(0.5, 0.03), cfg, a, Fw, g)
+
+    mb_c()
+    out["inertial mass_bias (3 axes)"] = {"python": best_of(mb_py, 3) / n * 1e6,
+                                          "compiled": best_of(mb_c, 3) / n * 1e6}
+
+    def ti_py() -> None:
+        m, P, cnt = np.full(3, 0.5), np.ones(3), np.zeros((3, 2), np.int64)
+        for k in range(n):
+            thesis_inertial_step(m, P, cnt, a[k], Fw[k], g, 0.9998)
+
+    def ti_c() -> None:
+        _thesis_inert_batch(np.full(3, 0.5), np.ones(3), np.zeros((3, 2), np.int64), a, Fw, g,
+                            0.9998)
+
+    ti_c()
+    out["inertial thesis (3 axes)"] = {"python": best_of(ti_py, 3) / n * 1e6,
+                                       "compiled": best_of(ti_c, 3) / n * 1e6}
+    return out
 
 
 def bench_ticks(n: int) -> dict[str, float]:
@@ -179,6 +287,7 @@ def main() -> int:
     args = parser.parse_args()
     n = 2000 if args.quick else 20000
     rls = bench_rls(n)
+    estimators = bench_estimators(n)
     ticks = bench_ticks(n)
     sim = bench_simulator(1 if args.quick else 3)
 
@@ -188,6 +297,10 @@ def main() -> int:
                         ("numpy", "numpy RLS (textbook, per sample)"),
                         ("padasip", "padasip FilterRLS.adapt")):
         print(f"  {label:44s}{rls[name]:9.3f} us   x{rls['padasip'] / rls[name]:7.1f}")
+    print("Estimators, us per update (ratio = padasip FilterRLS, 3 parameters, / this)")
+    for name, v in estimators.items():
+        print(f"  {name:34s} from Python {v['python']:7.3f} us   compiled {v['compiled']:7.3f} us"
+              f"   x{rls['padasip'] / v['compiled']:6.1f}")
     print("Per tick, called from Python (us)")
     print(f"  {'robot side: filters + both estimators':44s}{ticks['robot']:9.3f} us"
           f"   {ticks['robot'] / 10:6.2f} % of a 1 kHz tick")
@@ -204,8 +317,9 @@ def main() -> int:
           f"{sim['interpreted_us_per_tick']:9.1f} us/tick"
           f"   {sim['interpreted_real_time_factor']:8.1f} x real time")
     if args.json:
-        Path(args.json).write_text(json.dumps({"rls_us": rls, "tick_us": ticks,
-                                               "simulator": sim}, indent=2) + "\n")
+        Path(args.json).write_text(json.dumps({"rls_us": rls, "estimator_us": estimators,
+                                               "tick_us": ticks, "simulator": sim},
+                                              indent=2) + "\n")
     return 0
 
 

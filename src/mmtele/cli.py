@@ -116,7 +116,7 @@ def _cmd_study(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(f"  {msg}", file=sys.stderr)
 
-    results = run_study(out, seeds=args.seeds, progress=say)
+    results = run_study(out, seeds=args.seeds, progress=say, quick=args.quick)
     print("\n".join(summary_lines(results)))
     print(f"report: {out / 'report.html'}")
     return 0
@@ -144,6 +144,7 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--out", help="study folder (default: runs/study-<name>)")
     st.add_argument("--seeds", type=int, default=16, help="seeds for the efficiency runs")
     st.add_argument("--quiet", action="store_true", help="no progress lines")
+    st.add_argument("--quick", action="store_true", help="three cases only (a smoke run)")
     st.set_defaults(func=_cmd_study)
     sc = sub.add_parser("scenarios", help="list the scenarios")
     sc.set_defaults(func=_cmd_scenarios)

@@ -32,19 +32,34 @@ def _inverse_diag(info: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.full(info.shape[0], np.inf)
 
 
-def inertial_crlb(a_W: NDArray[np.float64], sigma: float, bias: bool = True) -> dict[str, float]:
+def inertial_crlb(a_W: NDArray[np.float64], sigma: float, bias: bool = True,
+                  bias_prior_var: float | None = None,
+                  weights: NDArray[np.float64] | None = None) -> dict[str, float]:
     """Bound of ``m`` (and per-axis biases) from true accelerations ``a_W`` (N, 3) and white
-    force noise ``sigma`` [N] per axis. Returns variances."""
+    force noise ``sigma`` [N] per axis. Returns variances.
+
+    ``bias_prior_var`` [N^2] adds a prior on each bias (the Bayesian bound of Van Trees 1968),
+    for estimators that carry one: without it ``m`` and ``b_z`` are separated only by the
+    horizontal motion. ``weights`` (N,) weight the samples, for the bound of an estimator that
+    forgets (weights ``lam^(N-1-k)``)."""
     phi_m = np.asarray(a_W, float) - GRAVITY_W  # (N, 3)
+    if weights is not None:
+        phi_m = phi_m * np.sqrt(np.asarray(weights, float))[:, None]
+    n_eff = float(np.sum(weights)) if weights is not None else float(phi_m.shape[0])
+    root_w = np.sqrt(np.asarray(weights, float)) if weights is not None else None
     if bias:
         info = np.zeros((4, 4))
         info[0, 0] = np.sum(phi_m**2)
         for j in range(3):
-            info[0, 1 + j] = info[1 + j, 0] = np.sum(phi_m[:, j])
-            info[1 + j, 1 + j] = phi_m.shape[0]
+            col = phi_m[:, j] * (root_w if root_w is not None else 1.0)
+            info[0, 1 + j] = info[1 + j, 0] = np.sum(col)
+            info[1 + j, 1 + j] = n_eff
     else:
         info = np.array([[np.sum(phi_m**2)]])
-    var = _inverse_diag(info / sigma**2)
+    info = info / sigma**2
+    if bias and bias_prior_var is not None:
+        info[1:, 1:] += np.eye(3) / bias_prior_var
+    var = _inverse_diag(info)
     out = {"m": float(var[0])}
     if bias:
         out.update({f"b_{ax}": float(var[1 + j]) for j, ax in enumerate("xyz")})

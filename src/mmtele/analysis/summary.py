@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from mmtele.analysis.crlb import hunt_crossley_force
 from mmtele.analysis.metrics import (
     convergence_time,
     drift,
@@ -20,7 +21,6 @@ from mmtele.analysis.metrics import (
     relative_error_percentiles,
     window_mask,
 )
-from mmtele.analysis.crlb import hunt_crossley_force
 from mmtele.scenario import GRAVITY, Scenario
 
 THESIS = {

@@ -17,12 +17,13 @@ core's ``sigma^2 R^-1`` is the Cramer-Rao covariance of the window. The log-para
 ``K`` is what makes Gauss-Newton converge from a guess four decades off (the thesis's ``K = 50``):
 in ``[K, B, n]`` the model is linear in ``K`` but its curvature along the ``K``-``n`` ridge
 defeats the linearisation, while in ``ln K`` the Jacobian is the log-linear regressor weighted by
-``F``, nearly constant along the ridge; the core's trust region caps the first steps. Chosen over an EKF/UKF because
-the parameters are constant (an EKF with random-walk parameters and process noise ``Q`` reduces to
-this estimator with forgetting, with ``Q`` as one more thing to tune), and because the model is
-linear in ``K`` and ``B`` so the only nonlinearity, ``n``, is mild: Gauss-Newton steps converge in
-a few samples once ``x`` is excited. The eigen-direction hold of the core keeps ``K`` and ``n`` from
-sliding along ``ln K + n ln x = ln F`` under a held grip, and flags them.
+``F``, nearly constant along the ridge; the core's trust region caps the first steps. Chosen over
+an EKF/UKF because the parameters are constant (an EKF with random-walk parameters and process
+noise ``Q`` reduces to this estimator with forgetting, with ``Q`` as one more thing to tune), and
+because the model is linear in ``K`` and ``B`` so the only nonlinearity, ``n``, is mild:
+Gauss-Newton steps converge in a few samples once ``x`` is excited. The eigen-direction hold of the core
+keeps ``K`` and ``n`` from sliding along ``ln K + n ln x = ln F`` under a held grip, and flags
+them.
 
 **Double stage** (``FLEX_DOUBLE_STAGE``), after Diolaiti, Melchiorri & Stramigioli (2005). Stage 1
 estimates ``[K, B]`` by linear least squares on ``F = K x^n_hat + B x^n_hat xdot`` at the current

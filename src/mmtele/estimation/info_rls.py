@@ -43,7 +43,8 @@ Why this form:
   determined to ``tol_step`` in scaled units (``d = sum_i v_i v_i^T g / w_i`` over them) and
   holds it along the others. The two tolerances differ on purpose: a parameter is reported
   trustworthy at 5 % (``tol``), but a direction known to half a natural unit (``tol_step``)
-  already carries a correction worth applying. A held grip thus still fits the force (the direction ``ln K + n ln x`` is well
+  already carries a correction worth applying. A held grip thus still fits the force (the
+  direction ``ln K + n ln x`` is well
   determined) while ``K`` and ``n`` are flagged and do not slide along the ridge.
 - **Dead zone.** A sample whose a-priori error is below ``dead_zone * sigma`` adds its information
   but no correction (Egardt 1979; Peterson & Narendra 1982), so noise alone does not move a

@@ -24,9 +24,9 @@ from mmtele.estimation.info_rls import IRConfig
 from mmtele.estimation.pipeline import (
     N_SENSOR,
     N_WORK,
+    SHIFT_METHODS,
     Estimators,
     Filters,
-    SHIFT_METHODS,
     RobotSideConfig,
     input_gate,
 )

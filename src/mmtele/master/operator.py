@@ -7,9 +7,9 @@ position scale is applied before). Each motion segment adds::
     p(t) = A e(t - t0) sin(2 pi f (t - t0) + phi)     per horizontal axis
 
 with an envelope ``e`` that ramps in and out over ``ramp_s`` with zero slope and curvature at
-its ends, so that acceleration never steps. The grip is a commanded gripper width: held at ``hold_width`` [m], plus squeeze
-segments ``-A e(t - t0) sin(2 pi f (t - t0))`` that squeeze and release the object around the held
-width. Velocity and acceleration are the analytic derivatives.
+its ends, so that acceleration never steps. The grip is a commanded gripper width: held at
+``hold_width`` [m], plus squeeze segments ``-A e(t - t0) sin(2 pi f (t - t0))`` that squeeze and
+release the object around the held width. Velocity and acceleration are the analytic derivatives.
 """
 
 from __future__ import annotations

@@ -117,6 +117,26 @@ def _case_figures(sc: Scenario, rec: Record, metrics: dict[str, Any]) -> dict[st
                                                    / abs(np.nanmedian(v)))
     for i, _ in enumerate(sc.object.changes):
         out[f"change_{i}"] = flex.get(f"change_{i}")
+    slow = sc.windows("inertial").get("slow")
+    if slow is not None and sc.estimation.inertial.method == "mass_bias":
+        # the best mass an estimator with this forgetting can have at the end of the slow band:
+        # the bound of the exponentially weighted data, and the model force error it implies
+        lam = sc.estimation.inertial.forgetting
+        upto = t <= slow[1]
+        n_up = int(upto.sum())
+        wts = lam ** np.arange(n_up - 1, -1, -1, dtype=float)
+        a = np.column_stack([rec(f"a_obj_{ax}_true")[upto] for ax in "xyz"])
+        var = inertial_crlb(a, sc.sensors.wrist_wrench.noise[0], bias=sc.estimation.inertial.bias,
+                            bias_prior_var=sc.estimation.inertial.P0 * 0.1**2, weights=wts)["m"]
+        var_all = inertial_crlb(a, sc.sensors.wrist_wrench.noise[0],
+                                bias=sc.estimation.inertial.bias,
+                                bias_prior_var=sc.estimation.inertial.P0 * 0.1**2)["m"]
+        out["mass_std_bound_end_of_slow_band_pct"] = 100.0 * math.sqrt(var) / sc.object.mass
+        # mean |dm| / m for a Gaussian error: sqrt(2 / pi) std / m
+        out["inertial_model_error_bound_slow_pct"] = (
+            100.0 * math.sqrt(2.0 / math.pi) * math.sqrt(var) / sc.object.mass)
+        out["inertial_model_error_bound_all_data_slow_pct"] = (
+            100.0 * math.sqrt(2.0 / math.pi) * math.sqrt(var_all) / sc.object.mass)
     rest = window_mask(t, 0.0, t0) if t0 > 0 else np.zeros_like(t, dtype=bool)
     if rest.any():
         v = m_hat[rest]
@@ -144,7 +164,11 @@ def _efficiency(seeds: int, progress: Callable[[str], None]) -> dict[str, Any]:
                 fb = flexible_crlb(rec("x1_true"), rec("x1dot_true"), c.K, c.B, c.n,
                                    sc.sensors.finger_force.noise)
                 sig_w = sc.sensors.wrist_wrench.noise[0]
-                bound = {**fb, "m": inertial_crlb(a, sig_w, bias=True)["m"],
+                # the mass_bias estimator's prior on each bias: P0 times its 0.1 N scale squared
+                prior = sc.estimation.inertial.P0 * 0.1**2
+                bound = {**fb,
+                         "m": inertial_crlb(a, sig_w, bias=True, bias_prior_var=prior)["m"],
+                         "m_no_prior": inertial_crlb(a, sig_w, bias=True)["m"],
                          "m_axis_x": inertial_axis_crlb(a[:, 0], 0.0, sig_w)}
             progress(f"efficiency {flex}/{inert} seed {seed}")
         assert bound is not None
@@ -153,14 +177,24 @@ def _efficiency(seeds: int, progress: Callable[[str], None]) -> dict[str, Any]:
                  "n": sc0.object.contact.n, "m": sc0.object.mass}
         res = {}
         for p, vals in finals.items():
+            if p == "m_no_prior":
+                continue
             arr = np.array(vals)
             var = float(np.var(arr, ddof=1)) if arr.size > 1 else float("nan")
             crlb = bound["m_axis_x"] if (p == "m" and inert == "thesis") else bound[p]
             res[p] = {"mean": float(arr.mean()), "bias_pct": 100.0 * (arr.mean() - truth[p])
                       / truth[p], "std": math.sqrt(var) if var == var else float("nan"),
                       "crlb_std": math.sqrt(crlb), "efficiency": crlb / var if var > 0 else
-                      float("nan")}
+                      float("nan"),
+                      # a variance from n seeds is known to about sqrt(2 / (n - 1))
+                      "efficiency_rel_uncertainty": math.sqrt(2.0 / max(arr.size - 1, 1))}
         out[f"{flex}/{inert}"] = res
+    if bound is not None:
+        out["bound_notes"] = {
+            "m_no_prior_std": math.sqrt(bound["m_no_prior"]),
+            "note": "mass_bias carries a prior on each bias (std 0.1 N at P0 = 1); its bound "
+                    "is the Bayesian one with that prior. Without it m and b_z are told apart "
+                    "by the horizontal motion alone."}
     return out
 
 
@@ -220,15 +254,21 @@ def _references(progress: Callable[[str], None]) -> dict[str, Any]:
     return out
 
 
+QUICK_CASES = ("grip held", "grip squeezed", "stiffness step")
+
+
 def run_study(out_dir: Path, seeds: int = 16, progress: Callable[[str], None] | None = None,
-              report: bool = True) -> dict[str, Any]:
-    """Run the whole study into ``out_dir``; returns its results."""
+              report: bool = True, quick: bool = False) -> dict[str, Any]:
+    """Run the whole study into ``out_dir``; returns its results. ``quick`` runs three cases
+    (held, squeezed, stiffness step), for a smoke test."""
     say = progress or (lambda _msg: None)
     out_dir.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
     cases: dict[str, Any] = {}
     traces: dict[str, dict[str, Any]] = {}
     for label, base, extra in CASES:
+        if quick and label not in QUICK_CASES:
+            continue
         cases[label] = {}
         for flex, inert in METHODS:
             sc = _scenario(base, extra, flex, inert)

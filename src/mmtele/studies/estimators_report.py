@@ -155,20 +155,36 @@ def write_study_report(out_dir: Path, results: dict[str, Any],
                 f"<td>{_fmt(v['mass_convergence_1pct_s'], 2)}</td></tr>")
     eff_rows = []
     for name, res in results["efficiency"].items():
+        if name == "bound_notes":
+            continue
         for p, e in res.items():
             eff_rows.append(
                 f"<tr><td>{html.escape(name)}</td><td>{p}</td><td>{_fmt(e['mean'], 4)}</td>"
                 f"<td>{_fmt(e['bias_pct'], 3)}</td><td>{_fmt(e['std'], 5)}</td>"
-                f"<td>{_fmt(e['crlb_std'], 5)}</td><td><b>{_fmt(e['efficiency'], 3)}</b></td>"
+                f"<td>{_fmt(e['crlb_std'], 5)}</td><td><b>{_fmt(e['efficiency'], 2)}</b> &plusmn; "
+                f"{_fmt(e['efficiency'] * e['efficiency_rel_uncertainty'], 2)}</td>"
                 f"</tr>")
     ref_rows = []
+    def ref_cell(e: dict[str, Any], impl: str) -> str:
+        diff = _fmt(e.get(f"{impl}_max_rel_diff"), 2)
+        secs = e.get(f"{impl}_s")
+        return f"<td>{diff}{'' if secs is None else f' ({secs:.2f} s)'}</td>"
+
     for name, e in results["references"].items():
-        ref_rows.append(
-            f"<tr><td>{html.escape(name)}</td>"
-            + "".join(f"<td>{_fmt(e.get(f'{impl}_max_rel_diff'), 2)}"
-                      f"{'' if e.get(f'{impl}_s') is None else f' ({e[impl + chr(95) + chr(115)]:.2f} s)'}</td>"
-                      for impl in ("mmtele", "padasip", "statsmodels"))
-            + "</tr>")
+        ref_rows.append(f"<tr><td>{html.escape(name)}</td>"
+                        + "".join(ref_cell(e, impl) for impl in ("mmtele", "padasip",
+                                                                 "statsmodels"))
+                        + "</tr>")
+    bound_rows = []
+    for c, ms in cases.items():
+        for m, v in ms.items():
+            if v.get("inertial_model_error_bound_slow_pct") is None or not m.startswith("gauss"):
+                continue
+            bound_rows.append(
+                f"<tr><td>{html.escape(c)}</td><td>{html.escape(m)}</td>"
+                f"<td>{_fmt(v['inertial_model_error_pct'].get('slow'), 3)}</td>"
+                f"<td>{_fmt(v.get('inertial_model_error_bound_all_data_slow_pct'), 3)}</td>"
+                f"<td>{_fmt(v.get('inertial_model_error_bound_slow_pct'), 3)}</td></tr>")
     imgs = "\n".join(f'<figure><img src="{f}" alt="{f}"><figcaption>{f}</figcaption></figure>'
                      for f in figs)
     th = results["thesis"]
@@ -206,6 +222,15 @@ noisy inputs.</p>
 <table><tr><th>method</th><th>parameter</th><th>mean</th><th>bias %</th><th>std</th>
 <th>CRLB std</th><th>efficiency</th></tr>
 {''.join(eff_rows)}
+</table>
+<p>{html.escape(results["efficiency"].get("bound_notes", {}).get("note", ""))}</p>
+<h2>The slow band against its bound</h2>
+<p>The wrist model force error in the slow band, and the errors the Cramer-Rao bound implies
+(<code>sqrt(2/pi) std(m) / m</code>) for an estimator that uses all the data to the end of the
+band, and for one that keeps only the last <code>1/(1 - lam)</code> samples (5 s):</p>
+<table><tr><th>case</th><th>method</th><th>model force error, slow %</th>
+<th>bound, all data %</th><th>bound, 5 s window %</th></tr>
+{''.join(bound_rows)}
 </table>
 <h2>Outside references on the same data</h2>
 <p>Largest relative difference of each implementation's final estimate from batch least squares
