@@ -21,9 +21,9 @@ defeats the linearisation, while in ``ln K`` the Jacobian is the log-linear regr
 an EKF/UKF because the parameters are constant (an EKF with random-walk parameters and process
 noise ``Q`` reduces to this estimator with forgetting, with ``Q`` as one more thing to tune), and
 because the model is linear in ``K`` and ``B`` so the only nonlinearity, ``n``, is mild:
-Gauss-Newton steps converge in a few samples once ``x`` is excited. The eigen-direction hold of the core
-keeps ``K`` and ``n`` from sliding along ``ln K + n ln x = ln F`` under a held grip, and flags
-them.
+Gauss-Newton steps converge in a few samples once ``x`` is excited. The eigen-direction hold of
+the core keeps ``K`` and ``n`` from sliding along ``ln K + n ln x = ln F`` under a held grip, and
+flags them.
 
 **Double stage** (``FLEX_DOUBLE_STAGE``), after Diolaiti, Melchiorri & Stramigioli (2005). Stage 1
 estimates ``[K, B]`` by linear least squares on ``F = K x^n_hat + B x^n_hat xdot`` at the current
