@@ -130,3 +130,27 @@ def test_contact_onset_gives_the_width() -> None:
     assert len(hits) == 1
     w0 = width_from_onset(state[1], 0.2, K, N)
     assert w0 == pytest.approx(0.060, abs=2e-5)  # to the width sampling, 10 um
+
+
+def test_gauss_newton_stays_healthy_over_two_million_updates() -> None:
+    from numba import njit
+
+    from mmtele.estimation.flexible_robust import robust_flexible_step as step
+
+    @njit(cache=False)
+    def run(n, st1, st2, c1, c2):  # type: ignore[no-untyped-def]
+        seed = 7
+        for k in range(n):
+            seed = (1103515245 * seed + 12345) % 2147483648
+            u = seed / 2147483648.0 - 0.5
+            x = 0.003 + 0.0015 * math.sin(2 * math.pi * 0.25e-3 * k)
+            xd = 0.0015 * 2 * math.pi * 0.25 * math.cos(2 * math.pi * 0.25e-3 * k)
+            F = 8e4 * x**1.5 * (1.0 + 0.3 * xd) + 0.02 * u
+            step(FLEX_GAUSS_NEWTON, st1, st2, c1, c2, x, xd, F)
+
+    st1, st2, cfg1, cfg2 = _states(FLEX_GAUSS_NEWTON, [50.0, 5.0, 1.3], lam=0.9998)
+    run(2_000_000, st1, st2, cfg1, cfg2)
+    np.testing.assert_array_equal(st1.R, st1.R.T)
+    assert np.linalg.eigvalsh(st1.R).min() > 0.0
+    K_hat, _, n_hat = robust_flexible_physical(FLEX_GAUSS_NEWTON, st1, st2)
+    assert K_hat == pytest.approx(K, rel=1e-3) and n_hat == pytest.approx(N, rel=1e-3)

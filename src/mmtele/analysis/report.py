@@ -194,7 +194,8 @@ def _explanation(sc: Scenario, metrics: dict[str, Any]) -> str:
     flex = metrics["flexible"]
     inert = metrics["inertial"]["x"]
     pen = flex["penetration_range_mm"]
-    parts = []
+    parts = [f"<p>Estimators: flexible <code>{html.escape(sc.estimation.flexible.method)}</code>,"
+             f" inertial <code>{html.escape(sc.estimation.inertial.method)}</code>.</p>"]
     if "fast" in inert and "slow" in inert:
         fast, slow = inert["fast"], inert["slow"]
         parts.append(
@@ -221,6 +222,17 @@ def _explanation(sc: Scenario, metrics: dict[str, Any]) -> str:
             "held grip recovers <code>K</code> and <code>n</code> near the truth. <code>B</code> "
             "stays poorly determined: the penetration rate is small, so "
             "<code>(B/K) xdot</code> carries little of the force and its estimate is noise.</p>")
+    elif sc.estimation.flexible.method != "thesis":
+        frac = flex.get("identifiable_fraction") or {}
+        parts.append(
+            "<p><b>Flexible model, grip held.</b> With the grip held the penetration the "
+            f"estimator sees hardly changes ({pen[0]:.3f}-{pen[1]:.3f} mm), so <code>ln K</code> "
+            "and <code>n ln x</code> cannot be told apart. The "
+            f"<code>{html.escape(sc.estimation.flexible.method)}</code> estimator reports "
+            f"<code>K</code> identifiable {100 * frac.get('K', 0.0):.0f} % and <code>n</code> "
+            f"{100 * frac.get('n', 0.0):.0f} % of the time, holds them where it cannot, and fits "
+            "the force along the one direction the data determine. Squeezing the grip "
+            "(<code>paper-squeeze</code>) makes them identifiable.</p>")
     else:
         parts.append(
             "<p><b>Flexible model, grip held.</b> With the grip held the penetration the "
