@@ -54,6 +54,7 @@ from mmtele.estimation.info_rls import (
     ir_add,
     ir_begin,
     ir_end,
+    ir_reset,
     ir_state,
 )
 from mmtele.models.hunt_crossley import hc_force, kv_force
@@ -115,13 +116,7 @@ def double_stage_step(st1: IRState, st2: IRState, cfg1: IRConfig, cfg2: IRConfig
     ir_add(st1, cfg1, F - (K * xn + B * xn * xdot))  # stage 1: F = K x^n + B x^n xdot
     ir_end(st1, cfg1)
     if st1.counts[3] != resets:  # stage 1 saw the object change: stage 2 starts afresh too
-        for i in range(st2.theta_s.shape[0]):
-            acc = 0.0
-            for j in range(st2.theta_s.shape[0]):
-                st2.R[i, j] = st2.R0[i, j]
-                acc += st2.R0[i, j] * st2.theta_s[j]
-            st2.b[i] = acc
-        st2.counts[3] += 1
+        ir_reset(st2)
     ratio = st1.theta_s[1] * st1.s[1] / max(st1.theta_s[0] * st1.s[0], 1e-300)  # B/K
     damp = 1.0 + ratio * xdot
     ir_begin(st2, cfg2)

@@ -327,6 +327,21 @@ def ir_state(
 
 
 @njit(cache=True)
+def ir_reset(st: IRState) -> None:
+    """Forget everything but the prior, centred on the current estimate (covariance resetting),
+    and count it."""
+    p = st.theta_s.shape[0]
+    for i in range(p):
+        acc = 0.0
+        for j in range(p):
+            st.R[i, j] = st.R0[i, j]
+            acc += st.R0[i, j] * st.theta_s[j]
+        st.b[i] = acc if st.mode[0] == MODE_LINEAR else 0.0
+    st.alarm[0] = 0.0
+    st.counts[3] += 1
+
+
+@njit(cache=True)
 def ir_begin(st: IRState, cfg: IRConfig) -> None:
     """Start a tick. Forgetting waits for the tick's first sample, so a tick whose samples were
     all rejected as invalid changes nothing at all."""
@@ -342,15 +357,7 @@ def ir_add(st: IRState, cfg: IRConfig, e: float) -> None:
     z = e * e / cfg.sigma2
     st.alarm[0] = 0.99 * st.alarm[0] + 0.01 * min(z, 1e6)
     if st.alarm[0] > cfg.reset_threshold:
-        p = st.theta_s.shape[0]
-        for i in range(p):
-            acc = 0.0
-            for j in range(p):
-                st.R[i, j] = st.R0[i, j]
-                acc += st.R0[i, j] * st.theta_s[j]
-            st.b[i] = acc if st.mode[0] == MODE_LINEAR else 0.0
-        st.alarm[0] = 0.0
-        st.counts[3] += 1
+        ir_reset(st)
     if abs(e) < cfg.dead_zone * math.sqrt(cfg.sigma2):
         e = 0.0  # dead zone: the sample's information counts, its correction does not
     if st.counts[2] == 0:
