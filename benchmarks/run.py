@@ -28,7 +28,7 @@ import numpy as np
 from numba import njit
 from scipy import signal
 
-from mmtele.channel.delay import ParamPacket
+from mmtele.channel.packets import ParamPacket
 from mmtele.estimation.flexible import thesis_flexible_step, thesis_flexible_theta0
 from mmtele.estimation.flexible_robust import (
     FLEX_DOUBLE_STAGE,

@@ -1,35 +1,53 @@
-"""The constant-delay channel: delivery never before the delay, in order, counted overflow."""
+"""The link as the simulation uses it: never delivers before its delay, in order when it does
+not jitter."""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mmtele.channel import DelayLine
+from mmtele.channel import LinkParams, link_draws, link_pop, link_send, link_state
 
 
 @settings(max_examples=60, deadline=None)
-@given(delay=st.integers(0, 300), sends=st.lists(st.booleans(), min_size=1, max_size=600))
-def test_channel_never_delivers_before_its_delay(delay: int, sends: list[bool]) -> None:
-    line = DelayLine(delay, n_fields=2, capacity=len(sends) + 1)
+@given(delay=st.integers(0, 300), jitter=st.sampled_from([0.0, 2.0, 20.0]),
+       sends=st.lists(st.booleans(), min_size=1, max_size=600))
+def test_link_never_delivers_before_its_delay(delay: int, jitter: float,
+                                              sends: list[bool]) -> None:
+    p = LinkParams(delay=float(delay), vary=0.0, vary_period=0.0, jitter=jitter, loss=0.0,
+                   burst_p_gb=0.0, burst_p_bg=0.0, burst_loss=0.0, duplicate=0.0,
+                   rate=math.inf, queue_ticks=math.inf)
+    line = link_state(len(sends) + 1, 2, link_draws(np.random.default_rng(0), len(sends)))
     delivered: list[tuple[int, int]] = []
-    for k, send in enumerate(sends):
-        if send:
-            assert line.send(k, np.array([float(k), 0.0]))
-        for row in line.receive(k):
-            delivered.append((int(row[0]), k))
-    for k in range(len(sends), len(sends) + delay + 1):
-        for row in line.receive(k):
-            delivered.append((int(row[0]), k))
+    out = np.empty(2)
+    horizon = len(sends) + delay + 200
+    for k in range(horizon):
+        if k < len(sends) and sends[k]:
+            assert link_send(k, np.array([float(k), 0.0]), p, line)
+        while link_pop(k, line, out):
+            delivered.append((int(out[0]), k))
     sent = [k for k, s in enumerate(sends) if s]
-    assert [d[0] for d in delivered] == sent  # all of them, in order
-    assert all(arrived - sent_at == delay for sent_at, arrived in delivered)
+    assert sorted(d[0] for d in delivered) == sent  # every one of them
+    if jitter == 0.0:
+        assert [d[0] for d in delivered] == sent  # in order
+        assert all(arrived - sent_at == delay for sent_at, arrived in delivered)
+    else:
+        assert all(arrived >= sent_at for sent_at, arrived in delivered)
 
 
-def test_full_queue_refuses_and_counts() -> None:
-    line = DelayLine(10, n_fields=1, capacity=3)
-    assert all(line.send(k, np.array([k])) for k in range(3))
-    assert not line.send(3, np.array([3.0]))
-    assert line.overflows == 1
-    assert [r[0] for r in line.receive(12)] == [0.0, 1.0, 2.0]
+def test_a_full_link_refuses_and_counts() -> None:
+    from mmtele.channel.network import LinkStat
+
+    p = LinkParams(10.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, math.inf, math.inf)
+    line = link_state(3, 1, link_draws(np.random.default_rng(0), 8))
+    assert all(link_send(k, np.array([k]), p, line) for k in range(3))
+    assert not link_send(3, np.array([3.0]), p, line)
+    assert line.stat[LinkStat.OVERFLOW] == 1
+    out = np.empty(1)
+    got = []
+    while link_pop(12, line, out):
+        got.append(out[0])
+    assert got == [0.0, 1.0, 2.0]

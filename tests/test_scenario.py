@@ -44,7 +44,9 @@ def test_units_convert_to_si() -> None:
         ("name: a\nbogus: 1\n", r"unknown key 'bogus'"),
         ("name: a\nobject: {mass: -1}\n", r"object.mass: Input should be greater than 0"),
         ("name: a\nobject: {mass: 3 m}\n", r"object.mass: unit 'm' is not a unit of mass"),
-        ("name: a\nchannel: {delay_forward: 20 kg}\n", r"channel.delay_forward: unit 'kg'"),
+        ("name: a\nchannel: {forward: {delay: 20 kg}}\n", r"channel.forward.delay: unit 'kg'"),
+        ("name: a\nchannel: {forward: {delay: 10 ms, vary: 20 ms}}\n", r"vary .* must not exceed"),
+        ("name: a\nchannel: {backward: {loss: 1.0}}\n", r"channel.backward.loss"),
         ("name: a\nduration: fast\n", r"duration: expected a time"),
         ("name: a\nobject: {contact: {n: 7}}\n", r"object.contact.n: Input should be less than"),
         ("name: a\nestimation: {flexible: {forgetting: 1.2}}\n",
@@ -78,11 +80,11 @@ def test_broken_files_are_rejected(tmp_path: Path) -> None:
 
 
 def test_base_and_overrides_merge(tmp_path: Path) -> None:
-    p = _write(tmp_path, "base: paper\nname: mine\nchannel: {delay_forward: 200 ms}\n")
+    p = _write(tmp_path, "base: paper\nname: mine\nchannel: {forward: {delay: 200 ms}}\n")
     sc = load_scenario(p, ["object.mass=0.5", "seed=9"])
     assert sc.name == "mine" and sc.seed == 9 and sc.object.mass == 0.5
-    assert sc.channel.delay_forward == pytest.approx(0.2)
-    assert sc.channel.delay_backward == pytest.approx(0.05)  # from the defaults
+    assert sc.channel.forward.delay == pytest.approx(0.2)
+    assert sc.channel.backward.delay == pytest.approx(0.05)  # from the defaults
     assert len(sc.operator.motion) == 2  # from paper
     with pytest.raises(ScenarioError, match="key.sub=value"):
         load_scenario(p, ["object.mass"])

@@ -267,11 +267,48 @@ class EstimationConfig(_Strict):
     packet_rate: Frequency = Field(100.0, gt=0.0, description="parameter packets per second")
 
 
-class ChannelConfig(_Strict):
-    """A constant one-way delay in each direction."""
+class BurstLossConfig(_Strict):
+    """Gilbert-Elliott bursty loss: good to bad with ``p_gb`` per packet, back with ``p_bg``,
+    losing ``loss`` of the packets in the bad state (the link's ``loss`` applies in the good)."""
 
-    delay_forward: Time = Field(0.05, ge=0.0, le=10.0, description="operator to robot [s]")
-    delay_backward: Time = Field(0.05, ge=0.0, le=10.0, description="robot to operator [s]")
+    p_gb: float = Field(gt=0.0, lt=1.0)
+    p_bg: float = Field(gt=0.0, le=1.0)
+    loss: float = Field(1.0, ge=0.0, le=1.0)
+
+
+class LinkConfig(_Strict):
+    """One direction of the network (mmtele.channel.network): a one-way delay that may vary
+    slowly (``vary`` amplitude over ``vary_period``) and jitter (``jitter``, a standard deviation),
+    loss (independent, or bursty with ``burst``), duplication, and a bandwidth cap ``rate`` in
+    packets per second with a queue of at most ``queue``."""
+
+    delay: Time = Field(0.05, ge=0.0, le=10.0)
+    vary: Time = Field(0.0, ge=0.0, le=10.0)
+    vary_period: Time = Field(10.0, gt=0.0)
+    jitter: Time = Field(0.0, ge=0.0, le=10.0)
+    loss: float = Field(0.0, ge=0.0, lt=1.0)
+    burst: BurstLossConfig | None = None
+    duplicate: float = Field(0.0, ge=0.0, lt=1.0)
+    rate: Frequency | None = Field(None, gt=0.0, description="packets per second; None: no cap")
+    queue: Time = Field(0.1, ge=0.0, le=10.0)
+
+    @model_validator(mode="after")
+    def _delay_stays_positive(self) -> LinkConfig:
+        if self.vary > self.delay:
+            raise ValueError(f"vary ({self.vary} s) must not exceed delay ({self.delay} s): "
+                             "the delay would go negative")
+        return self
+
+
+class ChannelConfig(_Strict):
+    """Both directions of the network, the receivers' age limit, and the parameter packets'
+    optional perceptual deadband (a Weber fraction, with a keep-alive)."""
+
+    forward: LinkConfig = LinkConfig()
+    backward: LinkConfig = LinkConfig()
+    max_age: Time = Field(5.0, gt=0.0, le=60.0, description="older packets are late: dropped")
+    deadband: float | None = Field(None, gt=0.0, lt=1.0, description="Weber fraction")
+    keepalive: Time = Field(0.5, gt=0.0, le=60.0)
 
 
 # --------------------------------------------------------------------------- operator side

@@ -1,7 +1,7 @@
 """Quantities with units in scenario files.
 
 A scenario value may be a plain number, taken in the SI unit of its key (``mass: 0.305`` is
-kilograms), or a string with a unit (``mass: 305 g``, ``delay_forward: 50 ms``). A unit of the
+kilograms), or a string with a unit (``mass: 305 g``, ``delay: 50 ms``). A unit of the
 wrong kind (``mass: 3 m``) is rejected with a message that names the kinds that would fit.
 """
 

@@ -324,7 +324,7 @@ code {{ background: #f5f5f5; padding: 0 3px; }}
 <h1>mmtele report: {html.escape(sc.name)}</h1>
 <p>{html.escape(sc.description)}</p>
 <p>Seed {sc.seed}, {sc.duration:g} s at {1.0 / sc.dt:g} Hz, one-way delays
-{1e3 * sc.channel.delay_forward:g} ms / {1e3 * sc.channel.delay_backward:g} ms; {speed}.</p>
+{1e3 * sc.channel.forward.delay:g} ms / {1e3 * sc.channel.backward.delay:g} ms; {speed}.</p>
 {warning}{warning_inc}
 <h2>Against the thesis</h2>
 <p>Mean tracking error, <code>mean|F_ref - F_est| / RMS(F_ref)</code>, over the scenario's

@@ -1,11 +1,24 @@
-"""The network between the operator side and the robot side."""
+"""The network between the operator side and the robot side: packets and the link."""
 
-from mmtele.channel.delay import (
-    CommandPacket,
-    DelayLine,
-    ParamPacket,
-    queue_pop_ready,
-    queue_push,
+from mmtele.channel.network import (
+    LinkParams,
+    deadband_should_send,
+    link_draws,
+    link_pop,
+    link_send,
+    link_state,
+    rx_accept,
 )
+from mmtele.channel.packets import CommandPacket, ParamPacket
 
-__all__ = ["CommandPacket", "DelayLine", "ParamPacket", "queue_pop_ready", "queue_push"]
+__all__ = [
+    "CommandPacket",
+    "LinkParams",
+    "ParamPacket",
+    "deadband_should_send",
+    "link_draws",
+    "link_pop",
+    "link_send",
+    "link_state",
+    "rx_accept",
+]

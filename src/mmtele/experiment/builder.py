@@ -16,7 +16,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import signal
 
-from mmtele.channel.delay import CommandPacket, ParamPacket
+from mmtele.channel.network import LinkParams, link_draws, link_state
+from mmtele.channel.packets import CommandPacket, ParamPacket
 from mmtele.estimation.flexible import thesis_flexible_theta0
 from mmtele.estimation.flexible_robust import FLEX_METHODS, FLEX_THESIS, flexible_states
 from mmtele.estimation.inertial import INERT_METHODS, mass_bias_state
@@ -58,6 +59,24 @@ SENSOR_NAMES = (
     "ee_twist_x", "ee_twist_y", "ee_twist_z", "wrist_wrench_x", "wrist_wrench_y",
     "wrist_wrench_z",
 )
+
+
+def _link_params(sc: Scenario, lc: LinkConfig) -> LinkParams:
+    """A link direction's parameters in ticks."""
+    h = sc.dt
+    b = lc.burst
+    return LinkParams(
+        delay=lc.delay / h, vary=lc.vary / h, vary_period=lc.vary_period / h,
+        jitter=lc.jitter / h, loss=lc.loss, burst_p_gb=b.p_gb if b else 0.0,
+        burst_p_bg=b.p_bg if b else 0.0, burst_loss=b.loss if b else 0.0,
+        duplicate=lc.duplicate, rate=(lc.rate * h) if lc.rate else np.inf,
+        queue_ticks=lc.queue / h)
+
+
+def _capacity(sc: Scenario, lc: LinkConfig, period: int) -> int:
+    """Slots for the packets a direction can have in flight (sent every ``period`` ticks)."""
+    longest = lc.delay + lc.vary + 6.0 * lc.jitter + lc.queue
+    return int(2 * (sc.ticks(longest) // period + 2) + 8)
 
 
 def plant_params(sc: Scenario) -> PlantParams:
@@ -131,23 +150,25 @@ class Simulation:
         self.pp = plant_params(sc)
         self.x = plant_init(self.pp, np.array(sc.robot.start_position), op.hold_width)
 
-        fwd = sc.ticks(sc.channel.delay_forward)
-        bwd = sc.ticks(sc.channel.delay_backward)
         period = sc.ticks(1.0 / sc.estimation.packet_rate)
+        ch = sc.channel
+        rng_net = np.random.default_rng([sc.seed, 1])  # a stream of its own: the sensors' stays
         cmd0 = np.zeros(CommandPacket.N_FIELDS)
         cmd0[CommandPacket.SEQ] = -1
         cmd0[CommandPacket.P:CommandPacket.P + 3] = sc.robot.start_position
         cmd0[CommandPacket.W] = op.hold_width
         self.link = Link(
-            fwd_due=np.zeros(fwd + 2, dtype=np.int64),
-            fwd_payload=np.zeros((fwd + 2, CommandPacket.N_FIELDS)),
-            fwd_meta=np.zeros(3, dtype=np.int64),
-            bwd_due=np.zeros(bwd // period + 2, dtype=np.int64),
-            bwd_payload=np.zeros((bwd // period + 2, ParamPacket.N_FIELDS)),
-            bwd_meta=np.zeros(3, dtype=np.int64),
+            fwd=link_state(_capacity(sc, ch.forward, 1), int(CommandPacket.N_FIELDS),
+                           link_draws(rng_net, n)),
+            bwd=link_state(_capacity(sc, ch.backward, period), int(ParamPacket.N_FIELDS),
+                           link_draws(rng_net, n // period + 1)),
+            fwd_p=_link_params(sc, ch.forward), bwd_p=_link_params(sc, ch.backward),
             cmd_held=cmd0,
             param_rx=np.zeros(ParamPacket.N_FIELDS),
             counters=np.zeros(N_LINK, dtype=np.int64),
+            rx_cmd_last=np.array([-np.inf]), rx_cmd_counts=np.zeros(4, np.int64),
+            rx_par_last=np.array([-np.inf]), rx_par_counts=np.zeros(4, np.int64),
+            db_last=np.full(5, np.nan), db_tick=np.array([-(10**9)], np.int64),
         )
 
         rows = np.array(_sensor_rows(sc))
@@ -197,7 +218,8 @@ class Simulation:
             return IRConfig(lam=lam, sigma2=sigma * sigma, tol=c.tol, dead_zone=c.dead_zone,
                             step_max=step_max, tol_step=c.tol_step,
                             reset_threshold=c.reset_threshold if detect else np.inf)
-        self.cfg = Config(h=h, fwd_delay=fwd, bwd_delay=bwd, packet_period=period)
+        self.cfg = Config(h=h, packet_period=period, max_age=ch.max_age / h,
+                          deadband=ch.deadband or 0.0, keepalive=max(1, sc.ticks(ch.keepalive)))
         self.rcfg = RobotSideConfig(
             h=h, flex_lam=fe.forgetting, flex_w0=w0, inert_lam=ie.forgetting,
             force_stages=sc.signals.force_stages, flex_method=flex_method,
@@ -273,12 +295,24 @@ class Simulation:
             "commands_dropped": int(c[L_DROPPED_CMD]),
             "params_dropped": int(c[L_DROPPED_PARAM]),
             "params_sent": int(c[L_PARAM_SEQ_TX]),
-            "channel_overflows": int(self.link.fwd_meta[2] + self.link.bwd_meta[2]),
+            "link_forward": _link_counts(self.link.fwd, self.link.rx_cmd_counts),
+            "link_backward": _link_counts(self.link.bwd, self.link.rx_par_counts),
             "samples_rejected": {name: int(v) for name, v in
                                  zip(SENSOR_NAMES, self.gate.rejected, strict=True)},
             "sensor_saturated": {name: int(v) for name, v in
                                  zip(SENSOR_NAMES, self.sensors.saturated, strict=True)},
         }
+
+
+def _link_counts(st: Any, rx: Any) -> dict[str, int]:
+    from mmtele.channel.network import LinkStat
+
+    return {"sent": int(st.stat[LinkStat.SENT]), "lost": int(st.stat[LinkStat.LOST]),
+            "duplicated": int(st.stat[LinkStat.DUPLICATED]),
+            "overflow": int(st.stat[LinkStat.OVERFLOW]),
+            "delivered": int(st.stat[LinkStat.DELIVERED]), "accepted": int(rx[0]),
+            "rejected_duplicate": int(rx[1]), "rejected_out_of_order": int(rx[2]),
+            "rejected_late": int(rx[3])}
 
 
 def build(sc: Scenario) -> Simulation:

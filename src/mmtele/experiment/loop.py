@@ -27,7 +27,16 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from mmtele.channel.delay import CommandPacket, ParamPacket, queue_pop_ready, queue_push
+from mmtele.channel.network import (
+    RX_ACCEPTED,
+    LinkParams,
+    LinkState,
+    deadband_should_send,
+    link_pop,
+    link_send,
+    rx_accept,
+)
+from mmtele.channel.packets import CommandPacket, ParamPacket
 from mmtele.estimation.pipeline import (
     N_OUT,
     N_SENSOR,
@@ -77,15 +86,19 @@ class Script(NamedTuple):
 class Link(NamedTuple):
     """Both directions of the channel and the receivers' state."""
 
-    fwd_due: NDArray[np.int64]
-    fwd_payload: NDArray[np.float64]
-    fwd_meta: NDArray[np.int64]
-    bwd_due: NDArray[np.int64]
-    bwd_payload: NDArray[np.float64]
-    bwd_meta: NDArray[np.int64]
+    fwd: LinkState
+    bwd: LinkState
+    fwd_p: LinkParams
+    bwd_p: LinkParams
     cmd_held: NDArray[np.float64]  # CommandPacket row the robot side follows
     param_rx: NDArray[np.float64]  # ParamPacket row the operator side renders with
     counters: NDArray[np.int64]  # N_LINK entries
+    rx_cmd_last: NDArray[np.float64]  # (1,) newest command sequence accepted
+    rx_cmd_counts: NDArray[np.int64]  # (4,) accepted, duplicate, out of order, late
+    rx_par_last: NDArray[np.float64]  # (1,)
+    rx_par_counts: NDArray[np.int64]  # (4,)
+    db_last: NDArray[np.float64]  # (5,) K, B, n, m, w0 as last sent (the deadband's reference)
+    db_tick: NDArray[np.int64]  # (1,) when the last parameter packet went out
 
 
 class Sensors(NamedTuple):
@@ -104,9 +117,10 @@ class Sensors(NamedTuple):
 
 class Config(NamedTuple):
     h: float  # step [s]
-    fwd_delay: int  # one-way delay operator to robot [ticks]
-    bwd_delay: int  # one-way delay robot to operator [ticks]
     packet_period: int  # ticks between parameter packets
+    max_age: float  # packets older than this are late [ticks]
+    deadband: float  # Weber fraction of the parameter packets' deadband (0: off)
+    keepalive: int  # a parameter packet at least this often with the deadband [ticks]
 
 
 @njit(cache=True)
@@ -138,6 +152,7 @@ def run_ticks(
     par_rx = np.zeros(N_PARAM)
     rend = np.zeros(N_RENDER)
     a_m = np.zeros(3)
+    db_now = np.zeros(5)
     c = link.counters
     held = link.cmd_held
     for k in range(k0, k1):
@@ -149,11 +164,12 @@ def run_ticks(
             cmd_tx[CommandPacket.P + i] = script.p[k, i]
             cmd_tx[CommandPacket.V + i] = script.v[k, i]
         cmd_tx[CommandPacket.W] = script.w[k]
-        queue_push(link.fwd_due, link.fwd_payload, link.fwd_meta, k + cfg.fwd_delay, cmd_tx)
+        link_send(k, cmd_tx, link.fwd_p, link.fwd)
 
-        # 2. robot side takes the newest command due
-        while queue_pop_ready(link.fwd_due, link.fwd_payload, link.fwd_meta, k, cmd_rx):
-            if c[L_HAVE_CMD] == 0 or cmd_rx[CommandPacket.SEQ] > c[L_LAST_CMD_SEQ]:
+        # 2. robot side takes the newest command that has arrived and is neither stale nor old
+        while link_pop(k, link.fwd, cmd_rx):
+            if rx_accept(cmd_rx[CommandPacket.SEQ], cmd_rx[CommandPacket.STAMP] / h, k,
+                         link.rx_cmd_last, link.rx_cmd_counts, cfg.max_age) == RX_ACCEPTED:
                 held[:] = cmd_rx
                 c[L_LAST_CMD_SEQ] = int(cmd_rx[CommandPacket.SEQ])
                 c[L_HAVE_CMD] = 1
@@ -182,7 +198,19 @@ def run_ticks(
         robot_side_tick(k, y_meas, rcfg, gate, filters, est, ro)
 
         # 5. parameter packets to the operator side, and what arrives there
-        if k % cfg.packet_period == 0:
+        send = k % cfg.packet_period == 0
+        if send and cfg.deadband > 0.0:
+            db_now[0] = ro[RobotOut.K]
+            db_now[1] = ro[RobotOut.B]
+            db_now[2] = ro[RobotOut.N_EXP]
+            db_now[3] = ro[RobotOut.M]
+            db_now[4] = ro[RobotOut.W0]
+            send = deadband_should_send(db_now, link.db_last, k, link.db_tick[0], cfg.deadband,
+                                        cfg.keepalive)
+            if send:
+                link.db_last[:] = db_now
+                link.db_tick[0] = k
+        if send:
             c[L_PARAM_SEQ_TX] += 1
             par_tx[ParamPacket.SEQ] = c[L_PARAM_SEQ_TX]
             par_tx[ParamPacket.STAMP] = t
@@ -198,9 +226,10 @@ def run_ticks(
             par_tx[ParamPacket.STD_M] = ro[RobotOut.STD_M]
             par_tx[ParamPacket.FLAGS_FLEX] = ro[RobotOut.FLEX_FLAGS]
             par_tx[ParamPacket.FLAGS_INERT] = ro[RobotOut.INERT_FLAGS]
-            queue_push(link.bwd_due, link.bwd_payload, link.bwd_meta, k + cfg.bwd_delay, par_tx)
-        while queue_pop_ready(link.bwd_due, link.bwd_payload, link.bwd_meta, k, par_rx):
-            if c[L_HAVE_PARAM] == 0 or par_rx[ParamPacket.SEQ] > c[L_LAST_PARAM_SEQ]:
+            link_send(k, par_tx, link.bwd_p, link.bwd)
+        while link_pop(k, link.bwd, par_rx):
+            if rx_accept(par_rx[ParamPacket.SEQ], par_rx[ParamPacket.STAMP] / h, k,
+                         link.rx_par_last, link.rx_par_counts, cfg.max_age) == RX_ACCEPTED:
                 link.param_rx[:] = par_rx
                 c[L_LAST_PARAM_SEQ] = int(par_rx[ParamPacket.SEQ])
                 c[L_HAVE_PARAM] = 1

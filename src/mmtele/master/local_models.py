@@ -31,7 +31,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from mmtele.channel.delay import ParamPacket
+from mmtele.channel.packets import ParamPacket
 from mmtele.models.hunt_crossley import hc_force
 
 

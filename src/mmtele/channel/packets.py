@@ -1,0 +1,41 @@
+"""The packets that cross the network: fixed layouts of floats, one row each.
+
+A packet starts with its sequence number and its sender's timestamp [s]. Operator to robot: a
+:class:`CommandPacket` (pose and grip, like a PoseStamped + TwistStamped + width); robot to
+operator: a :class:`ParamPacket` (both sub-models, how far to trust each parameter, the geometry).
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+
+
+class CommandPacket(IntEnum):
+    """Operator-to-robot command: pose and grip, like a PoseStamped + TwistStamped + width."""
+
+    SEQ = 0
+    STAMP = 1  # sender time [s]
+    P = 2  # commanded position [m], 3 entries
+    V = 5  # commanded velocity [m/s], 3 entries
+    W = 8  # commanded gripper width [m]
+    N_FIELDS = 9
+
+
+class ParamPacket(IntEnum):
+    """Robot-to-operator parameter packet: both sub-models, how far to trust each parameter
+    (standard deviation and identifiability bits), the geometry."""
+
+    SEQ = 0
+    STAMP = 1  # time of the estimate [s]
+    K = 2  # stiffness [N/m^n]
+    B = 3  # damping [N s/m^(n+1)]
+    N_EXP = 4  # Hunt-Crossley exponent [-]
+    W0 = 5  # undeformed object width [m]
+    M = 6  # mass [kg] per world axis, 3 entries (equal when one mass is estimated)
+    STD_K = 9  # standard deviations of the estimates (NaN: not assessed)
+    STD_B = 10
+    STD_N = 11
+    STD_M = 12
+    FLAGS_FLEX = 13  # identifiable bits: K, B, n, w0 (-1: not assessed)
+    FLAGS_INERT = 14  # identifiable bits: m, b_x, b_y, b_z (-1: not assessed)
+    N_FIELDS = 15
