@@ -45,7 +45,13 @@ from mmtele.experiment.loop import (
 from mmtele.experiment.record import COLUMNS, N_COLUMNS
 from mmtele.master.local_models import RenderParams
 from mmtele.master.operator import GripSegment, MotionSegment, script_operator
-from mmtele.scenario import GRAVITY, ScalarSensorConfig, Scenario, VectorSensorConfig
+from mmtele.scenario import (
+    GRAVITY,
+    LinkConfig,
+    ScalarSensorConfig,
+    Scenario,
+    VectorSensorConfig,
+)
 from mmtele.signals.filters import design_lowpass
 from mmtele.sim.plant import (
     CONTACT_HUNT_CROSSLEY,
