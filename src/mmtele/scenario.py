@@ -276,6 +276,13 @@ class BurstLossConfig(_Strict):
     loss: float = Field(1.0, ge=0.0, le=1.0)
 
 
+class OutageConfig(_Strict):
+    """A link outage: every packet sent in ``[start, start + duration)`` is lost."""
+
+    start: Time = Field(ge=0.0)
+    duration: Time = Field(gt=0.0)
+
+
 class LinkConfig(_Strict):
     """One direction of the network (mmtele.channel.network): a one-way delay that may vary
     slowly (``vary`` amplitude over ``vary_period``) and jitter (``jitter``, a standard deviation),
@@ -291,6 +298,7 @@ class LinkConfig(_Strict):
     duplicate: float = Field(0.0, ge=0.0, lt=1.0)
     rate: Frequency | None = Field(None, gt=0.0, description="packets per second; None: no cap")
     queue: Time = Field(0.1, ge=0.0, le=10.0)
+    outage: OutageConfig | None = None
 
     @model_validator(mode="after")
     def _delay_stays_positive(self) -> LinkConfig:
@@ -344,12 +352,18 @@ class OperatorConfig(_Strict):
 
 
 class MasterConfig(_Strict):
-    """omega.7-like device limits and the force scales between robot and device."""
+    """omega.7-like device limits, the force scales between robot and device, and the link-loss
+    fade: when the newest parameters are older than ``link_timeout`` the forces fade out over
+    ``fade_time``, and back in when parameters arrive again. ``link_timeout`` None: the backward
+    delay and jitter, the longest gap between packets (the keep-alive with a deadband) and
+    100 ms of margin."""
 
     grip_force_scale: float = Field(2.0, gt=0.0, description="robot finger N per device N")
     hand_force_scale: float = Field(1.0, gt=0.0, description="robot wrist N per device N")
     grip_force_limit: Force = Field(8.0, gt=0.0, le=100.0)
     hand_force_limit: Force = Field(12.0, gt=0.0, le=100.0)
+    link_timeout: Time | None = Field(None, gt=0.0, le=60.0)
+    fade_time: Time = Field(0.5, gt=0.0, le=10.0)
 
 
 class AnalysisConfig(_Strict):
@@ -385,6 +399,17 @@ class Scenario(_Strict):
         named = (self.analysis.inertial_windows if kind == "inertial"
                  else self.analysis.flexible_windows)
         return dict(named) if named else {"all": (0.0, self.duration)}
+
+    @property
+    def link_timeout(self) -> float:
+        """Age [s] of the newest parameters beyond which the operator side fades out."""
+        if self.master.link_timeout is not None:
+            return self.master.link_timeout
+        b = self.channel.backward
+        gap = 1.0 / self.estimation.packet_rate
+        if self.channel.deadband is not None:
+            gap = max(gap, self.channel.keepalive)
+        return b.delay + b.vary + 3.0 * b.jitter + gap + 0.1
 
     @property
     def n_ticks(self) -> int:

@@ -165,6 +165,15 @@ def compute_metrics(
         "hand_max_N": float(np.nanmax(np.linalg.norm(
             np.column_stack([c(f"f_hand_{ax}_render") for ax in "xyz"]), axis=1))),
         "param_age_mean_s": float(np.nanmean(c("param_age_rx"))),
+        "fade_min": float(np.nanmin(c("fade_gain_render"))),
+        "po_hand_J": {"final": float(c("E_hand_po")[-1]), "max": float(np.nanmax(c("E_hand_po")))},
+        "po_finger_J": {"final": float(c("E_finger_po")[-1]),
+                        "max": float(np.nanmax(c("E_finger_po")))},
+        # the largest change of a rendered force from one tick to the next
+        "max_step_finger_N": float(np.nanmax(np.abs(np.diff(c("F_finger_render"))),
+                                             initial=0.0)),
+        "max_step_hand_N": float(np.nanmax(np.linalg.norm(np.diff(np.column_stack(
+            [c(f"f_hand_{ax}_render") for ax in "xyz"]), axis=0), axis=1), initial=0.0)),
     }
     tracking = {
         "ee_tracking_rms_mm": float(1e3 * np.sqrt(np.mean(

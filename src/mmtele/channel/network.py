@@ -4,6 +4,7 @@ what arrives; and a perceptual deadband for the sender.
 
 Each packet sent at tick ``k`` is, in order:
 
+0. **lost** if sent during the configured outage;
 1. **lost** with probability ``loss`` (independent, Bernoulli) or, when ``burst_p_gb > 0``, by a
    Gilbert-Elliott channel (Gilbert 1960; Elliott 1963): a two-state Markov chain, good to bad
    with probability ``burst_p_gb`` per packet and back with ``burst_p_bg``, losing packets with
@@ -61,6 +62,8 @@ class LinkParams(NamedTuple):
     duplicate: float  # duplication probability
     rate: float  # packets per tick the link can carry (inf: no cap)
     queue_ticks: float  # longest wait behind the cap before a packet is dropped
+    outage_start: float = -1.0  # an outage: every packet sent in [start, end) is lost [ticks]
+    outage_end: float = -1.0
 
 
 class Draw(IntEnum):
@@ -85,7 +88,8 @@ class LinkStat(IntEnum):
     BAD_STATE = 5  # 1 while the Gilbert-Elliott chain is in its bad state
     DRAW = 6  # next row of the draws
     ORDER = 7  # insertion counter, to keep ties in send order
-    N = 8
+    OUTAGE = 8  # packets lost to an outage
+    N = 9
 
 
 N_DRAW = int(Draw.N)
@@ -138,6 +142,9 @@ def link_send(k: int, row: NDArray[np.float64], p: LinkParams, st: LinkState) ->
     """Send ``row`` at tick ``k``; returns whether it entered the network (not lost, not
     dropped at the cap)."""
     st.stat[LinkStat.SENT] += 1
+    if p.outage_start <= k < p.outage_end:
+        st.stat[LinkStat.OUTAGE] += 1
+        return False
     r = st.stat[LinkStat.DRAW]
     st.stat[LinkStat.DRAW] = (r + 1) % st.draws.shape[0]
     d = st.draws[r]

@@ -76,7 +76,9 @@ def _link_params(sc: Scenario, lc: LinkConfig) -> LinkParams:
         jitter=lc.jitter / h, loss=lc.loss, burst_p_gb=b.p_gb if b else 0.0,
         burst_p_bg=b.p_bg if b else 0.0, burst_loss=b.loss if b else 0.0,
         duplicate=lc.duplicate, rate=(lc.rate * h) if lc.rate else np.inf,
-        queue_ticks=lc.queue / h)
+        queue_ticks=lc.queue / h,
+        outage_start=lc.outage.start / h if lc.outage else -1.0,
+        outage_end=(lc.outage.start + lc.outage.duration) / h if lc.outage else -1.0)
 
 
 def _capacity(sc: Scenario, lc: LinkConfig, period: int) -> int:
@@ -175,6 +177,7 @@ class Simulation:
             rx_cmd_last=np.array([-np.inf]), rx_cmd_counts=np.zeros(4, np.int64),
             rx_par_last=np.array([-np.inf]), rx_par_counts=np.zeros(4, np.int64),
             db_last=np.full(5, np.nan), db_tick=np.array([-(10**9)], np.int64),
+            fade=np.zeros(1), po_energy=np.zeros(2),
         )
 
         rows = np.array(_sensor_rows(sc))
@@ -225,7 +228,8 @@ class Simulation:
                             step_max=step_max, tol_step=c.tol_step,
                             reset_threshold=c.reset_threshold if detect else np.inf)
         self.cfg = Config(h=h, packet_period=period, max_age=ch.max_age / h,
-                          deadband=ch.deadband or 0.0, keepalive=max(1, sc.ticks(ch.keepalive)))
+                          deadband=ch.deadband or 0.0, keepalive=max(1, sc.ticks(ch.keepalive)),
+                          link_timeout=sc.link_timeout, fade_time=sc.master.fade_time)
         self.rcfg = RobotSideConfig(
             h=h, flex_lam=fe.forgetting, flex_w0=w0, inert_lam=ie.forgetting,
             force_stages=sc.signals.force_stages, flex_method=flex_method,
@@ -318,7 +322,7 @@ def _link_counts(st: Any, rx: Any) -> dict[str, int]:
             "overflow": int(st.stat[LinkStat.OVERFLOW]),
             "delivered": int(st.stat[LinkStat.DELIVERED]), "accepted": int(rx[0]),
             "rejected_duplicate": int(rx[1]), "rejected_out_of_order": int(rx[2]),
-            "rejected_late": int(rx[3])}
+            "rejected_late": int(rx[3]), "lost_to_outage": int(st.stat[LinkStat.OUTAGE])}
 
 
 def build(sc: Scenario) -> Simulation:

@@ -54,6 +54,7 @@ from mmtele.estimation.pipeline import (
 )
 from mmtele.experiment.record import Col
 from mmtele.master.local_models import Render, RenderParams, render_step
+from mmtele.master.safety import fade_step, po_step
 from mmtele.sim.plant import PlantParams, Truth, X, plant_step
 from mmtele.sim.sensors import sensor_bank_step
 
@@ -99,6 +100,8 @@ class Link(NamedTuple):
     rx_par_counts: NDArray[np.int64]  # (4,)
     db_last: NDArray[np.float64]  # (5,) K, B, n, m, w0 as last sent (the deadband's reference)
     db_tick: NDArray[np.int64]  # (1,) when the last parameter packet went out
+    fade: NDArray[np.float64]  # (1,) the operator side's link-loss fade state
+    po_energy: NDArray[np.float64]  # (2,) passivity observers: hand port, finger port [J]
 
 
 class Sensors(NamedTuple):
@@ -121,6 +124,8 @@ class Config(NamedTuple):
     max_age: float  # packets older than this are late [ticks]
     deadband: float  # Weber fraction of the parameter packets' deadband (0: off)
     keepalive: int  # a parameter packet at least this often with the deadband [ticks]
+    link_timeout: float  # parameters older than this fade the forces out [s]
+    fade_time: float  # how long the fade takes [s]
 
 
 @njit(cache=True)
@@ -153,6 +158,10 @@ def run_ticks(
     rend = np.zeros(N_RENDER)
     a_m = np.zeros(3)
     db_now = np.zeros(5)
+    f3 = np.zeros(3)
+    v3 = np.zeros(3)
+    f1 = np.zeros(1)
+    v1 = np.zeros(1)
     c = link.counters
     held = link.cmd_held
     for k in range(k0, k1):
@@ -241,6 +250,17 @@ def run_ticks(
             a_m[i] = script.a[k, i]
         render_step(link.param_rx, c[L_HAVE_PARAM] == 1, script.w[k], script.wdot[k], a_m, rp,
                     rend)
+        age = t - link.param_rx[ParamPacket.STAMP] if c[L_HAVE_PARAM] == 1 else np.inf
+        gain = fade_step(link.fade, age, cfg.link_timeout, cfg.fade_time, h)
+        rend[Render.F_FINGER] *= gain
+        for i in range(3):
+            rend[Render.F_HAND + i] *= gain
+            f3[i] = rend[Render.F_HAND + i]
+            v3[i] = script.v[k, i]
+        po_step(link.po_energy, 0, f3, v3, h)  # energy out of the handle
+        f1[0] = rend[Render.F_FINGER]
+        v1[0] = script.wdot[k]  # the finger force pushes the gripper open: +w
+        po_step(link.po_energy, 1, f1, v1, h)
 
         # 7. record
         rec[k, Col.T] = t
@@ -308,5 +328,8 @@ def run_ticks(
             for i in range(3):
                 rec[k, Col.M_X_RX + i] = np.nan
         rec[k, Col.F_FINGER_RENDER] = rend[Render.F_FINGER]
+        rec[k, Col.FADE_GAIN_RENDER] = gain
+        rec[k, Col.E_HAND_PO] = link.po_energy[0]
+        rec[k, Col.E_FINGER_PO] = link.po_energy[1]
         rec[k, Col.F_FINGER_RAW] = rend[Render.F_FINGER_RAW]
         rec[k, Col.W_GRIP_MASTER] = script.w[k]

@@ -83,6 +83,9 @@ _SPEC: list[tuple[str, int, str]] = [
     ("param_age_rx", 1, "s"),  # age of the parameters the operator side renders with
     ("F_finger_render", 1, "N"),
     ("f_hand_render", 3, "N"),
+    ("fade_gain_render", 1, "-"),  # the link-loss fade applied to both forces
+    ("E_hand_po", 1, "J"),  # passivity observer: energy out of the handle port
+    ("E_finger_po", 1, "J"),  # and out of the gripper port
     ("F_finger_raw", 1, "N"),  # before the device clamp
     ("f_hand_raw", 3, "N"),
     ("w_grip_master", 1, "m"),  # the device grip, as a commanded width
@@ -186,14 +189,16 @@ class Col(IntEnum):
     F_HAND_X_RENDER = 86
     F_HAND_Y_RENDER = 87
     F_HAND_Z_RENDER = 88
-    F_FINGER_RAW = 89
-    F_HAND_X_RAW = 90
-    F_HAND_Y_RAW = 91
-    F_HAND_Z_RAW = 92
-    W_GRIP_MASTER = 93
-    A_HAND_X_MASTER = 94
-    A_HAND_Y_MASTER = 95
-    A_HAND_Z_MASTER = 96
-
+    FADE_GAIN_RENDER = 89
+    E_HAND_PO = 90
+    E_FINGER_PO = 91
+    F_FINGER_RAW = 92
+    F_HAND_X_RAW = 93
+    F_HAND_Y_RAW = 94
+    F_HAND_Z_RAW = 95
+    W_GRIP_MASTER = 96
+    A_HAND_X_MASTER = 97
+    A_HAND_Y_MASTER = 98
+    A_HAND_Z_MASTER = 99
 
 N_COLUMNS = len(COLUMNS)
