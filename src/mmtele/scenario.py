@@ -351,6 +351,24 @@ class OperatorConfig(_Strict):
     grip: list[GripSegmentConfig] = []
 
 
+class HandConfig(_Strict):
+    """The operator's hand on the device (mmtele.master.device): handle and gripper masses with
+    the hand's share, the hand's and fingers' impedance, the virtual coupling to the proxy, and
+    the rate [1/s] at which rendered parameters may follow new ones."""
+
+    handle_mass: Mass = Field(0.3, gt=0.0, le=10.0)
+    stiffness: float = Field(400.0, gt=0.0, le=1e4, description="[N/m]")
+    damping: float = Field(5.0, ge=0.0, le=1e3, description="[N s/m]")
+    grip_mass: Mass = Field(0.02, gt=0.0, le=1.0)
+    grip_stiffness: float = Field(300.0, gt=0.0, le=1e4, description="[N/m]")
+    grip_damping: float = Field(2.0, ge=0.0, le=1e3, description="[N s/m]")
+    correction: float = Field(2000.0, ge=0.0, le=1e6, description="hand's integral [N/(m s)]")
+    grip_correction: float = Field(5000.0, ge=0.0, le=1e6, description="fingers' [N/(m s)]")
+    coupling_stiffness: float = Field(300.0, gt=0.0, le=1e5, description="[N/m]")
+    coupling_damping: float = Field(19.0, ge=0.0, le=1e4, description="[N s/m]")
+    update_rate: float = Field(1.0, gt=0.0, le=1000.0, description="[1/s]")
+
+
 class MasterConfig(_Strict):
     """omega.7-like device limits, the force scales between robot and device, and the link-loss
     fade: when the newest parameters are older than ``link_timeout`` the forces fade out over
@@ -364,6 +382,10 @@ class MasterConfig(_Strict):
     hand_force_limit: Force = Field(12.0, gt=0.0, le=100.0)
     link_timeout: Time | None = Field(None, gt=0.0, le=60.0)
     fade_time: Time = Field(0.5, gt=0.0, le=10.0)
+    operator: Literal["position", "hand"] = Field(
+        "position", description="position: the script drives the device exactly; hand: a hand "
+        "impedance follows the script and feels the rendered forces")
+    hand: HandConfig = HandConfig()
 
 
 class AnalysisConfig(_Strict):

@@ -43,6 +43,7 @@ from mmtele.experiment.loop import (
     run_ticks,
 )
 from mmtele.experiment.record import COLUMNS, N_COLUMNS
+from mmtele.master.device import Dev, HandParams, device_init
 from mmtele.master.local_models import RenderParams
 from mmtele.master.operator import GripSegment, MotionSegment, script_operator
 from mmtele.scenario import (
@@ -229,7 +230,15 @@ class Simulation:
                             reset_threshold=c.reset_threshold if detect else np.inf)
         self.cfg = Config(h=h, packet_period=period, max_age=ch.max_age / h,
                           deadband=ch.deadband or 0.0, keepalive=max(1, sc.ticks(ch.keepalive)),
-                          link_timeout=sc.link_timeout, fade_time=sc.master.fade_time)
+                          link_timeout=sc.link_timeout, fade_time=sc.master.fade_time,
+                          hand_mode=1 if sc.master.operator == "hand" else 0)
+        hc = sc.master.hand
+        self.hp = HandParams(handle_mass=hc.handle_mass, K_h=hc.stiffness, B_h=hc.damping,
+                             grip_mass=hc.grip_mass, K_g=hc.grip_stiffness, B_g=hc.grip_damping,
+                             I_h=hc.correction, I_g=hc.grip_correction,
+                             k_c=hc.coupling_stiffness, b_c=hc.coupling_damping,
+                             rate=hc.update_rate)
+        self.dev = device_init(np.array(sc.robot.start_position), op.hold_width)
         self.rcfg = RobotSideConfig(
             h=h, flex_lam=fe.forgetting, flex_w0=w0, inert_lam=ie.forgetting,
             force_stages=sc.signals.force_stages, flex_method=flex_method,
@@ -268,7 +277,7 @@ class Simulation:
             k1 = min(k_end, self.changes[0][0]) if self.changes else k_end
             run_ticks(self.k, k1, self.cfg, self.script, self.link, self.x, self.pp,
                       self.sensors, self.rcfg, self.gate, self.filters, self.est, self.rp,
-                      self.record)
+                      self.dev, self.hp, self.record)
             self.k = k1
             if self.k >= k_end:
                 return self.k - start
@@ -309,6 +318,7 @@ class Simulation:
             "link_backward": _link_counts(self.link.bwd, self.link.rx_par_counts),
             "samples_rejected": {name: int(v) for name, v in
                                  zip(SENSOR_NAMES, self.gate.rejected, strict=True)},
+            "update_energy_J": float(self.dev[Dev.E_UPDATE]),
             "sensor_saturated": {name: int(v) for name, v in
                                  zip(SENSOR_NAMES, self.sensors.saturated, strict=True)},
         }

@@ -21,6 +21,7 @@ progress bar) with the same result to the bit.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -53,6 +54,13 @@ from mmtele.estimation.pipeline import (
     robot_side_tick,
 )
 from mmtele.experiment.record import Col
+from mmtele.master.device import (
+    Dev,
+    HandParams,
+    coupled_render,
+    hand_device_step,
+    rendered_params_step,
+)
 from mmtele.master.local_models import Render, RenderParams, render_step
 from mmtele.master.safety import fade_step, po_step
 from mmtele.sim.plant import PlantParams, Truth, X, plant_step
@@ -126,6 +134,37 @@ class Config(NamedTuple):
     keepalive: int  # a parameter packet at least this often with the deadband [ticks]
     link_timeout: float  # parameters older than this fade the forces out [s]
     fade_time: float  # how long the fade takes [s]
+    hand_mode: int  # 0: the script is the device (position source); 1: a hand drives it
+
+
+@njit(cache=True)
+def _render_coupled(dev: NDArray[np.float64], params: NDArray[np.float64], have: bool,
+                    g_W: NDArray[np.float64], rp: RenderParams, hp: HandParams, h: float,
+                    out: NDArray[np.float64]) -> None:
+    """The operator side with a hand: rendered parameters follow the packet at a bounded rate,
+    the hand force comes through the proxy's coupling, both are clamped to the device."""
+    for i in range(out.shape[0]):
+        out[i] = 0.0
+    if not have:
+        for i in range(3):  # no model yet: the proxy rides on the handle
+            dev[Dev.P_PROXY + i] = dev[Dev.P + i]
+            dev[Dev.V_PROXY + i] = dev[Dev.V + i]
+        return
+    m = 0.0
+    for i in range(3):
+        m += params[ParamPacket.M + i] / 3.0
+    x = 0.5 * (dev[Dev.W0] - dev[Dev.W]) if dev[Dev.READY] > 0.5 else 0.0
+    rendered_params_step(dev, params[ParamPacket.K], params[ParamPacket.B],
+                         params[ParamPacket.N_EXP], params[ParamPacket.W0], max(m, 1e-6), x,
+                         hp, h)
+    f_hand = out[Render.F_HAND_RAW:Render.F_HAND_RAW + 3]
+    F = coupled_render(dev, g_W, hp, rp.grip_force_scale, rp.hand_force_scale, h, f_hand)
+    out[Render.F_FINGER_RAW] = F
+    out[Render.F_FINGER] = min(max(F, 0.0), rp.grip_force_limit)
+    norm = math.sqrt(f_hand[0] ** 2 + f_hand[1] ** 2 + f_hand[2] ** 2)
+    scale = rp.hand_force_limit / norm if norm > rp.hand_force_limit else 1.0
+    for i in range(3):
+        out[Render.F_HAND + i] = f_hand[i] * scale
 
 
 @njit(cache=True)
@@ -143,6 +182,8 @@ def run_ticks(
     filters: Filters,
     est: Estimators,
     rp: RenderParams,
+    dev: NDArray[np.float64],
+    hp: HandParams,
     rec: NDArray[np.float64],
 ) -> None:
     """Run ticks ``k0`` to ``k1 - 1``, writing record rows ``k0`` to ``k1 - 1``."""
@@ -166,13 +207,13 @@ def run_ticks(
     held = link.cmd_held
     for k in range(k0, k1):
         t = k * h
-        # 1. operator side sends its command
+        # 1. operator side sends its command: the script, or the device the hand moves
         cmd_tx[CommandPacket.SEQ] = k
         cmd_tx[CommandPacket.STAMP] = t
         for i in range(3):
-            cmd_tx[CommandPacket.P + i] = script.p[k, i]
-            cmd_tx[CommandPacket.V + i] = script.v[k, i]
-        cmd_tx[CommandPacket.W] = script.w[k]
+            cmd_tx[CommandPacket.P + i] = dev[Dev.P + i] if cfg.hand_mode else script.p[k, i]
+            cmd_tx[CommandPacket.V + i] = dev[Dev.V + i] if cfg.hand_mode else script.v[k, i]
+        cmd_tx[CommandPacket.W] = dev[Dev.W] if cfg.hand_mode else script.w[k]
         link_send(k, cmd_tx, link.fwd_p, link.fwd)
 
         # 2. robot side takes the newest command that has arrived and is neither stale nor old
@@ -248,19 +289,25 @@ def run_ticks(
         # 6. operator side renders from its local models
         for i in range(3):
             a_m[i] = script.a[k, i]
-        render_step(link.param_rx, c[L_HAVE_PARAM] == 1, script.w[k], script.wdot[k], a_m, rp,
-                    rend)
-        age = t - link.param_rx[ParamPacket.STAMP] if c[L_HAVE_PARAM] == 1 else np.inf
+        have = c[L_HAVE_PARAM] == 1
+        if cfg.hand_mode:
+            _render_coupled(dev, link.param_rx, have, est.g_W, rp, hp, h, rend)
+        else:
+            render_step(link.param_rx, have, script.w[k], script.wdot[k], a_m, rp, rend)
+        age = t - link.param_rx[ParamPacket.STAMP] if have else np.inf
         gain = fade_step(link.fade, age, cfg.link_timeout, cfg.fade_time, h)
         rend[Render.F_FINGER] *= gain
         for i in range(3):
             rend[Render.F_HAND + i] *= gain
             f3[i] = rend[Render.F_HAND + i]
-            v3[i] = script.v[k, i]
+            v3[i] = dev[Dev.V + i] if cfg.hand_mode else script.v[k, i]
         po_step(link.po_energy, 0, f3, v3, h)  # energy out of the handle
         f1[0] = rend[Render.F_FINGER]
-        v1[0] = script.wdot[k]  # the finger force pushes the gripper open: +w
+        v1[0] = dev[Dev.WDOT] if cfg.hand_mode else script.wdot[k]  # the finger force opens: +w
         po_step(link.po_energy, 1, f1, v1, h)
+        if cfg.hand_mode:  # the hand feels the forces and moves the device
+            hand_device_step(dev, script.p[k], script.v[k], script.w[k], script.wdot[k], f3,
+                             rend[Render.F_FINGER], hp, h)
 
         # 7. record
         rec[k, Col.T] = t
@@ -332,4 +379,4 @@ def run_ticks(
         rec[k, Col.E_HAND_PO] = link.po_energy[0]
         rec[k, Col.E_FINGER_PO] = link.po_energy[1]
         rec[k, Col.F_FINGER_RAW] = rend[Render.F_FINGER_RAW]
-        rec[k, Col.W_GRIP_MASTER] = script.w[k]
+        rec[k, Col.W_GRIP_MASTER] = dev[Dev.W] if cfg.hand_mode else script.w[k]
