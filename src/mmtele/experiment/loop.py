@@ -21,7 +21,6 @@ progress bar) with the same result to the bit.
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numpy as np
@@ -61,7 +60,7 @@ from mmtele.master.device import (
     hand_device_step,
     rendered_params_step,
 )
-from mmtele.master.local_models import Render, RenderParams, render_step
+from mmtele.master.local_models import Render, RenderParams, clamp_to_device, render_step
 from mmtele.master.safety import fade_step, po_step
 from mmtele.sim.plant import PlantParams, Truth, X, plant_step
 from mmtele.sim.sensors import sensor_bank_step
@@ -158,13 +157,9 @@ def _render_coupled(dev: NDArray[np.float64], params: NDArray[np.float64], have:
                          params[ParamPacket.N_EXP], params[ParamPacket.W0], max(m, 1e-6), x,
                          hp, h)
     f_hand = out[Render.F_HAND_RAW:Render.F_HAND_RAW + 3]
-    F = coupled_render(dev, g_W, hp, rp.grip_force_scale, rp.hand_force_scale, h, f_hand)
-    out[Render.F_FINGER_RAW] = F
-    out[Render.F_FINGER] = min(max(F, 0.0), rp.grip_force_limit)
-    norm = math.sqrt(f_hand[0] ** 2 + f_hand[1] ** 2 + f_hand[2] ** 2)
-    scale = rp.hand_force_limit / norm if norm > rp.hand_force_limit else 1.0
-    for i in range(3):
-        out[Render.F_HAND + i] = f_hand[i] * scale
+    out[Render.F_FINGER_RAW] = coupled_render(dev, g_W, hp, rp.grip_force_scale,
+                                              rp.hand_force_scale, h, f_hand)
+    clamp_to_device(rp, out)
 
 
 @njit(cache=True)

@@ -84,17 +84,21 @@ def render_step(
     if not math.isfinite(f_finger):
         f_finger = 0.0
     out[Render.F_FINGER_RAW] = f_finger
-    out[Render.F_FINGER] = min(max(f_finger, 0.0), rp.grip_force_limit)
     g = (rp.g_x, rp.g_y, rp.g_z)
-    norm2 = 0.0
     for i in range(3):
         m_hat = params[ParamPacket.M + i]
         f = -m_hat * (a_m_W[i] - g[i]) / rp.hand_force_scale  # F_hand = -m (a - g) / scale
-        if not math.isfinite(f):
-            f = 0.0
-        out[Render.F_HAND_RAW + i] = f
-        norm2 += f * f
-    norm = math.sqrt(norm2)
+        out[Render.F_HAND_RAW + i] = f if math.isfinite(f) else 0.0
+    clamp_to_device(rp, out)
+
+
+@njit(cache=True)
+def clamp_to_device(rp: RenderParams, out: NDArray[np.float64]) -> None:
+    """The device's limits: the finger force into ``[0, grip_force_limit]``, the handle force's
+    norm to ``hand_force_limit`` (direction kept), from the raw entries of ``out``."""
+    out[Render.F_FINGER] = min(max(out[Render.F_FINGER_RAW], 0.0), rp.grip_force_limit)
+    norm = math.sqrt(out[Render.F_HAND_RAW] ** 2 + out[Render.F_HAND_RAW + 1] ** 2
+                     + out[Render.F_HAND_RAW + 2] ** 2)
     scale = rp.hand_force_limit / norm if norm > rp.hand_force_limit else 1.0
     for i in range(3):
         out[Render.F_HAND + i] = out[Render.F_HAND_RAW + i] * scale
