@@ -64,16 +64,22 @@ def write_scenario(path: Path, sc: Scenario) -> None:
     _atomic_write(path, lambda p: p.write_text(text, encoding="utf-8"))
 
 
+def _read_mapping(path: Path, label: str, parse: Any, errors: Any) -> dict[str, Any]:
+    """Read a file that must hold one mapping, naming it ``label`` in every error."""
+    if not path.is_file():
+        raise LogFileError(f"{label} {str(path)!r} does not exist")
+    try:
+        data = parse(path.read_text(encoding="utf-8"))
+    except (errors, OSError) as exc:
+        raise LogFileError(f"{label} {str(path)!r} is damaged: {exc}") from None
+    if not isinstance(data, dict):
+        raise LogFileError(f"{label} {str(path)!r} is damaged: not a mapping")
+    return data
+
+
 def read_scenario(path: Path) -> Scenario:
     """Read a run's resolved scenario."""
-    if not path.is_file():
-        raise LogFileError(f"scenario {str(path)!r} does not exist")
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (yaml.YAMLError, OSError) as exc:
-        raise LogFileError(f"scenario {str(path)!r} is damaged: {exc}") from None
-    if not isinstance(data, dict):
-        raise LogFileError(f"scenario {str(path)!r} is damaged: not a mapping")
+    data = _read_mapping(path, "scenario", yaml.safe_load, yaml.YAMLError)
     try:
         return scenario_from_dict(data, source=repr(str(path)))
     except ScenarioError as exc:
@@ -100,12 +106,4 @@ def write_metrics(path: Path, metrics: dict[str, Any]) -> None:
 
 def read_metrics(path: Path) -> dict[str, Any]:
     """Read a run's metrics."""
-    if not path.is_file():
-        raise LogFileError(f"metrics {str(path)!r} do not exist")
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, OSError) as exc:
-        raise LogFileError(f"metrics {str(path)!r} are damaged: {exc}") from None
-    if not isinstance(data, dict):
-        raise LogFileError(f"metrics {str(path)!r} are damaged: not an object")
-    return data
+    return _read_mapping(path, "metrics", json.loads, json.JSONDecodeError)

@@ -68,6 +68,12 @@ FLEX_METHODS = {"thesis": FLEX_THESIS, "double_stage": FLEX_DOUBLE_STAGE,
 
 
 @njit(cache=True)
+def _usable(x: float, xdot: float, F: float) -> bool:
+    """A sample in the contact models' domain: finite, and in contact (``x > 0``)."""
+    return math.isfinite(x) and math.isfinite(xdot) and math.isfinite(F) and x > 0.0
+
+
+@njit(cache=True)
 def gn_width(st: IRState, w0_fixed: float) -> float:
     """The object width [m] the estimator uses: its estimate if it has four parameters."""
     return st.theta_s[3] * st.s[3] if st.theta_s.shape[0] == 4 else w0_fixed
@@ -76,7 +82,7 @@ def gn_width(st: IRState, w0_fixed: float) -> float:
 @njit(cache=True)
 def gauss_newton_step(st: IRState, cfg: IRConfig, x: float, xdot: float, F: float) -> bool:
     """One recursive Gauss-Newton update of ``[ln K, B/K, n(, w0)]``."""
-    if not (math.isfinite(x) and math.isfinite(xdot) and math.isfinite(F)) or x <= 0.0:
+    if not _usable(x, xdot, F):
         st.counts[1] += 1
         return False
     lnK = st.theta_s[0] * st.s[0]
@@ -102,7 +108,7 @@ def gauss_newton_step(st: IRState, cfg: IRConfig, x: float, xdot: float, F: floa
 def double_stage_step(st1: IRState, st2: IRState, cfg1: IRConfig, cfg2: IRConfig, x: float,
                       xdot: float, F: float) -> bool:
     """Stage 1 on ``[K, B]`` at the current ``n``, then stage 2 on ``[ln K, n]``."""
-    if not (math.isfinite(x) and math.isfinite(xdot) and math.isfinite(F)) or x <= 0.0:
+    if not _usable(x, xdot, F):
         st1.counts[1] += 1
         return False
     n = st2.theta_s[1] * st2.s[1]
@@ -135,7 +141,7 @@ def double_stage_step(st1: IRState, st2: IRState, cfg1: IRConfig, cfg2: IRConfig
 @njit(cache=True)
 def kelvin_voigt_step(st: IRState, cfg: IRConfig, x: float, xdot: float, F: float) -> bool:
     """One update of ``[k, b]`` on ``F = k x + b xdot``."""
-    if not (math.isfinite(x) and math.isfinite(xdot) and math.isfinite(F)) or x <= 0.0:
+    if not _usable(x, xdot, F):
         st.counts[1] += 1
         return False
     k = st.theta_s[0] * st.s[0]
