@@ -367,6 +367,28 @@ class HandConfig(_Strict):
     coupling_stiffness: float = Field(300.0, gt=0.0, le=1e5, description="[N/m]")
     coupling_damping: float = Field(19.0, ge=0.0, le=1e4, description="[N s/m]")
     update_rate: float = Field(1.0, gt=0.0, le=1000.0, description="[1/s]")
+    unsure_rate: float = Field(0.2, ge=0.0, le=1.0, description="fraction of update_rate for "
+                               "a sub-model the packet flags as not identifiable")
+
+
+class DfrConfig(_Strict):
+    """Direct force reflection's damping injection at the device (mmtele.master.architectures),
+    designed so the loop is passive at zero network delay."""
+
+    damping_hand: float = Field(10.0, ge=0.0, le=1e3, description="[N s/m]")
+    damping_grip: float = Field(10.0, ge=0.0, le=1e3, description="[N s/m]")
+    force_cutoff: Frequency = Field(20.0, gt=0.0, le=1e4, description="the reflected forces' "
+                                    "first-order low-pass (also TDPA's) [Hz]")
+
+
+class WaveConfig(_Strict):
+    """Wave variables' impedances (mmtele.master.architectures)."""
+
+    hand_impedance: float = Field(20.0, gt=0.0, le=1e4, description="[N s/m]")
+    grip_impedance: float = Field(5.0, gt=0.0, le=1e4, description="[N s/m]; above m/h of the "
+                                  "device's gripper (20 N s/m) its rendering turns unstable")
+    filter: Frequency = Field(50.0, gt=0.0, le=1e4, description="the arriving waves' "
+                              "first-order low-pass, passive since its gain is at most 1 [Hz]")
 
 
 class MasterConfig(_Strict):
@@ -386,6 +408,18 @@ class MasterConfig(_Strict):
         "position", description="position: the script drives the device exactly; hand: a hand "
         "impedance follows the script and feels the rendered forces")
     hand: HandConfig = HandConfig()
+    architecture: Literal["mmt", "dfr", "wave", "tdpa"] = Field(
+        "mmt", description="mmt: model-mediated; the classic baselines: dfr (direct force "
+        "reflection), wave (wave variables), tdpa (time-domain passivity); they need a hand")
+    dfr: DfrConfig = DfrConfig()
+    wave: WaveConfig = WaveConfig()
+
+    @model_validator(mode="after")
+    def _baselines_need_a_hand(self) -> MasterConfig:
+        if self.architecture != "mmt" and self.operator != "hand":
+            raise ValueError(f"master.architecture: {self.architecture} closes the force loop "
+                             "through the operator; it needs master.operator: hand")
+        return self
 
 
 class AnalysisConfig(_Strict):
@@ -428,8 +462,8 @@ class Scenario(_Strict):
         if self.master.link_timeout is not None:
             return self.master.link_timeout
         b = self.channel.backward
-        gap = 1.0 / self.estimation.packet_rate
-        if self.channel.deadband is not None:
+        gap = 1.0 / self.estimation.packet_rate if self.master.architecture == "mmt" else self.dt
+        if self.channel.deadband is not None and self.master.architecture == "mmt":
             gap = max(gap, self.channel.keepalive)
         return b.delay + b.vary + 3.0 * b.jitter + gap + 0.1
 
@@ -557,9 +591,10 @@ def list_scenarios() -> dict[str, Path]:
 
 
 def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    """``over`` onto ``base``, mapping by mapping; an empty mapping clears the base's."""
     out = dict(base)
     for k, v in over.items():
-        if isinstance(v, dict) and isinstance(out.get(k), dict):
+        if isinstance(v, dict) and v and isinstance(out.get(k), dict):
             out[k] = _merge(out[k], v)
         else:
             out[k] = v

@@ -2,7 +2,9 @@
 
 A packet starts with its sequence number and its sender's timestamp [s]. Operator to robot: a
 :class:`CommandPacket` (pose and grip, like a PoseStamped + TwistStamped + width); robot to
-operator: a :class:`ParamPacket` (both sub-models, how far to trust each parameter, the geometry).
+operator: a :class:`ParamPacket` (both sub-models, how far to trust each parameter, the geometry)
+under model-mediated teleoperation, or a :class:`ForcePacket` (the measured forces, and what the
+classic architectures of :mod:`mmtele.master.architectures` add) under the baselines.
 """
 
 from __future__ import annotations
@@ -18,7 +20,9 @@ class CommandPacket(IntEnum):
     P = 2  # commanded position [m], 3 entries
     V = 5  # commanded velocity [m/s], 3 entries
     W = 8  # commanded gripper width [m]
-    N_FIELDS = 9
+    WDOT = 9  # its rate [m/s]
+    WAVE = 10  # wave variables' forward waves u (handle x, y, z, gripper) [sqrt(W)], 4 entries
+    N_FIELDS = 14
 
 
 class ParamPacket(IntEnum):
@@ -39,3 +43,15 @@ class ParamPacket(IntEnum):
     FLAGS_FLEX = 13  # identifiable bits: K, B, n, w0 (-1: not assessed)
     FLAGS_INERT = 14  # identifiable bits: m, b_x, b_y, b_z (-1: not assessed)
     N_FIELDS = 15
+
+
+class ForcePacket(IntEnum):
+    """Robot-to-operator packet of the classic architectures: the measured forces and, for wave
+    variables, the returning waves."""
+
+    SEQ = 0
+    STAMP = 1  # time of the measurement [s]
+    F_FINGER = 2  # finger-1 force [N]
+    F_WRIST = 3  # wrist force [N], 3 entries
+    WAVE = 6  # returning waves w (handle x, y, z, gripper) [sqrt(W)], 4 entries
+    N_FIELDS = 10

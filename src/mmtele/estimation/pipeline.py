@@ -105,6 +105,7 @@ _W_FIN = N_SENSOR + 12  # wrist force (3), finger force, width into their second
 _W_FFILT = N_SENSOR + 17  # and out of it (5)
 _W_CLEAN = N_SENSOR + 22  # measurements after the input gate (N_SENSOR)
 N_WORK = 2 * N_SENSOR + 22
+W_CLEAN = _W_CLEAN  # where the gated measurements sit in Filters.work, for the baselines
 
 
 class Filters(NamedTuple):

@@ -43,6 +43,7 @@ from mmtele.experiment.loop import (
     run_ticks,
 )
 from mmtele.experiment.record import COLUMNS, N_COLUMNS
+from mmtele.master.architectures import ARCH_MMT, ARCHITECTURES, ArchParams, arch_init
 from mmtele.master.device import Dev, HandParams, device_init
 from mmtele.master.local_models import RenderParams
 from mmtele.master.operator import GripSegment, MotionSegment, script_operator
@@ -160,6 +161,8 @@ class Simulation:
         self.x = plant_init(self.pp, np.array(sc.robot.start_position), op.hold_width)
 
         period = sc.ticks(1.0 / sc.estimation.packet_rate)
+        arch = ARCHITECTURES[sc.master.architecture]
+        period_back = period if arch == ARCH_MMT else 1  # the baselines send forces every tick
         ch = sc.channel
         rng_net = np.random.default_rng([sc.seed, 1])  # a stream of its own: the sensors' stays
         cmd0 = np.zeros(CommandPacket.N_FIELDS)
@@ -169,8 +172,8 @@ class Simulation:
         self.link = Link(
             fwd=link_state(_capacity(sc, ch.forward, 1), int(CommandPacket.N_FIELDS),
                            link_draws(rng_net, n)),
-            bwd=link_state(_capacity(sc, ch.backward, period), int(ParamPacket.N_FIELDS),
-                           link_draws(rng_net, n // period + 1)),
+            bwd=link_state(_capacity(sc, ch.backward, period_back), int(ParamPacket.N_FIELDS),
+                           link_draws(rng_net, n // period_back + 1)),
             fwd_p=_link_params(sc, ch.forward), bwd_p=_link_params(sc, ch.backward),
             cmd_held=cmd0,
             param_rx=np.zeros(ParamPacket.N_FIELDS),
@@ -231,14 +234,26 @@ class Simulation:
         self.cfg = Config(h=h, packet_period=period, max_age=ch.max_age / h,
                           deadband=ch.deadband or 0.0, keepalive=max(1, sc.ticks(ch.keepalive)),
                           link_timeout=sc.link_timeout, fade_time=sc.master.fade_time,
-                          hand_mode=1 if sc.master.operator == "hand" else 0)
+                          hand_mode=1 if sc.master.operator == "hand" else 0, arch=arch)
         hc = sc.master.hand
         self.hp = HandParams(handle_mass=hc.handle_mass, K_h=hc.stiffness, B_h=hc.damping,
                              grip_mass=hc.grip_mass, K_g=hc.grip_stiffness, B_g=hc.grip_damping,
                              I_h=hc.correction, I_g=hc.grip_correction,
                              k_c=hc.coupling_stiffness, b_c=hc.coupling_damping,
-                             rate=hc.update_rate)
+                             rate=hc.update_rate, unsure=hc.unsure_rate)
         self.dev = device_init(np.array(sc.robot.start_position), op.hold_width)
+        m = sc.master
+        self.ap = ArchParams(dfr_damping_hand=m.dfr.damping_hand,
+                             dfr_damping_grip=m.dfr.damping_grip,
+                             wave_b_hand=m.wave.hand_impedance, wave_b_grip=m.wave.grip_impedance,
+                             reflect_alpha=1.0 - float(np.exp(-2.0 * np.pi * m.dfr.force_cutoff
+                                                              * h)),
+                             grip_gain=sc.robot.gripper.gain,
+                             wave_alpha=1.0 - float(np.exp(-2.0 * np.pi * m.wave.filter * h)),
+                             kp=sc.robot.kp, kd=sc.robot.kd_value,
+                             grip_force_scale=m.grip_force_scale,
+                             hand_force_scale=m.hand_force_scale)
+        self.ast = arch_init(np.array(sc.robot.start_position), op.hold_width)
         self.rcfg = RobotSideConfig(
             h=h, flex_lam=fe.forgetting, flex_w0=w0, inert_lam=ie.forgetting,
             force_stages=sc.signals.force_stages, flex_method=flex_method,
@@ -277,7 +292,7 @@ class Simulation:
             k1 = min(k_end, self.changes[0][0]) if self.changes else k_end
             run_ticks(self.k, k1, self.cfg, self.script, self.link, self.x, self.pp,
                       self.sensors, self.rcfg, self.gate, self.filters, self.est, self.rp,
-                      self.dev, self.hp, self.record)
+                      self.dev, self.hp, self.ap, self.ast, self.record)
             self.k = k1
             if self.k >= k_end:
                 return self.k - start

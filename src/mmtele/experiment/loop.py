@@ -21,6 +21,7 @@ progress bar) with the same result to the bit.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -36,7 +37,7 @@ from mmtele.channel.network import (
     link_send,
     rx_accept,
 )
-from mmtele.channel.packets import CommandPacket, ParamPacket
+from mmtele.channel.packets import CommandPacket, ForcePacket, ParamPacket
 from mmtele.estimation.pipeline import (
     N_OUT,
     N_SENSOR,
@@ -45,6 +46,7 @@ from mmtele.estimation.pipeline import (
     S_P,
     S_V,
     S_W,
+    W_CLEAN,
     Estimators,
     Filters,
     InputGate,
@@ -53,13 +55,17 @@ from mmtele.estimation.pipeline import (
     robot_side_tick,
 )
 from mmtele.experiment.record import Col
-from mmtele.master.device import (
-    Dev,
-    HandParams,
-    coupled_render,
-    hand_device_step,
-    rendered_params_step,
+from mmtele.master.architectures import (
+    ARCH_MMT,
+    Arch,
+    ArchParams,
+    master_account,
+    master_command,
+    master_render,
+    slave_command,
+    slave_packet,
 )
+from mmtele.master.device import Dev, HandParams, hand_device_step, render_coupled
 from mmtele.master.local_models import Render, RenderParams, clamp_to_device, render_step
 from mmtele.master.safety import fade_step, po_step
 from mmtele.sim.plant import PlantParams, Truth, X, plant_step
@@ -134,32 +140,7 @@ class Config(NamedTuple):
     link_timeout: float  # parameters older than this fade the forces out [s]
     fade_time: float  # how long the fade takes [s]
     hand_mode: int  # 0: the script is the device (position source); 1: a hand drives it
-
-
-@njit(cache=True)
-def _render_coupled(dev: NDArray[np.float64], params: NDArray[np.float64], have: bool,
-                    g_W: NDArray[np.float64], rp: RenderParams, hp: HandParams, h: float,
-                    out: NDArray[np.float64]) -> None:
-    """The operator side with a hand: rendered parameters follow the packet at a bounded rate,
-    the hand force comes through the proxy's coupling, both are clamped to the device."""
-    for i in range(out.shape[0]):
-        out[i] = 0.0
-    if not have:
-        for i in range(3):  # no model yet: the proxy rides on the handle
-            dev[Dev.P_PROXY + i] = dev[Dev.P + i]
-            dev[Dev.V_PROXY + i] = dev[Dev.V + i]
-        return
-    m = 0.0
-    for i in range(3):
-        m += params[ParamPacket.M + i] / 3.0
-    x = 0.5 * (dev[Dev.W0] - dev[Dev.W]) if dev[Dev.READY] > 0.5 else 0.0
-    rendered_params_step(dev, params[ParamPacket.K], params[ParamPacket.B],
-                         params[ParamPacket.N_EXP], params[ParamPacket.W0], max(m, 1e-6), x,
-                         hp, h)
-    f_hand = out[Render.F_HAND_RAW:Render.F_HAND_RAW + 3]
-    out[Render.F_FINGER_RAW] = coupled_render(dev, g_W, hp, rp.grip_force_scale,
-                                              rp.hand_force_scale, h, f_hand)
-    clamp_to_device(rp, out)
+    arch: int  # ARCH_MMT, or a classic architecture of mmtele.master.architectures
 
 
 @njit(cache=True)
@@ -179,6 +160,8 @@ def run_ticks(
     rp: RenderParams,
     dev: NDArray[np.float64],
     hp: HandParams,
+    ap: ArchParams,
+    ast: NDArray[np.float64],
     rec: NDArray[np.float64],
 ) -> None:
     """Run ticks ``k0`` to ``k1 - 1``, writing record rows ``k0`` to ``k1 - 1``."""
@@ -198,6 +181,13 @@ def run_ticks(
     v3 = np.zeros(3)
     f1 = np.zeros(1)
     v1 = np.zeros(1)
+    p_cmd = np.zeros(3)
+    v_cmd = np.zeros(3)
+    v_dev_old = np.zeros(3)
+    clean_fw = np.zeros(3)
+    clean_v = np.zeros(3)
+    clean_p = np.zeros(3)
+    mmt = cfg.arch == ARCH_MMT
     c = link.counters
     held = link.cmd_held
     for k in range(k0, k1):
@@ -209,13 +199,18 @@ def run_ticks(
             cmd_tx[CommandPacket.P + i] = dev[Dev.P + i] if cfg.hand_mode else script.p[k, i]
             cmd_tx[CommandPacket.V + i] = dev[Dev.V + i] if cfg.hand_mode else script.v[k, i]
         cmd_tx[CommandPacket.W] = dev[Dev.W] if cfg.hand_mode else script.w[k]
+        cmd_tx[CommandPacket.WDOT] = dev[Dev.WDOT] if cfg.hand_mode else script.wdot[k]
+        if not mmt:
+            master_command(cfg.arch, ast, dev, ap, cmd_tx)
         link_send(k, cmd_tx, link.fwd_p, link.fwd)
 
         # 2. robot side takes the newest command that has arrived and is neither stale nor old
+        fresh_cmd = False
         while link_pop(k, link.fwd, cmd_rx):
             if rx_accept(cmd_rx[CommandPacket.SEQ], cmd_rx[CommandPacket.STAMP] / h, k,
                          link.rx_cmd_last, link.rx_cmd_counts, cfg.max_age) == RX_ACCEPTED:
                 held[:] = cmd_rx
+                fresh_cmd = True
                 c[L_LAST_CMD_SEQ] = int(cmd_rx[CommandPacket.SEQ])
                 c[L_HAVE_CMD] = 1
             else:
@@ -230,8 +225,8 @@ def run_ticks(
         for i in range(3):
             rec[k, Col.P_EE_X_TRUE + i] = x[X.P_EE + i]
             rec[k, Col.V_EE_X_TRUE + i] = x[X.V_EE + i]
-        plant_step(x, held[CommandPacket.P:CommandPacket.P + 3],
-                   held[CommandPacket.V:CommandPacket.V + 3], held[CommandPacket.W], pp, h, truth)
+        w_cmd = slave_command(cfg.arch, ast, held, fresh_cmd, ap, h, p_cmd, v_cmd)
+        plant_step(x, p_cmd, v_cmd, w_cmd, pp, h, truth)
         u[S_F1] = truth[Truth.F1]
         for i in range(3):
             u[S_F_WRIST + i] = truth[Truth.F_WRIST + i]
@@ -242,8 +237,9 @@ def run_ticks(
         # 4. robot side: filters and both estimators
         robot_side_tick(k, y_meas, rcfg, gate, filters, est, ro)
 
-        # 5. parameter packets to the operator side, and what arrives there
-        send = k % cfg.packet_period == 0
+        # 5. parameter packets to the operator side (the classic architectures: force packets,
+        # every tick), and what arrives there
+        send = mmt and k % cfg.packet_period == 0
         if send and cfg.deadband > 0.0:
             db_now[0] = ro[RobotOut.K]
             db_now[1] = ro[RobotOut.B]
@@ -272,10 +268,31 @@ def run_ticks(
             par_tx[ParamPacket.FLAGS_FLEX] = ro[RobotOut.FLEX_FLAGS]
             par_tx[ParamPacket.FLAGS_INERT] = ro[RobotOut.INERT_FLAGS]
             link_send(k, par_tx, link.bwd_p, link.bwd)
+        if not mmt:
+            for i in range(3):
+                fw = filters.work[W_CLEAN + S_F_WRIST + i]
+                vv = filters.work[W_CLEAN + S_V + i]
+                clean_fw[i] = fw if math.isfinite(fw) else 0.0
+                clean_v[i] = vv if math.isfinite(vv) else 0.0
+            fc = filters.work[W_CLEAN + S_F1]
+            wd = -2.0 * ro[RobotOut.XDOT_PEN]  # the width's filtered rate
+            c[L_PARAM_SEQ_TX] += 1
+            par_tx[ForcePacket.SEQ] = c[L_PARAM_SEQ_TX]
+            par_tx[ForcePacket.STAMP] = t
+            wm = filters.work[W_CLEAN + S_W]
+            for i in range(3):
+                pm = filters.work[W_CLEAN + S_P + i]
+                clean_p[i] = pm if math.isfinite(pm) else p_cmd[i]
+            slave_packet(cfg.arch, ast, fc if math.isfinite(fc) else 0.0, clean_fw, clean_p,
+                         clean_v, wm if math.isfinite(wm) else 0.0,
+                         wd if math.isfinite(wd) else 0.0, ap, par_tx)
+            link_send(k, par_tx, link.bwd_p, link.bwd)
+        fresh_par = False
         while link_pop(k, link.bwd, par_rx):
             if rx_accept(par_rx[ParamPacket.SEQ], par_rx[ParamPacket.STAMP] / h, k,
                          link.rx_par_last, link.rx_par_counts, cfg.max_age) == RX_ACCEPTED:
                 link.param_rx[:] = par_rx
+                fresh_par = True
                 c[L_LAST_PARAM_SEQ] = int(par_rx[ParamPacket.SEQ])
                 c[L_HAVE_PARAM] = 1
             else:
@@ -285,8 +302,11 @@ def run_ticks(
         for i in range(3):
             a_m[i] = script.a[k, i]
         have = c[L_HAVE_PARAM] == 1
-        if cfg.hand_mode:
-            _render_coupled(dev, link.param_rx, have, est.g_W, rp, hp, h, rend)
+        if not mmt:
+            master_render(cfg.arch, ast, dev, link.param_rx, have, fresh_par, ap, h, rend)
+            clamp_to_device(rp, rend)
+        elif cfg.hand_mode:
+            render_coupled(dev, link.param_rx, have, est.g_W, rp, hp, h, rend)
         else:
             render_step(link.param_rx, have, script.w[k], script.wdot[k], a_m, rp, rend)
         age = t - link.param_rx[ParamPacket.STAMP] if have else np.inf
@@ -300,15 +320,21 @@ def run_ticks(
         f1[0] = rend[Render.F_FINGER]
         v1[0] = dev[Dev.WDOT] if cfg.hand_mode else script.wdot[k]  # the finger force opens: +w
         po_step(link.po_energy, 1, f1, v1, h)
+        if not mmt:
+            master_account(ast, dev, f3, rend[Render.F_FINGER], h)
         if cfg.hand_mode:  # the hand feels the forces and moves the device
+            for i in range(3):
+                v_dev_old[i] = dev[Dev.V + i]
             hand_device_step(dev, script.p[k], script.v[k], script.w[k], script.wdot[k], f3,
                              rend[Render.F_FINGER], hp, h)
+            for i in range(3):
+                a_m[i] = (dev[Dev.V + i] - v_dev_old[i]) / h
 
         # 7. record
         rec[k, Col.T] = t
         for i in range(3):
             rec[k, Col.P_CMD_X_TX + i] = script.p[k, i]
-            rec[k, Col.P_CMD_X_RX + i] = held[CommandPacket.P + i]
+            rec[k, Col.P_CMD_X_RX + i] = p_cmd[i]
             rec[k, Col.A_EE_X_TRUE + i] = truth[Truth.A_EE + i]
             rec[k, Col.A_OBJ_X_TRUE + i] = truth[Truth.A_O + i]
             rec[k, Col.F_WRIST_X_TRUE + i] = truth[Truth.F_WRIST + i]
@@ -325,7 +351,7 @@ def run_ticks(
             rec[k, Col.F_HAND_X_RAW + i] = rend[Render.F_HAND_RAW + i]
             rec[k, Col.A_HAND_X_MASTER + i] = a_m[i]
         rec[k, Col.W_CMD_TX] = script.w[k]
-        rec[k, Col.W_CMD_RX] = held[CommandPacket.W]
+        rec[k, Col.W_CMD_RX] = w_cmd
         rec[k, Col.S_TRUE] = truth[Truth.S]
         rec[k, Col.X1_TRUE] = truth[Truth.X1]
         rec[k, Col.X2_TRUE] = truth[Truth.X2]
@@ -375,3 +401,8 @@ def run_ticks(
         rec[k, Col.E_FINGER_PO] = link.po_energy[1]
         rec[k, Col.F_FINGER_RAW] = rend[Render.F_FINGER_RAW]
         rec[k, Col.W_GRIP_MASTER] = dev[Dev.W] if cfg.hand_mode else script.w[k]
+        rec[k, Col.WDOT_GRIP_MASTER] = dev[Dev.WDOT] if cfg.hand_mode else script.wdot[k]
+        for i in range(3):
+            rec[k, Col.P_HAND_X_MASTER + i] = dev[Dev.P + i] if cfg.hand_mode else script.p[k, i]
+            rec[k, Col.V_HAND_X_MASTER + i] = dev[Dev.V + i] if cfg.hand_mode else script.v[k, i]
+        rec[k, Col.E_PC_MASTER] = ast[Arch.E_PC_M] + ast[Arch.E_PC_M + 1]

@@ -90,6 +90,10 @@ _SPEC: list[tuple[str, int, str]] = [
     ("f_hand_raw", 3, "N"),
     ("w_grip_master", 1, "m"),  # the device grip, as a commanded width
     ("a_hand_master", 3, "m/s^2"),  # the device handle acceleration
+    ("p_hand_master", 3, "m"),  # the device handle position
+    ("v_hand_master", 3, "m/s"),
+    ("wdot_grip_master", 1, "m/s"),  # the device grip's rate
+    ("E_pc_master", 1, "J"),  # energy the operator side's passivity controller dissipated (TDPA)
 ]
 
 COLUMNS, _UNITS = _expand(_SPEC)
@@ -200,5 +204,13 @@ class Col(IntEnum):
     A_HAND_X_MASTER = 97
     A_HAND_Y_MASTER = 98
     A_HAND_Z_MASTER = 99
+    P_HAND_X_MASTER = 100
+    P_HAND_Y_MASTER = 101
+    P_HAND_Z_MASTER = 102
+    V_HAND_X_MASTER = 103
+    V_HAND_Y_MASTER = 104
+    V_HAND_Z_MASTER = 105
+    WDOT_GRIP_MASTER = 106
+    E_PC_MASTER = 107
 
 N_COLUMNS = len(COLUMNS)

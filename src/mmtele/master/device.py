@@ -31,6 +31,10 @@ ever differentiated: the proxy and the coupling are a passive mechanical system.
 ``V(x; theta_new) - V(x; theta_old)``. The rendered parameters therefore move toward the received
 ones at a bounded rate (``rate``, a fraction per second), so each tick's update energy is at most
 ``rate h`` times the stored energy; every tick's update energy is measured and summed.
+
+**Trust.** Parameter packets carry the robot side's identifiability bits and standard deviations;
+a sub-model the robot side does not vouch for (:func:`packet_trust`) is followed at ``unsure``
+times the rate, so a poorly determined estimate does not modulate the rendered force as it moves.
 """
 
 from __future__ import annotations
@@ -42,6 +46,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from mmtele.channel.packets import ParamPacket
+from mmtele.master.local_models import Render, RenderParams, clamp_to_device
 from mmtele.models.hunt_crossley import hc_force, hc_potential
 
 
@@ -57,6 +63,7 @@ class HandParams(NamedTuple):
     k_c: float  # virtual coupling stiffness [N/m]
     b_c: float  # virtual coupling damping [N s/m]
     rate: float  # fraction per second by which rendered parameters may move toward new ones
+    unsure: float = 0.2  # the fraction of ``rate`` for parameters the packet does not vouch for
 
 
 class Dev(IntEnum):
@@ -101,9 +108,11 @@ def _approach(now: float, target: float, step: float) -> float:
 
 @njit(cache=True)
 def rendered_params_step(dev: NDArray[np.float64], K: float, B: float, n: float, w0: float,
-                         m: float, x: float, hp: HandParams, h: float) -> None:
-    """Move the rendered parameters toward the received ones at the bounded rate, and add the
-    energy of the change (kinetic for the mass, elastic at penetration ``x`` for the contact)."""
+                         m: float, x: float, hp: HandParams, h: float, trust_flex: float = 1.0,
+                         trust_m: float = 1.0) -> None:
+    """Move the rendered parameters toward the received ones at the bounded rate (times the
+    trust in each sub-model, 0-1), and add the energy of the change (kinetic for the mass,
+    elastic at penetration ``x`` for the contact)."""
     if dev[Dev.READY] < 0.5:
         dev[Dev.M] = m
         dev[Dev.K] = K
@@ -112,11 +121,12 @@ def rendered_params_step(dev: NDArray[np.float64], K: float, B: float, n: float,
         dev[Dev.W0] = w0
         dev[Dev.READY] = 1.0
         return
-    step = hp.rate * h
+    step = hp.rate * h * trust_flex
+    step_m = hp.rate * h * trust_m
     v2 = 0.0
     for i in range(3):
         v2 += dev[Dev.V_PROXY + i] ** 2
-    m_new = _approach(dev[Dev.M], m, step)
+    m_new = _approach(dev[Dev.M], m, step_m)
     V_old = hc_potential(x, dev[Dev.K], dev[Dev.N_EXP])
     K_new = _approach(dev[Dev.K], K, step)
     n_new = _approach(dev[Dev.N_EXP], n, step)
@@ -180,3 +190,51 @@ def kinetic_and_coupling_energy(dev: NDArray[np.float64], hp: HandParams) -> flo
         e += 0.5 * dev[Dev.M] * dev[Dev.V_PROXY + i] ** 2
         e += 0.5 * hp.k_c * (dev[Dev.P + i] - dev[Dev.P_PROXY + i]) ** 2
     return e
+
+
+@njit(cache=True)
+def packet_trust(params: NDArray[np.float64], sub: int, unsure: float) -> float:
+    """How far the operator side trusts a sub-model of a parameter packet (0: flexible, 1:
+    inertial): 1 when the robot side vouches for it (every identifiability bit of K and n, or of
+    m, set, and a relative standard deviation of K or m within 10 %) or does not assess it (the
+    thesis's estimators, flags -1); ``unsure`` otherwise, so a model the robot side cannot pin
+    down is followed slowly instead of rendered as it wanders."""
+    flags = params[ParamPacket.FLAGS_FLEX if sub == 0 else ParamPacket.FLAGS_INERT]
+    if not flags >= 0.0:  # -1 or NaN: not assessed
+        return 1.0
+    bits = int(flags)
+    need = 0b101 if sub == 0 else 0b1  # K and n; m
+    if bits & need != need:
+        return unsure
+    std = params[ParamPacket.STD_K if sub == 0 else ParamPacket.STD_M]
+    value = params[ParamPacket.K if sub == 0 else ParamPacket.M]
+    if std == std and value != 0.0 and abs(std / value) > 0.1:  # std == std: not NaN
+        return unsure
+    return 1.0
+
+
+@njit(cache=True)
+def render_coupled(dev: NDArray[np.float64], params: NDArray[np.float64], have: bool,
+                   g_W: NDArray[np.float64], rp: RenderParams, hp: HandParams, h: float,
+                   out: NDArray[np.float64]) -> None:
+    """The operator side with a hand: rendered parameters follow the packet at a bounded rate,
+    the hand force comes through the proxy's coupling, both are clamped to the device."""
+    for i in range(out.shape[0]):
+        out[i] = 0.0
+    if not have:
+        for i in range(3):  # no model yet: the proxy rides on the handle
+            dev[Dev.P_PROXY + i] = dev[Dev.P + i]
+            dev[Dev.V_PROXY + i] = dev[Dev.V + i]
+        return
+    m = 0.0
+    for i in range(3):
+        m += params[ParamPacket.M + i] / 3.0
+    x = 0.5 * (dev[Dev.W0] - dev[Dev.W]) if dev[Dev.READY] > 0.5 else 0.0
+    rendered_params_step(dev, params[ParamPacket.K], params[ParamPacket.B],
+                         params[ParamPacket.N_EXP], params[ParamPacket.W0], max(m, 1e-6), x,
+                         hp, h, packet_trust(params, 0, hp.unsure),
+                         packet_trust(params, 1, hp.unsure))
+    f_hand = out[Render.F_HAND_RAW:Render.F_HAND_RAW + 3]
+    out[Render.F_FINGER_RAW] = coupled_render(dev, g_W, hp, rp.grip_force_scale,
+                                              rp.hand_force_scale, h, f_hand)
+    clamp_to_device(rp, out)
