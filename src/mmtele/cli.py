@@ -6,6 +6,7 @@
     mmtele report RUN_DIR                                         regenerate a run's report
     mmtele scenarios                                              list the scenarios
     mmtele study estimators [--seeds N]                           the estimator study
+    mmtele study delay                                            architectures against delay
 
 Errors a user can cause (a bad scenario, a missing run folder) print one line and exit with
 status 2; nothing prints a traceback.
@@ -108,15 +109,22 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 
 
 def _cmd_study(args: argparse.Namespace) -> int:
-    from mmtele.studies.estimators import run_study, summary_lines
-
     out = Path(args.out) if args.out else Path("runs") / f"study-{args.study}"
 
     def say(msg: str) -> None:
         if not args.quiet:
             print(f"  {msg}", file=sys.stderr)
 
-    results = run_study(out, seeds=args.seeds, progress=say, quick=args.quick)
+    if args.study == "delay":
+        from mmtele.studies import delay
+
+        results = delay.run_study(out, progress=say, quick=args.quick)
+        summary_lines = delay.summary_lines
+    else:
+        from mmtele.studies import estimators
+
+        results = estimators.run_study(out, seeds=args.seeds, progress=say, quick=args.quick)
+        summary_lines = estimators.summary_lines
     print("\n".join(summary_lines(results)))
     print(f"report: {out / 'report.html'}")
     return 0
@@ -140,11 +148,12 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("run_dir")
     rep.set_defaults(func=_cmd_report)
     st = sub.add_parser("study", help="run a study and write its report")
-    st.add_argument("study", choices=["estimators"])
+    st.add_argument("study", choices=["estimators", "delay"])
     st.add_argument("--out", help="study folder (default: runs/study-<name>)")
     st.add_argument("--seeds", type=int, default=16, help="seeds for the efficiency runs")
     st.add_argument("--quiet", action="store_true", help="no progress lines")
-    st.add_argument("--quick", action="store_true", help="three cases only (a smoke run)")
+    st.add_argument("--quick", action="store_true",
+                    help="a smoke run: three estimator cases, or three delays")
     st.set_defaults(func=_cmd_study)
     sc = sub.add_parser("scenarios", help="list the scenarios")
     sc.set_defaults(func=_cmd_scenarios)

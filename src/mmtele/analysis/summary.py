@@ -201,6 +201,11 @@ def compute_metrics(
         "rendered": rendered,
         "tracking": tracking,
     }
+    if sc.master.operator == "hand":
+        from mmtele.analysis.teleop import teleop_metrics
+
+        out["teleoperation"] = {"architecture": sc.master.architecture,
+                                **teleop_metrics(record, columns, sc, min(10.0, 0.25 * t[-1]))}
     if counters is not None:
         out["counters"] = counters
     if wall_s is not None and wall_s > 0.0:
