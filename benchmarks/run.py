@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import subprocess
 import sys
@@ -26,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 from numba import njit
+from numpy.typing import NDArray
 from scipy import signal
 
 from mmtele.channel.packets import ParamPacket
@@ -42,7 +44,9 @@ from mmtele.estimation.info_rls import IRConfig
 from mmtele.estimation.pipeline import N_OUT, N_SENSOR, robot_side_tick
 from mmtele.estimation.rls import rls_update
 from mmtele.experiment import build
-from mmtele.master.local_models import Render, render_step
+from mmtele.master.device import Dev, HandParams, device_init, hand_device_step, render_coupled
+from mmtele.master.local_models import Render, RenderParams, render_step
+from mmtele.master.safety import fade_step, po_step
 from mmtele.scenario import load_scenario
 from mmtele.signals.filters import sos_bank_step
 
@@ -212,6 +216,21 @@ def bench_estimators(n: int) -> dict[str, dict[str, float]]:
     return out
 
 
+@njit(cache=True)
+def hand_tick(dev: NDArray[np.float64], params: NDArray[np.float64], g_W: NDArray[np.float64],
+              rp: RenderParams, hp: HandParams, fade: NDArray[np.float64],
+              po: NDArray[np.float64], p_i: NDArray[np.float64], v_i: NDArray[np.float64],
+              h: float, rend: NDArray[np.float64]) -> None:
+    """Step 6 of the simulation loop with a hand (mmtele.experiment.loop), on its own."""
+    render_coupled(dev, params, True, g_W, rp, hp, h, rend)
+    gain = fade_step(fade, 0.05, 1.0, 0.5, h)
+    rend[Render.F_FINGER] *= gain
+    f3 = rend[Render.F_HAND:Render.F_HAND + 3] * gain
+    po_step(po, 0, f3, dev[Dev.V:Dev.V + 3], h)
+    po_step(po, 1, rend[Render.F_FINGER:Render.F_FINGER + 1], dev[Dev.WDOT:Dev.WDOT + 1], h)
+    hand_device_step(dev, p_i, v_i, 0.054, 0.0, f3, rend[Render.F_FINGER], hp, h)
+
+
 def bench_ticks(n: int) -> dict[str, float]:
     sim = build(load_scenario("paper"))
     sim.advance(0)  # compile
@@ -237,6 +256,22 @@ def bench_ticks(n: int) -> dict[str, float]:
         for _ in range(n):
             render_step(params, True, 0.054, 0.0, a_m, sim.rp, rend)
 
+    # the operator side in closed loop, as the loop runs it with a hand: rendered parameters
+    # following the packet, the proxy behind its coupling, the fade, both passivity observers and
+    # the device's step; one compiled call per tick, as in the real-time loop
+    dev = device_init(np.array([0.45, 0.0, 0.35]), 0.054)
+    fade = np.ones(1)
+    po = np.zeros(2)
+    p_i = np.array([0.45, 0.0, 0.35])
+    v_i = np.zeros(3)
+    hp, g_W = sim.hp, sim.est.g_W
+    hand_tick(dev, params, g_W, sim.rp, hp, fade, po, p_i, v_i, 1e-3, rend)
+
+    def operator_hand() -> None:
+        for k in range(n):
+            p_i[0] = 0.45 + 0.05 * math.sin(k * 1e-3 * math.pi)
+            hand_tick(dev, params, g_W, sim.rp, hp, fade, po, p_i, v_i, 1e-3, rend)
+
     sos = sim.filters.sos
     x = rng.standard_normal(n)
     z = np.zeros((1, sos.shape[0], 2))
@@ -254,7 +289,8 @@ def bench_ticks(n: int) -> dict[str, float]:
             _, zi = signal.sosfilt(sos, x[k:k + 1], zi=zi)
 
     return {name: best_of(fn, 3) / n * 1e6 for name, fn in
-            (("robot", robot), ("operator", operator), ("filter_ours", ours_filter),
+            (("robot", robot), ("operator", operator), ("operator_hand", operator_hand),
+             ("filter_ours", ours_filter),
              ("filter_sosfilt", scipy_filter))}
 
 
@@ -306,6 +342,10 @@ def main() -> int:
           f"   {ticks['robot'] / 10:6.2f} % of a 1 kHz tick")
     print(f"  {'operator side: local models + clamping':44s}{ticks['operator']:9.3f} us"
           f"   {ticks['operator'] / 10:6.2f} % of a 1 kHz tick")
+    print(f"  {'operator side with a hand: proxy, coupling,':44s}")
+    print(f"  {'  fade, passivity observers, device step':44s}{ticks['operator_hand']:9.3f} us"
+          f"   {ticks['operator_hand'] / 10:6.2f} % of a 1 kHz tick"
+          f"   x{ticks['operator_hand'] / ticks['operator']:.1f} the position-source tick")
     print(f"  {'low-pass, 1 channel, mmtele sos_bank_step':44s}{ticks['filter_ours']:9.3f} us")
     print(f"  {'low-pass, 1 channel, scipy sosfilt per sample':44s}"
           f"{ticks['filter_sosfilt']:9.3f} us   x"

@@ -4,6 +4,7 @@ claims the docs make of it."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -46,3 +47,17 @@ def test_references_agree_with_batch_least_squares(study: dict) -> None:
     assert refs["mmtele_max_rel_diff"] < 1e-9
     if refs.get("padasip") is not None:
         assert refs["padasip_max_rel_diff"] < 1e-9
+
+
+def test_delay_study_quick_writes_its_report(tmp_path: Path) -> None:
+    from mmtele.studies.delay import run_study
+
+    r = run_study(tmp_path, quick=True)
+    for name in ("study.json", "report.html", "transparency_grip.png", "stability_grip.png",
+                 "force_jump.png"):
+        assert (tmp_path / name).is_file()
+    assert r["first_unstable_rtt_ms"]["impaired"]["mmt"] is None
+    assert r["first_unstable_rtt_ms"]["clean"]["dfr"] is not None
+    assert r["first_unstable_rtt_ms"]["clean"]["tdpa"] is None
+    mmt = r["sweep"]["impaired"]["mmt"]["200"]
+    assert mmt["grip_error_pct"] <= 5.0 and mmt["hand_error_pct"] <= 10.0
