@@ -49,6 +49,13 @@ def test_tdpa_never_gives_the_operator_more_energy_than_it_took() -> None:
     assert m["grip_error_pct"] > 20.0  # and the price is transparency
 
 
+def test_wave_variables_stay_stable_at_a_long_delay_and_lose_transparency() -> None:
+    at_zero = run_case("wave", 0.0, 0.0, 0.0)
+    m = run_case("wave", 1000.0, 0.05, 0.2)
+    assert m["stable"]
+    assert m["grip_error_pct"] > 2.0 * at_zero["grip_error_pct"]
+
+
 @pytest.mark.parametrize("rtt", [200.0, 2000.0])
 def test_mmt_is_stable_and_transparent_with_loss_and_jitter(rtt: float) -> None:
     m = run_case("mmt", rtt, 0.05, 0.2)
@@ -69,7 +76,7 @@ def test_the_wave_transform_keeps_the_power() -> None:
     b = 20.0
     ap = ArchParams(dfr_damping_hand=0.0, dfr_damping_grip=0.0, wave_b_hand=b, wave_b_grip=b,
                     reflect_alpha=1.0, grip_gain=40.0, wave_alpha=1.0, kp=1500.0, kd=100.0,
-                    grip_force_scale=1.0, hand_force_scale=1.0)
+                    wave_d_grip=0.0, grip_force_scale=1.0, hand_force_scale=1.0)
     rng = np.random.default_rng(3)
     for _ in range(20):
         st = arch_init(np.zeros(3), 0.05)

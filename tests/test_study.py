@@ -59,5 +59,6 @@ def test_delay_study_quick_writes_its_report(tmp_path: Path) -> None:
     assert r["first_unstable_rtt_ms"]["impaired"]["mmt"] is None
     assert r["first_unstable_rtt_ms"]["clean"]["dfr"] is not None
     assert r["first_unstable_rtt_ms"]["clean"]["tdpa"] is None
+    assert r["first_unstable_rtt_ms"]["clean"]["wave"] is None
     mmt = r["sweep"]["impaired"]["mmt"]["200"]
     assert mmt["grip_error_pct"] <= 5.0 and mmt["hand_error_pct"] <= 10.0

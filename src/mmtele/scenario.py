@@ -387,6 +387,8 @@ class WaveConfig(_Strict):
     hand_impedance: float = Field(20.0, gt=0.0, le=1e4, description="[N s/m]")
     grip_impedance: float = Field(5.0, gt=0.0, le=1e4, description="[N s/m]; above m/h of the "
                                   "device's gripper (20 N s/m) its rendering turns unstable")
+    grip_damping: float = Field(10.0, ge=0.0, le=1e4, description="[N s/m] added to the "
+                                "gripper's measured effort at the robot side")
     filter: Frequency = Field(50.0, gt=0.0, le=1e4, description="the arriving waves' "
                               "first-order low-pass, passive since its gain is at most 1 [Hz]")
 

@@ -251,6 +251,7 @@ class Simulation:
                              grip_gain=sc.robot.gripper.gain,
                              wave_alpha=1.0 - float(np.exp(-2.0 * np.pi * m.wave.filter * h)),
                              kp=sc.robot.kp, kd=sc.robot.kd_value,
+                             wave_d_grip=m.wave.grip_damping,
                              grip_force_scale=m.grip_force_scale,
                              hand_force_scale=m.hand_force_scale)
         self.ast = arch_init(np.array(sc.robot.start_position), op.hold_width)

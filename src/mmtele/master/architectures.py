@@ -36,7 +36,11 @@ between the ends at the Nyquist rate); the handle's effort is the robot's own tr
 controller's force, ``kp (p_s - p) + kd (v_s - v)``, solved with ``v_s`` at once (a spring-damper to
 a passive arm), not the wrist sensor seen through its latency; the gripper is commanded as a
 velocity source (``w_cmd = w + v_s / k_w`` through its servo), with the measured finger force as
-its effort. A lost packet holds the last wave. The impedances are
+its effort plus a damping ``d`` (``master.wave.grip_damping``): the measured force arrives a few
+milliseconds late, and a stiffness ``k`` seen through a lag ``T`` has the impedance
+``k e^{-sT} / s``, whose real part ``-k sin(wT) / w`` reaches ``-k T``; ``d >= k T`` (about 5 N s/m
+for the 1.6 kN/m grip at the device and 3 ms) makes the port passive. A lost packet holds the last
+wave. The impedances are
 ``master.wave.{hand,grip}_impedance``; a gripper impedance above the device's ``m / h`` (20 N s/m)
 cannot be rendered. The price is the robot's own inertia and damping in what the operator feels,
 and position drift between the two ends.
@@ -95,6 +99,7 @@ class ArchParams(NamedTuple):
     wave_alpha: float  # smoothing factor of the arriving waves' first-order low-pass
     kp: float  # the robot's tracking stiffness [N/m] and damping [N s/m]: its controller's
     kd: float  # force is the wave slave's effort
+    wave_d_grip: float  # damping added to the gripper's effort at the robot side [N s/m]
     grip_force_scale: float  # robot N per device N (as RenderParams)
     hand_force_scale: float
 
@@ -172,8 +177,8 @@ def slave_command(arch: int, st: NDArray[np.float64], held: NDArray[np.float64],
                 st[Arch.P_SD + i] += h * v
                 p_out[i] = st[Arch.P_SD + i]
                 v_out[i] = v
-            else:
-                v = (ub - st[Arch.F_S + i] / scale) / b  # the measured finger force
+            else:  # the measured finger force, with the damping that makes the port passive
+                v = (ub - st[Arch.F_S + i] / scale) / (b + ap.wave_d_grip)
                 # the gripper is a velocity source, as the waves assume: its servo
                 # (dw/dt = k_w (w_cmd - w)) is commanded w_cmd = w + v / k_w from the measured
                 # width, so it moves at v with no lag and no command running away from it
@@ -211,8 +216,10 @@ def slave_packet(arch: int, st: NDArray[np.float64], f1: float, f_wrist: NDArray
         for i in range(4):
             b = ap.wave_b_hand if i < 3 else ap.wave_b_grip
             scale = ap.hand_force_scale if i < 3 else ap.grip_force_scale
-            pkt[ForcePacket.WAVE + i] = (math.sqrt(2.0 / b) * st[Arch.F_S + i] / scale
-                                         - st[Arch.U_S + i])
+            F = st[Arch.F_S + i] / scale
+            if i == 3:
+                F += ap.wave_d_grip * st[Arch.WDOT_SD]
+            pkt[ForcePacket.WAVE + i] = math.sqrt(2.0 / b) * F - st[Arch.U_S + i]
 
 
 @njit(cache=True)
