@@ -86,7 +86,7 @@ def test_the_wave_transform_keeps_the_power() -> None:
         rx = np.zeros(int(ParamPacket.N_FIELDS))
         rx[6:10] = rng.normal(size=4)  # the returning waves
         out = np.zeros(int(Render.N_OUT))
-        master_render(ARCH_WAVE, st, dev, rx, True, True, ap, 1e-3, out)
+        master_render(ARCH_WAVE, st, dev, rx, True, ap, 1e-3, out)
         cmd = np.zeros(int(CommandPacket.N_FIELDS))
         master_command(ARCH_WAVE, st, dev, ap, cmd)
         for i in range(4):

@@ -83,6 +83,12 @@ def _link_params(sc: Scenario, lc: LinkConfig) -> LinkParams:
         outage_end=(lc.outage.start + lc.outage.duration) / h if lc.outage else -1.0)
 
 
+def _first_order_alpha(cutoff: float, h: float) -> float:
+    """Smoothing factor of a first-order low-pass at ``cutoff`` [Hz] stepped every ``h`` [s]:
+    ``y += alpha (x - y)`` with ``alpha = 1 - exp(-2 pi f h)``."""
+    return 1.0 - float(np.exp(-2.0 * np.pi * cutoff * h))
+
+
 def _capacity(sc: Scenario, lc: LinkConfig, period: int) -> int:
     """Slots for the packets a direction can have in flight (sent every ``period`` ticks)."""
     longest = lc.delay + lc.vary + 6.0 * lc.jitter + lc.queue
@@ -246,10 +252,9 @@ class Simulation:
         self.ap = ArchParams(dfr_damping_hand=m.dfr.damping_hand,
                              dfr_damping_grip=m.dfr.damping_grip,
                              wave_b_hand=m.wave.hand_impedance, wave_b_grip=m.wave.grip_impedance,
-                             reflect_alpha=1.0 - float(np.exp(-2.0 * np.pi * m.dfr.force_cutoff
-                                                              * h)),
+                             reflect_alpha=_first_order_alpha(m.dfr.force_cutoff, h),
                              grip_gain=sc.robot.gripper.gain,
-                             wave_alpha=1.0 - float(np.exp(-2.0 * np.pi * m.wave.filter * h)),
+                             wave_alpha=_first_order_alpha(m.wave.filter, h),
                              kp=sc.robot.kp, kd=sc.robot.kd_value,
                              wave_d_grip=m.wave.grip_damping,
                              grip_force_scale=m.grip_force_scale,
@@ -266,7 +271,6 @@ class Simulation:
             inert_cfg=core(ie, ie.forgetting, sigma_i, np.inf),
             accel_gate=ie.accel_gate, shift_compensation=SHIFT_METHODS[fe.shift_compensation_used],
         )
-        m = sc.master
         self.rp = RenderParams(
             grip_force_scale=m.grip_force_scale, hand_force_scale=m.hand_force_scale,
             grip_force_limit=m.grip_force_limit, hand_force_limit=m.hand_force_limit,

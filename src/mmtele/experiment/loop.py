@@ -74,6 +74,7 @@ from mmtele.sim.sensors import sensor_bank_step
 N_TRUTH = int(Truth.N_TRUTH)
 N_CMD = int(CommandPacket.N_FIELDS)
 N_PARAM = int(ParamPacket.N_FIELDS)
+assert N_PARAM >= int(ForcePacket.N_FIELDS)  # one backward payload width holds either packet
 N_RENDER = int(Render.N_OUT)
 
 # link state counters
@@ -205,12 +206,10 @@ def run_ticks(
         link_send(k, cmd_tx, link.fwd_p, link.fwd)
 
         # 2. robot side takes the newest command that has arrived and is neither stale nor old
-        fresh_cmd = False
         while link_pop(k, link.fwd, cmd_rx):
             if rx_accept(cmd_rx[CommandPacket.SEQ], cmd_rx[CommandPacket.STAMP] / h, k,
                          link.rx_cmd_last, link.rx_cmd_counts, cfg.max_age) == RX_ACCEPTED:
                 held[:] = cmd_rx
-                fresh_cmd = True
                 c[L_LAST_CMD_SEQ] = int(cmd_rx[CommandPacket.SEQ])
                 c[L_HAVE_CMD] = 1
             else:
@@ -225,7 +224,7 @@ def run_ticks(
         for i in range(3):
             rec[k, Col.P_EE_X_TRUE + i] = x[X.P_EE + i]
             rec[k, Col.V_EE_X_TRUE + i] = x[X.V_EE + i]
-        w_cmd = slave_command(cfg.arch, ast, held, fresh_cmd, ap, h, p_cmd, v_cmd)
+        w_cmd = slave_command(cfg.arch, ast, held, ap, h, p_cmd, v_cmd)
         plant_step(x, p_cmd, v_cmd, w_cmd, pp, h, truth)
         u[S_F1] = truth[Truth.F1]
         for i in range(3):
@@ -287,12 +286,10 @@ def run_ticks(
                          clean_v, wm if math.isfinite(wm) else 0.0,
                          wd if math.isfinite(wd) else 0.0, ap, par_tx)
             link_send(k, par_tx, link.bwd_p, link.bwd)
-        fresh_par = False
         while link_pop(k, link.bwd, par_rx):
             if rx_accept(par_rx[ParamPacket.SEQ], par_rx[ParamPacket.STAMP] / h, k,
                          link.rx_par_last, link.rx_par_counts, cfg.max_age) == RX_ACCEPTED:
                 link.param_rx[:] = par_rx
-                fresh_par = True
                 c[L_LAST_PARAM_SEQ] = int(par_rx[ParamPacket.SEQ])
                 c[L_HAVE_PARAM] = 1
             else:
@@ -303,7 +300,7 @@ def run_ticks(
             a_m[i] = script.a[k, i]
         have = c[L_HAVE_PARAM] == 1
         if not mmt:
-            master_render(cfg.arch, ast, dev, link.param_rx, have, fresh_par, ap, h, rend)
+            master_render(cfg.arch, ast, dev, link.param_rx, have, ap, h, rend)
             clamp_to_device(rp, rend)
         elif cfg.hand_mode:
             render_coupled(dev, link.param_rx, have, est.g_W, rp, hp, h, rend)

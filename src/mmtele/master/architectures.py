@@ -84,7 +84,6 @@ ARCH_TDPA = 3
 ARCHITECTURES = {"mmt": ARCH_MMT, "dfr": ARCH_DFR, "wave": ARCH_WAVE, "tdpa": ARCH_TDPA}
 
 _EPS_V = 1e-6  # below this flow [m/s] a port's controller does not act (alpha would blow up)
-_EPS_F = 1e-3  # and below this effort [N]
 
 
 class ArchParams(NamedTuple):
@@ -116,7 +115,7 @@ class Arch(IntEnum):
     E_IN_M = 16  # TDPA: energy into the teleoperator at the device (hand, grip) [J]
     E_OUT_M = 18  # and out of it to the operator (hand, grip) [J]
     E_PC_M = 20  # dissipated by the passivity controller (hand, grip) [J]
-    F_S = 22  # the robot side's efforts for the next tick: hand (3), gripper [N]
+    F_S = 22  # the robot side's efforts, kept for the next tick: hand (3), gripper [N]
     V_S = 26  # and measured flows: end-effector velocity (3), gripper rate [m/s]
     F_LP = 30  # the reflected forces after the operator side's low-pass: hand (3), finger
     W_MEAS = 34  # the robot side's last measured width [m]
@@ -140,9 +139,8 @@ def arch_init(p0: NDArray[np.float64], w0: float) -> NDArray[np.float64]:
 @njit(cache=True)
 def master_command(arch: int, st: NDArray[np.float64], dev: NDArray[np.float64],
                    ap: ArchParams, cmd: NDArray[np.float64]) -> None:
-    """Fill the architecture's fields of the command packet ``cmd`` (the pose is already in):
-    the gripper rate and, for wave variables, the waves."""
-    cmd[CommandPacket.WDOT] = dev[Dev.WDOT]
+    """Fill the architecture's fields of the command packet ``cmd`` (the pose and grip are
+    already in): for wave variables, the waves."""
     if arch == ARCH_WAVE:
         for i in range(4):
             b = ap.wave_b_hand if i < 3 else ap.wave_b_grip
@@ -152,10 +150,10 @@ def master_command(arch: int, st: NDArray[np.float64], dev: NDArray[np.float64],
 
 @njit(cache=True)
 def slave_command(arch: int, st: NDArray[np.float64], held: NDArray[np.float64],
-                  fresh: bool, ap: ArchParams, h: float, p_out: NDArray[np.float64],
+                  ap: ArchParams, h: float, p_out: NDArray[np.float64],
                   v_out: NDArray[np.float64]) -> float:
-    """The robot's command this tick from the newest command packet ``held`` (``fresh`` when one
-    arrived this tick): the pose into ``p_out``, ``v_out`` (3,), the width returned.
+    """The robot's command this tick from the newest command packet ``held``: the pose into
+    ``p_out``, ``v_out`` (3,), the width returned.
 
     MMT, direct force reflection and TDPA follow the packet; wave variables integrate the
     velocity the waves command."""
@@ -224,7 +222,7 @@ def slave_packet(arch: int, st: NDArray[np.float64], f1: float, f_wrist: NDArray
 
 @njit(cache=True)
 def master_render(arch: int, st: NDArray[np.float64], dev: NDArray[np.float64],
-                  rx: NDArray[np.float64], have: bool, fresh: bool, ap: ArchParams, h: float,
+                  rx: NDArray[np.float64], have: bool, ap: ArchParams, h: float,
                   out: NDArray[np.float64]) -> None:
     """The operator side's raw forces (``Render.F_FINGER_RAW``, ``Render.F_HAND_RAW``) from the
     newest force packet ``rx``; the caller clamps them to the device."""
@@ -280,6 +278,15 @@ def master_render(arch: int, st: NDArray[np.float64], dev: NDArray[np.float64],
 
 
 @njit(cache=True)
+def _book(st: NDArray[np.float64], port: int, pw: float, h: float) -> None:
+    """One tick's power ``pw`` [W] the operator puts into ``port``, split into in and out."""
+    if pw > 0.0:
+        st[Arch.E_IN_M + port] += pw * h
+    else:
+        st[Arch.E_OUT_M + port] -= pw * h
+
+
+@njit(cache=True)
 def master_account(st: NDArray[np.float64], dev: NDArray[np.float64],
                    f_hand: NDArray[np.float64], f_finger: float, h: float) -> None:
     """Book the operator side's port energies with the forces actually rendered (after the
@@ -287,12 +294,5 @@ def master_account(st: NDArray[np.float64], dev: NDArray[np.float64],
     pw = 0.0
     for i in range(3):
         pw -= f_hand[i] * dev[Dev.V + i]
-    if pw > 0.0:
-        st[Arch.E_IN_M] += pw * h
-    else:
-        st[Arch.E_OUT_M] -= pw * h
-    pw = -f_finger * dev[Dev.WDOT]
-    if pw > 0.0:
-        st[Arch.E_IN_M + 1] += pw * h
-    else:
-        st[Arch.E_OUT_M + 1] -= pw * h
+    _book(st, 0, pw, h)
+    _book(st, 1, -f_finger * dev[Dev.WDOT], h)
