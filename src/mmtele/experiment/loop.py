@@ -145,6 +145,39 @@ class Config(NamedTuple):
 
 
 @njit(cache=True)
+def record_robot_side(rec: NDArray[np.float64], k: int, y_meas: NDArray[np.float64],
+                      ro: NDArray[np.float64]) -> None:
+    """Row ``k``'s robot-side columns: the measurements the robot side read and what its filters
+    and estimators made of them (also what an offline replay writes, :mod:`mmtele.bag.replay`)."""
+    for i in range(3):
+        rec[k, Col.P_EE_X_MEAS + i] = y_meas[S_P + i]
+        rec[k, Col.V_EE_X_MEAS + i] = y_meas[S_V + i]
+        rec[k, Col.F_WRIST_X_MEAS + i] = y_meas[S_F_WRIST + i]
+        rec[k, Col.A_EE_X_FILT + i] = ro[RobotOut.A_FILT + i]
+        rec[k, Col.F_WRIST_X_FILT + i] = ro[RobotOut.F_WRIST_FILT + i]
+        rec[k, Col.F_WRIST_X_HAT + i] = ro[RobotOut.F_WRIST_HAT + i]
+        rec[k, Col.M_X_HAT + i] = ro[RobotOut.M + i]
+        rec[k, Col.B_WRIST_X_HAT + i] = ro[RobotOut.BIAS + i]
+    rec[k, Col.F1_MEAS] = y_meas[S_F1]
+    rec[k, Col.W_MEAS] = y_meas[S_W]
+    rec[k, Col.F1_FILT] = ro[RobotOut.F1_FILT]
+    rec[k, Col.W_FILT] = ro[RobotOut.W_FILT]
+    rec[k, Col.X_FILT] = ro[RobotOut.X_PEN]
+    rec[k, Col.XDOT_FILT] = ro[RobotOut.XDOT_PEN]
+    rec[k, Col.F1_HAT] = ro[RobotOut.F1_HAT]
+    rec[k, Col.K_HAT] = ro[RobotOut.K]
+    rec[k, Col.B_HAT] = ro[RobotOut.B]
+    rec[k, Col.N_HAT] = ro[RobotOut.N_EXP]
+    rec[k, Col.W0_HAT] = ro[RobotOut.W0]
+    rec[k, Col.K_STD_HAT] = ro[RobotOut.STD_K]
+    rec[k, Col.B_STD_HAT] = ro[RobotOut.STD_B]
+    rec[k, Col.N_STD_HAT] = ro[RobotOut.STD_N]
+    rec[k, Col.M_STD_HAT] = ro[RobotOut.STD_M]
+    rec[k, Col.FLEX_FLAGS_HAT] = ro[RobotOut.FLEX_FLAGS]
+    rec[k, Col.INERT_FLAGS_HAT] = ro[RobotOut.INERT_FLAGS]
+
+
+@njit(cache=True)
 def run_ticks(
     k0: int,
     k1: int,
@@ -329,20 +362,13 @@ def run_ticks(
 
         # 7. record
         rec[k, Col.T] = t
+        record_robot_side(rec, k, y_meas, ro)
         for i in range(3):
             rec[k, Col.P_CMD_X_TX + i] = script.p[k, i]
             rec[k, Col.P_CMD_X_RX + i] = p_cmd[i]
             rec[k, Col.A_EE_X_TRUE + i] = truth[Truth.A_EE + i]
             rec[k, Col.A_OBJ_X_TRUE + i] = truth[Truth.A_O + i]
             rec[k, Col.F_WRIST_X_TRUE + i] = truth[Truth.F_WRIST + i]
-            rec[k, Col.P_EE_X_MEAS + i] = y_meas[S_P + i]
-            rec[k, Col.V_EE_X_MEAS + i] = y_meas[S_V + i]
-            rec[k, Col.F_WRIST_X_MEAS + i] = y_meas[S_F_WRIST + i]
-            rec[k, Col.A_EE_X_FILT + i] = ro[RobotOut.A_FILT + i]
-            rec[k, Col.F_WRIST_X_FILT + i] = ro[RobotOut.F_WRIST_FILT + i]
-            rec[k, Col.F_WRIST_X_HAT + i] = ro[RobotOut.F_WRIST_HAT + i]
-            rec[k, Col.M_X_HAT + i] = ro[RobotOut.M + i]
-            rec[k, Col.B_WRIST_X_HAT + i] = ro[RobotOut.BIAS + i]
             rec[k, Col.M_X_RX + i] = link.param_rx[ParamPacket.M + i]
             rec[k, Col.F_HAND_X_RENDER + i] = rend[Render.F_HAND + i]
             rec[k, Col.F_HAND_X_RAW + i] = rend[Render.F_HAND_RAW + i]
@@ -356,26 +382,9 @@ def run_ticks(
         rec[k, Col.F1_TRUE] = truth[Truth.F1]
         rec[k, Col.F2_TRUE] = truth[Truth.F2]
         rec[k, Col.SLIP_TRUE] = truth[Truth.SLIP]
-        rec[k, Col.F1_MEAS] = y_meas[S_F1]
-        rec[k, Col.W_MEAS] = y_meas[S_W]
-        rec[k, Col.F1_FILT] = ro[RobotOut.F1_FILT]
-        rec[k, Col.W_FILT] = ro[RobotOut.W_FILT]
-        rec[k, Col.X_FILT] = ro[RobotOut.X_PEN]
-        rec[k, Col.XDOT_FILT] = ro[RobotOut.XDOT_PEN]
-        rec[k, Col.F1_HAT] = ro[RobotOut.F1_HAT]
-        rec[k, Col.K_HAT] = ro[RobotOut.K]
-        rec[k, Col.B_HAT] = ro[RobotOut.B]
-        rec[k, Col.N_HAT] = ro[RobotOut.N_EXP]
         rec[k, Col.K_TRUE] = pp.K
         rec[k, Col.B_TRUE] = pp.B
         rec[k, Col.N_TRUE] = pp.n
-        rec[k, Col.W0_HAT] = ro[RobotOut.W0]
-        rec[k, Col.K_STD_HAT] = ro[RobotOut.STD_K]
-        rec[k, Col.B_STD_HAT] = ro[RobotOut.STD_B]
-        rec[k, Col.N_STD_HAT] = ro[RobotOut.STD_N]
-        rec[k, Col.M_STD_HAT] = ro[RobotOut.STD_M]
-        rec[k, Col.FLEX_FLAGS_HAT] = ro[RobotOut.FLEX_FLAGS]
-        rec[k, Col.INERT_FLAGS_HAT] = ro[RobotOut.INERT_FLAGS]
         if c[L_HAVE_PARAM] == 1:
             rec[k, Col.K_RX] = link.param_rx[ParamPacket.K]
             rec[k, Col.B_RX] = link.param_rx[ParamPacket.B]
