@@ -24,3 +24,7 @@ class PacketError(MmteleError):
 
 class LogFileError(MmteleError):
     """A recorded run (Parquet, metrics) is missing or damaged."""
+
+
+class BagError(MmteleError):
+    """A ROS 2 bag cannot be written or read: missing, damaged, or without a needed topic."""

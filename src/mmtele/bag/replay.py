@@ -1,0 +1,187 @@
+"""Offline replay: any recording through the robot side's filters and estimators.
+
+``mmtele replay BAG_OR_RUN`` reads the measurements the robot side would have read, from a ROS 2
+bag (this project's, or a user's with ``--topic`` mapping its names onto ours) or from a run
+folder's Parquet time series, puts them on the scenario's tick grid, and runs
+:func:`mmtele.estimation.pipeline.robot_side_tick` over them, tick by tick, exactly as the
+simulation does. The result is a run folder with the same files and report as a simulated run;
+what a recording cannot hold (the simulator's truth, the operator side) is NaN there.
+
+Resampling: at tick ``k`` (time ``t0 + k h``) each channel holds its newest message stamped at or
+before that time (zero-order hold; a channel with nothing yet is NaN, which the robot side's input
+gate counts and holds over). A bag recorded by this project has one message per tick on every
+topic, so the replay sees the same samples as the run did and its estimates equal the run's to
+the last bit (``tests/test_bag.py``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from mmtele.bag.messages import TOPIC_BY_NAME, BagError, Layout, generic_values, typestore
+from mmtele.estimation.pipeline import (
+    N_OUT,
+    N_SENSOR,
+    S_F1,
+    S_F_WRIST,
+    S_P,
+    S_V,
+    S_W,
+    Estimators,
+    Filters,
+    InputGate,
+    RobotSideConfig,
+    robot_side_tick,
+)
+from mmtele.experiment.loop import record_robot_side
+from mmtele.experiment.record import COLUMNS, N_COLUMNS, Col
+
+# the robot side's inputs: (our topic, field index in the Topic's columns, sensor channel)
+INPUTS: tuple[tuple[str, int, int], ...] = (
+    ("/force_sensor_ros/Force", 1, S_F1),
+    ("/franka_gripper/joint_states", 0, S_W),
+    *((("/omega_passive_node/pose", i, S_P + i)) for i in range(3)),
+    *((("/omega_passive_node/twist", i, S_V + i)) for i in range(3)),
+    *((("/omega_passive_node/wrench", i, S_F_WRIST + i)) for i in range(3)),
+)
+AXES = {"x": 0, "y": 1, "z": 2}
+
+
+def parse_topic_map(items: Sequence[str]) -> dict[str, str]:
+    """``OURS=THEIRS`` pairs (``--topic``) into a mapping; our names are checked."""
+    out: dict[str, str] = {}
+    for item in items:
+        ours, sep, theirs = item.partition("=")
+        if not sep or not theirs:
+            raise BagError(f"--topic {item!r}: expected OURS=THEIRS, e.g. "
+                           "/force_sensor_ros/Force=/my_robot/finger_wrench")
+        if ours not in TOPIC_BY_NAME:
+            raise BagError(f"--topic {item!r}: {ours!r} is not one of ours: "
+                           f"{', '.join(sorted(TOPIC_BY_NAME))}")
+        out[ours] = theirs
+    return out
+
+
+def read_bag(path: Path, topic_map: dict[str, str] | None = None, finger_axis: str = "y"
+             ) -> tuple[dict[str, tuple[NDArray[np.int64], NDArray[np.float64]]], dict[str, Any]]:
+    """Every robot-side input topic of a bag: ``{our name: (stamps [ns], values (N, fields))}``,
+    and the bag's custom data. The finger force is taken along ``finger_axis`` of its wrench."""
+    try:
+        from rosbags.highlevel import AnyReader
+    except ImportError:
+        raise BagError("bags need the rosbags package: pip install 'mmtele[bag]'") from None
+    path = Path(path)
+    if not path.exists():
+        raise BagError(f"bag {str(path)!r} does not exist")
+    names = {t: t for t, _, _ in INPUTS}
+    names.update(topic_map or {})
+    ts = typestore()
+    out: dict[str, tuple[NDArray[np.int64], NDArray[np.float64]]] = {}
+    try:
+        with AnyReader([path]) as reader:
+            custom = dict(getattr(reader, "custom_data", None) or {})
+            for bag_reader in getattr(reader, "readers", []):
+                custom.update(getattr(bag_reader, "custom_data", None) or {})
+            by_topic = {c.topic: c for c in reader.connections}
+            for ours in dict.fromkeys(t for t, _, _ in INPUTS):
+                theirs = names[ours]
+                if theirs not in by_topic:
+                    raise BagError(f"bag {str(path)!r} has no topic {theirs!r} (for {ours}); "
+                                   f"it has: {', '.join(sorted(by_topic))}; map it with "
+                                   f"--topic {ours}=NAME")
+                conn = by_topic[theirs]
+                raw = [bytes(r) for _, _, r in reader.messages(connections=[conn])]
+                topic = TOPIC_BY_NAME[ours]
+                if conn.msgtype != topic.msgtype:
+                    raise BagError(f"topic {theirs!r} is {conn.msgtype}, expected "
+                                   f"{topic.msgtype}")
+                fast = Layout(ts, topic).decode(raw) if raw else None
+                if fast is None:
+                    rows = [generic_values(ts, conn.msgtype, r) for r in raw]
+                    stamps = np.array([s for s, _ in rows], np.int64)
+                    values = np.array([v for _, v in rows], float).reshape(len(rows), -1)
+                else:
+                    stamps, values = fast
+                if ours == "/force_sensor_ros/Force" and finger_axis != "y":
+                    values = values.copy()
+                    values[:, 1] = values[:, AXES[finger_axis]]
+                out[ours] = (stamps, values)
+    except BagError:
+        raise
+    except Exception as exc:  # rosbags' own errors: a damaged or foreign folder
+        raise BagError(f"cannot read bag {str(path)!r}: {exc}") from None
+    return out, custom
+
+
+def resample(topics: dict[str, tuple[NDArray[np.int64], NDArray[np.float64]]], dt: float,
+             n_max: int | None = None) -> NDArray[np.float64]:
+    """The robot side's inputs on the tick grid from the earliest stamp: ``(N, N_SENSOR)``,
+    zero-order hold, NaN before a channel's first message."""
+    t0 = min(int(s[0]) for s, _ in topics.values() if s.size)
+    t1 = max(int(s[-1]) for s, _ in topics.values() if s.size)
+    n = int(np.floor((t1 - t0) / (dt * 1e9) + 1e-6)) + 1
+    if n_max is not None:
+        n = min(n, n_max)
+    grid = t0 + np.rint(np.arange(n) * dt * 1e9).astype(np.int64)
+    y = np.full((n, N_SENSOR), np.nan)
+    for ours, field, channel in INPUTS:
+        stamps, values = topics[ours]
+        if stamps.size == 0:
+            continue
+        order = np.argsort(stamps, kind="stable")
+        stamps, col = stamps[order], values[order, field]
+        idx = np.searchsorted(stamps, grid, side="right") - 1
+        ok = idx >= 0
+        y[ok, channel] = col[idx[ok]]
+    return y
+
+
+def measured_from_record(record: NDArray[np.float64], columns: Sequence[str]
+                         ) -> NDArray[np.float64]:
+    """The robot side's inputs from a run's time series (its ``*_meas`` columns)."""
+    index = {c: i for i, c in enumerate(columns)}
+    names = {S_F1: "F1_meas", S_W: "w_meas"}
+    for i, ax in enumerate("xyz"):
+        names[S_P + i] = f"p_ee_{ax}_meas"
+        names[S_V + i] = f"v_ee_{ax}_meas"
+        names[S_F_WRIST + i] = f"f_wrist_{ax}_meas"
+    missing = [n for n in names.values() if n not in index]
+    if missing:
+        raise BagError(f"time series lacks the measured columns {', '.join(missing)}")
+    y = np.empty((record.shape[0], N_SENSOR))
+    for ch, name in names.items():
+        y[:, ch] = record[:, index[name]]
+    return y
+
+
+@njit(cache=True)
+def replay_ticks(y: NDArray[np.float64], h: float, rcfg: RobotSideConfig, gate: InputGate,
+                 filters: Filters, est: Estimators, rec: NDArray[np.float64]) -> None:
+    """The robot side over every row of ``y``, recorded as a run records it."""
+    ro = np.zeros(N_OUT)
+    for k in range(y.shape[0]):
+        robot_side_tick(k, y[k], rcfg, gate, filters, est, ro)
+        rec[k, Col.T] = k * h
+        record_robot_side(rec, k, y[k], ro)
+
+
+def replay(y: NDArray[np.float64], sc: Any) -> NDArray[np.float64]:
+    """Run the robot side of scenario ``sc`` over the inputs ``y``; returns the record
+    ``(N, N_COLUMNS)`` (columns :data:`~mmtele.experiment.record.COLUMNS`)."""
+    from mmtele.experiment import build
+
+    sim = build(sc)
+    rec = np.full((y.shape[0], N_COLUMNS), np.nan)
+    replay_ticks(np.ascontiguousarray(y, dtype=np.float64), sc.dt, sim.rcfg, sim.gate,
+                 sim.filters, sim.est, rec)
+    return rec
+
+
+__all__ = ["COLUMNS", "INPUTS", "measured_from_record", "parse_topic_map", "read_bag",
+           "replay", "resample"]
