@@ -7,6 +7,7 @@
     mmtele scenarios                                              list the scenarios
     mmtele study estimators [--seeds N]                           the estimator study
     mmtele study delay                                            architectures against delay
+    mmtele replay BAG_OR_RUN [--scenario S] [--topic OURS=THEIRS]  estimators over a recording
 
 Errors a user can cause (a bad scenario, a missing run folder) print one line and exit with
 status 2; nothing prints a traceback.
@@ -70,11 +71,31 @@ def _cmd_run(args: argparse.Namespace) -> int:
                    file=sys.stderr, leave=False)
         progress = bar.update
     try:
-        metrics, run_dir = execute(sc, out, progress=progress, report=not args.no_report)
+        metrics, run_dir = execute(sc, out, progress=progress, report=not args.no_report,
+                                   bag=args.bag)
     finally:
         if bar is not None:
             bar.close()
     print(f"scenario {sc.name} ({sc.duration:g} s, seed {sc.seed})")
+    print(_summary_table(metrics))
+    print(f"report: {run_dir / 'report.html'}" if not args.no_report else f"run: {run_dir}")
+    if args.bag:
+        print(f"bag: {run_dir / 'bag'}")
+    return 0
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from mmtele.bag.replay import parse_topic_map
+    from mmtele.runs import replay_into
+
+    src = Path(args.source)
+    out = Path(args.out) if args.out else Path("runs") / f"replay-{src.resolve().name}"
+    metrics, run_dir = replay_into(src, out, scenario=args.scenario, overrides=args.set,
+                                   topic_map=parse_topic_map(args.topic),
+                                   finger_axis=args.finger_axis, report=not args.no_report)
+    r = metrics["replay"]
+    print(f"replayed {r['ticks']} ticks of {r['kind']} {r['source']} "
+          f"({r['missing_samples']} samples missing, held over)")
     print(_summary_table(metrics))
     print(f"report: {run_dir / 'report.html'}" if not args.no_report else f"run: {run_dir}")
     return 0
@@ -143,7 +164,23 @@ def build_parser() -> argparse.ArgumentParser:
                      help="override a scenario key, e.g. --set duration=20 (repeatable)")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.add_argument("--no-report", action="store_true", help="skip figures and HTML")
+    run.add_argument("--bag", action="store_true",
+                     help="also record the run as a ROS 2 bag (MCAP) in RUN_DIR/bag")
     run.set_defaults(func=_cmd_run)
+    rp = sub.add_parser("replay", help="run the estimators offline over a recording")
+    rp.add_argument("source", help="a ROS 2 bag folder, a run folder or a Parquet time series")
+    rp.add_argument("--scenario", help="scenario for the robot side (default: the one the "
+                    "recording carries, else paper)")
+    rp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a scenario key, e.g. --set estimation.flexible.method="
+                    "gauss_newton (repeatable)")
+    rp.add_argument("--topic", action="append", default=[], metavar="OURS=THEIRS",
+                    help="read our topic OURS from the bag's THEIRS (repeatable)")
+    rp.add_argument("--finger-axis", choices=["x", "y", "z"], default="y",
+                    help="the finger force's axis in its WrenchStamped (default y)")
+    rp.add_argument("--out", help="run folder (default: runs/replay-<source name>)")
+    rp.add_argument("--no-report", action="store_true", help="skip figures and HTML")
+    rp.set_defaults(func=_cmd_replay)
     rep = sub.add_parser("report", help="regenerate the figures and report of a run folder")
     rep.add_argument("run_dir")
     rep.set_defaults(func=_cmd_report)

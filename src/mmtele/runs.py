@@ -8,10 +8,13 @@ blocks it drives know nothing of either. A run folder holds::
     scenario.yaml        the resolved scenario, every default filled in
     metrics.json         every metric of DESIGN.md section 9 that applies
     *.png, report.html   the figures and the report that shows them
+    bag/                 with ``bag=True``: the run as a ROS 2 bag (MCAP), split per second so a
+                         run cut short leaves a readable bag (mmtele.bag.writer)
 """
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -49,8 +52,10 @@ def execute(
     out_dir: Path,
     progress: Callable[[int], None] | None = None,
     report: bool = True,
+    bag: bool = False,
 ) -> tuple[dict[str, Any], Path]:
-    """Run a scenario and write its folder; returns ``(metrics, run_dir)``."""
+    """Run a scenario and write its folder; returns ``(metrics, run_dir)``. With ``bag`` the run
+    is also recorded, second by second as it runs, into ``run_dir/bag``."""
     run_dir = Path(out_dir)
     try:
         run_dir.mkdir(parents=True, exist_ok=True)
@@ -58,8 +63,26 @@ def execute(
         raise LogFileError(f"cannot create run folder {str(run_dir)!r}: {exc.strerror}") from None
     write_scenario(run_dir / SCENARIO, sc)
     sim = build(sc)
+    chunk = 5000
+    if bag:
+        import shutil
+
+        from mmtele.bag.writer import BagRecorder
+
+        shutil.rmtree(run_dir / "bag", ignore_errors=True)  # the previous run's, like its files
+        recorder = BagRecorder(run_dir / "bag", sc.dt, custom_data={
+            "mmtele_scenario": (run_dir / SCENARIO).read_text(encoding="utf-8")})
+        chunk = recorder.split_ticks
+        user_progress = progress
+        written = [0]
+
+        def progress(ran: int) -> None:  # record each second as soon as it has run
+            recorder.write_rows(written[0], sim.record[written[0]:sim.k], COLUMNS_T)
+            written[0] = sim.k
+            if user_progress is not None:
+                user_progress(ran)
     try:
-        result = sim.run(progress=progress)
+        result = sim.run(chunk_ticks=chunk, progress=progress)
     except KeyboardInterrupt:
         # keep what ran: the rows so far are a readable, shorter recording
         done = sim.record[: sim.k]
@@ -100,3 +123,88 @@ def regenerate(run_dir: Path) -> tuple[dict[str, Any], Path]:
     write_metrics(run_dir / METRICS, metrics)
     path = write_report(run_dir, record, columns, sc, metrics)
     return metrics, path
+
+
+def replay_into(source: Path, out_dir: Path, scenario: str | None = None,
+                overrides: list[str] | None = None, topic_map: dict[str, str] | None = None,
+                finger_axis: str = "y", report: bool = True) -> tuple[dict[str, Any], Path]:
+    """Replay a recording (a bag folder, a run folder or a Parquet file) through the robot side
+    and write a run folder like a simulated run's; returns ``(metrics, run_dir)``.
+
+    The scenario (the robot side's filters and estimators, the tick) is ``scenario`` if given,
+    else the one the recording carries, else ``paper``; ``overrides`` apply on top."""
+    import numpy as np
+    import yaml
+
+    from mmtele.bag.messages import BagError
+    from mmtele.bag.replay import measured_from_record, read_bag, replay, resample
+    from mmtele.experiment.record import COLUMNS as ALL
+    from mmtele.scenario import load_scenario
+
+    source = Path(source)
+    run_dir = Path(out_dir)
+    embedded: str | None = None
+    if (source / "metadata.yaml").is_file():
+        meta = _read_bag_custom(source)
+        embedded = meta.get("mmtele_scenario")
+        kind = "bag"
+    elif source.is_dir() and (source / TIMESERIES).is_file():
+        embedded = (source / SCENARIO).read_text(encoding="utf-8") if (
+            source / SCENARIO).is_file() else None
+        source, kind = source / TIMESERIES, "parquet"
+    elif source.suffix == ".parquet" and source.is_file():
+        kind = "parquet"
+    else:
+        raise BagError(f"{str(source)!r} is neither a ROS 2 bag folder (with metadata.yaml), a "
+                       "run folder nor a Parquet time series")
+    try:
+        run_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise LogFileError(f"cannot create run folder {str(run_dir)!r}: {exc.strerror}") from None
+    if scenario is not None:
+        sc = load_scenario(scenario, overrides)
+    elif embedded is not None:
+        src = run_dir / "scenario.recorded.yaml"
+        src.write_text(embedded, encoding="utf-8")
+        if not isinstance(yaml.safe_load(embedded), dict):
+            raise BagError(f"the scenario carried by {str(source)!r} is damaged")
+        sc = load_scenario(src, overrides)
+    else:
+        sc = load_scenario("paper", overrides)
+    if kind == "bag":
+        topics, _ = read_bag(source, topic_map, finger_axis)
+        y = resample(topics, sc.dt)
+    else:
+        record, columns = read_timeseries(source)
+        y = measured_from_record(record, columns)
+    if y.shape[0] < 2:
+        raise BagError(f"{str(source)!r} holds fewer than two ticks of measurements")
+    sc = sc.model_copy(update={"duration": y.shape[0] * sc.dt})
+    rec = replay(y, sc)
+    write_scenario(run_dir / SCENARIO, sc)
+    write_timeseries(run_dir / TIMESERIES, rec, tuple(ALL))
+    with warnings.catch_warnings():  # a recording has no truth: those metrics are NaN
+        warnings.simplefilter("ignore", RuntimeWarning)
+        metrics = compute_metrics(rec, tuple(ALL), sc)
+        metrics["replay"] = {"source": str(source), "kind": kind, "ticks": int(y.shape[0]),
+                             "missing_samples": int(np.isnan(y).sum())}
+        write_metrics(run_dir / METRICS, metrics)
+        if report:
+            write_report(run_dir, rec, tuple(ALL), sc, metrics)
+    return metrics, run_dir
+
+
+def _read_bag_custom(bag: Path) -> dict[str, Any]:
+    """A bag's ``custom_data`` from its metadata.yaml (empty if it has none)."""
+    import yaml
+
+    from mmtele.bag.messages import BagError
+
+    try:
+        meta = yaml.safe_load((bag / "metadata.yaml").read_text(encoding="utf-8"))
+    except (OSError, yaml.YAMLError) as exc:
+        raise BagError(f"bag {str(bag)!r}: metadata.yaml is damaged: {exc}") from None
+    info = meta.get("rosbag2_bagfile_information") if isinstance(meta, dict) else None
+    if not isinstance(info, dict):
+        raise BagError(f"bag {str(bag)!r}: metadata.yaml is not a rosbag2 metadata file")
+    return dict(info.get("custom_data") or {})
