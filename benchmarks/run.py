@@ -294,6 +294,29 @@ def bench_ticks(n: int) -> dict[str, float]:
              ("filter_sosfilt", scipy_filter))}
 
 
+def bench_bag(n: int) -> dict[str, float]:
+    """Encoding one topic's messages for a bag: mmtele's template encoder (a column at once) and
+    rosbags building and serialising each message (us per message)."""
+    from mmtele.bag.messages import TOPIC_BY_NAME, Layout, _example, typestore
+
+    ts = typestore()
+    topic = TOPIC_BY_NAME["/omega_passive_node/wrench"]
+    layout = Layout(ts, topic)
+    stamps = np.arange(n, dtype=np.int64) * 1_000_000
+    cols = [np.linspace(0.0, 1.0, n) if c else None for c in topic.columns]
+
+    def ours() -> None:
+        layout.encode(stamps, cols).tobytes()
+
+    def rosbags() -> None:
+        for k in range(n):
+            vals = [float(c[k]) if c is not None else 0.0 for c in cols]
+            ts.serialize_cdr(_example(ts, topic, vals, k // 1000, (k % 1000) * 1_000_000),
+                             topic.msgtype)
+
+    return {"ours": best_of(ours, 3) / n * 1e6, "rosbags": best_of(rosbags, 1) / n * 1e6}
+
+
 def bench_simulator(repeats: int) -> dict[str, float]:
     sc = load_scenario("paper")
     walls = []
@@ -326,6 +349,7 @@ def main() -> int:
     estimators = bench_estimators(n)
     ticks = bench_ticks(n)
     sim = bench_simulator(1 if args.quick else 3)
+    bag = bench_bag(n)
 
     print("RLS update, 3 parameters, same data (us per update; ratio = padasip / this)")
     for name, label in (("ours", "mmtele rls_update, called from Python"),
@@ -350,6 +374,10 @@ def main() -> int:
     print(f"  {'low-pass, 1 channel, scipy sosfilt per sample':44s}"
           f"{ticks['filter_sosfilt']:9.3f} us   x"
           f"{ticks['filter_sosfilt'] / ticks['filter_ours']:.1f} slower")
+    print("Bag recording, WrenchStamped, encoding only (us per message)")
+    print(f"  {'mmtele template encoder, a column at once':44s}{bag['ours']:9.3f} us"
+          f"   x{bag['rosbags'] / bag['ours']:7.1f}")
+    print(f"  {'rosbags: message object + serialize_cdr':44s}{bag['rosbags']:9.3f} us")
     print("Simulator, paper.yaml (150 s at 1 kHz, all blocks, recording every signal)")
     print(f"  {'compiled (numba)':44s}{sim['us_per_tick']:9.3f} us/tick"
           f"   {sim['real_time_factor']:8.0f} x real time")
@@ -358,7 +386,8 @@ def main() -> int:
           f"   {sim['interpreted_real_time_factor']:8.1f} x real time")
     if args.json:
         Path(args.json).write_text(json.dumps({"rls_us": rls, "estimator_us": estimators,
-                                               "tick_us": ticks, "simulator": sim},
+                                               "tick_us": ticks, "simulator": sim,
+                                               "bag_us": bag},
                                               indent=2) + "\n")
     return 0
 

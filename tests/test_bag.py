@@ -1,0 +1,188 @@
+"""ROS 2 bags of runs: the encoder against rosbags, a bag both readers open, a bag cut short by a
+kill, replay that reproduces the run's estimates to the bit, a user's bag through a topic map,
+and every bad input a named error."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rosbags")
+
+from mmtele.bag.messages import TOPICS, BagError, Layout, _example, typestore  # noqa: E402
+from mmtele.bag.replay import parse_topic_map  # noqa: E402
+from mmtele.cli import main  # noqa: E402
+from mmtele.runs import execute, replay_into  # noqa: E402
+from mmtele.scenario import load_scenario  # noqa: E402
+
+SHORT = ["duration=8", "estimation.flexible.method=gauss_newton",
+         "estimation.inertial.method=mass_bias",
+         "operator.motion=[{start: 1, duration: 6, frequency: 0.5, amplitude: [0.05, 0.05]}]",
+         "operator.grip=[{start: 1, duration: 6, frequency: 0.25, amplitude: 0.003}]",
+         "analysis.inertial_windows={}", "analysis.flexible_windows={}"]
+ESTIMATES = ("K_hat", "B_hat", "n_hat", "m_x_hat", "m_z_hat", "F1_hat", "f_wrist_x_hat",
+             "F1_filt", "a_ee_y_filt")
+
+
+def _read_all(bag: Path) -> dict[str, list[int]]:
+    from rosbags.highlevel import AnyReader
+
+    stamps: dict[str, list[int]] = {}
+    with AnyReader([bag]) as reader:
+        for conn, stamp, _raw in reader.messages():
+            stamps.setdefault(conn.topic, []).append(stamp)
+    return stamps
+
+
+@pytest.fixture(scope="module")
+def run_with_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("run")
+    execute(load_scenario("paper-squeeze", SHORT), out, report=False, bag=True)
+    return out
+
+
+def test_the_encoder_writes_what_rosbags_writes() -> None:
+    ts = typestore()
+    rng = np.random.default_rng(4)
+    for topic in TOPICS:
+        layout = Layout(ts, topic)
+        n = 6
+        stamps = rng.integers(0, 10**13, n)
+        values = [rng.normal(size=n) if c else None for c in topic.columns]
+        enc = layout.encode(stamps, values)
+        for i in range(n):
+            vals = [v[i] if v is not None else d
+                    for v, d in zip(values, layout.defaults, strict=True)]
+            ref = ts.serialize_cdr(_example(ts, topic, vals, int(stamps[i] // 10**9),
+                                            int(stamps[i] % 10**9)), topic.msgtype)
+            assert enc[i].tobytes() == bytes(ref), topic.name
+        decoded = layout.decode([enc[i].tobytes() for i in range(n)])
+        assert decoded is not None and np.array_equal(decoded[0], stamps)
+
+
+def test_a_runs_bag_opens_with_rosbags_and_with_the_mcap_reader(run_with_bag: Path) -> None:
+    from mcap.reader import make_reader
+
+    bag = run_with_bag / "bag"
+    stamps = _read_all(bag)
+    assert set(stamps) == {t.name for t in TOPICS}
+    expected = np.rint(np.arange(8000) * 1e-3 * 1e9).astype(np.int64)
+    for name, s in stamps.items():
+        assert np.array_equal(np.sort(s), expected), name  # one message per tick, none lost
+    count = 0
+    for f in sorted(bag.glob("*.mcap")):
+        with f.open("rb") as fh:
+            count += sum(1 for _ in make_reader(fh).iter_messages())
+    assert count == 8000 * len(TOPICS)
+    assert len(list(bag.glob("*.mcap"))) == 8  # one file per second
+
+
+def test_replay_of_the_bag_reproduces_the_runs_estimates_exactly(run_with_bag: Path,
+                                                                 tmp_path: Path) -> None:
+    from mmtele.analysis.timeseries import read_timeseries
+
+    run, cols = read_timeseries(run_with_bag / "timeseries.parquet")
+    for source in (run_with_bag / "bag", run_with_bag):  # the bag, and the run's Parquet
+        out = tmp_path / source.name
+        metrics, _ = replay_into(source, out, report=False)
+        rep, rcols = read_timeseries(out / "timeseries.parquet")
+        assert rep.shape[0] == run.shape[0]
+        for name in ESTIMATES:
+            assert np.array_equal(run[:, cols.index(name)], rep[:, rcols.index(name)],
+                                  equal_nan=True), (source, name)
+        assert metrics["replay"]["missing_samples"] == 0
+
+
+def test_a_users_bag_replays_through_a_topic_map(run_with_bag: Path, tmp_path: Path) -> None:
+    """The same measurements under other names, other frames and the finger force on x, written
+    message by message by rosbags: the map and the axis option recover the same estimates."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    ts = typestore()
+    theirs = {t.name: f"/rig{t.name.replace('/', '_')}" for t in TOPICS}
+    user = tmp_path / "user_bag"
+    with AnyReader([run_with_bag / "bag"]) as reader, \
+            Writer(user, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conns = {c.topic: writer.add_connection(theirs[c.topic], c.msgtype, typestore=ts)
+                 for c in reader.connections}
+        for conn, stamp, raw in reader.messages():
+            msg = ts.deserialize_cdr(raw, conn.msgtype)
+            msg.header.frame_id = "rig_frame"
+            if conn.topic == "/force_sensor_ros/Force":
+                f = msg.wrench.force
+                f.x, f.y = f.y, 0.0
+            writer.write(conns[conn.topic], stamp, ts.serialize_cdr(msg, conn.msgtype))
+    with pytest.raises(BagError, match="--topic"):
+        replay_into(user, tmp_path / "nomap", scenario="paper-squeeze", overrides=SHORT,
+                    report=False)
+    mapping = parse_topic_map([f"{ours}={t}" for ours, t in theirs.items()])
+    replay_into(user, tmp_path / "mapped", scenario="paper-squeeze", overrides=SHORT,
+                topic_map=mapping, finger_axis="x", report=False)
+    from mmtele.analysis.timeseries import read_timeseries
+
+    run, cols = read_timeseries(run_with_bag / "timeseries.parquet")
+    rep, rcols = read_timeseries(tmp_path / "mapped" / "timeseries.parquet")
+    for name in ESTIMATES:
+        assert np.array_equal(run[:, cols.index(name)], rep[:, rcols.index(name)],
+                              equal_nan=True), name
+
+
+def test_a_run_killed_mid_way_leaves_a_bag_both_readers_open(tmp_path: Path) -> None:
+    from mcap.reader import make_reader
+
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "mmtele.cli", "run", "paper", "--bag", "--no-report",
+           "--no-progress", "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120.0
+        while len(list((out / "bag").glob("*.mcap"))) < 3:
+            assert proc.poll() is None, "the run ended before it could be killed"
+            assert time.monotonic() < deadline, "no bag appeared"
+            time.sleep(0.05)
+        os.killpg(proc.pid, signal.SIGKILL)
+    finally:
+        proc.wait(timeout=30)
+    bag = out / "bag"
+    stamps = _read_all(bag)
+    n = len(stamps["/force_sensor_ros/Force"])
+    assert n >= 3000
+    expected = np.rint(np.arange(n) * 1e-3 * 1e9).astype(np.int64)
+    for name, s in stamps.items():
+        assert np.array_equal(np.sort(s), expected), name  # contiguous from the start
+    for f in bag.glob("*.mcap"):
+        with f.open("rb") as fh:
+            assert sum(1 for _ in make_reader(fh).iter_messages()) == 1000 * len(TOPICS)
+    # what the kill cost: at most the one file still open, one second of the run
+    assert len(list(bag.glob(".segment-*"))) <= 1
+
+
+def test_bad_recordings_are_named_errors(tmp_path: Path, run_with_bag: Path,
+                                         capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["replay", str(tmp_path / "nowhere")]) == 2
+    assert "neither a ROS 2 bag" in capsys.readouterr().err
+    damaged = tmp_path / "damaged"
+    damaged.mkdir()
+    (damaged / "metadata.yaml").write_text("rosbag2_bagfile_information: [", encoding="utf-8")
+    assert main(["replay", str(damaged)]) == 2
+    assert "damaged" in capsys.readouterr().err
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    for f in (run_with_bag / "bag").iterdir():
+        (broken / f.name).write_bytes(f.read_bytes()[: 200] if f.suffix == ".mcap"
+                                      else f.read_bytes())
+    assert main(["replay", str(broken)]) == 2
+    assert "cannot read bag" in capsys.readouterr().err
+    with pytest.raises(BagError, match="OURS=THEIRS"):
+        parse_topic_map(["/force_sensor_ros/Force"])
+    with pytest.raises(BagError, match="not one of ours"):
+        parse_topic_map(["/nope=/x"])
