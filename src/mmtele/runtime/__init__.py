@@ -1,0 +1,1 @@
+"""The live runtime: what crosses a real network between the operator side and the robot side."""
