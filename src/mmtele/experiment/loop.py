@@ -178,6 +178,130 @@ def record_robot_side(rec: NDArray[np.float64], k: int, y_meas: NDArray[np.float
 
 
 @njit(cache=True)
+def robot_step(k: int, arch: int, ast: NDArray[np.float64], held: NDArray[np.float64],
+               ap: ArchParams, x: NDArray[np.float64], pp: PlantParams, sensors: Sensors,
+               h: float, rcfg: RobotSideConfig, gate: InputGate, filters: Filters,
+               est: Estimators, u: NDArray[np.float64], truth: NDArray[np.float64],
+               y_meas: NDArray[np.float64], ro: NDArray[np.float64], p_cmd: NDArray[np.float64],
+               v_cmd: NDArray[np.float64]) -> float:
+    """One tick of the robot side under the command packet ``held``: the plant steps, the
+    sensors sample it, the filters and both estimators run. Fills ``u`` (the true signals the
+    sensors read; position, velocity and width at the start of the step), ``truth``, ``y_meas``,
+    ``ro`` and the command followed (``p_cmd``, ``v_cmd``); returns the width commanded. The
+    simulation and the live robot side both call it."""
+    u[S_W] = x[X.W]
+    for i in range(3):
+        u[S_P + i] = x[X.P_EE + i]
+        u[S_V + i] = x[X.V_EE + i]
+    w_cmd = slave_command(arch, ast, held, ap, h, p_cmd, v_cmd)
+    plant_step(x, p_cmd, v_cmd, w_cmd, pp, h, truth)
+    u[S_F1] = truth[Truth.F1]
+    for i in range(3):
+        u[S_F_WRIST + i] = truth[Truth.F_WRIST + i]
+    sensor_bank_step(k, u, sensors.hist, sensors.decim, sensors.latency, sensors.sigma,
+                     sensors.bias, sensors.resolution, sensors.lo, sensors.hi,
+                     sensors.noise[k % sensors.noise.shape[0]], sensors.held, sensors.saturated,
+                     y_meas)
+    robot_side_tick(k, y_meas, rcfg, gate, filters, est, ro)
+    return w_cmd
+
+
+@njit(cache=True)
+def param_packet(ro: NDArray[np.float64], seq: float, t: float,
+                 out: NDArray[np.float64]) -> None:
+    """The parameter packet ``seq`` stamped ``t`` [s] from the robot side's output ``ro``."""
+    out[ParamPacket.SEQ] = seq
+    out[ParamPacket.STAMP] = t
+    out[ParamPacket.K] = ro[RobotOut.K]
+    out[ParamPacket.B] = ro[RobotOut.B]
+    out[ParamPacket.N_EXP] = ro[RobotOut.N_EXP]
+    out[ParamPacket.W0] = ro[RobotOut.W0]
+    for i in range(3):
+        out[ParamPacket.M + i] = ro[RobotOut.M + i]
+    out[ParamPacket.STD_K] = ro[RobotOut.STD_K]
+    out[ParamPacket.STD_B] = ro[RobotOut.STD_B]
+    out[ParamPacket.STD_N] = ro[RobotOut.STD_N]
+    out[ParamPacket.STD_M] = ro[RobotOut.STD_M]
+    out[ParamPacket.FLAGS_FLEX] = ro[RobotOut.FLEX_FLAGS]
+    out[ParamPacket.FLAGS_INERT] = ro[RobotOut.INERT_FLAGS]
+
+
+@njit(cache=True)
+def _finite(v: float, fallback: float) -> float:
+    return v if math.isfinite(v) else fallback
+
+
+@njit(cache=True)
+def force_packet(arch: int, ast: NDArray[np.float64], filters: Filters, ro: NDArray[np.float64],
+                 p_cmd: NDArray[np.float64], ap: ArchParams, seq: float, t: float,
+                 out: NDArray[np.float64]) -> None:
+    """The classic architectures' packet ``seq`` stamped ``t`` [s] from the robot side's gated
+    measurements (a sample not yet good reads as zero, or the commanded position)."""
+    w = filters.work
+    fw = np.empty(3)
+    pm = np.empty(3)
+    vm = np.empty(3)
+    for i in range(3):
+        fw[i] = _finite(w[W_CLEAN + S_F_WRIST + i], 0.0)
+        pm[i] = _finite(w[W_CLEAN + S_P + i], p_cmd[i])
+        vm[i] = _finite(w[W_CLEAN + S_V + i], 0.0)
+    out[ForcePacket.SEQ] = seq
+    out[ForcePacket.STAMP] = t
+    slave_packet(arch, ast, _finite(w[W_CLEAN + S_F1], 0.0), fw, pm, vm,
+                 _finite(w[W_CLEAN + S_W], 0.0),
+                 _finite(-2.0 * ro[RobotOut.XDOT_PEN], 0.0),  # the width's filtered rate
+                 ap, out)
+
+
+@njit(cache=True)
+def operator_step(cfg: Config, dev: NDArray[np.float64], params: NDArray[np.float64],
+                  have: bool, age: float, p_i: NDArray[np.float64], v_i: NDArray[np.float64],
+                  w_i: float, wdot_i: float, a_i: NDArray[np.float64],
+                  g_W: NDArray[np.float64], rp: RenderParams, hp: HandParams, ap: ArchParams,
+                  ast: NDArray[np.float64], fade: NDArray[np.float64],
+                  po_energy: NDArray[np.float64], h: float, rend: NDArray[np.float64],
+                  a_m: NDArray[np.float64]) -> float:
+    """One tick of the operator side: render from the newest packet ``params`` (``have``: one
+    has arrived; ``age`` [s]: how old it is), fade on link loss, observe both ports' energy and,
+    with a hand, move the device. The script's intent is ``p_i``, ``v_i``, ``w_i``, ``wdot_i``,
+    ``a_i``. Fills ``rend`` and ``a_m`` (the handle's acceleration); returns the fade gain. The
+    simulation and the live operator side both call it."""
+    for i in range(3):
+        a_m[i] = a_i[i]
+    if cfg.arch != ARCH_MMT:
+        master_render(cfg.arch, ast, dev, params, have, ap, h, rend)
+        clamp_to_device(rp, rend)
+    elif cfg.hand_mode:
+        render_coupled(dev, params, have, g_W, rp, hp, h, rend)
+    else:
+        render_step(params, have, w_i, wdot_i, a_m, rp, rend)
+    gain = fade_step(fade, age, cfg.link_timeout, cfg.fade_time, h)
+    rend[Render.F_FINGER] *= gain
+    f3 = np.empty(3)
+    v3 = np.empty(3)
+    for i in range(3):
+        rend[Render.F_HAND + i] *= gain
+        f3[i] = rend[Render.F_HAND + i]
+        v3[i] = dev[Dev.V + i] if cfg.hand_mode else v_i[i]
+    po_step(po_energy, 0, f3, v3, h)  # energy out of the handle
+    f1 = np.empty(1)
+    v1 = np.empty(1)
+    f1[0] = rend[Render.F_FINGER]
+    v1[0] = dev[Dev.WDOT] if cfg.hand_mode else wdot_i  # the finger force opens: +w
+    po_step(po_energy, 1, f1, v1, h)
+    if cfg.arch != ARCH_MMT:
+        master_account(ast, dev, f3, rend[Render.F_FINGER], h)
+    if cfg.hand_mode:  # the hand feels the forces and moves the device
+        v_old = np.empty(3)
+        for i in range(3):
+            v_old[i] = dev[Dev.V + i]
+        hand_device_step(dev, p_i, v_i, w_i, wdot_i, f3, rend[Render.F_FINGER], hp, h)
+        for i in range(3):
+            a_m[i] = (dev[Dev.V + i] - v_old[i]) / h
+    return gain
+
+
+@njit(cache=True)
 def run_ticks(
     k0: int,
     k1: int,
@@ -211,16 +335,8 @@ def run_ticks(
     rend = np.zeros(N_RENDER)
     a_m = np.zeros(3)
     db_now = np.zeros(5)
-    f3 = np.zeros(3)
-    v3 = np.zeros(3)
-    f1 = np.zeros(1)
-    v1 = np.zeros(1)
     p_cmd = np.zeros(3)
     v_cmd = np.zeros(3)
-    v_dev_old = np.zeros(3)
-    clean_fw = np.zeros(3)
-    clean_v = np.zeros(3)
-    clean_p = np.zeros(3)
     mmt = cfg.arch == ARCH_MMT
     c = link.counters
     held = link.cmd_held
@@ -248,26 +364,13 @@ def run_ticks(
             else:
                 c[L_DROPPED_CMD] += 1
 
-        # 3. plant and sensors (position, velocity, width read at the start of the step)
-        u[S_W] = x[X.W]
+        # 3-4. the robot side: plant, sensors, filters and both estimators
+        w_cmd = robot_step(k, cfg.arch, ast, held, ap, x, pp, sensors, h, rcfg, gate, filters,
+                           est, u, truth, y_meas, ro, p_cmd, v_cmd)
+        rec[k, Col.W_TRUE] = u[S_W]
         for i in range(3):
-            u[S_P + i] = x[X.P_EE + i]
-            u[S_V + i] = x[X.V_EE + i]
-        rec[k, Col.W_TRUE] = x[X.W]
-        for i in range(3):
-            rec[k, Col.P_EE_X_TRUE + i] = x[X.P_EE + i]
-            rec[k, Col.V_EE_X_TRUE + i] = x[X.V_EE + i]
-        w_cmd = slave_command(cfg.arch, ast, held, ap, h, p_cmd, v_cmd)
-        plant_step(x, p_cmd, v_cmd, w_cmd, pp, h, truth)
-        u[S_F1] = truth[Truth.F1]
-        for i in range(3):
-            u[S_F_WRIST + i] = truth[Truth.F_WRIST + i]
-        sensor_bank_step(k, u, sensors.hist, sensors.decim, sensors.latency, sensors.sigma,
-                         sensors.bias, sensors.resolution, sensors.lo, sensors.hi,
-                         sensors.noise[k], sensors.held, sensors.saturated, y_meas)
-
-        # 4. robot side: filters and both estimators
-        robot_side_tick(k, y_meas, rcfg, gate, filters, est, ro)
+            rec[k, Col.P_EE_X_TRUE + i] = u[S_P + i]
+            rec[k, Col.V_EE_X_TRUE + i] = u[S_V + i]
 
         # 5. parameter packets to the operator side (the classic architectures: force packets,
         # every tick), and what arrives there
@@ -285,39 +388,11 @@ def run_ticks(
                 link.db_tick[0] = k
         if send:
             c[L_PARAM_SEQ_TX] += 1
-            par_tx[ParamPacket.SEQ] = c[L_PARAM_SEQ_TX]
-            par_tx[ParamPacket.STAMP] = t
-            par_tx[ParamPacket.K] = ro[RobotOut.K]
-            par_tx[ParamPacket.B] = ro[RobotOut.B]
-            par_tx[ParamPacket.N_EXP] = ro[RobotOut.N_EXP]
-            par_tx[ParamPacket.W0] = ro[RobotOut.W0]
-            for i in range(3):
-                par_tx[ParamPacket.M + i] = ro[RobotOut.M + i]
-            par_tx[ParamPacket.STD_K] = ro[RobotOut.STD_K]
-            par_tx[ParamPacket.STD_B] = ro[RobotOut.STD_B]
-            par_tx[ParamPacket.STD_N] = ro[RobotOut.STD_N]
-            par_tx[ParamPacket.STD_M] = ro[RobotOut.STD_M]
-            par_tx[ParamPacket.FLAGS_FLEX] = ro[RobotOut.FLEX_FLAGS]
-            par_tx[ParamPacket.FLAGS_INERT] = ro[RobotOut.INERT_FLAGS]
+            param_packet(ro, c[L_PARAM_SEQ_TX], t, par_tx)
             link_send(k, par_tx, link.bwd_p, link.bwd)
         if not mmt:
-            for i in range(3):
-                fw = filters.work[W_CLEAN + S_F_WRIST + i]
-                vv = filters.work[W_CLEAN + S_V + i]
-                clean_fw[i] = fw if math.isfinite(fw) else 0.0
-                clean_v[i] = vv if math.isfinite(vv) else 0.0
-            fc = filters.work[W_CLEAN + S_F1]
-            wd = -2.0 * ro[RobotOut.XDOT_PEN]  # the width's filtered rate
             c[L_PARAM_SEQ_TX] += 1
-            par_tx[ForcePacket.SEQ] = c[L_PARAM_SEQ_TX]
-            par_tx[ForcePacket.STAMP] = t
-            wm = filters.work[W_CLEAN + S_W]
-            for i in range(3):
-                pm = filters.work[W_CLEAN + S_P + i]
-                clean_p[i] = pm if math.isfinite(pm) else p_cmd[i]
-            slave_packet(cfg.arch, ast, fc if math.isfinite(fc) else 0.0, clean_fw, clean_p,
-                         clean_v, wm if math.isfinite(wm) else 0.0,
-                         wd if math.isfinite(wd) else 0.0, ap, par_tx)
+            force_packet(cfg.arch, ast, filters, ro, p_cmd, ap, c[L_PARAM_SEQ_TX], t, par_tx)
             link_send(k, par_tx, link.bwd_p, link.bwd)
         while link_pop(k, link.bwd, par_rx):
             if rx_accept(par_rx[ParamPacket.SEQ], par_rx[ParamPacket.STAMP] / h, k,
@@ -328,37 +403,12 @@ def run_ticks(
             else:
                 c[L_DROPPED_PARAM] += 1
 
-        # 6. operator side renders from its local models
-        for i in range(3):
-            a_m[i] = script.a[k, i]
+        # 6. operator side renders from its local models; the hand moves the device
         have = c[L_HAVE_PARAM] == 1
-        if not mmt:
-            master_render(cfg.arch, ast, dev, link.param_rx, have, ap, h, rend)
-            clamp_to_device(rp, rend)
-        elif cfg.hand_mode:
-            render_coupled(dev, link.param_rx, have, est.g_W, rp, hp, h, rend)
-        else:
-            render_step(link.param_rx, have, script.w[k], script.wdot[k], a_m, rp, rend)
         age = t - link.param_rx[ParamPacket.STAMP] if have else np.inf
-        gain = fade_step(link.fade, age, cfg.link_timeout, cfg.fade_time, h)
-        rend[Render.F_FINGER] *= gain
-        for i in range(3):
-            rend[Render.F_HAND + i] *= gain
-            f3[i] = rend[Render.F_HAND + i]
-            v3[i] = dev[Dev.V + i] if cfg.hand_mode else script.v[k, i]
-        po_step(link.po_energy, 0, f3, v3, h)  # energy out of the handle
-        f1[0] = rend[Render.F_FINGER]
-        v1[0] = dev[Dev.WDOT] if cfg.hand_mode else script.wdot[k]  # the finger force opens: +w
-        po_step(link.po_energy, 1, f1, v1, h)
-        if not mmt:
-            master_account(ast, dev, f3, rend[Render.F_FINGER], h)
-        if cfg.hand_mode:  # the hand feels the forces and moves the device
-            for i in range(3):
-                v_dev_old[i] = dev[Dev.V + i]
-            hand_device_step(dev, script.p[k], script.v[k], script.w[k], script.wdot[k], f3,
-                             rend[Render.F_FINGER], hp, h)
-            for i in range(3):
-                a_m[i] = (dev[Dev.V + i] - v_dev_old[i]) / h
+        gain = operator_step(cfg, dev, link.param_rx, have, age, script.p[k], script.v[k],
+                             script.w[k], script.wdot[k], script.a[k], est.g_W, rp, hp, ap, ast,
+                             link.fade, link.po_energy, h, rend, a_m)
 
         # 7. record
         rec[k, Col.T] = t
