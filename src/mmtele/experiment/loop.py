@@ -302,6 +302,85 @@ def operator_step(cfg: Config, dev: NDArray[np.float64], params: NDArray[np.floa
 
 
 @njit(cache=True)
+def command_packet(cfg: Config, dev: NDArray[np.float64], p_i: NDArray[np.float64],
+                   v_i: NDArray[np.float64], w_i: float, wdot_i: float,
+                   ast: NDArray[np.float64], ap: ArchParams, seq: float, t: float,
+                   out: NDArray[np.float64]) -> None:
+    """The operator side's command ``seq`` stamped ``t`` [s]: the device's pose and grip (with
+    a hand) or the script's, and what the architecture adds."""
+    out[CommandPacket.SEQ] = seq
+    out[CommandPacket.STAMP] = t
+    for i in range(3):
+        out[CommandPacket.P + i] = dev[Dev.P + i] if cfg.hand_mode else p_i[i]
+        out[CommandPacket.V + i] = dev[Dev.V + i] if cfg.hand_mode else v_i[i]
+    out[CommandPacket.W] = dev[Dev.W] if cfg.hand_mode else w_i
+    out[CommandPacket.WDOT] = dev[Dev.WDOT] if cfg.hand_mode else wdot_i
+    if cfg.arch != ARCH_MMT:
+        master_command(cfg.arch, ast, dev, ap, out)
+
+
+@njit(cache=True)
+def record_robot_truth(rec: NDArray[np.float64], k: int, u: NDArray[np.float64],
+                       truth: NDArray[np.float64], pp: PlantParams, p_cmd: NDArray[np.float64],
+                       w_cmd: float) -> None:
+    """Row ``k``'s simulator truth and the command the robot followed."""
+    rec[k, Col.W_TRUE] = u[S_W]
+    for i in range(3):
+        rec[k, Col.P_EE_X_TRUE + i] = u[S_P + i]
+        rec[k, Col.V_EE_X_TRUE + i] = u[S_V + i]
+        rec[k, Col.P_CMD_X_RX + i] = p_cmd[i]
+        rec[k, Col.A_EE_X_TRUE + i] = truth[Truth.A_EE + i]
+        rec[k, Col.A_OBJ_X_TRUE + i] = truth[Truth.A_O + i]
+        rec[k, Col.F_WRIST_X_TRUE + i] = truth[Truth.F_WRIST + i]
+    rec[k, Col.W_CMD_RX] = w_cmd
+    rec[k, Col.S_TRUE] = truth[Truth.S]
+    rec[k, Col.X1_TRUE] = truth[Truth.X1]
+    rec[k, Col.X2_TRUE] = truth[Truth.X2]
+    rec[k, Col.X1DOT_TRUE] = truth[Truth.X1DOT]
+    rec[k, Col.F1_TRUE] = truth[Truth.F1]
+    rec[k, Col.F2_TRUE] = truth[Truth.F2]
+    rec[k, Col.SLIP_TRUE] = truth[Truth.SLIP]
+    rec[k, Col.K_TRUE] = pp.K
+    rec[k, Col.B_TRUE] = pp.B
+    rec[k, Col.N_TRUE] = pp.n
+
+
+@njit(cache=True)
+def record_operator_side(rec: NDArray[np.float64], k: int, hand_mode: int,
+                         dev: NDArray[np.float64], p_i: NDArray[np.float64],
+                         v_i: NDArray[np.float64], w_i: float, wdot_i: float,
+                         params: NDArray[np.float64], have: bool, age: float,
+                         rend: NDArray[np.float64], gain: float, po_energy: NDArray[np.float64],
+                         a_m: NDArray[np.float64], ast: NDArray[np.float64]) -> None:
+    """Row ``k``'s operator-side columns: the intent, the device, what arrived, what it
+    rendered."""
+    for i in range(3):
+        rec[k, Col.P_CMD_X_TX + i] = p_i[i]
+        rec[k, Col.M_X_RX + i] = params[ParamPacket.M + i] if have else np.nan
+        rec[k, Col.F_HAND_X_RENDER + i] = rend[Render.F_HAND + i]
+        rec[k, Col.F_HAND_X_RAW + i] = rend[Render.F_HAND_RAW + i]
+        rec[k, Col.A_HAND_X_MASTER + i] = a_m[i]
+        rec[k, Col.P_HAND_X_MASTER + i] = dev[Dev.P + i] if hand_mode else p_i[i]
+        rec[k, Col.V_HAND_X_MASTER + i] = dev[Dev.V + i] if hand_mode else v_i[i]
+    rec[k, Col.W_CMD_TX] = w_i
+    nan = np.nan
+    rec[k, Col.K_RX] = params[ParamPacket.K] if have else nan
+    rec[k, Col.B_RX] = params[ParamPacket.B] if have else nan
+    rec[k, Col.N_RX] = params[ParamPacket.N_EXP] if have else nan
+    rec[k, Col.PARAM_AGE_RX] = age if have else nan
+    rec[k, Col.FLEX_FLAGS_RX] = params[ParamPacket.FLAGS_FLEX] if have else nan
+    rec[k, Col.INERT_FLAGS_RX] = params[ParamPacket.FLAGS_INERT] if have else nan
+    rec[k, Col.F_FINGER_RENDER] = rend[Render.F_FINGER]
+    rec[k, Col.FADE_GAIN_RENDER] = gain
+    rec[k, Col.E_HAND_PO] = po_energy[0]
+    rec[k, Col.E_FINGER_PO] = po_energy[1]
+    rec[k, Col.F_FINGER_RAW] = rend[Render.F_FINGER_RAW]
+    rec[k, Col.W_GRIP_MASTER] = dev[Dev.W] if hand_mode else w_i
+    rec[k, Col.WDOT_GRIP_MASTER] = dev[Dev.WDOT] if hand_mode else wdot_i
+    rec[k, Col.E_PC_MASTER] = ast[Arch.E_PC_M] + ast[Arch.E_PC_M + 1]
+
+
+@njit(cache=True)
 def run_ticks(
     k0: int,
     k1: int,
@@ -343,15 +422,8 @@ def run_ticks(
     for k in range(k0, k1):
         t = k * h
         # 1. operator side sends its command: the script, or the device the hand moves
-        cmd_tx[CommandPacket.SEQ] = k
-        cmd_tx[CommandPacket.STAMP] = t
-        for i in range(3):
-            cmd_tx[CommandPacket.P + i] = dev[Dev.P + i] if cfg.hand_mode else script.p[k, i]
-            cmd_tx[CommandPacket.V + i] = dev[Dev.V + i] if cfg.hand_mode else script.v[k, i]
-        cmd_tx[CommandPacket.W] = dev[Dev.W] if cfg.hand_mode else script.w[k]
-        cmd_tx[CommandPacket.WDOT] = dev[Dev.WDOT] if cfg.hand_mode else script.wdot[k]
-        if not mmt:
-            master_command(cfg.arch, ast, dev, ap, cmd_tx)
+        command_packet(cfg, dev, script.p[k], script.v[k], script.w[k], script.wdot[k], ast, ap,
+                       k, t, cmd_tx)
         link_send(k, cmd_tx, link.fwd_p, link.fwd)
 
         # 2. robot side takes the newest command that has arrived and is neither stale nor old
@@ -367,10 +439,6 @@ def run_ticks(
         # 3-4. the robot side: plant, sensors, filters and both estimators
         w_cmd = robot_step(k, cfg.arch, ast, held, ap, x, pp, sensors, h, rcfg, gate, filters,
                            est, u, truth, y_meas, ro, p_cmd, v_cmd)
-        rec[k, Col.W_TRUE] = u[S_W]
-        for i in range(3):
-            rec[k, Col.P_EE_X_TRUE + i] = u[S_P + i]
-            rec[k, Col.V_EE_X_TRUE + i] = u[S_V + i]
 
         # 5. parameter packets to the operator side (the classic architectures: force packets,
         # every tick), and what arrives there
@@ -413,52 +481,7 @@ def run_ticks(
         # 7. record
         rec[k, Col.T] = t
         record_robot_side(rec, k, y_meas, ro)
-        for i in range(3):
-            rec[k, Col.P_CMD_X_TX + i] = script.p[k, i]
-            rec[k, Col.P_CMD_X_RX + i] = p_cmd[i]
-            rec[k, Col.A_EE_X_TRUE + i] = truth[Truth.A_EE + i]
-            rec[k, Col.A_OBJ_X_TRUE + i] = truth[Truth.A_O + i]
-            rec[k, Col.F_WRIST_X_TRUE + i] = truth[Truth.F_WRIST + i]
-            rec[k, Col.M_X_RX + i] = link.param_rx[ParamPacket.M + i]
-            rec[k, Col.F_HAND_X_RENDER + i] = rend[Render.F_HAND + i]
-            rec[k, Col.F_HAND_X_RAW + i] = rend[Render.F_HAND_RAW + i]
-            rec[k, Col.A_HAND_X_MASTER + i] = a_m[i]
-        rec[k, Col.W_CMD_TX] = script.w[k]
-        rec[k, Col.W_CMD_RX] = w_cmd
-        rec[k, Col.S_TRUE] = truth[Truth.S]
-        rec[k, Col.X1_TRUE] = truth[Truth.X1]
-        rec[k, Col.X2_TRUE] = truth[Truth.X2]
-        rec[k, Col.X1DOT_TRUE] = truth[Truth.X1DOT]
-        rec[k, Col.F1_TRUE] = truth[Truth.F1]
-        rec[k, Col.F2_TRUE] = truth[Truth.F2]
-        rec[k, Col.SLIP_TRUE] = truth[Truth.SLIP]
-        rec[k, Col.K_TRUE] = pp.K
-        rec[k, Col.B_TRUE] = pp.B
-        rec[k, Col.N_TRUE] = pp.n
-        if c[L_HAVE_PARAM] == 1:
-            rec[k, Col.K_RX] = link.param_rx[ParamPacket.K]
-            rec[k, Col.B_RX] = link.param_rx[ParamPacket.B]
-            rec[k, Col.N_RX] = link.param_rx[ParamPacket.N_EXP]
-            rec[k, Col.PARAM_AGE_RX] = t - link.param_rx[ParamPacket.STAMP]
-            rec[k, Col.FLEX_FLAGS_RX] = link.param_rx[ParamPacket.FLAGS_FLEX]
-            rec[k, Col.INERT_FLAGS_RX] = link.param_rx[ParamPacket.FLAGS_INERT]
-        else:
-            rec[k, Col.FLEX_FLAGS_RX] = np.nan
-            rec[k, Col.INERT_FLAGS_RX] = np.nan
-            rec[k, Col.K_RX] = np.nan
-            rec[k, Col.B_RX] = np.nan
-            rec[k, Col.N_RX] = np.nan
-            rec[k, Col.PARAM_AGE_RX] = np.nan
-            for i in range(3):
-                rec[k, Col.M_X_RX + i] = np.nan
-        rec[k, Col.F_FINGER_RENDER] = rend[Render.F_FINGER]
-        rec[k, Col.FADE_GAIN_RENDER] = gain
-        rec[k, Col.E_HAND_PO] = link.po_energy[0]
-        rec[k, Col.E_FINGER_PO] = link.po_energy[1]
-        rec[k, Col.F_FINGER_RAW] = rend[Render.F_FINGER_RAW]
-        rec[k, Col.W_GRIP_MASTER] = dev[Dev.W] if cfg.hand_mode else script.w[k]
-        rec[k, Col.WDOT_GRIP_MASTER] = dev[Dev.WDOT] if cfg.hand_mode else script.wdot[k]
-        for i in range(3):
-            rec[k, Col.P_HAND_X_MASTER + i] = dev[Dev.P + i] if cfg.hand_mode else script.p[k, i]
-            rec[k, Col.V_HAND_X_MASTER + i] = dev[Dev.V + i] if cfg.hand_mode else script.v[k, i]
-        rec[k, Col.E_PC_MASTER] = ast[Arch.E_PC_M] + ast[Arch.E_PC_M + 1]
+        record_robot_truth(rec, k, u, truth, pp, p_cmd, w_cmd)
+        record_operator_side(rec, k, cfg.hand_mode, dev, script.p[k], script.v[k], script.w[k],
+                             script.wdot[k], link.param_rx, c[L_HAVE_PARAM] == 1, age, rend,
+                             gain, link.po_energy, a_m, ast)
