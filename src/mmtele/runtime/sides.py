@@ -1,0 +1,231 @@
+"""The operator side and the robot side as processes of their own, on the simulation's blocks.
+
+Each side is built from a scenario by :func:`mmtele.experiment.build`, exactly as a simulated run
+is, and each tick calls the same compiled steps the simulation's loop calls
+(:func:`~mmtele.experiment.loop.operator_step`, :func:`~mmtele.experiment.loop.robot_step`, the
+packet and record functions): no model, estimator or rendering is implemented twice. What
+differs is around them: packets go out as :mod:`~mmtele.runtime.wire` frames over a real link,
+arrive when they arrive, and the loop keeps wall-clock time with a :class:`TickClock`.
+
+Timestamps on the wire are the sender's ``time.time()``, so the receivers' age rule needs the
+two machines' clocks in step (chrony or PTP; on one machine they are). Link loss is judged by the
+local clock alone: the operator side fades out when no parameters have *arrived* for
+``link_timeout``, and the robot side, which holds its last command whatever happens, reports how
+long it held.
+"""
+
+from __future__ import annotations
+
+import math
+import secrets
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mmtele.channel.packets import CommandPacket, ParamPacket
+from mmtele.estimation.pipeline import N_OUT, N_SENSOR, RobotOut
+from mmtele.experiment import build
+from mmtele.experiment.loop import (
+    N_TRUTH,
+    command_packet,
+    operator_step,
+    param_packet,
+    record_operator_side,
+    record_robot_side,
+    record_robot_truth,
+    robot_step,
+)
+from mmtele.experiment.record import N_COLUMNS, Col
+from mmtele.master.local_models import Render
+from mmtele.runtime.clock import TickClock
+from mmtele.runtime.wire import KIND_COMMAND, KIND_PARAMS, Receiver, encode
+from mmtele.scenario import Scenario
+
+
+@dataclass
+class LinkLoss:
+    """When the operator side lost and regained the robot side [s, from its start]."""
+
+    detected: list[float] = field(default_factory=list)
+    faded_to_zero: list[float] = field(default_factory=list)
+    recovered: list[float] = field(default_factory=list)
+
+
+class OperatorSide:
+    """The device, its local models and the rendering; sends commands, receives parameters."""
+
+    send, receive = "cmd", "params"
+
+    def __init__(self, sc: Scenario, n_ticks: int) -> None:
+        if sc.master.architecture != "mmt":
+            raise ValueError("the live runtime runs model-mediated teleoperation only")
+        self.sc = sc
+        self.sim = build(sc)
+        self.n = n_ticks
+        self.rec = np.full((n_ticks, N_COLUMNS), np.nan)
+        self.rx = Receiver(KIND_PARAMS, max_age=sc.channel.max_age)
+        self.session = secrets.randbits(32)
+        self.params = np.zeros(int(ParamPacket.N_FIELDS))
+        self.have = False
+        self.last_arrival = -math.inf
+        self.cmd = np.zeros(int(CommandPacket.N_FIELDS))
+        self.rend = np.zeros(int(Render.N_OUT))
+        self.a_m = np.zeros(3)
+        self.loss = LinkLoss()
+        self._lost = False
+        self._t_start = 0.0
+        self.sent = 0
+
+    def tick(self, k: int, now: float, frames: list[tuple[float, bytes]]) -> bytes:
+        """One tick at local time ``now`` [s, perf_counter] with the frames that arrived;
+        returns the command frame to send."""
+        s = self.sim
+        if k == 0:
+            self._t_start = now
+        wall = time.time()
+        for arrival, data in frames:
+            f = self.rx.accept(data, wall)
+            if f is not None:
+                self.params[:] = f.row[:self.params.shape[0]]
+                self.have = True
+                self.last_arrival = arrival
+        age = now - self.last_arrival if self.have else math.inf
+        j = min(k, s.script.p.shape[0] - 1)  # past the script's end the operator holds still
+        sp = s.script
+        gain = operator_step(s.cfg, s.dev, self.params, self.have, age, sp.p[j], sp.v[j],
+                             sp.w[j], sp.wdot[j], sp.a[j], s.est.g_W, s.rp, s.hp, s.ap, s.ast,
+                             s.link.fade, s.link.po_energy, s.cfg.h, self.rend, self.a_m)
+        self._watch(now, age, gain)
+        if k < self.n:
+            self.rec[k, Col.T] = now - self._t_start  # when the tick ran, from the side's start
+            record_operator_side(self.rec, k, s.cfg.hand_mode, s.dev, sp.p[j], sp.v[j],
+                                 sp.w[j], sp.wdot[j], self.params, self.have, age, self.rend,
+                                 gain, s.link.po_energy, self.a_m, s.ast)
+        command_packet(s.cfg, s.dev, sp.p[j], sp.v[j], sp.w[j], sp.wdot[j], s.ast, s.ap, k,
+                       wall, self.cmd)
+        self.sent += 1
+        return encode(KIND_COMMAND, self.session, self.cmd)
+
+    def _watch(self, now: float, age: float, gain: float) -> None:
+        t = now - self._t_start
+        lost = self.have and age > self.sc.link_timeout
+        if lost and not self._lost:
+            self.loss.detected.append(t)
+        if self._lost and not lost:
+            self.loss.recovered.append(t)
+        if lost and gain == 0.0 and len(self.loss.faded_to_zero) < len(self.loss.detected):
+            self.loss.faded_to_zero.append(t)
+        self._lost = lost
+
+    def summary(self) -> dict[str, Any]:
+        fades = [z - d for d, z in zip(self.loss.detected, self.loss.faded_to_zero,
+                                       strict=False)]
+        return {"side": "operator", "session": self.session, "commands_sent": self.sent,
+                "params_accepted": self.rx.accepted, "params_rejected": self.rx.rejected,
+                "link_loss": {"detected_s": self.loss.detected,
+                              "faded_to_zero_s": self.loss.faded_to_zero,
+                              "recovered_s": self.loss.recovered,
+                              "fade_after_detection_ms": [1e3 * f for f in fades]}}
+
+
+class RobotSide:
+    """The robot, its sensors, filters and estimators; receives commands, sends parameters."""
+
+    send, receive = "params", "cmd"
+
+    def __init__(self, sc: Scenario, n_ticks: int) -> None:
+        if sc.master.architecture != "mmt":
+            raise ValueError("the live runtime runs model-mediated teleoperation only")
+        self.sc = sc
+        self.sim = build(sc)
+        self.n = n_ticks
+        self.rec = np.full((n_ticks, N_COLUMNS), np.nan)
+        self.rx = Receiver(KIND_COMMAND, max_age=sc.channel.max_age)
+        self.session = secrets.randbits(32)
+        self.held = self.sim.link.cmd_held
+        self.last_arrival = -math.inf
+        self.u = np.zeros(N_SENSOR)
+        self.truth = np.zeros(N_TRUTH)
+        self.y = np.zeros(N_SENSOR)
+        self.ro = np.zeros(N_OUT)
+        self.p_cmd = np.zeros(3)
+        self.v_cmd = np.zeros(3)
+        self.par = np.zeros(int(ParamPacket.N_FIELDS))
+        self.seq = 0
+        self.held_since: float | None = None
+        self.longest_hold = 0.0
+        self._t_start = 0.0
+
+    def tick(self, k: int, now: float, frames: list[tuple[float, bytes]]) -> bytes | None:
+        """One tick; returns a parameter frame when one is due."""
+        s = self.sim
+        if k == 0:
+            self._t_start = now
+        wall = time.time()
+        for arrival, data in frames:
+            f = self.rx.accept(data, wall)
+            if f is not None:
+                self.held[:] = f.row[:self.held.shape[0]]
+                self.last_arrival = arrival
+        silent = now - self.last_arrival > self.sc.link_timeout
+        if silent and self.rx.accepted:
+            self.held_since = now if self.held_since is None else self.held_since
+            self.longest_hold = max(self.longest_hold, now - self.held_since)
+        else:
+            self.held_since = None
+        # the held command stays: the arm holds its pose and the gripper its width
+        w_cmd = robot_step(k, s.cfg.arch, s.ast, self.held, s.ap, s.x, s.pp, s.sensors,
+                           s.cfg.h, s.rcfg, s.gate, s.filters, s.est, self.u, self.truth, self.y,
+                           self.ro, self.p_cmd, self.v_cmd)
+        if k < self.n:
+            self.rec[k, Col.T] = now - self._t_start  # when the tick ran, from the side's start
+            record_robot_side(self.rec, k, self.y, self.ro)
+            record_robot_truth(self.rec, k, self.u, self.truth, s.pp, self.p_cmd, w_cmd)
+        if k % s.cfg.packet_period == 0:
+            self.seq += 1
+            param_packet(self.ro, self.seq, wall, self.par)
+            return encode(KIND_PARAMS, self.session, self.par)
+        return None
+
+    def summary(self) -> dict[str, Any]:
+        return {"side": "robot", "session": self.session, "params_sent": self.seq,
+                "commands_accepted": self.rx.accepted, "commands_rejected": self.rx.rejected,
+                "longest_hold_without_commands_s": self.longest_hold,
+                "final": {"K": float(self.ro[RobotOut.K]), "B": float(self.ro[RobotOut.B]),
+                          "n": float(self.ro[RobotOut.N_EXP]),
+                          "m": float(self.ro[RobotOut.M])}}
+
+
+def warm_up(sc: Scenario) -> None:
+    """Load (or compile, the first time) every compiled step both sides call, so a side's clock
+    never waits for the compiler."""
+    OperatorSide(sc, 1).tick(0, time.perf_counter(), [])
+    RobotSide(sc, 1).tick(0, time.perf_counter(), [])
+
+
+def run_side(side: OperatorSide | RobotSide, link: Any, n_ticks: int,
+             stop: Any = None, start_at: float | None = None) -> TickClock:
+    """Run ``side`` for ``n_ticks`` at the scenario's rate over ``link`` (a ZenohLink), from the
+    wall-clock time ``start_at`` if given; ``stop()`` returning True ends it early. Returns the
+    clock with its statistics."""
+    h = side.sc.dt
+    clock = TickClock(h, n_ticks)
+    clock.start(start_at)
+    for k in range(n_ticks):
+        now = clock.wait()
+        clock.begin()
+        out = side.tick(k, now, link.drain(side.receive))
+        if out is not None:
+            link.put(side.send, out)
+        clock.end()
+        if stop is not None and stop():
+            break
+    return clock
+
+
+def record_rows(side: OperatorSide | RobotSide, ticks: int) -> NDArray[np.float64]:
+    """The rows the side recorded."""
+    return side.rec[:min(ticks, side.n)]
