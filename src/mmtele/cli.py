@@ -151,6 +151,54 @@ def _cmd_study(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_side(args: argparse.Namespace) -> int:
+    from mmtele.runtime.commands import run_side_process
+
+    return run_side_process(args.command, args.scenario, args.set, args.duration, args.prefix,
+                            args.listen, args.connect, Path(args.out), args.start_at)
+
+
+def _cmd_relay(args: argparse.Namespace) -> int:
+    from mmtele.runtime.commands import run_relay_process
+
+    return run_relay_process(args.prefix, args.listen, args.connect, args.duration, args.link,
+                             Path(args.out) if args.out else None)
+
+
+def _cmd_teleop(args: argparse.Namespace) -> int:
+    from mmtele.runtime.commands import teleop
+    from mmtele.units import parse_quantity
+
+    rtt = None if args.rtt in ("none", "0") else parse_quantity(args.rtt, "time")
+    out = Path(args.out) if args.out else Path("runs") / "teleop"
+    s = teleop(args.scenario, args.set, args.duration, rtt, out, report=not args.no_report)
+    for side in ("slave", "master"):
+        c = s["sides"][side]["clock"]
+        print(f"{side:7s} {c['ticks']} ticks: CPU per tick p50 {c['cpu_cost']['p50_us']:.0f} "
+              f"p99 {c['cpu_cost']['p99_us']:.0f} max {c['cpu_cost']['max_us']:.0f} us; "
+              f"late p50 {c['lateness']['p50_us']:.0f} p99 {c['lateness']['p99_us']:.0f} "
+              f"max {c['lateness']['max_us']:.0f} us; {c['missed_deadlines']} missed")
+    for p, v in s["estimates"].items():
+        print(f"{p:4s} live {v['live']:.6g}  in-process {v['in_process']:.6g}  "
+              f"({v['difference_pct']:+.2f} %)")
+    print(f"run: {out}")
+    return 0
+
+
+def _side_args(p: argparse.ArgumentParser, default_out: str) -> None:
+    p.add_argument("scenario", nargs="?", default="live", help="scenario (default: live)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--duration", type=float, default=20.0, help="seconds to run (default 20)")
+    p.add_argument("--prefix", default="mmtele", help="Zenoh key prefix (default mmtele)")
+    p.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
+                   help="Zenoh endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable)")
+    p.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
+                   help="Zenoh endpoint to connect to, e.g. tcp/192.168.1.20:7447")
+    p.add_argument("--out", default=default_out, help=f"folder to write (default {default_out})")
+    p.add_argument("--start-at", type=float, default=None, metavar="UNIX_TIME",
+                   help="start the clock at this wall-clock time (to start two sides together)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="mmtele", description="Model-mediated teleoperation of a flexible object.")
@@ -192,6 +240,28 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--quick", action="store_true",
                     help="a smoke run: three estimator cases, or three delays")
     st.set_defaults(func=_cmd_study)
+    for which, helptext in (("slave", "run the robot side live (Zenoh)"),
+                            ("master", "run the operator side live (Zenoh)")):
+        sp = sub.add_parser(which, help=helptext)
+        _side_args(sp, "runs/live")
+        sp.set_defaults(func=_cmd_side)
+    rl = sub.add_parser("relay", help="delay and loss emulator between the two sides")
+    rl.add_argument("--prefix", default="mmtele")
+    rl.add_argument("--listen", action="append", default=[], metavar="ENDPOINT")
+    rl.add_argument("--connect", action="append", default=[], metavar="ENDPOINT")
+    rl.add_argument("--duration", type=float, default=3600.0)
+    rl.add_argument("--link", default="{delay: 50 ms}",
+                    help="each direction's link, as a scenario's channel.forward (YAML)")
+    rl.add_argument("--out", help="folder for relay.json")
+    rl.set_defaults(func=_cmd_relay)
+    tp = sub.add_parser("teleop", help="robot side, relay and operator side on this machine")
+    tp.add_argument("scenario", nargs="?", default="live")
+    tp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    tp.add_argument("--duration", type=float, default=20.0)
+    tp.add_argument("--rtt", default="100 ms", help="round trip through the relay; none: no relay")
+    tp.add_argument("--out", help="run folder (default runs/teleop)")
+    tp.add_argument("--no-report", action="store_true")
+    tp.set_defaults(func=_cmd_teleop)
     sc = sub.add_parser("scenarios", help="list the scenarios")
     sc.set_defaults(func=_cmd_scenarios)
     return parser

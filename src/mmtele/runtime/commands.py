@@ -1,0 +1,208 @@
+"""``mmtele slave``, ``mmtele master``, ``mmtele relay`` and ``mmtele teleop``: the live runtime's
+shell (processes, signals, files). The blocks they run are in :mod:`mmtele.runtime.sides`."""
+
+from __future__ import annotations
+
+import json
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mmtele.errors import LogFileError, MmteleError
+
+DEFAULT_SCENARIO = "live"
+
+
+def _stop_flag() -> Any:
+    stopped = [False]
+
+    def on_signal(_sig: int, _frame: Any) -> None:
+        stopped[0] = True
+    signal.signal(signal.SIGTERM, on_signal)
+    signal.signal(signal.SIGINT, on_signal)
+    return lambda: stopped[0]
+
+
+def _write_json(path: Path, data: dict[str, Any]) -> None:
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(data, indent=2, default=float) + "\n", encoding="utf-8")
+    tmp.replace(path)
+
+
+def run_side_process(which: str, scenario: str, overrides: list[str], duration: float,
+                     prefix: str, listen: list[str], connect: list[str], out: Path,
+                     start_at: float | None = None) -> int:
+    """One side until ``duration`` [s] has run or a signal stops it; writes ``out/<side>.*``."""
+    from mmtele.analysis.timeseries import write_timeseries
+    from mmtele.experiment.record import COLUMNS
+    from mmtele.runtime.sides import OperatorSide, RobotSide, record_rows, run_side, warm_up
+    from mmtele.runtime.transport import ZenohLink
+    from mmtele.scenario import load_scenario
+
+    sc = load_scenario(scenario, overrides)
+    n = int(round(duration / sc.dt))
+    warm_up(sc)  # load the compiled steps before the clock runs
+    side = (OperatorSide if which == "master" else RobotSide)(sc, n)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise LogFileError(f"cannot create {str(out)!r}: {exc.strerror}") from None
+    stop = _stop_flag()
+    link = ZenohLink(prefix, send=[side.send], receive=[side.receive], listen=listen,
+                     connect=connect)
+    try:
+        clock = run_side(side, link, n, stop, start_at)
+    finally:
+        link.close()
+    name = "master" if which == "master" else "slave"
+    write_timeseries(out / f"{name}.parquet", record_rows(side, clock.n), tuple(COLUMNS))
+    _write_json(out / f"{name}.json", {**side.summary(), "clock": clock.stats(),
+                                       "scenario": sc.name, "prefix": prefix,
+                                       "listen": listen, "connect": connect,
+                                       "started_unix_s": clock.started_unix})
+    return 0
+
+
+def run_relay_process(prefix: str, listen: list[str], connect: list[str], duration: float,
+                      link_spec: str, out: Path | None) -> int:
+    from mmtele.experiment.builder import _link_params
+    from mmtele.runtime.relay import run_relay
+    from mmtele.runtime.transport import ZenohLink
+    from mmtele.scenario import LinkConfig, load_scenario, set_override
+
+    spec = set_override({}, f"link={link_spec}")["link"]
+    try:
+        lc = LinkConfig.model_validate(spec)
+    except Exception as exc:
+        raise MmteleError(f"relay --link {link_spec!r}: {exc}") from None
+    sc = load_scenario(DEFAULT_SCENARIO)
+    lp = _link_params(sc, lc)
+    stop = _stop_flag()
+    link = ZenohLink(prefix, send=["robot/cmd", "op/params"], receive=["op/cmd", "robot/params"],
+                     listen=listen, connect=connect)
+    try:
+        report = run_relay(link, lp, lp, int(round(duration / 1e-3)), stop=stop)
+    finally:
+        link.close()
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        _write_json(out / "relay.json", {**report, "link": spec})
+    return 0
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | None,
+           out: Path, report: bool = True) -> dict[str, Any]:
+    """Start the robot side, the relay (when ``rtt`` is given, in seconds) and the operator side
+    on this machine, let them run ``duration`` [s], and write the run folder."""
+    from mmtele.runtime.sides import warm_up
+    from mmtele.scenario import load_scenario
+
+    warm_up(load_scenario(scenario, overrides))  # compile once here, not in each process
+    port = _free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    exe = [sys.executable, "-m", "mmtele.cli"]
+    common = ["--duration", str(duration), "--out", str(out)] + sum(
+        (["--set", o] for o in overrides), [])
+    procs: list[subprocess.Popen[bytes]] = []
+    out.mkdir(parents=True, exist_ok=True)
+    logs = {}
+    try:
+        if rtt is not None:
+            logs["relay"] = (out / "relay.log").open("wb")
+            link = f"{{delay: {rtt / 2.0} s}}"
+            procs.append(subprocess.Popen(exe + ["relay", "--prefix", "mmtele", "--listen",
+                                                 endpoint, "--duration", str(duration + 30.0),
+                                                 "--link", link, "--out", str(out)],
+                                          stdout=logs["relay"], stderr=subprocess.STDOUT))
+            conn = ["--connect", endpoint]
+            prefixes = ("mmtele/robot", "mmtele/op")
+            slave_net = conn
+        else:
+            slave_net = ["--listen", endpoint]
+            conn = ["--connect", endpoint]
+            prefixes = ("mmtele", "mmtele")
+        start_at = time.time() + 6.0  # both clocks start together, after their warm-up
+        for which, prefix, net in (("slave", prefixes[0], slave_net),
+                                   ("master", prefixes[1], conn)):
+            logs[which] = (out / f"{which}.log").open("wb")
+            procs.append(subprocess.Popen(exe + [which, scenario, "--prefix", prefix] + net
+                                          + common + ["--start-at", repr(start_at)],
+                                          stdout=logs[which],
+                                          stderr=subprocess.STDOUT))
+        for p in procs[-2:]:
+            p.wait(timeout=duration + 120.0)
+        if rtt is not None:
+            procs[0].send_signal(signal.SIGTERM)
+            procs[0].wait(timeout=30.0)
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+        for f in logs.values():
+            f.close()
+    failed = [p.args for p in procs if p.returncode not in (0, -signal.SIGTERM)]
+    if failed:
+        raise MmteleError(f"a side failed; see the logs in {str(out)!r}")
+    return summarise(out, scenario, overrides, rtt, report)
+
+
+def summarise(out: Path, scenario: str, overrides: list[str], rtt: float | None,
+              report: bool) -> dict[str, Any]:
+    """The teleop run folder's summary: both sides' timing and packets, and the live estimates
+    against an in-process simulation of the same scenario and link."""
+    from mmtele.analysis.summary import compute_metrics
+    from mmtele.analysis.timeseries import read_timeseries, write_metrics
+    from mmtele.experiment import build
+    from mmtele.experiment.record import COLUMNS
+    from mmtele.scenario import load_scenario
+
+    sides = {w: json.loads((out / f"{w}.json").read_text(encoding="utf-8"))
+             for w in ("master", "slave")}
+    slave, cols = read_timeseries(out / "slave.parquet")
+    master, _ = read_timeseries(out / "master.parquet")
+    n = min(slave.shape[0], master.shape[0])
+    merged = slave[:n].copy()
+    for i in range(len(cols)):  # the operator side's columns beside the robot side's
+        if np.isnan(merged[:, i]).all() and not np.isnan(master[:n, i]).all():
+            merged[:, i] = master[:n, i]
+    one_way = f"{(rtt or 0.0) / 2.0} s"
+    sc = load_scenario(scenario, [*overrides, f"channel.forward.delay={one_way}",
+                                  f"channel.backward.delay={one_way}"])
+    sim = build(sc)
+    sim.advance(n)  # the same scenario in one process, as far as the live run went
+    idx = {c: i for i, c in enumerate(COLUMNS)}
+
+    def final(rec: np.ndarray, name: str) -> float:
+        return float(rec[n - 1, idx[name]])
+
+    estimates = {p: {"live": final(merged, f"{p}_hat"),
+                      "in_process": final(sim.record, f"{p}_hat")}
+                 for p in ("K", "B", "n", "m_x")}
+    for v in estimates.values():
+        v["difference_pct"] = 100.0 * (v["live"] - v["in_process"]) / abs(v["in_process"])
+    start_skew = sides["master"]["started_unix_s"] - sides["slave"]["started_unix_s"]
+    summary = {"duration_s": n * 1e-3, "rtt_s": rtt, "sides": sides,
+               "start_skew_s": start_skew, "estimates": estimates}
+    if (out / "relay.json").is_file():
+        summary["relay"] = json.loads((out / "relay.json").read_text(encoding="utf-8"))
+    sc = sc.model_copy(update={"duration": n * sc.dt})
+    metrics = compute_metrics(merged, tuple(COLUMNS), sc)
+    metrics["live"] = summary
+    write_metrics(out / "metrics.json", metrics)
+    if report:
+        from mmtele.runs import write_report
+
+        write_report(out, merged, tuple(COLUMNS), sc, metrics)
+    return summary
