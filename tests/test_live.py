@@ -1,0 +1,118 @@
+"""The live runtime on loopback: two processes over Zenoh with the relay, the operator side
+fading out when the robot side dies and taking it back when it returns, and the robot side holding
+when the operator side dies. Real processes, bounded in time; nothing timed is asserted."""
+
+from __future__ import annotations
+
+import json
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("zenoh")
+
+from mmtele.analysis.timeseries import read_timeseries  # noqa: E402
+from mmtele.runtime.commands import teleop  # noqa: E402
+from mmtele.runtime.sides import warm_up  # noqa: E402
+from mmtele.scenario import load_scenario  # noqa: E402
+
+EXE = [sys.executable, "-m", "mmtele.cli"]
+
+
+def _port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _side(which: str, out: Path, duration: float, start_at: float, net: list[str],
+          ) -> subprocess.Popen[bytes]:
+    return subprocess.Popen(EXE + [which, "--duration", str(duration), "--out", str(out),
+                                   "--start-at", repr(start_at), *net],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def _wait_until(t: float) -> None:
+    while time.time() < t:
+        time.sleep(0.02)
+
+
+def test_two_processes_over_the_relay_estimate_as_one_process_does(tmp_path: Path) -> None:
+    s = teleop("live", [], 10.0, 0.1, tmp_path, report=False)
+    slave, master = s["sides"]["slave"], s["sides"]["master"]
+    assert master["commands_sent"] == 10000
+    # every command the relay forwarded was taken, but for the first ones in flight at the start
+    assert slave["commands_accepted"] >= s["relay"]["forward"]["forwarded"] - 200
+    assert master["params_accepted"] >= 0.9 * slave["params_sent"]
+    assert sum(slave["commands_rejected"].values()) == 0
+    est = s["estimates"]
+    assert abs(est["K"]["difference_pct"]) < 2.0 and abs(est["n"]["difference_pct"]) < 1.0
+    assert abs(est["m_x"]["difference_pct"]) < 2.0
+    for side in (slave, master):  # reported, not asserted beyond being there
+        assert side["clock"]["ticks"] == 10000 and side["clock"]["cpu_cost"]["p50_us"] > 0.0
+
+
+def test_the_operator_side_fades_when_the_robot_side_dies_and_resumes(tmp_path: Path) -> None:
+    warm_up(load_scenario("live"))
+    ep = f"tcp/127.0.0.1:{_port()}"
+    t0 = time.time() + 4.0
+    master = _side("master", tmp_path / "m", 12.0, t0, ["--listen", ep])
+    first = _side("slave", tmp_path / "s1", 12.0, t0, ["--connect", ep])
+    try:
+        _wait_until(t0 + 3.0)
+        first.send_signal(signal.SIGKILL)  # the robot side dies at about 3 s
+        first.wait(timeout=10)
+        second = _side("slave", tmp_path / "s2", 4.0, t0 + 7.0, ["--connect", ep])
+        assert second.wait(timeout=40) == 0
+        assert master.wait(timeout=40) == 0
+    finally:
+        for p in (master, first):
+            if p.poll() is None:
+                p.kill()
+    m = json.loads((tmp_path / "m" / "master.json").read_text())
+    loss = m["link_loss"]
+    # the kill at 3 s (a stall of this machine may add a brief loss of its own: each is handled
+    # the same way, and counted)
+    i = next(j for j, d in enumerate(loss["detected_s"]) if 3.0 < d < 4.0)
+    assert loss["fade_after_detection_ms"][i] <= 100.0  # to zero within 100 ms of detection
+    back = [r for r in loss["recovered_s"] if 7.0 < r < 9.0]  # the second robot side
+    assert back
+    rec, cols = read_timeseries(tmp_path / "m" / "master.parquet")
+    t = rec[:, cols.index("t")]
+    gain = rec[:, cols.index("fade_gain_render")]
+    assert np.all(gain[(t > loss["faded_to_zero_s"][i] + 0.01) & (t < 7.0)] == 0.0)
+    assert np.any(gain[(t > back[0] + 0.2) & (t < 10.5)] == 1.0)  # back to full force
+    assert m["params_accepted"] > 0
+    assert np.max(np.abs(np.diff(rec[:, cols.index("F_finger_render")]))) < 0.2  # no jump
+
+
+def test_the_robot_side_holds_when_the_operator_side_dies(tmp_path: Path) -> None:
+    warm_up(load_scenario("live"))
+    ep = f"tcp/127.0.0.1:{_port()}"
+    t0 = time.time() + 4.0
+    slave = _side("slave", tmp_path / "s", 8.0, t0, ["--listen", ep])
+    master = _side("master", tmp_path / "m", 8.0, t0, ["--connect", ep])
+    try:
+        _wait_until(t0 + 3.0)
+        master.send_signal(signal.SIGKILL)
+        master.wait(timeout=10)
+        assert slave.wait(timeout=40) == 0
+    finally:
+        for p in (slave, master):
+            if p.poll() is None:
+                p.kill()
+    s = json.loads((tmp_path / "s" / "slave.json").read_text())
+    assert s["commands_accepted"] > 1000 and s["longest_hold_without_commands_s"] > 3.5
+    rec, cols = read_timeseries(tmp_path / "s" / "slave.parquet")
+    after = rec[:, cols.index("t")] > 4.0
+    for name in ("w_cmd_rx", "p_cmd_x_rx", "p_cmd_y_rx", "p_cmd_z_rx"):
+        held = rec[after, cols.index(name)]
+        assert np.all(held == held[0]), name  # the last command, held: no closing further
+    w = rec[after, cols.index("w_true")]
+    assert w.max() - w.min() < 1e-4  # the gripper settles and stays
