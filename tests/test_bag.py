@@ -81,7 +81,7 @@ def test_a_runs_bag_opens_with_rosbags_and_with_the_mcap_reader(run_with_bag: Pa
         with f.open("rb") as fh:
             count += sum(1 for _ in make_reader(fh).iter_messages())
     assert count == 8000 * len(TOPICS)
-    assert len(list(bag.glob("*.mcap"))) == 8  # one file per second
+    assert len(list(bag.glob("*.mcap"))) == 16  # one file per half second
 
 
 def test_replay_of_the_bag_reproduces_the_runs_estimates_exactly(run_with_bag: Path,
@@ -135,6 +135,16 @@ def test_a_users_bag_replays_through_a_topic_map(run_with_bag: Path, tmp_path: P
                               equal_nan=True), name
 
 
+def _listed(bag: Path) -> list[str]:
+    import yaml
+
+    try:
+        meta = yaml.safe_load((bag / "metadata.yaml").read_text(encoding="utf-8"))
+    except (OSError, yaml.YAMLError):
+        return []
+    return list(meta["rosbag2_bagfile_information"]["relative_file_paths"])
+
+
 def test_a_run_killed_mid_way_leaves_a_bag_both_readers_open(tmp_path: Path) -> None:
     from mcap.reader import make_reader
 
@@ -143,26 +153,29 @@ def test_a_run_killed_mid_way_leaves_a_bag_both_readers_open(tmp_path: Path) -> 
            "--no-progress", "--out", str(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
+    bag = out / "bag"
     try:
         deadline = time.monotonic() + 120.0
-        while len(list((out / "bag").glob("*.mcap"))) < 3:
+        while len(_listed(bag)) < 6:  # three seconds recorded
             assert proc.poll() is None, "the run ended before it could be killed"
             assert time.monotonic() < deadline, "no bag appeared"
             time.sleep(0.05)
         os.killpg(proc.pid, signal.SIGKILL)
     finally:
         proc.wait(timeout=30)
-    bag = out / "bag"
     stamps = _read_all(bag)
     n = len(stamps["/force_sensor_ros/Force"])
-    assert n >= 3000
+    assert n >= 3000 and n == 500 * len(_listed(bag))
     expected = np.rint(np.arange(n) * 1e-3 * 1e9).astype(np.int64)
     for name, s in stamps.items():
         assert np.array_equal(np.sort(s), expected), name  # contiguous from the start
     for f in bag.glob("*.mcap"):
         with f.open("rb") as fh:
-            assert sum(1 for _ in make_reader(fh).iter_messages()) == 1000 * len(TOPICS)
-    # what the kill cost: at most the one file still open, one second of the run
+            assert sum(1 for _ in make_reader(fh).iter_messages()) == 500 * len(TOPICS)
+    # what the kill cost: the file still open, and at most one closed but not yet listed:
+    # two half seconds
+    present = {f.name for f in bag.glob("*.mcap")}
+    assert set(_listed(bag)) <= present and len(present) - len(_listed(bag)) <= 1
     assert len(list(bag.glob(".segment-*"))) <= 1
 
 

@@ -54,6 +54,16 @@ def test_two_processes_over_the_relay_estimate_as_one_process_does(tmp_path: Pat
     est = s["estimates"]
     assert abs(est["K"]["difference_pct"]) < 2.0 and abs(est["n"]["difference_pct"]) < 1.0
     assert abs(est["m_x"]["difference_pct"]) < 2.0
+    # the bag holds one message per tick on every topic: on /omega_x/pose, stamped k h, the
+    # k-th command the operator side sent
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([tmp_path / "bag"]) as reader:
+        conn = next(c for c in reader.connections if c.topic == "/omega_x/pose")
+        stamps = [t for _, t, _ in reader.messages(connections=[conn])]
+    assert len(stamps) == master["commands_sent"] == s["bag"]["messages_per_topic"][
+        "/omega_x/pose"]
+    assert stamps == [int(round(k * 1e6)) for k in range(len(stamps))]
     for side in (slave, master):  # reported, not asserted beyond being there
         assert side["clock"]["ticks"] == 10000 and side["clock"]["cpu_cost"]["p50_us"] > 0.0
 

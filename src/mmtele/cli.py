@@ -155,7 +155,8 @@ def _cmd_side(args: argparse.Namespace) -> int:
     from mmtele.runtime.commands import run_side_process
 
     return run_side_process(args.command, args.scenario, args.set, args.duration, args.prefix,
-                            args.listen, args.connect, Path(args.out), args.start_at)
+                            args.listen, args.connect, Path(args.out), args.start_at,
+                            args.foxglove)
 
 
 def _cmd_relay(args: argparse.Namespace) -> int:
@@ -171,7 +172,8 @@ def _cmd_teleop(args: argparse.Namespace) -> int:
 
     rtt = None if args.rtt in ("none", "0") else parse_quantity(args.rtt, "time")
     out = Path(args.out) if args.out else Path("runs") / "teleop"
-    s = teleop(args.scenario, args.set, args.duration, rtt, out, report=not args.no_report)
+    s = teleop(args.scenario, args.set, args.duration, rtt, out, report=not args.no_report,
+               foxglove=args.foxglove)
     for side in ("slave", "master"):
         c = s["sides"][side]["clock"]
         print(f"{side:7s} {c['ticks']} ticks: CPU per tick p50 {c['cpu_cost']['p50_us']:.0f} "
@@ -197,6 +199,8 @@ def _side_args(p: argparse.ArgumentParser, default_out: str) -> None:
     p.add_argument("--out", default=default_out, help=f"folder to write (default {default_out})")
     p.add_argument("--start-at", type=float, default=None, metavar="UNIX_TIME",
                    help="start the clock at this wall-clock time (to start two sides together)")
+    p.add_argument("--foxglove", type=int, default=None, metavar="PORT",
+                   help="stream to Foxglove on ws://127.0.0.1:PORT (the view extra)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -261,6 +265,9 @@ def build_parser() -> argparse.ArgumentParser:
     tp.add_argument("--rtt", default="100 ms", help="round trip through the relay; none: no relay")
     tp.add_argument("--out", help="run folder (default runs/teleop)")
     tp.add_argument("--no-report", action="store_true")
+    tp.add_argument("--foxglove", type=int, default=None, metavar="PORT",
+                    help="live view: the operator side on ws://127.0.0.1:PORT, the robot side "
+                    "on PORT+1")
     tp.set_defaults(func=_cmd_teleop)
     sc = sub.add_parser("scenarios", help="list the scenarios")
     sc.set_defaults(func=_cmd_scenarios)

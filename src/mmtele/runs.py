@@ -8,8 +8,8 @@ blocks it drives know nothing of either. A run folder holds::
     scenario.yaml        the resolved scenario, every default filled in
     metrics.json         every metric of DESIGN.md section 9 that applies
     *.png, report.html   the figures and the report that shows them
-    bag/                 with ``bag=True``: the run as a ROS 2 bag (MCAP), split per second so a
-                         run cut short leaves a readable bag (mmtele.bag.writer)
+    bag/                 with ``bag=True``: the run as a ROS 2 bag (MCAP), split per half
+                         second so a run cut short leaves a readable bag (mmtele.bag.writer)
 """
 
 from __future__ import annotations

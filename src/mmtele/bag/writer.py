@@ -6,8 +6,10 @@ reader opens the result. This recorder therefore splits the bag as ``ros2 bag re
 --max-bag-duration`` does, into one file per ``split`` seconds of message time: each file is
 written by rosbags' own writer in a private folder, closed complete, moved into the bag, and
 ``metadata.yaml`` is rewritten (atomically, by rename) to list every closed file. A kill loses at
-most the file still open: ``split`` seconds (1 s by default). The bag's ``custom_data`` carries
-the scenario that made it, so :mod:`mmtele.bag.replay` can rebuild the robot side.
+most the file still open and, if it strikes between a file's move and the metadata's rewrite,
+the one just closed: two ``split`` periods, one second with the default of 0.5 s. The bag's
+``custom_data`` carries the scenario that made it, so :mod:`mmtele.bag.replay` can rebuild the
+robot side.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from mmtele.bag.messages import TOPICS, BagError, Layout, typestore
 class BagRecorder:
     """Write a run's record, a block of ticks at a time, into a split ROS 2 bag at ``path``."""
 
-    def __init__(self, path: Path, dt: float, split: float = 1.0,
+    def __init__(self, path: Path, dt: float, split: float = 0.5,
                  custom_data: dict[str, str] | None = None) -> None:
         self.path = Path(path)
         if self.path.exists():

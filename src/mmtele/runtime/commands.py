@@ -37,7 +37,7 @@ def _write_json(path: Path, data: dict[str, Any]) -> None:
 
 def run_side_process(which: str, scenario: str, overrides: list[str], duration: float,
                      prefix: str, listen: list[str], connect: list[str], out: Path,
-                     start_at: float | None = None) -> int:
+                     start_at: float | None = None, foxglove: int | None = None) -> int:
     """One side until ``duration`` [s] has run or a signal stops it; writes ``out/<side>.*``."""
     from mmtele.analysis.timeseries import write_timeseries
     from mmtele.experiment.record import COLUMNS
@@ -48,7 +48,15 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
     sc = load_scenario(scenario, overrides)
     n = int(round(duration / sc.dt))
     warm_up(sc)  # load the compiled steps before the clock runs
-    side = (OperatorSide if which == "master" else RobotSide)(sc, n)
+    view = None
+    if foxglove is not None:
+        from mmtele.runtime.liveview import OPERATOR_SCHEMA, ROBOT_SCHEMA, LiveView
+
+        view = (LiveView("/mmtele/operator", OPERATOR_SCHEMA, foxglove, tick=sc.dt)
+                if which == "master" else
+                LiveView("/mmtele/robot", ROBOT_SCHEMA, foxglove, tick=sc.dt))
+        print(f"live view: ws://127.0.0.1:{view.port}", flush=True)
+    side = (OperatorSide if which == "master" else RobotSide)(sc, n, view)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -60,6 +68,8 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
         clock = run_side(side, link, n, stop, start_at)
     finally:
         link.close()
+        if view is not None:
+            view.close()
     name = "master" if which == "master" else "slave"
     write_timeseries(out / f"{name}.parquet", record_rows(side, clock.n), tuple(COLUMNS))
     _write_json(out / f"{name}.json", {**side.summary(), "clock": clock.stats(),
@@ -103,7 +113,7 @@ def _free_port() -> int:
 
 
 def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | None,
-           out: Path, report: bool = True) -> dict[str, Any]:
+           out: Path, report: bool = True, foxglove: int | None = None) -> dict[str, Any]:
     """Start the robot side, the relay (when ``rtt`` is given, in seconds) and the operator side
     on this machine, let them run ``duration`` [s], and write the run folder."""
     from mmtele.runtime.sides import warm_up
@@ -136,6 +146,8 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
         start_at = time.time() + 6.0  # both clocks start together, after their warm-up
         for which, prefix, net in (("slave", prefixes[0], slave_net),
                                    ("master", prefixes[1], conn)):
+            if foxglove is not None:  # the operator side on the port given, the robot side next
+                net = [*net, "--foxglove", str(foxglove + (1 if which == "slave" else 0))]
             logs[which] = (out / f"{which}.log").open("wb")
             procs.append(subprocess.Popen(exe + [which, scenario, "--prefix", prefix] + net
                                           + common + ["--start-at", repr(start_at)],
@@ -195,6 +207,20 @@ def summarise(out: Path, scenario: str, overrides: list[str], rtt: float | None,
     start_skew = sides["master"]["started_unix_s"] - sides["slave"]["started_unix_s"]
     summary = {"duration_s": n * 1e-3, "rtt_s": rtt, "sides": sides,
                "start_skew_s": start_skew, "estimates": estimates}
+    import importlib.util
+
+    if importlib.util.find_spec("rosbags") is not None:  # the bag extra
+        import shutil
+
+        from mmtele.bag.writer import BagRecorder
+
+        shutil.rmtree(out / "bag", ignore_errors=True)
+        bag = BagRecorder(out / "bag", sc.dt, custom_data={"mmtele_live": "teleop"})
+        # tick k's messages are stamped k h: on /omega_x/pose that is command number k
+        bag.write_rows(0, merged, tuple(COLUMNS))
+        summary["bag"] = {"path": str(out / "bag"), "messages_per_topic": bag.topic_counts,
+                          "commands_sent": sides["master"]["commands_sent"],
+                          "param_packets_sent": sides["slave"]["params_sent"]}
     if (out / "relay.json").is_file():
         summary["relay"] = json.loads((out / "relay.json").read_text(encoding="utf-8"))
     sc = sc.model_copy(update={"duration": n * sc.dt})

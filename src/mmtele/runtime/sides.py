@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mmtele.channel.packets import CommandPacket, ParamPacket
-from mmtele.estimation.pipeline import N_OUT, N_SENSOR, RobotOut
+from mmtele.estimation.pipeline import N_OUT, N_SENSOR, S_F1, S_F_WRIST, S_W, RobotOut
 from mmtele.experiment import build
 from mmtele.experiment.loop import (
     N_TRUTH,
@@ -59,12 +59,13 @@ class OperatorSide:
 
     send, receive = "cmd", "params"
 
-    def __init__(self, sc: Scenario, n_ticks: int) -> None:
+    def __init__(self, sc: Scenario, n_ticks: int, view: Any = None) -> None:
         if sc.master.architecture != "mmt":
             raise ValueError("the live runtime runs model-mediated teleoperation only")
         self.sc = sc
         self.sim = build(sc)
         self.n = n_ticks
+        self.view = view
         self.rec = np.full((n_ticks, N_COLUMNS), np.nan)
         self.rx = Receiver(KIND_PARAMS, max_age=sc.channel.max_age)
         self.session = secrets.randbits(32)
@@ -104,6 +105,16 @@ class OperatorSide:
             record_operator_side(self.rec, k, s.cfg.hand_mode, s.dev, sp.p[j], sp.v[j],
                                  sp.w[j], sp.wdot[j], self.params, self.have, age, self.rend,
                                  gain, s.link.po_energy, self.a_m, s.ast)
+        if self.view is not None and self.view.due(k):
+            r, p = self.rend, self.params
+            self.view.publish({
+                "t": now - self._t_start, "finger_force_N": r[Render.F_FINGER],
+                "hand_force_x_N": r[Render.F_HAND], "hand_force_y_N": r[Render.F_HAND + 1],
+                "hand_force_z_N": r[Render.F_HAND + 2], "fade": gain,
+                "K": p[ParamPacket.K] if self.have else math.nan,
+                "B": p[ParamPacket.B] if self.have else math.nan,
+                "n": p[ParamPacket.N_EXP] if self.have else math.nan,
+                "m": p[ParamPacket.M] if self.have else math.nan, "param_age_s": age})
         command_packet(s.cfg, s.dev, sp.p[j], sp.v[j], sp.w[j], sp.wdot[j], s.ast, s.ap, k,
                        wall, self.cmd)
         self.sent += 1
@@ -136,12 +147,13 @@ class RobotSide:
 
     send, receive = "params", "cmd"
 
-    def __init__(self, sc: Scenario, n_ticks: int) -> None:
+    def __init__(self, sc: Scenario, n_ticks: int, view: Any = None) -> None:
         if sc.master.architecture != "mmt":
             raise ValueError("the live runtime runs model-mediated teleoperation only")
         self.sc = sc
         self.sim = build(sc)
         self.n = n_ticks
+        self.view = view
         self.rec = np.full((n_ticks, N_COLUMNS), np.nan)
         self.rx = Receiver(KIND_COMMAND, max_age=sc.channel.max_age)
         self.session = secrets.randbits(32)
@@ -184,6 +196,16 @@ class RobotSide:
             self.rec[k, Col.T] = now - self._t_start  # when the tick ran, from the side's start
             record_robot_side(self.rec, k, self.y, self.ro)
             record_robot_truth(self.rec, k, self.u, self.truth, s.pp, self.p_cmd, w_cmd)
+        if self.view is not None and self.view.due(k):
+            y, ro = self.y, self.ro
+            self.view.publish({
+                "t": now - self._t_start, "finger_force_N": y[S_F1],
+                "wrist_force_x_N": y[S_F_WRIST], "wrist_force_y_N": y[S_F_WRIST + 1],
+                "wrist_force_z_N": y[S_F_WRIST + 2], "width_m": y[S_W],
+                "K": ro[RobotOut.K], "B": ro[RobotOut.B], "n": ro[RobotOut.N_EXP],
+                "m": ro[RobotOut.M], "K_std": ro[RobotOut.STD_K], "n_std": ro[RobotOut.STD_N],
+                "m_std": ro[RobotOut.STD_M], "flex_flags": ro[RobotOut.FLEX_FLAGS],
+                "inert_flags": ro[RobotOut.INERT_FLAGS]})
         if k % s.cfg.packet_period == 0:
             self.seq += 1
             param_packet(self.ro, self.seq, wall, self.par)
