@@ -193,7 +193,9 @@ def _side_args(p: argparse.ArgumentParser, default_out: str) -> None:
     p.add_argument("--duration", type=float, default=20.0, help="seconds to run (default 20)")
     p.add_argument("--prefix", default="mmtele", help="Zenoh key prefix (default mmtele)")
     p.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
-                   help="Zenoh endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable)")
+                   help="Zenoh endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable); with "
+                   "neither --listen nor --connect the robot side listens on "
+                   "tcp/127.0.0.1:7447 and the operator side connects to it")
     p.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
                    help="Zenoh endpoint to connect to, e.g. tcp/192.168.1.20:7447")
     p.add_argument("--out", default=default_out, help=f"folder to write (default {default_out})")

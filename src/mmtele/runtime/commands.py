@@ -17,6 +17,7 @@ import numpy as np
 from mmtele.errors import LogFileError, MmteleError
 
 DEFAULT_SCENARIO = "live"
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 
 
 def _stop_flag() -> Any:
@@ -45,6 +46,9 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
     from mmtele.runtime.transport import ZenohLink
     from mmtele.scenario import load_scenario
 
+    if not listen and not connect:  # on one machine with no endpoints given: the robot side
+        # listens, the operator side connects (scouting is off, so nothing else finds them)
+        (listen if which == "slave" else connect).append(DEFAULT_ENDPOINT)
     sc = load_scenario(scenario, overrides)
     n = int(round(duration / sc.dt))
     warm_up(sc)  # load the compiled steps before the clock runs
