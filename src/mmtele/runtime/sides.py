@@ -54,12 +54,11 @@ class LinkLoss:
     recovered: list[float] = field(default_factory=list)
 
 
-class OperatorSide:
-    """The device, its local models and the rendering; sends commands, receives parameters."""
+class _Side:
+    """What both sides hold: the scenario's blocks, a record of ``n_ticks`` rows, a receiver for
+    the other side's frames, a session of its own, and an optional live view."""
 
-    send, receive = "cmd", "params"
-
-    def __init__(self, sc: Scenario, n_ticks: int, view: Any = None) -> None:
+    def __init__(self, sc: Scenario, n_ticks: int, receive_kind: int, view: Any) -> None:
         if sc.master.architecture != "mmt":
             raise ValueError("the live runtime runs model-mediated teleoperation only")
         self.sc = sc
@@ -67,17 +66,26 @@ class OperatorSide:
         self.n = n_ticks
         self.view = view
         self.rec = np.full((n_ticks, N_COLUMNS), np.nan)
-        self.rx = Receiver(KIND_PARAMS, max_age=sc.channel.max_age)
+        self.rx = Receiver(receive_kind, max_age=sc.channel.max_age)
         self.session = secrets.randbits(32)
+        self.last_arrival = -math.inf
+        self._t_start = 0.0
+
+
+class OperatorSide(_Side):
+    """The device, its local models and the rendering; sends commands, receives parameters."""
+
+    send, receive = "cmd", "params"
+
+    def __init__(self, sc: Scenario, n_ticks: int, view: Any = None) -> None:
+        super().__init__(sc, n_ticks, KIND_PARAMS, view)
         self.params = np.zeros(int(ParamPacket.N_FIELDS))
         self.have = False
-        self.last_arrival = -math.inf
         self.cmd = np.zeros(int(CommandPacket.N_FIELDS))
         self.rend = np.zeros(int(Render.N_OUT))
         self.a_m = np.zeros(3)
         self.loss = LinkLoss()
         self._lost = False
-        self._t_start = 0.0
         self.sent = 0
 
     def tick(self, k: int, now: float, frames: list[tuple[float, bytes]]) -> bytes:
@@ -142,23 +150,14 @@ class OperatorSide:
                               "fade_after_detection_ms": [1e3 * f for f in fades]}}
 
 
-class RobotSide:
+class RobotSide(_Side):
     """The robot, its sensors, filters and estimators; receives commands, sends parameters."""
 
     send, receive = "params", "cmd"
 
     def __init__(self, sc: Scenario, n_ticks: int, view: Any = None) -> None:
-        if sc.master.architecture != "mmt":
-            raise ValueError("the live runtime runs model-mediated teleoperation only")
-        self.sc = sc
-        self.sim = build(sc)
-        self.n = n_ticks
-        self.view = view
-        self.rec = np.full((n_ticks, N_COLUMNS), np.nan)
-        self.rx = Receiver(KIND_COMMAND, max_age=sc.channel.max_age)
-        self.session = secrets.randbits(32)
+        super().__init__(sc, n_ticks, KIND_COMMAND, view)
         self.held = self.sim.link.cmd_held
-        self.last_arrival = -math.inf
         self.u = np.zeros(N_SENSOR)
         self.truth = np.zeros(N_TRUTH)
         self.y = np.zeros(N_SENSOR)
@@ -169,7 +168,6 @@ class RobotSide:
         self.seq = 0
         self.held_since: float | None = None
         self.longest_hold = 0.0
-        self._t_start = 0.0
 
     def tick(self, k: int, now: float, frames: list[tuple[float, bytes]]) -> bytes | None:
         """One tick; returns a parameter frame when one is due."""
