@@ -41,6 +41,7 @@ from mmtele.experiment.loop import (
 from mmtele.experiment.record import N_COLUMNS, Col
 from mmtele.master.local_models import Render
 from mmtele.runtime.clock import TickClock
+from mmtele.runtime.fastcall import Bound
 from mmtele.runtime.wire import KIND_COMMAND, KIND_PARAMS, Receiver, encode
 from mmtele.scenario import Scenario
 
@@ -70,6 +71,14 @@ class _Side:
         self.session = secrets.randbits(32)
         self.last_arrival = -math.inf
         self._t_start = 0.0
+        # the compiled steps, bound to this side's objects on their first call (fastcall)
+        self._operator_step = Bound(operator_step)
+        self._record_operator_side = Bound(record_operator_side)
+        self._command_packet = Bound(command_packet)
+        self._robot_step = Bound(robot_step)
+        self._record_robot_side = Bound(record_robot_side)
+        self._record_robot_truth = Bound(record_robot_truth)
+        self._param_packet = Bound(param_packet)
 
 
 class OperatorSide(_Side):
@@ -104,13 +113,13 @@ class OperatorSide(_Side):
         age = now - self.last_arrival if self.have else math.inf
         j = min(k, s.script.p.shape[0] - 1)  # past the script's end the operator holds still
         sp = s.script
-        gain = operator_step(s.cfg, s.dev, self.params, self.have, age, sp.p[j], sp.v[j],
+        gain = self._operator_step(s.cfg, s.dev, self.params, self.have, age, sp.p[j], sp.v[j],
                              sp.w[j], sp.wdot[j], sp.a[j], s.est.g_W, s.rp, s.hp, s.ap, s.ast,
                              s.link.fade, s.link.po_energy, s.cfg.h, self.rend, self.a_m)
         self._watch(now, age, gain)
         if k < self.n:
             self.rec[k, Col.T] = now - self._t_start  # when the tick ran, from the side's start
-            record_operator_side(self.rec, k, s.cfg.hand_mode, s.dev, sp.p[j], sp.v[j],
+            self._record_operator_side(self.rec, k, s.cfg.hand_mode, s.dev, sp.p[j], sp.v[j],
                                  sp.w[j], sp.wdot[j], self.params, self.have, age, self.rend,
                                  gain, s.link.po_energy, self.a_m, s.ast)
         if self.view is not None and self.view.due(k):
@@ -123,7 +132,7 @@ class OperatorSide(_Side):
                 "B": p[ParamPacket.B] if self.have else math.nan,
                 "n": p[ParamPacket.N_EXP] if self.have else math.nan,
                 "m": p[ParamPacket.M] if self.have else math.nan, "param_age_s": age})
-        command_packet(s.cfg, s.dev, sp.p[j], sp.v[j], sp.w[j], sp.wdot[j], s.ast, s.ap, k,
+        self._command_packet(s.cfg, s.dev, sp.p[j], sp.v[j], sp.w[j], sp.wdot[j], s.ast, s.ap, k,
                        wall, self.cmd)
         self.sent += 1
         return encode(KIND_COMMAND, self.session, self.cmd)
@@ -187,13 +196,13 @@ class RobotSide(_Side):
         else:
             self.held_since = None
         # the held command stays: the arm holds its pose and the gripper its width
-        w_cmd = robot_step(k, s.cfg.arch, s.ast, self.held, s.ap, s.x, s.pp, s.sensors,
+        w_cmd = self._robot_step(k, s.cfg.arch, s.ast, self.held, s.ap, s.x, s.pp, s.sensors,
                            s.cfg.h, s.rcfg, s.gate, s.filters, s.est, self.u, self.truth, self.y,
                            self.ro, self.p_cmd, self.v_cmd)
         if k < self.n:
             self.rec[k, Col.T] = now - self._t_start  # when the tick ran, from the side's start
-            record_robot_side(self.rec, k, self.y, self.ro)
-            record_robot_truth(self.rec, k, self.u, self.truth, s.pp, self.p_cmd, w_cmd)
+            self._record_robot_side(self.rec, k, self.y, self.ro)
+            self._record_robot_truth(self.rec, k, self.u, self.truth, s.pp, self.p_cmd, w_cmd)
         if self.view is not None and self.view.due(k):
             y, ro = self.y, self.ro
             self.view.publish({
@@ -206,7 +215,7 @@ class RobotSide(_Side):
                 "inert_flags": ro[RobotOut.INERT_FLAGS]})
         if k % s.cfg.packet_period == 0:
             self.seq += 1
-            param_packet(self.ro, self.seq, wall, self.par)
+            self._param_packet(self.ro, self.seq, wall, self.par)
             return encode(KIND_PARAMS, self.session, self.par)
         return None
 
