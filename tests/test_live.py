@@ -85,6 +85,17 @@ def test_the_operator_side_fades_when_the_robot_side_dies_and_resumes(tmp_path: 
         for p in (master, first):
             if p.poll() is None:
                 p.kill()
+    # the robot side killed at 3 s left its journal: every tick up to its last block
+    from mmtele.analysis.timeseries import read_journal
+
+    rows, jcols = read_journal(tmp_path / "s1" / "slave.rows")
+    assert rows.shape[0] >= 2500 and not (tmp_path / "s1" / "slave.parquet").exists()
+    assert np.isfinite(rows[:, jcols.index("K_hat")]).all()
+    from mmtele.runs import replay_into  # and the estimators replay over it to the bit
+
+    replay_into(tmp_path / "s1" / "slave.rows", tmp_path / "replayed", report=False)
+    again, acols = read_timeseries(tmp_path / "replayed" / "timeseries.parquet")
+    assert np.array_equal(again[:, acols.index("K_hat")], rows[:, jcols.index("K_hat")])
     m = json.loads((tmp_path / "m" / "master.json").read_text())
     loss = m["link_loss"]
     # the kill at 3 s (a stall of this machine may add a brief loss of its own: each is handled

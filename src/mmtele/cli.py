@@ -222,7 +222,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="also record the run as a ROS 2 bag (MCAP) in RUN_DIR/bag")
     run.set_defaults(func=_cmd_run)
     rp = sub.add_parser("replay", help="run the estimators offline over a recording")
-    rp.add_argument("source", help="a ROS 2 bag folder, a run folder or a Parquet time series")
+    rp.add_argument("source", help="a ROS 2 bag folder, a run folder, a Parquet time series or a "
+                    "live side's journal (.rows)")
     rp.add_argument("--scenario", help="scenario for the robot side (default: the one the "
                     "recording carries, else paper)")
     rp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",

@@ -128,7 +128,8 @@ def regenerate(run_dir: Path) -> tuple[dict[str, Any], Path]:
 def replay_into(source: Path, out_dir: Path, scenario: str | None = None,
                 overrides: list[str] | None = None, topic_map: dict[str, str] | None = None,
                 finger_axis: str = "y", report: bool = True) -> tuple[dict[str, Any], Path]:
-    """Replay a recording (a bag folder, a run folder or a Parquet file) through the robot side
+    """Replay a recording (a bag folder, a run folder, a Parquet file or a live side's journal)
+    through the robot side
     and write a run folder like a simulated run's; returns ``(metrics, run_dir)``.
 
     The scenario (the robot side's filters and estimators, the tick) is ``scenario`` if given,
@@ -154,9 +155,14 @@ def replay_into(source: Path, out_dir: Path, scenario: str | None = None,
         source, kind = source / TIMESERIES, "parquet"
     elif source.suffix == ".parquet" and source.is_file():
         kind = "parquet"
+    elif source.suffix == ".rows" and source.is_file():  # a live side's journal
+        from mmtele.analysis.timeseries import journal_meta
+
+        embedded = journal_meta(source).get("mmtele_scenario")
+        kind = "journal"
     else:
         raise BagError(f"{str(source)!r} is neither a ROS 2 bag folder (with metadata.yaml), a "
-                       "run folder nor a Parquet time series")
+                       "run folder, a Parquet time series nor a live side's journal (.rows)")
     try:
         run_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -175,7 +181,10 @@ def replay_into(source: Path, out_dir: Path, scenario: str | None = None,
         topics, _ = read_bag(source, topic_map, finger_axis)
         y = resample(topics, sc.dt)
     else:
-        record, columns = read_timeseries(source)
+        from mmtele.analysis.timeseries import read_journal
+
+        record, columns = (read_journal(source) if kind == "journal"
+                           else read_timeseries(source))
         y = measured_from_record(record, columns)
     if y.shape[0] < 2:
         raise BagError(f"{str(source)!r} holds fewer than two ticks of measurements")

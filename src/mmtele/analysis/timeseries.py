@@ -58,6 +58,54 @@ def read_timeseries(path: Path) -> tuple[NDArray[np.float64], tuple[str, ...]]:
     return record, columns
 
 
+class Journal:
+    """A record written as it is made, so a process killed mid-run leaves a readable file:
+    ``<path>`` holds the rows as raw little-endian float64, appended (and flushed) block by
+    block; ``<path>.json`` names the columns. :func:`read_journal` reads it back, dropping a last
+    row the kill cut short. The live sides keep one beside the Parquet they write on exit."""
+
+    def __init__(self, path: Path, columns: tuple[str, ...],
+                 meta: dict[str, Any] | None = None) -> None:
+        self.path = Path(path)
+        self.ncols = len(columns)
+        header = {"format": "float64-le rows", "columns": list(columns), "meta": meta or {}}
+        _atomic_write(self.path.with_name(self.path.name + ".json"),
+                      lambda p: p.write_text(json.dumps(header) + "\n", encoding="utf-8"))
+        self.fh = self.path.open("wb")
+        self.written = 0
+
+    def append(self, rows: NDArray[np.float64]) -> None:
+        if rows.shape[0]:
+            self.fh.write(np.ascontiguousarray(rows, dtype="<f8").tobytes())
+            self.fh.flush()
+            self.written += rows.shape[0]
+
+    def close(self) -> None:
+        self.fh.close()
+
+
+def journal_meta(path: Path) -> dict[str, Any]:
+    """What a :class:`Journal`'s writer said of it (e.g. the scenario)."""
+    head = Path(path).with_name(Path(path).name + ".json")
+    info = _read_mapping(head, "journal header", json.loads, json.JSONDecodeError)
+    meta = info.get("meta")
+    return dict(meta) if isinstance(meta, dict) else {}
+
+
+def read_journal(path: Path) -> tuple[NDArray[np.float64], tuple[str, ...]]:
+    """A :class:`Journal` back as ``(record, columns)``."""
+    head = Path(path).with_name(Path(path).name + ".json")
+    info = _read_mapping(head, "journal header", json.loads, json.JSONDecodeError)
+    columns = tuple(info.get("columns") or ())
+    if not columns or "t" not in columns:
+        raise LogFileError(f"journal header {str(head)!r} names no columns")
+    if not Path(path).is_file():
+        raise LogFileError(f"journal {str(path)!r} does not exist")
+    raw = np.fromfile(path, dtype="<f8")
+    rows = raw.shape[0] // len(columns)
+    return raw[: rows * len(columns)].reshape(rows, len(columns)).astype(float), columns
+
+
 def write_scenario(path: Path, sc: Scenario) -> None:
     """Write the resolved scenario (every default filled in) as YAML, in SI units."""
     text = yaml.safe_dump(sc.model_dump(mode="json"), sort_keys=False)

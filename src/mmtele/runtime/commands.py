@@ -40,7 +40,7 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
                      prefix: str, listen: list[str], connect: list[str], out: Path,
                      start_at: float | None = None, foxglove: int | None = None) -> int:
     """One side until ``duration`` [s] has run or a signal stops it; writes ``out/<side>.*``."""
-    from mmtele.analysis.timeseries import write_timeseries
+    from mmtele.analysis.timeseries import Journal, write_timeseries
     from mmtele.experiment.record import COLUMNS
     from mmtele.runtime.sides import OperatorSide, RobotSide, record_rows, run_side, warm_up
     from mmtele.runtime.transport import ZenohLink
@@ -66,15 +66,21 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
     except OSError as exc:
         raise LogFileError(f"cannot create {str(out)!r}: {exc.strerror}") from None
     stop = _stop_flag()
+    name = "master" if which == "master" else "slave"
+    import yaml
+
+    journal = Journal(out / f"{name}.rows", tuple(COLUMNS),  # readable if the process is killed
+                      {"mmtele_scenario": yaml.safe_dump(sc.model_dump(mode="json"),
+                                                         sort_keys=False)})
     link = ZenohLink(prefix, send=[side.send], receive=[side.receive], listen=listen,
                      connect=connect)
     try:
-        clock = run_side(side, link, n, stop, start_at)
+        clock = run_side(side, link, n, stop, start_at, journal)
     finally:
         link.close()
+        journal.close()
         if view is not None:
             view.close()
-    name = "master" if which == "master" else "slave"
     write_timeseries(out / f"{name}.parquet", record_rows(side, clock.n), tuple(COLUMNS))
     _write_json(out / f"{name}.json", {**side.summary(), "clock": clock.stats(),
                                        "scenario": sc.name, "prefix": prefix,

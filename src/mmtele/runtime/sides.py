@@ -235,14 +235,19 @@ def warm_up(sc: Scenario) -> None:
     RobotSide(sc, 1).tick(0, time.perf_counter(), [])
 
 
+JOURNAL_BLOCK = 100  # ticks between the journal's appends (86 kB each)
+
+
 def run_side(side: OperatorSide | RobotSide, link: Any, n_ticks: int,
-             stop: Any = None, start_at: float | None = None) -> TickClock:
+             stop: Any = None, start_at: float | None = None, journal: Any = None) -> TickClock:
     """Run ``side`` for ``n_ticks`` at the scenario's rate over ``link`` (a ZenohLink), from the
-    wall-clock time ``start_at`` if given; ``stop()`` returning True ends it early. Returns the
-    clock with its statistics."""
+    wall-clock time ``start_at`` if given; ``stop()`` returning True ends it early. With a
+    ``journal`` (:class:`~mmtele.analysis.timeseries.Journal`) the record is appended to it every
+    ``JOURNAL_BLOCK`` ticks, outside the ticks' measured cost. Returns the clock."""
     h = side.sc.dt
     clock = TickClock(h, n_ticks)
     clock.start(start_at)
+    done = 0
     for k in range(n_ticks):
         now = clock.wait()
         clock.begin()
@@ -250,8 +255,13 @@ def run_side(side: OperatorSide | RobotSide, link: Any, n_ticks: int,
         if out is not None:
             link.put(side.send, out)
         clock.end()
+        if journal is not None and (k + 1) % JOURNAL_BLOCK == 0:
+            journal.append(side.rec[done:k + 1])
+            done = k + 1
         if stop is not None and stop():
             break
+    if journal is not None:
+        journal.append(side.rec[done:min(clock.n, side.n)])
     return clock
 
 
