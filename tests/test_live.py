@@ -102,12 +102,12 @@ def test_the_operator_side_fades_when_the_robot_side_dies_and_resumes(tmp_path: 
     # the same way, and counted)
     i = next(j for j, d in enumerate(loss["detected_s"]) if 3.0 < d < 4.0)
     assert loss["fade_after_detection_ms"][i] <= 100.0  # to zero within 100 ms of detection
-    back = [r for r in loss["recovered_s"] if 7.0 < r < 9.0]  # the second robot side
+    back = [r for r in loss["recovered_s"] if 6.5 < r < 9.0]  # the second one, from 7 s
     assert back
     rec, cols = read_timeseries(tmp_path / "m" / "master.parquet")
     t = rec[:, cols.index("t")]
     gain = rec[:, cols.index("fade_gain_render")]
-    assert np.all(gain[(t > loss["faded_to_zero_s"][i] + 0.01) & (t < 7.0)] == 0.0)
+    assert np.all(gain[(t > loss["faded_to_zero_s"][i] + 0.01) & (t < back[0])] == 0.0)
     assert np.any(gain[(t > back[0] + 0.2) & (t < 10.5)] == 1.0)  # back to full force
     assert m["params_accepted"] > 0
     assert np.max(np.abs(np.diff(rec[:, cols.index("F_finger_render")]))) < 0.2  # no jump

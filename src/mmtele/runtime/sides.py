@@ -144,19 +144,23 @@ class OperatorSide(_Side):
             self.loss.detected.append(t)
         if self._lost and not lost:
             self.loss.recovered.append(t)
+            if len(self.loss.faded_to_zero) < len(self.loss.detected):
+                self.loss.faded_to_zero.append(math.nan)  # back before the force reached zero
         if lost and gain == 0.0 and len(self.loss.faded_to_zero) < len(self.loss.detected):
             self.loss.faded_to_zero.append(t)
         self._lost = lost
 
     def summary(self) -> dict[str, Any]:
-        fades = [z - d for d, z in zip(self.loss.detected, self.loss.faded_to_zero,
-                                       strict=False)]
+        def ok(v: float) -> float | None:  # None: the link came back before the force was zero
+            return v if math.isfinite(v) else None
+        fades = [ok(1e3 * (z - d)) for d, z in zip(self.loss.detected, self.loss.faded_to_zero,
+                                                 strict=False)]
         return {"side": "operator", "session": self.session, "commands_sent": self.sent,
                 "params_accepted": self.rx.accepted, "params_rejected": self.rx.rejected,
                 "link_loss": {"detected_s": self.loss.detected,
-                              "faded_to_zero_s": self.loss.faded_to_zero,
+                              "faded_to_zero_s": [ok(v) for v in self.loss.faded_to_zero],
                               "recovered_s": self.loss.recovered,
-                              "fade_after_detection_ms": [1e3 * f for f in fades]}}
+                              "fade_after_detection_ms": fades}}
 
 
 class RobotSide(_Side):
