@@ -80,6 +80,21 @@ class _Side:
         self._record_robot_truth = Bound(record_robot_truth)
         self._param_packet = Bound(param_packet)
 
+    def _receive(self, k: int, now: float, frames: list[tuple[float, bytes]],
+                 into: NDArray[np.float64]) -> bool:
+        """Start the tick: take the newest good frame into ``into``; True if one was taken."""
+        if k == 0:
+            self._t_start = now
+        wall = time.time()
+        taken = False
+        for arrival, data in frames:
+            f = self.rx.accept(data, wall)
+            if f is not None:
+                into[:] = f.row[:into.shape[0]]
+                self.last_arrival = arrival
+                taken = True
+        return taken
+
 
 class OperatorSide(_Side):
     """The device, its local models and the rendering; sends commands, receives parameters."""
@@ -101,15 +116,9 @@ class OperatorSide(_Side):
         """One tick at local time ``now`` [s, perf_counter] with the frames that arrived;
         returns the command frame to send."""
         s = self.sim
-        if k == 0:
-            self._t_start = now
+        if self._receive(k, now, frames, self.params):
+            self.have = True
         wall = time.time()
-        for arrival, data in frames:
-            f = self.rx.accept(data, wall)
-            if f is not None:
-                self.params[:] = f.row[:self.params.shape[0]]
-                self.have = True
-                self.last_arrival = arrival
         age = now - self.last_arrival if self.have else math.inf
         j = min(k, s.script.p.shape[0] - 1)  # past the script's end the operator holds still
         sp = s.script
@@ -185,14 +194,8 @@ class RobotSide(_Side):
     def tick(self, k: int, now: float, frames: list[tuple[float, bytes]]) -> bytes | None:
         """One tick; returns a parameter frame when one is due."""
         s = self.sim
-        if k == 0:
-            self._t_start = now
+        self._receive(k, now, frames, self.held)
         wall = time.time()
-        for arrival, data in frames:
-            f = self.rx.accept(data, wall)
-            if f is not None:
-                self.held[:] = f.row[:self.held.shape[0]]
-                self.last_arrival = arrival
         silent = now - self.last_arrival > self.sc.link_timeout
         if silent and self.rx.accepted:
             self.held_since = now if self.held_since is None else self.held_since
