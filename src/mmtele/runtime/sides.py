@@ -53,6 +53,8 @@ class LinkLoss:
     detected: list[float] = field(default_factory=list)
     faded_to_zero: list[float] = field(default_factory=list)
     recovered: list[float] = field(default_factory=list)
+    detected_tick: list[int] = field(default_factory=list)
+    zero_tick: list[int] = field(default_factory=list)  # -1: back before the force was zero
 
 
 class _Side:
@@ -125,7 +127,7 @@ class OperatorSide(_Side):
         gain = self._operator_step(s.cfg, s.dev, self.params, self.have, age, sp.p[j], sp.v[j],
                              sp.w[j], sp.wdot[j], sp.a[j], s.est.g_W, s.rp, s.hp, s.ap, s.ast,
                              s.link.fade, s.link.po_energy, s.cfg.h, self.rend, self.a_m)
-        self._watch(now, age, gain)
+        self._watch(k, now, age, gain)
         if k < self.n:
             self.rec[k, Col.T] = now - self._t_start  # when the tick ran, from the side's start
             self._record_operator_side(self.rec, k, s.cfg.hand_mode, s.dev, sp.p[j], sp.v[j],
@@ -146,17 +148,20 @@ class OperatorSide(_Side):
         self.sent += 1
         return encode(KIND_COMMAND, self.session, self.cmd)
 
-    def _watch(self, now: float, age: float, gain: float) -> None:
+    def _watch(self, k: int, now: float, age: float, gain: float) -> None:
         t = now - self._t_start
         lost = self.have and age > self.sc.link_timeout
         if lost and not self._lost:
             self.loss.detected.append(t)
+            self.loss.detected_tick.append(k)
         if self._lost and not lost:
             self.loss.recovered.append(t)
             if len(self.loss.faded_to_zero) < len(self.loss.detected):
                 self.loss.faded_to_zero.append(math.nan)  # back before the force reached zero
+                self.loss.zero_tick.append(-1)
         if lost and gain == 0.0 and len(self.loss.faded_to_zero) < len(self.loss.detected):
             self.loss.faded_to_zero.append(t)
+            self.loss.zero_tick.append(k)
         self._lost = lost
 
     def summary(self) -> dict[str, Any]:
@@ -169,7 +174,11 @@ class OperatorSide(_Side):
                 "link_loss": {"detected_s": self.loss.detected,
                               "faded_to_zero_s": [ok(v) for v in self.loss.faded_to_zero],
                               "recovered_s": self.loss.recovered,
-                              "fade_after_detection_ms": fades}}
+                              "fade_after_detection_ms": fades,
+                              "fade_after_detection_ticks": [
+                                  z - d if z >= 0 else None for d, z in zip(
+                                      self.loss.detected_tick, self.loss.zero_tick,
+                                      strict=False)]}}
 
 
 class RobotSide(_Side):
