@@ -3,6 +3,9 @@ feeds the decoder arbitrary and mutated bytes."""
 
 from __future__ import annotations
 
+import struct
+import zlib
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -17,6 +20,7 @@ from mmtele.runtime.wire import (
     WIRE_VERSION,
     Receiver,
     WireError,
+    crc32,
     decode,
     encode,
     frame_size,
@@ -38,6 +42,22 @@ def test_frames_round_trip_to_the_bit(kind: int) -> None:
     f = decode(data)
     assert (f.kind, f.session, f.seq, f.stamp) == (kind, 0xCAFE, 123456789, 17.25)
     assert np.array_equal(f.row, row, equal_nan=True)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.binary(max_size=300))
+def test_the_compiled_checksum_is_zlibs(data: bytes) -> None:
+    buf = np.frombuffer(data + b"\x00", dtype=np.uint8).copy()
+    assert crc32(buf, len(data)) == zlib.crc32(data)
+
+
+@pytest.mark.parametrize("kind", [KIND_COMMAND, KIND_PARAMS, KIND_FORCES])
+def test_the_frame_layout_is_the_documented_one(kind: int) -> None:
+    row = _row(kind, 2**40 + 3, -1.5, seed=kind)
+    n = FIELDS[kind]
+    body = struct.pack("<2sBBIQdH", b"MM", WIRE_VERSION, kind, 0xDEADBEEF, 2**40 + 3, -1.5,
+                       n - 2) + row[2:n].astype("<f8").tobytes()
+    assert encode(kind, 0xDEADBEEF, row) == body + struct.pack("<I", zlib.crc32(body))
 
 
 def test_each_bad_frame_is_named() -> None:

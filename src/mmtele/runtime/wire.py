@@ -25,16 +25,20 @@ already seen), and counts every rejection by reason. A sender that restarts draw
 starts its sequence again; its first frame is accepted when its stamp is newer than the last
 accepted one, so a restarted robot side is taken back at once and an old capture replayed later is
 not.
+
+The codec and the receiver's rules are compiled (numba), one implementation for both callers: the
+Python functions here for tests, tools and the relay, and the live sides' compiled loops, which
+decode, check and encode frames without leaving compiled code. The CRC-32 is written by hand
+(the table-driven IEEE 802.3 polynomial, equal to ``zlib.crc32``) because compiled code cannot
+call zlib; over a frame's 130 bytes it takes about 0.2 us.
 """
 
 from __future__ import annotations
 
-import math
-import struct
-import zlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from mmtele.channel.packets import CommandPacket, ForcePacket, ParamPacket
@@ -48,9 +52,167 @@ KIND_FORCES = 3
 FIELDS = {KIND_COMMAND: int(CommandPacket.N_FIELDS), KIND_PARAMS: int(ParamPacket.N_FIELDS),
           KIND_FORCES: int(ForcePacket.N_FIELDS)}
 """Fields of each kind's row, SEQ and STAMP included."""
-_HEAD = struct.Struct("<2sBBIQdH")
-_CRC = struct.Struct("<I")
-HEADER_SIZE = _HEAD.size
+HEADER_SIZE = 26
+CRC_SIZE = 4
+MAX_FIELDS = max(FIELDS.values())
+MAX_FRAME = HEADER_SIZE + 8 * (MAX_FIELDS - 2) + CRC_SIZE
+_FIELDS_OF = np.zeros(256, dtype=np.int64)  # by kind; 0: no such kind
+for _k, _n in FIELDS.items():
+    _FIELDS_OF[_k] = _n
+_MAGIC0, _MAGIC1 = MAGIC[0], MAGIC[1]
+
+REASONS = ("truncated", "magic", "version", "kind", "length", "checksum", "stamp", "wrong_kind",
+           "replayed", "duplicate", "out_of_order", "late")
+"""Why a frame is refused; reason code ``i + 1`` is ``REASONS[i]`` (0: accepted)."""
+R_TRUNCATED, R_MAGIC, R_VERSION, R_KIND, R_LENGTH, R_CHECKSUM, R_STAMP, R_WRONG_KIND, \
+    R_REPLAYED, R_DUPLICATE, R_OUT_OF_ORDER, R_LATE = range(1, len(REASONS) + 1)
+_DETAIL = {R_TRUNCATED: "shorter than a frame of its kind", R_MAGIC: f"does not start with {MAGIC!r}",
+           R_VERSION: f"not version {WIRE_VERSION}, which this side speaks",
+           R_KIND: "an unknown kind", R_LENGTH: "a length that does not fit its kind",
+           R_CHECKSUM: "CRC-32 does not match: the frame is corrupt",
+           R_STAMP: "a timestamp that is not finite"}
+
+
+def _crc_table() -> NDArray[np.int64]:
+    t = np.zeros(256, dtype=np.int64)
+    for i in range(256):
+        c = i
+        for _ in range(8):
+            c = (c >> 1) ^ 0xEDB88320 if c & 1 else c >> 1
+        t[i] = c
+    return t
+
+
+_CRC_TABLE = _crc_table()
+
+
+@njit(cache=True)
+def crc32(buf: NDArray[np.uint8], n: int) -> int:
+    """CRC-32 (IEEE 802.3, as ``zlib.crc32``) of ``buf[:n]``."""
+    c = 0xFFFFFFFF
+    for i in range(n):
+        c = _CRC_TABLE[(c ^ buf[i]) & 0xFF] ^ (c >> 8)
+    return c ^ 0xFFFFFFFF
+
+
+@njit(cache=True)
+def frame_bytes(kind: int) -> int:
+    """Bytes of a frame of ``kind`` (0 for an unknown kind)."""
+    n = _FIELDS_OF[kind] if 0 <= kind < 256 else 0
+    return HEADER_SIZE + 8 * (n - 2) + CRC_SIZE if n > 0 else 0
+
+
+@njit(cache=True)
+def _put_uint(out: NDArray[np.uint8], at: int, v: np.uint64, size: int) -> None:
+    for j in range(size):
+        out[at + j] = np.uint8((v >> np.uint64(8 * j)) & np.uint64(0xFF))
+
+
+@njit(cache=True)
+def _get_uint(buf: NDArray[np.uint8], at: int, size: int) -> np.uint64:
+    v = np.uint64(0)
+    for j in range(size):
+        v |= np.uint64(buf[at + j]) << np.uint64(8 * j)
+    return v
+
+
+@njit(cache=True)
+def encode_into(kind: int, session: int, row: NDArray[np.float64], out: NDArray[np.uint8]) -> int:
+    """Write the frame of ``kind`` for the packet ``row`` (its SEQ and STAMP first) into ``out``;
+    returns its length in bytes (0: an unknown kind, a short row or a short buffer)."""
+    size = frame_bytes(kind)
+    n = _FIELDS_OF[kind] if 0 <= kind < 256 else 0
+    if size == 0 or row.shape[0] < n or out.shape[0] < size:
+        return 0
+    out[0] = _MAGIC0
+    out[1] = _MAGIC1
+    out[2] = WIRE_VERSION
+    out[3] = kind
+    _put_uint(out, 4, np.uint64(session & 0xFFFFFFFF), 4)
+    _put_uint(out, 8, np.uint64(row[0]), 8)
+    rb = row.view(np.uint8)
+    for j in range(8):
+        out[16 + j] = rb[8 + j]
+    _put_uint(out, 24, np.uint64(n - 2), 2)
+    for j in range(8 * (n - 2)):
+        out[HEADER_SIZE + j] = rb[16 + j]
+    _put_uint(out, size - CRC_SIZE, np.uint64(crc32(out, size - CRC_SIZE)), 4)
+    return size
+
+
+@njit(cache=True)
+def decode_into(buf: NDArray[np.uint8], n_bytes: int, row: NDArray[np.float64],
+                head: NDArray[np.uint64]) -> int:
+    """Check the frame in ``buf[:n_bytes]``; if good, its packet row goes to ``row`` (SEQ and
+    STAMP first; ``row`` has room for the largest kind) and kind, session, sequence number to
+    ``head``. Returns 0, or the reason code of why it is unusable."""
+    if n_bytes < HEADER_SIZE + CRC_SIZE:
+        return R_TRUNCATED
+    if buf[0] != _MAGIC0 or buf[1] != _MAGIC1:
+        return R_MAGIC
+    if buf[2] != WIRE_VERSION:
+        return R_VERSION
+    kind = int(buf[3])
+    size = frame_bytes(kind)
+    if size == 0:
+        return R_KIND
+    n = _FIELDS_OF[kind]
+    if int(_get_uint(buf, 24, 2)) != n - 2:
+        return R_LENGTH
+    if n_bytes != size:
+        return R_TRUNCATED if n_bytes < size else R_LENGTH
+    if int(_get_uint(buf, size - CRC_SIZE, 4)) != crc32(buf, size - CRC_SIZE):
+        return R_CHECKSUM
+    rb = row.view(np.uint8)
+    for j in range(8):
+        rb[8 + j] = buf[16 + j]
+    if not np.isfinite(row[1]):
+        return R_STAMP
+    for j in range(8 * (n - 2)):
+        rb[16 + j] = buf[HEADER_SIZE + j]
+    seq = _get_uint(buf, 8, 8)
+    row[0] = float(seq)
+    head[0] = np.uint64(kind)
+    head[1] = _get_uint(buf, 4, 4)
+    head[2] = seq
+    return 0
+
+
+# the receiver's state: integers (kind, session or -1, accepted, then a count per reason), the
+# last accepted sequence number, and floats (max_age, last accepted stamp)
+RX_KIND, RX_SESSION, RX_ACCEPTED, RX_COUNTS = 0, 1, 2, 3
+RX_MAX_AGE, RX_LAST_STAMP = 0, 1
+
+
+@njit(cache=True)
+def rx_accept(rx_i: NDArray[np.int64], rx_seq: NDArray[np.uint64], rx_f: NDArray[np.float64],
+              buf: NDArray[np.uint8], n_bytes: int, now: float, row: NDArray[np.float64],
+              head: NDArray[np.uint64]) -> int:
+    """The receiver's rules on one frame at local wall time ``now``: decode, check, keep only
+    the newest of its kind from the current sender. Returns 0 and the frame in ``row`` if taken,
+    else the reason code, counted in ``rx_i``."""
+    r = decode_into(buf, n_bytes, row, head)
+    if r == 0:
+        session = int(head[1])
+        seq = head[2]
+        if int(head[0]) != rx_i[RX_KIND]:
+            r = R_WRONG_KIND
+        elif now - row[1] > rx_f[RX_MAX_AGE]:
+            r = R_LATE
+        elif session != rx_i[RX_SESSION]:  # a new sender, or an old capture replayed
+            r = 0 if row[1] > rx_f[RX_LAST_STAMP] else R_REPLAYED
+        elif seq == rx_seq[0]:
+            r = R_DUPLICATE
+        elif seq < rx_seq[0]:
+            r = R_OUT_OF_ORDER
+        if r == 0:
+            rx_i[RX_SESSION] = session
+            rx_seq[0] = seq
+            rx_f[RX_LAST_STAMP] = row[1]
+            rx_i[RX_ACCEPTED] += 1
+            return 0
+    rx_i[RX_COUNTS + r - 1] += 1
+    return r
 
 
 class WireError(PacketError):
@@ -63,7 +225,7 @@ class WireError(PacketError):
 
 def frame_size(kind: int) -> int:
     """Bytes of a frame of ``kind``."""
-    return HEADER_SIZE + 8 * (FIELDS[kind] - 2) + _CRC.size
+    return HEADER_SIZE + 8 * (FIELDS[kind] - 2) + CRC_SIZE
 
 
 def encode(kind: int, session: int, row: NDArray[np.float64]) -> bytes:
@@ -73,10 +235,9 @@ def encode(kind: int, session: int, row: NDArray[np.float64]) -> bytes:
     n = FIELDS[kind]
     if row.shape[0] < n:
         raise ValueError(f"a kind {kind} row has {n} fields, got {row.shape[0]}")
-    seq = int(row[0])
-    head = _HEAD.pack(MAGIC, WIRE_VERSION, kind, session & 0xFFFFFFFF, seq, float(row[1]), n - 2)
-    body = head + np.ascontiguousarray(row[2:n], dtype="<f8").tobytes()
-    return body + _CRC.pack(zlib.crc32(body))
+    out = np.empty(MAX_FRAME, dtype=np.uint8)
+    size = encode_into(kind, session, np.ascontiguousarray(row, dtype=np.float64), out)
+    return out[:size].tobytes()
 
 
 @dataclass(frozen=True)
@@ -88,76 +249,67 @@ class Frame:
     row: NDArray[np.float64]  # the packet row, SEQ and STAMP first
 
 
+def _as_buffer(data: bytes) -> NDArray[np.uint8]:
+    buf = np.zeros(max(len(data), 1), dtype=np.uint8)
+    buf[:len(data)] = np.frombuffer(data, dtype=np.uint8)
+    return buf
+
+
+def _frame(row: NDArray[np.float64], head: NDArray[np.uint64]) -> Frame:
+    kind = int(head[0])
+    return Frame(kind, int(head[1]), int(head[2]), float(row[1]), row[:FIELDS[kind]].copy())
+
+
 def decode(data: bytes) -> Frame:
     """The frame in ``data``, or :class:`WireError`."""
-    if len(data) < HEADER_SIZE + _CRC.size:
-        raise WireError("truncated", f"{len(data)} bytes, a frame has at least "
-                        f"{HEADER_SIZE + _CRC.size}")
-    magic, version, kind, session, seq, stamp, n = _HEAD.unpack_from(data)
-    if magic != MAGIC:
-        raise WireError("magic", f"starts with {magic!r}, not {MAGIC!r}")
-    if version != WIRE_VERSION:
-        raise WireError("version", f"version {version}, this side speaks {WIRE_VERSION}")
-    if kind not in FIELDS:
-        raise WireError("kind", f"unknown kind {kind}")
-    if n != FIELDS[kind] - 2:
-        raise WireError("length", f"kind {kind} carries {FIELDS[kind] - 2} fields, not {n}")
-    size = frame_size(kind)
-    if len(data) != size:
-        raise WireError("truncated" if len(data) < size else "length",
-                        f"{len(data)} bytes, a kind {kind} frame has {size}")
-    (crc,) = _CRC.unpack_from(data, size - _CRC.size)
-    if crc != zlib.crc32(data[:size - _CRC.size]):
-        raise WireError("checksum", "CRC-32 does not match: the frame is corrupt")
-    if not math.isfinite(stamp):
-        raise WireError("stamp", f"timestamp {stamp}")
-    row = np.empty(FIELDS[kind])
-    row[0] = float(seq)
-    row[1] = stamp
-    row[2:] = np.frombuffer(data, "<f8", count=n, offset=HEADER_SIZE)
-    return Frame(kind, session, seq, stamp, row)
+    row = np.empty(MAX_FIELDS)
+    head = np.zeros(3, dtype=np.uint64)
+    r = decode_into(_as_buffer(data), len(data), row, head)
+    if r != 0:
+        raise WireError(REASONS[r - 1], f"{len(data)} bytes: {_DETAIL[r]}")
+    return _frame(row, head)
 
 
-REASONS = ("truncated", "magic", "version", "kind", "length", "checksum", "stamp", "wrong_kind",
-           "replayed", "duplicate", "out_of_order", "late")
-
-
-@dataclass
 class Receiver:
-    """One side's receiver for one kind of frame: decode, check, keep the newest; count."""
+    """One side's receiver for one kind of frame: decode, check, keep the newest; count. The
+    state is in three small arrays, so a compiled loop runs the same rules on it."""
 
-    kind: int
-    max_age: float = 5.0  # [s]
-    session: int | None = None
-    last_seq: int = -1
-    last_stamp: float = -math.inf
-    accepted: int = 0
-    rejected: dict[str, int] = field(default_factory=lambda: dict.fromkeys(REASONS, 0))
+    def __init__(self, kind: int, max_age: float = 5.0) -> None:
+        self.rx_i = np.zeros(RX_COUNTS + len(REASONS), dtype=np.int64)
+        self.rx_i[RX_KIND] = kind
+        self.rx_i[RX_SESSION] = -1
+        self.rx_seq = np.zeros(1, dtype=np.uint64)
+        self.rx_f = np.array([max_age, -np.inf])
+        self._row = np.empty(MAX_FIELDS)
+        self._head = np.zeros(3, dtype=np.uint64)
+
+    @property
+    def kind(self) -> int:
+        return int(self.rx_i[RX_KIND])
+
+    @property
+    def accepted(self) -> int:
+        return int(self.rx_i[RX_ACCEPTED])
+
+    @property
+    def rejected(self) -> dict[str, int]:
+        return {r: int(self.rx_i[RX_COUNTS + i]) for i, r in enumerate(REASONS)}
+
+    @property
+    def session(self) -> int | None:
+        s = int(self.rx_i[RX_SESSION])
+        return None if s < 0 else s
+
+    @property
+    def last_seq(self) -> int:
+        return int(self.rx_seq[0]) if self.session is not None else -1
+
+    @property
+    def last_stamp(self) -> float:
+        return float(self.rx_f[RX_LAST_STAMP])
 
     def accept(self, data: bytes, now: float) -> Frame | None:
         """The frame if it is good and newer than any before, else None (and counted)."""
-        try:
-            f = decode(data)
-        except WireError as exc:
-            self.rejected[exc.reason] += 1
-            return None
-        reason = self._rule(f, now)
-        if reason is not None:
-            self.rejected[reason] += 1
-            return None
-        self.session, self.last_seq, self.last_stamp = f.session, f.seq, f.stamp
-        self.accepted += 1
-        return f
-
-    def _rule(self, f: Frame, now: float) -> str | None:
-        if f.kind != self.kind:
-            return "wrong_kind"
-        if now - f.stamp > self.max_age:
-            return "late"
-        if f.session != self.session:  # a new sender, or an old capture replayed
-            return None if f.stamp > self.last_stamp else "replayed"
-        if f.seq == self.last_seq:
-            return "duplicate"
-        if f.seq < self.last_seq:
-            return "out_of_order"
-        return None
+        r = rx_accept(self.rx_i, self.rx_seq, self.rx_f, _as_buffer(data), len(data), now,
+                      self._row, self._head)
+        return _frame(self._row, self._head) if r == 0 else None
