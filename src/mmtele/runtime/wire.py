@@ -66,7 +66,8 @@ REASONS = ("truncated", "magic", "version", "kind", "length", "checksum", "stamp
 """Why a frame is refused; reason code ``i + 1`` is ``REASONS[i]`` (0: accepted)."""
 R_TRUNCATED, R_MAGIC, R_VERSION, R_KIND, R_LENGTH, R_CHECKSUM, R_STAMP, R_WRONG_KIND, \
     R_REPLAYED, R_DUPLICATE, R_OUT_OF_ORDER, R_LATE = range(1, len(REASONS) + 1)
-_DETAIL = {R_TRUNCATED: "shorter than a frame of its kind", R_MAGIC: f"does not start with {MAGIC!r}",
+_DETAIL = {R_TRUNCATED: "shorter than a frame of its kind",
+           R_MAGIC: f"does not start with {MAGIC!r}",
            R_VERSION: f"not version {WIRE_VERSION}, which this side speaks",
            R_KIND: "an unknown kind", R_LENGTH: "a length that does not fit its kind",
            R_CHECKSUM: "CRC-32 does not match: the frame is corrupt",
