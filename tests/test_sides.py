@@ -27,7 +27,7 @@ def test_the_robot_side_live_is_the_simulated_robot_side() -> None:
     for k in range(n):  # the operator's command reaches the robot side in the same tick
         now = time.perf_counter()
         robot.tick(k, now, [(now, op.tick(k, now, []))])
-    assert robot._robot_step.entry is not None  # the fast path was taken
+    assert robot._tick.entry is not None  # the fast path was taken
     sim = build(sc).run().record
     for name in ROBOT:
         i = COLUMNS.index(name)

@@ -73,7 +73,7 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
                       {"mmtele_scenario": yaml.safe_dump(sc.model_dump(mode="json"),
                                                          sort_keys=False)})
     link = ZenohLink(prefix, send=[side.send], receive=[side.receive], listen=listen,
-                     connect=connect)
+                     connect=connect, inboxes={side.receive: side.inbox})
     try:
         clock = run_side(side, link, n, stop, start_at, journal)
     finally:

@@ -7,6 +7,11 @@ packet and record functions): no model, estimator or rendering is implemented tw
 differs is around them: packets go out as :mod:`~mmtele.runtime.wire` frames over a real link,
 arrive when they arrive, and the loop keeps wall-clock time with a :class:`TickClock`.
 
+A side's tick is :func:`~mmtele.runtime.ticks.operator_tick` or
+:func:`~mmtele.runtime.ticks.robot_tick`: decode, step, record, encode, all compiled.
+:meth:`_Side.tick` calls it once (tests, lockstep runs); :func:`run_side` runs the side's
+compiled loop, which leaves compiled code between ticks only for the I/O of :class:`_LoopIO`.
+
 Timestamps on the wire are the sender's ``time.time()``, so the receivers' age rule needs the
 two machines' clocks in step (chrony or PTP; on one machine they are). Link loss is judged by the
 local clock alone: the operator side fades out when no parameters have *arrived* for
@@ -19,7 +24,6 @@ from __future__ import annotations
 import math
 import secrets
 import time
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -28,38 +32,42 @@ from numpy.typing import NDArray
 from mmtele.channel.packets import CommandPacket, ParamPacket
 from mmtele.estimation.pipeline import N_OUT, N_SENSOR, S_F1, S_F_WRIST, S_W, RobotOut
 from mmtele.experiment import build
-from mmtele.experiment.loop import (
-    N_TRUTH,
-    command_packet,
-    operator_step,
-    param_packet,
-    record_operator_side,
-    record_robot_side,
-    record_robot_truth,
-    robot_step,
-)
-from mmtele.experiment.record import N_COLUMNS, Col
+from mmtele.experiment.loop import N_TRUTH
+from mmtele.experiment.record import N_COLUMNS
 from mmtele.master.local_models import Render
+from mmtele.runtime import ticks
 from mmtele.runtime.clock import TickClock
 from mmtele.runtime.fastcall import Bound
-from mmtele.runtime.wire import KIND_COMMAND, KIND_PARAMS, Receiver, encode
+from mmtele.runtime.ticks import (
+    EV_DETECTED,
+    EV_DETECTED_TICK,
+    EV_RECOVERED,
+    EV_ZERO,
+    EV_ZERO_TICK,
+    MAX_EVENTS,
+    ST_GAIN,
+    ST_HAVE,
+    ST_LAST_ARRIVAL,
+    ST_LONGEST_HOLD,
+    ST_N_DETECTED,
+    ST_N_RECOVERED,
+    ST_N_ZERO,
+    ST_SENT,
+    ST_T_START,
+    Wire,
+    side_state,
+)
+from mmtele.runtime.transport import Inbox
+from mmtele.runtime.wire import KIND_COMMAND, KIND_PARAMS, MAX_FIELDS, MAX_FRAME, Receiver
 from mmtele.scenario import Scenario
-
-
-@dataclass
-class LinkLoss:
-    """When the operator side lost and regained the robot side [s, from its start]."""
-
-    detected: list[float] = field(default_factory=list)
-    faded_to_zero: list[float] = field(default_factory=list)
-    recovered: list[float] = field(default_factory=list)
-    detected_tick: list[int] = field(default_factory=list)
-    zero_tick: list[int] = field(default_factory=list)  # -1: back before the force was zero
 
 
 class _Side:
     """What both sides hold: the scenario's blocks, a record of ``n_ticks`` rows, a receiver for
     the other side's frames, a session of its own, and an optional live view."""
+
+    send: str
+    receive: str
 
     def __init__(self, sc: Scenario, n_ticks: int, receive_kind: int, view: Any) -> None:
         if sc.master.architecture != "mmt":
@@ -71,120 +79,118 @@ class _Side:
         self.rec = np.full((n_ticks, N_COLUMNS), np.nan)
         self.rx = Receiver(receive_kind, max_age=sc.channel.max_age)
         self.session = secrets.randbits(32)
-        self.last_arrival = -math.inf
-        self._t_start = 0.0
-        # the compiled steps, bound to this side's objects on their first call (fastcall)
-        self._operator_step = Bound(operator_step)
-        self._record_operator_side = Bound(record_operator_side)
-        self._command_packet = Bound(command_packet)
-        self._robot_step = Bound(robot_step)
-        self._record_robot_side = Bound(record_robot_side)
-        self._record_robot_truth = Bound(record_robot_truth)
-        self._param_packet = Bound(param_packet)
+        self.st = side_state()
+        self.inbox = Inbox()
+        b = self.inbox
+        self.wire = Wire(b.data, b.length, b.arrival, b.idx, self.rx.rx_i, self.rx.rx_seq,
+                         self.rx.rx_f, np.zeros(MAX_FIELDS), np.zeros(3, dtype=np.uint64),
+                         self.st, np.zeros(MAX_FRAME, dtype=np.uint8))
+        self.out = self.wire.out
+        self._tick = Bound(self._tick_function)
 
-    def _receive(self, k: int, now: float, frames: list[tuple[float, bytes]],
-                 into: NDArray[np.float64]) -> bool:
-        """Start the tick: take the newest good frame into ``into``; True if one was taken."""
-        if k == 0:
-            self._t_start = now
-        wall = time.time()
-        taken = False
+    _tick_function: Any
+    _run_function: Any
+
+    @property
+    def last_arrival(self) -> float:
+        return float(self.st[ST_LAST_ARRIVAL])
+
+    def _args(self) -> tuple[Any, ...]:
+        raise NotImplementedError
+
+    def tick(self, k: int, now: float, frames: list[tuple[float, bytes]]) -> bytes | None:
+        """One tick at local time ``now`` [s, perf_counter] with the frames that arrived;
+        returns the frame to send, if one is due."""
         for arrival, data in frames:
-            f = self.rx.accept(data, wall)
-            if f is not None:
-                into[:] = f.row[:into.shape[0]]
-                self.last_arrival = arrival
-                taken = True
-        return taken
+            self.inbox.push(arrival, data)
+        n_out = self._tick(k, now, time.time(), self.wire, *self._args())
+        self.publish(k, now)
+        return self.out[:n_out].tobytes() if n_out else None
+
+    def run(self, io: _LoopIO, n_ticks: int) -> int:
+        """The compiled loop for ``n_ticks`` ticks with ``io`` between them; the ticks run."""
+        slot = id(io)
+        ticks.LOOPS[slot] = io
+        try:
+            return int(self._run_function(slot, n_ticks, self.wire, *self._args()))
+        finally:
+            del ticks.LOOPS[slot]
+
+    def publish(self, k: int, now: float) -> None:
+        """Tick ``k`` to the live view, when one is open and the tick is due."""
 
 
 class OperatorSide(_Side):
     """The device, its local models and the rendering; sends commands, receives parameters."""
 
     send, receive = "cmd", "params"
+    _tick_function = staticmethod(ticks.operator_tick)
+    _run_function = staticmethod(ticks.operator_run)
 
     def __init__(self, sc: Scenario, n_ticks: int, view: Any = None) -> None:
         super().__init__(sc, n_ticks, KIND_PARAMS, view)
         self.params = np.zeros(int(ParamPacket.N_FIELDS))
-        self.have = False
         self.cmd = np.zeros(int(CommandPacket.N_FIELDS))
         self.rend = np.zeros(int(Render.N_OUT))
         self.a_m = np.zeros(3)
-        self.loss = LinkLoss()
-        self._lost = False
-        self.sent = 0
+        self.ev = np.full((MAX_EVENTS, 5), np.nan)
 
-    def tick(self, k: int, now: float, frames: list[tuple[float, bytes]]) -> bytes:
-        """One tick at local time ``now`` [s, perf_counter] with the frames that arrived;
-        returns the command frame to send."""
-        s = self.sim
-        if self._receive(k, now, frames, self.params):
-            self.have = True
-        wall = time.time()
-        age = now - self.last_arrival if self.have else math.inf
-        j = min(k, s.script.p.shape[0] - 1)  # past the script's end the operator holds still
-        sp = s.script
-        gain = self._operator_step(s.cfg, s.dev, self.params, self.have, age, sp.p[j], sp.v[j],
-                             sp.w[j], sp.wdot[j], sp.a[j], s.est.g_W, s.rp, s.hp, s.ap, s.ast,
-                             s.link.fade, s.link.po_energy, s.cfg.h, self.rend, self.a_m)
-        self._watch(k, now, age, gain)
-        if k < self.n:
-            self.rec[k, Col.T] = now - self._t_start  # when the tick ran, from the side's start
-            self._record_operator_side(self.rec, k, s.cfg.hand_mode, s.dev, sp.p[j], sp.v[j],
-                                 sp.w[j], sp.wdot[j], self.params, self.have, age, self.rend,
-                                 gain, s.link.po_energy, self.a_m, s.ast)
-        if self.view is not None and self.view.due(k):
-            r, p = self.rend, self.params
-            self.view.publish({
-                "t": now - self._t_start, "finger_force_N": r[Render.F_FINGER],
-                "hand_force_x_N": r[Render.F_HAND], "hand_force_y_N": r[Render.F_HAND + 1],
-                "hand_force_z_N": r[Render.F_HAND + 2], "fade": gain,
-                "K": p[ParamPacket.K] if self.have else math.nan,
-                "B": p[ParamPacket.B] if self.have else math.nan,
-                "n": p[ParamPacket.N_EXP] if self.have else math.nan,
-                "m": p[ParamPacket.M] if self.have else math.nan, "param_age_s": age})
-        self._command_packet(s.cfg, s.dev, sp.p[j], sp.v[j], sp.w[j], sp.wdot[j], s.ast, s.ap, k,
-                       wall, self.cmd)
-        self.sent += 1
-        return encode(KIND_COMMAND, self.session, self.cmd)
+    def _args(self) -> tuple[Any, ...]:
+        s, sp = self.sim, self.sim.script
+        return (self.ev, self.session, self.sc.link_timeout, self.params, self.cmd, s.cfg, s.dev,
+                sp.p, sp.v, sp.w, sp.wdot, sp.a, s.est.g_W, s.rp, s.hp, s.ap, s.ast, s.link.fade,
+                s.link.po_energy, self.rend, self.a_m, self.rec)
 
-    def _watch(self, k: int, now: float, age: float, gain: float) -> None:
-        t = now - self._t_start
-        lost = self.have and age > self.sc.link_timeout
-        if lost and not self._lost:
-            self.loss.detected.append(t)
-            self.loss.detected_tick.append(k)
-        if self._lost and not lost:
-            self.loss.recovered.append(t)
-            if len(self.loss.faded_to_zero) < len(self.loss.detected):
-                self.loss.faded_to_zero.append(math.nan)  # back before the force reached zero
-                self.loss.zero_tick.append(-1)
-        if lost and gain == 0.0 and len(self.loss.faded_to_zero) < len(self.loss.detected):
-            self.loss.faded_to_zero.append(t)
-            self.loss.zero_tick.append(k)
-        self._lost = lost
+    @property
+    def have(self) -> bool:
+        return bool(self.st[ST_HAVE])
+
+    @property
+    def sent(self) -> int:
+        return int(self.st[ST_SENT])
+
+    def publish(self, k: int, now: float) -> None:
+        if self.view is None or not self.view.due(k):
+            return
+        r, p, have = self.rend, self.params, self.have
+        self.view.publish({
+            "t": now - self.st[ST_T_START], "finger_force_N": r[Render.F_FINGER],
+            "hand_force_x_N": r[Render.F_HAND], "hand_force_y_N": r[Render.F_HAND + 1],
+            "hand_force_z_N": r[Render.F_HAND + 2], "fade": self.st[ST_GAIN],
+            "K": p[ParamPacket.K] if have else math.nan,
+            "B": p[ParamPacket.B] if have else math.nan,
+            "n": p[ParamPacket.N_EXP] if have else math.nan,
+            "m": p[ParamPacket.M] if have else math.nan,
+            "param_age_s": now - self.last_arrival if have else math.inf})
 
     def summary(self) -> dict[str, Any]:
         def ok(v: float) -> float | None:  # None: the link came back before the force was zero
-            return v if math.isfinite(v) else None
-        fades = [ok(1e3 * (z - d)) for d, z in zip(self.loss.detected, self.loss.faded_to_zero,
-                                                 strict=False)]
+            return float(v) if math.isfinite(v) else None
+        st, ev = self.st, self.ev
+        n_det = min(int(st[ST_N_DETECTED]), MAX_EVENTS)
+        n_zero = min(int(st[ST_N_ZERO]), MAX_EVENTS)
+        n_rec = min(int(st[ST_N_RECOVERED]), MAX_EVENTS)
+        detected = [float(v) for v in ev[:n_det, EV_DETECTED]]
+        zero = [ok(v) for v in ev[:n_zero, EV_ZERO]]
+        fades = [None if z is None else 1e3 * (z - d) for d, z in zip(detected, zero,
+                                                                     strict=False)]
+        fade_ticks = [int(z) - int(d) if z >= 0 else None for d, z in zip(
+            ev[:n_zero, EV_DETECTED_TICK], ev[:n_zero, EV_ZERO_TICK], strict=False)]
         return {"side": "operator", "session": self.session, "commands_sent": self.sent,
                 "params_accepted": self.rx.accepted, "params_rejected": self.rx.rejected,
-                "link_loss": {"detected_s": self.loss.detected,
-                              "faded_to_zero_s": [ok(v) for v in self.loss.faded_to_zero],
-                              "recovered_s": self.loss.recovered,
+                "link_loss": {"detected_s": detected, "faded_to_zero_s": zero,
+                              "recovered_s": [float(v) for v in ev[:n_rec, EV_RECOVERED]],
                               "fade_after_detection_ms": fades,
-                              "fade_after_detection_ticks": [
-                                  z - d if z >= 0 else None for d, z in zip(
-                                      self.loss.detected_tick, self.loss.zero_tick,
-                                      strict=False)]}}
+                              "fade_after_detection_ticks": fade_ticks,
+                              "losses_detected": int(st[ST_N_DETECTED])}}
 
 
 class RobotSide(_Side):
     """The robot, its sensors, filters and estimators; receives commands, sends parameters."""
 
     send, receive = "params", "cmd"
+    _tick_function = staticmethod(ticks.robot_tick)
+    _run_function = staticmethod(ticks.robot_run)
 
     def __init__(self, sc: Scenario, n_ticks: int, view: Any = None) -> None:
         super().__init__(sc, n_ticks, KIND_COMMAND, view)
@@ -196,44 +202,33 @@ class RobotSide(_Side):
         self.p_cmd = np.zeros(3)
         self.v_cmd = np.zeros(3)
         self.par = np.zeros(int(ParamPacket.N_FIELDS))
-        self.seq = 0
-        self.held_since: float | None = None
-        self.longest_hold = 0.0
 
-    def tick(self, k: int, now: float, frames: list[tuple[float, bytes]]) -> bytes | None:
-        """One tick; returns a parameter frame when one is due."""
+    def _args(self) -> tuple[Any, ...]:
         s = self.sim
-        self._receive(k, now, frames, self.held)
-        wall = time.time()
-        silent = now - self.last_arrival > self.sc.link_timeout
-        if silent and self.rx.accepted:
-            self.held_since = now if self.held_since is None else self.held_since
-            self.longest_hold = max(self.longest_hold, now - self.held_since)
-        else:
-            self.held_since = None
-        # the held command stays: the arm holds its pose and the gripper its width
-        w_cmd = self._robot_step(k, s.cfg.arch, s.ast, self.held, s.ap, s.x, s.pp, s.sensors,
-                           s.cfg.h, s.rcfg, s.gate, s.filters, s.est, self.u, self.truth, self.y,
-                           self.ro, self.p_cmd, self.v_cmd)
-        if k < self.n:
-            self.rec[k, Col.T] = now - self._t_start  # when the tick ran, from the side's start
-            self._record_robot_side(self.rec, k, self.y, self.ro)
-            self._record_robot_truth(self.rec, k, self.u, self.truth, s.pp, self.p_cmd, w_cmd)
-        if self.view is not None and self.view.due(k):
-            y, ro = self.y, self.ro
-            self.view.publish({
-                "t": now - self._t_start, "finger_force_N": y[S_F1],
-                "wrist_force_x_N": y[S_F_WRIST], "wrist_force_y_N": y[S_F_WRIST + 1],
-                "wrist_force_z_N": y[S_F_WRIST + 2], "width_m": y[S_W],
-                "K": ro[RobotOut.K], "B": ro[RobotOut.B], "n": ro[RobotOut.N_EXP],
-                "m": ro[RobotOut.M], "K_std": ro[RobotOut.STD_K], "n_std": ro[RobotOut.STD_N],
-                "m_std": ro[RobotOut.STD_M], "flex_flags": ro[RobotOut.FLEX_FLAGS],
-                "inert_flags": ro[RobotOut.INERT_FLAGS]})
-        if k % s.cfg.packet_period == 0:
-            self.seq += 1
-            self._param_packet(self.ro, self.seq, wall, self.par)
-            return encode(KIND_PARAMS, self.session, self.par)
-        return None
+        return (self.session, self.sc.link_timeout, s.cfg.packet_period, self.held, s.cfg.arch,
+                s.ast, s.ap, s.x, s.pp, s.sensors, s.cfg.h, s.rcfg, s.gate, s.filters, s.est,
+                self.u, self.truth, self.y, self.ro, self.p_cmd, self.v_cmd, self.par, self.rec)
+
+    @property
+    def seq(self) -> int:
+        return int(self.st[ST_SENT])
+
+    @property
+    def longest_hold(self) -> float:
+        return float(self.st[ST_LONGEST_HOLD])
+
+    def publish(self, k: int, now: float) -> None:
+        if self.view is None or not self.view.due(k):
+            return
+        y, ro = self.y, self.ro
+        self.view.publish({
+            "t": now - self.st[ST_T_START], "finger_force_N": y[S_F1],
+            "wrist_force_x_N": y[S_F_WRIST], "wrist_force_y_N": y[S_F_WRIST + 1],
+            "wrist_force_z_N": y[S_F_WRIST + 2], "width_m": y[S_W],
+            "K": ro[RobotOut.K], "B": ro[RobotOut.B], "n": ro[RobotOut.N_EXP],
+            "m": ro[RobotOut.M], "K_std": ro[RobotOut.STD_K], "n_std": ro[RobotOut.STD_N],
+            "m_std": ro[RobotOut.STD_M], "flex_flags": ro[RobotOut.FLEX_FLAGS],
+            "inert_flags": ro[RobotOut.INERT_FLAGS]})
 
     def summary(self) -> dict[str, Any]:
         return {"side": "robot", "session": self.session, "params_sent": self.seq,
@@ -244,40 +239,69 @@ class RobotSide(_Side):
                           "m": float(self.ro[RobotOut.M])}}
 
 
-def warm_up(sc: Scenario) -> None:
-    """Load (or compile, the first time) every compiled step both sides call, so a side's clock
-    never waits for the compiler."""
-    OperatorSide(sc, 1).tick(0, time.perf_counter(), [])
-    RobotSide(sc, 1).tick(0, time.perf_counter(), [])
-
-
 JOURNAL_BLOCK = 100  # ticks between the journal's appends (86 kB each)
+
+
+class _LoopIO:
+    """What a side's compiled loop does between two ticks, in Python: hand the last tick's frame
+    to the link's sending thread and close the tick's cost, feed the live view and the journal,
+    stop if asked, sleep to the next deadline and start the next tick's cost. The frames that
+    arrive meanwhile are already in the side's inbox (the link writes them there)."""
+
+    def __init__(self, side: _Side, link: Any, clock: TickClock, stop: Any,
+                 journal: Any) -> None:
+        self.side, self.link, self.clock, self.stop, self.journal = side, link, clock, stop, \
+            journal
+        self.done = 0  # rows handed to the journal
+        self.open = False  # a tick has begun and not yet been closed
+        self.now = 0.0
+
+    def _close(self, k: int, n_out: int) -> None:
+        side = self.side
+        if n_out and self.link is not None:
+            self.link.put_async(side.send, side.out[:n_out].tobytes())
+        self.clock.end()
+        self.open = False
+        side.publish(k, self.now)
+        if self.journal is not None and (k + 1) % JOURNAL_BLOCK == 0:
+            self.journal.append(side.rec[self.done:k + 1])
+            self.done = k + 1
+
+    def between(self, k: int, n_out: int) -> tuple[float, float, int]:
+        if self.open:
+            self._close(k - 1, n_out)
+        if self.stop is not None and self.stop():
+            return 0.0, 0.0, 0
+        self.now = self.clock.wait()
+        self.clock.begin()
+        self.open = True
+        return self.now, time.time(), 1
+
+    def finish(self, n_out: int) -> None:
+        if self.open:
+            self._close(self.clock.n, n_out)
+        if self.journal is not None:
+            self.journal.append(self.side.rec[self.done:min(self.clock.n, self.side.n)])
+
+
+def warm_up(sc: Scenario) -> None:
+    """Load (or compile, the first time) every compiled step and loop both sides call, so a
+    side's clock never waits for the compiler."""
+    for side in (OperatorSide(sc, 1), RobotSide(sc, 1)):
+        side.tick(0, time.perf_counter(), [])
+        run_side(side, None, 1)
 
 
 def run_side(side: OperatorSide | RobotSide, link: Any, n_ticks: int,
              stop: Any = None, start_at: float | None = None, journal: Any = None) -> TickClock:
-    """Run ``side`` for ``n_ticks`` at the scenario's rate over ``link`` (a ZenohLink), from the
-    wall-clock time ``start_at`` if given; ``stop()`` returning True ends it early. With a
-    ``journal`` (:class:`~mmtele.analysis.timeseries.Journal`) the record is appended to it every
-    ``JOURNAL_BLOCK`` ticks, outside the ticks' measured cost. Returns the clock."""
-    h = side.sc.dt
-    clock = TickClock(h, n_ticks)
+    """Run ``side`` for ``n_ticks`` at the scenario's rate over ``link`` (a ZenohLink; None: no
+    link), from the wall-clock time ``start_at`` if given; ``stop()`` returning True ends it
+    early. With a ``journal`` (:class:`~mmtele.analysis.timeseries.Journal`) the record is
+    appended to it every ``JOURNAL_BLOCK`` ticks, outside the ticks' measured cost. Returns the
+    clock."""
+    clock = TickClock(side.sc.dt, n_ticks)
     clock.start(start_at)
-    done = 0
-    for k in range(n_ticks):
-        now = clock.wait()
-        clock.begin()
-        out = side.tick(k, now, link.drain(side.receive))
-        if out is not None:
-            link.put(side.send, out)
-        clock.end()
-        if journal is not None and (k + 1) % JOURNAL_BLOCK == 0:
-            journal.append(side.rec[done:k + 1])
-            done = k + 1
-        if stop is not None and stop():
-            break
-    if journal is not None:
-        journal.append(side.rec[done:min(clock.n, side.n)])
+    side.run(_LoopIO(side, link, clock, stop, journal), n_ticks)
     return clock
 
 

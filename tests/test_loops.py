@@ -1,0 +1,80 @@
+"""The sides' compiled loops, in one process: two threads joined by a link in memory. What goes
+out of one side's loop arrives in the other's inbox, bad frames included."""
+
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from mmtele.analysis.timeseries import Journal, read_journal
+from mmtele.experiment.record import COLUMNS
+from mmtele.runtime.sides import OperatorSide, RobotSide, run_side
+from mmtele.runtime.transport import Inbox
+from mmtele.runtime.wire import FIELDS, KIND_COMMAND, encode
+from mmtele.scenario import load_scenario
+
+
+class MemoryLink:
+    """A side's link whose frames go straight into the other side's inbox; ``garbage`` frames
+    are slipped in first."""
+
+    def __init__(self, peer: Inbox, garbage: list[bytes] | None = None) -> None:
+        self.peer, self.garbage, self.sent = peer, list(garbage or []), 0
+
+    def put_async(self, _name: str, data: bytes) -> None:
+        while self.garbage:
+            self.peer.push(time.perf_counter(), self.garbage.pop())
+        self.peer.push(time.perf_counter(), data)
+        self.sent += 1
+
+
+def test_both_compiled_loops_talk_and_refuse_bad_frames(tmp_path: Path) -> None:
+    sc = load_scenario("live")
+    n = 2000
+    op, robot = OperatorSide(sc, n), RobotSide(sc, n)
+    long = encode(KIND_COMMAND, 1, np.zeros(FIELDS[KIND_COMMAND])) + bytes(400)  # over the ring's
+    bad = [b"", b"MM\x01", bytes(122), long]  # truncated, truncated, magic, length
+    op_link, robot_link = MemoryLink(robot.inbox, bad), MemoryLink(op.inbox)
+    journal = Journal(tmp_path / "slave.rows", tuple(COLUMNS))
+    start = time.time() + 0.2
+    clocks = {}
+    threads = [threading.Thread(target=lambda: clocks.__setitem__(
+                   "op", run_side(op, op_link, n, start_at=start))),
+               threading.Thread(target=lambda: clocks.__setitem__(
+                   "robot", run_side(robot, robot_link, n, start_at=start, journal=journal)))]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=60)
+    journal.close()
+    assert clocks["op"].n == n and clocks["robot"].n == n
+    assert op_link.sent == n  # a command every tick
+    assert robot_link.sent == robot.seq == n // robot.sim.cfg.packet_period
+    # every good command taken once, each bad one named
+    rej = robot.rx.rejected
+    assert (rej["truncated"], rej["magic"], rej["length"]) == (2, 1, 1)
+    assert robot.rx.accepted + rej["out_of_order"] + rej["duplicate"] <= n
+    assert robot.rx.accepted > 0.9 * n
+    assert op.rx.accepted > 0.9 * robot.seq
+    # the robot side followed the operator and estimated; the journal holds every row
+    assert np.isfinite(robot.rec[-1, COLUMNS.index("K_hat")])
+    rows, _ = read_journal(tmp_path / "slave.rows")
+    assert rows.shape[0] == n
+    assert np.array_equal(rows, robot.rec, equal_nan=True)
+
+
+def test_an_inbox_overrun_is_counted_not_misread() -> None:
+    sc = load_scenario("live")
+    op, robot = OperatorSide(sc, 3), RobotSide(sc, 3)
+    frames = [op.tick(k, 1.0 + 1e-3 * k, []) for k in range(3)]
+    for _ in range(robot.inbox.data.shape[0] + 10):  # more than the ring holds, between ticks
+        robot.inbox.push(2.0, frames[0])
+    robot.inbox.push(2.0, frames[2])
+    robot.tick(0, 2.0, [])
+    assert robot.inbox.overrun == 11
+    cap = robot.inbox.data.shape[0]  # the newest cap frames are read: cap - 1 copies, then seq 2
+    assert robot.rx.accepted == 2 and robot.rx.rejected["duplicate"] == cap - 2
+    assert robot.rx.last_seq == 2
