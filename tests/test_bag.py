@@ -56,15 +56,21 @@ def test_the_encoder_writes_what_rosbags_writes() -> None:
         n = 6
         stamps = rng.integers(0, 10**13, n)
         values = [rng.normal(size=n) if c else None for c in topic.columns]
+        if not layout.stamped:  # integers, and NaN for none
+            values = [np.array([0.0, 7.0, 2.0**40, np.nan, 3.0, 1.0])]
         enc = layout.encode(stamps, values)
         for i in range(n):
             vals = [v[i] if v is not None else d
                     for v, d in zip(values, layout.defaults, strict=True)]
+            if not layout.stamped:
+                vals = [int(vals[0]) if np.isfinite(vals[0]) else -1]
             ref = ts.serialize_cdr(_example(ts, topic, vals, int(stamps[i] // 10**9),
                                             int(stamps[i] % 10**9)), topic.msgtype)
             assert enc[i].tobytes() == bytes(ref), topic.name
         decoded = layout.decode([enc[i].tobytes() for i in range(n)])
-        assert decoded is not None and np.array_equal(decoded[0], stamps)
+        assert decoded is not None
+        if layout.stamped:
+            assert np.array_equal(decoded[0], stamps)
 
 
 def test_a_runs_bag_opens_with_rosbags_and_with_the_mcap_reader(run_with_bag: Path) -> None:
@@ -115,7 +121,8 @@ def test_a_users_bag_replays_through_a_topic_map(run_with_bag: Path, tmp_path: P
                  for c in reader.connections}
         for conn, stamp, raw in reader.messages():
             msg = ts.deserialize_cdr(raw, conn.msgtype)
-            msg.header.frame_id = "rig_frame"
+            if hasattr(msg, "header"):
+                msg.header.frame_id = "rig_frame"
             if conn.topic == "/force_sensor_ros/Force":
                 f = msg.wrench.force
                 f.x, f.y = f.y, 0.0

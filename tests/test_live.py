@@ -65,6 +65,27 @@ def test_two_processes_over_the_relay_estimate_as_one_process_does(tmp_path: Pat
     assert len(stamps) == master["commands_sent"] == s["bag"]["messages_per_topic"][
         "/omega_x/pose"]
     assert stamps == [int(round(k * 1e6)) for k in range(len(stamps))]
+    # and the bag's sequence numbers are those the processes sent and used
+    from mmtele.bag.messages import typestore
+
+    ts, seqs = typestore(), {}
+    with AnyReader([tmp_path / "bag"]) as reader:
+        for conn in reader.connections:
+            if conn.topic.endswith("_seq"):
+                seqs[conn.topic] = np.array([ts.deserialize_cdr(r, conn.msgtype).data
+                                             for _, _, r in reader.messages(connections=[conn])])
+    assert np.array_equal(seqs["/omega_x/command_seq"], np.arange(10000))  # every command
+    sent_params = seqs["/omega_passive_node/param_seq"]
+    assert np.array_equal(sent_params[sent_params >= 0], np.arange(1, slave["params_sent"] + 1))
+    for topic, sent in (("/omega_passive_node/command_seq", np.arange(10000)),
+                        ("/omega_x/param_seq", sent_params[sent_params >= 0])):
+        used = seqs[topic][seqs[topic] >= 0]
+        assert np.all(np.diff(used) >= 0) and np.isin(used, sent).all(), topic  # newest only
+    link = s["link"]
+    assert link["commands"]["used"] <= slave["commands_accepted"]
+    assert link["commands"]["used_but_not_sent"] == link["parameters"]["used_but_not_sent"] == 0
+    # the relay holds each frame 50 ms: a command is followed about 50 ms after it was sent
+    assert 45.0 <= link["commands"]["sent_to_use_p50_ms"] <= 65.0
     for side in (slave, master):  # reported, not asserted beyond being there
         assert side["clock"]["ticks"] == 10000 and side["clock"]["cpu_cost"]["p50_us"] > 0.0
 

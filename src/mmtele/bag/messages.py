@@ -45,6 +45,7 @@ class Topic:
 
 
 _Q_ID = (None, None, None, None)  # orientation, filled with the identity below
+INT64 = "std_msgs/msg/Int64"  # a header-less integer message: the column's value, -1 for NaN
 TOPICS: tuple[Topic, ...] = (
     # the device (the thesis's /omega_x node)
     Topic("/omega_x/pose", "geometry_msgs/msg/PoseStamped", "omega_base",
@@ -73,13 +74,22 @@ TOPICS: tuple[Topic, ...] = (
           ("K_hat", "B_hat", "n_hat")),
     Topic("/inertial_estimator/theta_i", "geometry_msgs/msg/Vector3Stamped", "panda_link0",
           ("m_x_hat", "m_y_hat", "m_z_hat")),
+    # the link's sequence numbers, -1 for none (ROS 2 headers carry no sequence number)
+    Topic("/omega_x/command_seq", INT64, "", ("seq_cmd_tx",)),
+    Topic("/omega_passive_node/command_seq", INT64, "", ("seq_cmd_rx",)),
+    Topic("/omega_passive_node/param_seq", INT64, "", ("seq_param_tx",)),
+    Topic("/omega_x/param_seq", INT64, "", ("seq_param_rx",)),
 )
 """Topic names echo the thesis's node graph (its Appendix D): ``/omega_x`` (the device),
 ``/omega_passive_node`` (the robot's tracking controller and its end-effector state),
 ``/force_sensor_ros/Force`` (the finger force), ``/flexible_estimator/theta_f`` (K, B, n) and
 ``/inertial_estimator/theta_i`` (the mass per axis). The finger force is along the closing axis
 (y) of the finger's frame; the gripper widths are JointState positions (and the device's rate its
-velocity)."""
+velocity). The ``*_seq`` topics (``std_msgs/msg/Int64``, one message per tick like the rest) give
+the link's sequence numbers: the command the operator side sent (``/omega_x/command_seq``) and
+the one the robot side follows (``/omega_passive_node/command_seq``), the parameter packet the
+robot side sent (``/omega_passive_node/param_seq``, -1 on ticks it sent none) and the one the
+operator side renders from (``/omega_x/param_seq``); -1 means none yet."""
 
 TOPIC_BY_NAME = {t.name: t for t in TOPICS}
 _SENTINEL = 1.2345678901234567e300
@@ -87,6 +97,8 @@ _SENTINEL = 1.2345678901234567e300
 
 def _example(ts: Any, topic: Topic, values: list[float], sec: int, nsec: int) -> Any:
     T = ts.types
+    if topic.msgtype == INT64:
+        return T[INT64](data=int(values[0]))
     header = T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=sec,
                                                                              nanosec=nsec),
                                       frame_id=topic.frame_id)
@@ -119,10 +131,14 @@ class Layout:
 
     def __init__(self, ts: Any, topic: Topic) -> None:
         n = len(topic.columns)
+        self.topic = topic
+        self.stamped = topic.msgtype != INT64
+        if not self.stamped:
+            self._int_layout(ts, topic)
+            return
         sentinels = [_SENTINEL * (1.0 + 1e-3 * i) for i in range(n)]
         raw = bytes(ts.serialize_cdr(_example(ts, topic, sentinels, 0x12345678, 0x2345678),
                                      topic.msgtype))
-        self.topic = topic
         self.size = len(raw)
         offsets = [raw.find(struct.pack("<d", s)) for s in sentinels]
         sec_off = raw.find(struct.pack("<i", 0x12345678))
@@ -139,6 +155,19 @@ class Layout:
         self.template = base.copy()
         self.defaults = defaults
 
+    def _int_layout(self, ts: Any, topic: Topic) -> None:
+        sentinel = 0x123456789ABCDEF
+        raw = bytes(ts.serialize_cdr(_example(ts, topic, [sentinel], 0, 0), topic.msgtype))
+        off = raw.find(struct.pack("<q", sentinel))
+        if off < 0:
+            raise BagError(f"cannot lay out {topic.msgtype}")
+        self.size = len(raw)
+        self.dtype = np.dtype({"names": ["f0"], "formats": ["<i8"], "offsets": [off],
+                               "itemsize": self.size})
+        self.defaults = [-1.0]
+        self.template = np.frombuffer(bytes(ts.serialize_cdr(_example(ts, topic, [-1], 0, 0),
+                                                             topic.msgtype)), np.uint8).copy()
+
     def encode(self, stamps_ns: NDArray[np.int64],
                values: list[NDArray[np.float64] | None]) -> NDArray[np.uint8]:
         """``(N, size)`` bytes of N messages: the stamps [ns] and a column per float64 field
@@ -146,6 +175,11 @@ class Layout:
         n = stamps_ns.shape[0]
         arr = np.empty(n, self.dtype)
         arr.view(np.uint8).reshape(n, self.size)[:] = self.template
+        if not self.stamped:  # the stamp is the bag's; NaN is -1
+            v0 = values[0]
+            if v0 is not None:
+                arr["f0"] = np.where(np.isfinite(v0), v0, -1.0).astype(np.int64)
+            return arr.view(np.uint8).reshape(n, self.size)
         arr["sec"] = stamps_ns // 1_000_000_000
         arr["nsec"] = stamps_ns % 1_000_000_000
         for i, v in enumerate(values):
@@ -159,8 +193,12 @@ class Layout:
         if any(len(r) != self.size for r in raw):
             return None
         arr = np.frombuffer(b"".join(raw), self.dtype)
-        stamps = arr["sec"].astype(np.int64) * 1_000_000_000 + arr["nsec"]
-        values = np.column_stack([arr[f"f{i}"] for i in range(len(self.topic.columns))])
+        if not self.stamped:  # no stamp in the message: -1 for each
+            stamps = np.full(arr.shape[0], -1, dtype=np.int64)
+            values = arr["f0"].astype(float).reshape(-1, 1)
+        else:
+            stamps = arr["sec"].astype(np.int64) * 1_000_000_000 + arr["nsec"]
+            values = np.column_stack([arr[f"f{i}"] for i in range(len(self.topic.columns))])
         fixed = np.ones(self.size, bool)
         for name in self.dtype.names or ():
             off = self.dtype.fields[name][1]  # type: ignore[index]

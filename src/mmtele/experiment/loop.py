@@ -346,6 +346,22 @@ def record_robot_truth(rec: NDArray[np.float64], k: int, u: NDArray[np.float64],
 
 
 @njit(cache=True)
+def record_sequences(rec: NDArray[np.float64], k: int, cmd_tx: float, cmd_rx: float,
+                     param_tx: float, param_rx: float) -> None:
+    """Row ``k``'s link sequence numbers (NaN: none): the command sent and the one followed, the
+    parameter packet sent and the one rendered from. A live side writes its own two (NaN skips
+    a column)."""
+    if not math.isnan(cmd_tx):
+        rec[k, Col.SEQ_CMD_TX] = cmd_tx
+    if not math.isnan(cmd_rx):
+        rec[k, Col.SEQ_CMD_RX] = cmd_rx
+    if not math.isnan(param_tx):
+        rec[k, Col.SEQ_PARAM_TX] = param_tx
+    if not math.isnan(param_rx):
+        rec[k, Col.SEQ_PARAM_RX] = param_rx
+
+
+@njit(cache=True)
 def record_operator_side(rec: NDArray[np.float64], k: int, hand_mode: int,
                          dev: NDArray[np.float64], p_i: NDArray[np.float64],
                          v_i: NDArray[np.float64], w_i: float, wdot_i: float,
@@ -485,3 +501,7 @@ def run_ticks(
         record_operator_side(rec, k, cfg.hand_mode, dev, script.p[k], script.v[k], script.w[k],
                              script.wdot[k], link.param_rx, c[L_HAVE_PARAM] == 1, age, rend,
                              gain, link.po_energy, a_m, ast)
+        record_sequences(rec, k, cmd_tx[CommandPacket.SEQ],
+                         held[CommandPacket.SEQ] if c[L_HAVE_CMD] == 1 else np.nan,
+                         par_tx[ParamPacket.SEQ] if send or not mmt else np.nan,
+                         link.param_rx[ParamPacket.SEQ] if c[L_HAVE_PARAM] == 1 else np.nan)

@@ -94,6 +94,11 @@ _SPEC: list[tuple[str, int, str]] = [
     ("v_hand_master", 3, "m/s"),
     ("wdot_grip_master", 1, "m/s"),  # the device grip's rate
     ("E_pc_master", 1, "J"),  # energy the operator side's passivity controller dissipated (TDPA)
+    # the link's sequence numbers (NaN: none)
+    ("seq_cmd_tx", 1, "-"),  # the command the operator side sent this tick
+    ("seq_cmd_rx", 1, "-"),  # the command the robot side follows
+    ("seq_param_tx", 1, "-"),  # the parameter (or force) packet the robot side sent this tick
+    ("seq_param_rx", 1, "-"),  # the packet the operator side renders from
 ]
 
 COLUMNS, _UNITS = _expand(_SPEC)
@@ -212,5 +217,9 @@ class Col(IntEnum):
     V_HAND_Z_MASTER = 105
     WDOT_GRIP_MASTER = 106
     E_PC_MASTER = 107
+    SEQ_CMD_TX = 108
+    SEQ_CMD_RX = 109
+    SEQ_PARAM_TX = 110
+    SEQ_PARAM_RX = 111
 
 N_COLUMNS = len(COLUMNS)

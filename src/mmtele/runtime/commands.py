@@ -180,6 +180,36 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
     return summarise(out, scenario, overrides, rtt, report)
 
 
+def link_sequences(master: np.ndarray, slave: np.ndarray, columns: tuple[str, ...],
+                   skew: float = 0.0) -> dict[str, Any]:
+    """What the link did, from both sides' records: packets sent, packets used on the other side
+    (followed, rendered from), and how long each took from being sent to its first use [ms], by
+    the two sides' own clocks (``t`` from each side's start; ``skew`` [s] is how much later the
+    operator side started). Ticks would not do: a side whose clock starts afresh after a stall
+    drops ticks, and its tick count falls behind the other's."""
+    c = {name: columns.index(name) for name in ("t", "seq_cmd_tx", "seq_cmd_rx", "seq_param_tx",
+                                                "seq_param_rx")}
+
+    def used(tx_rec: np.ndarray, tx: str, rx_rec: np.ndarray, rx: str,
+             offset: float) -> dict[str, Any]:
+        sent = tx_rec[:, c[tx]]
+        ok = np.isfinite(sent)
+        sent_at = dict(zip(sent[ok].astype(np.int64).tolist(),
+                           (tx_rec[ok, c["t"]] + offset).tolist(), strict=True))
+        got = rx_rec[:, c[rx]]
+        first = np.isfinite(got) & np.concatenate(([True], got[1:] != got[:-1]))
+        ages = [1e3 * (t - sent_at[int(q)]) for t, q in zip(rx_rec[first, c["t"]], got[first],
+                                                           strict=True) if int(q) in sent_at]
+        a = np.asarray(ages, float)
+        return {"sent": int(ok.sum()), "used": int(first.sum()),
+                "used_but_not_sent": int(first.sum()) - len(ages),
+                "sent_to_use_p50_ms": float(np.median(a)) if a.size else None,
+                "sent_to_use_p99_ms": float(np.percentile(a, 99)) if a.size else None}
+
+    return {"commands": used(master, "seq_cmd_tx", slave, "seq_cmd_rx", skew),
+            "parameters": used(slave, "seq_param_tx", master, "seq_param_rx", -skew)}
+
+
 def summarise(out: Path, scenario: str, overrides: list[str], rtt: float | None,
               report: bool) -> dict[str, Any]:
     """The teleop run folder's summary: both sides' timing and packets, and the live estimates
@@ -216,7 +246,8 @@ def summarise(out: Path, scenario: str, overrides: list[str], rtt: float | None,
         v["difference_pct"] = 100.0 * (v["live"] - v["in_process"]) / abs(v["in_process"])
     start_skew = sides["master"]["started_unix_s"] - sides["slave"]["started_unix_s"]
     summary = {"duration_s": n * 1e-3, "rtt_s": rtt, "sides": sides,
-               "start_skew_s": start_skew, "estimates": estimates}
+               "start_skew_s": start_skew, "estimates": estimates,
+               "link": link_sequences(master, slave, tuple(COLUMNS), start_skew)}
     import importlib.util
 
     if importlib.util.find_spec("rosbags") is not None:  # the bag extra

@@ -30,6 +30,7 @@ import numpy as np
 from numba import njit, objmode
 from numpy.typing import NDArray
 
+from mmtele.channel.packets import CommandPacket, ParamPacket
 from mmtele.estimation.pipeline import Estimators, Filters, InputGate, RobotSideConfig
 from mmtele.experiment.loop import (
     Config,
@@ -40,6 +41,7 @@ from mmtele.experiment.loop import (
     record_operator_side,
     record_robot_side,
     record_robot_truth,
+    record_sequences,
     robot_step,
 )
 from mmtele.experiment.record import Col
@@ -184,6 +186,9 @@ def operator_tick(k: int, now: float, wall: float, wr: Wire, ev: F, session: int
         record_operator_side(rec, k, cfg.hand_mode, dev, sp_p[j], sp_v[j], sp_w[j], sp_wdot[j],
                              params, have, age, rend, gain, po_energy, a_m, ast)
     command_packet(cfg, dev, sp_p[j], sp_v[j], sp_w[j], sp_wdot[j], ast, ap, k, wall, cmd)
+    if k < rec.shape[0]:
+        record_sequences(rec, k, cmd[CommandPacket.SEQ], math.nan, math.nan,
+                         params[ParamPacket.SEQ] if have else math.nan)
     st[ST_SENT] += 1.0
     return encode_into(KIND_COMMAND, session, cmd, wr.out)
 
@@ -209,15 +214,18 @@ def robot_tick(k: int, now: float, wall: float, wr: Wire, session: int, link_tim
         st[ST_HELD_SINCE] = math.nan
     w_cmd = robot_step(k, arch, ast, held, ap, x, pp, sensors, h, rcfg, gate, filters, est, u,
                        truth, y, ro, p_cmd, v_cmd)
+    send = k % packet_period == 0
+    if send:
+        st[ST_SENT] += 1.0
+        param_packet(ro, st[ST_SENT], wall, par)
     if k < rec.shape[0]:
         rec[k, Col.T] = now - st[ST_T_START]  # when the tick ran, from the side's start
         record_robot_side(rec, k, y, ro)
         record_robot_truth(rec, k, u, truth, pp, p_cmd, w_cmd)
-    if k % packet_period != 0:
-        return 0
-    st[ST_SENT] += 1.0
-    param_packet(ro, st[ST_SENT], wall, par)
-    return encode_into(KIND_PARAMS, session, par, wr.out)
+        record_sequences(rec, k, math.nan,
+                         held[CommandPacket.SEQ] if wr.rx_i[RX_ACCEPTED] > 0 else math.nan,
+                         par[ParamPacket.SEQ] if send else math.nan, math.nan)
+    return encode_into(KIND_PARAMS, session, par, wr.out) if send else 0
 
 
 # The I/O between ticks, in Python: the compiled loops call _io through objmode with the number
