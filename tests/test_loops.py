@@ -12,23 +12,31 @@ import numpy as np
 from mmtele.analysis.timeseries import Journal, read_journal
 from mmtele.experiment.record import COLUMNS
 from mmtele.runtime.sides import OperatorSide, RobotSide, run_side
-from mmtele.runtime.transport import Inbox
+from mmtele.runtime.transport import Inbox, Outbox, OutboxSender
 from mmtele.runtime.wire import FIELDS, KIND_COMMAND, encode
 from mmtele.scenario import load_scenario
 
 
 class MemoryLink:
-    """A side's link whose frames go straight into the other side's inbox; ``garbage`` frames
-    are slipped in first."""
+    """A side's link whose frames go straight into the other side's inbox, from the same kind
+    of sending thread a Zenoh link runs; ``garbage`` frames are slipped in first."""
 
     def __init__(self, peer: Inbox, garbage: list[bytes] | None = None) -> None:
         self.peer, self.garbage, self.sent = peer, list(garbage or []), 0
+        self.sender: OutboxSender | None = None
 
-    def put_async(self, _name: str, data: bytes) -> None:
+    def attach(self, _name: str, outbox: Outbox) -> None:
+        self.sender = OutboxSender(outbox, self._send)
+
+    def _send(self, data: bytes) -> None:
         while self.garbage:
             self.peer.push(time.perf_counter(), self.garbage.pop())
         self.peer.push(time.perf_counter(), data)
         self.sent += 1
+
+    def close(self) -> None:
+        if self.sender is not None:
+            self.sender.close()
 
 
 def test_both_compiled_loops_talk_and_refuse_bad_frames(tmp_path: Path) -> None:
@@ -49,6 +57,8 @@ def test_both_compiled_loops_talk_and_refuse_bad_frames(tmp_path: Path) -> None:
         t.start()
     for t in threads:
         t.join(timeout=60)
+    op_link.close()
+    robot_link.close()
     journal.close()
     assert clocks["op"].n == n and clocks["robot"].n == n
     assert op_link.sent == n  # a command every tick

@@ -1,37 +1,189 @@
-"""A fixed-rate loop clock that reports how it kept time, without asserting it.
+"""A fixed-rate loop clock that reports how it kept time, without asserting it; compiled, so a
+side's compiled loop keeps time without leaving compiled code.
 
-:meth:`TickClock.wait` sleeps until the next tick's deadline and records how late the tick
-started. It does not spin: on a two-core machine running both sides and the relay, three
-spinning loops would take the cores from each other; ``time.sleep`` overshoots by some tens of
-microseconds instead, which the lateness figures show.
-:meth:`TickClock.measure` brackets the tick's work and records its CPU time (the thread's, so a
-stall of the machine does not count as cost). A tick that starts more than a period late is a
-missed deadline; after a stall of more than ``max_backlog`` periods the clock starts afresh from
-now instead of running the missed ticks back to back. :meth:`TickClock.stats` gives the
-percentiles the runtime reports.
+:func:`clock_wait` sleeps until the next tick's deadline (``clock_nanosleep`` on
+``CLOCK_MONOTONIC`` with an absolute deadline, the clock ``time.perf_counter`` reads) and records
+how late the tick started. It does not spin: on a two-core machine running both sides and the
+relay, three spinning loops would take the cores from each other. :func:`clock_begin` and
+:func:`clock_end` bracket the tick's work and record its CPU time (the thread's, so the time the
+thread is not running does not count). A tick that starts more than a period late is a missed
+deadline; after a stall of more than ``max_backlog`` periods the clock starts afresh from now
+instead of running the missed ticks back to back. :class:`TickClock` holds the clock's arrays
+for Python callers (the relay, tests) and gives the percentiles the runtime reports.
+
+The system calls are made from compiled code through numba's external functions (resolved by
+symbol, so the compiled code caches); measured on a two-core machine, a tick that does nothing
+then costs 0.3 us at the median and 2 us at the 99th percentile, against 4.5 and 50 us through
+the interpreter, whose memory is cold after every sleep.
+
+On a virtual machine the guest cannot see the time its virtual CPU is descheduled by the host:
+a thread's CPU clock keeps running then, so such pauses count as cost. ``benchmarks/live_tick.py``
+measures how much of this machine's time is lost that way.
 """
 
 from __future__ import annotations
 
+import ctypes
 import time
 from typing import Any
 
 import numpy as np
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
+from numpy.typing import NDArray
+
+CLOCK_REALTIME = 0
+CLOCK_MONOTONIC = 1
+CLOCK_THREAD_CPUTIME_ID = 3
+TIMER_ABSTIME = 1
+PR_SET_TIMERSLACK = 29
+
+_clock_gettime = types.ExternalFunction("clock_gettime", types.int32(types.int32, types.voidptr))
+_clock_nanosleep = types.ExternalFunction(
+    "clock_nanosleep", types.int32(types.int32, types.int32, types.voidptr, types.voidptr))
+_write = types.ExternalFunction("write", types.intp(types.int32, types.voidptr, types.intp))
+
+
+@intrinsic
+def _data(typingctx: Any, arr: Any) -> Any:
+    """The data pointer of an array, for a system call."""
+    sig = types.voidptr(arr)
+
+    def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
+        ary = context.make_array(sig.args[0])(context, builder, args[0])
+        return builder.bitcast(ary.data, cgutils.voidptr_t)
+    return sig, codegen
+
+
+@intrinsic
+def _null(typingctx: Any) -> Any:
+    sig = types.voidptr()
+
+    def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
+        return cgutils.voidptr_t(None)
+    return sig, codegen
+
+
+@intrinsic
+def load_acquire(typingctx: Any, arr: Any, i: Any) -> Any:
+    """``arr[i]`` of an int64 array, read with acquire ordering: a value another thread writes
+    while this compiled code runs without the GIL (the inbox ring's count of frames written)."""
+    sig = types.int64(arr, i)
+
+    def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
+        ary = context.make_array(sig.args[0])(context, builder, args[0])
+        ptr = builder.gep(ary.data, [args[1]])
+        return builder.load_atomic(ptr, "acquire", 8)
+    return sig, codegen
+
+
+@intrinsic
+def store_release(typingctx: Any, arr: Any, i: Any, v: Any) -> Any:
+    """``arr[i] = v`` of an int64 array, written with release ordering (the outbox's count)."""
+    sig = types.void(arr, i, v)
+
+    def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
+        ary = context.make_array(sig.args[0])(context, builder, args[0])
+        ptr = builder.gep(ary.data, [args[1]])
+        builder.store_atomic(args[2], ptr, "release", 8)
+        return context.get_dummy_value()
+    return sig, codegen
+
+
+@njit(cache=True, nogil=True)
+def now_ns(clock: int, ts: NDArray[np.int64]) -> int:
+    """``clock_gettime(clock)`` [ns]; ``ts`` is a scratch array of two int64."""
+    _clock_gettime(clock, _data(ts))
+    return int(ts[0] * 1_000_000_000 + ts[1])
+
+
+@njit(cache=True, nogil=True)
+def sleep_until(deadline_ns: int, ts: NDArray[np.int64]) -> None:
+    """Sleep until ``CLOCK_MONOTONIC`` reads ``deadline_ns`` (at once if it has passed)."""
+    ts[0] = deadline_ns // 1_000_000_000
+    ts[1] = deadline_ns % 1_000_000_000
+    while _clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, _data(ts), _null()) != 0:
+        pass  # interrupted by a signal: sleep again to the same deadline
+
+
+@njit(cache=True, nogil=True)
+def notify(fd: int, one: NDArray[np.uint64]) -> None:
+    """Add one to the eventfd ``fd`` (wakes the thread that reads it); ``one`` holds 1."""
+    if fd >= 0:
+        _write(fd, _data(one), 8)
+
+
+# the clock's state, in one int64 array
+C_T0, C_K, C_N, C_MISSED, C_RESTARTS, C_PERIOD, C_BACKLOG, C_CPU0, C_SIZE = range(9)
+
+
+@njit(cache=True, nogil=True)
+def clock_wait(clk: NDArray[np.int64], lateness: NDArray[np.int64],
+               ts: NDArray[np.int64]) -> int:
+    """Sleep until the next tick is due; returns the time it began [ns, CLOCK_MONOTONIC]."""
+    period = clk[C_PERIOD]
+    deadline = clk[C_T0] + clk[C_K] * period
+    sleep_until(deadline, ts)
+    now = now_ns(CLOCK_MONOTONIC, ts)
+    late = now - deadline
+    if clk[C_N] < lateness.shape[0]:
+        lateness[clk[C_N]] = late
+    if late > period:
+        clk[C_MISSED] += 1
+    if late > clk[C_BACKLOG] * period:  # a stall: start afresh from now
+        clk[C_T0] = now - clk[C_K] * period
+        clk[C_RESTARTS] += 1
+    clk[C_K] += 1
+    return now
+
+
+@njit(cache=True, nogil=True)
+def clock_begin(clk: NDArray[np.int64], ts: NDArray[np.int64]) -> None:
+    clk[C_CPU0] = now_ns(CLOCK_THREAD_CPUTIME_ID, ts)
+
+
+@njit(cache=True, nogil=True)
+def clock_end(clk: NDArray[np.int64], cost: NDArray[np.int64], ts: NDArray[np.int64]) -> None:
+    if clk[C_N] < cost.shape[0]:
+        cost[clk[C_N]] = now_ns(CLOCK_THREAD_CPUTIME_ID, ts) - clk[C_CPU0]
+    clk[C_N] += 1
+
+
+def set_timer_slack(ns: int = 1000) -> bool:
+    """Ask Linux to wake this thread within ``ns`` of its deadlines instead of the default
+    50 us (``prctl(PR_SET_TIMERSLACK)``; no privilege needed). False where it is not possible."""
+    try:
+        return int(ctypes.CDLL(None).prctl(PR_SET_TIMERSLACK, ns, 0, 0, 0)) == 0
+    except (OSError, AttributeError):
+        return False
 
 
 class TickClock:
+    """The clock's arrays, and its figures: ``period`` [s], room for ``n_max`` ticks."""
+
     def __init__(self, period: float, n_max: int, max_backlog: int = 20) -> None:
         self.period = period
-        self.max_backlog = max_backlog
-        self.lateness = np.zeros(n_max)
-        self.cost = np.zeros(n_max)
-        self.n = 0
-        self.missed = 0
-        self.restarts = 0
-        self._t0 = 0.0
-        self._k = 0
-        self._c0 = 0
+        self.clk = np.zeros(C_SIZE, dtype=np.int64)
+        self.clk[C_PERIOD] = int(round(period * 1e9))
+        self.clk[C_BACKLOG] = max_backlog
+        self.lateness_ns = np.zeros(n_max, dtype=np.int64)
+        self.cost_ns = np.zeros(n_max, dtype=np.int64)
+        self.ts = np.zeros(2, dtype=np.int64)
         self.started_unix = 0.0
+        self.thread_cpu_s = 0.0  # the loop thread's CPU time over the run, set by its runner
+
+    @property
+    def n(self) -> int:
+        return int(self.clk[C_N])
+
+    @property
+    def missed(self) -> int:
+        return int(self.clk[C_MISSED])
+
+    @property
+    def restarts(self) -> int:
+        return int(self.clk[C_RESTARTS])
 
     def start(self, at_unix: float | None = None) -> None:
         """Start now, or at the wall-clock time ``at_unix`` (both sides of a run given the same
@@ -40,48 +192,37 @@ class TickClock:
             while (wait := at_unix - time.time()) > 0.0:
                 time.sleep(min(wait, 0.1))
         self.started_unix = time.time()
-        self._t0 = time.perf_counter()
-        self._k = 0
+        self.clk[C_T0] = time.perf_counter_ns()
+        self.clk[C_K] = 0
 
     def wait(self) -> float:
         """Sleep until the next tick is due; returns the time [s, perf_counter] it began."""
-        deadline = self._t0 + self._k * self.period
-        now = time.perf_counter()
-        while now < deadline:
-            time.sleep(deadline - now)
-            now = time.perf_counter()
-        late = now - deadline
-        if self.n < self.lateness.shape[0]:
-            self.lateness[self.n] = late
-        if late > self.period:
-            self.missed += 1
-        if late > self.max_backlog * self.period:  # a stall: start afresh from now
-            self._t0 = now - self._k * self.period
-            self.restarts += 1
-        self._k += 1
-        return now
+        return clock_wait(self.clk, self.lateness_ns, self.ts) * 1e-9
 
     def begin(self) -> None:
-        self._c0 = time.thread_time_ns()
+        clock_begin(self.clk, self.ts)
 
     def end(self) -> None:
-        if self.n < self.cost.shape[0]:
-            self.cost[self.n] = (time.thread_time_ns() - self._c0) * 1e-9
-        self.n += 1
+        clock_end(self.clk, self.cost_ns, self.ts)
 
     def stats(self) -> dict[str, Any]:
-        """CPU cost per tick and wall-clock lateness [µs]: p50, p99, max; missed deadlines."""
-        n = min(self.n, self.cost.shape[0])
+        """CPU cost per tick and wall-clock lateness [us]: p50, p99, max; missed deadlines."""
+        n = min(self.n, self.cost_ns.shape[0])
 
         def pct(x: np.ndarray) -> dict[str, float]:
             if x.size == 0:
                 return {"p50_us": float("nan"), "p99_us": float("nan"), "max_us": float("nan")}
-            return {"p50_us": float(np.percentile(x, 50) * 1e6),
-                    "p99_us": float(np.percentile(x, 99) * 1e6), "max_us": float(x.max() * 1e6)}
+            return {"p50_us": float(np.percentile(x, 50) * 1e-3),
+                    "p99_us": float(np.percentile(x, 99) * 1e-3), "max_us": float(x.max() * 1e-3)}
 
-        cost = pct(self.cost[:n])
-        return {"ticks": int(self.n), "period_us": self.period * 1e6,
-                "cpu_cost": cost,
-                "cpu_cost_p99_fraction_of_period": cost["p99_us"] / (self.period * 1e6),
-                "lateness": pct(self.lateness[:n]), "missed_deadlines": int(self.missed),
-                "restarts_after_stall": int(self.restarts), "started_unix_s": self.started_unix}
+        cost = pct(self.cost_ns[:n])
+        out = {"ticks": int(self.n), "period_us": self.period * 1e6,
+               "cpu_cost": cost,
+               "cpu_cost_mean_us": float(self.cost_ns[:n].mean() * 1e-3) if n else float("nan"),
+               "cpu_cost_p99_fraction_of_period": cost["p99_us"] / (self.period * 1e6),
+               "lateness": pct(self.lateness_ns[:n]), "missed_deadlines": int(self.missed),
+               "restarts_after_stall": int(self.restarts), "started_unix_s": self.started_unix}
+        if self.thread_cpu_s > 0.0 and n:
+            out["loop_thread_cpu_per_tick_us"] = self.thread_cpu_s / self.n * 1e6
+        return out
+

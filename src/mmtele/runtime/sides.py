@@ -33,10 +33,10 @@ from mmtele.channel.packets import CommandPacket, ParamPacket
 from mmtele.estimation.pipeline import N_OUT, N_SENSOR, S_F1, S_F_WRIST, S_W, RobotOut
 from mmtele.experiment import build
 from mmtele.experiment.loop import N_TRUTH
-from mmtele.experiment.record import N_COLUMNS
+from mmtele.experiment.record import N_COLUMNS, Col
 from mmtele.master.local_models import Render
 from mmtele.runtime import ticks
-from mmtele.runtime.clock import TickClock
+from mmtele.runtime.clock import TickClock, set_timer_slack
 from mmtele.runtime.fastcall import Bound
 from mmtele.runtime.ticks import (
     EV_DETECTED,
@@ -53,11 +53,10 @@ from mmtele.runtime.ticks import (
     ST_N_RECOVERED,
     ST_N_ZERO,
     ST_SENT,
-    ST_T_START,
     Wire,
     side_state,
 )
-from mmtele.runtime.transport import Inbox
+from mmtele.runtime.transport import Inbox, Outbox
 from mmtele.runtime.wire import KIND_COMMAND, KIND_PARAMS, MAX_FIELDS, MAX_FRAME, Receiver
 from mmtele.scenario import Scenario
 
@@ -81,10 +80,12 @@ class _Side:
         self.session = secrets.randbits(32)
         self.st = side_state()
         self.inbox = Inbox()
-        b = self.inbox
+        self.outbox = Outbox()
+        b, o = self.inbox, self.outbox
         self.wire = Wire(b.data, b.length, b.arrival, b.idx, self.rx.rx_i, self.rx.rx_seq,
                          self.rx.rx_f, np.zeros(MAX_FIELDS), np.zeros(3, dtype=np.uint64),
-                         self.st, np.zeros(MAX_FRAME, dtype=np.uint8))
+                         self.st, np.zeros(MAX_FRAME, dtype=np.uint8), o.data, o.length, o.idx,
+                         o.fd, o.one)
         self.out = self.wire.out
         self._tick = Bound(self._tick_function)
 
@@ -104,20 +105,26 @@ class _Side:
         for arrival, data in frames:
             self.inbox.push(arrival, data)
         n_out = self._tick(k, now, time.time(), self.wire, *self._args())
-        self.publish(k, now)
+        if self.view is not None and self.view.due(k):
+            self.publish(k)
         return self.out[:n_out].tobytes() if n_out else None
 
-    def run(self, io: _LoopIO, n_ticks: int) -> int:
-        """The compiled loop for ``n_ticks`` ticks with ``io`` between them; the ticks run."""
+    def run(self, io: _LoopIO, clock: TickClock, n_ticks: int) -> int:
+        """The compiled loop on ``clock`` for ``n_ticks`` ticks with ``io`` between them; the
+        ticks run."""
         slot = id(io)
         ticks.LOOPS[slot] = io
         try:
-            return int(self._run_function(slot, n_ticks, self.wire, *self._args()))
+            return int(self._run_function(slot, n_ticks, clock.clk, clock.lateness_ns,
+                                          clock.cost_ns, clock.ts, self.wire, *self._args()))
         finally:
             del ticks.LOOPS[slot]
 
-    def publish(self, k: int, now: float) -> None:
-        """Tick ``k`` to the live view, when one is open and the tick is due."""
+    def publish(self, k: int) -> None:
+        """The side's newest tick ``k`` to the live view."""
+
+    def _t(self, k: int) -> float:
+        return float(self.rec[k, Col.T]) if k < self.n else math.nan
 
 
 class OperatorSide(_Side):
@@ -149,19 +156,17 @@ class OperatorSide(_Side):
     def sent(self) -> int:
         return int(self.st[ST_SENT])
 
-    def publish(self, k: int, now: float) -> None:
-        if self.view is None or not self.view.due(k):
-            return
+    def publish(self, k: int) -> None:
         r, p, have = self.rend, self.params, self.have
         self.view.publish({
-            "t": now - self.st[ST_T_START], "finger_force_N": r[Render.F_FINGER],
+            "t": self._t(k), "finger_force_N": r[Render.F_FINGER],
             "hand_force_x_N": r[Render.F_HAND], "hand_force_y_N": r[Render.F_HAND + 1],
             "hand_force_z_N": r[Render.F_HAND + 2], "fade": self.st[ST_GAIN],
             "K": p[ParamPacket.K] if have else math.nan,
             "B": p[ParamPacket.B] if have else math.nan,
             "n": p[ParamPacket.N_EXP] if have else math.nan,
             "m": p[ParamPacket.M] if have else math.nan,
-            "param_age_s": now - self.last_arrival if have else math.inf})
+            "param_age_s": self.rec[k, Col.PARAM_AGE_RX] if k < self.n else math.nan})
 
     def summary(self) -> dict[str, Any]:
         def ok(v: float) -> float | None:  # None: the link came back before the force was zero
@@ -217,12 +222,10 @@ class RobotSide(_Side):
     def longest_hold(self) -> float:
         return float(self.st[ST_LONGEST_HOLD])
 
-    def publish(self, k: int, now: float) -> None:
-        if self.view is None or not self.view.due(k):
-            return
+    def publish(self, k: int) -> None:
         y, ro = self.y, self.ro
         self.view.publish({
-            "t": now - self.st[ST_T_START], "finger_force_N": y[S_F1],
+            "t": self._t(k), "finger_force_N": y[S_F1],
             "wrist_force_x_N": y[S_F_WRIST], "wrist_force_y_N": y[S_F_WRIST + 1],
             "wrist_force_z_N": y[S_F_WRIST + 2], "width_m": y[S_W],
             "K": ro[RobotOut.K], "B": ro[RobotOut.B], "n": ro[RobotOut.N_EXP],
@@ -243,45 +246,30 @@ JOURNAL_BLOCK = 100  # ticks between the journal's appends (86 kB each)
 
 
 class _LoopIO:
-    """What a side's compiled loop does between two ticks, in Python: hand the last tick's frame
-    to the link's sending thread and close the tick's cost, feed the live view and the journal,
-    stop if asked, sleep to the next deadline and start the next tick's cost. The frames that
-    arrive meanwhile are already in the side's inbox (the link writes them there)."""
+    """What a side's compiled loop leaves compiled code for, every ``IO_EVERY`` ticks: the live
+    view, the journal, a request to stop. Frames need none of it: they arrive in the side's
+    inbox and leave through its outbox, both rings the link's threads serve."""
 
-    def __init__(self, side: _Side, link: Any, clock: TickClock, stop: Any,
-                 journal: Any) -> None:
-        self.side, self.link, self.clock, self.stop, self.journal = side, link, clock, stop, \
-            journal
+    def __init__(self, side: _Side, clock: TickClock, stop: Any, journal: Any) -> None:
+        self.side, self.clock, self.stop, self.journal = side, clock, stop, journal
         self.done = 0  # rows handed to the journal
-        self.open = False  # a tick has begun and not yet been closed
-        self.now = 0.0
+        self.last_view = -(1 << 62)
 
-    def _close(self, k: int, n_out: int) -> None:
+    def between(self, k: int) -> int:
         side = self.side
-        if n_out and self.link is not None:
-            self.link.put_async(side.send, side.out[:n_out].tobytes())
-        self.clock.end()
-        self.open = False
-        side.publish(k, self.now)
-        if self.journal is not None and (k + 1) % JOURNAL_BLOCK == 0:
-            self.journal.append(side.rec[self.done:k + 1])
-            self.done = k + 1
+        if side.view is not None and k - 1 - self.last_view >= side.view.period:
+            side.publish(k - 1)  # the newest tick: what the side's arrays hold now
+            self.last_view = k - 1
+        if self.journal is not None and k - self.done >= JOURNAL_BLOCK:
+            self.journal.append(side.rec[self.done:min(k, side.n)])
+            self.done = min(k, side.n)
+        return 0 if self.stop is not None and self.stop() else 1
 
-    def between(self, k: int, n_out: int) -> tuple[float, float, int]:
-        if self.open:
-            self._close(k - 1, n_out)
-        if self.stop is not None and self.stop():
-            return 0.0, 0.0, 0
-        self.now = self.clock.wait()
-        self.clock.begin()
-        self.open = True
-        return self.now, time.time(), 1
-
-    def finish(self, n_out: int) -> None:
-        if self.open:
-            self._close(self.clock.n, n_out)
+    def finish(self) -> None:
         if self.journal is not None:
-            self.journal.append(self.side.rec[self.done:min(self.clock.n, self.side.n)])
+            end = min(self.clock.n, self.side.n)
+            self.journal.append(self.side.rec[self.done:end])
+            self.done = end
 
 
 def warm_up(sc: Scenario) -> None:
@@ -294,14 +282,21 @@ def warm_up(sc: Scenario) -> None:
 
 def run_side(side: OperatorSide | RobotSide, link: Any, n_ticks: int,
              stop: Any = None, start_at: float | None = None, journal: Any = None) -> TickClock:
-    """Run ``side`` for ``n_ticks`` at the scenario's rate over ``link`` (a ZenohLink; None: no
-    link), from the wall-clock time ``start_at`` if given; ``stop()`` returning True ends it
-    early. With a ``journal`` (:class:`~mmtele.analysis.timeseries.Journal`) the record is
-    appended to it every ``JOURNAL_BLOCK`` ticks, outside the ticks' measured cost. Returns the
-    clock."""
+    """Run ``side`` for ``n_ticks`` at the scenario's rate over ``link`` (a ZenohLink, or any
+    object with ``attach(name, outbox)`` whose inbox for the side's frames is ``side.inbox``;
+    None: no link), from the wall-clock time ``start_at`` if given; ``stop()`` returning True
+    ends it within ``IO_EVERY`` ticks. With a ``journal``
+    (:class:`~mmtele.analysis.timeseries.Journal`) the record is appended to it every
+    ``JOURNAL_BLOCK`` ticks, outside the ticks' measured cost. Returns the clock."""
+    if link is not None:
+        link.attach(side.send, side.outbox)
+    set_timer_slack()
     clock = TickClock(side.sc.dt, n_ticks)
+    io = _LoopIO(side, clock, stop, journal)
     clock.start(start_at)
-    side.run(_LoopIO(side, link, clock, stop, journal), n_ticks)
+    cpu0 = time.thread_time()
+    side.run(io, clock, n_ticks)
+    clock.thread_cpu_s = time.thread_time() - cpu0
     return clock
 
 

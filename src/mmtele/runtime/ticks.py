@@ -6,9 +6,12 @@ packet and record functions) between the compiled wire codec of :mod:`mmtele.run
 the frames that arrived are decoded and checked, the step runs, the outgoing frame is encoded.
 :func:`operator_tick` and :func:`robot_tick` are that tick; :class:`~mmtele.runtime.sides`
 calls them one at a time (tests, lockstep runs), and :func:`operator_run` and :func:`robot_run`
-call them in a compiled loop that leaves compiled code once per tick, for the I/O only
-(sleeping to the deadline, taking the frames that arrived, handing the outgoing one to the link,
-the journal, the live view), through the ``objmode`` hook :func:`_io`.
+call them in a compiled loop without the GIL: it keeps time with the compiled clock of
+:mod:`mmtele.runtime.clock`, reads the frames the link's thread writes into the side's inbox
+ring, and hands each outgoing frame to the link's sending thread through an outbox ring. It
+leaves compiled code every ``IO_EVERY`` ticks only, outside the ticks' measured cost, for what
+needs Python (the journal, the live view, a request to stop), through the ``objmode`` hook
+:func:`_io`.
 
 Why the loop is compiled rather than written in Python: a Python loop hands the blocks' state
 (named tuples of some eighty arrays) to compiled code on every call, and after each sleep the
@@ -24,10 +27,12 @@ side read the same numbers) and the outgoing frame.
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit, objmode
+from numba.core.errors import NumbaWarning
 from numpy.typing import NDArray
 
 from mmtele.channel.packets import CommandPacket, ParamPacket
@@ -48,8 +53,23 @@ from mmtele.experiment.record import Col
 from mmtele.master.architectures import ArchParams
 from mmtele.master.device import HandParams
 from mmtele.master.local_models import RenderParams
+from mmtele.runtime.clock import (
+    CLOCK_REALTIME,
+    clock_begin,
+    clock_end,
+    clock_wait,
+    load_acquire,
+    notify,
+    now_ns,
+    store_release,
+)
 from mmtele.runtime.wire import KIND_COMMAND, KIND_PARAMS, RX_ACCEPTED, encode_into, rx_accept
 from mmtele.sim.plant import PlantParams
+
+# numba notes, when it compiles the loops, that their objmode blocks run with the GIL: they are
+# meant to (the I/O in Python), and nothing here is parallel
+warnings.filterwarnings("ignore", message="Code running in object mode won't allow parallel",
+                        category=NumbaWarning)
 
 # the side's bookkeeping, in st
 ST_T_START = 0  # perf_counter time of tick 0 [s]
@@ -91,6 +111,11 @@ class Wire(NamedTuple):
     head: NDArray[np.uint64]  # its kind, session, sequence number
     st: F  # the side's bookkeeping, ST_*
     out: NDArray[np.uint8]  # the frame to send
+    ob: NDArray[np.uint8]  # the outbox ring (mmtele.runtime.transport.Outbox)
+    ob_len: NDArray[np.int64]
+    ob_idx: NDArray[np.int64]
+    ob_fd: int  # its eventfd (-1: none)
+    ob_one: NDArray[np.uint64]
 
 
 def side_state() -> NDArray[np.float64]:
@@ -112,7 +137,7 @@ def _take(k: int, now: float, wall: float, wr: Wire, into: F) -> bool:
         st[ST_T_START] = now
     cap = wr.ring.shape[0]
     idx = wr.ring_idx
-    written = idx[RING_WRITTEN]
+    written = load_acquire(idx, RING_WRITTEN)  # the link's thread raises it
     first = idx[RING_READ]
     if written - first > cap:
         idx[RING_OVERRUN] += written - first - cap
@@ -228,62 +253,92 @@ def robot_tick(k: int, now: float, wall: float, wr: Wire, session: int, link_tim
     return encode_into(KIND_PARAMS, session, par, wr.out) if send else 0
 
 
-# The I/O between ticks, in Python: the compiled loops call _io through objmode with the number
-# of their loop object, registered here while it runs.
+@njit(cache=True, nogil=True)
+def outbox_push(wr: Wire, n: int) -> None:
+    """Hand the ``n``-byte frame in ``wr.out`` to the link: into the outbox ring, and wake the
+    sending thread."""
+    w = wr.ob_idx[0]
+    i = w % wr.ob.shape[0]
+    for j in range(n):
+        wr.ob[i, j] = wr.out[j]
+    wr.ob_len[i] = n
+    store_release(wr.ob_idx, 0, w + 1)
+    notify(wr.ob_fd, wr.ob_one)
+
+
+# The I/O the loops leave compiled code for, every IO_EVERY ticks, in Python: the compiled loops
+# call _io through objmode with the number of their loop object, registered here while it runs.
 LOOPS: dict[int, Any] = {}
+IO_EVERY = 20
+"""Ticks between the loops' calls into Python (the live view at 50 Hz, the journal, a stop)."""
 
 
-def _io(slot: int, k: int, n_out: int) -> tuple[float, float, int]:
-    """Between ticks ``k - 1`` and ``k``: (local time, wall time, 1), or (0, 0, 0) to stop."""
-    return LOOPS[slot].between(k, n_out)
+def _io(slot: int, k: int) -> int:
+    """Between ticks ``k - 1`` and ``k``: 1 to go on, 0 to stop."""
+    return int(LOOPS[slot].between(k))
 
 
-def _io_end(slot: int, n_out: int) -> None:
-    LOOPS[slot].finish(n_out)
+def _io_end(slot: int) -> None:
+    LOOPS[slot].finish()
 
 
-@njit(cache=True)
-def operator_run(slot: int, n_ticks: int, wr: Wire, ev: F, session: int, link_timeout: float,
-                 params: F, cmd: F, cfg: Config, dev: F, sp_p: F, sp_v: F, sp_w: F, sp_wdot: F,
-                 sp_a: F, g_W: F, rp: RenderParams, hp: HandParams, ap: ArchParams, ast: F,
-                 fade: F, po_energy: F, rend: F, a_m: F, rec: F) -> int:
-    """The operator side's loop: ``n_ticks`` ticks, or until the loop object says stop;
-    returns the ticks run."""
-    n_out = 0
+@njit(cache=True, nogil=True)
+def operator_run(slot: int, n_ticks: int, clk: NDArray[np.int64], lateness: NDArray[np.int64],
+                 cost: NDArray[np.int64], ts: NDArray[np.int64], wr: Wire, ev: F, session: int,
+                 link_timeout: float, params: F, cmd: F, cfg: Config, dev: F, sp_p: F, sp_v: F,
+                 sp_w: F, sp_wdot: F, sp_a: F, g_W: F, rp: RenderParams, hp: HandParams,
+                 ap: ArchParams, ast: F, fade: F, po_energy: F, rend: F, a_m: F,
+                 rec: F) -> int:
+    """The operator side's loop on the clock ``clk``: ``n_ticks`` ticks, or until the loop
+    object says stop; returns the ticks run. The GIL is released except in the I/O calls."""
     ran = 0
     for k in range(n_ticks):
-        with objmode(now="float64", wall="float64", go="int64"):
-            now, wall, go = _io(slot, k, n_out)
-        if go == 0:
-            break
-        n_out = operator_tick(k, now, wall, wr, ev, session, link_timeout, params, cmd, cfg, dev,
-                              sp_p, sp_v, sp_w, sp_wdot, sp_a, g_W, rp, hp, ap, ast, fade,
-                              po_energy, rend, a_m, rec)
+        if k > 0 and k % IO_EVERY == 0:
+            with objmode(go="int64"):
+                go = _io(slot, k)
+            if go == 0:
+                break
+        now = clock_wait(clk, lateness, ts)
+        clock_begin(clk, ts)
+        wall = now_ns(CLOCK_REALTIME, ts)
+        n_out = operator_tick(k, now * 1e-9, wall * 1e-9, wr, ev, session, link_timeout, params,
+                              cmd, cfg, dev, sp_p, sp_v, sp_w, sp_wdot, sp_a, g_W, rp, hp, ap,
+                              ast, fade, po_energy, rend, a_m, rec)
+        if n_out > 0:
+            outbox_push(wr, n_out)
+        clock_end(clk, cost, ts)
         ran = k + 1
     with objmode():
-        _io_end(slot, n_out)
+        _io_end(slot)
     return ran
 
 
-@njit(cache=True)
-def robot_run(slot: int, n_ticks: int, wr: Wire, session: int, link_timeout: float,
-              packet_period: int, held: F, arch: int, ast: F, ap: ArchParams, x: F,
-              pp: PlantParams, sensors: Sensors, h: float, rcfg: RobotSideConfig,
-              gate: InputGate, filters: Filters, est: Estimators, u: F, truth: F, y: F, ro: F,
-              p_cmd: F, v_cmd: F, par: F, rec: F) -> int:
-    """The robot side's loop: ``n_ticks`` ticks, or until the loop object says stop; returns
-    the ticks run."""
-    n_out = 0
+@njit(cache=True, nogil=True)
+def robot_run(slot: int, n_ticks: int, clk: NDArray[np.int64], lateness: NDArray[np.int64],
+              cost: NDArray[np.int64], ts: NDArray[np.int64], wr: Wire, session: int,
+              link_timeout: float, packet_period: int, held: F, arch: int, ast: F,
+              ap: ArchParams, x: F, pp: PlantParams, sensors: Sensors, h: float,
+              rcfg: RobotSideConfig, gate: InputGate, filters: Filters, est: Estimators, u: F,
+              truth: F, y: F, ro: F, p_cmd: F, v_cmd: F, par: F, rec: F) -> int:
+    """The robot side's loop on the clock ``clk``: ``n_ticks`` ticks, or until the loop object
+    says stop; returns the ticks run. The GIL is released except in the I/O calls."""
     ran = 0
     for k in range(n_ticks):
-        with objmode(now="float64", wall="float64", go="int64"):
-            now, wall, go = _io(slot, k, n_out)
-        if go == 0:
-            break
-        n_out = robot_tick(k, now, wall, wr, session, link_timeout, packet_period, held, arch,
-                           ast, ap, x, pp, sensors, h, rcfg, gate, filters, est, u, truth, y, ro,
-                           p_cmd, v_cmd, par, rec)
+        if k > 0 and k % IO_EVERY == 0:
+            with objmode(go="int64"):
+                go = _io(slot, k)
+            if go == 0:
+                break
+        now = clock_wait(clk, lateness, ts)
+        clock_begin(clk, ts)
+        wall = now_ns(CLOCK_REALTIME, ts)
+        n_out = robot_tick(k, now * 1e-9, wall * 1e-9, wr, session, link_timeout, packet_period,
+                           held, arch, ast, ap, x, pp, sensors, h, rcfg, gate, filters, est, u,
+                           truth, y, ro, p_cmd, v_cmd, par, rec)
+        if n_out > 0:
+            outbox_push(wr, n_out)
+        clock_end(clk, cost, ts)
         ran = k + 1
     with objmode():
-        _io_end(slot, n_out)
+        _io_end(slot)
     return ran

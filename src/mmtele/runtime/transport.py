@@ -5,19 +5,25 @@ A side opens a :class:`ZenohLink` with the endpoints it listens on and those it 
 publishes its frames on ``<prefix>/<name>`` and subscribes to the other side's. Zenoh delivers on
 its own threads; each arriving frame is stored with its local arrival time, either in a queue the
 caller drains (the relay) or straight into an :class:`Inbox`, the ring a side's compiled tick
-reads. Sending can be handed to a thread of the link's own (``put_async``), so a side's loop
-spends no time in Zenoh: it queues the frame and goes on.
+reads. A side's compiled loop sends through an :class:`Outbox`: it writes the frame into a ring
+and wakes the link's sending thread through an eventfd, so the loop spends no time in Zenoh and
+never waits on the network.
 
-The GIL orders the two threads of an inbox: Zenoh's thread writes a frame only while it holds the
-GIL, and a side's compiled loop, which does not release it, reads only between its sleeps.
+Each ring has one writer and one reader on different threads, and the compiled loop runs without
+the GIL: a writer fills a slot, then publishes it by raising the ring's count (a release store
+from compiled code; from Python the count is raised after the slot's stores, which x86-64 and
+ARMv8 keep in order for a reader that loads the count with acquire ordering, as the compiled
+reader does). A frame overwritten while it is read (a writer a whole ring ahead) fails its
+CRC-32 and is refused.
 """
 
 from __future__ import annotations
 
 import json
-import queue
+import os
 import threading
 import time
+import weakref
 from collections import deque
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -29,6 +35,7 @@ from mmtele.runtime.wire import MAX_FRAME
 
 INBOX_CAPACITY = 256
 """Frames an inbox holds: a quarter second of commands at 1 kHz."""
+OUTBOX_CAPACITY = 64
 
 
 class LinkError(MmteleError):
@@ -74,6 +81,60 @@ class Inbox:
         return int(self.idx[2])
 
 
+class Outbox:
+    """A ring of frames a side's compiled loop writes; :class:`OutboxSender` sends them."""
+
+    def __init__(self, capacity: int = OUTBOX_CAPACITY) -> None:
+        self.data = np.zeros((capacity, MAX_FRAME), dtype=np.uint8)
+        self.length = np.zeros(capacity, dtype=np.int64)
+        self.idx = np.zeros(3, dtype=np.int64)  # written, taken by the sender, lost to overrun
+        self.fd = os.eventfd(0, os.EFD_CLOEXEC)
+        self.one = np.ones(1, dtype=np.uint64)
+        self._closer = weakref.finalize(self, os.close, self.fd)
+
+    def take(self) -> list[bytes]:
+        """The frames written since the last call, oldest first."""
+        cap = self.data.shape[0]
+        written = int(self.idx[0])
+        first = int(self.idx[1])
+        if written - first > cap:
+            self.idx[2] += written - first - cap
+            first = written - cap
+        out = [self.data[f % cap, :int(self.length[f % cap])].tobytes()
+               for f in range(first, written)]
+        self.idx[1] = written
+        return out
+
+    def close(self) -> None:
+        self._closer()
+
+
+class OutboxSender:
+    """A thread that sleeps on an outbox's eventfd and hands each frame to ``send``."""
+
+    def __init__(self, outbox: Outbox, send: Any) -> None:
+        self.outbox, self.send = outbox, send
+        self.sent = 0
+        self._stop = False
+        self.thread = threading.Thread(target=self._run, name="mmtele-send", daemon=True)
+        self.thread.start()
+
+    def _run(self) -> None:
+        while True:
+            os.eventfd_read(self.outbox.fd)  # blocks without the GIL until frames are written
+            for data in self.outbox.take():
+                self.send(data)
+                self.sent += 1
+            if self._stop:
+                return
+
+    def close(self) -> None:
+        """Send what is written, then stop."""
+        self._stop = True
+        os.eventfd_write(self.outbox.fd, 1)
+        self.thread.join(timeout=2.0)
+
+
 class ZenohLink:
     """Publishers for ``send`` names and queued subscribers for ``receive`` names."""
 
@@ -93,8 +154,7 @@ class ZenohLink:
         self.inboxes = dict(inboxes or {})
         self.subs = [self.session.declare_subscriber(f"{self.prefix}/{n}", self._sink(n))
                      for n in receive]
-        self._outbox: queue.SimpleQueue[tuple[str, bytes] | None] = queue.SimpleQueue()
-        self._sender: threading.Thread | None = None
+        self.senders: list[OutboxSender] = []
 
     def _sink(self, name: str) -> Any:
         if name in self.inboxes:
@@ -112,17 +172,9 @@ class ZenohLink:
     def put(self, name: str, data: bytes) -> None:
         self.pubs[name].put(data)
 
-    def put_async(self, name: str, data: bytes) -> None:
-        """Hand ``data`` to the link's sending thread, which puts it on ``name`` in order."""
-        if self._sender is None:
-            self._sender = threading.Thread(target=self._send_loop, name="mmtele-send",
-                                            daemon=True)
-            self._sender.start()
-        self._outbox.put((name, data))
-
-    def _send_loop(self) -> None:
-        while (item := self._outbox.get()) is not None:
-            self.pubs[item[0]].put(item[1])
+    def attach(self, name: str, outbox: Outbox) -> None:
+        """Send every frame written into ``outbox`` on ``name``, from a thread of its own."""
+        self.senders.append(OutboxSender(outbox, self.pubs[name].put))
 
     def drain(self, name: str) -> list[tuple[float, bytes]]:
         """Every frame that arrived on ``name`` since the last call, with its arrival time."""
@@ -133,9 +185,8 @@ class ZenohLink:
         return out
 
     def close(self) -> None:
-        if self._sender is not None:  # what was queued goes out first
-            self._outbox.put(None)
-            self._sender.join(timeout=1.0)
+        for sender in self.senders:  # what was written goes out first
+            sender.close()
         for sub in self.subs:
             sub.undeclare()
         for pub in self.pubs.values():
