@@ -39,14 +39,13 @@ CLOCK_THREAD_CPUTIME_ID = 3
 TIMER_ABSTIME = 1
 PR_SET_TIMERSLACK = 29
 
-_clock_gettime = types.ExternalFunction("clock_gettime", types.int32(types.int32, types.voidptr))
-_clock_nanosleep = types.ExternalFunction(
+_clock_gettime: Any = types.ExternalFunction("clock_gettime", types.int32(types.int32, types.voidptr))
+_clock_nanosleep: Any = types.ExternalFunction(
     "clock_nanosleep", types.int32(types.int32, types.int32, types.voidptr, types.voidptr))
-_write = types.ExternalFunction("write", types.intp(types.int32, types.voidptr, types.intp))
+_write: Any = types.ExternalFunction("write", types.intp(types.int32, types.voidptr, types.intp))
 
 
-@intrinsic
-def _data(typingctx: Any, arr: Any) -> Any:
+def _data_typing(typingctx: Any, arr: Any) -> Any:
     """The data pointer of an array, for a system call."""
     sig = types.voidptr(arr)
 
@@ -56,8 +55,10 @@ def _data(typingctx: Any, arr: Any) -> Any:
     return sig, codegen
 
 
-@intrinsic
-def _null(typingctx: Any) -> Any:
+_data: Any = intrinsic(_data_typing)
+
+
+def _null_typing(typingctx: Any) -> Any:
     sig = types.voidptr()
 
     def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
@@ -65,8 +66,10 @@ def _null(typingctx: Any) -> Any:
     return sig, codegen
 
 
-@intrinsic
-def load_acquire(typingctx: Any, arr: Any, i: Any) -> Any:
+_null: Any = intrinsic(_null_typing)
+
+
+def _load_acquire_typing(typingctx: Any, arr: Any, i: Any) -> Any:
     """``arr[i]`` of an int64 array, read with acquire ordering: a value another thread writes
     while this compiled code runs without the GIL (the inbox ring's count of frames written)."""
     sig = types.int64(arr, i)
@@ -78,8 +81,10 @@ def load_acquire(typingctx: Any, arr: Any, i: Any) -> Any:
     return sig, codegen
 
 
-@intrinsic
-def store_release(typingctx: Any, arr: Any, i: Any, v: Any) -> Any:
+load_acquire: Any = intrinsic(_load_acquire_typing)
+
+
+def _store_release_typing(typingctx: Any, arr: Any, i: Any, v: Any) -> Any:
     """``arr[i] = v`` of an int64 array, written with release ordering (the outbox's count)."""
     sig = types.void(arr, i, v)
 
@@ -89,6 +94,9 @@ def store_release(typingctx: Any, arr: Any, i: Any, v: Any) -> Any:
         builder.store_atomic(args[2], ptr, "release", 8)
         return context.get_dummy_value()
     return sig, codegen
+
+
+store_release: Any = intrinsic(_store_release_typing)
 
 
 @njit(cache=True, nogil=True)
