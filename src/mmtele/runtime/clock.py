@@ -4,7 +4,10 @@ side's compiled loop keeps time without leaving compiled code.
 :func:`clock_wait` sleeps until the next tick's deadline (``clock_nanosleep`` on
 ``CLOCK_MONOTONIC`` with an absolute deadline, the clock ``time.perf_counter`` reads) and records
 how late the tick started. It does not spin: on a two-core machine running both sides and the
-relay, three spinning loops would take the cores from each other. :func:`clock_begin` and
+relay, three spinning loops would take the cores from each other. Nor does it shorten the
+kernel's timer slack (50 us by default): tried on that machine, waking all three loops at the
+same microsecond made them contend for the two cores at every tick, and missed deadlines rose
+tenfold. :func:`clock_begin` and
 :func:`clock_end` bracket the tick's work and record its CPU time (the thread's, so the time the
 thread is not running does not count). A tick that starts more than a period late is a missed
 deadline; after a stall of more than ``max_backlog`` periods the clock starts afresh from now
@@ -23,7 +26,6 @@ measures how much of this machine's time is lost that way.
 
 from __future__ import annotations
 
-import ctypes
 import time
 from typing import Any
 
@@ -37,9 +39,9 @@ CLOCK_REALTIME = 0
 CLOCK_MONOTONIC = 1
 CLOCK_THREAD_CPUTIME_ID = 3
 TIMER_ABSTIME = 1
-PR_SET_TIMERSLACK = 29
 
-_clock_gettime: Any = types.ExternalFunction("clock_gettime", types.int32(types.int32, types.voidptr))
+_clock_gettime: Any = types.ExternalFunction("clock_gettime",
+                                             types.int32(types.int32, types.voidptr))
 _clock_nanosleep: Any = types.ExternalFunction(
     "clock_nanosleep", types.int32(types.int32, types.int32, types.voidptr, types.voidptr))
 _write: Any = types.ExternalFunction("write", types.intp(types.int32, types.voidptr, types.intp))
@@ -156,15 +158,6 @@ def clock_end(clk: NDArray[np.int64], cost: NDArray[np.int64], ts: NDArray[np.in
     if clk[C_N] < cost.shape[0]:
         cost[clk[C_N]] = now_ns(CLOCK_THREAD_CPUTIME_ID, ts) - clk[C_CPU0]
     clk[C_N] += 1
-
-
-def set_timer_slack(ns: int = 1000) -> bool:
-    """Ask Linux to wake this thread within ``ns`` of its deadlines instead of the default
-    50 us (``prctl(PR_SET_TIMERSLACK)``; no privilege needed). False where it is not possible."""
-    try:
-        return int(ctypes.CDLL(None).prctl(PR_SET_TIMERSLACK, ns, 0, 0, 0)) == 0
-    except (OSError, AttributeError):
-        return False
 
 
 class TickClock:

@@ -36,7 +36,7 @@ from mmtele.experiment.loop import N_TRUTH
 from mmtele.experiment.record import N_COLUMNS, Col
 from mmtele.master.local_models import Render
 from mmtele.runtime import ticks
-from mmtele.runtime.clock import TickClock, set_timer_slack
+from mmtele.runtime.clock import TickClock
 from mmtele.runtime.fastcall import Bound
 from mmtele.runtime.ticks import (
     EV_DETECTED,
@@ -290,7 +290,6 @@ def run_side(side: OperatorSide | RobotSide, link: Any, n_ticks: int,
     ``JOURNAL_BLOCK`` ticks, outside the ticks' measured cost. Returns the clock."""
     if link is not None:
         link.attach(side.send, side.outbox)
-    set_timer_slack()
     clock = TickClock(side.sc.dt, n_ticks)
     io = _LoopIO(side, clock, stop, journal)
     clock.start(start_at)
