@@ -33,6 +33,7 @@ lint: $(VENV)/.dev
 bench: $(VENV)/.dev
 	$(BIN)/python benchmarks/run.py
 	$(BIN)/python benchmarks/live_latency.py
+	$(BIN)/python benchmarks/live_tick.py
 
 clean:
 	rm -rf $(VENV) runs build src/*.egg-info

@@ -175,11 +175,18 @@ def _cmd_teleop(args: argparse.Namespace) -> int:
     s = teleop(args.scenario, args.set, args.duration, rtt, out, report=not args.no_report,
                foxglove=args.foxglove)
     for side in ("slave", "master"):
-        c = s["sides"][side]["clock"]
+        d = s["sides"][side]
+        c = d["clock"]
         print(f"{side:7s} {c['ticks']} ticks: CPU per tick p50 {c['cpu_cost']['p50_us']:.0f} "
-              f"p99 {c['cpu_cost']['p99_us']:.0f} max {c['cpu_cost']['max_us']:.0f} us; "
+              f"p99 {c['cpu_cost']['p99_us']:.0f} max {c['cpu_cost']['max_us']:.0f} us "
+              f"(loop thread {c.get('loop_thread_cpu_per_tick_us', float('nan')):.0f}, process "
+              f"{d.get('process_cpu_per_tick_us', float('nan')):.0f} us per tick); "
               f"late p50 {c['lateness']['p50_us']:.0f} p99 {c['lateness']['p99_us']:.0f} "
               f"max {c['lateness']['max_us']:.0f} us; {c['missed_deadlines']} missed")
+    for kind, v in s["link"].items():
+        if v["sent_to_use_p50_ms"] is not None:
+            print(f"{kind:10s} {v['sent']} sent, {v['used']} used; sent to first use "
+                  f"p50 {v['sent_to_use_p50_ms']:.1f} p99 {v['sent_to_use_p99_ms']:.1f} ms")
     for p, v in s["estimates"].items():
         print(f"{p:4s} live {v['live']:.6g}  in-process {v['in_process']:.6g}  "
               f"({v['difference_pct']:+.2f} %)")

@@ -74,6 +74,7 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
                                                          sort_keys=False)})
     link = ZenohLink(prefix, send=[side.send], receive=[side.receive], listen=listen,
                      connect=connect, inboxes={side.receive: side.inbox})
+    cpu0 = time.process_time()
     try:
         clock = run_side(side, link, n, stop, start_at, journal)
     finally:
@@ -82,7 +83,10 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
         if view is not None:
             view.close()
     write_timeseries(out / f"{name}.parquet", record_rows(side, clock.n), tuple(COLUMNS))
+    # every thread of the process (the loop, Zenoh's, the sender), per tick, for the whole run
+    process_cpu = (time.process_time() - cpu0) / max(clock.n, 1) * 1e6
     _write_json(out / f"{name}.json", {**side.summary(), "clock": clock.stats(),
+                                       "process_cpu_per_tick_us": process_cpu,
                                        "scenario": sc.name, "prefix": prefix,
                                        "listen": listen, "connect": connect,
                                        "started_unix_s": clock.started_unix})

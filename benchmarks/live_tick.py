@@ -1,0 +1,98 @@
+"""CPU cost of a live side's tick at 1 kHz: the compiled loop the runtime runs, against the same
+compiled tick called once per tick from a Python loop (the runtime's earlier design), in the same
+run; and what this machine charges for sleeping.
+
+Each side runs alone, without a link (the frames' I/O is the same in both loops: rings the link's
+threads serve), for ``--seconds`` at 1 kHz, sleeping between ticks as a live side does. The
+figures are the thread's CPU time per tick, p50 / p99 / max [us], and their ratio. Two readings
+of the machine give the context:
+
+- the CPU time a bare ``time.sleep`` of 0.9 ms costs (on a virtual machine, the exits of its
+  virtual CPU through the host);
+- the share of a spinning thread's time lost to pauses of over 50 us: on a virtual machine the
+  guest cannot see the host descheduling it, so these count as the thread's CPU time, and any
+  tick they hit looks that much dearer.
+
+    python benchmarks/live_tick.py [--seconds 8] [--json FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mmtele.runtime.clock import TickClock
+from mmtele.runtime.sides import OperatorSide, RobotSide, run_side, warm_up
+from mmtele.scenario import load_scenario
+
+
+def pct(ns: np.ndarray) -> dict[str, float]:
+    us = ns * 1e-3
+    return {"p50_us": float(np.percentile(us, 50)), "p99_us": float(np.percentile(us, 99)),
+            "max_us": float(us.max())}
+
+
+def python_loop(side: OperatorSide | RobotSide, n: int) -> np.ndarray:
+    """The compiled tick called from a Python loop, on the same clock."""
+    clock = TickClock(side.sc.dt, n)
+    clock.start()
+    cost = np.zeros(n, dtype=np.int64)
+    for k in range(n):
+        now = clock.wait()
+        c0 = time.thread_time_ns()
+        side.tick(k, now, [])
+        cost[k] = time.thread_time_ns() - c0
+    return cost
+
+
+def machine(seconds: float) -> dict[str, float]:
+    n = int(seconds * 1000)
+    c0 = time.process_time()
+    for _ in range(n):
+        time.sleep(0.0009)
+    sleep_cpu = (time.process_time() - c0) / n * 1e6
+    pc = time.perf_counter
+    t_end = pc() + seconds
+    last = pc()
+    lost = 0.0
+    while (now := pc()) < t_end:
+        if now - last > 50e-6:
+            lost += now - last
+        last = now
+    return {"sleep_0.9ms_cpu_us": sleep_cpu, "spin_time_lost_to_pauses_pct": 100 * lost / seconds}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=8.0)
+    ap.add_argument("--json", type=Path)
+    args = ap.parse_args()
+    sc = load_scenario("live")
+    warm_up(sc)
+    n = int(args.seconds / sc.dt)
+    skip = n // 10  # the first ticks, while the caches settle
+    out: dict[str, Any] = {"ticks": n}
+    for name, kind in (("operator", OperatorSide), ("robot", RobotSide)):
+        compiled = run_side(kind(sc, n), None, n).cost_ns[skip:]
+        python = python_loop(kind(sc, n), n)[skip:]
+        c, p = pct(compiled), pct(python)
+        out[name] = {"compiled_loop": c, "python_loop": p,
+                     "ratio_p50": p["p50_us"] / c["p50_us"], "ratio_p99": p["p99_us"] / c["p99_us"]}
+        print(f"{name:8s} compiled loop p50 {c['p50_us']:5.1f} p99 {c['p99_us']:6.1f} us | "
+              f"Python loop p50 {p['p50_us']:5.1f} p99 {p['p99_us']:6.1f} us | "
+              f"{out[name]['ratio_p50']:.1f}x / {out[name]['ratio_p99']:.1f}x")
+    out["machine"] = machine(min(args.seconds, 4.0))
+    m = out["machine"]
+    print(f"machine: a 0.9 ms sleep costs {m['sleep_0.9ms_cpu_us']:.0f} us of CPU; a spinning "
+          f"thread loses {m['spin_time_lost_to_pauses_pct']:.1f} % of its time to pauses > 50 us")
+    if args.json:
+        args.json.write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
+
+
+if __name__ == "__main__":
+    main()
