@@ -156,14 +156,14 @@ def _cmd_side(args: argparse.Namespace) -> int:
 
     return run_side_process(args.command, args.scenario, args.set, args.duration, args.prefix,
                             args.listen, args.connect, Path(args.out), args.start_at,
-                            args.foxglove)
+                            args.foxglove, args.cpu)
 
 
 def _cmd_relay(args: argparse.Namespace) -> int:
     from mmtele.runtime.commands import run_relay_process
 
     return run_relay_process(args.prefix, args.listen, args.connect, args.duration, args.link,
-                             Path(args.out) if args.out else None)
+                             Path(args.out) if args.out else None, args.cpu)
 
 
 def _cmd_teleop(args: argparse.Namespace) -> int:
@@ -173,7 +173,7 @@ def _cmd_teleop(args: argparse.Namespace) -> int:
     rtt = None if args.rtt in ("none", "0") else parse_quantity(args.rtt, "time")
     out = Path(args.out) if args.out else Path("runs") / "teleop"
     s = teleop(args.scenario, args.set, args.duration, rtt, out, report=not args.no_report,
-               foxglove=args.foxglove)
+               foxglove=args.foxglove, pin=not args.no_pin)
     for side in ("slave", "master"):
         d = s["sides"][side]
         c = d["clock"]
@@ -210,6 +210,12 @@ def _side_args(p: argparse.ArgumentParser, default_out: str) -> None:
                    help="start the clock at this wall-clock time (to start two sides together)")
     p.add_argument("--foxglove", type=int, default=None, metavar="PORT",
                    help="stream to Foxglove on ws://127.0.0.1:PORT (the view extra)")
+    _cpu_arg(p)
+
+
+def _cpu_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--cpu", type=int, action="append", default=None, metavar="N",
+                   help="run this process on CPU N only (repeatable; default: any)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -267,6 +273,7 @@ def build_parser() -> argparse.ArgumentParser:
     rl.add_argument("--link", default="{delay: 50 ms}",
                     help="each direction's link, as a scenario's channel.forward (YAML)")
     rl.add_argument("--out", help="folder for relay.json")
+    _cpu_arg(rl)
     rl.set_defaults(func=_cmd_relay)
     tp = sub.add_parser("teleop", help="robot side, relay and operator side on this machine")
     tp.add_argument("scenario", nargs="?", default="live")
@@ -278,6 +285,9 @@ def build_parser() -> argparse.ArgumentParser:
     tp.add_argument("--foxglove", type=int, default=None, metavar="PORT",
                     help="live view: the operator side on ws://127.0.0.1:PORT, the robot side "
                     "on PORT+1")
+    tp.add_argument("--no-pin", action="store_true",
+                    help="let the processes run on any CPU (default, with two or more: the "
+                    "robot side on one, the operator side and the relay on another)")
     tp.set_defaults(func=_cmd_teleop)
     sc = sub.add_parser("scenarios", help="list the scenarios")
     sc.set_defaults(func=_cmd_scenarios)

@@ -4,6 +4,7 @@ shell (processes, signals, files). The blocks they run are in :mod:`mmtele.runti
 from __future__ import annotations
 
 import json
+import os
 import signal
 import socket
 import subprocess
@@ -36,9 +37,23 @@ def _write_json(path: Path, data: dict[str, Any]) -> None:
     tmp.replace(path)
 
 
+def pin_to(cpus: list[int] | None) -> list[int]:
+    """Run this process (and the threads it starts from now on) on ``cpus`` only; returns the
+    CPUs it may run on. A live side's tick costs less when the other processes of a small
+    machine do not share its core's caches: on two cores, with the robot side on one and the
+    operator side and the relay on the other, the robot side's p99 fell by about a fifth."""
+    if cpus:
+        try:
+            os.sched_setaffinity(0, set(cpus))
+        except (OSError, ValueError) as exc:
+            raise MmteleError(f"--cpu {cpus}: {exc}") from None
+    return sorted(os.sched_getaffinity(0))
+
+
 def run_side_process(which: str, scenario: str, overrides: list[str], duration: float,
                      prefix: str, listen: list[str], connect: list[str], out: Path,
-                     start_at: float | None = None, foxglove: int | None = None) -> int:
+                     start_at: float | None = None, foxglove: int | None = None,
+                     cpus: list[int] | None = None) -> int:
     """One side until ``duration`` [s] has run or a signal stops it; writes ``out/<side>.*``."""
     from mmtele.analysis.timeseries import Journal, write_timeseries
     from mmtele.experiment.record import COLUMNS
@@ -46,6 +61,7 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
     from mmtele.runtime.transport import ZenohLink
     from mmtele.scenario import load_scenario
 
+    on_cpus = pin_to(cpus)
     if not listen and not connect:  # on one machine with no endpoints given: the robot side
         # listens, the operator side connects (scouting is off, so nothing else finds them)
         (listen if which == "slave" else connect).append(DEFAULT_ENDPOINT)
@@ -87,6 +103,7 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
     process_cpu = (time.process_time() - cpu0) / max(clock.n, 1) * 1e6
     _write_json(out / f"{name}.json", {**side.summary(), "clock": clock.stats(),
                                        "process_cpu_per_tick_us": process_cpu,
+                                       "cpus": on_cpus,
                                        "scenario": sc.name, "prefix": prefix,
                                        "listen": listen, "connect": connect,
                                        "started_unix_s": clock.started_unix})
@@ -94,12 +111,13 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
 
 
 def run_relay_process(prefix: str, listen: list[str], connect: list[str], duration: float,
-                      link_spec: str, out: Path | None) -> int:
+                      link_spec: str, out: Path | None, cpus: list[int] | None = None) -> int:
     from mmtele.experiment.builder import _link_params
     from mmtele.runtime.relay import run_relay
     from mmtele.runtime.transport import ZenohLink
     from mmtele.scenario import LinkConfig, load_scenario, set_override
 
+    pin_to(cpus)
     spec = set_override({}, f"link={link_spec}")["link"]
     try:
         lc = LinkConfig.model_validate(spec)
@@ -127,9 +145,12 @@ def _free_port() -> int:
 
 
 def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | None,
-           out: Path, report: bool = True, foxglove: int | None = None) -> dict[str, Any]:
+           out: Path, report: bool = True, foxglove: int | None = None,
+           pin: bool = True) -> dict[str, Any]:
     """Start the robot side, the relay (when ``rtt`` is given, in seconds) and the operator side
-    on this machine, let them run ``duration`` [s], and write the run folder."""
+    on this machine, let them run ``duration`` [s], and write the run folder. With ``pin`` and
+    two CPUs or more, the robot side runs on one and the operator side and the relay on
+    another (:func:`pin_to`)."""
     from mmtele.runtime.sides import warm_up
     from mmtele.scenario import load_scenario
 
@@ -137,6 +158,10 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
     port = _free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
     exe = [sys.executable, "-m", "mmtele.cli"]
+    mine = sorted(os.sched_getaffinity(0))
+    cpu = {"slave": ["--cpu", str(mine[-1])], "master": ["--cpu", str(mine[0])],
+           "relay": ["--cpu", str(mine[0])]} if pin and len(mine) >= 2 else \
+        {"slave": [], "master": [], "relay": []}
     common = ["--duration", str(duration), "--out", str(out)] + sum(
         (["--set", o] for o in overrides), [])
     procs: list[subprocess.Popen[bytes]] = []
@@ -148,7 +173,8 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
             link = f"{{delay: {rtt / 2.0} s}}"
             procs.append(subprocess.Popen(exe + ["relay", "--prefix", "mmtele", "--listen",
                                                  endpoint, "--duration", str(duration + 30.0),
-                                                 "--link", link, "--out", str(out)],
+                                                 "--link", link, "--out", str(out),
+                                                 *cpu["relay"]],
                                           stdout=logs["relay"], stderr=subprocess.STDOUT))
             conn = ["--connect", endpoint]
             prefixes = ("mmtele/robot", "mmtele/op")
@@ -164,7 +190,8 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
                 net = [*net, "--foxglove", str(foxglove + (1 if which == "slave" else 0))]
             logs[which] = (out / f"{which}.log").open("wb")
             procs.append(subprocess.Popen(exe + [which, scenario, "--prefix", prefix] + net
-                                          + common + ["--start-at", repr(start_at)],
+                                          + common + ["--start-at", repr(start_at)]
+                                          + cpu[which],
                                           stdout=logs[which],
                                           stderr=subprocess.STDOUT))
         for p in procs[-2:]:
