@@ -183,6 +183,10 @@ def _cmd_teleop(args: argparse.Namespace) -> int:
               f"{d.get('process_cpu_per_tick_us', float('nan')):.0f} us per tick); "
               f"late p50 {c['lateness']['p50_us']:.0f} p99 {c['lateness']['p99_us']:.0f} "
               f"max {c['lateness']['max_us']:.0f} us; {c['missed_deadlines']} missed")
+        if d.get("host_pauses_before_start"):
+            hp = d["host_pauses_before_start"]
+            print(f"{'':7s} its CPU before the start: {hp['lost_pct']:.1f} % of the time lost to "
+                  f"{hp['per_second']:.0f} pauses/s over 50 us (longest {hp['longest_us']:.0f} us)")
     for kind, v in s["link"].items():
         if v["sent_to_use_p50_ms"] is not None:
             print(f"{kind:10s} {v['sent']} sent, {v['used']} used; sent to first use "

@@ -160,6 +160,34 @@ def clock_end(clk: NDArray[np.int64], cost: NDArray[np.int64], ts: NDArray[np.in
     clk[C_N] += 1
 
 
+@njit(cache=True, nogil=True)
+def _spin(seconds: float, gap_ns: int, ts: NDArray[np.int64]) -> tuple[int, int, int]:
+    t = now_ns(CLOCK_MONOTONIC, ts)
+    end = t + int(seconds * 1e9)
+    lost = 0
+    count = 0
+    longest = 0
+    while t < end:
+        now = now_ns(CLOCK_MONOTONIC, ts)
+        if now - t > gap_ns:
+            lost += now - t
+            count += 1
+            longest = max(longest, now - t)
+        t = now
+    return lost, count, longest
+
+
+def host_pauses(seconds: float = 1.0, gap: float = 50e-6) -> dict[str, float]:
+    """Spin for ``seconds`` and report the pauses over ``gap`` [s] this thread saw: their share
+    of the time [%], their number per second and the longest [us]. A loop that only reads the
+    clock has nothing to wait for, so a pause is the thread not running: the guest's scheduler,
+    an interrupt or, on a virtual machine, the host (which the guest cannot see, so the thread's
+    CPU clock runs on, and a tick it hits counts the pause as cost)."""
+    lost, count, longest = _spin(seconds, int(gap * 1e9), np.zeros(2, dtype=np.int64))
+    return {"seconds": seconds, "lost_pct": 100.0 * lost * 1e-9 / seconds,
+            "per_second": count / seconds, "longest_us": longest * 1e-3}
+
+
 class TickClock:
     """The clock's arrays, and its figures: ``period`` [s], room for ``n_max`` ticks."""
 

@@ -90,6 +90,11 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
                                                          sort_keys=False)})
     link = ZenohLink(prefix, send=[side.send], receive=[side.receive], listen=listen,
                      connect=connect, inboxes={side.receive: side.inbox})
+    pauses = None
+    if start_at is not None and start_at - time.time() > 1.5:  # while waiting for the start
+        from mmtele.runtime.clock import host_pauses
+
+        pauses = host_pauses(1.0)
     cpu0 = time.process_time()
     try:
         clock = run_side(side, link, n, stop, start_at, journal)
@@ -104,6 +109,7 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
     _write_json(out / f"{name}.json", {**side.summary(), "clock": clock.stats(),
                                        "process_cpu_per_tick_us": process_cpu,
                                        "cpus": on_cpus,
+                                       "host_pauses_before_start": pauses,
                                        "scenario": sc.name, "prefix": prefix,
                                        "listen": listen, "connect": connect,
                                        "started_unix_s": clock.started_unix})
