@@ -192,8 +192,9 @@ def _cmd_teleop(args: argparse.Namespace) -> int:
             print(f"{kind:10s} {v['sent']} sent, {v['used']} used; sent to first use "
                   f"p50 {v['sent_to_use_p50_ms']:.1f} p99 {v['sent_to_use_p99_ms']:.1f} ms")
     for p, v in s["estimates"].items():
+        sd = v.get("difference_in_std")
         print(f"{p:4s} live {v['live']:.6g}  in-process {v['in_process']:.6g}  "
-              f"({v['difference_pct']:+.2f} %)")
+              f"({v['difference_pct']:+.2f} %" + (f", {sd:+.2f} std)" if sd is not None else ")"))
     print(f"run: {out}")
     return 0
 

@@ -4,6 +4,7 @@ shell (processes, signals, files). The blocks they run are in :mod:`mmtele.runti
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import socket
@@ -276,11 +277,17 @@ def summarise(out: Path, scenario: str, overrides: list[str], rtt: float | None,
     def final(rec: np.ndarray, name: str) -> float:
         return float(rec[n - 1, idx[name]])
 
-    estimates = {p: {"live": final(merged, f"{p}_hat"),
-                      "in_process": final(sim.record, f"{p}_hat")}
-                 for p in ("K", "B", "n", "m_x")}
+    estimates: dict[str, dict[str, float | None]] = {p: {"live": final(merged, f"{p}_hat"),
+                      "in_process": final(sim.record, f"{p}_hat"),
+                      # the in-process estimator's own standard deviation (its window's
+                      # Cramer-Rao bound): how far two runs on other noise may differ
+                      "std": final(sim.record, f"{std}_std_hat")}
+                 for p, std in (("K", "K"), ("B", "B"), ("n", "n"), ("m_x", "m"))}
     for v in estimates.values():
-        v["difference_pct"] = 100.0 * (v["live"] - v["in_process"]) / abs(v["in_process"])
+        live, ref, sd = float(v["live"] or 0.0), float(v["in_process"] or 0.0), v["std"]
+        v["difference_pct"] = 100.0 * (live - ref) / abs(ref)
+        v["difference_in_std"] = (live - ref) / sd if sd is not None and math.isfinite(sd) \
+            and sd > 0.0 else None
     start_skew = sides["master"]["started_unix_s"] - sides["slave"]["started_unix_s"]
     summary = {"duration_s": n * 1e-3, "rtt_s": rtt, "sides": sides,
                "start_skew_s": start_skew, "estimates": estimates,
