@@ -156,7 +156,7 @@ def _cmd_side(args: argparse.Namespace) -> int:
 
     return run_side_process(args.command, args.scenario, args.set, args.duration, args.prefix,
                             args.listen, args.connect, Path(args.out), args.start_at,
-                            args.foxglove, args.cpu)
+                            args.foxglove, args.cpu, args.io_cpu)
 
 
 def _cmd_relay(args: argparse.Namespace) -> int:
@@ -185,8 +185,9 @@ def _cmd_teleop(args: argparse.Namespace) -> int:
               f"max {c['lateness']['max_us']:.0f} us; {c['missed_deadlines']} missed")
         if d.get("host_pauses_before_start"):
             hp = d["host_pauses_before_start"]
-            print(f"{'':7s} its CPU before the start: {hp['lost_pct']:.1f} % of the time lost to "
-                  f"{hp['per_second']:.0f} pauses/s over 50 us (longest {hp['longest_us']:.0f} us)")
+            print(f"{'':7s} before the start, {hp['lost_pct']:.1f} % of its time went in "
+                  f"{hp['per_second']:.0f} pauses/s over 50 us that its CPU clock ran through "
+                  f"(longest {hp['longest_us']:.0f} us)")
     for kind, v in s["link"].items():
         if v["sent_to_use_p50_ms"] is not None:
             print(f"{kind:10s} {v['sent']} sent, {v['used']} used; sent to first use "
@@ -216,11 +217,15 @@ def _side_args(p: argparse.ArgumentParser, default_out: str) -> None:
     p.add_argument("--foxglove", type=int, default=None, metavar="PORT",
                    help="stream to Foxglove on ws://127.0.0.1:PORT (the view extra)")
     _cpu_arg(p)
+    p.add_argument("--io-cpu", type=int, action="append", default=None, metavar="N",
+                   help="run the side's other threads (Zenoh's, the sender) on CPU N, and only "
+                   "the loop on --cpu (repeatable)")
 
 
 def _cpu_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument("--cpu", type=int, action="append", default=None, metavar="N",
-                   help="run this process on CPU N only (repeatable; default: any)")
+                   help="run on CPU N only (repeatable; default: any): the whole process, or "
+                   "a side's loop alone with --io-cpu")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -292,7 +297,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "on PORT+1")
     tp.add_argument("--no-pin", action="store_true",
                     help="let the processes run on any CPU (default, with two or more: the "
-                    "robot side on one, the operator side and the relay on another)")
+                    "robot side's loop alone on one, every other thread on another)")
     tp.set_defaults(func=_cmd_teleop)
     sc = sub.add_parser("scenarios", help="list the scenarios")
     sc.set_defaults(func=_cmd_scenarios)

@@ -161,31 +161,42 @@ def clock_end(clk: NDArray[np.int64], cost: NDArray[np.int64], ts: NDArray[np.in
 
 
 @njit(cache=True, nogil=True)
-def _spin(seconds: float, gap_ns: int, ts: NDArray[np.int64]) -> tuple[int, int, int]:
+def _spin(seconds: float, gap_ns: int, ts: NDArray[np.int64]) -> tuple[int, int, int, int]:
     t = now_ns(CLOCK_MONOTONIC, ts)
+    c = now_ns(CLOCK_THREAD_CPUTIME_ID, ts)
     end = t + int(seconds * 1e9)
-    lost = 0
+    charged = 0  # pauses the thread's CPU clock ran through: the guest did not see them
     count = 0
+    other = 0  # pauses it did not: the guest ran something else
     longest = 0
     while t < end:
         now = now_ns(CLOCK_MONOTONIC, ts)
-        if now - t > gap_ns:
-            lost += now - t
-            count += 1
-            longest = max(longest, now - t)
+        cpu = now_ns(CLOCK_THREAD_CPUTIME_ID, ts)
+        gap = now - t
+        if gap > gap_ns:
+            if cpu - c > gap // 2:
+                charged += gap
+                count += 1
+                longest = max(longest, gap)
+            else:
+                other += gap
         t = now
-    return lost, count, longest
+        c = cpu
+    return charged, count, longest, other
 
 
 def host_pauses(seconds: float = 1.0, gap: float = 50e-6) -> dict[str, float]:
-    """Spin for ``seconds`` and report the pauses over ``gap`` [s] this thread saw: their share
-    of the time [%], their number per second and the longest [us]. A loop that only reads the
-    clock has nothing to wait for, so a pause is the thread not running: the guest's scheduler,
-    an interrupt or, on a virtual machine, the host (which the guest cannot see, so the thread's
-    CPU clock runs on, and a tick it hits counts the pause as cost)."""
-    lost, count, longest = _spin(seconds, int(gap * 1e9), np.zeros(2, dtype=np.int64))
-    return {"seconds": seconds, "lost_pct": 100.0 * lost * 1e-9 / seconds,
-            "per_second": count / seconds, "longest_us": longest * 1e-3}
+    """Spin for ``seconds`` and report the pauses over ``gap`` [s] this thread's CPU clock ran
+    through: their share of the time [%], their number per second and the longest [us]. A loop
+    that only reads the clocks has nothing to wait for, so such a pause is time the thread was
+    charged for and did not run: on a virtual machine, the host descheduling the guest, which the
+    guest cannot see. A tick they hit counts them as its cost. (Pauses in which the guest ran
+    another thread do not count on the thread's clock; their share is ``other_pct``.)"""
+    charged, count, longest, other = _spin(seconds, int(gap * 1e9),
+                                           np.zeros(2, dtype=np.int64))
+    return {"seconds": seconds, "lost_pct": 100.0 * charged * 1e-9 / seconds,
+            "per_second": count / seconds, "longest_us": longest * 1e-3,
+            "other_pct": 100.0 * other * 1e-9 / seconds}
 
 
 class TickClock:
@@ -201,6 +212,7 @@ class TickClock:
         self.ts = np.zeros(2, dtype=np.int64)
         self.started_unix = 0.0
         self.thread_cpu_s = 0.0  # the loop thread's CPU time over the run, set by its runner
+        self.pauses: dict[str, float] | None = None  # host_pauses() before the start, if taken
 
     @property
     def n(self) -> int:

@@ -39,10 +39,10 @@ def _write_json(path: Path, data: dict[str, Any]) -> None:
 
 
 def pin_to(cpus: list[int] | None) -> list[int]:
-    """Run this process (and the threads it starts from now on) on ``cpus`` only; returns the
-    CPUs it may run on. A live side's tick costs less when the other processes of a small
-    machine do not share its core's caches: on two cores, with the robot side on one and the
-    operator side and the relay on the other, the robot side's p99 fell by about a fifth."""
+    """Run this thread (and the threads it starts from now on) on ``cpus`` only; returns the
+    CPUs it may run on. A live side's tick costs less when nothing else shares its core's
+    caches: on two cores, with the robot side's loop alone on one and every other thread on the
+    other, its loop thread's CPU per tick fell by a third against the processes left free."""
     if cpus:
         try:
             os.sched_setaffinity(0, set(cpus))
@@ -54,15 +54,17 @@ def pin_to(cpus: list[int] | None) -> list[int]:
 def run_side_process(which: str, scenario: str, overrides: list[str], duration: float,
                      prefix: str, listen: list[str], connect: list[str], out: Path,
                      start_at: float | None = None, foxglove: int | None = None,
-                     cpus: list[int] | None = None) -> int:
-    """One side until ``duration`` [s] has run or a signal stops it; writes ``out/<side>.*``."""
+                     cpus: list[int] | None = None, io_cpus: list[int] | None = None) -> int:
+    """One side until ``duration`` [s] has run or a signal stops it; writes ``out/<side>.*``.
+    ``cpus``: the CPUs of the side's loop (of the whole process, without ``io_cpus``);
+    ``io_cpus``: those of its other threads (the link's)."""
     from mmtele.analysis.timeseries import Journal, write_timeseries
     from mmtele.experiment.record import COLUMNS
     from mmtele.runtime.sides import OperatorSide, RobotSide, record_rows, run_side, warm_up
     from mmtele.runtime.transport import ZenohLink
     from mmtele.scenario import load_scenario
 
-    on_cpus = pin_to(cpus)
+    on_cpus = {"io": pin_to(io_cpus or cpus)}
     if not listen and not connect:  # on one machine with no endpoints given: the robot side
         # listens, the operator side connects (scouting is off, so nothing else finds them)
         (listen if which == "slave" else connect).append(DEFAULT_ENDPOINT)
@@ -91,14 +93,11 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
                                                          sort_keys=False)})
     link = ZenohLink(prefix, send=[side.send], receive=[side.receive], listen=listen,
                      connect=connect, inboxes={side.receive: side.inbox})
-    pauses = None
-    if start_at is not None and start_at - time.time() > 1.5:  # while waiting for the start
-        from mmtele.runtime.clock import host_pauses
-
-        pauses = host_pauses(1.0)
     cpu0 = time.process_time()
     try:
-        clock = run_side(side, link, n, stop, start_at, journal)
+        clock = run_side(side, link, n, stop, start_at, journal,
+                         loop_cpus=cpus if io_cpus else None)
+        on_cpus["loop"] = sorted(os.sched_getaffinity(0))
     finally:
         link.close()
         journal.close()
@@ -110,7 +109,7 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
     _write_json(out / f"{name}.json", {**side.summary(), "clock": clock.stats(),
                                        "process_cpu_per_tick_us": process_cpu,
                                        "cpus": on_cpus,
-                                       "host_pauses_before_start": pauses,
+                                       "host_pauses_before_start": clock.pauses,
                                        "scenario": sc.name, "prefix": prefix,
                                        "listen": listen, "connect": connect,
                                        "started_unix_s": clock.started_unix})
@@ -156,8 +155,8 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
            pin: bool = True) -> dict[str, Any]:
     """Start the robot side, the relay (when ``rtt`` is given, in seconds) and the operator side
     on this machine, let them run ``duration`` [s], and write the run folder. With ``pin`` and
-    two CPUs or more, the robot side runs on one and the operator side and the relay on
-    another (:func:`pin_to`)."""
+    two CPUs or more, the robot side's loop runs alone on one and every other thread (the
+    operator side, the relay, the link's threads) on another (:func:`pin_to`)."""
     from mmtele.runtime.sides import warm_up
     from mmtele.scenario import load_scenario
 
@@ -166,8 +165,9 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
     endpoint = f"tcp/127.0.0.1:{port}"
     exe = [sys.executable, "-m", "mmtele.cli"]
     mine = sorted(os.sched_getaffinity(0))
-    cpu = {"slave": ["--cpu", str(mine[-1])], "master": ["--cpu", str(mine[0])],
-           "relay": ["--cpu", str(mine[0])]} if pin and len(mine) >= 2 else \
+    first, last = str(mine[0]), str(mine[-1])
+    cpu = {"slave": ["--cpu", last, "--io-cpu", first], "master": ["--cpu", first],
+           "relay": ["--cpu", first]} if pin and len(mine) >= 2 else \
         {"slave": [], "master": [], "relay": []}
     common = ["--duration", str(duration), "--out", str(out)] + sum(
         (["--set", o] for o in overrides), [])
@@ -190,7 +190,7 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
             slave_net = ["--listen", endpoint]
             conn = ["--connect", endpoint]
             prefixes = ("mmtele", "mmtele")
-        start_at = time.time() + 6.0  # both clocks start together, after their warm-up
+        start_at = time.time() + 8.0  # both clocks start together, after their warm-up
         for which, prefix, net in (("slave", prefixes[0], slave_net),
                                    ("master", prefixes[1], conn)):
             if foxglove is not None:  # the operator side on the port given, the robot side next

@@ -22,6 +22,7 @@ long it held.
 from __future__ import annotations
 
 import math
+import os
 import secrets
 import time
 from typing import Any
@@ -36,7 +37,7 @@ from mmtele.experiment.loop import N_TRUTH
 from mmtele.experiment.record import N_COLUMNS, Col
 from mmtele.master.local_models import Render
 from mmtele.runtime import ticks
-from mmtele.runtime.clock import TickClock
+from mmtele.runtime.clock import TickClock, host_pauses
 from mmtele.runtime.fastcall import Bound
 from mmtele.runtime.ticks import (
     EV_DETECTED,
@@ -281,16 +282,23 @@ def warm_up(sc: Scenario) -> None:
 
 
 def run_side(side: OperatorSide | RobotSide, link: Any, n_ticks: int,
-             stop: Any = None, start_at: float | None = None, journal: Any = None) -> TickClock:
+             stop: Any = None, start_at: float | None = None, journal: Any = None,
+             loop_cpus: list[int] | None = None) -> TickClock:
     """Run ``side`` for ``n_ticks`` at the scenario's rate over ``link`` (a ZenohLink, or any
     object with ``attach(name, outbox)`` whose inbox for the side's frames is ``side.inbox``;
     None: no link), from the wall-clock time ``start_at`` if given; ``stop()`` returning True
     ends it within ``IO_EVERY`` ticks. With a ``journal``
     (:class:`~mmtele.analysis.timeseries.Journal`) the record is appended to it every
-    ``JOURNAL_BLOCK`` ticks, outside the ticks' measured cost. Returns the clock."""
+    ``JOURNAL_BLOCK`` ticks, outside the ticks' measured cost. With ``loop_cpus`` the loop's
+    thread runs on those CPUs only, once the link's threads are started (they keep theirs).
+    Returns the clock."""
     if link is not None:
         link.attach(side.send, side.outbox)
+    if loop_cpus:
+        os.sched_setaffinity(0, set(loop_cpus))  # pid 0: this thread alone
     clock = TickClock(side.sc.dt, n_ticks)
+    if start_at is not None and start_at - time.time() > 1.2:  # while waiting for the start:
+        clock.pauses = host_pauses(1.0)  # how much of the loop's CPU the machine takes
     io = _LoopIO(side, clock, stop, journal)
     clock.start(start_at)
     cpu0 = time.thread_time()
