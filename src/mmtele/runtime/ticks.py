@@ -54,6 +54,7 @@ from mmtele.master.architectures import ArchParams
 from mmtele.master.device import HandParams
 from mmtele.master.local_models import RenderParams
 from mmtele.runtime.clock import (
+    C_T0,
     CLOCK_REALTIME,
     clock_begin,
     clock_end,
@@ -72,7 +73,7 @@ warnings.filterwarnings("ignore", message="Code running in object mode won't all
                         category=NumbaWarning)
 
 # the side's bookkeeping, in st
-ST_T_START = 0  # perf_counter time of tick 0 [s]
+ST_T_START = 0  # perf_counter time [s] the side's t counts from: its clock's start (or tick 0's)
 ST_LAST_ARRIVAL = 1  # local arrival time of the newest frame taken [s]; -inf: none yet
 ST_HAVE = 2  # operator: a parameter packet has been taken
 ST_LOST = 3  # operator: the link counts as lost
@@ -133,7 +134,7 @@ def _take(k: int, now: float, wall: float, wr: Wire, into: F) -> bool:
     into ``into``; True if one was taken. Frames the ring overwrote before they were read (a
     stall longer than the ring) are counted in ``ring_idx[RING_OVERRUN]``."""
     st = wr.st
-    if k == 0:
+    if k == 0 and st[ST_T_START] == 0.0:  # a loop on a clock has set it to the clock's start
         st[ST_T_START] = now
     cap = wr.ring.shape[0]
     idx = wr.ring_idx
@@ -292,6 +293,7 @@ def operator_run(slot: int, n_ticks: int, clk: NDArray[np.int64], lateness: NDAr
     """The operator side's loop on the clock ``clk``: ``n_ticks`` ticks, or until the loop
     object says stop; returns the ticks run. The GIL is released except in the I/O calls."""
     ran = 0
+    wr.st[ST_T_START] = clk[C_T0] * 1e-9  # t counts from the clock's start, not the first wake
     for k in range(n_ticks):
         if k > 0 and k % IO_EVERY == 0:
             with objmode(go="int64"):
@@ -323,6 +325,7 @@ def robot_run(slot: int, n_ticks: int, clk: NDArray[np.int64], lateness: NDArray
     """The robot side's loop on the clock ``clk``: ``n_ticks`` ticks, or until the loop object
     says stop; returns the ticks run. The GIL is released except in the I/O calls."""
     ran = 0
+    wr.st[ST_T_START] = clk[C_T0] * 1e-9  # t counts from the clock's start, not the first wake
     for k in range(n_ticks):
         if k > 0 and k % IO_EVERY == 0:
             with objmode(go="int64"):
