@@ -283,6 +283,9 @@ def _io_end(slot: int) -> None:
     LOOPS[slot].finish()
 
 
+# The two loops differ only in the tick they call. One loop taking the tick as an argument
+# would be shorter, but numba does not reuse its cache for a function passed as an argument:
+# every process would compile it afresh (measured: 9 s before a side can start, against 2.4 s).
 @njit(cache=True, nogil=True)
 def operator_run(slot: int, n_ticks: int, clk: NDArray[np.int64], lateness: NDArray[np.int64],
                  cost: NDArray[np.int64], ts: NDArray[np.int64], wr: Wire, ev: F, session: int,
