@@ -25,6 +25,7 @@ import math
 import os
 import secrets
 import time
+from abc import ABC, abstractmethod
 from typing import Any
 
 import numpy as np
@@ -48,7 +49,6 @@ from mmtele.runtime.ticks import (
     MAX_EVENTS,
     ST_GAIN,
     ST_HAVE,
-    ST_LAST_ARRIVAL,
     ST_LONGEST_HOLD,
     ST_N_DETECTED,
     ST_N_RECOVERED,
@@ -62,7 +62,7 @@ from mmtele.runtime.wire import KIND_COMMAND, KIND_PARAMS, MAX_FIELDS, MAX_FRAME
 from mmtele.scenario import Scenario
 
 
-class _Side:
+class _Side(ABC):
     """What both sides hold: the scenario's blocks, a record of ``n_ticks`` rows, a receiver for
     the other side's frames, a session of its own, and an optional live view."""
 
@@ -93,12 +93,9 @@ class _Side:
     _tick_function: Any
     _run_function: Any
 
-    @property
-    def last_arrival(self) -> float:
-        return float(self.st[ST_LAST_ARRIVAL])
-
+    @abstractmethod
     def _args(self) -> tuple[Any, ...]:
-        raise NotImplementedError
+        """The side's own arguments of its compiled tick and loop, after the wire."""
 
     def tick(self, k: int, now: float, frames: list[tuple[float, bytes]]) -> bytes | None:
         """One tick at local time ``now`` [s, perf_counter] with the frames that arrived;
@@ -121,6 +118,7 @@ class _Side:
         finally:
             del ticks.LOOPS[slot]
 
+    @abstractmethod
     def publish(self, k: int) -> None:
         """The side's newest tick ``k`` to the live view."""
 
