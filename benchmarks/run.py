@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import subprocess
 import sys
@@ -27,9 +26,10 @@ from pathlib import Path
 
 import numpy as np
 from numba import njit
-from numpy.typing import NDArray
 from scipy import signal
 
+from mmtele.backends.device import SimDevice, sim_device_read, sim_device_write
+from mmtele.backends.seam import N_SENSOR
 from mmtele.channel.packets import ParamPacket
 from mmtele.estimation.flexible import thesis_flexible_step, thesis_flexible_theta0
 from mmtele.estimation.flexible_robust import (
@@ -41,14 +41,13 @@ from mmtele.estimation.flexible_robust import (
 )
 from mmtele.estimation.inertial import mass_bias_state, mass_bias_step, thesis_inertial_step
 from mmtele.estimation.info_rls import IRConfig
-from mmtele.estimation.pipeline import N_OUT, N_SENSOR, robot_side_tick
 from mmtele.estimation.rls import rls_update
-from mmtele.experiment import build
-from mmtele.master.device import Dev, HandParams, device_init, hand_device_step, render_coupled
-from mmtele.master.local_models import Render, RenderParams, render_step
-from mmtele.master.safety import fade_step, po_step
+from mmtele.operator.render import Render, render_step
+from mmtele.operator.side import OperatorSide, operator_step
+from mmtele.robot.processing import N_OUT, robot_side_tick
 from mmtele.scenario import load_scenario
 from mmtele.signals.filters import sos_bank_step
+from mmtele.simulation import build
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -217,18 +216,11 @@ def bench_estimators(n: int) -> dict[str, dict[str, float]]:
 
 
 @njit(cache=True)
-def hand_tick(dev: NDArray[np.float64], params: NDArray[np.float64], g_W: NDArray[np.float64],
-              rp: RenderParams, hp: HandParams, fade: NDArray[np.float64],
-              po: NDArray[np.float64], p_i: NDArray[np.float64], v_i: NDArray[np.float64],
-              h: float, rend: NDArray[np.float64]) -> None:
-    """Step 6 of the simulation loop with a hand (mmtele.experiment.loop), on its own."""
-    render_coupled(dev, params, True, g_W, rp, hp, h, rend)
-    gain = fade_step(fade, 0.05, 1.0, 0.5, h)
-    rend[Render.F_FINGER] *= gain
-    f3 = rend[Render.F_HAND:Render.F_HAND + 3] * gain
-    po_step(po, 0, f3, dev[Dev.V:Dev.V + 3], h)
-    po_step(po, 1, rend[Render.F_FINGER:Render.F_FINGER + 1], dev[Dev.WDOT:Dev.WDOT + 1], h)
-    hand_device_step(dev, p_i, v_i, 0.054, 0.0, f3, rend[Render.F_FINGER], hp, h)
+def hand_tick(k: int, os: OperatorSide, dev: SimDevice) -> None:
+    """The operator side's tick with a hand (mmtele.simulation.loop), on its own."""
+    sim_device_read(k, dev, os.ds)
+    operator_step(os, 0.05)
+    sim_device_write(k, dev, os.force)
 
 
 def bench_ticks(n: int) -> dict[str, float]:
@@ -238,11 +230,12 @@ def bench_ticks(n: int) -> dict[str, float]:
     y = np.tile([13.0, 0.054, 0.45, 0.0, 0.35, 0.0, 0.0, 0.0, 0.0, 0.0, 2.99], (n, 1))
     y += 1e-3 * rng.standard_normal((n, N_SENSOR))
     out = np.zeros(N_OUT)
-    robot_side_tick(0, y[0], sim.rcfg, sim.gate, sim.filters, sim.est, out)
+    rs = sim.robot_side
+    robot_side_tick(0, y[0], rs.cfg, rs.gate, rs.filters, rs.est, out)
 
     def robot() -> None:
         for k in range(n):
-            robot_side_tick(k + 1, y[k], sim.rcfg, sim.gate, sim.filters, sim.est, out)
+            robot_side_tick(k + 1, y[k], rs.cfg, rs.gate, rs.filters, rs.est, out)
 
     params = np.zeros(int(ParamPacket.N_FIELDS))
     params[[ParamPacket.K, ParamPacket.B, ParamPacket.N_EXP, ParamPacket.W0]] = (
@@ -250,29 +243,28 @@ def bench_ticks(n: int) -> dict[str, float]:
     params[ParamPacket.M:ParamPacket.M + 3] = 0.305
     rend = np.zeros(int(Render.N_OUT))
     a_m = np.array([0.1, -0.2, 0.0])
-    render_step(params, True, 0.054, 0.0, a_m, sim.rp, rend)
+    rp = sim.operator_side.rp
+    render_step(params, True, 0.054, 0.0, a_m, rp, rend)
 
     def operator() -> None:
         for _ in range(n):
-            render_step(params, True, 0.054, 0.0, a_m, sim.rp, rend)
+            render_step(params, True, 0.054, 0.0, a_m, rp, rend)
 
     # the operator side in closed loop, as the loop runs it with a hand: rendered parameters
     # following the packet, the proxy behind its coupling, the fade, both passivity observers and
     # the device's step; one compiled call per tick, as in the real-time loop
-    dev = device_init(np.array([0.45, 0.0, 0.35]), 0.054)
-    fade = np.ones(1)
-    po = np.zeros(2)
-    p_i = np.array([0.45, 0.0, 0.35])
-    v_i = np.zeros(3)
-    hp, g_W = sim.hp, sim.est.g_W
-    hand_tick(dev, params, g_W, sim.rp, hp, fade, po, p_i, v_i, 1e-3, rend)
+    hand = build(load_scenario("paper", ["master.operator=hand"]))
+    os, dev = hand.operator_side, hand.device
+    os.params[:] = params
+    os.have[0] = 1
+    os.fade[0] = 1.0
+    hand_tick(0, os, dev)
 
     def operator_hand() -> None:
         for k in range(n):
-            p_i[0] = 0.45 + 0.05 * math.sin(k * 1e-3 * math.pi)
-            hand_tick(dev, params, g_W, sim.rp, hp, fade, po, p_i, v_i, 1e-3, rend)
+            hand_tick(k, os, dev)
 
-    sos = sim.filters.sos
+    sos = rs.filters.sos
     x = rng.standard_normal(n)
     z = np.zeros((1, sos.shape[0], 2))
     one = np.empty(1)
@@ -325,7 +317,7 @@ def bench_simulator(repeats: int) -> dict[str, float]:
     wall = min(walls)
     ticks = sc.n_ticks
     code = ("import time; from mmtele.scenario import load_scenario; "
-            "from mmtele.experiment import build; "
+            "from mmtele.simulation import build; "
             "sc = load_scenario('paper', ['duration=3', 'operator.motion=[]', "
             "'analysis.inertial_windows={}', 'analysis.flexible_windows={}']); "
             "s = build(sc); t = time.perf_counter(); s.run(); "

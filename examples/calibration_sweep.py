@@ -9,8 +9,8 @@ Each row reruns the paper scenario with one setting changed and prints the thesi
 from __future__ import annotations
 
 from mmtele.analysis.summary import compute_metrics
-from mmtele.experiment import build
 from mmtele.scenario import load_scenario
+from mmtele.simulation import build
 
 MOTION = ("operator.motion=[{{start: 20, duration: 25, frequency: 0.5, amplitude: [0.075, 0.075], "
           "phase: [0, 1.5708]}}, {{start: 60, duration: 80, frequency: {f}, "

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from mmtele.experiment import build
 from mmtele.scenario import scenario_from_dict
+from mmtele.simulation import build
 
 
 def main() -> None:

@@ -11,8 +11,8 @@ import argparse
 from pathlib import Path
 
 from mmtele.analysis.summary import compute_metrics
-from mmtele.experiment import build
 from mmtele.scenario import load_scenario
+from mmtele.simulation import build
 
 SHORT = [
     "duration=20",

@@ -10,18 +10,20 @@ import numpy as np
 import pytest
 
 from mmtele.analysis.teleop import E_BOUND
-from mmtele.channel.packets import CommandPacket, ParamPacket
-from mmtele.errors import ScenarioError
-from mmtele.master.architectures import (
+from mmtele.backends.device import device_state_init
+from mmtele.backends.seam import DeviceState
+from mmtele.baselines.architectures import (
     ARCH_WAVE,
-    Arch,
     ArchParams,
-    arch_init,
+    OperatorEnd,
     master_command,
     master_render,
+    operator_end_init,
 )
-from mmtele.master.device import Dev, device_init, packet_trust
-from mmtele.master.local_models import Render
+from mmtele.channel.packets import CommandPacket, ParamPacket
+from mmtele.errors import ScenarioError
+from mmtele.operator.coupling import packet_trust
+from mmtele.operator.render import Render
 from mmtele.scenario import load_scenario
 from mmtele.studies.delay import run_case
 
@@ -79,10 +81,10 @@ def test_the_wave_transform_keeps_the_power() -> None:
                     wave_d_grip=0.0, grip_force_scale=1.0, hand_force_scale=1.0)
     rng = np.random.default_rng(3)
     for _ in range(20):
-        st = arch_init(np.zeros(3), 0.05)
-        dev = device_init(np.zeros(3), 0.05)
-        dev[Dev.V:Dev.V + 3] = rng.normal(size=3)
-        dev[Dev.WDOT] = rng.normal()
+        st = operator_end_init()
+        dev = device_state_init(np.zeros(3), 0.05)
+        dev[DeviceState.V:DeviceState.V + 3] = rng.normal(size=3)
+        dev[DeviceState.WDOT] = rng.normal()
         rx = np.zeros(int(ParamPacket.N_FIELDS))
         rx[6:10] = rng.normal(size=4)  # the returning waves
         out = np.zeros(int(Render.N_OUT))
@@ -91,8 +93,8 @@ def test_the_wave_transform_keeps_the_power() -> None:
         master_command(ARCH_WAVE, st, dev, ap, cmd)
         for i in range(4):
             u = cmd[CommandPacket.WAVE + i]
-            w = st[Arch.W_M + i]
-            v = dev[Dev.V + i] if i < 3 else dev[Dev.WDOT]
+            w = st[OperatorEnd.W_M + i]
+            v = dev[DeviceState.V + i] if i < 3 else dev[DeviceState.WDOT]
             F_m = -(out[Render.F_HAND_RAW + i] if i < 3 else out[Render.F_FINGER_RAW])
             assert 0.5 * (u * u - w * w) == pytest.approx(F_m * v, rel=1e-9, abs=1e-12)
 

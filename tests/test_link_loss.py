@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from mmtele.analysis.summary import Record, compute_metrics
-from mmtele.experiment import build
 from mmtele.scenario import load_scenario
+from mmtele.simulation import build
 
 
 @pytest.fixture(scope="module")

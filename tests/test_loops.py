@@ -10,11 +10,11 @@ from pathlib import Path
 import numpy as np
 
 from mmtele.analysis.timeseries import Journal, read_journal
-from mmtele.experiment.record import COLUMNS
 from mmtele.runtime.sides import OperatorSide, RobotSide, run_side
 from mmtele.runtime.transport import Inbox, Outbox, OutboxSender
 from mmtele.runtime.wire import FIELDS, KIND_COMMAND, encode
 from mmtele.scenario import load_scenario
+from mmtele.simulation.record import COLUMNS
 
 
 class MemoryLink:
@@ -44,7 +44,7 @@ def test_both_compiled_loops_talk_and_refuse_bad_frames(tmp_path: Path) -> None:
     n = 2000
     op, robot = OperatorSide(sc, n), RobotSide(sc, n)
     long = encode(KIND_COMMAND, 1, np.zeros(FIELDS[KIND_COMMAND])) + bytes(400)  # over the ring's
-    bad = [b"", b"MM\x01", bytes(122), long]  # truncated, truncated, magic, length
+    bad = [b"", b"MM\x01", bytes(126), long]  # truncated, truncated, magic, length
     op_link, robot_link = MemoryLink(robot.inbox, bad), MemoryLink(op.inbox)
     journal = Journal(tmp_path / "slave.rows", tuple(COLUMNS))
     start = time.time() + 0.2
@@ -62,7 +62,7 @@ def test_both_compiled_loops_talk_and_refuse_bad_frames(tmp_path: Path) -> None:
     journal.close()
     assert clocks["op"].n == n and clocks["robot"].n == n
     assert op_link.sent == n  # a command every tick
-    assert robot_link.sent == robot.seq == n // robot.sim.cfg.packet_period
+    assert robot_link.sent == robot.seq == n // robot.side.send.pol.period
     # every good command taken once, each bad one named
     rej = robot.rx.rejected
     assert (rej["truncated"], rej["magic"], rej["length"]) == (2, 1, 1)

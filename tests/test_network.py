@@ -7,19 +7,19 @@ import math
 import numpy as np
 import pytest
 
-from mmtele.channel.network import (
-    RX_ACCEPTED,
-    RX_DUPLICATE,
-    RX_LATE,
-    RX_OUT_OF_ORDER,
-    LinkParams,
-    LinkStat,
-    deadband_should_send,
-    link_draws,
-    link_pop,
-    link_send,
-    link_state,
-    rx_accept,
+from mmtele.channel.network import LinkParams, LinkStat, link_draws, link_pop, link_send, link_state
+from mmtele.channel.packets import KIND_COMMAND, KIND_PARAMS
+from mmtele.channel.policy import deadband_should_send
+from mmtele.channel.receiver import (
+    R_DUPLICATE,
+    R_LATE,
+    R_OUT_OF_ORDER,
+    R_REPLAYED,
+    R_WRONG_KIND,
+    REASONS,
+    rx_counts,
+    rx_rule,
+    rx_state,
 )
 
 IDEAL = LinkParams(delay=10.0, vary=0.0, vary_period=0.0, jitter=0.0, loss=0.0, burst_p_gb=0.0,
@@ -102,14 +102,23 @@ def test_draws_make_a_run_reproducible() -> None:
 
 
 def test_receiver_rules() -> None:
-    last = np.array([-np.inf])
-    counts = np.zeros(4, dtype=np.int64)
-    assert rx_accept(5.0, 100.0, 110, last, counts, 50.0) == RX_ACCEPTED
-    assert rx_accept(5.0, 100.0, 111, last, counts, 50.0) == RX_DUPLICATE
-    assert rx_accept(4.0, 99.0, 112, last, counts, 50.0) == RX_OUT_OF_ORDER
-    assert rx_accept(9.0, 10.0, 112, last, counts, 50.0) == RX_LATE
-    assert rx_accept(6.0, 101.0, 113, last, counts, 50.0) == RX_ACCEPTED
-    assert counts.tolist() == [2, 1, 1, 1] and last[0] == 6.0
+    rx = rx_state(KIND_COMMAND, 0.050)
+
+    def take(seq: int, stamp: float, now: float, session: int = 7,
+             kind: int = KIND_COMMAND) -> int:
+        return rx_rule(rx.i, rx.seq, rx.f, kind, session, np.uint64(seq), stamp, now)
+
+    assert take(5, 0.100, 0.110) == 0
+    assert take(5, 0.100, 0.111) == R_DUPLICATE
+    assert take(4, 0.099, 0.112) == R_OUT_OF_ORDER
+    assert take(9, 0.010, 0.112) == R_LATE
+    assert take(8, 0.105, 0.113, kind=KIND_PARAMS) == R_WRONG_KIND
+    assert take(1, 0.090, 0.113, session=8) == R_REPLAYED  # another session, an older stamp
+    assert take(6, 0.101, 0.113) == 0
+    assert take(1, 0.112, 0.114, session=8) == 0  # a restarted sender, newer: taken
+    c = rx_counts(rx)
+    assert c["accepted"] == 3 and int(rx.seq[0]) == 1
+    assert [c[r] for r in REASONS[7:]] == [1, 1, 1, 1, 1]
 
 
 def test_deadband_sends_on_a_weber_step_or_the_keepalive() -> None:

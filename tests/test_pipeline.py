@@ -7,16 +7,17 @@ import math
 import numpy as np
 import pytest
 
-from mmtele.estimation.pipeline import N_OUT, N_SENSOR, RobotOut, robot_side_tick
-from mmtele.experiment import build
+from mmtele.robot.processing import N_OUT, N_SENSOR, RobotOut, robot_side_tick
 from mmtele.scenario import scenario_from_dict
+from mmtele.simulation import build
 
 GOOD = np.array([13.0, 0.054, 0.45, 0.0, 0.35, 0.0, 0.0, 0.0, 0.0, 0.0, 2.99])
 
 
 def _robot_side():  # type: ignore[no-untyped-def]
     sim = build(scenario_from_dict({"name": "t", "duration": 1.0}))
-    return sim.rcfg, sim.gate, sim.filters, sim.est
+    rs = sim.robot_side
+    return rs.cfg, rs.gate, rs.filters, rs.est
 
 
 def test_nan_inf_and_out_of_range_samples_are_held_and_counted() -> None:

@@ -1,6 +1,6 @@
 """The record's column enum and its list of names agree, and every column has a unit."""
 
-from mmtele.experiment.record import COLUMNS, N_COLUMNS, UNITS, Col
+from mmtele.simulation.record import COLUMNS, N_COLUMNS, UNITS, Col
 
 
 def test_col_enum_matches_the_column_names() -> None:
@@ -14,8 +14,8 @@ def test_the_sequence_columns_show_the_links_delay() -> None:
     and the parameters rendered are the newest packet sent 50 or more ticks before."""
     import numpy as np
 
-    from mmtele.experiment import build
     from mmtele.scenario import load_scenario
+    from mmtele.simulation import build
 
     sim = build(load_scenario("teleop"))
     sim.advance(2000)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mmtele.master.safety import fade_step, po_step, smooth_gain
+from mmtele.operator.safety import fade_step, po_step, smooth_gain
 
 
 def test_passivity_observer_against_a_hand_computed_energy() -> None:

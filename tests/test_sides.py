@@ -7,10 +7,10 @@ import time
 
 import numpy as np
 
-from mmtele.experiment import build
-from mmtele.experiment.record import COLUMNS
 from mmtele.runtime.sides import OperatorSide, RobotSide
 from mmtele.scenario import load_scenario
+from mmtele.simulation import build
+from mmtele.simulation.record import COLUMNS
 
 ROBOT = ("K_hat", "B_hat", "n_hat", "m_x_hat", "F1_meas", "f_wrist_z_meas", "F1_true",
          "p_ee_x_true", "w_true", "w_cmd_rx", "F1_hat", "K_std_hat")

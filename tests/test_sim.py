@@ -1,37 +1,55 @@
-"""The plant's energy behaviour, its limits and slip, and the sensors."""
+"""The plant's energy behaviour under the robot side's controller, the gripper's limits, slip,
+and the sensors."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from mmtele.experiment.builder import plant_params
+from mmtele.backends.plant import Truth, X, plant_energy, plant_init, plant_measure, plant_step
+from mmtele.backends.seam import N_RCMD, N_RMEAS
+from mmtele.backends.sensors import SensorBank
+from mmtele.robot.controller import controller_step
 from mmtele.scenario import scenario_from_dict
-from mmtele.sim import SensorBank, Truth, X, plant_energy, plant_init, plant_step
+from mmtele.simulation.builder import controller_params, plant_params
 
 H = 1e-3
+_SC = scenario_from_dict({"name": "t"})
+CP = controller_params(_SC)
+KP = CP.kp
 
 
 def _params(**changes: float):  # type: ignore[no-untyped-def]
-    pp = plant_params(scenario_from_dict({"name": "t"}))
-    return pp._replace(**changes)
+    return plant_params(_SC)._replace(**changes)
 
 
-def _simulate(pp, x: np.ndarray, p_cmd: np.ndarray, w_cmd: float, n: int):  # type: ignore[no-untyped-def]
+def _init(pp, p0: np.ndarray, w: float) -> np.ndarray:  # type: ignore[no-untyped-def]
+    return plant_init(pp, p0, w, KP)
+
+
+def _step(x: np.ndarray, p_cmd: np.ndarray, w_cmd: float, pp, truth: np.ndarray,  # type: ignore[no-untyped-def]
+          cp=CP) -> None:  # type: ignore[no-untyped-def]
+    """One tick of the controller on the plant, as the robot side drives its backend."""
+    meas, cmd = np.zeros(N_RMEAS), np.zeros(N_RCMD)
+    plant_measure(x, pp, 0.0, meas)
+    controller_step(cp, p_cmd, np.zeros(3), w_cmd, meas, cmd)
+    plant_step(x, cmd, pp, H, truth)
+
+
+def _simulate(pp, x: np.ndarray, p_cmd: np.ndarray, w_cmd: float, n: int, cp=CP):  # type: ignore[no-untyped-def]
     truth = np.zeros(int(Truth.N_TRUTH))
     energy = np.empty(n)
     log = np.empty((n, int(Truth.N_TRUTH)))
-    v0 = np.zeros(3)
     for k in range(n):
-        energy[k] = plant_energy(x, p_cmd, pp)
-        plant_step(x, p_cmd, v0, w_cmd, pp, H, truth)
+        energy[k] = plant_energy(x, p_cmd, cp.kp, pp)
+        _step(x, p_cmd, w_cmd, pp, truth, cp)
         log[k] = truth
     return energy, log
 
 
 def _perturbed(pp):  # type: ignore[no-untyped-def]
     p0 = np.array([0.45, 0.0, 0.35])
-    x = plant_init(pp, p0, 0.054)
-    e_eq = plant_energy(x, p0, pp)
+    x = _init(pp, p0, 0.054)
+    e_eq = plant_energy(x, p0, KP, pp)
     x[X.P_O + 1] += 2e-4  # the object shifted 0.2 mm between the fingers
     x[X.V_EE] += 0.05  # and the end effector moving at 5 cm/s
     x[X.V_O] += 0.05
@@ -40,9 +58,9 @@ def _perturbed(pp):  # type: ignore[no-untyped-def]
 
 
 def test_energy_is_conserved_with_damping_off() -> None:
-    pp = _params(kd=0.0, B=0.0, c_t=0.0)
+    pp = _params(B=0.0, c_t=0.0)
     x, p0, e_eq = _perturbed(pp)
-    energy, log = _simulate(pp, x, p0, 0.054, 10_000)
+    energy, log = _simulate(pp, x, p0, 0.054, 10_000, CP._replace(kd=0.0))
     excess = energy[0] - e_eq
     assert excess > 1e-4
     # symplectic Euler: bounded O(h) oscillation, no secular drift
@@ -75,7 +93,7 @@ def test_explicit_euler_would_gain_energy() -> None:
 def test_rigid_object_does_not_shift() -> None:
     pp = _params(shift_free=0.0)
     p0 = np.array([0.45, 0.0, 0.35])
-    x = plant_init(pp, p0, 0.054)
+    x = _init(pp, p0, 0.054)
     _, log = _simulate(pp, x, p0 + np.array([0.0, 0.02, 0.0]), 0.054, 2000)
     assert np.all(log[:, Truth.S] == 0.0)
     np.testing.assert_allclose(log[:, Truth.F1], log[:, Truth.F2])
@@ -84,7 +102,7 @@ def test_rigid_object_does_not_shift() -> None:
 def test_object_slips_when_friction_cannot_carry_its_weight() -> None:
     pp = _params(mu=0.05)  # mu (F1 + F2) = 1.3 N < m g = 3.0 N
     p0 = np.array([0.45, 0.0, 0.35])
-    x = plant_init(pp, p0, 0.054)
+    x = _init(pp, p0, 0.054)
     _, log = _simulate(pp, x, p0, 0.054, 500)
     assert log[:, Truth.SLIP].mean() > 0.9
     assert x[X.P_O + 2] < p0[2] - 0.01  # it slid down between the fingers
@@ -93,13 +111,14 @@ def test_object_slips_when_friction_cannot_carry_its_weight() -> None:
 
 
 def test_gripper_respects_its_speed_and_force_limits() -> None:
-    pp = _params(grip_speed_max=0.05, grip_force_max=30.0)
+    pp = _params()
+    cp = CP._replace(grip_speed_max=0.05, grip_force_max=30.0)
     p0 = np.array([0.45, 0.0, 0.35])
-    x = plant_init(pp, p0, 0.058)
+    x = _init(pp, p0, 0.058)
     widths = []
     truth = np.zeros(int(Truth.N_TRUTH))
     for _ in range(3000):
-        plant_step(x, p0, np.zeros(3), 0.030, pp, H, truth)  # squeeze hard
+        _step(x, p0, 0.030, pp, truth, cp)  # squeeze hard
         widths.append(x[X.W])
     rate = np.abs(np.diff(widths)) / H
     assert rate.max() <= 0.05 + 1e-12

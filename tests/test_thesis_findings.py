@@ -11,8 +11,8 @@ from typing import Any
 import pytest
 
 from mmtele.analysis.summary import THESIS, compute_metrics
-from mmtele.experiment import build
 from mmtele.scenario import load_scenario
+from mmtele.simulation import build
 
 
 def _metrics(name: str, *overrides: str) -> dict[str, Any]:

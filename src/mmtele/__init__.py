@@ -8,7 +8,7 @@ The package reads like the block diagram of the system (DESIGN.md section 2):
 - :mod:`mmtele.estimation`: recursive least squares and the sub-model estimators.
 - :mod:`mmtele.channel`: the delayed network between the two sides.
 - :mod:`mmtele.master`: the operator side: scripted operator and local models.
-- :mod:`mmtele.experiment`: the one place where the blocks are wired into a run.
+- :mod:`mmtele.simulation`: the one place where the blocks are wired into a run.
 - :mod:`mmtele.analysis`: metrics, spectra and reports.
 """
 

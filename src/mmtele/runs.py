@@ -31,9 +31,9 @@ from mmtele.analysis.timeseries import (
     write_timeseries,
 )
 from mmtele.errors import LogFileError
-from mmtele.experiment import build
-from mmtele.experiment.record import COLUMNS
 from mmtele.scenario import Scenario
+from mmtele.simulation import build
+from mmtele.simulation.record import COLUMNS
 
 COLUMNS_T = tuple(COLUMNS)
 
@@ -139,8 +139,8 @@ def replay_into(source: Path, out_dir: Path, scenario: str | None = None,
 
     from mmtele.bag.messages import BagError
     from mmtele.bag.replay import measured_from_record, read_bag, replay, resample
-    from mmtele.experiment.record import COLUMNS as ALL
     from mmtele.scenario import load_scenario
+    from mmtele.simulation.record import COLUMNS as ALL
 
     source = Path(source)
     run_dir = Path(out_dir)

@@ -22,9 +22,10 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from mmtele.errors import ScenarioError
+from mmtele.models.inertial import GRAVITY_W
 from mmtele.units import Force, Frequency, Length, Mass, Time, Velocity
 
-GRAVITY = (0.0, 0.0, -9.81)
+GRAVITY = tuple(float(g) for g in GRAVITY_W)  # [m/s^2], the models' one definition
 
 
 class _Strict(BaseModel):
@@ -352,7 +353,7 @@ class OperatorConfig(_Strict):
 
 
 class HandConfig(_Strict):
-    """The operator's hand on the device (mmtele.master.device): handle and gripper masses with
+    """The operator's hand on the device (mmtele.operator.coupling): handle and gripper masses with
     the hand's share, the hand's and fingers' impedance, the virtual coupling to the proxy, and
     the rate [1/s] at which rendered parameters may follow new ones."""
 
@@ -372,7 +373,7 @@ class HandConfig(_Strict):
 
 
 class DfrConfig(_Strict):
-    """Direct force reflection's damping injection at the device (mmtele.master.architectures),
+    """Direct force reflection's damping injection at the device (mmtele.baselines.architectures),
     designed so the loop is passive at zero network delay."""
 
     damping_hand: float = Field(10.0, ge=0.0, le=1e3, description="[N s/m]")
@@ -382,7 +383,7 @@ class DfrConfig(_Strict):
 
 
 class WaveConfig(_Strict):
-    """Wave variables' impedances (mmtele.master.architectures)."""
+    """Wave variables' impedances (mmtele.baselines.architectures)."""
 
     hand_impedance: float = Field(20.0, gt=0.0, le=1e4, description="[N s/m]")
     grip_impedance: float = Field(5.0, gt=0.0, le=1e4, description="[N s/m]; above m/h of the "

@@ -19,8 +19,8 @@ import yaml
 from numpy.typing import NDArray
 
 from mmtele.errors import LogFileError, ScenarioError
-from mmtele.experiment.record import UNITS
 from mmtele.scenario import Scenario, scenario_from_dict
+from mmtele.simulation.record import UNITS
 
 TIMESERIES = "timeseries.parquet"
 SCENARIO = "scenario.yaml"

@@ -3,7 +3,7 @@
 ``mmtele replay BAG_OR_RUN`` reads the measurements the robot side would have read, from a ROS 2
 bag (this project's, or a user's with ``--topic`` mapping its names onto ours) or from a run
 folder's Parquet time series, puts them on the scenario's tick grid, and runs
-:func:`mmtele.estimation.pipeline.robot_side_tick` over them, tick by tick, exactly as the
+:func:`mmtele.robot.processing.robot_side_tick` over them, tick by tick, exactly as the
 simulation does. The result is a run folder with the same files and report as a simulated run;
 what a recording cannot hold (the simulator's truth, the operator side) is NaN there.
 
@@ -24,23 +24,12 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from mmtele.backends.seam import N_SENSOR, S_F1, S_F_WRIST, S_P, S_V, S_W
 from mmtele.bag.messages import TOPIC_BY_NAME, BagError, Layout, generic_values, typestore
-from mmtele.estimation.pipeline import (
-    N_OUT,
-    N_SENSOR,
-    S_F1,
-    S_F_WRIST,
-    S_P,
-    S_V,
-    S_W,
-    Estimators,
-    Filters,
-    InputGate,
-    RobotSideConfig,
-    robot_side_tick,
-)
-from mmtele.experiment.loop import record_robot_side
-from mmtele.experiment.record import COLUMNS, N_COLUMNS, Col
+from mmtele.robot.processing import robot_side_tick
+from mmtele.robot.side import RobotSide
+from mmtele.simulation.record import COLUMNS, N_COLUMNS, Col
+from mmtele.simulation.recorders import record_robot_side
 
 # the robot side's inputs: (our topic, field index in the Topic's columns, sensor channel)
 INPUTS: tuple[tuple[str, int, int], ...] = (
@@ -161,25 +150,23 @@ def measured_from_record(record: NDArray[np.float64], columns: Sequence[str]
 
 
 @njit(cache=True)
-def replay_ticks(y: NDArray[np.float64], h: float, rcfg: RobotSideConfig, gate: InputGate,
-                 filters: Filters, est: Estimators, rec: NDArray[np.float64]) -> None:
-    """The robot side over every row of ``y``, recorded as a run records it."""
-    ro = np.zeros(N_OUT)
+def replay_ticks(y: NDArray[np.float64], h: float, rs: RobotSide,
+                 rec: NDArray[np.float64]) -> None:
+    """The robot side's processing over every row of ``y``, recorded as a run records it."""
+    ro = rs.ro
     for k in range(y.shape[0]):
-        robot_side_tick(k, y[k], rcfg, gate, filters, est, ro)
+        robot_side_tick(k, y[k], rs.cfg, rs.gate, rs.filters, rs.est, ro)
         rec[k, Col.T] = k * h
         record_robot_side(rec, k, y[k], ro)
 
 
 def replay(y: NDArray[np.float64], sc: Any) -> NDArray[np.float64]:
     """Run the robot side of scenario ``sc`` over the inputs ``y``; returns the record
-    ``(N, N_COLUMNS)`` (columns :data:`~mmtele.experiment.record.COLUMNS`)."""
-    from mmtele.experiment import build
+    ``(N, N_COLUMNS)`` (columns :data:`~mmtele.simulation.record.COLUMNS`)."""
+    from mmtele.simulation.builder import build_robot_side
 
-    sim = build(sc)
     rec = np.full((y.shape[0], N_COLUMNS), np.nan)
-    replay_ticks(np.ascontiguousarray(y, dtype=np.float64), sc.dt, sim.rcfg, sim.gate,
-                 sim.filters, sim.est, rec)
+    replay_ticks(np.ascontiguousarray(y, dtype=np.float64), sc.dt, build_robot_side(sc), rec)
     return rec
 
 

@@ -1,6 +1,5 @@
 """A realistic network link, one direction per instance: delay that varies and jitters, loss
-(independent or bursty), duplication, reordering, and a bandwidth cap; the receiver's rules for
-what arrives; and a perceptual deadband for the sender.
+(independent or bursty), duplication, reordering, and a bandwidth cap.
 
 Each packet sent at tick ``k`` is, in order:
 
@@ -20,12 +19,8 @@ Each packet sent at tick ``k`` is, in order:
 The random draws come from arrays the builder fills from the scenario's seeded generator, so a
 run is reproducible to the bit and the same with or without compilation.
 
-The **receiver** accepts a packet only if its sequence number is newer than the last accepted
-(older: out of order, equal: duplicate) and it is not older than ``max_age`` ticks (late); each
-rejection is counted by kind. The **deadband** (Hinterseer, Hirche, Chaudhuri, Steinbach & Buss
-2008) sends a parameter packet only when some parameter has changed by more than the Weber
-fraction ``k`` since the last one sent, or ``keepalive`` ticks have passed (so the receiver can
-tell a quiet link from a dead one).
+What the receiving side takes of what arrives is :mod:`mmtele.channel.receiver`'s rule, and what
+the robot side sends is :mod:`mmtele.channel.policy`'s; this module is the network alone.
 
 The in-flight packets sit in a fixed pool of slots scanned linearly: with at most a few thousand
 packets in flight (1 kHz for 2 s) the scan costs about a microsecond, and it needs no
@@ -41,11 +36,6 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
-
-RX_ACCEPTED = 0
-RX_DUPLICATE = 1
-RX_OUT_OF_ORDER = 2
-RX_LATE = 3
 
 
 class LinkParams(NamedTuple):
@@ -199,39 +189,3 @@ def link_pop(k: int, st: LinkState, out: NDArray[np.float64]) -> bool:
     st.due[best] = -1
     st.stat[LinkStat.DELIVERED] += 1
     return True
-
-
-@njit(cache=True)
-def rx_accept(seq: float, stamp_tick: float, k: int, last_seq: NDArray[np.float64],
-              counts: NDArray[np.int64], max_age: float) -> int:
-    """The receiver's rule: ``RX_ACCEPTED`` (and remember ``seq``) or why not, counted in
-    ``counts[code]``. ``last_seq`` (1,) starts at -inf."""
-    if k - stamp_tick > max_age:
-        code = RX_LATE
-    elif seq == last_seq[0]:
-        code = RX_DUPLICATE
-    elif seq < last_seq[0]:
-        code = RX_OUT_OF_ORDER
-    else:
-        last_seq[0] = seq
-        code = RX_ACCEPTED
-    counts[code] += 1
-    return code
-
-
-@njit(cache=True)
-def deadband_should_send(now: NDArray[np.float64], last: NDArray[np.float64], k: int,
-                         last_tick: int, weber: float, keepalive: int) -> bool:
-    """True when any entry of ``now`` differs from ``last`` (the last values sent) by more
-    than the Weber fraction ``weber`` of ``|last|``, or ``keepalive`` ticks have passed."""
-    if k - last_tick >= keepalive:
-        return True
-    for i in range(now.shape[0]):
-        ref = abs(last[i])
-        if not math.isfinite(now[i]) or not math.isfinite(last[i]):
-            if not (math.isnan(now[i]) and math.isnan(last[i])):
-                return True
-            continue
-        if abs(now[i] - last[i]) > weber * ref:
-            return True
-    return False

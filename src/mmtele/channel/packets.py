@@ -2,14 +2,20 @@
 
 A packet starts with its sequence number and its sender's timestamp [s]. Operator to robot: a
 :class:`CommandPacket` (pose and grip, like a PoseStamped + TwistStamped + width); robot to
-operator: a :class:`ParamPacket` (both sub-models, how far to trust each parameter, the geometry)
+operator: a :class:`ParamPacket` (both sub-models and which contact model the flexible one is, how
+far to trust each parameter, the geometry)
 under model-mediated teleoperation, or a :class:`ForcePacket` (the measured forces, and what the
-classic architectures of :mod:`mmtele.master.architectures` add) under the baselines.
+classic architectures of :mod:`mmtele.baselines.architectures` add) under the baselines.
 """
 
 from __future__ import annotations
 
 from enum import IntEnum
+
+KIND_COMMAND = 1
+KIND_PARAMS = 2
+KIND_FORCES = 3
+"""Each packet's kind, as the wire and the receivers name it."""
 
 
 class CommandPacket(IntEnum):
@@ -42,7 +48,8 @@ class ParamPacket(IntEnum):
     STD_M = 12
     FLAGS_FLEX = 13  # identifiable bits: K, B, n, w0 (-1: not assessed)
     FLAGS_INERT = 14  # identifiable bits: m, b_x, b_y, b_z (-1: not assessed)
-    N_FIELDS = 15
+    CONTACT = 15  # the contact model K, B, n belong to (mmtele.models.contact)
+    N_FIELDS = 16
 
 
 class ForcePacket(IntEnum):

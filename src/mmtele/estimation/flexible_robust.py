@@ -45,6 +45,7 @@ import math
 
 import numpy as np
 from numba import njit
+from numpy.typing import NDArray
 
 from mmtele.estimation.info_rls import (
     MODE_GRADIENT,
@@ -57,7 +58,7 @@ from mmtele.estimation.info_rls import (
     ir_reset,
     ir_state,
 )
-from mmtele.models.hunt_crossley import hc_force, kv_force
+from mmtele.models.contact import CONTACT_HUNT_CROSSLEY, CONTACT_KELVIN_VOIGT, contact_force
 
 FLEX_THESIS = 0
 FLEX_DOUBLE_STAGE = 1
@@ -65,6 +66,13 @@ FLEX_GAUSS_NEWTON = 2
 FLEX_KELVIN_VOIGT = 3
 FLEX_METHODS = {"thesis": FLEX_THESIS, "double_stage": FLEX_DOUBLE_STAGE,
                 "gauss_newton": FLEX_GAUSS_NEWTON, "kelvin_voigt": FLEX_KELVIN_VOIGT}
+
+
+@njit(cache=True)
+def flexible_contact_model(method: int) -> int:
+    """The contact model (:mod:`mmtele.models.contact`) a flexible method estimates: Kelvin-Voigt
+    for ``kelvin_voigt``, Hunt-Crossley for the others."""
+    return CONTACT_KELVIN_VOIGT if method == FLEX_KELVIN_VOIGT else CONTACT_HUNT_CROSSLEY
 
 
 @njit(cache=True)
@@ -80,25 +88,36 @@ def gn_width(st: IRState, w0_fixed: float) -> float:
 
 
 @njit(cache=True)
+def gn_model(theta_s: NDArray[np.float64], s: NDArray[np.float64], x: float, xdot: float,
+             phi_s: NDArray[np.float64]) -> float:
+    """The Gauss-Newton method's model and its Jacobian in scaled parameters: returns
+    ``F = K x^n (1 + (B/K) xdot)`` [N] at ``theta = theta_s * s`` = ``[ln K, B/K, n(, w0)]``, and
+    fills ``phi_s`` with ``dF/dtheta_s`` (the regressor the update uses). With ``w0`` estimated,
+    ``x`` is the penetration at that width, ``(w0 - w) / 2``, so ``dF/dw0 = (dF/dx) / 2``."""
+    lnK = theta_s[0] * s[0]
+    beta = theta_s[1] * s[1]
+    n = theta_s[2] * s[2]
+    damp = 1.0 + beta * xdot
+    f = math.exp(lnK + n * math.log(x)) * damp  # F = K x^n (1 + (B/K) xdot)
+    phi_s[0] = f * s[0]  # dF/d ln K = F
+    phi_s[1] = f / damp * xdot * s[1]  # dF/d(B/K) = K x^n xdot
+    phi_s[2] = f * math.log(x) * s[2]  # dF/dn = F ln x
+    if theta_s.shape[0] == 4:
+        phi_s[3] = 0.5 * f * n / x * s[3]  # dF/dw0 = (dF/dx) / 2 at fixed xdot
+    return f
+
+
+@njit(cache=True)
 def gauss_newton_step(st: IRState, cfg: IRConfig, x: float, xdot: float, F: float) -> bool:
     """One recursive Gauss-Newton update of ``[ln K, B/K, n(, w0)]``."""
     if not _usable(x, xdot, F):
         st.counts[1] += 1
         return False
-    lnK = st.theta_s[0] * st.s[0]
-    beta = st.theta_s[1] * st.s[1]
-    n = st.theta_s[2] * st.s[2]
-    damp = 1.0 + beta * xdot
-    f = math.exp(lnK + n * math.log(x)) * damp  # F = K x^n (1 + (B/K) xdot)
-    if not damp > 0.0:
+    if not 1.0 + st.theta_s[1] * st.s[1] * xdot > 0.0:
         st.counts[1] += 1  # a release faster than the damping allows: the contact is not pushing
         return False
     ir_begin(st, cfg)
-    st.phi_s[0] = f * st.s[0]  # dF/d ln K = F
-    st.phi_s[1] = f / damp * xdot * st.s[1]  # dF/d(B/K) = K x^n xdot
-    st.phi_s[2] = f * math.log(x) * st.s[2]  # dF/dn = F ln x
-    if st.theta_s.shape[0] == 4:
-        st.phi_s[3] = 0.5 * f * n / x * st.s[3]  # dF/dw0 = (dF/dx) / 2 at fixed xdot
+    f = gn_model(st.theta_s, st.s, x, xdot, st.phi_s)
     ir_add(st, cfg, F - f)
     ir_end(st, cfg)
     return True
@@ -172,9 +191,7 @@ def robust_flexible_predict(method: int, st1: IRState, st2: IRState, x: float,
                             xdot: float) -> float:
     """Force [N] a robust flexible estimator predicts at ``(x, xdot)``."""
     K, B, n = robust_flexible_physical(method, st1, st2)
-    if method == FLEX_KELVIN_VOIGT:
-        return kv_force(x, xdot, K, B)
-    return hc_force(x, xdot, K, B, n)
+    return contact_force(flexible_contact_model(method), x, xdot, K, B, n)
 
 
 @njit(cache=True)

@@ -32,6 +32,7 @@ from mmtele.estimation.info_rls import (
     ir_state,
 )
 from mmtele.estimation.rls import rls_scalar_update
+from mmtele.models.inertial import GRAVITY_W
 
 THESIS_M0 = 0.305
 
@@ -77,7 +78,7 @@ class ThesisInertialEstimator:
         self.m_hat = np.full(3, float(m0))
         self.P = np.full(3, float(P0))
         self.lam = lam
-        self.g_W = np.array([0.0, 0.0, -9.81]) if g_W is None else np.asarray(g_W, float)
+        self.g_W = GRAVITY_W.copy() if g_W is None else np.asarray(g_W, float)
         self.counts = np.zeros((3, 2), dtype=np.int64)
 
     def update(self, a_W: NDArray[np.float64], F_W: NDArray[np.float64]) -> None:

@@ -1,6 +1,12 @@
 """Physical models of the grasped object: contact (flexible) and inertial sub-models."""
 
-from mmtele.models.hunt_crossley import (
+from mmtele.models.contact import (
+    CONTACT_HUNT_CROSSLEY,
+    CONTACT_KELVIN_VOIGT,
+    CONTACT_MODELS,
+    contact_force,
+    contact_jacobian,
+    contact_potential,
     hc_force,
     hc_jacobian,
     hc_potential,
@@ -8,9 +14,16 @@ from mmtele.models.hunt_crossley import (
     kv_jacobian,
     kv_potential,
 )
-from mmtele.models.inertial import inertial_force, inertial_jacobian
+from mmtele.models.inertial import GRAVITY_W, inertial_force, inertial_jacobian
 
 __all__ = [
+    "CONTACT_HUNT_CROSSLEY",
+    "CONTACT_KELVIN_VOIGT",
+    "CONTACT_MODELS",
+    "GRAVITY_W",
+    "contact_force",
+    "contact_jacobian",
+    "contact_potential",
     "hc_force",
     "hc_jacobian",
     "hc_potential",

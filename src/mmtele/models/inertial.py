@@ -18,6 +18,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 GRAVITY_W = np.array([0.0, 0.0, -9.81])
+"""Gravity in the world frame [m/s^2], shape (3,): the package's one definition of ``g``, which the
+plant, the estimators and the operator side's renderers each receive from the builder."""
+GRAVITY_W.flags.writeable = False
 
 
 def inertial_force(

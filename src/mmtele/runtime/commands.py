@@ -59,10 +59,10 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
     ``cpus``: the CPUs of the side's loop (of the whole process, without ``io_cpus``);
     ``io_cpus``: those of its other threads (the link's)."""
     from mmtele.analysis.timeseries import Journal, write_timeseries
-    from mmtele.experiment.record import COLUMNS
     from mmtele.runtime.sides import OperatorSide, RobotSide, record_rows, run_side, warm_up
     from mmtele.runtime.transport import ZenohLink
     from mmtele.scenario import load_scenario
+    from mmtele.simulation.record import COLUMNS
 
     on_cpus = {"io": pin_to(io_cpus or cpus)}
     if not listen and not connect:  # on one machine with no endpoints given: the robot side
@@ -118,10 +118,10 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
 
 def run_relay_process(prefix: str, listen: list[str], connect: list[str], duration: float,
                       link_spec: str, out: Path | None, cpus: list[int] | None = None) -> int:
-    from mmtele.experiment.builder import _link_params
     from mmtele.runtime.relay import run_relay
     from mmtele.runtime.transport import ZenohLink
     from mmtele.scenario import LinkConfig, load_scenario, set_override
+    from mmtele.simulation.builder import _link_params
 
     pin_to(cpus)
     spec = set_override({}, f"link={link_spec}")["link"]
@@ -254,9 +254,9 @@ def summarise(out: Path, scenario: str, overrides: list[str], rtt: float | None,
     against an in-process simulation of the same scenario and link."""
     from mmtele.analysis.summary import compute_metrics
     from mmtele.analysis.timeseries import read_timeseries, write_metrics
-    from mmtele.experiment import build
-    from mmtele.experiment.record import COLUMNS
     from mmtele.scenario import load_scenario
+    from mmtele.simulation import build
+    from mmtele.simulation.record import COLUMNS
 
     sides = {w: json.loads((out / f"{w}.json").read_text(encoding="utf-8"))
              for w in ("master", "slave")}

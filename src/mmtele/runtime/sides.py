@@ -1,9 +1,10 @@
 """The operator side and the robot side as processes of their own, on the simulation's blocks.
 
-Each side is built from a scenario by :func:`mmtele.experiment.build`, exactly as a simulated run
-is, and each tick calls the same compiled steps the simulation's loop calls
-(:func:`~mmtele.experiment.loop.operator_step`, :func:`~mmtele.experiment.loop.robot_step`, the
-packet and record functions): no model, estimator or rendering is implemented twice. What
+Each side builds its own bundle and its backend from a scenario with the simulation's builder
+(:mod:`mmtele.simulation.builder`), and nothing of the other side: an operator side builds no
+plant, sensors or estimators. Each tick calls the same compiled steps the simulation's loop calls
+(:mod:`mmtele.robot.side`, :mod:`mmtele.operator.side`, the record writers): no model, estimator or
+rendering is implemented twice. What
 differs is around them: packets go out as :mod:`~mmtele.runtime.wire` frames over a real link,
 arrive when they arrive, and the loop keeps wall-clock time with a :class:`TickClock`.
 
@@ -13,10 +14,11 @@ A side's tick is :func:`~mmtele.runtime.ticks.operator_tick` or
 compiled loop, which leaves compiled code between ticks only for the I/O of :class:`_LoopIO`.
 
 Timestamps on the wire are the sender's ``time.time()``, so the receivers' age rule needs the
-two machines' clocks in step (chrony or PTP; on one machine they are). Link loss is judged by the
-local clock alone: the operator side fades out when no parameters have *arrived* for
-``link_timeout``, and the robot side, which holds its last command whatever happens, reports how
-long it held.
+two machines' clocks in step (chrony or PTP; on one machine they are). A parameter packet's age is
+the receiver's wall time minus that stamp (:func:`mmtele.channel.receiver.packet_age`), as in the
+simulation: the operator side fades out when its newest parameters are older than
+``link_timeout``. The robot side, which holds its last command whatever happens, reports how long
+no command arrived by its local clock.
 """
 
 from __future__ import annotations
@@ -31,12 +33,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mmtele.channel.packets import CommandPacket, ParamPacket
-from mmtele.estimation.pipeline import N_OUT, N_SENSOR, S_F1, S_F_WRIST, S_W, RobotOut
-from mmtele.experiment import build
-from mmtele.experiment.loop import N_TRUTH
-from mmtele.experiment.record import N_COLUMNS, Col
-from mmtele.master.local_models import Render
+from mmtele.backends.seam import N_RMEAS, S_F1, S_F_WRIST, S_W, RobotMeasurement
+from mmtele.channel.packets import ParamPacket
+from mmtele.operator.render import Render
+from mmtele.robot.processing import RobotOut
 from mmtele.runtime import ticks
 from mmtele.runtime.clock import TickClock, host_pauses
 from mmtele.runtime.fastcall import Bound
@@ -54,12 +54,20 @@ from mmtele.runtime.ticks import (
     ST_N_RECOVERED,
     ST_N_ZERO,
     ST_SENT,
+    Clock,
     Wire,
     side_state,
 )
 from mmtele.runtime.transport import Inbox, Outbox
 from mmtele.runtime.wire import KIND_COMMAND, KIND_PARAMS, MAX_FIELDS, MAX_FRAME, Receiver
 from mmtele.scenario import Scenario
+from mmtele.simulation.builder import (
+    build_operator_side,
+    build_robot_side,
+    build_sim_device,
+    build_sim_robot,
+)
+from mmtele.simulation.record import N_COLUMNS, Col
 
 
 class _Side(ABC):
@@ -73,7 +81,6 @@ class _Side(ABC):
         if sc.master.architecture != "mmt":
             raise ValueError("the live runtime runs model-mediated teleoperation only")
         self.sc = sc
-        self.sim = build(sc)
         self.n = n_ticks
         self.view = view
         self.rec = np.full((n_ticks, N_COLUMNS), np.nan)
@@ -86,7 +93,7 @@ class _Side(ABC):
         self.wire = Wire(b.data, b.length, b.arrival, b.idx, self.rx.rx_i, self.rx.rx_seq,
                          self.rx.rx_f, np.zeros(MAX_FIELDS), np.zeros(3, dtype=np.uint64),
                          self.st, np.zeros(MAX_FRAME, dtype=np.uint8), o.data, o.length, o.idx,
-                         o.fd, o.one)
+                         o.fd, o.one, self.session, sc.link_timeout, np.zeros(MAX_FIELDS))
         self.out = self.wire.out
         self._tick = Bound(self._tick_function)
 
@@ -97,12 +104,15 @@ class _Side(ABC):
     def _args(self) -> tuple[Any, ...]:
         """The side's own arguments of its compiled tick and loop, after the wire."""
 
-    def tick(self, k: int, now: float, frames: list[tuple[float, bytes]]) -> bytes | None:
-        """One tick at local time ``now`` [s, perf_counter] with the frames that arrived;
-        returns the frame to send, if one is due."""
+    def tick(self, k: int, now: float, frames: list[tuple[float, bytes]],
+             wall: float | None = None) -> bytes | None:
+        """One tick at local time ``now`` [s, perf_counter] and wall time ``wall`` [s] (the
+        clock the frames are stamped and aged by; None: ``time.time()``) with the frames that
+        arrived; returns the frame to send, if one is due."""
         for arrival, data in frames:
             self.inbox.push(arrival, data)
-        n_out = self._tick(k, now, time.time(), self.wire, *self._args())
+        n_out = self._tick(k, now, time.time() if wall is None else wall, self.wire,
+                           *self._args())
         if self.view is not None and self.view.due(k):
             self.publish(k)
         return self.out[:n_out].tobytes() if n_out else None
@@ -113,8 +123,8 @@ class _Side(ABC):
         slot = id(io)
         ticks.LOOPS[slot] = io
         try:
-            return int(self._run_function(slot, n_ticks, clock.clk, clock.lateness_ns,
-                                          clock.cost_ns, clock.ts, self.wire, *self._args()))
+            c = Clock(clock.clk, clock.lateness_ns, clock.cost_ns, clock.ts)
+            return int(self._run_function(slot, n_ticks, c, self.wire, *self._args()))
         finally:
             del ticks.LOOPS[slot]
 
@@ -135,17 +145,12 @@ class OperatorSide(_Side):
 
     def __init__(self, sc: Scenario, n_ticks: int, view: Any = None) -> None:
         super().__init__(sc, n_ticks, KIND_PARAMS, view)
-        self.params = np.zeros(int(ParamPacket.N_FIELDS))
-        self.cmd = np.zeros(int(CommandPacket.N_FIELDS))
-        self.rend = np.zeros(int(Render.N_OUT))
-        self.a_m = np.zeros(3)
+        self.side = build_operator_side(sc)
+        self.device = build_sim_device(sc)
         self.ev = np.full((MAX_EVENTS, 5), np.nan)
 
     def _args(self) -> tuple[Any, ...]:
-        s, sp = self.sim, self.sim.script
-        return (self.ev, self.session, self.sc.link_timeout, self.params, self.cmd, s.cfg, s.dev,
-                sp.p, sp.v, sp.w, sp.wdot, sp.a, s.est.g_W, s.rp, s.hp, s.ap, s.ast, s.link.fade,
-                s.link.po_energy, self.rend, self.a_m, self.rec)
+        return (self.ev, self.side, self.device, self.rec)
 
     @property
     def have(self) -> bool:
@@ -156,7 +161,7 @@ class OperatorSide(_Side):
         return int(self.st[ST_SENT])
 
     def publish(self, k: int) -> None:
-        r, p, have = self.rend, self.params, self.have
+        r, p, have = self.side.rend, self.side.params, self.have
         self.view.publish({
             "t": self._t(k), "finger_force_N": r[Render.F_FINGER],
             "hand_force_x_N": r[Render.F_HAND], "hand_force_y_N": r[Render.F_HAND + 1],
@@ -198,24 +203,25 @@ class RobotSide(_Side):
 
     def __init__(self, sc: Scenario, n_ticks: int, view: Any = None) -> None:
         super().__init__(sc, n_ticks, KIND_COMMAND, view)
-        self.held = self.sim.link.cmd_held
-        self.u = np.zeros(N_SENSOR)
-        self.truth = np.zeros(N_TRUTH)
-        self.y = np.zeros(N_SENSOR)
-        self.ro = np.zeros(N_OUT)
-        self.p_cmd = np.zeros(3)
-        self.v_cmd = np.zeros(3)
-        self.par = np.zeros(int(ParamPacket.N_FIELDS))
+        self.side = build_robot_side(sc)
+        self.robot = build_sim_robot(sc)
+        self.meas = np.zeros(N_RMEAS)
+        self.held = self.side.control.held
+        self.ro = self.side.ro
+
+    @property
+    def y(self) -> NDArray[np.float64]:
+        """The newest sensor samples (N_SENSOR,)."""
+        s = int(RobotMeasurement.SENSORS)
+        return self.meas[s:s + len(self.robot.u)]
 
     def _args(self) -> tuple[Any, ...]:
-        s = self.sim
-        return (self.session, self.sc.link_timeout, s.cfg.packet_period, self.held, s.cfg.arch,
-                s.ast, s.ap, s.x, s.pp, s.sensors, s.cfg.h, s.rcfg, s.gate, s.filters, s.est,
-                self.u, self.truth, self.y, self.ro, self.p_cmd, self.v_cmd, self.par, self.rec)
+        return (self.side, self.robot, self.meas, self.rec)
 
     @property
     def seq(self) -> int:
-        return int(self.st[ST_SENT])
+        """Parameter packets sent (the newest one's sequence number)."""
+        return int(self.side.send.tx.seq[0])
 
     @property
     def longest_hold(self) -> float:

@@ -1,8 +1,9 @@
 """One live tick of each side, and each side's whole loop, compiled.
 
-A tick of the operator side or of the robot side is the simulation's own steps
-(:func:`~mmtele.experiment.loop.operator_step`, :func:`~mmtele.experiment.loop.robot_step`, the
-packet and record functions) between the compiled wire codec of :mod:`mmtele.runtime.wire`:
+A tick of the operator side or of the robot side is the simulation's own steps (the side's steps
+of :mod:`mmtele.operator.side` and :mod:`mmtele.robot.side` around its simulated backend, and the
+record writers of :mod:`mmtele.simulation.recorders`) between the compiled wire codec of
+:mod:`mmtele.runtime.wire`:
 the frames that arrived are decoded and checked, the step runs, the outgoing frame is encoded.
 :func:`operator_tick` and :func:`robot_tick` are that tick; :class:`~mmtele.runtime.sides`
 calls them one at a time (tests, lockstep runs), and :func:`operator_run` and :func:`robot_run`
@@ -19,9 +20,11 @@ interpreter's and the state's memory is cold. Measured on a two-core machine, th
 three to four times dearer than the same work done back to back. In a compiled loop the state
 is unpacked once per run and each tick touches only what its steps touch.
 
-What a tick needs of the link is one :class:`Wire`: the inbox ring the link writes, the
-receiver's state, the side's own bookkeeping ``st`` (slots ``ST_*``, so the loop and the Python
-side read the same numbers) and the outgoing frame.
+A tick takes a handful of bundles: the side (:class:`~mmtele.robot.side.RobotSide` or
+:class:`~mmtele.operator.side.OperatorSide`), its backend, one :class:`Wire` (the inbox ring the
+link writes, the receiver's state, the side's own bookkeeping ``st`` in slots ``ST_*`` so the loop
+and the Python side read the same numbers, the outgoing frame) and the record; a loop adds its
+:class:`Clock`.
 """
 
 from __future__ import annotations
@@ -35,24 +38,13 @@ from numba import njit, objmode
 from numba.core.errors import NumbaWarning
 from numpy.typing import NDArray
 
+from mmtele.backends.device import SimDevice, sim_device_read, sim_device_write
+from mmtele.backends.seam import N_SENSOR, RobotMeasurement
+from mmtele.backends.sim_robot import SimRobot, sim_robot_read, sim_robot_write
 from mmtele.channel.packets import CommandPacket, ParamPacket
-from mmtele.estimation.pipeline import Estimators, Filters, InputGate, RobotSideConfig
-from mmtele.experiment.loop import (
-    Config,
-    Sensors,
-    command_packet,
-    operator_step,
-    param_packet,
-    record_operator_side,
-    record_robot_side,
-    record_robot_truth,
-    record_sequences,
-    robot_step,
-)
-from mmtele.experiment.record import Col
-from mmtele.master.architectures import ArchParams
-from mmtele.master.device import HandParams
-from mmtele.master.local_models import RenderParams
+from mmtele.channel.receiver import packet_age
+from mmtele.operator.side import OperatorSide, command_packet, operator_step
+from mmtele.robot.side import RobotSide, backward_packet, robot_control, robot_estimate
 from mmtele.runtime.clock import (
     C_T0,
     CLOCK_REALTIME,
@@ -65,7 +57,14 @@ from mmtele.runtime.clock import (
     store_release,
 )
 from mmtele.runtime.wire import KIND_COMMAND, KIND_PARAMS, RX_ACCEPTED, encode_into, rx_accept
-from mmtele.sim.plant import PlantParams
+from mmtele.simulation.record import Col
+from mmtele.simulation.recorders import (
+    record_operator_side,
+    record_robot_side,
+    record_sequences,
+    record_sim_device,
+    record_sim_robot,
+)
 
 # numba notes, when it compiles the loops, that their objmode blocks run with the GIL: they are
 # meant to (the I/O in Python), and nothing here is parallel
@@ -77,7 +76,7 @@ ST_T_START = 0  # perf_counter time [s] the side's t counts from: its clock's st
 ST_LAST_ARRIVAL = 1  # local arrival time of the newest frame taken [s]; -inf: none yet
 ST_HAVE = 2  # operator: a parameter packet has been taken
 ST_LOST = 3  # operator: the link counts as lost
-ST_SENT = 4  # frames sent (the robot side's are also its parameter packets' sequence numbers)
+ST_SENT = 4  # frames sent
 ST_HELD_SINCE = 5  # robot: since when it holds without commands [s]; NaN: it does not
 ST_LONGEST_HOLD = 6  # robot: the longest such hold [s]
 ST_N_DETECTED = 7  # operator: link losses detected
@@ -117,6 +116,18 @@ class Wire(NamedTuple):
     ob_idx: NDArray[np.int64]
     ob_fd: int  # its eventfd (-1: none)
     ob_one: NDArray[np.uint64]
+    session: int  # this side's session number on the wire
+    link_timeout: float  # how long without frames counts as a lost link [s]
+    tx: F  # the packet row to send
+
+
+class Clock(NamedTuple):
+    """A loop's compiled clock (:mod:`mmtele.runtime.clock`) and what it measures."""
+
+    clk: NDArray[np.int64]
+    lateness: NDArray[np.int64]
+    cost: NDArray[np.int64]
+    ts: NDArray[np.int64]
 
 
 def side_state() -> NDArray[np.float64]:
@@ -188,70 +199,70 @@ def _watch(k: int, t: float, lost: bool, gain: float, st: F, ev: F) -> None:
 
 
 @njit(cache=True)
-def operator_tick(k: int, now: float, wall: float, wr: Wire, ev: F, session: int,
-                  link_timeout: float, params: F, cmd: F, cfg: Config, dev: F, sp_p: F, sp_v: F,
-                  sp_w: F, sp_wdot: F, sp_a: F, g_W: F, rp: RenderParams, hp: HandParams,
-                  ap: ArchParams, ast: F, fade: F, po_energy: F, rend: F, a_m: F,
-                  rec: F) -> int:
+def operator_tick(k: int, now: float, wall: float, wr: Wire, ev: F, os: OperatorSide,
+                  dev: SimDevice, rec: F) -> int:
     """One tick of the operator side at local time ``now`` [s, perf_counter] and wall time
     ``wall`` [s]: take the parameter frames that arrived, render, fade on link loss, move the
     device, record row ``k``, encode the command frame into ``wr.out``; returns its length."""
     st = wr.st
-    if _take(k, now, wall, wr, params):
+    sim_device_read(k, dev, os.ds)
+    command_packet(os, k, wall, wr.tx)
+    if _take(k, now, wall, wr, os.params):
+        os.have[0] = 1
         st[ST_HAVE] = 1.0
-    have = st[ST_HAVE] != 0.0
-    age = now - st[ST_LAST_ARRIVAL] if have else math.inf
-    j = min(k, sp_p.shape[0] - 1)  # past the script's end the operator holds still
-    gain = operator_step(cfg, dev, params, have, age, sp_p[j], sp_v[j], sp_w[j], sp_wdot[j],
-                         sp_a[j], g_W, rp, hp, ap, ast, fade, po_energy, cfg.h, rend, a_m)
+    have = os.have[0] == 1
+    age = packet_age(wall, os.params[ParamPacket.STAMP]) if have else math.inf
+    gain = operator_step(os, age)
+    sim_device_write(k, dev, os.force)
     t = now - st[ST_T_START]
-    _watch(k, t, have and age > link_timeout, gain, st, ev)
+    _watch(k, t, have and age > wr.link_timeout, gain, st, ev)
     st[ST_GAIN] = gain
     if k < rec.shape[0]:
         rec[k, Col.T] = t  # when the tick ran, from the side's start
-        record_operator_side(rec, k, cfg.hand_mode, dev, sp_p[j], sp_v[j], sp_w[j], sp_wdot[j],
-                             params, have, age, rend, gain, po_energy, a_m, ast)
-    command_packet(cfg, dev, sp_p[j], sp_v[j], sp_w[j], sp_wdot[j], ast, ap, k, wall, cmd)
-    if k < rec.shape[0]:
-        record_sequences(rec, k, cmd[CommandPacket.SEQ], math.nan, math.nan,
-                         params[ParamPacket.SEQ] if have else math.nan)
+        record_operator_side(rec, k, os, age, gain)
+        record_sim_device(rec, k, dev)
+        record_sequences(rec, k, wr.tx[CommandPacket.SEQ], math.nan, math.nan,
+                         os.params[ParamPacket.SEQ] if have else math.nan)
     st[ST_SENT] += 1.0
-    return encode_into(KIND_COMMAND, session, cmd, wr.out)
+    return encode_into(KIND_COMMAND, wr.session, wr.tx, wr.out)
+
+
+_SENSORS = int(RobotMeasurement.SENSORS)
+_SENSORS_END = _SENSORS + N_SENSOR
 
 
 @njit(cache=True)
-def robot_tick(k: int, now: float, wall: float, wr: Wire, session: int, link_timeout: float,
-               packet_period: int, held: F, arch: int, ast: F, ap: ArchParams, x: F,
-               pp: PlantParams, sensors: Sensors, h: float, rcfg: RobotSideConfig,
-               gate: InputGate, filters: Filters, est: Estimators, u: F, truth: F, y: F, ro: F,
-               p_cmd: F, v_cmd: F, par: F, rec: F) -> int:
+def robot_tick(k: int, now: float, wall: float, wr: Wire, rs: RobotSide, robot: SimRobot,
+               meas: F, rec: F) -> int:
     """One tick of the robot side: take the command frames that arrived (without one the last
     is held: the arm keeps its pose and the gripper its width), step the robot, its sensors,
     filters and estimators, record row ``k``, and encode a parameter frame into ``wr.out`` when
-    one is due; returns its length (0: none due)."""
+    the send policy says one is due; returns its length (0: none due)."""
     st = wr.st
-    _take(k, now, wall, wr, held)
-    silent = now - st[ST_LAST_ARRIVAL] > link_timeout
+    ctl = rs.control
+    _take(k, now, wall, wr, ctl.held)
+    silent = now - st[ST_LAST_ARRIVAL] > wr.link_timeout
     if silent and wr.rx_i[RX_ACCEPTED] > 0:  # commands came once, and stopped
         if math.isnan(st[ST_HELD_SINCE]):
             st[ST_HELD_SINCE] = now
         st[ST_LONGEST_HOLD] = max(st[ST_LONGEST_HOLD], now - st[ST_HELD_SINCE])
     else:
         st[ST_HELD_SINCE] = math.nan
-    w_cmd = robot_step(k, arch, ast, held, ap, x, pp, sensors, h, rcfg, gate, filters, est, u,
-                       truth, y, ro, p_cmd, v_cmd)
-    send = k % packet_period == 0
+    sim_robot_read(k, robot, meas)
+    robot_control(ctl, meas)
+    sim_robot_write(k, robot, ctl.cmd, meas)
+    robot_estimate(k, rs, meas)
+    send = backward_packet(k, rs.send, ctl, rs.ro, rs.filters.work, wall, wr.tx)
     if send:
         st[ST_SENT] += 1.0
-        param_packet(ro, st[ST_SENT], wall, par)
     if k < rec.shape[0]:
         rec[k, Col.T] = now - st[ST_T_START]  # when the tick ran, from the side's start
-        record_robot_side(rec, k, y, ro)
-        record_robot_truth(rec, k, u, truth, pp, p_cmd, w_cmd)
+        record_robot_side(rec, k, meas[_SENSORS:_SENSORS_END], rs.ro)
+        record_sim_robot(rec, k, robot, ctl.cmd)
         record_sequences(rec, k, math.nan,
-                         held[CommandPacket.SEQ] if wr.rx_i[RX_ACCEPTED] > 0 else math.nan,
-                         par[ParamPacket.SEQ] if send else math.nan, math.nan)
-    return encode_into(KIND_PARAMS, session, par, wr.out) if send else 0
+                         ctl.held[CommandPacket.SEQ] if wr.rx_i[RX_ACCEPTED] > 0 else math.nan,
+                         wr.tx[ParamPacket.SEQ] if send else math.nan, math.nan)
+    return encode_into(KIND_PARAMS, wr.session, wr.tx, wr.out) if send else 0
 
 
 @njit(cache=True, nogil=True)
@@ -287,31 +298,25 @@ def _io_end(slot: int) -> None:
 # would be shorter, but numba does not reuse its cache for a function passed as an argument:
 # every process would compile it afresh (measured: 9 s before a side can start, against 2.4 s).
 @njit(cache=True, nogil=True)
-def operator_run(slot: int, n_ticks: int, clk: NDArray[np.int64], lateness: NDArray[np.int64],
-                 cost: NDArray[np.int64], ts: NDArray[np.int64], wr: Wire, ev: F, session: int,
-                 link_timeout: float, params: F, cmd: F, cfg: Config, dev: F, sp_p: F, sp_v: F,
-                 sp_w: F, sp_wdot: F, sp_a: F, g_W: F, rp: RenderParams, hp: HandParams,
-                 ap: ArchParams, ast: F, fade: F, po_energy: F, rend: F, a_m: F,
-                 rec: F) -> int:
-    """The operator side's loop on the clock ``clk``: ``n_ticks`` ticks, or until the loop
+def operator_run(slot: int, n_ticks: int, c: Clock, wr: Wire, ev: F, os: OperatorSide,
+                 dev: SimDevice, rec: F) -> int:
+    """The operator side's loop on the clock ``c``: ``n_ticks`` ticks, or until the loop
     object says stop; returns the ticks run. The GIL is released except in the I/O calls."""
     ran = 0
-    wr.st[ST_T_START] = clk[C_T0] * 1e-9  # t counts from the clock's start, not the first wake
+    wr.st[ST_T_START] = c.clk[C_T0] * 1e-9  # t counts from the clock's start, not the first wake
     for k in range(n_ticks):
         if k > 0 and k % IO_EVERY == 0:
             with objmode(go="int64"):
                 go = _io(slot, k)
             if go == 0:
                 break
-        now = clock_wait(clk, lateness, ts)
-        clock_begin(clk, ts)
-        wall = now_ns(CLOCK_REALTIME, ts)
-        n_out = operator_tick(k, now * 1e-9, wall * 1e-9, wr, ev, session, link_timeout, params,
-                              cmd, cfg, dev, sp_p, sp_v, sp_w, sp_wdot, sp_a, g_W, rp, hp, ap,
-                              ast, fade, po_energy, rend, a_m, rec)
+        now = clock_wait(c.clk, c.lateness, c.ts)
+        clock_begin(c.clk, c.ts)
+        wall = now_ns(CLOCK_REALTIME, c.ts)
+        n_out = operator_tick(k, now * 1e-9, wall * 1e-9, wr, ev, os, dev, rec)
         if n_out > 0:
             outbox_push(wr, n_out)
-        clock_end(clk, cost, ts)
+        clock_end(c.clk, c.cost, c.ts)
         ran = k + 1
     with objmode():
         _io_end(slot)
@@ -319,31 +324,25 @@ def operator_run(slot: int, n_ticks: int, clk: NDArray[np.int64], lateness: NDAr
 
 
 @njit(cache=True, nogil=True)
-def robot_run(slot: int, n_ticks: int, clk: NDArray[np.int64], lateness: NDArray[np.int64],
-              cost: NDArray[np.int64], ts: NDArray[np.int64], wr: Wire, session: int,
-              link_timeout: float, packet_period: int, held: F, arch: int, ast: F,
-              ap: ArchParams, x: F, pp: PlantParams, sensors: Sensors, h: float,
-              rcfg: RobotSideConfig, gate: InputGate, filters: Filters, est: Estimators, u: F,
-              truth: F, y: F, ro: F, p_cmd: F, v_cmd: F, par: F, rec: F) -> int:
-    """The robot side's loop on the clock ``clk``: ``n_ticks`` ticks, or until the loop object
+def robot_run(slot: int, n_ticks: int, c: Clock, wr: Wire, rs: RobotSide, robot: SimRobot,
+              meas: F, rec: F) -> int:
+    """The robot side's loop on the clock ``c``: ``n_ticks`` ticks, or until the loop object
     says stop; returns the ticks run. The GIL is released except in the I/O calls."""
     ran = 0
-    wr.st[ST_T_START] = clk[C_T0] * 1e-9  # t counts from the clock's start, not the first wake
+    wr.st[ST_T_START] = c.clk[C_T0] * 1e-9  # t counts from the clock's start, not the first wake
     for k in range(n_ticks):
         if k > 0 and k % IO_EVERY == 0:
             with objmode(go="int64"):
                 go = _io(slot, k)
             if go == 0:
                 break
-        now = clock_wait(clk, lateness, ts)
-        clock_begin(clk, ts)
-        wall = now_ns(CLOCK_REALTIME, ts)
-        n_out = robot_tick(k, now * 1e-9, wall * 1e-9, wr, session, link_timeout, packet_period,
-                           held, arch, ast, ap, x, pp, sensors, h, rcfg, gate, filters, est, u,
-                           truth, y, ro, p_cmd, v_cmd, par, rec)
+        now = clock_wait(c.clk, c.lateness, c.ts)
+        clock_begin(c.clk, c.ts)
+        wall = now_ns(CLOCK_REALTIME, c.ts)
+        n_out = robot_tick(k, now * 1e-9, wall * 1e-9, wr, rs, robot, meas, rec)
         if n_out > 0:
             outbox_push(wr, n_out)
-        clock_end(clk, cost, ts)
+        clock_end(c.clk, c.cost, c.ts)
         ran = k + 1
     with objmode():
         _io_end(slot)

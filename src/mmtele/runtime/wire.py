@@ -13,18 +13,20 @@ One frame per packet, little-endian::
         26  8 n   the packet's fields after SEQ and STAMP, in the layout of its kind
     26 + 8 n  4  CRC-32 of everything before it
 
-A command is 122 bytes, a parameter packet 134, a force packet 94. The same rows the simulation
-passes between its blocks go on the wire unchanged, so the live runtime reuses every block.
+A command is 126 bytes, a parameter packet 142, a force packet 94. Version 2 added the parameter
+packet's contact model (``ParamPacket.CONTACT``); a version-1 frame is refused as ``version``.
+The same rows the simulation passes between its blocks go on the wire unchanged, so the live
+runtime reuses every block.
 
 :func:`decode` raises :class:`WireError` (a :class:`~mmtele.errors.PacketError`) naming why a
 frame is unusable: truncated, bad magic, another version, unknown kind, a length that does not fit
 the kind, a failed checksum, a non-finite stamp. :class:`Receiver` is what a live side runs on
 every frame: it never raises; it decodes, then applies the simulation's receiver rules (newest
-only, not older than ``max_age``), rejects a replayed frame (an old session, or a sequence number
-already seen), and counts every rejection by reason. A sender that restarts draws a new session and
-starts its sequence again; its first frame is accepted when its stamp is newer than the last
-accepted one, so a restarted robot side is taken back at once and an old capture replayed later is
-not.
+only, not older than ``max_age``, a replayed frame refused: :mod:`mmtele.channel.receiver`'s one
+rule, which the simulated channel applies too), and counts every rejection by reason. A sender
+that restarts draws a new session and starts its sequence again; its first frame is accepted
+when its stamp is newer than the last accepted one, so a restarted robot side is taken back at
+once and an old capture replayed later is not.
 
 The codec and the receiver's rules are compiled (numba), one implementation for both callers: the
 Python functions here for tests, tools and the relay, and the live sides' compiled loops, which
@@ -41,14 +43,37 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from mmtele.channel.packets import CommandPacket, ForcePacket, ParamPacket
+from mmtele.channel.packets import (
+    KIND_COMMAND,
+    KIND_FORCES,
+    KIND_PARAMS,
+    CommandPacket,
+    ForcePacket,
+    ParamPacket,
+)
+from mmtele.channel.receiver import (
+    R_CHECKSUM,
+    R_KIND,
+    R_LENGTH,
+    R_MAGIC,
+    R_STAMP,
+    R_TRUNCATED,
+    R_VERSION,
+    REASONS,
+    RX_ACCEPTED,
+    RX_COUNTS,
+    RX_KIND,
+    RX_LAST_STAMP,
+    RX_SESSION,
+    rx_rule,
+    rx_state,
+)
 from mmtele.errors import PacketError
 
-WIRE_VERSION = 1
+__all__ = ["KIND_COMMAND", "KIND_FORCES", "KIND_PARAMS", "REASONS", "RX_ACCEPTED", "RX_SESSION"]
+
+WIRE_VERSION = 2
 MAGIC = b"MM"
-KIND_COMMAND = 1
-KIND_PARAMS = 2
-KIND_FORCES = 3
 FIELDS = {KIND_COMMAND: int(CommandPacket.N_FIELDS), KIND_PARAMS: int(ParamPacket.N_FIELDS),
           KIND_FORCES: int(ForcePacket.N_FIELDS)}
 """Fields of each kind's row, SEQ and STAMP included."""
@@ -61,11 +86,6 @@ for _k, _n in FIELDS.items():
     _FIELDS_OF[_k] = _n
 _MAGIC0, _MAGIC1 = MAGIC[0], MAGIC[1]
 
-REASONS = ("truncated", "magic", "version", "kind", "length", "checksum", "stamp", "wrong_kind",
-           "replayed", "duplicate", "out_of_order", "late")
-"""Why a frame is refused; reason code ``i + 1`` is ``REASONS[i]`` (0: accepted)."""
-R_TRUNCATED, R_MAGIC, R_VERSION, R_KIND, R_LENGTH, R_CHECKSUM, R_STAMP, R_WRONG_KIND, \
-    R_REPLAYED, R_DUPLICATE, R_OUT_OF_ORDER, R_LATE = range(1, len(REASONS) + 1)
 _DETAIL = {R_TRUNCATED: "shorter than a frame of its kind",
            R_MAGIC: f"does not start with {MAGIC!r}",
            R_VERSION: f"not version {WIRE_VERSION}, which this side speaks",
@@ -179,41 +199,18 @@ def decode_into(buf: NDArray[np.uint8], n_bytes: int, row: NDArray[np.float64],
     return 0
 
 
-# the receiver's state: integers (kind, session or -1, accepted, then a count per reason), the
-# last accepted sequence number, and floats (max_age, last accepted stamp)
-RX_KIND, RX_SESSION, RX_ACCEPTED, RX_COUNTS = 0, 1, 2, 3
-RX_MAX_AGE, RX_LAST_STAMP = 0, 1
-
-
 @njit(cache=True)
 def rx_accept(rx_i: NDArray[np.int64], rx_seq: NDArray[np.uint64], rx_f: NDArray[np.float64],
               buf: NDArray[np.uint8], n_bytes: int, now: float, row: NDArray[np.float64],
               head: NDArray[np.uint64]) -> int:
-    """The receiver's rules on one frame at local wall time ``now``: decode, check, keep only
-    the newest of its kind from the current sender. Returns 0 and the frame in ``row`` if taken,
-    else the reason code, counted in ``rx_i``."""
+    """A receiver on one frame at local wall time ``now`` [s]: decode and check the bytes, then
+    the receiver's rule (:func:`mmtele.channel.receiver.rx_rule`). Returns 0 and the frame in
+    ``row`` if taken, else the reason code, counted in ``rx_i``."""
     r = decode_into(buf, n_bytes, row, head)
-    if r == 0:
-        session = int(head[1])
-        seq = head[2]
-        if int(head[0]) != rx_i[RX_KIND]:
-            r = R_WRONG_KIND
-        elif now - row[1] > rx_f[RX_MAX_AGE]:
-            r = R_LATE
-        elif session != rx_i[RX_SESSION]:  # a new sender, or an old capture replayed
-            r = 0 if row[1] > rx_f[RX_LAST_STAMP] else R_REPLAYED
-        elif seq == rx_seq[0]:
-            r = R_DUPLICATE
-        elif seq < rx_seq[0]:
-            r = R_OUT_OF_ORDER
-        if r == 0:
-            rx_i[RX_SESSION] = session
-            rx_seq[0] = seq
-            rx_f[RX_LAST_STAMP] = row[1]
-            rx_i[RX_ACCEPTED] += 1
-            return 0
-    rx_i[RX_COUNTS + r - 1] += 1
-    return r
+    if r != 0:
+        rx_i[RX_COUNTS + r - 1] += 1
+        return r
+    return rx_rule(rx_i, rx_seq, rx_f, int(head[0]), int(head[1]), head[2], row[1], now)
 
 
 class WireError(PacketError):
@@ -276,11 +273,8 @@ class Receiver:
     state is in three small arrays, so a compiled loop runs the same rules on it."""
 
     def __init__(self, kind: int, max_age: float = 5.0) -> None:
-        self.rx_i = np.zeros(RX_COUNTS + len(REASONS), dtype=np.int64)
-        self.rx_i[RX_KIND] = kind
-        self.rx_i[RX_SESSION] = -1
-        self.rx_seq = np.zeros(1, dtype=np.uint64)
-        self.rx_f = np.array([max_age, -np.inf])
+        self.state = rx_state(kind, max_age)
+        self.rx_i, self.rx_seq, self.rx_f = self.state
         self._row = np.empty(MAX_FIELDS)
         self._head = np.zeros(3, dtype=np.uint64)
 

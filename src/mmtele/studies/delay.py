@@ -19,8 +19,8 @@ from typing import Any
 
 from mmtele.analysis.teleop import E_BOUND, teleop_metrics
 from mmtele.analysis.timeseries import write_metrics
-from mmtele.experiment import build
 from mmtele.scenario import load_scenario
+from mmtele.simulation import build
 
 RTT_MS = (0, 10, 50, 100, 200, 500, 1000, 2000)
 ARCHS = ("mmt", "dfr", "wave", "tdpa")

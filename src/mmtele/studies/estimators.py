@@ -38,8 +38,8 @@ from mmtele.analysis.metrics import convergence_time, window_mask
 from mmtele.analysis.summary import THESIS, Record, compute_metrics
 from mmtele.analysis.timeseries import write_metrics
 from mmtele.estimation.rls import RecursiveLeastSquares
-from mmtele.experiment import build
 from mmtele.scenario import Scenario, load_scenario
+from mmtele.simulation import build
 
 METHODS: list[tuple[str, str]] = [
     ("thesis", "thesis"),

@@ -1,4 +1,5 @@
-"""Sensors of the robot side: sampled, delayed, biased, noisy, quantised and range-limited.
+"""The simulated robot backend's sensors: sampled, delayed, biased, noisy, quantised and
+range-limited.
 
 Each channel ``c`` of a sensor bank reads a true signal ``u_c`` and outputs::
 
@@ -18,34 +19,37 @@ finger-1 normal force, gripper width, end-effector position and velocity, wrist 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
 
-@njit(cache=True)
-def sensor_bank_step(
-    k: int,
-    u: NDArray[np.float64],
-    hist: NDArray[np.float64],
-    decim: NDArray[np.int64],
-    latency: NDArray[np.int64],
-    sigma: NDArray[np.float64],
-    bias: NDArray[np.float64],
-    resolution: NDArray[np.float64],
-    lo: NDArray[np.float64],
-    hi: NDArray[np.float64],
-    noise: NDArray[np.float64],
-    held: NDArray[np.float64],
-    saturated: NDArray[np.int64],
-    y: NDArray[np.float64],
-) -> None:
-    """Sample the true signals ``u`` (n_ch,) at tick ``k`` into the measured ``y`` (n_ch,).
+class Sensors(NamedTuple):
+    """A bank's description (per channel, shape (n_ch,)) and run-time state, as the compiled
+    loops take it."""
 
-    ``hist`` (L, n_ch) is the latency ring buffer, ``held`` (n_ch,) the zero-order hold, and
-    ``noise`` (n_ch,) this tick's unit normal draws.
-    """
+    hist: NDArray[np.float64]  # (L, n_ch) latency ring
+    decim: NDArray[np.int64]  # ticks between samples
+    latency: NDArray[np.int64]  # [ticks]
+    sigma: NDArray[np.float64]  # noise standard deviation, in the channel's unit
+    bias: NDArray[np.float64]
+    resolution: NDArray[np.float64]
+    lo: NDArray[np.float64]  # range
+    hi: NDArray[np.float64]
+    noise: NDArray[np.float64]  # (N, n_ch) unit normal draws, used cyclically
+    held: NDArray[np.float64]  # zero-order hold
+    saturated: NDArray[np.int64]  # samples that hit the range
+
+
+@njit(cache=True)
+def sensor_bank_step(k: int, u: NDArray[np.float64], s: Sensors, noise: NDArray[np.float64],
+                     y: NDArray[np.float64]) -> None:
+    """Sample the true signals ``u`` (n_ch,) at tick ``k`` into the measured ``y`` (n_ch,), with
+    this tick's unit normal draws ``noise`` (n_ch,)."""
+    hist, decim, latency, sigma, bias = s.hist, s.decim, s.latency, s.sigma, s.bias
+    resolution, lo, hi, held, saturated = s.resolution, s.lo, s.hi, s.held, s.saturated
     L = hist.shape[0]
     if k == 0:
         for r in range(L):
@@ -88,9 +92,15 @@ class SensorBank:
 
     def __post_init__(self) -> None:
         n = len(self.names)
-        self.hist = np.zeros((int(self.latency.max()) + 1, n))
-        self.held = np.zeros(n)
-        self.saturated = np.zeros(n, dtype=np.int64)
+        self.state = Sensors(
+            hist=np.zeros((int(self.latency.max()) + 1, n)), decim=self.decim,
+            latency=self.latency, sigma=self.sigma, bias=self.bias, resolution=self.resolution,
+            lo=self.lo, hi=self.hi, noise=np.zeros((1, n)), held=np.zeros(n),
+            saturated=np.zeros(n, dtype=np.int64))
+
+    @property
+    def saturated(self) -> NDArray[np.int64]:
+        return self.state.saturated
 
     @property
     def n_channels(self) -> int:
@@ -101,9 +111,5 @@ class SensorBank:
     ) -> NDArray[np.float64]:
         """Measure the true signals ``u`` at tick ``k`` with this tick's unit draws ``noise``."""
         y = np.empty(self.n_channels)
-        sensor_bank_step(
-            k, np.asarray(u, float), self.hist, self.decim, self.latency, self.sigma,
-            self.bias, self.resolution, self.lo, self.hi, np.asarray(noise, float),
-            self.held, self.saturated, y,
-        )
+        sensor_bank_step(k, np.asarray(u, float), self.state, np.asarray(noise, float), y)
         return y

@@ -18,13 +18,13 @@ acceleration and the width rate as low-pass(d/dt(low-pass(.))); the wrist force 
 with its current estimate before it updates, so the predictions are honest one-step-ahead
 forecasts.
 
-This is the function the simulation loop calls every tick, and the one a live robot side calls;
+The robot side's step (:mod:`mmtele.robot.side`) calls it every tick, in the simulation and live
+alike, and an offline replay of a recording calls it over the recorded measurements;
 ``benchmarks/run.py`` times it.
 """
 
 from __future__ import annotations
 
-import math
 from enum import IntEnum
 from typing import NamedTuple
 
@@ -32,6 +32,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from mmtele.backends.seam import N_SENSOR, S_F1, S_F_WRIST, S_V, S_W
 from mmtele.estimation.flexible import (
     flexible_theta_to_physical,
     thesis_flexible_predict,
@@ -54,16 +55,9 @@ from mmtele.estimation.inertial import (
     thesis_inertial_step,
 )
 from mmtele.estimation.info_rls import IRConfig, IRState, ir_flag_mask, ir_std
+from mmtele.robot.gate import InputGate, gate_step
 from mmtele.signals.differentiate import diff_bank_step
 from mmtele.signals.filters import sos_bank_step
-
-# measured channels, in bank order
-S_F1 = 0
-S_W = 1
-S_P = 2  # 3 entries
-S_V = 5  # 3 entries
-S_F_WRIST = 8  # 3 entries
-N_SENSOR = 11
 
 
 class RobotOut(IntEnum):
@@ -118,23 +112,6 @@ class Filters(NamedTuple):
     z_force: NDArray[np.float64]  # (5, n_sections, 2): second stage of wrist force, F1, width
     d_prev: NDArray[np.float64]  # (4,)
     work: NDArray[np.float64]  # (N_WORK,) scratch
-
-
-class InputGate(NamedTuple):
-    """Validity limits of each measured channel and the gate's state."""
-
-    lo: NDArray[np.float64]  # (N_SENSOR,) lowest valid value, the sensor's range
-    hi: NDArray[np.float64]  # (N_SENSOR,) highest valid value
-    last_good: NDArray[np.float64]  # (N_SENSOR,) NaN until the channel's first good sample
-    rejected: NDArray[np.int64]  # (N_SENSOR,) bad samples per channel
-    started: NDArray[np.int64]  # (1,) 1 once the filters run
-
-
-def input_gate(lo: NDArray[np.float64], hi: NDArray[np.float64]) -> InputGate:
-    """A fresh gate for channels with valid ranges ``[lo, hi]``, each shape (N_SENSOR,)."""
-    return InputGate(lo=np.asarray(lo, float).copy(), hi=np.asarray(hi, float).copy(),
-                     last_good=np.full(N_SENSOR, np.nan), rejected=np.zeros(N_SENSOR, np.int64),
-                     started=np.zeros(1, np.int64))
 
 
 class Estimators(NamedTuple):
@@ -213,16 +190,7 @@ def robot_side_tick(
     """Gate and filter this tick's measurements and fold them into both estimators."""
     w = filters.work
     clean = w[_W_CLEAN:_W_CLEAN + N_SENSOR]
-    have_all = True
-    for c in range(N_SENSOR):
-        v = y_meas[c]
-        if math.isfinite(v) and gate.lo[c] <= v <= gate.hi[c]:
-            gate.last_good[c] = v
-        else:
-            gate.rejected[c] += 1
-        clean[c] = gate.last_good[c]  # hold the last good value
-        if not math.isfinite(clean[c]):
-            have_all = False
+    have_all = gate_step(gate, y_meas, clean)
     first = False
     if gate.started[0] == 0:
         if not have_all:

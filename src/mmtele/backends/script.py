@@ -1,4 +1,5 @@
-"""A scripted operator: sinusoid segments of the handle in the horizontal plane, and a grip.
+"""The simulated operator's intent: sinusoid segments of the handle in the horizontal plane, and a
+grip, which the simulated device backend follows (:mod:`mmtele.backends.device`).
 
 The operator is a position source here: the handle's position ``p_m_W`` [m], velocity and
 acceleration follow the script exactly, in the robot's workspace coordinates (the device-to-robot

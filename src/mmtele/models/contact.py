@@ -1,4 +1,5 @@
-"""Contact models of a finger pressing into the object: Hunt-Crossley and Kelvin-Voigt.
+"""Contact models of a finger pressing into the object: Hunt-Crossley and Kelvin-Voigt, and the
+one dispatch between them that every user calls.
 
 Hunt-Crossley (Hunt & Crossley 1975; as used for environment estimation by Diolaiti, Melchiorri &
 Stramigioli 2005 and Haddadi & Hashtrudi-Zaad 2008)::
@@ -16,6 +17,14 @@ Kelvin-Voigt, the classic linear alternative::
 
 Every function is a pure scalar function compiled with numba so that the simulator's inner loop and
 the estimators call the same code as a user does from Python.
+
+**One dispatch.** A contact model is named by an integer (:data:`CONTACT_HUNT_CROSSLEY`,
+:data:`CONTACT_KELVIN_VOIGT`; :data:`CONTACT_MODELS` maps the scenario's names to them), carried in
+the plant's parameters, the estimator's configuration and every parameter packet.
+:func:`contact_force`, :func:`contact_potential` and :func:`contact_jacobian` choose the model's
+function from it; the plant, the estimators' predictions, both renderers, the analysis and the
+Cramer-Rao bound call these three and nothing else, so a new model is added here once.
+For Kelvin-Voigt the exponent argument is ignored (``n = 1`` by the model).
 """
 
 from __future__ import annotations
@@ -23,6 +32,11 @@ from __future__ import annotations
 import math
 
 from numba import njit
+
+CONTACT_HUNT_CROSSLEY = 0
+CONTACT_KELVIN_VOIGT = 1
+CONTACT_MODELS = {"hunt_crossley": CONTACT_HUNT_CROSSLEY, "kelvin_voigt": CONTACT_KELVIN_VOIGT}
+"""The scenario's names of the contact models, and the number each carries in packets."""
 
 
 @njit(cache=True)
@@ -90,3 +104,39 @@ def kv_potential(x: float, k: float) -> float:
     if x <= 0.0:
         return 0.0
     return 0.5 * k * x * x
+
+
+@njit(cache=True)
+def contact_force(model: int, x: float, xdot: float, K: float, B: float, n: float) -> float:
+    """The force [N] of contact ``model`` at penetration ``x`` [m] and rate ``xdot`` [m/s]:
+    Hunt-Crossley ``K x^n + B x^n xdot``, or Kelvin-Voigt ``K x + B xdot`` (``n`` unused)."""
+    if model == CONTACT_KELVIN_VOIGT:
+        return kv_force(x, xdot, K, B)
+    return hc_force(x, xdot, K, B, n)
+
+
+@njit(cache=True)
+def contact_potential(model: int, x: float, K: float, n: float) -> float:
+    """Elastic energy [J] stored in contact ``model`` at penetration ``x`` [m]."""
+    if model == CONTACT_KELVIN_VOIGT:
+        return kv_potential(x, K)
+    return hc_potential(x, K, n)
+
+
+@njit(cache=True)
+def contact_jacobian(
+    model: int, x: float, xdot: float, K: float, B: float, n: float
+) -> tuple[float, float, float, float, float]:
+    """``(dF/dK, dF/dB, dF/dn, dF/dx, dF/dxdot)`` of :func:`contact_force` (``dF/dn = 0`` for
+    Kelvin-Voigt, whose exponent is fixed)."""
+    if model == CONTACT_KELVIN_VOIGT:
+        dk, db, dx, dxd = kv_jacobian(x, xdot, K, B)
+        return dk, db, 0.0, dx, dxd
+    return hc_jacobian(x, xdot, K, B, n)
+
+
+@njit(cache=True)
+def contact_model_of(code: float) -> int:
+    """The contact model a packet's float field names; anything but Kelvin-Voigt's number
+    (NaN included) reads as Hunt-Crossley, the default."""
+    return CONTACT_KELVIN_VOIGT if code == CONTACT_KELVIN_VOIGT else CONTACT_HUNT_CROSSLEY

@@ -1,11 +1,11 @@
 """The classic bilateral architectures, as baselines for model-mediated teleoperation (MMT).
 
 All three close the force loop across the network, on the same simulator, operator (a hand on the
-device, :mod:`mmtele.master.device`) and channel as MMT; only what crosses the channel and how the
-operator side turns it into force differ. Four power ports, each one degree of freedom group:
-the handle (3 axes) and the gripper (its width ``w``) at each end. Sign conventions, the same at
-both ends: the flow ``v`` is the motion toward the robot (the handle's velocity; the gripper's
-``dw/dt``), the effort ``F`` is the force the port's side of the teleoperator meets:
+device, :mod:`mmtele.backends.device`) and channel as MMT; only what crosses the channel and
+how the operator side turns it into force differ. Four power ports, each one degree of freedom
+group: the handle (3 axes) and the gripper (its width ``w``) at each end. Sign conventions, the
+same at both ends: the flow ``v`` is the motion toward the robot (the handle's velocity; the
+gripper's ``dw/dt``), the effort ``F`` is the force the port's side of the teleoperator meets:
 
 - robot side: ``F_s`` is the force the robot applies to the object, as its sensors read it: the
   wrist wrench for the handle, ``-F1`` for the gripper (the object pushes the fingers open);
@@ -56,11 +56,14 @@ chatter where the controller acts, and a reflected force that fades when energy 
 two-port form of Ryu & Preusche (2007), which credits the operator side with the energy the robot
 side takes in from the object, would restore some of that force; it is not built.
 
-The loop (:mod:`mmtele.experiment.loop`) calls :func:`master_command` to fill the command packet,
-:func:`slave_command` for the robot's command, :func:`slave_packet` for the packet back, and
-:func:`master_render` / :func:`master_account` for the rendered force and the operator side's
-energies. Each is a few dozen floating-point operations per tick; they are hand-written because no
-library offers a streaming, allocation-free wave or TDPA port.
+Each end keeps its own state: the robot end's (:class:`RobotEnd`) lives in the robot side's bundle,
+the operator end's (:class:`OperatorEnd`) in the operator side's, and nothing but packets passes
+between them. The robot side (:mod:`mmtele.robot.side`) calls :func:`slave_command` for the
+robot's target and :func:`slave_packet` for the packet back; the operator side
+(:mod:`mmtele.operator.side`) calls :func:`master_command` to fill the command packet, and
+:func:`master_render` / :func:`master_account` for the rendered force and its port energies.
+Each is a few dozen floating-point operations per tick; they are hand-written because no library
+offers a streaming, allocation-free wave or TDPA port.
 """
 
 from __future__ import annotations
@@ -73,9 +76,9 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from mmtele.backends.seam import DeviceState
 from mmtele.channel.packets import CommandPacket, ForcePacket
-from mmtele.master.device import Dev
-from mmtele.master.local_models import Render
+from mmtele.operator.render import Render
 
 ARCH_MMT = 0
 ARCH_DFR = 1
@@ -103,37 +106,49 @@ class ArchParams(NamedTuple):
     hand_force_scale: float
 
 
-class Arch(IntEnum):
-    """The architectures' state, one float array (what persists between ticks)."""
+class RobotEnd(IntEnum):
+    """The robot end's state, one float array (what persists between its ticks)."""
 
     P_SD = 0  # wave: the robot side's integrated position command, 3
     W_SD = 3  # and width command
     V_SD = 4  # and velocity command, 3
     WDOT_SD = 7
     U_S = 8  # wave arriving at the robot side, low-passed (handle x, y, z, gripper)
-    W_M = 12  # wave arriving at the operator side, low-passed, 4
-    E_IN_M = 16  # TDPA: energy into the teleoperator at the device (hand, grip) [J]
-    E_OUT_M = 18  # and out of it to the operator (hand, grip) [J]
-    E_PC_M = 20  # dissipated by the passivity controller (hand, grip) [J]
-    F_S = 22  # the robot side's efforts, kept for the next tick: hand (3), gripper [N]
-    V_S = 26  # and measured flows: end-effector velocity (3), gripper rate [m/s]
-    F_LP = 30  # the reflected forces after the operator side's low-pass: hand (3), finger
-    W_MEAS = 34  # the robot side's last measured width [m]
-    P_MEAS = 35  # and end-effector position [m], 3
-    N = 38
+    F_S = 12  # the robot side's efforts, kept for the next tick: hand (3), gripper [N]
+    V_S = 16  # and measured flows: end-effector velocity (3), gripper rate [m/s]
+    W_MEAS = 20  # the robot side's last measured width [m]
+    P_MEAS = 21  # and end-effector position [m], 3
+    N = 24
 
 
-N_ARCH = int(Arch.N)
+class OperatorEnd(IntEnum):
+    """The operator end's state, one float array."""
+
+    W_M = 0  # wave arriving at the operator side, low-passed, 4
+    E_IN_M = 4  # TDPA: energy into the teleoperator at the device (hand, grip) [J]
+    E_OUT_M = 6  # and out of it to the operator (hand, grip) [J]
+    E_PC_M = 8  # dissipated by the passivity controller (hand, grip) [J]
+    F_LP = 10  # the reflected forces after the operator side's low-pass: hand (3), finger
+    N = 14
 
 
-def arch_init(p0: NDArray[np.float64], w0: float) -> NDArray[np.float64]:
-    """The state at rest with the robot at ``p0`` and the gripper at ``w0``."""
-    s = np.zeros(N_ARCH)
-    s[Arch.P_SD:Arch.P_SD + 3] = p0
-    s[Arch.P_MEAS:Arch.P_MEAS + 3] = p0
-    s[Arch.W_SD] = w0
-    s[Arch.W_MEAS] = w0
+N_ROBOT_END = int(RobotEnd.N)
+N_OPERATOR_END = int(OperatorEnd.N)
+
+
+def robot_end_init(p0: NDArray[np.float64], w0: float) -> NDArray[np.float64]:
+    """The robot end at rest with the robot at ``p0`` and the gripper at ``w0``."""
+    s = np.zeros(N_ROBOT_END)
+    s[RobotEnd.P_SD:RobotEnd.P_SD + 3] = p0
+    s[RobotEnd.P_MEAS:RobotEnd.P_MEAS + 3] = p0
+    s[RobotEnd.W_SD] = w0
+    s[RobotEnd.W_MEAS] = w0
     return s
+
+
+def operator_end_init() -> NDArray[np.float64]:
+    """The operator end at rest."""
+    return np.zeros(N_OPERATOR_END)
 
 
 @njit(cache=True)
@@ -144,8 +159,8 @@ def master_command(arch: int, st: NDArray[np.float64], dev: NDArray[np.float64],
     if arch == ARCH_WAVE:
         for i in range(4):
             b = ap.wave_b_hand if i < 3 else ap.wave_b_grip
-            v = dev[Dev.V + i] if i < 3 else dev[Dev.WDOT]
-            cmd[CommandPacket.WAVE + i] = math.sqrt(2.0 * b) * v + st[Arch.W_M + i]
+            v = dev[DeviceState.V + i] if i < 3 else dev[DeviceState.WDOT]
+            cmd[CommandPacket.WAVE + i] = math.sqrt(2.0 * b) * v + st[OperatorEnd.W_M + i]
 
 
 @njit(cache=True)
@@ -159,33 +174,33 @@ def slave_command(arch: int, st: NDArray[np.float64], held: NDArray[np.float64],
     velocity the waves command."""
     if arch == ARCH_WAVE:
         for i in range(4):  # the arriving waves, low-passed (a passive filter: |H| <= 1)
-            st[Arch.U_S + i] += ap.wave_alpha * (held[CommandPacket.WAVE + i]
-                                                 - st[Arch.U_S + i])
+            st[RobotEnd.U_S + i] += ap.wave_alpha * (held[CommandPacket.WAVE + i]
+                                                 - st[RobotEnd.U_S + i])
         for i in range(4):
             b = ap.wave_b_hand if i < 3 else ap.wave_b_grip
             scale = ap.hand_force_scale if i < 3 else ap.grip_force_scale
-            ub = math.sqrt(2.0 * b) * st[Arch.U_S + i]
+            ub = math.sqrt(2.0 * b) * st[RobotEnd.U_S + i]
             if i < 3:
                 # the effort is the tracking controller's force, kp (p_sd - p) + kd (v - v_meas)
                 # (a passive coupling to the arm), solved with v = (sqrt(2b) u - F_s) / b at once
-                v = (ub - (ap.kp * (st[Arch.P_SD + i] - st[Arch.P_MEAS + i])
-                           - ap.kd * st[Arch.V_S + i]) / scale) / (b + ap.kd / scale)
-                st[Arch.F_S + i] = (ub - b * v) * scale
-                st[Arch.V_SD + i] = v
-                st[Arch.P_SD + i] += h * v
-                p_out[i] = st[Arch.P_SD + i]
+                v = (ub - (ap.kp * (st[RobotEnd.P_SD + i] - st[RobotEnd.P_MEAS + i])
+                           - ap.kd * st[RobotEnd.V_S + i]) / scale) / (b + ap.kd / scale)
+                st[RobotEnd.F_S + i] = (ub - b * v) * scale
+                st[RobotEnd.V_SD + i] = v
+                st[RobotEnd.P_SD + i] += h * v
+                p_out[i] = st[RobotEnd.P_SD + i]
                 v_out[i] = v
             else:  # the measured finger force, with the damping that makes the port passive
-                v = (ub - st[Arch.F_S + i] / scale) / (b + ap.wave_d_grip)
+                v = (ub - st[RobotEnd.F_S + i] / scale) / (b + ap.wave_d_grip)
                 # the gripper is a velocity source, as the waves assume: its servo
                 # (dw/dt = k_w (w_cmd - w)) is commanded w_cmd = w + v / k_w from the measured
                 # width, so it moves at v with no lag and no command running away from it
-                st[Arch.WDOT_SD] = v
-                if st[Arch.W_MEAS] > 0.0:
-                    st[Arch.W_SD] = st[Arch.W_MEAS] + v / ap.grip_gain
+                st[RobotEnd.WDOT_SD] = v
+                if st[RobotEnd.W_MEAS] > 0.0:
+                    st[RobotEnd.W_SD] = st[RobotEnd.W_MEAS] + v / ap.grip_gain
                 else:
-                    st[Arch.W_SD] += h * v
-        return st[Arch.W_SD]
+                    st[RobotEnd.W_SD] += h * v
+        return st[RobotEnd.W_SD]
     for i in range(3):
         p_out[i] = held[CommandPacket.P + i]
         v_out[i] = held[CommandPacket.V + i]
@@ -201,12 +216,12 @@ def slave_packet(arch: int, st: NDArray[np.float64], f1: float, f_wrist: NDArray
     ``pkt`` (sequence number and stamp are the caller's): the measured forces and the waves."""
     for i in range(3):
         if arch != ARCH_WAVE:  # the wave slave's effort is its controller's (slave_command)
-            st[Arch.F_S + i] = f_wrist[i]
-        st[Arch.V_S + i] = v_ee[i]
-        st[Arch.P_MEAS + i] = p_ee[i]
-    st[Arch.F_S + 3] = -f1  # the robot pushes the object closed: -F1 along +w
-    st[Arch.V_S + 3] = wdot
-    st[Arch.W_MEAS] = w
+            st[RobotEnd.F_S + i] = f_wrist[i]
+        st[RobotEnd.V_S + i] = v_ee[i]
+        st[RobotEnd.P_MEAS + i] = p_ee[i]
+    st[RobotEnd.F_S + 3] = -f1  # the robot pushes the object closed: -F1 along +w
+    st[RobotEnd.V_S + 3] = wdot
+    st[RobotEnd.W_MEAS] = w
     pkt[ForcePacket.F_FINGER] = f1
     for i in range(3):
         pkt[ForcePacket.F_WRIST + i] = f_wrist[i]
@@ -214,10 +229,10 @@ def slave_packet(arch: int, st: NDArray[np.float64], f1: float, f_wrist: NDArray
         for i in range(4):
             b = ap.wave_b_hand if i < 3 else ap.wave_b_grip
             scale = ap.hand_force_scale if i < 3 else ap.grip_force_scale
-            F = st[Arch.F_S + i] / scale
+            F = st[RobotEnd.F_S + i] / scale
             if i == 3:
-                F += ap.wave_d_grip * st[Arch.WDOT_SD]
-            pkt[ForcePacket.WAVE + i] = math.sqrt(2.0 / b) * F - st[Arch.U_S + i]
+                F += ap.wave_d_grip * st[RobotEnd.WDOT_SD]
+            pkt[ForcePacket.WAVE + i] = math.sqrt(2.0 / b) * F - st[RobotEnd.U_S + i]
 
 
 @njit(cache=True)
@@ -232,11 +247,12 @@ def master_render(arch: int, st: NDArray[np.float64], dev: NDArray[np.float64],
         return
     if arch == ARCH_WAVE:
         for i in range(4):
-            st[Arch.W_M + i] += ap.wave_alpha * (rx[ForcePacket.WAVE + i] - st[Arch.W_M + i])
+            st[OperatorEnd.W_M + i] += ap.wave_alpha * (rx[ForcePacket.WAVE + i]
+                                                        - st[OperatorEnd.W_M + i])
         for i in range(4):
             b = ap.wave_b_hand if i < 3 else ap.wave_b_grip
-            v = dev[Dev.V + i] if i < 3 else dev[Dev.WDOT]
-            F_m = b * v + math.sqrt(2.0 * b) * st[Arch.W_M + i]
+            v = dev[DeviceState.V + i] if i < 3 else dev[DeviceState.WDOT]
+            F_m = b * v + math.sqrt(2.0 * b) * st[OperatorEnd.W_M + i]
             if i < 3:
                 out[Render.F_HAND_RAW + i] = -F_m
             else:
@@ -244,16 +260,17 @@ def master_render(arch: int, st: NDArray[np.float64], dev: NDArray[np.float64],
         return
     # direct force reflection, the core of TDPA too: the measured forces, low-passed
     a = ap.reflect_alpha
-    st[Arch.F_LP + 3] += a * (rx[ForcePacket.F_FINGER] / ap.grip_force_scale - st[Arch.F_LP + 3])
-    out[Render.F_FINGER_RAW] = st[Arch.F_LP + 3]
+    st[OperatorEnd.F_LP + 3] += a * (rx[ForcePacket.F_FINGER] / ap.grip_force_scale
+                                     - st[OperatorEnd.F_LP + 3])
+    out[Render.F_FINGER_RAW] = st[OperatorEnd.F_LP + 3]
     for i in range(3):
-        st[Arch.F_LP + i] += a * (-rx[ForcePacket.F_WRIST + i] / ap.hand_force_scale
-                                  - st[Arch.F_LP + i])
-        out[Render.F_HAND_RAW + i] = st[Arch.F_LP + i]
+        st[OperatorEnd.F_LP + i] += a * (-rx[ForcePacket.F_WRIST + i] / ap.hand_force_scale
+                                  - st[OperatorEnd.F_LP + i])
+        out[Render.F_HAND_RAW + i] = st[OperatorEnd.F_LP + i]
     if arch == ARCH_DFR:
-        out[Render.F_FINGER_RAW] -= ap.dfr_damping_grip * dev[Dev.WDOT]
+        out[Render.F_FINGER_RAW] -= ap.dfr_damping_grip * dev[DeviceState.WDOT]
         for i in range(3):
-            out[Render.F_HAND_RAW + i] -= ap.dfr_damping_hand * dev[Dev.V + i]
+            out[Render.F_HAND_RAW + i] -= ap.dfr_damping_hand * dev[DeviceState.V + i]
     elif arch == ARCH_TDPA:
         for j in range(2):
             n = 3 if j == 0 else 1
@@ -261,29 +278,29 @@ def master_render(arch: int, st: NDArray[np.float64], dev: NDArray[np.float64],
             v2 = 0.0
             for i in range(n):
                 f = out[Render.F_HAND_RAW + i] if j == 0 else out[Render.F_FINGER_RAW]
-                v = dev[Dev.V + i] if j == 0 else dev[Dev.WDOT]
+                v = dev[DeviceState.V + i] if j == 0 else dev[DeviceState.WDOT]
                 pw -= f * v
                 v2 += v * v
-            e_out = st[Arch.E_OUT_M + j] + (-pw * h if pw < 0.0 else 0.0)
-            e_in = st[Arch.E_IN_M + j] + (pw * h if pw > 0.0 else 0.0)
+            e_out = st[OperatorEnd.E_OUT_M + j] + (-pw * h if pw < 0.0 else 0.0)
+            e_in = st[OperatorEnd.E_IN_M + j] + (pw * h if pw > 0.0 else 0.0)
             W = e_in - e_out
             if W < 0.0 and v2 > _EPS_V * _EPS_V:
                 alpha = -W / (h * v2)
                 for i in range(n):
                     if j == 0:
-                        out[Render.F_HAND_RAW + i] -= alpha * dev[Dev.V + i]
+                        out[Render.F_HAND_RAW + i] -= alpha * dev[DeviceState.V + i]
                     else:
-                        out[Render.F_FINGER_RAW] -= alpha * dev[Dev.WDOT]
-                st[Arch.E_PC_M + j] -= W
+                        out[Render.F_FINGER_RAW] -= alpha * dev[DeviceState.WDOT]
+                st[OperatorEnd.E_PC_M + j] -= W
 
 
 @njit(cache=True)
 def _book(st: NDArray[np.float64], port: int, pw: float, h: float) -> None:
     """One tick's power ``pw`` [W] the operator puts into ``port``, split into in and out."""
     if pw > 0.0:
-        st[Arch.E_IN_M + port] += pw * h
+        st[OperatorEnd.E_IN_M + port] += pw * h
     else:
-        st[Arch.E_OUT_M + port] -= pw * h
+        st[OperatorEnd.E_OUT_M + port] -= pw * h
 
 
 @njit(cache=True)
@@ -293,6 +310,6 @@ def master_account(st: NDArray[np.float64], dev: NDArray[np.float64],
     device's clamp and the fade)."""
     pw = 0.0
     for i in range(3):
-        pw -= f_hand[i] * dev[Dev.V + i]
+        pw -= f_hand[i] * dev[DeviceState.V + i]
     _book(st, 0, pw, h)
-    _book(st, 1, -f_finger * dev[Dev.WDOT], h)
+    _book(st, 1, -f_finger * dev[DeviceState.WDOT], h)

@@ -1,25 +1,28 @@
-"""The remote environment: a Cartesian end effector with a two-finger gripper holding an object.
+"""The simulated robot backend's physics: a Cartesian end effector with a two-finger gripper
+holding an object.
 
 World frame ``W``, z up, gravity ``g_W``. The gripper's closing axis is the world y axis; the
-gripper does not rotate. Bodies and state (the layout is :class:`X`):
+gripper does not rotate. This is hardware, not control: it takes the robot side's actuation from
+a :class:`~mmtele.backends.seam.RobotCommand` (the Cartesian force ``f_ctrl_W`` of its impedance
+controller and the width rate of its gripper servo, :mod:`mmtele.robot.controller`) and moves.
+Bodies and state (the layout is :class:`X`):
 
 - **End effector**, apparent Cartesian mass ``M_ee`` [kg], position ``p_ee_W`` and velocity
-  ``v_ee_W`` shape (3,). Its own weight is compensated by the robot. A passive PD tracking
-  controller pulls it toward the (delayed) command::
+  ``v_ee_W`` shape (3,). Its own weight is compensated by the robot; the commanded force
+  ``f_ctrl_W`` [N] drives it::
 
-      f_ctrl_W = kp (p_cmd - p_ee) + kd (v_cmd - v_ee)
+      M_ee a_ee = f_ctrl_W - f_o_W
 
-- **Gripper**, width ``w`` [m] (finger-to-finger), a position-controlled servo with a speed limit
-  and a force limit: ``wdot = clip(k_w (w_cmd - w), -v_max, v_max)``, and closing stalls while the
-  mean finger force is at or above ``f_max``.
+- **Gripper**, width ``w`` [m] (finger-to-finger), moving at the commanded rate ``wdot`` [m/s].
 - **Object**, mass ``m`` [kg], undeformed width ``w0`` [m], position ``p_o_W`` and velocity
   ``v_o_W``. Along the closing axis it shifts by ``s = p_o_y - p_ee_y`` between the fingers, so the
-  penetrations are (DESIGN.md section 3)::
+  penetrations are::
 
       x1 = (w0 - w)/2 + s,      x2 = (w0 - w)/2 - s
 
   Finger 1 sits on the +y side and pushes the object toward -y with ``F1``; finger 2 pushes toward
-  +y with ``F2``; each is a Hunt-Crossley (or Kelvin-Voigt) contact that never pulls. Across the
+  +y with ``F2``; each is a contact of :mod:`mmtele.models.contact` (Hunt-Crossley or
+  Kelvin-Voigt) that never pulls. Across the
   closing axis (x and z) the object is carried by friction, modelled as a stiff, damped spring
   from an anchor that slides when the tangential load exceeds ``mu (F1 + F2)`` (slip).
   With ``shift_free = 0`` (the rigid control experiment) the object is locked to the gripper along
@@ -52,15 +55,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from mmtele.models.hunt_crossley import (
-    hc_force,
-    hc_potential,
-    kv_force,
-    kv_potential,
-)
-
-CONTACT_HUNT_CROSSLEY = 0
-CONTACT_KELVIN_VOIGT = 1
+from mmtele.backends.seam import RobotCommand, RobotMeasurement
+from mmtele.models.contact import contact_force, contact_potential
 
 
 class X(IntEnum):
@@ -94,15 +90,16 @@ class Truth(IntEnum):
     N_TRUTH = 19
 
 
+N_TRUTH = int(Truth.N_TRUTH)
+
+
 class PlantParams(NamedTuple):
     """Physical parameters of the end effector, gripper and object (SI units)."""
 
     ee_mass: float  # M_ee, apparent Cartesian mass of the end effector [kg]
-    kp: float  # tracking stiffness [N/m]
-    kd: float  # tracking damping [N s/m]
     obj_mass: float  # m [kg]
     w0: float  # undeformed object width along the closing axis [m]
-    contact: int  # CONTACT_HUNT_CROSSLEY or CONTACT_KELVIN_VOIGT
+    contact: int  # a model of mmtele.models.contact
     K: float  # stiffness [N/m^n] (Kelvin-Voigt: [N/m])
     B: float  # damping [N s/m^(n+1)] (Kelvin-Voigt: [N s/m])
     n: float  # Hunt-Crossley exponent [-] (unused by Kelvin-Voigt)
@@ -110,9 +107,6 @@ class PlantParams(NamedTuple):
     mu: float  # friction coefficient across the closing axis [-]
     k_t: float  # tangential carry stiffness [N/m]
     c_t: float  # tangential carry damping [N s/m]
-    grip_gain: float  # gripper servo gain k_w [1/s]
-    grip_speed_max: float  # gripper width speed limit [m/s]
-    grip_force_max: float  # gripper force limit (mean finger force) [N]
     g_x: float  # gravity [m/s^2]
     g_y: float
     g_z: float
@@ -120,23 +114,40 @@ class PlantParams(NamedTuple):
 
 @njit(cache=True)
 def _contact(p: PlantParams, x: float, xdot: float) -> float:
-    if p.contact == CONTACT_KELVIN_VOIGT:
-        return kv_force(x, xdot, p.K, p.B)
-    return hc_force(x, xdot, p.K, p.B, p.n)
+    return contact_force(p.contact, x, xdot, p.K, p.B, p.n)
 
 
 @njit(cache=True)
-def _contact_potential(p: PlantParams, x: float) -> float:
-    if p.contact == CONTACT_KELVIN_VOIGT:
-        return kv_potential(x, p.K)
-    return hc_potential(x, p.K, p.n)
+def plant_measure(x: NDArray[np.float64], p: PlantParams, t: float,
+                  meas: NDArray[np.float64]) -> None:
+    """The robot's own state at time ``t`` [s] into ``meas`` (a RobotMeasurement row, entries
+    ``STAMP`` to ``F_GRIP``): end-effector position and velocity, gripper width and rate, and the
+    gripper's grasp force, the mean of the two finger forces (what a gripper reads from its motor
+    current)."""
+    meas[RobotMeasurement.STAMP] = t
+    for i in range(3):
+        meas[RobotMeasurement.P_EE + i] = x[X.P_EE + i]
+        meas[RobotMeasurement.V_EE + i] = x[X.V_EE + i]
+    meas[RobotMeasurement.W] = x[X.W]
+    meas[RobotMeasurement.WDOT] = x[X.WDOT]
+    if p.shift_free > 0.5:
+        s = x[X.P_O + 1] - x[X.P_EE + 1]
+        sdot = x[X.V_O + 1] - x[X.V_EE + 1]
+    else:
+        s = 0.0
+        sdot = 0.0
+    half = 0.5 * (p.w0 - x[X.W])
+    F1 = _contact(p, half + s, -0.5 * x[X.WDOT] + sdot)
+    F2 = _contact(p, half - s, -0.5 * x[X.WDOT] - sdot)
+    meas[RobotMeasurement.F_GRIP] = 0.5 * (F1 + F2)
 
 
 def plant_init(
-    p: PlantParams, p_ee_W: NDArray[np.float64], w: float
+    p: PlantParams, p_ee_W: NDArray[np.float64], w: float, kp: float
 ) -> NDArray[np.float64]:
     """State at rest: the end effector at ``p_ee_W``, the gripper at width ``w``, the object
-    centred and hanging in static equilibrium on the friction carry."""
+    centred and hanging in static equilibrium on the friction carry, with the end effector sagged
+    under its weight on a controller of stiffness ``kp`` [N/m]."""
     x = np.zeros(X.N_STATE)
     x[X.P_EE : X.P_EE + 3] = p_ee_W
     x[X.P_O : X.P_O + 3] = p_ee_W
@@ -145,7 +156,7 @@ def plant_init(
     x[X.P_O] += p.obj_mass * p.g_x / p.k_t
     x[X.P_O + 2] += p.obj_mass * p.g_z / p.k_t
     # the end effector sags under the object's weight too: kp dp = m g
-    sag = p.obj_mass * np.array([p.g_x, p.g_y, p.g_z]) / p.kp
+    sag = p.obj_mass * np.array([p.g_x, p.g_y, p.g_z]) / kp
     x[X.P_EE : X.P_EE + 3] += sag
     x[X.P_O : X.P_O + 3] += sag
     return x
@@ -154,18 +165,16 @@ def plant_init(
 @njit(cache=True)
 def plant_step(
     x: NDArray[np.float64],
-    p_cmd_W: NDArray[np.float64],
-    v_cmd_W: NDArray[np.float64],
-    w_cmd: float,
+    cmd: NDArray[np.float64],
     p: PlantParams,
     h: float,
     truth: NDArray[np.float64],
 ) -> None:
     """Advance the state ``x`` (shape (N_STATE,)) by one step ``h`` [s] in place.
 
-    Inputs: position command ``p_cmd_W`` [m] and velocity command ``v_cmd_W`` [m/s], shape (3,);
-    width command ``w_cmd`` [m]. Output: the true signals at the start of the step into ``truth``
-    (shape (N_TRUTH,), layout :class:`Truth`).
+    Input: the command row ``cmd`` (RobotCommand layout), of which the plant takes the Cartesian
+    force ``F_CTRL`` [N] (3,) and the gripper rate ``WDOT`` [m/s]. Output: the true signals at the
+    start of the step into ``truth`` (shape (N_TRUTH,), layout :class:`Truth`).
     """
     w = x[X.W]
     wdot = x[X.WDOT]
@@ -209,9 +218,9 @@ def plant_step(
     g2 = p.g_z
     m = p.obj_mass
     M = p.ee_mass
-    fc0 = p.kp * (p_cmd_W[0] - x[X.P_EE]) + p.kd * (v_cmd_W[0] - x[X.V_EE])
-    fc1 = p.kp * (p_cmd_W[1] - x[X.P_EE + 1]) + p.kd * (v_cmd_W[1] - x[X.V_EE + 1])
-    fc2 = p.kp * (p_cmd_W[2] - x[X.P_EE + 2]) + p.kd * (v_cmd_W[2] - x[X.V_EE + 2])
+    fc0 = cmd[RobotCommand.F_CTRL]
+    fc1 = cmd[RobotCommand.F_CTRL + 1]
+    fc2 = cmd[RobotCommand.F_CTRL + 2]
     fo0 = ftx
     fo2 = ftz
     ae0 = (fc0 - fo0) / M  # M_ee a_ee = f_ctrl - f_o
@@ -258,37 +267,34 @@ def plant_step(
         x[X.P_EE + i] += h * x[X.V_EE + i]
         x[X.P_O + i] += h * x[X.V_O + i]
 
-    # --- gripper servo with speed and force limits
-    wdot_new = p.grip_gain * (w_cmd - w)
-    if wdot_new > p.grip_speed_max:
-        wdot_new = p.grip_speed_max
-    elif wdot_new < -p.grip_speed_max:
-        wdot_new = -p.grip_speed_max
-    if wdot_new < 0.0 and 0.5 * (F1 + F2) >= p.grip_force_max:
-        wdot_new = 0.0  # the gripper stalls at its force limit
-    x[X.WDOT] = wdot_new
-    x[X.W] = w + h * wdot_new
+    # --- the gripper moves at the commanded rate
+    x[X.WDOT] = cmd[RobotCommand.WDOT]
+    x[X.W] = w + h * cmd[RobotCommand.WDOT]
 
 
 @njit(cache=True)
-def plant_energy(x: NDArray[np.float64], p_cmd_W: NDArray[np.float64], p: PlantParams) -> float:
-    """Mechanical energy [J] of the plant with a fixed command: kinetic energy of both bodies,
-    the tracking spring, both contacts, the friction spring, and the object's gravity potential.
+def plant_energy(x: NDArray[np.float64], p_cmd_W: NDArray[np.float64], kp: float,
+                 p: PlantParams) -> float:
+    """Mechanical energy [J] of the plant under an impedance controller of stiffness ``kp``
+    [N/m] holding the fixed target ``p_cmd_W``: kinetic energy of both bodies, the controller's
+    spring, both contacts, the friction spring, and the object's gravity potential.
 
     The end effector's own weight is compensated, so it has no gravity term. With every damping
-    term off and the gripper held, :func:`plant_step` keeps this within O(h) of its start.
+    term off and the gripper held, :func:`plant_step` under that controller keeps this within
+    O(h) of its start.
     """
     e = 0.0
     for i in range(3):
         e += 0.5 * p.ee_mass * x[X.V_EE + i] ** 2
         e += 0.5 * p.obj_mass * x[X.V_O + i] ** 2
-        e += 0.5 * p.kp * (p_cmd_W[i] - x[X.P_EE + i]) ** 2
+        e += 0.5 * kp * (p_cmd_W[i] - x[X.P_EE + i]) ** 2
     g = (p.g_x, p.g_y, p.g_z)
     for i in range(3):
         e -= p.obj_mass * g[i] * x[X.P_O + i]
     s = x[X.P_O + 1] - x[X.P_EE + 1] if p.shift_free > 0.5 else 0.0
     half = 0.5 * (p.w0 - x[X.W])
-    e += _contact_potential(p, half + s) + _contact_potential(p, half - s)
+    e += (contact_potential(p.contact, half + s, p.K, p.n)
+          + contact_potential(p.contact, half - s, p.K, p.n))
     dx = x[X.P_O] - x[X.P_EE] - x[X.ANCHOR_X]
     dz = x[X.P_O + 2] - x[X.P_EE + 2] - x[X.ANCHOR_Z]
     e += 0.5 * p.k_t * (dx * dx + dz * dz)

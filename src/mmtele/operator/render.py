@@ -2,10 +2,13 @@
 
 From the latest parameter packet and the device's own state (never the delayed measurements):
 
-- **Finger force** on the device's gripper: the local Hunt-Crossley object of width ``w0_hat``
-  penetrated by the commanded gripper width ``w_m`` [m]::
+- **Finger force** on the device's gripper: the contact model the packet names
+  (:mod:`mmtele.models.contact`) on a local object of width ``w0_hat``, penetrated by the device's
+  gripper width ``w_m`` [m]::
 
-      x_m = (w0_hat - w_m) / 2,   F_grip = K_hat x_m^n_hat + B_hat x_m^n_hat xdot_m
+      x_m = (w0_hat - w_m) / 2
+      F_grip = K_hat x_m^n_hat + B_hat x_m^n_hat xdot_m     (Hunt-Crossley)
+      F_grip = K_hat x_m + B_hat xdot_m                      (Kelvin-Voigt)
 
   scaled to the device by ``1 / grip_force_scale`` and clamped to ``[0, grip_force_limit]``.
 - **Hand force** on the device's handle: the reaction of the carried object on the hand::
@@ -13,12 +16,12 @@ From the latest parameter packet and the device's own state (never the delayed m
       F_hand = -m_hat (a_m - g) / hand_force_scale
 
   with ``m_hat`` per world axis as the packet carries it (the thesis estimates one per axis),
-
   clamped in norm to ``hand_force_limit`` (omega.7-like: 12 N translational, 8 N gripper).
 
-Here the operator is a position source whose acceleration ``a_m`` is the script's own; rendering
-that a real hand closes the loop through (a proxy behind a virtual coupling) comes in a later
-stage. Before the first packet arrives nothing is rendered.
+:func:`render_step` is this open-loop rendering, for an operator that is a position source whose
+acceleration ``a_m`` the device reports; a hand that closes the loop is rendered passively through
+a proxy instead (:mod:`mmtele.operator.coupling`). Before the first packet arrives nothing is
+rendered. ``g`` is the operator side's own (:class:`RenderParams`), never the robot side's.
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from mmtele.channel.packets import ParamPacket
-from mmtele.models.hunt_crossley import hc_force
+from mmtele.models.contact import contact_force, contact_model_of
 
 
 class RenderParams(NamedTuple):
@@ -42,7 +45,7 @@ class RenderParams(NamedTuple):
     hand_force_scale: float  # robot wrist force per device handle force [-]
     grip_force_limit: float  # device gripper force limit [N]
     hand_force_limit: float  # device handle force limit (norm) [N]
-    g_x: float
+    g_x: float  # gravity the local models assume [m/s^2]
     g_y: float
     g_z: float
 
@@ -78,8 +81,9 @@ def render_step(
         return
     x_m = 0.5 * (params[ParamPacket.W0] - w_m)  # x_m = (w0_hat - w_m) / 2
     xdot_m = -0.5 * wdot_m
-    F_grip = hc_force(x_m, xdot_m, params[ParamPacket.K], params[ParamPacket.B],
-                      params[ParamPacket.N_EXP])
+    model = contact_model_of(params[ParamPacket.CONTACT])
+    F_grip = contact_force(model, x_m, xdot_m, params[ParamPacket.K], params[ParamPacket.B],
+                           params[ParamPacket.N_EXP])
     f_finger = F_grip / rp.grip_force_scale
     if not math.isfinite(f_finger):
         f_finger = 0.0

@@ -1,0 +1,213 @@
+"""Passive rendering through a proxy: the operator side's renderer when a hand closes the loop.
+
+**Passive hand force** (Colgate, Stanley & Brown 1995; Adams & Hannaford 1999). The object's
+inertial load is rendered through a virtual coupling (stiffness ``k_c``, damping ``b_c``) to a
+locally simulated proxy of mass ``m_hat`` under gravity::
+
+    f_c = k_c (p_d - p_p) + b_c (v_d - v_p),   m_hat a_p = f_c + m_hat g,   f_r = -f_c
+
+so at steady motion ``f_r = -m_hat (a - g)``, as the inertial model says, but no acceleration is
+ever differentiated: the proxy and the coupling are a passive mechanical system.
+
+**Finger force**: the contact model the packet names (:mod:`mmtele.models.contact`), at the
+device gripper's penetration ``x = (w0_hat - w) / 2`` and rate.
+
+**Updates that do not inject energy.** A new mass changes the proxy's kinetic energy by
+``(m_new - m_old) |v_p|^2 / 2`` and new contact parameters change the finger's stored energy by
+``V(x; theta_new) - V(x; theta_old)``. The rendered parameters therefore move toward the received
+ones at a bounded rate (``rate``, a fraction per second), so each tick's update energy is at most
+``rate h`` times the stored energy; every tick's update energy is measured and summed. A packet
+that names another contact model than the one rendered switches model at once when the finger is
+out of contact, and otherwise waits until it is, so a switch never changes the stored energy.
+
+**Trust.** Parameter packets carry the robot side's identifiability bits and standard deviations;
+a sub-model the robot side does not vouch for (:func:`packet_trust`) is followed at ``unsure``
+times the rate, so a poorly determined estimate does not modulate the rendered force as it moves.
+
+Inputs: the device's state (:class:`~mmtele.backends.seam.DeviceState`), the newest parameter
+packet; state: :class:`Rendered`; output: the raw forces of :class:`~mmtele.operator.render.Render`.
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from mmtele.backends.seam import DeviceState
+from mmtele.channel.packets import ParamPacket
+from mmtele.models.contact import contact_force, contact_model_of, contact_potential
+from mmtele.operator.render import Render, RenderParams, clamp_to_device
+
+
+class CouplingParams(NamedTuple):
+    k_c: float  # virtual coupling stiffness [N/m]
+    b_c: float  # virtual coupling damping [N s/m]
+    rate: float  # fraction per second by which rendered parameters may move toward new ones
+    unsure: float = 0.2  # the fraction of ``rate`` for parameters the packet does not vouch for
+
+
+class Rendered(IntEnum):
+    """The renderer's state vector: the proxy and the parameters it renders."""
+
+    P_PROXY = 0  # proxy position [m], 3
+    V_PROXY = 3  # proxy velocity [m/s], 3
+    M = 6  # rendered mass [kg]
+    K = 7  # rendered contact parameters
+    B = 8
+    N_EXP = 9
+    W0 = 10
+    CONTACT = 11  # the rendered contact model (mmtele.models.contact)
+    E_UPDATE = 12  # energy the parameter updates added [J], summed over positive steps
+    READY = 13  # 1 once rendered parameters exist
+    N = 14
+
+
+N_RENDERED = int(Rendered.N)
+
+
+def rendered_init(p0: NDArray[np.float64]) -> NDArray[np.float64]:
+    """No parameters yet; the proxy on the handle at ``p0``."""
+    r = np.zeros(N_RENDERED)
+    r[Rendered.P_PROXY:Rendered.P_PROXY + 3] = p0
+    return r
+
+
+@njit(cache=True)
+def _approach(now: float, target: float, step: float) -> float:
+    """Move ``now`` toward ``target`` by at most ``step`` times ``max(|now|, |target|)``."""
+    lim = step * max(abs(now), abs(target))
+    return now + min(max(target - now, -lim), lim)
+
+
+@njit(cache=True)
+def rendered_params_step(rs: NDArray[np.float64], params: NDArray[np.float64], m: float,
+                         x: float, cp: CouplingParams, h: float, trust_flex: float = 1.0,
+                         trust_m: float = 1.0) -> None:
+    """Move the rendered parameters toward the packet's (mass ``m`` [kg]) at the bounded rate
+    (times the trust in each sub-model, 0-1), and add the energy of the change (kinetic for the
+    mass, elastic at penetration ``x`` [m] for the contact)."""
+    K = params[ParamPacket.K]
+    B = params[ParamPacket.B]
+    n = params[ParamPacket.N_EXP]
+    w0 = params[ParamPacket.W0]
+    model = float(contact_model_of(params[ParamPacket.CONTACT]))
+    if rs[Rendered.READY] < 0.5:
+        rs[Rendered.M] = m
+        rs[Rendered.K] = K
+        rs[Rendered.B] = B
+        rs[Rendered.N_EXP] = n
+        rs[Rendered.W0] = w0
+        rs[Rendered.CONTACT] = model
+        rs[Rendered.READY] = 1.0
+        return
+    if model != rs[Rendered.CONTACT]:
+        if x <= 0.0:  # out of contact the stored energy is zero in any model: switch at once
+            rs[Rendered.K] = K
+            rs[Rendered.B] = B
+            rs[Rendered.N_EXP] = n
+            rs[Rendered.CONTACT] = model
+        else:  # in contact: hold the contact parameters until the finger leaves
+            K = rs[Rendered.K]
+            B = rs[Rendered.B]
+            n = rs[Rendered.N_EXP]
+    c = int(rs[Rendered.CONTACT])
+    step = cp.rate * h * trust_flex
+    step_m = cp.rate * h * trust_m
+    v2 = 0.0
+    for i in range(3):
+        v2 += rs[Rendered.V_PROXY + i] ** 2
+    m_new = _approach(rs[Rendered.M], m, step_m)
+    V_old = contact_potential(c, x, rs[Rendered.K], rs[Rendered.N_EXP])
+    K_new = _approach(rs[Rendered.K], K, step)
+    n_new = _approach(rs[Rendered.N_EXP], n, step)
+    dE = 0.5 * (m_new - rs[Rendered.M]) * v2 + contact_potential(c, x, K_new, n_new) - V_old
+    if dE > 0.0:
+        rs[Rendered.E_UPDATE] += dE
+    rs[Rendered.M] = m_new
+    rs[Rendered.K] = K_new
+    rs[Rendered.N_EXP] = n_new
+    rs[Rendered.B] = _approach(rs[Rendered.B], B, step)
+    rs[Rendered.W0] = _approach(rs[Rendered.W0], w0, step)
+
+
+@njit(cache=True)
+def coupled_render(rs: NDArray[np.float64], ds: NDArray[np.float64], cp: CouplingParams,
+                   rp: RenderParams, h: float,
+                   f_hand: NDArray[np.float64]) -> float:
+    """Step the proxy and return the finger force [N] on the device; the handle force [N] goes
+    into ``f_hand`` (3,). Both before the device's clamp and the fade."""
+    m = rs[Rendered.M]
+    g_W = (rp.g_x, rp.g_y, rp.g_z)
+    for i in range(3):
+        fc = cp.k_c * (ds[DeviceState.P + i] - rs[Rendered.P_PROXY + i]) + cp.b_c * (
+            ds[DeviceState.V + i] - rs[Rendered.V_PROXY + i])  # f_c = k_c dp + b_c dv
+        f_hand[i] = -fc / rp.hand_force_scale  # the coupling's reaction on the handle
+        rs[Rendered.V_PROXY + i] += h * (fc / m + g_W[i])  # m a_p = f_c + m g
+        rs[Rendered.P_PROXY + i] += h * rs[Rendered.V_PROXY + i]
+    x = 0.5 * (rs[Rendered.W0] - ds[DeviceState.W])
+    xdot = -0.5 * ds[DeviceState.WDOT]
+    return contact_force(int(rs[Rendered.CONTACT]), x, xdot, rs[Rendered.K], rs[Rendered.B],
+                         rs[Rendered.N_EXP]) / rp.grip_force_scale
+
+
+@njit(cache=True)
+def kinetic_and_coupling_energy(rs: NDArray[np.float64], ds: NDArray[np.float64],
+                                handle_mass: float, cp: CouplingParams) -> float:
+    """Energy [J] stored on the operator side's hand port: handle (of mass ``handle_mass``
+    [kg]) and proxy kinetic energy and the coupling spring (for the energy tests)."""
+    e = 0.0
+    for i in range(3):
+        e += 0.5 * handle_mass * ds[DeviceState.V + i] ** 2
+        e += 0.5 * rs[Rendered.M] * rs[Rendered.V_PROXY + i] ** 2
+        e += 0.5 * cp.k_c * (ds[DeviceState.P + i] - rs[Rendered.P_PROXY + i]) ** 2
+    return e
+
+
+@njit(cache=True)
+def packet_trust(params: NDArray[np.float64], sub: int, unsure: float) -> float:
+    """How far the operator side trusts a sub-model of a parameter packet (0: flexible, 1:
+    inertial): 1 when the robot side vouches for it (every identifiability bit of K and n, or of
+    m, set, and a relative standard deviation of K or m within 10 %) or does not assess it (the
+    thesis's estimators, flags -1); ``unsure`` otherwise, so a model the robot side cannot pin
+    down is followed slowly instead of rendered as it wanders."""
+    flags = params[ParamPacket.FLAGS_FLEX if sub == 0 else ParamPacket.FLAGS_INERT]
+    if not flags >= 0.0:  # -1 or NaN: not assessed
+        return 1.0
+    bits = int(flags)
+    need = 0b101 if sub == 0 else 0b1  # K and n; m
+    if bits & need != need:
+        return unsure
+    std = params[ParamPacket.STD_K if sub == 0 else ParamPacket.STD_M]
+    value = params[ParamPacket.K if sub == 0 else ParamPacket.M]
+    if std == std and value != 0.0 and abs(std / value) > 0.1:  # std == std: not NaN
+        return unsure
+    return 1.0
+
+
+@njit(cache=True)
+def render_coupled(rs: NDArray[np.float64], ds: NDArray[np.float64],
+                   params: NDArray[np.float64], have: bool, cp: CouplingParams,
+                   rp: RenderParams, h: float,
+                   out: NDArray[np.float64]) -> None:
+    """The operator side with a hand: rendered parameters follow the packet at a bounded rate,
+    the hand force comes through the proxy's coupling, both are clamped to the device."""
+    for i in range(out.shape[0]):
+        out[i] = 0.0
+    if not have:
+        for i in range(3):  # no model yet: the proxy rides on the handle
+            rs[Rendered.P_PROXY + i] = ds[DeviceState.P + i]
+            rs[Rendered.V_PROXY + i] = ds[DeviceState.V + i]
+        return
+    m = 0.0
+    for i in range(3):
+        m += params[ParamPacket.M + i] / 3.0
+    x = 0.5 * (rs[Rendered.W0] - ds[DeviceState.W]) if rs[Rendered.READY] > 0.5 else 0.0
+    rendered_params_step(rs, params, max(m, 1e-6), x, cp, h, packet_trust(params, 0, cp.unsure),
+                         packet_trust(params, 1, cp.unsure))
+    f_hand = out[Render.F_HAND_RAW:Render.F_HAND_RAW + 3]
+    out[Render.F_FINGER_RAW] = coupled_render(rs, ds, cp, rp, h, f_hand)
+    clamp_to_device(rp, out)

@@ -1,0 +1,119 @@
+"""The operator side: one bundle of parameters and state, and the side's steps around its device.
+
+Ports (per tick ``k``):
+
+- in from the device backend: a :class:`~mmtele.backends.seam.DeviceState` row (``ds``);
+- in from the channel: the newest packet taken (``params``: a parameter packet under MMT, a force
+  packet under a classic architecture) and its age (:func:`mmtele.channel.receiver.packet_age`);
+- out to the device backend: a :class:`~mmtele.backends.seam.DeviceCommand` row (``force``);
+- out to the channel: a command packet (:func:`command_packet`), the device's pose and grip;
+- out to the record: the rendered forces ``rend`` (:class:`~mmtele.operator.render.Render`), the
+  fade gain, the ports' energies.
+
+A tick is::
+
+    <device backend fills ds>
+    command_packet(os, seq, t, out)     the command that goes out now
+    operator_step(os, age)              render, fade on link loss, observe energy -> os.force
+    <device backend renders os.force>
+
+Rendering is open-loop from the device's acceleration (:func:`~mmtele.operator.render.render_step`)
+for a position source, passive through a proxy (:mod:`mmtele.operator.coupling`) when a hand
+closes the loop, or a classic architecture's operator end (:mod:`mmtele.baselines`). Then the
+device's limits (:func:`~mmtele.operator.render.clamp_to_device`), the link-loss fade and the
+passivity observers (:mod:`mmtele.operator.safety`).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from mmtele.backends.seam import DeviceCommand, DeviceState
+from mmtele.baselines.architectures import (
+    ARCH_MMT,
+    ArchParams,
+    master_account,
+    master_command,
+    master_render,
+)
+from mmtele.channel.packets import CommandPacket
+from mmtele.operator.coupling import CouplingParams, render_coupled
+from mmtele.operator.render import Render, RenderParams, clamp_to_device, render_step
+from mmtele.operator.safety import fade_step, po_step
+
+
+class OperatorConfig(NamedTuple):
+    h: float  # step [s]
+    link_timeout: float  # parameters older than this fade the forces out [s]
+    fade_time: float  # how long the fade takes [s]
+    coupled: int  # 1: render through the proxy (a hand closes the loop); 0: open loop
+    arch: int  # ARCH_MMT, or a classic architecture of mmtele.baselines
+
+
+class OperatorSide(NamedTuple):
+    """Everything the operator side holds."""
+
+    cfg: OperatorConfig
+    rp: RenderParams  # the device's scaling and limits, and the local models' gravity
+    cp: CouplingParams
+    ap: ArchParams
+    end: NDArray[np.float64]  # the architecture's operator end (OperatorEnd)
+    rendered: NDArray[np.float64]  # the proxy and the rendered parameters (Rendered)
+    fade: NDArray[np.float64]  # (1,) the link-loss fade state
+    po_energy: NDArray[np.float64]  # (2,) passivity observers: hand port, finger port [J]
+    params: NDArray[np.float64]  # the newest packet taken
+    have: NDArray[np.int64]  # (1,) 1 once a packet has been taken
+    ds: NDArray[np.float64]  # the device's state this tick (DeviceState)
+    rend: NDArray[np.float64]  # the rendered forces (Render)
+    force: NDArray[np.float64]  # the command to the device (DeviceCommand)
+
+
+@njit(cache=True, inline="always")
+def command_packet(os: OperatorSide, seq: float, t: float, out: NDArray[np.float64]) -> None:
+    """The command ``seq`` stamped ``t`` [s]: the device's pose and grip, and what the
+    architecture adds."""
+    ds = os.ds
+    out[CommandPacket.SEQ] = seq
+    out[CommandPacket.STAMP] = t
+    for i in range(3):
+        out[CommandPacket.P + i] = ds[DeviceState.P + i]
+        out[CommandPacket.V + i] = ds[DeviceState.V + i]
+    out[CommandPacket.W] = ds[DeviceState.W]
+    out[CommandPacket.WDOT] = ds[DeviceState.WDOT]
+    if os.cfg.arch != ARCH_MMT:
+        master_command(os.cfg.arch, os.end, ds, os.ap, out)
+
+
+@njit(cache=True, inline="always")
+def operator_step(os: OperatorSide, age: float) -> float:
+    """Render from the newest packet (``age`` [s] old; inf: none yet), fade on link loss,
+    observe both ports' energy; the forces for the device go to ``os.force``. Returns the fade
+    gain."""
+    cfg, ds, rend = os.cfg, os.ds, os.rend
+    have = os.have[0] == 1
+    if cfg.arch != ARCH_MMT:
+        master_render(cfg.arch, os.end, ds, os.params, have, os.ap, cfg.h, rend)
+        clamp_to_device(os.rp, rend)
+    elif cfg.coupled:
+        render_coupled(os.rendered, ds, os.params, have, os.cp, os.rp, cfg.h, rend)
+    else:
+        render_step(os.params, have, ds[DeviceState.W], ds[DeviceState.WDOT],
+                    ds[DeviceState.A:DeviceState.A + 3], os.rp, rend)
+    gain = fade_step(os.fade, age, cfg.link_timeout, cfg.fade_time, cfg.h)
+    rend[Render.F_FINGER] *= gain
+    f3 = os.force[DeviceCommand.F_HAND:DeviceCommand.F_HAND + 3]
+    for i in range(3):
+        rend[Render.F_HAND + i] *= gain
+        f3[i] = rend[Render.F_HAND + i]
+    os.force[DeviceCommand.F_FINGER] = rend[Render.F_FINGER]
+    po_step(os.po_energy, 0, f3, ds[DeviceState.V:DeviceState.V + 3], cfg.h)  # out of the handle
+    # the finger force opens: +w
+    po_step(os.po_energy, 1, os.force[DeviceCommand.F_FINGER:DeviceCommand.F_FINGER + 1],
+            ds[DeviceState.WDOT:DeviceState.WDOT + 1], cfg.h)
+    if cfg.arch != ARCH_MMT:
+        master_account(os.end, ds, f3, rend[Render.F_FINGER], cfg.h)
+    return gain

@@ -1,0 +1,201 @@
+"""The robot side: one bundle of parameters and state, and the side's two steps around its backend.
+
+Ports (per tick ``k``):
+
+- in from the channel: the newest command packet taken (``held``, a
+  :class:`~mmtele.channel.packets.CommandPacket` row);
+- in from the backend: a :class:`~mmtele.backends.seam.RobotMeasurement` row, the robot's state
+  first and the tick's sensor samples after the command;
+- out to the backend: a :class:`~mmtele.backends.seam.RobotCommand` row (``cmd``);
+- out to the channel: a parameter packet (:func:`param_packet`) when the send policy says so
+  (:mod:`mmtele.channel.policy`), or, under a classic architecture, a force packet every tick
+  (:func:`force_packet`);
+- out to the record: the processing's output ``ro`` (layout
+  :class:`~mmtele.robot.processing.RobotOut`).
+
+A tick is::
+
+    robot_control(rs.control, meas)   target from the held command, then the controller -> cmd
+    <backend applies the command, samples its sensors into meas>
+    robot_estimate(k, rs, meas)       gate, filters, both estimators -> rs.ro
+    backward_packet(k, rs.send, ...)  a packet back, if one is due
+
+The simulation (:mod:`mmtele.simulation.loop`), a live robot side (:mod:`mmtele.runtime.ticks`)
+and any other backend call these two in this order.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from mmtele.backends.seam import (
+    N_SENSOR,
+    S_F1,
+    S_F_WRIST,
+    S_P,
+    S_V,
+    S_W,
+    RobotCommand,
+    RobotMeasurement,
+)
+from mmtele.baselines.architectures import ARCH_MMT, ArchParams, slave_command, slave_packet
+from mmtele.channel.packets import ForcePacket, ParamPacket
+from mmtele.channel.policy import N_WATCHED, SendPolicy, SendState, param_send_due
+from mmtele.robot.controller import ControllerParams, controller_step
+from mmtele.robot.gate import InputGate
+from mmtele.robot.processing import (
+    W_CLEAN,
+    Estimators,
+    Filters,
+    RobotOut,
+    RobotSideConfig,
+    robot_side_tick,
+)
+
+
+class RobotControl(NamedTuple):
+    """The robot side's control: the command it follows, the architecture's robot end, the
+    controller."""
+
+    ctrl: ControllerParams
+    arch: int  # ARCH_MMT, or a classic architecture of mmtele.baselines
+    ap: ArchParams
+    end: NDArray[np.float64]  # the architecture's robot end (RobotEnd)
+    h: float  # step [s]
+    held: NDArray[np.float64]  # the command packet followed (CommandPacket row)
+    target: NDArray[np.float64]  # (6,) this tick's position [m] and velocity [m/s] target
+    cmd: NDArray[np.float64]  # the command to the backend (RobotCommand row)
+
+
+class RobotSend(NamedTuple):
+    """What the robot side sends back, and when."""
+
+    pol: SendPolicy
+    tx: SendState
+    watched: NDArray[np.float64]  # (N_WATCHED,) scratch: the values the deadband watches
+    contact: int  # the contact model the flexible estimator fits (mmtele.models.contact)
+
+
+class RobotSide(NamedTuple):
+    """Everything the robot side holds: its control, its processing (the arguments of
+    :func:`~mmtele.robot.processing.robot_side_tick`) and what it sends back.
+
+    Each step takes the smallest part it needs: numba reference-counts every array of a bundle
+    on each call that receives it, so a step called every tick with the whole side would pay for
+    the estimators' fifty arrays each time."""
+
+    control: RobotControl
+    cfg: RobotSideConfig  # the processing's configuration (filters, estimators)
+    gate: InputGate
+    filters: Filters
+    est: Estimators
+    ro: NDArray[np.float64]  # the processing's output (RobotOut row)
+    send: RobotSend
+
+
+@njit(cache=True, inline="always")
+def robot_control(c: RobotControl, meas: NDArray[np.float64]) -> None:
+    """The command to the backend, from the held command packet and the robot's state in
+    ``meas`` (RobotMeasurement): the architecture's target, then the impedance and the gripper
+    servo."""
+    p_cmd = c.target[0:3]
+    v_cmd = c.target[3:6]
+    w_cmd = slave_command(c.arch, c.end, c.held, c.ap, c.h, p_cmd, v_cmd)
+    controller_step(c.ctrl, p_cmd, v_cmd, w_cmd, meas, c.cmd)
+
+
+@njit(cache=True)
+def robot_estimate(k: int, rs: RobotSide, meas: NDArray[np.float64]) -> None:
+    """Gate, filter and estimate from the tick's sensor samples in ``meas`` (for calls from
+    Python and the live tick; the fused loop calls
+    :func:`~mmtele.robot.processing.robot_side_tick` on the unpacked parts)."""
+    robot_side_tick(k, meas[RobotMeasurement.SENSORS:RobotMeasurement.SENSORS + N_SENSOR],
+                    rs.cfg, rs.gate, rs.filters, rs.est, rs.ro)
+
+
+@njit(cache=True, inline="always")
+def param_due(k: int, snd: RobotSend, ro: NDArray[np.float64]) -> bool:
+    """Whether a parameter packet goes out at tick ``k`` with the estimates ``ro``; its sequence
+    number is then ``snd.tx.seq[0]``."""
+    v = snd.watched
+    v[0] = ro[RobotOut.K]
+    v[1] = ro[RobotOut.B]
+    v[2] = ro[RobotOut.N_EXP]
+    v[3] = ro[RobotOut.M]
+    v[4] = ro[RobotOut.W0]
+    return param_send_due(k, snd.pol, snd.tx, v)
+
+
+@njit(cache=True, inline="always")
+def param_packet(ro: NDArray[np.float64], contact: int, seq: float, t: float,
+                 out: NDArray[np.float64]) -> None:
+    """The parameter packet ``seq`` stamped ``t`` [s] from the estimates ``ro`` of the contact
+    model ``contact``."""
+    out[ParamPacket.SEQ] = seq
+    out[ParamPacket.STAMP] = t
+    out[ParamPacket.K] = ro[RobotOut.K]
+    out[ParamPacket.B] = ro[RobotOut.B]
+    out[ParamPacket.N_EXP] = ro[RobotOut.N_EXP]
+    out[ParamPacket.W0] = ro[RobotOut.W0]
+    for i in range(3):
+        out[ParamPacket.M + i] = ro[RobotOut.M + i]
+    out[ParamPacket.STD_K] = ro[RobotOut.STD_K]
+    out[ParamPacket.STD_B] = ro[RobotOut.STD_B]
+    out[ParamPacket.STD_N] = ro[RobotOut.STD_N]
+    out[ParamPacket.STD_M] = ro[RobotOut.STD_M]
+    out[ParamPacket.FLAGS_FLEX] = ro[RobotOut.FLEX_FLAGS]
+    out[ParamPacket.FLAGS_INERT] = ro[RobotOut.INERT_FLAGS]
+    out[ParamPacket.CONTACT] = contact
+
+
+@njit(cache=True)
+def _finite(v: float, fallback: float) -> float:
+    return v if math.isfinite(v) else fallback
+
+
+@njit(cache=True)
+def force_packet(c: RobotControl, ro: NDArray[np.float64], work: NDArray[np.float64],
+                 seq: float, t: float, out: NDArray[np.float64]) -> None:
+    """The classic architectures' packet ``seq`` stamped ``t`` [s] from the robot side's gated
+    measurements in the filters' ``work`` (a sample not yet good reads as zero, or the commanded
+    position)."""
+    w = work
+    fw = np.empty(3)
+    pm = np.empty(3)
+    vm = np.empty(3)
+    for i in range(3):
+        fw[i] = _finite(w[W_CLEAN + S_F_WRIST + i], 0.0)
+        pm[i] = _finite(w[W_CLEAN + S_P + i], c.cmd[RobotCommand.P + i])
+        vm[i] = _finite(w[W_CLEAN + S_V + i], 0.0)
+    out[ForcePacket.SEQ] = seq
+    out[ForcePacket.STAMP] = t
+    slave_packet(c.arch, c.end, _finite(w[W_CLEAN + S_F1], 0.0), fw, pm, vm,
+                 _finite(w[W_CLEAN + S_W], 0.0),
+                 _finite(-2.0 * ro[RobotOut.XDOT_PEN], 0.0),  # the width's filtered rate
+                 c.ap, out)
+
+
+@njit(cache=True, inline="always")
+def backward_packet(k: int, snd: RobotSend, c: RobotControl, ro: NDArray[np.float64],
+                    work: NDArray[np.float64], t: float, out: NDArray[np.float64]) -> bool:
+    """The packet back to the operator side at tick ``k`` stamped ``t`` [s], into ``out``: a
+    parameter packet from the estimates ``ro`` when one is due, or a force packet every tick
+    from the gated measurements in ``work`` under a classic architecture; False when none goes
+    out. Its sequence number is ``snd.tx.seq[0]``."""
+    if c.arch != ARCH_MMT:
+        snd.tx.seq[0] += 1
+        force_packet(c, ro, work, snd.tx.seq[0], t, out)
+        return True
+    if param_due(k, snd, ro):
+        param_packet(ro, snd.contact, snd.tx.seq[0], t, out)
+        return True
+    return False
+
+
+__all__ = ["N_WATCHED", "RobotControl", "RobotSend", "RobotSide", "backward_packet",
+           "force_packet", "param_due", "param_packet", "robot_control", "robot_estimate"]

@@ -1,0 +1,141 @@
+"""The tick loop of a simulated run: the blocks wired in one place, as a table.
+
+:data:`WIRING` is the loop's wiring table (python-control's ``interconnect`` lists its connections
+the same way): one row per call of a tick, in signal order, naming the block, its step function,
+and the ports it reads and writes. :func:`run_ticks` is that table written out, one call per row
+(``tests/test_wiring.py`` checks that its calls are the table's, in the table's order). The robot
+side's processing is called as :func:`~mmtele.robot.processing.robot_side_tick` on its bundle's
+parts, unpacked once per call: it is what :func:`~mmtele.robot.side.robot_estimate` calls. Each
+block is a bundle of parameters and state (:class:`~mmtele.robot.side.RobotSide`,
+:class:`~mmtele.operator.side.OperatorSide`, the two simulated backends, :class:`SimChannel`), so
+the loop takes a handful of bundles, not their arrays. It takes the robot side's bundle apart once
+per call and hands each step the part it needs: numba reference-counts every array of a bundle
+on each call that receives one (measured: handing each per-tick step the whole robot side cost
+0.8 us a tick for its fifty estimator arrays).
+
+The loop is compiled with numba as a whole so a 150 s run at 1 kHz takes about a second
+(``benchmarks/run.py`` reports the multiple of real time). It is the fast path of the simulator; a
+live side calls the same step functions one tick at a time (:mod:`mmtele.runtime.ticks`), and the
+two give the same record to the bit (``tests/test_sides.py``). A run can stop after any tick and go
+on with the same result to the bit (the CLI does that for its progress bar).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from mmtele.backends.device import SimDevice, sim_device_read, sim_device_write
+from mmtele.backends.seam import N_SENSOR, RobotMeasurement
+from mmtele.backends.sim_robot import SimRobot, sim_robot_read, sim_robot_write
+from mmtele.channel.network import LinkParams, LinkState, link_pop, link_send
+from mmtele.channel.packets import KIND_COMMAND, CommandPacket, ParamPacket
+from mmtele.channel.receiver import RX_ACCEPTED, RxState, packet_age, rx_take
+from mmtele.operator.side import OperatorSide, command_packet, operator_step
+from mmtele.robot.processing import robot_side_tick
+from mmtele.robot.side import RobotSide, backward_packet, robot_control
+from mmtele.simulation.record import Col
+from mmtele.simulation.recorders import (
+    record_operator_side,
+    record_robot_side,
+    record_sequences,
+    record_sim_device,
+    record_sim_robot,
+)
+
+WIRING: tuple[tuple[str, str, str, str], ...] = (
+    # (block, step, reads, writes)
+    ("device", "sim_device_read", "script or hand", "operator.ds"),
+    ("operator side", "command_packet", "operator.ds", "channel.cmd_tx"),
+    ("channel forward", "link_send", "channel.cmd_tx", "channel.fwd"),
+    ("channel forward", "receive", "channel.fwd", "robot.held"),
+    ("robot", "sim_robot_read", "plant state", "meas[state]"),
+    ("robot side", "robot_control", "robot.held, meas[state]", "robot.cmd"),
+    ("robot", "sim_robot_write", "robot.cmd", "plant state, meas[sensors]"),
+    ("robot side", "robot_side_tick", "meas[sensors]", "robot.ro"),
+    ("robot side", "backward_packet", "robot.ro", "channel.par_tx"),
+    ("channel backward", "link_send", "channel.par_tx", "channel.bwd"),
+    ("channel backward", "receive", "channel.bwd", "operator.params"),
+    ("channel backward", "packet_age", "operator.params", "age"),
+    ("operator side", "operator_step", "operator.ds, operator.params, age", "operator.force"),
+    ("device", "sim_device_write", "operator.force", "script or hand"),
+)
+"""The loop's connections, one row per call in :func:`run_ticks`, in order."""
+
+_SENSORS = int(RobotMeasurement.SENSORS)
+_SENSORS_END = _SENSORS + N_SENSOR
+
+
+class SimChannel(NamedTuple):
+    """Both directions of the simulated channel and the two receivers."""
+
+    fwd: LinkState  # operator to robot: command packets
+    bwd: LinkState  # robot to operator: parameter (or force) packets
+    fwd_p: LinkParams
+    bwd_p: LinkParams
+    rx_cmd: RxState  # the robot side's receiver
+    rx_par: RxState  # the operator side's receiver
+    kind_back: int  # the kind of packet going back: parameters, or forces for the baselines
+    cmd_tx: NDArray[np.float64]  # scratch rows: the command sent, a command arriving,
+    cmd_rx: NDArray[np.float64]
+    par_tx: NDArray[np.float64]  # the packet sent back, one arriving
+    par_rx: NDArray[np.float64]
+
+
+@njit(cache=True, inline="always")
+def receive(k: int, t: float, link: LinkState, rx: RxState, kind: int,
+            scratch: NDArray[np.float64], into: NDArray[np.float64]) -> bool:
+    """Every packet due at tick ``k`` (time ``t`` [s]) through the receiver's rule; the newest
+    taken goes into ``into``. True if one was taken."""
+    taken = False
+    while link_pop(k, link, scratch):
+        if rx_take(rx, kind, scratch, t):
+            into[:] = scratch
+            taken = True
+    return taken
+
+
+@njit(cache=True)
+def run_ticks(k0: int, k1: int, rs: RobotSide, robot: SimRobot, os: OperatorSide,
+              dev: SimDevice, ch: SimChannel, meas: NDArray[np.float64],
+              rec: NDArray[np.float64]) -> None:
+    """Run ticks ``k0`` to ``k1 - 1``, writing record rows ``k0`` to ``k1 - 1``; ``meas`` is
+    the robot backend's measurement row."""
+    h = os.cfg.h
+    # the robot side's processing state, taken out of its bundle once per call: numba copies and
+    # reference-counts every array of a nested bundle each time it is taken apart, and the
+    # estimators' state has some fifty (measured: 0.8 us a tick, a quarter of the processing)
+    ctl, snd, cfg, gate, filters, est, ro = (rs.control, rs.send, rs.cfg, rs.gate, rs.filters,
+                                             rs.est, rs.ro)
+    work = filters.work
+    for k in range(k0, k1):
+        t = k * h
+        sim_device_read(k, dev, os.ds)
+        command_packet(os, k, t, ch.cmd_tx)
+        link_send(k, ch.cmd_tx, ch.fwd_p, ch.fwd)
+        receive(k, t, ch.fwd, ch.rx_cmd, KIND_COMMAND, ch.cmd_rx, ctl.held)
+        sim_robot_read(k, robot, meas)
+        robot_control(ctl, meas)
+        sim_robot_write(k, robot, ctl.cmd, meas)
+        robot_side_tick(k, meas[_SENSORS:_SENSORS_END], cfg, gate, filters, est, ro)
+        sent = backward_packet(k, snd, ctl, ro, work, t, ch.par_tx)
+        if sent:
+            link_send(k, ch.par_tx, ch.bwd_p, ch.bwd)
+        if receive(k, t, ch.bwd, ch.rx_par, ch.kind_back, ch.par_rx, os.params):
+            os.have[0] = 1
+        age = packet_age(t, os.params[ParamPacket.STAMP]) if os.have[0] == 1 else np.inf
+        gain = operator_step(os, age)
+        sim_device_write(k, dev, os.force)
+
+        rec[k, Col.T] = t
+        record_robot_side(rec, k, meas[_SENSORS:_SENSORS_END], ro)
+        record_sim_robot(rec, k, robot, ctl.cmd)
+        record_operator_side(rec, k, os, age, gain)
+        record_sim_device(rec, k, dev)
+        record_sequences(rec, k, ch.cmd_tx[CommandPacket.SEQ],
+                         ctl.held[CommandPacket.SEQ] if ch.rx_cmd.i[RX_ACCEPTED] > 0 else np.nan,
+                         ch.par_tx[ParamPacket.SEQ] if sent else np.nan,
+                         os.params[ParamPacket.SEQ] if os.have[0] == 1 else np.nan)

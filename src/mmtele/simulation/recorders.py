@@ -1,0 +1,144 @@
+"""What each block writes into a record row (the columns of :mod:`mmtele.simulation.record`).
+
+One writer per block, so the simulation, a live side and an offline replay write the same
+columns from the same state: :func:`record_robot_side` (the robot side's processing),
+:func:`record_sim_robot` (the simulated robot's truth and the command it followed),
+:func:`record_operator_side` (what arrived and what was rendered), :func:`record_sim_device` (the
+operator's intent and the device), :func:`record_sequences` (the link's sequence numbers).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from mmtele.backends.device import SimDevice
+from mmtele.backends.plant import Truth
+from mmtele.backends.seam import S_F1, S_F_WRIST, S_P, S_V, S_W, DeviceState, RobotCommand
+from mmtele.backends.sim_robot import SimRobot
+from mmtele.baselines.architectures import OperatorEnd
+from mmtele.channel.packets import ParamPacket
+from mmtele.operator.render import Render
+from mmtele.operator.side import OperatorSide
+from mmtele.robot.processing import RobotOut
+from mmtele.simulation.record import Col
+
+
+@njit(cache=True)
+def record_robot_side(rec: NDArray[np.float64], k: int, y_meas: NDArray[np.float64],
+                      ro: NDArray[np.float64]) -> None:
+    """Row ``k``'s robot-side columns: the sensor samples the robot side read (N_SENSOR,) and
+    what its filters and estimators made of them (also what an offline replay writes,
+    :mod:`mmtele.bag.replay`)."""
+    for i in range(3):
+        rec[k, Col.P_EE_X_MEAS + i] = y_meas[S_P + i]
+        rec[k, Col.V_EE_X_MEAS + i] = y_meas[S_V + i]
+        rec[k, Col.F_WRIST_X_MEAS + i] = y_meas[S_F_WRIST + i]
+        rec[k, Col.A_EE_X_FILT + i] = ro[RobotOut.A_FILT + i]
+        rec[k, Col.F_WRIST_X_FILT + i] = ro[RobotOut.F_WRIST_FILT + i]
+        rec[k, Col.F_WRIST_X_HAT + i] = ro[RobotOut.F_WRIST_HAT + i]
+        rec[k, Col.M_X_HAT + i] = ro[RobotOut.M + i]
+        rec[k, Col.B_WRIST_X_HAT + i] = ro[RobotOut.BIAS + i]
+    rec[k, Col.F1_MEAS] = y_meas[S_F1]
+    rec[k, Col.W_MEAS] = y_meas[S_W]
+    rec[k, Col.F1_FILT] = ro[RobotOut.F1_FILT]
+    rec[k, Col.W_FILT] = ro[RobotOut.W_FILT]
+    rec[k, Col.X_FILT] = ro[RobotOut.X_PEN]
+    rec[k, Col.XDOT_FILT] = ro[RobotOut.XDOT_PEN]
+    rec[k, Col.F1_HAT] = ro[RobotOut.F1_HAT]
+    rec[k, Col.K_HAT] = ro[RobotOut.K]
+    rec[k, Col.B_HAT] = ro[RobotOut.B]
+    rec[k, Col.N_HAT] = ro[RobotOut.N_EXP]
+    rec[k, Col.W0_HAT] = ro[RobotOut.W0]
+    rec[k, Col.K_STD_HAT] = ro[RobotOut.STD_K]
+    rec[k, Col.B_STD_HAT] = ro[RobotOut.STD_B]
+    rec[k, Col.N_STD_HAT] = ro[RobotOut.STD_N]
+    rec[k, Col.M_STD_HAT] = ro[RobotOut.STD_M]
+    rec[k, Col.FLEX_FLAGS_HAT] = ro[RobotOut.FLEX_FLAGS]
+    rec[k, Col.INERT_FLAGS_HAT] = ro[RobotOut.INERT_FLAGS]
+
+
+@njit(cache=True)
+def record_sim_robot(rec: NDArray[np.float64], k: int, be: SimRobot,
+                     cmd: NDArray[np.float64]) -> None:
+    """Row ``k``'s simulator truth and the target the robot followed (``cmd``, RobotCommand)."""
+    u, truth, pp = be.u, be.truth, be.pp
+    rec[k, Col.W_TRUE] = u[S_W]
+    for i in range(3):
+        rec[k, Col.P_EE_X_TRUE + i] = u[S_P + i]
+        rec[k, Col.V_EE_X_TRUE + i] = u[S_V + i]
+        rec[k, Col.P_CMD_X_RX + i] = cmd[RobotCommand.P + i]
+        rec[k, Col.A_EE_X_TRUE + i] = truth[Truth.A_EE + i]
+        rec[k, Col.A_OBJ_X_TRUE + i] = truth[Truth.A_O + i]
+        rec[k, Col.F_WRIST_X_TRUE + i] = truth[Truth.F_WRIST + i]
+    rec[k, Col.W_CMD_RX] = cmd[RobotCommand.W]
+    rec[k, Col.S_TRUE] = truth[Truth.S]
+    rec[k, Col.X1_TRUE] = truth[Truth.X1]
+    rec[k, Col.X2_TRUE] = truth[Truth.X2]
+    rec[k, Col.X1DOT_TRUE] = truth[Truth.X1DOT]
+    rec[k, Col.F1_TRUE] = truth[Truth.F1]
+    rec[k, Col.F2_TRUE] = truth[Truth.F2]
+    rec[k, Col.SLIP_TRUE] = truth[Truth.SLIP]
+    rec[k, Col.K_TRUE] = pp.K
+    rec[k, Col.B_TRUE] = pp.B
+    rec[k, Col.N_TRUE] = pp.n
+
+
+@njit(cache=True)
+def record_sequences(rec: NDArray[np.float64], k: int, cmd_tx: float, cmd_rx: float,
+                     param_tx: float, param_rx: float) -> None:
+    """Row ``k``'s link sequence numbers (NaN: none): the command sent and the one followed, the
+    parameter packet sent and the one rendered from. A live side writes its own two (NaN skips
+    a column)."""
+    if not math.isnan(cmd_tx):
+        rec[k, Col.SEQ_CMD_TX] = cmd_tx
+    if not math.isnan(cmd_rx):
+        rec[k, Col.SEQ_CMD_RX] = cmd_rx
+    if not math.isnan(param_tx):
+        rec[k, Col.SEQ_PARAM_TX] = param_tx
+    if not math.isnan(param_rx):
+        rec[k, Col.SEQ_PARAM_RX] = param_rx
+
+
+@njit(cache=True)
+def record_operator_side(rec: NDArray[np.float64], k: int, os: OperatorSide, age: float,
+                         gain: float) -> None:
+    """Row ``k``'s operator-side columns: what arrived (``age`` [s] old), what it rendered with
+    the fade's ``gain``, the ports' energies."""
+    params, rend, nan = os.params, os.rend, np.nan
+    have = os.have[0] == 1
+    for i in range(3):
+        rec[k, Col.M_X_RX + i] = params[ParamPacket.M + i] if have else nan
+        rec[k, Col.F_HAND_X_RENDER + i] = rend[Render.F_HAND + i]
+        rec[k, Col.F_HAND_X_RAW + i] = rend[Render.F_HAND_RAW + i]
+    rec[k, Col.K_RX] = params[ParamPacket.K] if have else nan
+    rec[k, Col.B_RX] = params[ParamPacket.B] if have else nan
+    rec[k, Col.N_RX] = params[ParamPacket.N_EXP] if have else nan
+    rec[k, Col.PARAM_AGE_RX] = age if have else nan
+    rec[k, Col.FLEX_FLAGS_RX] = params[ParamPacket.FLAGS_FLEX] if have else nan
+    rec[k, Col.INERT_FLAGS_RX] = params[ParamPacket.FLAGS_INERT] if have else nan
+    rec[k, Col.F_FINGER_RENDER] = rend[Render.F_FINGER]
+    rec[k, Col.FADE_GAIN_RENDER] = gain
+    rec[k, Col.E_HAND_PO] = os.po_energy[0]
+    rec[k, Col.E_FINGER_PO] = os.po_energy[1]
+    rec[k, Col.F_FINGER_RAW] = rend[Render.F_FINGER_RAW]
+    rec[k, Col.E_PC_MASTER] = os.end[OperatorEnd.E_PC_M] + os.end[OperatorEnd.E_PC_M + 1]
+
+
+@njit(cache=True)
+def record_sim_device(rec: NDArray[np.float64], k: int, dev: SimDevice) -> None:
+    """Row ``k``'s operator intent (the script) and the device's state after the tick."""
+    sp, ds = dev.script, dev.state
+    j = min(k, sp.p.shape[0] - 1)
+    for i in range(3):
+        rec[k, Col.P_CMD_X_TX + i] = sp.p[j, i]
+        rec[k, Col.A_HAND_X_MASTER + i] = ds[DeviceState.A + i]
+        rec[k, Col.P_HAND_X_MASTER + i] = ds[DeviceState.P + i]
+        rec[k, Col.V_HAND_X_MASTER + i] = ds[DeviceState.V + i]
+    rec[k, Col.W_CMD_TX] = sp.w[j]
+    rec[k, Col.W_GRIP_MASTER] = ds[DeviceState.W]
+    rec[k, Col.WDOT_GRIP_MASTER] = ds[DeviceState.WDOT]
+
