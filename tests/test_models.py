@@ -9,14 +9,18 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from mmtele.estimation.flexible_robust import gn_model
 from mmtele.models import (
+    CONTACT_HUNT_CROSSLEY,
+    CONTACT_KELVIN_VOIGT,
+    contact_force,
+    contact_forces,
+    contact_jacobians,
     hc_force,
-    hc_jacobian,
     hc_potential,
     inertial_force,
     inertial_jacobian,
     kv_force,
-    kv_jacobian,
 )
 
 finite = st.floats(-1.0, 1.0, allow_nan=False)
@@ -24,7 +28,7 @@ positive = st.floats(1e-3, 1e6, allow_nan=False)
 
 
 def test_hunt_crossley_closed_form() -> None:
-    # 8e4 * 0.003^1.5 = 13.145 N at rest: DESIGN.md's "about 13 N per finger at 3 mm"
+    # 8e4 * 0.003^1.5 = 13.145 N at rest: the design's "about 13 N per finger at 3 mm"
     assert hc_force(0.003, 0.0, 8.0e4, 2.4e4, 1.5) == pytest.approx(8.0e4 * 0.003**1.5, rel=1e-14)
     assert hc_force(0.003, 0.0, 8.0e4, 2.4e4, 1.5) == pytest.approx(13.145, abs=1e-3)
     x, xd = 0.002, 0.01
@@ -50,25 +54,49 @@ def test_kelvin_voigt_never_pulls(x: float, xdot: float, k: float, b: float) -> 
     assert kv_force(x, xdot, k, b) >= 0.0
 
 
-@pytest.mark.parametrize("x,xdot", [(0.003, 0.0), (0.002, 0.02), (0.004, -0.01)])
-def test_hunt_crossley_jacobian_finite_difference(x: float, xdot: float) -> None:
-    K, B, n = 8.0e4, 2.4e4, 1.5
-    analytic = hc_jacobian(x, xdot, K, B, n)
-    args = [K, B, n, x, xdot]
-    for i, d_analytic in enumerate(analytic):
-        h = 1e-6 * max(abs(args[i]), 1e-3)
-        up = list(args)
-        dn = list(args)
+@pytest.mark.parametrize("model", [CONTACT_HUNT_CROSSLEY, CONTACT_KELVIN_VOIGT])
+def test_the_crlb_jacobian_finite_difference(model: int) -> None:
+    """``contact_jacobians`` is what the Cramer-Rao bound of the flexible model is built on."""
+    x = np.array([0.003, 0.002, 0.004, -0.001, 0.0025])
+    xdot = np.array([0.0, 0.02, -0.01, 0.01, -5.0])  # the last: a release that clips the force
+    theta = np.array([8.0e4, 2.4e4, 1.5])
+    J = contact_jacobians(model, x, xdot, *theta)
+    for i in range(3):
+        h = 1e-6 * theta[i]
+        up, dn = theta.copy(), theta.copy()
         up[i] += h
         dn[i] -= h
-        numeric = (hc_force(up[3], up[4], up[0], up[1], up[2])
-                   - hc_force(dn[3], dn[4], dn[0], dn[1], dn[2])) / (2 * h)
-        assert d_analytic == pytest.approx(numeric, rel=1e-6, abs=1e-9), i
+        numeric = (contact_forces(model, x, xdot, *up) - contact_forces(model, x, xdot, *dn)) / (
+            2 * h)
+        np.testing.assert_allclose(J[:, i], numeric, rtol=1e-6, atol=1e-9, err_msg=str(i))
+    assert (J[3] == 0.0).all() and (J[4] == 0.0).all()  # no contact, clipped release
+    for k in range(x.size):  # the arrays agree with the scalar dispatch
+        assert contact_forces(model, x, xdot, *theta)[k] == contact_force(model, x[k], xdot[k],
+                                                                          *theta)
 
 
-def test_kelvin_voigt_jacobian() -> None:
-    assert kv_jacobian(0.002, 0.01, 1e4, 50.0) == (0.002, 0.01, 1e4, 50.0)
-    assert kv_jacobian(-0.002, 0.01, 1e4, 50.0) == (0.0, 0.0, 0.0, 0.0)
+@pytest.mark.parametrize(("width", "xdot"), [(False, 0.0), (False, 0.02), (True, -0.01),
+                                             (True, 0.03)])
+def test_the_gauss_newton_jacobian_finite_difference(width: bool, xdot: float) -> None:
+    """The regressor the Gauss-Newton update uses is the model's derivative in its scaled
+    parameters ``[ln K, B/K, n(, w0)]``, the width through ``x = (w0 - w) / 2``."""
+    w = 0.054
+    s = np.array([1.0, 1.0, 1.0, 0.01] if width else [1.0, 1.0, 1.0])
+    theta = np.array([math.log(8.0e4), 0.3, 1.5, 0.06][:s.size]) / s
+
+    def f(th: np.ndarray) -> float:
+        w0 = th[3] * s[3] if width else 0.06
+        return gn_model(th, s, 0.5 * (w0 - w), xdot, np.empty(s.size))
+
+    phi = np.empty(s.size)
+    F = gn_model(theta, s, 0.003, xdot, phi)
+    assert F == pytest.approx(hc_force(0.003, xdot, 8.0e4, 0.3 * 8.0e4, 1.5), rel=1e-12)
+    for i in range(s.size):
+        h = 1e-6
+        up, dn = theta.copy(), theta.copy()
+        up[i] += h
+        dn[i] -= h
+        assert phi[i] == pytest.approx((f(up) - f(dn)) / (2 * h), rel=1e-6), i
 
 
 def test_potential_is_the_integral_of_the_elastic_force() -> None:

@@ -22,10 +22,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from mmtele.errors import ScenarioError
-from mmtele.models.inertial import GRAVITY_W
 from mmtele.units import Force, Frequency, Length, Mass, Time, Velocity
-
-GRAVITY = tuple(float(g) for g in GRAVITY_W)  # [m/s^2], the models' one definition
 
 
 class _Strict(BaseModel):

@@ -8,7 +8,8 @@ ch. 3), and every unbiased estimator has ``cov(theta_hat) >= I^-1``. Here:
 
 - **inertial**: ``F_j = m (a_j - g_j) (+ b_j)`` per axis, with the true accelerations and the wrist
   sensor's white noise: the bound of ``m`` (and the biases);
-- **flexible**: ``F1 = K x1^n + B x1^n x1dot`` with the true penetration of finger 1 (which the
+- **flexible**: the contact model (:mod:`mmtele.models.contact`), ``F1 = K x1^n + B x1^n x1dot``
+  for Hunt-Crossley, with the true penetration of finger 1 (which the
   estimator does not know: it sees the width, not the object's shift) and the finger sensor's
   white noise: the bound of ``[K, B, n]``.
 
@@ -22,7 +23,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-GRAVITY_W = np.array([0.0, 0.0, -9.81])
+from mmtele.models.contact import CONTACT_HUNT_CROSSLEY, CONTACT_KELVIN_VOIGT, contact_jacobians
+from mmtele.models.inertial import GRAVITY_W
 
 
 def _inverse_diag(info: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -71,36 +73,14 @@ def inertial_axis_crlb(a: NDArray[np.float64], g: float, sigma: float) -> float:
     return float(sigma**2 / np.sum((np.asarray(a, float) - g) ** 2))
 
 
-def hunt_crossley_jacobian(x: NDArray[np.float64], xdot: NDArray[np.float64], K: float,
-                           B: float, n: float) -> NDArray[np.float64]:
-    """``dF/d[K, B, n]`` of the Hunt-Crossley force, shape (N, 3), zero out of contact."""
-    x = np.asarray(x, float)
-    xdot = np.asarray(xdot, float)
-    on = x > 0.0
-    xn = np.where(on, np.abs(x) ** n, 0.0)
-    f = K * xn + B * xn * xdot
-    on &= f > 0.0
-    J = np.zeros((x.size, 3))
-    J[on, 0] = xn[on]
-    J[on, 1] = xn[on] * xdot[on]
-    J[on, 2] = f[on] * np.log(x[on])
-    return J
-
-
 def flexible_crlb(x: NDArray[np.float64], xdot: NDArray[np.float64], K: float, B: float,
-                  n: float, sigma: float) -> dict[str, float]:
-    """Bound of ``[K, B, n]`` from the true penetration and its rate and white force noise
-    ``sigma`` [N]. Returns variances."""
-    J = hunt_crossley_jacobian(x, xdot, K, B, n)
+                  n: float, sigma: float, model: int = CONTACT_HUNT_CROSSLEY) -> dict[str, float]:
+    """Bound of ``[K, B, n]`` of contact ``model`` from the true penetration and its rate and
+    white force noise ``sigma`` [N]. Returns variances (``n``: 0 for Kelvin-Voigt, whose exponent
+    is fixed)."""
+    J = contact_jacobians(model, x, xdot, K, B, n)
+    if model == CONTACT_KELVIN_VOIGT:
+        var = _inverse_diag(J[:, :2].T @ J[:, :2] / sigma**2)
+        return {"K": float(var[0]), "B": float(var[1]), "n": 0.0}
     var = _inverse_diag(J.T @ J / sigma**2)
     return {"K": float(var[0]), "B": float(var[1]), "n": float(var[2])}
-
-
-def hunt_crossley_force(x: NDArray[np.float64], xdot: NDArray[np.float64],
-                        K: NDArray[np.float64] | float, B: NDArray[np.float64] | float,
-                        n: NDArray[np.float64] | float) -> NDArray[np.float64]:
-    """Vectorised Hunt-Crossley force that never pulls (parameters may vary per sample)."""
-    x = np.asarray(x, float)
-    with np.errstate(invalid="ignore", over="ignore"):
-        xn = np.where(x > 0.0, np.abs(x) ** n, 0.0)
-        return np.maximum(K * xn + B * xn * np.asarray(xdot, float), 0.0)

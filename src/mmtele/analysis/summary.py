@@ -12,7 +12,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mmtele.analysis.crlb import hunt_crossley_force
 from mmtele.analysis.metrics import (
     convergence_time,
     drift,
@@ -21,7 +20,9 @@ from mmtele.analysis.metrics import (
     relative_error_percentiles,
     window_mask,
 )
-from mmtele.scenario import GRAVITY, Scenario
+from mmtele.models.contact import CONTACT_HUNT_CROSSLEY, CONTACT_KELVIN_VOIGT, contact_forces
+from mmtele.models.inertial import GRAVITY_W
+from mmtele.scenario import Scenario
 
 THESIS = {
     "inertial_error_fast_pct": 2.1,
@@ -96,17 +97,14 @@ def compute_metrics(
     truth = {"K": obj.contact.K, "B": obj.contact.B, "n": obj.contact.n, "m": obj.mass}
 
     # the model's force at the true state: what a local model with these parameters would render
-    g = np.array(GRAVITY)
+    g = GRAVITY_W
     f_model = {ax: c(f"m_{ax}_hat") * (c(f"a_ee_{ax}_true") - g[j]) for j, ax in enumerate("xyz")}
     w_true = c("w_true")
     x_w = 0.5 * (c("w0_hat") - w_true)
     xdot_w = -0.5 * np.gradient(w_true, sc.dt) if w_true.size > 1 else np.zeros_like(w_true)
-    if sc.estimation.flexible.method == "kelvin_voigt":  # F = k x + b xdot
-        with np.errstate(invalid="ignore"):
-            F1_model = np.where(x_w > 0.0, np.maximum(c("K_hat") * x_w + c("B_hat") * xdot_w,
-                                                      0.0), 0.0)
-    else:
-        F1_model = hunt_crossley_force(x_w, xdot_w, c("K_hat"), c("B_hat"), c("n_hat"))
+    model = (CONTACT_KELVIN_VOIGT if sc.estimation.flexible.method == "kelvin_voigt"
+             else CONTACT_HUNT_CROSSLEY)
+    F1_model = contact_forces(model, x_w, xdot_w, c("K_hat"), c("B_hat"), c("n_hat"))
     inertial: dict[str, Any] = {}
     for ax in "xyz":
         per_axis: dict[str, Any] = {}

@@ -29,8 +29,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mmtele.analysis.crlb import hunt_crossley_force
-from mmtele.scenario import GRAVITY, Scenario
+from mmtele.models.contact import CONTACT_MODELS, contact_forces
+from mmtele.models.inertial import GRAVITY_W
+from mmtele.scenario import Scenario
 
 E_BOUND = 0.05
 """Energy [J] a port may give the operator before the run counts as unstable."""
@@ -50,13 +51,11 @@ def environment_forces(record: NDArray[np.float64], columns: tuple[str, ...],
     m = sc.master
     x_d = 0.5 * (sc.object.width - c("w_grip_master"))
     xdot_d = -0.5 * c("wdot_grip_master")
-    if sc.object.contact.model == "kelvin_voigt":
-        F = np.where(x_d > 0.0, np.maximum(c("K_true") * x_d + c("B_true") * xdot_d, 0.0), 0.0)
-    else:
-        F = hunt_crossley_force(x_d, xdot_d, c("K_true"), c("B_true"), c("n_true"))
+    F = contact_forces(CONTACT_MODELS[sc.object.contact.model], x_d, xdot_d, c("K_true"),
+                       c("B_true"), c("n_true"))
     F_env = np.clip(F / m.grip_force_scale, 0.0, m.grip_force_limit)
     a = np.column_stack([c(f"a_hand_{ax}_master") for ax in "xyz"])
-    f_env = -sc.object.mass * (a - np.array(GRAVITY)) / m.hand_force_scale
+    f_env = -sc.object.mass * (a - GRAVITY_W) / m.hand_force_scale
     norm = np.linalg.norm(f_env, axis=1)
     scale = np.where(norm > m.hand_force_limit, m.hand_force_limit / np.maximum(norm, 1e-12), 1.0)
     return F_env, f_env * scale[:, None]

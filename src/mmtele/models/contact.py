@@ -21,17 +21,18 @@ the estimators call the same code as a user does from Python.
 **One dispatch.** A contact model is named by an integer (:data:`CONTACT_HUNT_CROSSLEY`,
 :data:`CONTACT_KELVIN_VOIGT`; :data:`CONTACT_MODELS` maps the scenario's names to them), carried in
 the plant's parameters, the estimator's configuration and every parameter packet.
-:func:`contact_force`, :func:`contact_potential` and :func:`contact_jacobian` choose the model's
-function from it; the plant, the estimators' predictions, both renderers, the analysis and the
-Cramer-Rao bound call these three and nothing else, so a new model is added here once.
+:func:`contact_force` and :func:`contact_potential` choose the model's function from it, and
+:func:`contact_forces` / :func:`contact_jacobians` do the same over arrays.
+The plant, the estimators' predictions, both renderers, the analysis and the Cramer-Rao bound call
+these and nothing else, so a new model is added here once.
 For Kelvin-Voigt the exponent argument is ignored (``n = 1`` by the model).
 """
 
 from __future__ import annotations
 
-import math
-
+import numpy as np
 from numba import njit
+from numpy.typing import NDArray
 
 CONTACT_HUNT_CROSSLEY = 0
 CONTACT_KELVIN_VOIGT = 1
@@ -50,30 +51,6 @@ def hc_force(x: float, xdot: float, K: float, B: float, n: float) -> float:
 
 
 @njit(cache=True)
-def hc_jacobian(
-    x: float, xdot: float, K: float, B: float, n: float
-) -> tuple[float, float, float, float, float]:
-    """Partial derivatives of :func:`hc_force`.
-
-    Returns ``(dF/dK, dF/dB, dF/dn, dF/dx, dF/dxdot)``. Where the force is zero (no contact, or
-    the clipped release) every derivative is zero, matching the clipped function.
-    """
-    if x <= 0.0:
-        return 0.0, 0.0, 0.0, 0.0, 0.0
-    xn = x**n
-    f = K * xn + B * xn * xdot
-    if f <= 0.0:
-        return 0.0, 0.0, 0.0, 0.0, 0.0
-    lnx = math.log(x)
-    dF_dK = xn
-    dF_dB = xn * xdot
-    dF_dn = f * lnx  # d(x^n)/dn = x^n ln x
-    dF_dx = n * x ** (n - 1.0) * (K + B * xdot)
-    dF_dxdot = B * xn
-    return dF_dK, dF_dB, dF_dn, dF_dx, dF_dxdot
-
-
-@njit(cache=True)
 def hc_potential(x: float, K: float, n: float) -> float:
     """Elastic energy [J] stored in a Hunt-Crossley contact: ``K x^(n+1) / (n+1)`` for x > 0."""
     if x <= 0.0:
@@ -88,14 +65,6 @@ def kv_force(x: float, xdot: float, k: float, b: float) -> float:
         return 0.0
     f = k * x + b * xdot  # F = k x + b xdot
     return f if f > 0.0 else 0.0
-
-
-@njit(cache=True)
-def kv_jacobian(x: float, xdot: float, k: float, b: float) -> tuple[float, float, float, float]:
-    """Partial derivatives of :func:`kv_force`: ``(dF/dk, dF/db, dF/dx, dF/dxdot)``."""
-    if x <= 0.0 or k * x + b * xdot <= 0.0:
-        return 0.0, 0.0, 0.0, 0.0
-    return x, xdot, k, b
 
 
 @njit(cache=True)
@@ -124,19 +93,43 @@ def contact_potential(model: int, x: float, K: float, n: float) -> float:
 
 
 @njit(cache=True)
-def contact_jacobian(
-    model: int, x: float, xdot: float, K: float, B: float, n: float
-) -> tuple[float, float, float, float, float]:
-    """``(dF/dK, dF/dB, dF/dn, dF/dx, dF/dxdot)`` of :func:`contact_force` (``dF/dn = 0`` for
-    Kelvin-Voigt, whose exponent is fixed)."""
-    if model == CONTACT_KELVIN_VOIGT:
-        dk, db, dx, dxd = kv_jacobian(x, xdot, K, B)
-        return dk, db, 0.0, dx, dxd
-    return hc_jacobian(x, xdot, K, B, n)
-
-
-@njit(cache=True)
 def contact_model_of(code: float) -> int:
     """The contact model a packet's float field names; anything but Kelvin-Voigt's number
     (NaN included) reads as Hunt-Crossley, the default."""
     return CONTACT_KELVIN_VOIGT if code == CONTACT_KELVIN_VOIGT else CONTACT_HUNT_CROSSLEY
+
+
+def contact_forces(model: int, x: NDArray[np.float64], xdot: NDArray[np.float64],
+                   K: NDArray[np.float64] | float, B: NDArray[np.float64] | float,
+                   n: NDArray[np.float64] | float) -> NDArray[np.float64]:
+    """:func:`contact_force` over arrays [N], shape of ``x``; the parameters may vary per sample
+    (for the analysis: a record's estimates against its states)."""
+    x = np.asarray(x, float)
+    xdot = np.asarray(xdot, float)
+    with np.errstate(invalid="ignore", over="ignore"):
+        if model == CONTACT_KELVIN_VOIGT:
+            return np.where(x > 0.0, np.maximum(K * x + B * xdot, 0.0), 0.0)  # k x + b xdot
+        xn = np.where(x > 0.0, np.abs(x) ** n, 0.0)
+        return np.maximum(K * xn + B * xn * xdot, 0.0)  # K x^n + B x^n xdot
+
+
+def contact_jacobians(model: int, x: NDArray[np.float64], xdot: NDArray[np.float64], K: float,
+                      B: float, n: float) -> NDArray[np.float64]:
+    """``dF/d[K, B, n]`` of :func:`contact_forces`, shape (N, 3), zero where the force is (out
+    of contact, or a release that clips it); the ``n`` column is zero for Kelvin-Voigt."""
+    x = np.asarray(x, float)
+    xdot = np.asarray(xdot, float)
+    on = x > 0.0
+    J = np.zeros((x.size, 3))
+    if model == CONTACT_KELVIN_VOIGT:
+        on &= K * x + B * xdot > 0.0
+        J[on, 0] = x[on]
+        J[on, 1] = xdot[on]
+        return J
+    xn = np.where(on, np.abs(x) ** n, 0.0)
+    f = K * xn + B * xn * xdot
+    on &= f > 0.0
+    J[on, 0] = xn[on]
+    J[on, 1] = xn[on] * xdot[on]
+    J[on, 2] = f[on] * np.log(x[on])
+    return J

@@ -1,0 +1,92 @@
+"""The operator side renders the contact model the robot side estimated: the packet names it, and
+with Kelvin-Voigt what is rendered is ``k x + b xdot`` at the device's state, open loop and
+through the proxy alike."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mmtele.backends.seam import DeviceState
+from mmtele.channel.packets import ParamPacket
+from mmtele.models.contact import CONTACT_HUNT_CROSSLEY, CONTACT_KELVIN_VOIGT
+from mmtele.operator.coupling import CouplingParams, Rendered, render_coupled, rendered_init
+from mmtele.operator.render import Render, RenderParams, render_step
+from mmtele.scenario import load_scenario
+from mmtele.simulation import build
+
+RP = RenderParams(grip_force_scale=2.0, hand_force_scale=1.0, grip_force_limit=8.0,
+                  hand_force_limit=12.0, g_x=0.0, g_y=0.0, g_z=-9.81)
+CP = CouplingParams(k_c=300.0, b_c=19.0, rate=1.0)
+
+
+def _packet(model: int, K: float, B: float, n: float, w0: float = 0.06) -> np.ndarray:
+    p = np.zeros(int(ParamPacket.N_FIELDS))
+    p[ParamPacket.K], p[ParamPacket.B], p[ParamPacket.N_EXP] = K, B, n
+    p[ParamPacket.W0] = w0
+    p[ParamPacket.M:ParamPacket.M + 3] = 0.3
+    p[ParamPacket.FLAGS_FLEX] = p[ParamPacket.FLAGS_INERT] = -1.0
+    p[ParamPacket.CONTACT] = model
+    return p
+
+
+@pytest.mark.parametrize(("w", "wdot"), [(0.054, 0.0), (0.055, -0.01), (0.056, 0.02)])
+def test_kelvin_voigt_renders_k_x_plus_b_xdot(w: float, wdot: float) -> None:
+    k, b = 4.0e3, 30.0
+    x, xdot = 0.5 * (0.06 - w), -0.5 * wdot
+    out = np.zeros(int(Render.N_OUT))
+    render_step(_packet(CONTACT_KELVIN_VOIGT, k, b, 1.7), True, w, wdot, np.zeros(3), RP, out)
+    assert out[Render.F_FINGER_RAW] == pytest.approx((k * x + b * xdot) / 2.0, rel=1e-12)
+    # the same numbers as a Hunt-Crossley packet give K x^n + B x^n xdot
+    render_step(_packet(CONTACT_HUNT_CROSSLEY, k, b, 1.7), True, w, wdot, np.zeros(3), RP, out)
+    assert out[Render.F_FINGER_RAW] == pytest.approx(
+        (k * x**1.7 + b * x**1.7 * xdot) / 2.0, rel=1e-12)
+
+
+def test_the_proxy_renders_kelvin_voigt_too() -> None:
+    k, b, w, wdot = 4.0e3, 30.0, 0.055, -0.01
+    ds = np.zeros(int(DeviceState.N))
+    ds[DeviceState.P:DeviceState.P + 3] = (0.4, 0.0, 0.3)
+    ds[DeviceState.W], ds[DeviceState.WDOT] = w, wdot
+    rs = rendered_init(ds[DeviceState.P:DeviceState.P + 3])
+    out = np.zeros(int(Render.N_OUT))
+    render_coupled(rs, ds, _packet(CONTACT_KELVIN_VOIGT, k, b, 1.5), True, CP, RP, 1e-3, out)
+    assert rs[Rendered.CONTACT] == CONTACT_KELVIN_VOIGT
+    x, xdot = 0.5 * (0.06 - w), -0.5 * wdot
+    assert out[Render.F_FINGER_RAW] == pytest.approx((k * x + b * xdot) / 2.0, rel=1e-12)
+
+
+def test_a_model_switch_waits_until_the_finger_is_out_of_contact() -> None:
+    ds = np.zeros(int(DeviceState.N))
+    ds[DeviceState.W] = 0.055  # 2.5 mm into the object
+    rs = rendered_init(np.zeros(3))
+    out = np.zeros(int(Render.N_OUT))
+    hc = _packet(CONTACT_HUNT_CROSSLEY, 8e4, 2.4e4, 1.5)
+    render_coupled(rs, ds, hc, True, CP, RP, 1e-3, out)
+    before = out[Render.F_FINGER_RAW]
+    render_coupled(rs, ds, _packet(CONTACT_KELVIN_VOIGT, 4e3, 30.0, 1.0), True, CP, RP, 1e-3,
+                   out)
+    assert rs[Rendered.CONTACT] == CONTACT_HUNT_CROSSLEY  # in contact: no jump in the force
+    assert out[Render.F_FINGER_RAW] == pytest.approx(before, rel=1e-9)
+    ds[DeviceState.W] = 0.065  # the gripper opens past the object
+    render_coupled(rs, ds, _packet(CONTACT_KELVIN_VOIGT, 4e3, 30.0, 1.0), True, CP, RP, 1e-3,
+                   out)
+    assert rs[Rendered.CONTACT] == CONTACT_KELVIN_VOIGT and out[Render.F_FINGER_RAW] == 0.0
+
+
+def test_a_kelvin_voigt_run_renders_what_its_packets_say() -> None:
+    sc = load_scenario("paper-squeeze", ["duration=40", "estimation.flexible.method=kelvin_voigt",
+                                         "operator.motion=[]", "analysis.inertial_windows={}",
+                                         "analysis.flexible_windows={}",
+                                         "operator.grip=[{start: 2, duration: 36, "
+                                         "frequency: 0.25, amplitude: 0.003}]"])
+    r = build(sc).run()
+    K, B = r.col("K_rx"), r.col("B_rx")
+    x = 0.5 * (sc.object.width - r.col("w_grip_master"))
+    xdot = -0.5 * r.col("wdot_grip_master")
+    have = np.isfinite(K)
+    assert have.mean() > 0.9
+    expected = np.maximum(K * x + B * xdot, 0.0) / sc.master.grip_force_scale
+    np.testing.assert_allclose(r.col("F_finger_raw")[have], expected[have], rtol=1e-12,
+                               atol=1e-12)
+    assert r.col("F_finger_raw")[have].max() > 1.0  # the squeeze was felt
