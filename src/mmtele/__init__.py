@@ -1,22 +1,23 @@
 """mmtele: model-mediated teleoperation of a flexible object held in a robot's gripper.
 
-The package reads like the block diagram of the system (DESIGN.md section 2):
+The package's tree is the system's block diagram (``docs/architecture.md``):
 
-- :mod:`mmtele.models`: the physics of the grasped object (Hunt-Crossley, Kelvin-Voigt, inertial).
-- :mod:`mmtele.sim`: the robot side's environment: end effector, gripper, object, sensors.
-- :mod:`mmtele.signals`: streaming low-pass filters and differentiators.
-- :mod:`mmtele.estimation`: recursive least squares and the sub-model estimators.
-- :mod:`mmtele.channel`: the delayed network between the two sides.
-- :mod:`mmtele.master`: the operator side: scripted operator and local models.
-- :mod:`mmtele.simulation`: the one place where the blocks are wired into a run.
-- :mod:`mmtele.analysis`: metrics, spectra and reports.
+- :mod:`mmtele.models`: the physics of the grasped object (contact models, inertial model).
+- :mod:`mmtele.robot`: the robot side: controller, input gate, filters, estimators, its step.
+- :mod:`mmtele.operator`: the operator side: rendering, the proxy coupling, safety, its step.
+- :mod:`mmtele.channel`: between them: packets, the network, the receiver's rule, the send policy.
+- :mod:`mmtele.backends`: what the sides talk to across the seam: the simulated robot and device.
+- :mod:`mmtele.baselines`: the classic bilateral architectures, for comparison.
+- :mod:`mmtele.signals`, :mod:`mmtele.estimation`: streaming filters and estimators.
+- :mod:`mmtele.simulation`: the builder and the loop, wired as a table.
+- :mod:`mmtele.runtime`, :mod:`mmtele.bag`, :mod:`mmtele.analysis`, :mod:`mmtele.studies`: live
+  processes, recordings, metrics and reports, studies.
 """
 
 from mmtele.errors import (
     LogFileError,
     MmteleError,
     PacketError,
-    SampleError,
     ScenarioError,
 )
 
@@ -26,7 +27,6 @@ __all__ = [
     "LogFileError",
     "MmteleError",
     "PacketError",
-    "SampleError",
     "ScenarioError",
     "__version__",
 ]

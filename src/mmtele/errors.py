@@ -2,7 +2,9 @@
 
 Every error that a user can cause (a bad scenario, a damaged log, a malformed packet) is raised as
 one of these, with a message that names what was wrong and what would be valid. The CLI turns them
-into a one-line message and a non-zero exit status, never a traceback.
+into a one-line message and a non-zero exit status, never a traceback. A bad sensor sample is not
+an error: the robot side's input gate holds the last good value and counts it
+(:mod:`mmtele.robot.gate`).
 """
 
 
@@ -12,10 +14,6 @@ class MmteleError(Exception):
 
 class ScenarioError(MmteleError):
     """A scenario file is missing, unreadable, or has an unknown key or an invalid value."""
-
-
-class SampleError(MmteleError):
-    """A sensor sample cannot be used (NaN, infinite, or outside the sensor's range)."""
 
 
 class PacketError(MmteleError):

@@ -6,7 +6,7 @@ blocks it drives know nothing of either. A run folder holds::
     timeseries.parquet   every column of the record, one row per tick (only the ticks that ran,
                          if the run was interrupted; metrics.json then says "incomplete")
     scenario.yaml        the resolved scenario, every default filled in
-    metrics.json         every metric of DESIGN.md section 9 that applies
+    metrics.json         every metric of docs/design.md's "Metrics" that applies
     *.png, report.html   the figures and the report that shows them
     bag/                 with ``bag=True``: the run as a ROS 2 bag (MCAP), split per half
                          second so a run cut short leaves a readable bag (mmtele.bag.writer)

@@ -6,10 +6,9 @@ what would be valid. Values with physical units may be written as plain SI numbe
 with units (:mod:`mmtele.units`). A file may start from another with ``base: NAME`` and state only
 what differs; mappings merge key by key and lists are replaced whole.
 
-Defaults are the thesis's setup (DESIGN.md section 3): a 305 g Dragon Skin 30 block 60 mm wide
-with ``K = 8e4 N/m^1.5``, ``B = 2.4e4``, ``n = 1.5`` (plausible values, not measurements), a
-Franka-like end effector and gripper, and omega.7-like device limits.
-"""
+Defaults are the thesis's setup (docs/design.md, "The remote environment"): a 305 g Dragon Skin 30
+block 60 mm wide with ``K = 8e4 N/m^1.5``, ``B = 2.4e4``, ``n = 1.5`` (plausible values, not
+measurements), a Franka-like end effector and gripper, and omega.7-like device limits. """
 
 from __future__ import annotations
 

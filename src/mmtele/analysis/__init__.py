@@ -1,2 +1,2 @@
-"""Metrics, spectra and reports of runs (DESIGN.md section 9). Plotting lives in
+"""Metrics, spectra and reports of runs (docs/design.md, "Metrics"). Plotting lives in
 :mod:`mmtele.analysis.report` only; the metrics import no plotting library."""

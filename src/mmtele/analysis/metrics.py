@@ -1,4 +1,4 @@
-"""The metrics of DESIGN.md section 9, defined once.
+"""The metrics of docs/design.md ("Metrics"), defined once.
 
 - :func:`mean_tracking_error`: the thesis's ``mean|F_ref - F_est| / RMS(F_ref) * 100 %``.
 - :func:`relative_error_percentiles`: pointwise ``|F_ref - F_est| / |F_ref|``, as percentiles

@@ -210,7 +210,8 @@ def _explanation(sc: Scenario, metrics: dict[str, Any]) -> str:
             " % of the truth on average there, and the estimate is closer to the true force "
             f"({_fmt(slow['mean_error_vs_true_pct'])} %) than to the measured one: what the thesis "
             "saw as a failure at low frequency is mostly the noise that the filtered measurement "
-            "still carries (DESIGN.md section 5). The rigid-object run (<code>paper-rigid</code>) "
+            "still carries, as the inertial force falls towards the sensor's noise floor. The "
+            "rigid-object run (<code>paper-rigid</code>) "
             "gives the same figures, so flexibility is not the cause: the thesis's control "
             "experiment.</p>")
     if squeezing:

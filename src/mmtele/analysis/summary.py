@@ -1,4 +1,4 @@
-"""A run's metrics (DESIGN.md section 9), computed from its record and scenario.
+"""A run's metrics (docs/design.md, "Metrics"), computed from its record and scenario.
 
 "Measured" below is what the robot side's estimator sees and what the thesis plotted as measured:
 the sensor signal after the robot side's low-pass filters. The raw sensor signal, with its full

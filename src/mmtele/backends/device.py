@@ -130,3 +130,17 @@ def sim_device_write(k: int, be: SimDevice, force: NDArray[np.float64]) -> None:
           + force[DeviceCommand.F_FINGER])  # the finger force pushes the gripper open
     ds[DeviceState.WDOT] += h * fg / hp.grip_mass
     ds[DeviceState.W] += h * ds[DeviceState.WDOT]
+
+
+class SimDeviceBackend:
+    """The simulated device behind the :class:`~mmtele.backends.seam.DeviceBackend` protocol,
+    for the general path."""
+
+    def __init__(self, be: SimDevice) -> None:
+        self.be = be
+
+    def read(self, k: int, state: NDArray[np.float64]) -> None:
+        sim_device_read(k, self.be, state)
+
+    def write(self, k: int, force: NDArray[np.float64]) -> None:
+        sim_device_write(k, self.be, force)

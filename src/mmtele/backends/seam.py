@@ -18,12 +18,20 @@ entries its hardware takes.
 **Device backend.** Each tick the operator side reads the device's state
 (:class:`DeviceState`) and writes the forces to render on it (:class:`DeviceCommand`).
 
+A backend in Python implements :class:`RobotBackend` or :class:`DeviceBackend`, and the general
+path of :mod:`mmtele.simulation.general` runs the two sides against it; the simulated backends
+also have compiled step functions, which the fused simulation loop calls directly.
+
 All rows are float64 arrays in SI units, world frame ``W`` (z up).
 """
 
 from __future__ import annotations
 
 from enum import IntEnum
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
 
 # the sensor channels, in bank order (entries SENSORS + S_* of a RobotMeasurement)
 S_F1 = 0  # finger-1 normal force [N]
@@ -88,3 +96,26 @@ N_RMEAS = int(RobotMeasurement.N)
 N_RCMD = int(RobotCommand.N)
 N_DSTATE = int(DeviceState.N)
 N_DCMD = int(DeviceCommand.N)
+
+
+class RobotBackend(Protocol):
+    """A robot backend as the general path (:mod:`mmtele.simulation.general`) drives it; one
+    tick is ``read``, the robot side's command, ``write``."""
+
+    def read(self, k: int, meas: NDArray[np.float64]) -> None:
+        """The robot's state at the start of tick ``k`` into ``meas`` (entries ``STAMP`` to
+        ``F_GRIP`` of a RobotMeasurement row)."""
+
+    def write(self, k: int, cmd: NDArray[np.float64], meas: NDArray[np.float64]) -> None:
+        """Apply the RobotCommand ``cmd`` for tick ``k``; the tick's sensor samples into
+        ``meas`` (entries ``SENSORS`` on)."""
+
+
+class DeviceBackend(Protocol):
+    """A device backend as the general path drives it: ``read``, the operator side, ``write``."""
+
+    def read(self, k: int, state: NDArray[np.float64]) -> None:
+        """The device's state at tick ``k`` into ``state`` (a DeviceState row)."""
+
+    def write(self, k: int, force: NDArray[np.float64]) -> None:
+        """Render the DeviceCommand ``force`` for tick ``k``."""

@@ -60,3 +60,17 @@ def sim_robot_write(k: int, be: SimRobot, cmd: NDArray[np.float64],
     s = be.sensors
     sensor_bank_step(k, u, s, s.noise[k % s.noise.shape[0]],
                      meas[RobotMeasurement.SENSORS:RobotMeasurement.SENSORS + u.shape[0]])
+
+
+class SimRobotBackend:
+    """The simulated robot behind the :class:`~mmtele.backends.seam.RobotBackend` protocol,
+    for the general path."""
+
+    def __init__(self, be: SimRobot) -> None:
+        self.be = be
+
+    def read(self, k: int, meas: NDArray[np.float64]) -> None:
+        sim_robot_read(k, self.be, meas)
+
+    def write(self, k: int, cmd: NDArray[np.float64], meas: NDArray[np.float64]) -> None:
+        sim_robot_write(k, self.be, cmd, meas)

@@ -14,11 +14,10 @@ The regression is defined only for ``F > 0`` and ``x > 0``. A sample outside tha
 that is not finite, is skipped and counted; the state is left unchanged and ``log(0)`` is never
 formed.
 
-Known limits (DESIGN.md section 5), kept on purpose because this is the baseline: with a constant
-grip ``ln x`` hardly moves, so ``ln K`` and ``n ln x`` cannot be told apart and the estimates
-wander along a ridge while the force is still fitted; the log transform turns additive force noise
-into a biased, non-Gaussian error; the plain RLS winds up under poor excitation.
-"""
+Known limits (docs/design.md, "Estimation"), kept on purpose because this is the baseline: with a
+constant grip ``ln x`` hardly moves, so ``ln K`` and ``n ln x`` cannot be told apart and the
+estimates wander along a ridge while the force is still fitted; the log transform turns additive
+force noise into a biased, non-Gaussian error; the plain RLS winds up under poor excitation. """
 
 from __future__ import annotations
 

@@ -8,11 +8,10 @@ For each axis ``j`` of the world frame (thesis eq. 4 and 6)::
 so three independent mass estimates come out, one per axis. The thesis's initial guess is
 ``m = 0.305 kg``. A sample that is not finite is skipped and counted, per axis.
 
-Known limits (DESIGN.md section 5), kept on purpose because this is the baseline: on a horizontal
-axis at low frequency ``m a`` falls below the sensor's noise and bias, and the per-axis RLS then
-bends ``m_j`` to fit them; force and acceleration pass through different filter chains (one
-low-pass against low-pass, difference, low-pass), so their phases differ.
-"""
+Known limits (docs/design.md, "Estimation"), kept on purpose because this is the baseline: on a
+horizontal axis at low frequency ``m a`` falls below the sensor's noise and bias, and the per-axis
+RLS then bends ``m_j`` to fit them; force and acceleration pass through different filter chains (one
+low-pass against low-pass, difference, low-pass), so their phases differ. """
 
 from __future__ import annotations
 

@@ -28,9 +28,10 @@ Why this form:
 
 - **Numerical health.** ``R`` is a sum of positive definite and positive semi-definite terms, each
   added symmetrically, so it stays symmetric and positive definite by construction after any number
-  of updates; the step solves ``R d = g`` by Cholesky. The covariance-form update ``P - L phi^T P``
-  subtracts and can lose definiteness in floating point (the reason for Joseph or UD/Bierman forms
-  there); this form never subtracts.
+  of updates; the step solves ``R d = g`` through ``R``'s eigendecomposition (cyclic Jacobi
+  rotations, :func:`ir_eigen`), which also gives the determined directions. The covariance-form
+  update ``P - L phi^T P`` subtracts and can lose definiteness in floating point (the reason for
+  Joseph or UD/Bierman forms there); this form never subtracts.
 - **No wind-up.** Stabilised forgetting (Kulhavy & Zarrop 1993; Milek & Kraus 1995) forgets toward
   the prior information ``R0`` instead of toward zero, so ``R >= min(1, ...) R0 > 0`` always: under
   poor excitation ``P = R^-1`` is bounded by ``R0^-1`` instead of growing as ``lam^-k``. The
@@ -155,10 +156,10 @@ def ir_eigen(R: NDArray[np.float64], w: NDArray[np.float64], V: NDArray[np.float
 
 
 @njit(cache=True)
-def _subspace_step(R: NDArray[np.float64], g: NDArray[np.float64], w: NDArray[np.float64],
-                   V: NDArray[np.float64], p: int, sigma2: float, ts: float,
-                   free: NDArray[np.bool_], d: NDArray[np.float64]) -> None:
-    """``d = sum_i v_i v_i^T g / w_i`` over the eigen-directions known to ``ts``."""
+def _subspace_step(g: NDArray[np.float64], w: NDArray[np.float64], V: NDArray[np.float64],
+                   p: int, sigma2: float, ts: float, d: NDArray[np.float64]) -> None:
+    """``d += sum_i v_i v_i^T g / w_i`` over the eigenpairs ``(w_i, v_i)`` (the columns of
+    ``V``) of the first ``p`` whose direction is known to ``ts``: ``sigma^2 / w_i <= ts^2``."""
     w_max = 0.0
     for i in range(p):
         w_max = max(w_max, w[i])
@@ -228,7 +229,7 @@ def ir_step(
     ts = tol if tol_step < 0.0 else tol_step
     d = np.zeros(MAX_P)
     free = np.ones(MAX_P, dtype=np.bool_)
-    _subspace_step(R, g, w, V, p, sigma2, ts, free, d)
+    _subspace_step(g, w, V, p, sigma2, ts, d)
     # active set: a parameter that the step pushes through a bound is fixed there, and the
     # step is solved again for the others (one pass), so the fit is not lost to the clamp
     clamped = False
@@ -264,8 +265,7 @@ def ir_step(
             Vs = np.empty((MAX_P, MAX_P))
             ir_eigen(Rs, ws, Vs)
             ds = np.zeros(MAX_P)
-            all_free = np.ones(MAX_P, dtype=np.bool_)
-            _subspace_step(Rs, gs, ws, Vs, m, sigma2, ts, all_free, ds)
+            _subspace_step(gs, ws, Vs, m, sigma2, ts, ds)
             for a in range(m):
                 d[idx[a]] = ds[a]
     big = 0.0

@@ -5,7 +5,9 @@ version; for the robot side's step, whose arguments are the blocks' state (named
 fifty arrays), that takes 14 of the call's 28 µs. A live loop calls the same step with the same
 objects every tick, so :class:`Bound` resolves the compiled version once, from the first call's
 arguments, and then calls its entry point directly (the arguments are still unpacked, their types
-no longer looked up). If the types ever differ from the first call's, the dispatcher is used.
+no longer looked up). The types are not checked again: a caller must pass objects of the first
+call's types every time, as the live sides do (the same arrays and bundles each tick); an object of
+another type is not converted and must not be passed.
 """
 
 from __future__ import annotations

@@ -57,14 +57,14 @@ from mmtele.channel.policy import N_WATCHED, SendPolicy, send_state
 from mmtele.channel.receiver import RxState, rx_counts, rx_state
 from mmtele.estimation.flexible import thesis_flexible_theta0
 from mmtele.estimation.flexible_robust import (
-    FLEX_KELVIN_VOIGT,
     FLEX_METHODS,
     FLEX_THESIS,
+    flexible_contact_model,
     flexible_states,
 )
 from mmtele.estimation.inertial import INERT_METHODS, mass_bias_state
 from mmtele.estimation.info_rls import IRConfig
-from mmtele.models.contact import CONTACT_HUNT_CROSSLEY, CONTACT_KELVIN_VOIGT, CONTACT_MODELS
+from mmtele.models.contact import CONTACT_MODELS
 from mmtele.models.inertial import GRAVITY_W
 from mmtele.operator.coupling import CouplingParams, Rendered, rendered_init
 from mmtele.operator.render import Render, RenderParams
@@ -267,8 +267,7 @@ def build_robot_side(sc: Scenario) -> RobotSide:
     send = RobotSend(pol=SendPolicy(period=_packet_period(sc), deadband=ch.deadband or 0.0,
                                     keepalive=max(1, sc.ticks(ch.keepalive))),
                      tx=send_state(), watched=np.zeros(N_WATCHED),
-                     contact=CONTACT_KELVIN_VOIGT if flex_method == FLEX_KELVIN_VOIGT
-                     else CONTACT_HUNT_CROSSLEY)
+                     contact=flexible_contact_model(flex_method))
     return RobotSide(control=control, cfg=cfg, gate=input_gate(rows[:, 5], rows[:, 6]),
                      filters=filters, est=est, ro=np.zeros(N_OUT), send=send)
 
@@ -369,17 +368,25 @@ class Simulation:
         k_end = min(self.k + n_ticks, self.n_ticks)
         start = self.k
         while True:
-            while self.changes and self.changes[0][0] <= self.k:
-                _, ch = self.changes.pop(0)
-                pp = self.robot.pp._replace(**{p: getattr(ch, p) for p in ("K", "B", "n")
-                                               if getattr(ch, p) is not None})
-                self.robot = self.robot._replace(pp=pp)
+            self.apply_changes(self.k)
             k1 = min(k_end, self.changes[0][0]) if self.changes else k_end
             run_ticks(self.k, k1, self.robot_side, self.robot, self.operator_side, self.device,
                       self.channel, self.meas, self.record)
             self.k = k1
             if self.k >= k_end:
                 return self.k - start
+
+    def apply_changes(self, k: int) -> bool:
+        """Apply the object's step changes due by tick ``k`` to the simulated robot; True if one
+        was applied (``self.robot`` is then a new bundle)."""
+        changed = False
+        while self.changes and self.changes[0][0] <= k:
+            _, ch = self.changes.pop(0)
+            pp = self.robot.pp._replace(**{p: getattr(ch, p) for p in ("K", "B", "n")
+                                           if getattr(ch, p) is not None})
+            self.robot = self.robot._replace(pp=pp)
+            changed = True
+        return changed
 
     def run(
         self, chunk_ticks: int = 5000, progress: Callable[[int], None] | None = None

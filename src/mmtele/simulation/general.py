@@ -1,0 +1,144 @@
+"""The general path: both sides against any backends, one tick at a time from Python.
+
+The fused loop of :mod:`mmtele.simulation.loop` is compiled against the simulated backends. This
+path runs the same steps, in the same order (the rows of :data:`~mmtele.simulation.loop.WIRING`),
+against any object that speaks the seam (:class:`~mmtele.backends.seam.RobotBackend`,
+:class:`~mmtele.backends.seam.DeviceBackend`): a MuJoCo model, a driver for a real arm or device,
+or the simulated backends themselves, with which it computes the fused loop's record to the bit
+(``tests/test_general.py``). Each step is called through :class:`~mmtele.runtime.fastcall.Bound`,
+so a tick costs one compiled call per row, not a type dispatch over the bundles.
+
+Columns: the robot side's and the operator side's as always; a simulated backend's truth through
+its own writer, and for any other backend what the sides saw of it (the command followed, the
+device's state as read).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from mmtele.backends.device import SimDeviceBackend
+from mmtele.backends.seam import (
+    N_RMEAS,
+    N_SENSOR,
+    DeviceBackend,
+    DeviceState,
+    RobotBackend,
+    RobotCommand,
+    RobotMeasurement,
+)
+from mmtele.backends.sim_robot import SimRobotBackend
+from mmtele.channel.network import link_send
+from mmtele.channel.packets import KIND_COMMAND, CommandPacket, ParamPacket
+from mmtele.channel.receiver import RX_ACCEPTED, packet_age
+from mmtele.operator.side import command_packet, operator_step
+from mmtele.robot.side import backward_packet, robot_control, robot_estimate
+from mmtele.runtime.fastcall import Bound
+from mmtele.simulation.builder import Simulation
+from mmtele.simulation.loop import receive
+from mmtele.simulation.record import Col
+from mmtele.simulation.recorders import (
+    record_operator_side,
+    record_robot_side,
+    record_sequences,
+    record_sim_device,
+    record_sim_robot,
+)
+
+_S = int(RobotMeasurement.SENSORS)
+
+
+@njit(cache=True)
+def record_command(rec: NDArray[np.float64], k: int, cmd: NDArray[np.float64]) -> None:
+    """Row ``k``'s target the robot followed (``cmd``, RobotCommand), for any robot backend."""
+    for i in range(3):
+        rec[k, Col.P_CMD_X_RX + i] = cmd[RobotCommand.P + i]
+    rec[k, Col.W_CMD_RX] = cmd[RobotCommand.W]
+
+
+@njit(cache=True)
+def record_device_state(rec: NDArray[np.float64], k: int, ds: NDArray[np.float64]) -> None:
+    """Row ``k``'s device state as the operator side read it (DeviceState), for any device
+    backend."""
+    for i in range(3):
+        rec[k, Col.P_HAND_X_MASTER + i] = ds[DeviceState.P + i]
+        rec[k, Col.V_HAND_X_MASTER + i] = ds[DeviceState.V + i]
+        rec[k, Col.A_HAND_X_MASTER + i] = ds[DeviceState.A + i]
+    rec[k, Col.W_GRIP_MASTER] = ds[DeviceState.W]
+    rec[k, Col.WDOT_GRIP_MASTER] = ds[DeviceState.WDOT]
+
+
+class GeneralRun:
+    """A built simulation's sides and channel, run against ``robot`` and ``device`` (the
+    simulation's own backends if None)."""
+
+    def __init__(self, sim: Simulation, robot: RobotBackend | None = None,
+                 device: DeviceBackend | None = None) -> None:
+        self.sim = sim
+        self.robot = robot if robot is not None else SimRobotBackend(sim.robot)
+        self.device = device if device is not None else SimDeviceBackend(sim.device)
+        self.meas = np.zeros(N_RMEAS)
+        self.k = 0
+        steps: tuple[Any, ...] = (
+            command_packet, link_send, receive, robot_control, robot_estimate, backward_packet,
+            packet_age, operator_step, record_robot_side, record_operator_side,
+            record_sequences, record_sim_robot, record_sim_device, record_command,
+            record_device_state)
+        self._steps = {f.py_func.__name__: Bound(f) for f in steps}
+
+    def tick(self) -> None:
+        """Tick ``self.k``, then advance it."""
+        s, sim, k = self._steps, self.sim, self.k
+        rs, os, ch = sim.robot_side, sim.operator_side, sim.channel
+        meas, rec = self.meas, sim.record
+        ctl, snd = rs.control, rs.send
+        t = k * os.cfg.h
+        if isinstance(self.robot, SimRobotBackend) and sim.apply_changes(k):
+            self.robot.be = sim.robot  # the object's step change, as the fused loop has it
+        self.device.read(k, os.ds)
+        s["command_packet"](os, k, t, ch.cmd_tx)
+        s["link_send"](k, ch.cmd_tx, ch.fwd_p, ch.fwd)
+        s["receive"](k, t, ch.fwd, ch.rx_cmd, KIND_COMMAND, ch.cmd_rx, ctl.held)
+        self.robot.read(k, meas)
+        s["robot_control"](ctl, meas)
+        self.robot.write(k, ctl.cmd, meas)
+        s["robot_estimate"](k, rs, meas)
+        sent = s["backward_packet"](k, snd, ctl, rs.ro, rs.filters.work, t, ch.par_tx)
+        if sent:
+            s["link_send"](k, ch.par_tx, ch.bwd_p, ch.bwd)
+        if s["receive"](k, t, ch.bwd, ch.rx_par, ch.kind_back, ch.par_rx, os.params):
+            os.have[0] = 1
+        have = os.have[0] == 1
+        age = s["packet_age"](t, os.params[ParamPacket.STAMP]) if have else math.inf
+        gain = s["operator_step"](os, age)
+        self.device.write(k, os.force)
+
+        rec[k, Col.T] = t
+        s["record_robot_side"](rec, k, meas[_S:_S + N_SENSOR], rs.ro)
+        if isinstance(self.robot, SimRobotBackend):
+            s["record_sim_robot"](rec, k, self.robot.be, ctl.cmd)
+        else:
+            s["record_command"](rec, k, ctl.cmd)
+        s["record_operator_side"](rec, k, os, age, gain)
+        if isinstance(self.device, SimDeviceBackend):
+            s["record_sim_device"](rec, k, self.device.be)
+        else:
+            s["record_device_state"](rec, k, os.ds)
+        s["record_sequences"](rec, k, ch.cmd_tx[CommandPacket.SEQ],
+                              ctl.held[CommandPacket.SEQ] if ch.rx_cmd.i[RX_ACCEPTED] > 0
+                              else math.nan,
+                              ch.par_tx[ParamPacket.SEQ] if sent else math.nan,
+                              os.params[ParamPacket.SEQ] if have else math.nan)
+        self.k = k + 1
+
+    def run(self, n_ticks: int | None = None) -> NDArray[np.float64]:
+        """Run ``n_ticks`` (all that are left if None); returns the record."""
+        end = self.sim.n_ticks if n_ticks is None else min(self.k + n_ticks, self.sim.n_ticks)
+        while self.k < end:
+            self.tick()
+        return self.sim.record
