@@ -55,8 +55,10 @@ from mmtele.estimation.info_rls import (
     ir_add,
     ir_begin,
     ir_end,
+    ir_flag_mask,
     ir_reset,
     ir_state,
+    ir_std,
 )
 from mmtele.models.contact import CONTACT_HUNT_CROSSLEY, CONTACT_KELVIN_VOIGT, contact_force
 
@@ -184,6 +186,24 @@ def robust_flexible_physical(method: int, st1: IRState, st2: IRState) -> tuple[f
         return st1.theta_s[0] * st1.s[0], st1.theta_s[1] * st1.s[1], 1.0
     K = math.exp(st1.theta_s[0] * st1.s[0])
     return K, st1.theta_s[1] * st1.s[1] * K, st1.theta_s[2] * st1.s[2]
+
+
+@njit(cache=True)
+def robust_flexible_confidence(method: int, st1: IRState, st2: IRState,
+                               K: float) -> tuple[float, float, float, int]:
+    """Standard deviations of ``K``, ``B``, ``n`` and the identifiability bits (bit 0 K, 1 B,
+    2 n, 3 w0) of a robust flexible method at its estimate ``K``, mapped from its own
+    parametrisation."""
+    if method == FLEX_KELVIN_VOIGT:
+        return ir_std(st1, 0), ir_std(st1, 1), 0.0, ir_flag_mask(st1) | 4  # n = 1 by the model
+    if method == FLEX_DOUBLE_STAGE:
+        m2 = ir_flag_mask(st2)
+        return (K * ir_std(st2, 0),  # from ln K
+                ir_std(st1, 1), ir_std(st2, 1),
+                (m2 & 1) | (ir_flag_mask(st1) & 2) | ((m2 & 2) << 1))
+    return (K * ir_std(st1, 0),  # from ln K
+            K * ir_std(st1, 1),  # from B/K
+            ir_std(st1, 2), ir_flag_mask(st1))
 
 
 @njit(cache=True)

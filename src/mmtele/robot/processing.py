@@ -39,11 +39,10 @@ from mmtele.estimation.flexible import (
     thesis_flexible_step,
 )
 from mmtele.estimation.flexible_robust import (
-    FLEX_DOUBLE_STAGE,
     FLEX_GAUSS_NEWTON,
-    FLEX_KELVIN_VOIGT,
     FLEX_THESIS,
     gn_width,
+    robust_flexible_confidence,
     robust_flexible_physical,
     robust_flexible_predict,
     robust_flexible_step,
@@ -155,29 +154,6 @@ def _start_at_rest(z: NDArray[np.float64], zi: NDArray[np.float64],
 
 
 @njit(cache=True)
-def _flexible_confidence(method: int, st1: IRState, st2: IRState, K: float,
-                         out: NDArray[np.float64]) -> None:
-    """Standard deviations of ``K``, ``B``, ``n`` and the identifiability bits of a robust
-    flexible method, mapped from its own parametrisation (bit 0 K, 1 B, 2 n, 3 w0)."""
-    if method == FLEX_KELVIN_VOIGT:
-        out[RobotOut.STD_K] = ir_std(st1, 0)
-        out[RobotOut.STD_B] = ir_std(st1, 1)
-        out[RobotOut.STD_N] = 0.0
-        out[RobotOut.FLEX_FLAGS] = ir_flag_mask(st1) | 4  # n = 1 by the model
-    elif method == FLEX_DOUBLE_STAGE:
-        out[RobotOut.STD_K] = K * ir_std(st2, 0)  # from ln K
-        out[RobotOut.STD_B] = ir_std(st1, 1)
-        out[RobotOut.STD_N] = ir_std(st2, 1)
-        m2 = ir_flag_mask(st2)
-        out[RobotOut.FLEX_FLAGS] = (m2 & 1) | (ir_flag_mask(st1) & 2) | ((m2 & 2) << 1)
-    else:
-        out[RobotOut.STD_K] = K * ir_std(st1, 0)  # from ln K
-        out[RobotOut.STD_B] = K * ir_std(st1, 1)  # from B/K
-        out[RobotOut.STD_N] = ir_std(st1, 2)
-        out[RobotOut.FLEX_FLAGS] = ir_flag_mask(st1)
-
-
-@njit(cache=True)
 def robot_side_tick(
     k: int,
     y_meas: NDArray[np.float64],
@@ -262,7 +238,11 @@ def robot_side_tick(
         else:
             est.flex_counts[1] += 1
         K, B, n = robust_flexible_physical(fm, st1, st2)
-        _flexible_confidence(fm, st1, st2, K, out)
+        std_K, std_B, std_n, flags = robust_flexible_confidence(fm, st1, st2, K)
+        out[RobotOut.STD_K] = std_K
+        out[RobotOut.STD_B] = std_B
+        out[RobotOut.STD_N] = std_n
+        out[RobotOut.FLEX_FLAGS] = flags
     # inertial: F = m (a - g) (+ b)
     a_f = d_filt[0:3]
     if cfg.inert_method == INERT_THESIS:
