@@ -118,6 +118,25 @@ def _contact(p: PlantParams, x: float, xdot: float) -> float:
 
 
 @njit(cache=True)
+def _fingers(x: NDArray[np.float64],
+             p: PlantParams) -> tuple[float, float, float, float, float, float]:
+    """The contact along the closing axis at state ``x``: the shift ``s``, both penetrations,
+    finger 1's penetration rate, and both finger forces."""
+    if p.shift_free > 0.5:
+        s = x[X.P_O + 1] - x[X.P_EE + 1]
+        sdot = x[X.V_O + 1] - x[X.V_EE + 1]
+    else:
+        s = 0.0
+        sdot = 0.0
+    half = 0.5 * (p.w0 - x[X.W])
+    x1 = half + s  # x1 = (w0 - w)/2 + s
+    x2 = half - s  # x2 = (w0 - w)/2 - s
+    x1dot = -0.5 * x[X.WDOT] + sdot
+    x2dot = -0.5 * x[X.WDOT] - sdot
+    return s, x1, x2, x1dot, _contact(p, x1, x1dot), _contact(p, x2, x2dot)
+
+
+@njit(cache=True)
 def plant_measure(x: NDArray[np.float64], p: PlantParams, t: float,
                   meas: NDArray[np.float64]) -> None:
     """The robot's own state at time ``t`` [s] into ``meas`` (a RobotMeasurement row, entries
@@ -130,15 +149,7 @@ def plant_measure(x: NDArray[np.float64], p: PlantParams, t: float,
         meas[RobotMeasurement.V_EE + i] = x[X.V_EE + i]
     meas[RobotMeasurement.W] = x[X.W]
     meas[RobotMeasurement.WDOT] = x[X.WDOT]
-    if p.shift_free > 0.5:
-        s = x[X.P_O + 1] - x[X.P_EE + 1]
-        sdot = x[X.V_O + 1] - x[X.V_EE + 1]
-    else:
-        s = 0.0
-        sdot = 0.0
-    half = 0.5 * (p.w0 - x[X.W])
-    F1 = _contact(p, half + s, -0.5 * x[X.WDOT] + sdot)
-    F2 = _contact(p, half - s, -0.5 * x[X.WDOT] - sdot)
+    _, _, _, _, F1, F2 = _fingers(x, p)
     meas[RobotMeasurement.F_GRIP] = 0.5 * (F1 + F2)
 
 
@@ -177,21 +188,8 @@ def plant_step(
     start of the step into ``truth`` (shape (N_TRUTH,), layout :class:`Truth`).
     """
     w = x[X.W]
-    wdot = x[X.WDOT]
     # --- contact along the closing axis
-    if p.shift_free > 0.5:
-        s = x[X.P_O + 1] - x[X.P_EE + 1]
-        sdot = x[X.V_O + 1] - x[X.V_EE + 1]
-    else:
-        s = 0.0
-        sdot = 0.0
-    half = 0.5 * (p.w0 - w)
-    x1 = half + s  # x1 = (w0 - w)/2 + s
-    x2 = half - s  # x2 = (w0 - w)/2 - s
-    x1dot = -0.5 * wdot + sdot
-    x2dot = -0.5 * wdot - sdot
-    F1 = _contact(p, x1, x1dot)
-    F2 = _contact(p, x2, x2dot)
+    s, x1, x2, x1dot, F1, F2 = _fingers(x, p)
 
     # --- friction carry across the closing axis (x and z), slip above mu (F1 + F2)
     dx = x[X.P_O] - x[X.P_EE] - x[X.ANCHOR_X]
