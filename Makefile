@@ -37,3 +37,4 @@ bench: $(VENV)/.dev
 
 clean:
 	rm -rf $(VENV) runs build src/*.egg-info
+	find src tests benchmarks examples -name __pycache__ -type d -prune -exec rm -rf {} +

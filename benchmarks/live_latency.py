@@ -3,7 +3,7 @@ UDP, in the same run.
 
 A child process echoes both: a Zenoh peer republishing ``<prefix>/ping`` on ``<prefix>/pong``,
 and a UDP socket on 127.0.0.1 sending every datagram back. The parent sends one frame at a time
-(a parameter frame's size, 134 bytes) and times the round trip. Loopback only; a bounded number
+(a parameter frame's size, 142 bytes) and times the round trip. Loopback only; a bounded number
 of frames. Needs the ``live`` extra.
 
     python benchmarks/live_latency.py [--n 2000] [--json FILE]
@@ -22,7 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-SIZE = 134
+from mmtele.runtime.wire import KIND_PARAMS, frame_size
+
+SIZE = frame_size(KIND_PARAMS)
 
 
 def echo(port_udp: int, endpoint: str) -> None:

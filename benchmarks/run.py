@@ -45,6 +45,7 @@ from mmtele.estimation.rls import rls_update
 from mmtele.operator.render import Render, render_step
 from mmtele.operator.side import OperatorSide, operator_step
 from mmtele.robot.processing import N_OUT, robot_side_tick
+from mmtele.runtime.fastcall import Bound
 from mmtele.scenario import load_scenario
 from mmtele.signals.filters import sos_bank_step
 from mmtele.simulation import build
@@ -258,11 +259,12 @@ def bench_ticks(n: int) -> dict[str, float]:
     os.params[:] = params
     os.have[0] = 1
     os.fade[0] = 1.0
-    hand_tick(0, os, dev)
+    tick = Bound(hand_tick)  # resolved once, as a live side calls its tick (runtime/fastcall.py)
+    tick(0, os, dev)
 
     def operator_hand() -> None:
         for k in range(n):
-            hand_tick(k, os, dev)
+            tick(k, os, dev)
 
     sos = rs.filters.sos
     x = rng.standard_normal(n)
