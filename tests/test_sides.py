@@ -112,3 +112,26 @@ def test_the_parameter_age_is_the_time_since_the_sender_stamped_it(case) -> None
     expected = k * sc.dt - np.array([sent_at[int(s)] for s in used[k]]) * sc.dt
     assert np.array_equal(age[k], expected)  # now minus the stamp, not minus the arrival
     assert age[k].min() == pytest.approx(BACK * sc.dt)  # never younger than the delay
+
+
+def test_each_live_side_builds_only_its_own_blocks(monkeypatch: pytest.MonkeyPatch) -> None:
+    """An operator process builds no plant, sensors or estimators, and a robot process no
+    device or rendering; the operator side's gravity is its own, not the robot side's."""
+    from mmtele.simulation import builder
+
+    def refuse(name: str):  # type: ignore[no-untyped-def]
+        def f(*_args: object) -> None:
+            raise AssertionError(f"{name} built")
+        return f
+
+    sc = load_scenario("live")
+    with monkeypatch.context() as m:
+        for name in ("build", "build_robot_side", "build_sim_robot", "build_channel"):
+            m.setattr("mmtele.runtime.sides." + name, refuse(name), raising=False)
+        op = OperatorSide(sc, 1)
+    with monkeypatch.context() as m:
+        for name in ("build", "build_operator_side", "build_sim_device", "build_channel"):
+            m.setattr("mmtele.runtime.sides." + name, refuse(name), raising=False)
+        robot = RobotSide(sc, 1)
+    robot.side.est.g_W[:] = 0.0  # the robot side's estimator state is not what the operator uses
+    assert (op.side.rp.g_x, op.side.rp.g_y, op.side.rp.g_z) == tuple(builder.GRAVITY_W)
