@@ -31,6 +31,12 @@ def _port() -> int:
         return int(s.getsockname()[1])
 
 
+LEAD = 8.0
+"""Seconds between starting the side processes and their common start [s]: a side needs about
+4.5 s on a two-core machine to import and load its compiled code, and one that starts late
+records fewer ticks before the kill the tests time by the wall clock."""
+
+
 def _side(which: str, out: Path, duration: float, start_at: float, net: list[str],
           ) -> subprocess.Popen[bytes]:
     return subprocess.Popen(EXE + [which, "--duration", str(duration), "--out", str(out),
@@ -93,7 +99,7 @@ def test_two_processes_over_the_relay_estimate_as_one_process_does(tmp_path: Pat
 def test_the_operator_side_fades_when_the_robot_side_dies_and_resumes(tmp_path: Path) -> None:
     warm_up(load_scenario("live"))
     ep = f"tcp/127.0.0.1:{_port()}"
-    t0 = time.time() + 4.0
+    t0 = time.time() + LEAD
     master = _side("master", tmp_path / "m", 12.0, t0, ["--listen", ep])
     first = _side("slave", tmp_path / "s1", 12.0, t0, ["--connect", ep])
     try:
@@ -141,7 +147,7 @@ def test_the_operator_side_fades_when_the_robot_side_dies_and_resumes(tmp_path: 
 def test_the_robot_side_holds_when_the_operator_side_dies(tmp_path: Path) -> None:
     warm_up(load_scenario("live"))
     ep = f"tcp/127.0.0.1:{_port()}"
-    t0 = time.time() + 4.0
+    t0 = time.time() + LEAD
     slave = _side("slave", tmp_path / "s", 8.0, t0, ["--listen", ep])
     master = _side("master", tmp_path / "m", 8.0, t0, ["--connect", ep])
     try:
