@@ -8,16 +8,18 @@ import numpy as np
 import pytest
 
 from mmtele.channel.network import LinkParams, LinkStat, link_draws, link_pop, link_send, link_state
-from mmtele.channel.packets import KIND_COMMAND, KIND_PARAMS
+from mmtele.channel.packets import KIND_COMMAND, KIND_PARAMS, CommandPacket
 from mmtele.channel.policy import deadband_should_send
 from mmtele.channel.receiver import (
     R_DUPLICATE,
+    R_FUTURE,
     R_LATE,
     R_OUT_OF_ORDER,
-    R_REPLAYED,
+    R_RANGE,
+    R_SESSION,
     R_WRONG_KIND,
-    REASONS,
     rx_counts,
+    rx_expect,
     rx_rule,
     rx_state,
 )
@@ -102,23 +104,37 @@ def test_draws_make_a_run_reproducible() -> None:
 
 
 def test_receiver_rules() -> None:
-    rx = rx_state(KIND_COMMAND, 0.050)
+    rx = rx_state(KIND_COMMAND, 0.050, future=0.020)
+    b = rx.box
 
     def take(seq: int, stamp: float, now: float, session: int = 7,
-             kind: int = KIND_COMMAND) -> int:
-        return rx_rule(rx.i, rx.seq, rx.f, kind, session, np.uint64(seq), stamp, now)
+             kind: int = KIND_COMMAND, x: float = 0.4) -> int:
+        row = np.zeros(int(CommandPacket.N_FIELDS))
+        row[0], row[1], row[CommandPacket.P] = seq, stamp, x
+        return rx_rule(rx.i, rx.seq, rx.f, b.lo, b.hi, b.nan_ok, b.speed, kind,
+                       np.uint64(session), row, row.shape[0], now)
 
     assert take(5, 0.100, 0.110) == 0
     assert take(5, 0.100, 0.111) == R_DUPLICATE
     assert take(4, 0.099, 0.112) == R_OUT_OF_ORDER
     assert take(9, 0.010, 0.112) == R_LATE
     assert take(8, 0.105, 0.113, kind=KIND_PARAMS) == R_WRONG_KIND
-    assert take(1, 0.090, 0.113, session=8) == R_REPLAYED  # another session, an older stamp
-    assert take(6, 0.101, 0.113) == 0
-    assert take(1, 0.112, 0.114, session=8) == 0  # a restarted sender, newer: taken
+    assert take(9, 3.113, 0.113) == R_FUTURE  # 3 s ahead
+    assert take(9, 1e12, 0.113) == R_FUTURE
+    assert take(9, 0.112, 0.113, x=np.nan) == R_RANGE
+    assert take(6, 0.101, 0.113) == 0  # none of the refused changed the reference
+    # a new session is taken as its first, whatever its sequence number or stamp order
+    assert take(1, 0.090, 0.113, session=8) == 0
+    # once a handshake names the session, any other is refused, and stamps are taken into the
+    # receiver's clock by the offset
+    rx_expect(rx, 9, offset=-10.0)
+    assert take(2, 0.111, 0.113, session=8) == R_SESSION
+    assert take(1, 10.110, 0.113, session=9) == 0  # stamped 10 s ahead by the sender's clock
+    assert take(2, 10.200, 0.113, session=9) == R_FUTURE
     c = rx_counts(rx)
-    assert c["accepted"] == 3 and int(rx.seq[0]) == 1
-    assert [c[r] for r in REASONS[7:]] == [1, 1, 1, 1, 1]
+    assert c["accepted"] == 4 and int(rx.seq[0]) == 1
+    assert [c[r] for r in ("wrong_kind", "other_session", "duplicate", "out_of_order", "late",
+                           "future", "range")] == [1, 1, 1, 1, 1, 3, 1]
 
 
 def test_deadband_sends_on_a_weber_step_or_the_keepalive() -> None:

@@ -21,7 +21,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from mmtele.errors import ScenarioError
-from mmtele.units import Force, Frequency, Length, Mass, Time, Velocity
+from mmtele.units import Acceleration, Force, Frequency, Length, Mass, Time, Velocity
 
 
 class _Strict(BaseModel):
@@ -421,6 +421,47 @@ class MasterConfig(_Strict):
         return self
 
 
+# --------------------------------------------------------------------------- safety
+class SafetyConfig(_Strict):
+    """What each side accepts from the other, and the robot side's own limits.
+
+    **Received fields** (:mod:`mmtele.channel.checks`): a command is refused whole unless every
+    field is finite, its position lies in the workspace box ``workspace_lo``..``workspace_hi``
+    [m], its velocity's norm is at most ``speed_max`` and its width lies in
+    ``0``..``width_max``; a parameter packet unless ``0 < K <= stiffness_max``,
+    ``0 <= B <= damping_max``, ``0 < n <= 5``, ``0 < w0 <= width_max`` and every mass lies in
+    ``0``..``mass_max``. A packet stamped more than ``clock_tolerance`` (plus the handshake's
+    own uncertainty) ahead of the receiver's clock is refused as from the future.
+
+    **The robot side** follows the newest command through a rate limiter (``speed_max``,
+    ``acceleration_max``); without commands for the link timeout it brakes at
+    ``stop_deceleration`` to a stop and holds there. Past ``finger_force_max`` (the gripper's
+    grasp force) or ``wrist_force_max`` (the wrist sensor's norm) it stops in the same way, opens
+    to the width of its last safe force, and stays there (a reflex, latched for the run)."""
+
+    workspace_lo: tuple[Length, Length, Length] = (0.15, -0.5, 0.0)
+    workspace_hi: tuple[Length, Length, Length] = (0.85, 0.5, 0.9)
+    speed_max: Velocity = Field(0.5, gt=0.0, le=2.0, description="[m/s]")
+    acceleration_max: Acceleration = Field(10.0, gt=0.0, le=100.0, description="[m/s^2]")
+    stop_deceleration: Acceleration = Field(3.0, gt=0.0, le=100.0, description="[m/s^2]")
+    width_max: Length = Field(0.08, gt=0.0, le=0.5, description="the gripper's opening [m]")
+    finger_force_max: Force = Field(60.0, gt=0.0, le=1e4, description="reflex [N]")
+    wrist_force_max: Force = Field(60.0, gt=0.0, le=1e4, description="reflex [N]")
+    mass_max: Mass = Field(5.0, gt=0.0, le=100.0)
+    stiffness_max: float = Field(1e8, gt=0.0, le=1e12, description="[N/m^n]")
+    damping_max: float = Field(1e8, gt=0.0, le=1e12, description="[N s/m^(n+1)]")
+    clock_tolerance: Time = Field(0.02, ge=0.0, le=10.0)
+
+    @model_validator(mode="after")
+    def _box(self) -> SafetyConfig:
+        if not all(lo < hi for lo, hi in zip(self.workspace_lo, self.workspace_hi,
+                                             strict=True)):
+            raise ValueError(f"safety.workspace_lo {list(self.workspace_lo)} must lie below "
+                             f"workspace_hi {list(self.workspace_hi)} on every axis")
+        return self
+
+
+
 class AnalysisConfig(_Strict):
     """Windows [start, end] in seconds for the per-band metrics, and the convergence band.
     With no windows, the metrics cover the whole run as one window named ``all``."""
@@ -447,6 +488,7 @@ class Scenario(_Strict):
     channel: ChannelConfig = ChannelConfig()
     operator: OperatorConfig = OperatorConfig()
     master: MasterConfig = MasterConfig()
+    safety: SafetyConfig = SafetyConfig()
     analysis: AnalysisConfig = AnalysisConfig()
 
     def windows(self, kind: Literal["inertial", "flexible"]) -> dict[str, tuple[float, float]]:

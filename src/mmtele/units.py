@@ -20,6 +20,7 @@ UNITS: dict[str, dict[str, float]] = {
     "mass": {"kg": 1.0, "g": 1e-3},
     "force": {"N": 1.0, "mN": 1e-3},
     "velocity": {"m/s": 1.0, "mm/s": 1e-3, "cm/s": 1e-2},
+    "acceleration": {"m/s^2": 1.0, "m/s2": 1.0, "mm/s^2": 1e-3, "g0": 9.80665},
     "angle": {"rad": 1.0, "deg": math.pi / 180.0},
     "stiffness": {"N/m": 1.0, "N/mm": 1e3},
     "damping": {"N*s/m": 1.0, "Ns/m": 1.0},
@@ -65,6 +66,7 @@ Frequency = _quantity("frequency")
 Mass = _quantity("mass")
 Force = _quantity("force")
 Velocity = _quantity("velocity")
+Acceleration = _quantity("acceleration")
 Angle = _quantity("angle")
 Stiffness = _quantity("stiffness")
 Damping = _quantity("damping")
