@@ -55,8 +55,9 @@ def test_robot_side_holds_during_a_command_outage() -> None:
     r = build(sc).run()
     c = Record(r.record, r.columns)
     t = c("t")
-    held = (t > 21.2) & (t < 23.0)
-    # the robot follows the last command it received and holds it: no jump, no drift
+    # after the link timeout the robot side brakes to a stop (within 0.1 s from this speed) and
+    # holds there: no jump, no drift
+    held = (t > 21.0 + sc.channel.forward.delay + sc.link_timeout + 0.1) & (t < 23.0)
     p_rx = np.column_stack([c(f"p_cmd_{ax}_rx") for ax in "xyz"])[held]
     assert np.ptp(p_rx, axis=0).max() == 0.0
     v = np.column_stack([c(f"v_ee_{ax}_true") for ax in "xyz"])[held]

@@ -15,6 +15,7 @@ Ports (per tick ``k``):
 
 A tick is::
 
+    robot_listen(rs.control, taken, now)  whether a command came, and whether the operator is lost
     robot_control(rs.control, meas)   target from the held command, then the controller -> cmd
     <backend applies the command, samples its sensors into meas>
     robot_estimate(k, rs, meas)       gate, filters, both estimators -> rs.ro
@@ -48,6 +49,7 @@ from mmtele.channel.packets import ForcePacket, ParamPacket
 from mmtele.channel.policy import N_WATCHED, SendPolicy, SendState, param_send_due
 from mmtele.robot.controller import ControllerParams, controller_step
 from mmtele.robot.gate import InputGate
+from mmtele.robot.limiter import LimiterParams, limiter_follow, limiter_stop
 from mmtele.robot.processing import (
     W_CLEAN,
     Estimators,
@@ -56,11 +58,23 @@ from mmtele.robot.processing import (
     RobotSideConfig,
     robot_side_tick,
 )
+from mmtele.robot.safety import (
+    SAFE_HEARD,
+    SAFE_LIMITED,
+    SAFE_LOST,
+    SAFE_REFLEX,
+    SAFE_STOPPED,
+    SAFE_W,
+    ReflexParams,
+    operator_watch,
+    reflex_step,
+)
 
 
 class RobotControl(NamedTuple):
     """The robot side's control: the command it follows, the architecture's robot end, the
-    controller."""
+    reference limiter and the reflexes (:mod:`mmtele.robot.limiter`, :mod:`mmtele.robot.safety`),
+    the controller."""
 
     ctrl: ControllerParams
     arch: int  # ARCH_MMT, or a classic architecture of mmtele.baselines
@@ -70,6 +84,10 @@ class RobotControl(NamedTuple):
     held: NDArray[np.float64]  # the command packet followed (CommandPacket row)
     target: NDArray[np.float64]  # (6,) this tick's position [m] and velocity [m/s] target
     cmd: NDArray[np.float64]  # the command to the backend (RobotCommand row)
+    lim: LimiterParams
+    ref: NDArray[np.float64]  # (6,) the limiter's reference: position [m], velocity [m/s]
+    rp: ReflexParams
+    safe: NDArray[np.float64]  # the safety state (SAFE_* of mmtele.robot.safety)
 
 
 class RobotSend(NamedTuple):
@@ -99,13 +117,32 @@ class RobotSide(NamedTuple):
 
 
 @njit(cache=True, inline="always")
+def robot_listen(c: RobotControl, taken: bool, now: float) -> bool:
+    """Note a command taken at ``now`` [s, the caller's clock]; True while the operator counts as
+    lost (no command for the timeout, after one came)."""
+    if taken:
+        c.safe[SAFE_HEARD] = now
+    return operator_watch(c.rp, c.safe, now)
+
+
+@njit(cache=True, inline="always")
 def robot_control(c: RobotControl, meas: NDArray[np.float64]) -> None:
     """The command to the backend, from the held command packet and the robot's state in
-    ``meas`` (RobotMeasurement): the architecture's target, then the impedance and the gripper
+    ``meas`` (RobotMeasurement): the architecture's target through the reference limiter (a
+    stop while the operator is lost or a reflex holds), then the impedance and the gripper
     servo."""
     p_cmd = c.target[0:3]
     v_cmd = c.target[3:6]
     w_cmd = slave_command(c.arch, c.end, c.held, c.ap, c.h, p_cmd, v_cmd)
+    safe = c.safe
+    reflex = reflex_step(c.rp, safe, meas, meas[RobotMeasurement.STAMP])
+    if reflex or safe[SAFE_LOST] != 0.0:
+        limiter_stop(c.lim, c.h, c.ref, p_cmd, v_cmd)
+        safe[SAFE_STOPPED] += 1.0
+    elif not limiter_follow(c.lim, c.h, c.ref, p_cmd, v_cmd, p_cmd, v_cmd):
+        safe[SAFE_LIMITED] += 1.0
+    if safe[SAFE_REFLEX] != 0.0:
+        w_cmd = safe[SAFE_W]  # open to the last safe grasp force
     controller_step(c.ctrl, p_cmd, v_cmd, w_cmd, meas, c.cmd)
 
 
@@ -198,4 +235,5 @@ def backward_packet(k: int, snd: RobotSend, c: RobotControl, ro: NDArray[np.floa
 
 
 __all__ = ["N_WATCHED", "RobotControl", "RobotSend", "RobotSide", "backward_packet",
-           "force_packet", "param_due", "param_packet", "robot_control", "robot_estimate"]
+           "force_packet", "param_due", "param_packet", "robot_control", "robot_estimate",
+           "robot_listen"]

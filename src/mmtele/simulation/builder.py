@@ -45,6 +45,7 @@ from mmtele.baselines.architectures import (
     operator_end_init,
     robot_end_init,
 )
+from mmtele.channel.checks import box_for
 from mmtele.channel.network import LinkParams, LinkStat, link_draws, link_state
 from mmtele.channel.packets import (
     KIND_COMMAND,
@@ -71,6 +72,7 @@ from mmtele.operator.render import Render, RenderParams
 from mmtele.operator.side import OperatorConfig, OperatorSide
 from mmtele.robot.controller import ControllerParams
 from mmtele.robot.gate import input_gate
+from mmtele.robot.limiter import REF_P, LimiterParams
 from mmtele.robot.processing import (
     N_OUT,
     N_WORK,
@@ -79,6 +81,7 @@ from mmtele.robot.processing import (
     Filters,
     RobotSideConfig,
 )
+from mmtele.robot.safety import ReflexParams, safety_state
 from mmtele.robot.side import RobotControl, RobotSend, RobotSide
 from mmtele.scenario import LinkConfig, ScalarSensorConfig, Scenario, VectorSensorConfig
 from mmtele.signals.filters import design_lowpass
@@ -261,9 +264,19 @@ def build_robot_side(sc: Scenario) -> RobotSide:
     held[CommandPacket.W] = sc.operator.hold_width
     p0 = np.array(sc.robot.start_position)
     arch = ARCHITECTURES[sc.master.architecture]
+    sf = sc.safety
+    ref = np.zeros(6)
+    ref[REF_P:REF_P + 3] = p0
     control = RobotControl(ctrl=controller_params(sc), arch=arch, ap=arch_params(sc),
                            end=robot_end_init(p0, sc.operator.hold_width), h=h, held=held,
-                           target=np.zeros(6), cmd=np.zeros(N_RCMD))
+                           target=np.zeros(6), cmd=np.zeros(N_RCMD),
+                           lim=LimiterParams(v_max=sf.speed_max, a_max=sf.acceleration_max,
+                                             a_stop=sf.stop_deceleration),
+                           ref=ref,
+                           rp=ReflexParams(finger_max=sf.finger_force_max,
+                                           wrist_max=sf.wrist_force_max,
+                                           width_max=sf.width_max, timeout=sc.link_timeout),
+                           safe=safety_state())
     send = RobotSend(pol=SendPolicy(period=_packet_period(sc), deadband=ch.deadband or 0.0,
                                     keepalive=max(1, sc.ticks(ch.keepalive))),
                      tx=send_state(), watched=np.zeros(N_WATCHED),
@@ -319,11 +332,13 @@ def build_channel(sc: Scenario) -> SimChannel:
                      link_draws(rng_net, n))
     bwd = link_state(_capacity(sc, ch.backward, period_back), int(ParamPacket.N_FIELDS),
                      link_draws(rng_net, n // period_back + 1))
+    back = KIND_PARAMS if arch == ARCH_MMT else KIND_FORCES
     return SimChannel(
         fwd=fwd, bwd=bwd, fwd_p=_link_params(sc, ch.forward), bwd_p=_link_params(sc, ch.backward),
-        rx_cmd=rx_state(KIND_COMMAND, ch.max_age),
-        rx_par=rx_state(KIND_PARAMS if arch == ARCH_MMT else KIND_FORCES, ch.max_age),
-        kind_back=KIND_PARAMS if arch == ARCH_MMT else KIND_FORCES,
+        rx_cmd=rx_state(KIND_COMMAND, ch.max_age, box_for(KIND_COMMAND, sc.safety),
+                        sc.safety.clock_tolerance),
+        rx_par=rx_state(back, ch.max_age, box_for(back, sc.safety), sc.safety.clock_tolerance),
+        kind_back=back,
         cmd_tx=np.zeros(CommandPacket.N_FIELDS), cmd_rx=np.zeros(CommandPacket.N_FIELDS),
         par_tx=np.zeros(ParamPacket.N_FIELDS), par_rx=np.zeros(ParamPacket.N_FIELDS))
 

@@ -37,7 +37,7 @@ from mmtele.channel.network import link_send
 from mmtele.channel.packets import KIND_COMMAND, CommandPacket, ParamPacket
 from mmtele.channel.receiver import RX_ACCEPTED, packet_age
 from mmtele.operator.side import command_packet, operator_step
-from mmtele.robot.side import backward_packet, robot_control, robot_estimate
+from mmtele.robot.side import backward_packet, robot_control, robot_estimate, robot_listen
 from mmtele.runtime.fastcall import Bound
 from mmtele.simulation.builder import Simulation
 from mmtele.simulation.loop import receive
@@ -85,7 +85,8 @@ class GeneralRun:
         self.meas = np.zeros(N_RMEAS)
         self.k = 0
         steps: tuple[Any, ...] = (
-            command_packet, link_send, receive, robot_control, robot_estimate, backward_packet,
+            command_packet, link_send, receive, robot_listen, robot_control, robot_estimate,
+            backward_packet,
             packet_age, operator_step, record_robot_side, record_operator_side,
             record_sequences, record_sim_robot, record_sim_device, record_command,
             record_device_state)
@@ -103,7 +104,8 @@ class GeneralRun:
         self.device.read(k, os.ds)
         s["command_packet"](os, k, t, ch.cmd_tx)
         s["link_send"](k, ch.cmd_tx, ch.fwd_p, ch.fwd)
-        s["receive"](k, t, ch.fwd, ch.rx_cmd, KIND_COMMAND, ch.cmd_rx, ctl.held)
+        taken = s["receive"](k, t, ch.fwd, ch.rx_cmd, KIND_COMMAND, ch.cmd_rx, ctl.held)
+        s["robot_listen"](ctl, taken, t)
         self.robot.read(k, meas)
         s["robot_control"](ctl, meas)
         self.robot.write(k, ctl.cmd, meas)

@@ -36,7 +36,7 @@ from mmtele.channel.packets import KIND_COMMAND, CommandPacket, ParamPacket
 from mmtele.channel.receiver import RX_ACCEPTED, RxState, packet_age, rx_take
 from mmtele.operator.side import OperatorSide, command_packet, operator_step
 from mmtele.robot.processing import robot_side_tick
-from mmtele.robot.side import RobotSide, backward_packet, robot_control
+from mmtele.robot.side import RobotSide, backward_packet, robot_control, robot_listen
 from mmtele.simulation.record import Col
 from mmtele.simulation.recorders import (
     record_operator_side,
@@ -52,6 +52,7 @@ WIRING: tuple[tuple[str, str, str, str], ...] = (
     ("operator side", "command_packet", "operator.ds", "channel.cmd_tx"),
     ("channel forward", "link_send", "channel.cmd_tx", "channel.fwd"),
     ("channel forward", "receive", "channel.fwd", "robot.held"),
+    ("robot side", "robot_listen", "robot.held taken", "robot.safe"),
     ("robot", "sim_robot_read", "plant state", "meas[state]"),
     ("robot side", "robot_control", "robot.held, meas[state]", "robot.cmd"),
     ("robot", "sim_robot_write", "robot.cmd", "plant state, meas[sensors]"),
@@ -116,7 +117,8 @@ def run_ticks(k0: int, k1: int, rs: RobotSide, robot: SimRobot, os: OperatorSide
         sim_device_read(k, dev, os.ds)
         command_packet(os, k, t, ch.cmd_tx)
         link_send(k, ch.cmd_tx, ch.fwd_p, ch.fwd)
-        receive(k, t, ch.fwd, ch.rx_cmd, KIND_COMMAND, ch.cmd_rx, ctl.held)
+        taken = receive(k, t, ch.fwd, ch.rx_cmd, KIND_COMMAND, ch.cmd_rx, ctl.held)
+        robot_listen(ctl, taken, t)
         sim_robot_read(k, robot, meas)
         robot_control(ctl, meas)
         sim_robot_write(k, robot, ctl.cmd, meas)
