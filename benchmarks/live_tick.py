@@ -67,6 +67,11 @@ def machine(seconds: float) -> dict[str, float]:
     return {"sleep_0.9ms_cpu_us": sleep_cpu, "spin_time_lost_to_pauses_pct": 100 * lost / seconds}
 
 
+def _agreed(side: Any) -> Any:
+    side.agree(1)  # a session, as after a handshake: the side encodes and sends its frames
+    return side
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=8.0)
@@ -78,8 +83,8 @@ def main() -> None:
     skip = n // 10  # the first ticks, while the caches settle
     out: dict[str, Any] = {"ticks": n}
     for name, kind in (("operator", OperatorSide), ("robot", RobotSide)):
-        compiled = run_side(kind(sc, n), None, n).cost_ns[skip:]
-        python = python_loop(kind(sc, n), n)[skip:]
+        compiled = run_side(_agreed(kind(sc, n)), None, n).cost_ns[skip:]
+        python = python_loop(_agreed(kind(sc, n)), n)[skip:]
         c, p = pct(compiled), pct(python)
         out[name] = {"compiled_loop": c, "python_loop": p,
                      "ratio_p50": p["p50_us"] / c["p50_us"], "ratio_p99": p["p99_us"] / c["p99_us"]}

@@ -144,7 +144,7 @@ def test_the_operator_side_fades_when_the_robot_side_dies_and_resumes(tmp_path: 
     assert np.max(np.abs(np.diff(rec[:, cols.index("F_finger_render")]))) < 0.2  # no jump
 
 
-def test_the_robot_side_holds_when_the_operator_side_dies(tmp_path: Path) -> None:
+def test_the_robot_side_stops_and_holds_when_the_operator_side_dies(tmp_path: Path) -> None:
     warm_up(load_scenario("live"))
     ep = f"tcp/127.0.0.1:{_port()}"
     t0 = time.time() + LEAD
@@ -168,3 +168,18 @@ def test_the_robot_side_holds_when_the_operator_side_dies(tmp_path: Path) -> Non
         assert np.all(held == held[0]), name  # the last command, held: no closing further
     w = rec[after, cols.index("w_true")]
     assert w.max() - w.min() < 1e-4  # the gripper settles and stays
+    # the arm stopped within the documented distance of where it was when the robot side found
+    # its operator lost: the reference's stopping distance plus the impedance's lag
+    from mmtele.robot.limiter import stop_distance
+
+    sc = load_scenario("live")
+    t = rec[:, cols.index("t")]
+    seq = rec[:, cols.index("seq_cmd_rx")]
+    heard = t[np.flatnonzero(np.diff(seq) != 0)[-1] + 1]
+    lost = int(np.searchsorted(t, heard + sc.link_timeout, side="right"))
+    ref = rec[:, [cols.index(f"p_cmd_{a}_rx") for a in "xyz"]]
+    p = rec[:, [cols.index(f"p_ee_{a}_true") for a in "xyz"]]
+    u = np.linalg.norm(ref[lost] - ref[lost - 1]) / sc.dt
+    moved = np.max(np.linalg.norm(p[lost:] - p[lost], axis=1))
+    assert moved <= stop_distance(u, sc.safety.stop_deceleration, sc.dt) + 2e-3
+    assert s["safety"]["operator_lost"] and s["safety"]["reflex"] == "none"

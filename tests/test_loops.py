@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from mmtele.analysis.timeseries import Journal, read_journal
-from mmtele.runtime.sides import OperatorSide, RobotSide, run_side
+from mmtele.runtime.sides import OperatorSide, RobotSide, pair, run_side
 from mmtele.runtime.transport import Inbox, Outbox, OutboxSender
 from mmtele.runtime.wire import FIELDS, KIND_COMMAND, encode
 from mmtele.scenario import load_scenario
@@ -25,7 +25,7 @@ class MemoryLink:
         self.peer, self.garbage, self.sent = peer, list(garbage or []), 0
         self.sender: OutboxSender | None = None
 
-    def attach(self, _name: str, outbox: Outbox) -> None:
+    def attach(self, _name: str, outbox: Outbox, _send: object = None) -> None:
         self.sender = OutboxSender(outbox, self._send)
 
     def _send(self, data: bytes) -> None:
@@ -42,9 +42,9 @@ class MemoryLink:
 def test_both_compiled_loops_talk_and_refuse_bad_frames(tmp_path: Path) -> None:
     sc = load_scenario("live")
     n = 2000
-    op, robot = OperatorSide(sc, n), RobotSide(sc, n)
+    op, robot = pair(OperatorSide(sc, n), RobotSide(sc, n))
     long = encode(KIND_COMMAND, 1, np.zeros(FIELDS[KIND_COMMAND])) + bytes(400)  # over the ring's
-    bad = [b"", b"MM\x01", bytes(126), long]  # truncated, truncated, magic, length
+    bad = [b"", b"MM\x01", bytes(130), long]  # truncated, truncated, magic, length
     op_link, robot_link = MemoryLink(robot.inbox, bad), MemoryLink(op.inbox)
     journal = Journal(tmp_path / "slave.rows", tuple(COLUMNS))
     start = time.time() + 0.2
@@ -62,7 +62,8 @@ def test_both_compiled_loops_talk_and_refuse_bad_frames(tmp_path: Path) -> None:
     journal.close()
     assert clocks["op"].n == n and clocks["robot"].n == n
     assert op_link.sent == n  # a command every tick
-    assert robot_link.sent == robot.seq == n // robot.side.send.pol.period
+    assert robot_link.sent == robot.seq == robot.summary()["params_sent"] \
+        == n // robot.side.send.pol.period
     # every good command taken once, each bad one named
     rej = robot.rx.rejected
     assert (rej["truncated"], rej["magic"], rej["length"]) == (2, 1, 1)
@@ -78,7 +79,7 @@ def test_both_compiled_loops_talk_and_refuse_bad_frames(tmp_path: Path) -> None:
 
 def test_an_inbox_overrun_is_counted_not_misread() -> None:
     sc = load_scenario("live")
-    op, robot = OperatorSide(sc, 3), RobotSide(sc, 3)
+    op, robot = pair(OperatorSide(sc, 3), RobotSide(sc, 3))
     frames = [op.tick(k, 1.0 + 1e-3 * k, []) for k in range(3)]
     for _ in range(robot.inbox.data.shape[0] + 10):  # more than the ring holds, between ticks
         robot.inbox.push(2.0, frames[0])

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from mmtele.channel.packets import ParamPacket
-from mmtele.runtime.sides import OperatorSide, RobotSide
+from mmtele.runtime.sides import OperatorSide, RobotSide, pair
 from mmtele.runtime.wire import decode
 from mmtele.scenario import load_scenario
 from mmtele.simulation import build
@@ -35,7 +35,7 @@ def _lockstep(sc):  # type: ignore[no-untyped-def]
     reach the robot side in their own tick, parameter frames the operator side BACK ticks
     later, as the simulated channel delivers them."""
     n, h = sc.n_ticks, sc.dt
-    op, robot = OperatorSide(sc, n), RobotSide(sc, n)
+    op, robot = pair(OperatorSide(sc, n), RobotSide(sc, n))
     in_flight: deque[tuple[int, bytes]] = deque()
     sent = []
     for k in range(n):

@@ -11,6 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from mmtele.channel.receiver import rx_expect
 from mmtele.errors import PacketError
 from mmtele.runtime.wire import (
     FIELDS,
@@ -55,9 +56,9 @@ def test_the_compiled_checksum_is_zlibs(data: bytes) -> None:
 def test_the_frame_layout_is_the_documented_one(kind: int) -> None:
     row = _row(kind, 2**40 + 3, -1.5, seed=kind)
     n = FIELDS[kind]
-    body = struct.pack("<2sBBIQdH", b"MM", WIRE_VERSION, kind, 0xDEADBEEF, 2**40 + 3, -1.5,
+    body = struct.pack("<2sBBQQdH", b"MM", WIRE_VERSION, kind, 0xDEADBEEF_12345678, 2**40 + 3, -1.5,
                        n - 2) + row[2:n].astype("<f8").tobytes()
-    assert encode(kind, 0xDEADBEEF, row) == body + struct.pack("<I", zlib.crc32(body))
+    assert encode(kind, 0xDEADBEEF_12345678, row) == body + struct.pack("<I", zlib.crc32(body))
 
 
 def test_each_bad_frame_is_named() -> None:
@@ -87,14 +88,15 @@ def test_the_receiver_keeps_the_newest_and_counts_the_rest() -> None:
     assert rx.accept(f[3], now=2.0) is None  # stamped 0.3 s, received at 2 s: late
     assert rx.accept(encode(KIND_COMMAND, 7, _row(KIND_COMMAND, 9, 0.4)), now=0.4) is None
     assert rx.accept(f[4], now=0.45) is not None
-    # the sender restarts: a new session, sequence from 0, a newer stamp - taken at once
+    # a handshake agrees a new session: its first frame is taken at once, sequence from 0
+    rx_expect(rx.state, 8)
     assert rx.accept(encode(KIND_PARAMS, 8, _row(KIND_PARAMS, 0, 0.5)), now=0.5) is not None
-    # an old capture of the first session played back later: refused
+    # a capture of the first session played back later: refused
     assert rx.accept(f[5], now=0.55) is None
     assert rx.accepted == 3
     assert rx.rejected["duplicate"] == 1 and rx.rejected["out_of_order"] == 1
     assert rx.rejected["late"] == 1 and rx.rejected["wrong_kind"] == 1
-    assert rx.rejected["replayed"] == 1
+    assert rx.rejected["other_session"] == 1
 
 
 @settings(max_examples=3000, deadline=None)

@@ -151,19 +151,58 @@ def _cmd_study(args: argparse.Namespace) -> int:
     return 0
 
 
+def _net(args: argparse.Namespace) -> Any:
+    from mmtele.runtime.commands import Net
+    from mmtele.runtime.transport import TlsFiles
+
+    tls = None
+    if args.tls_ca is not None:
+        tls = TlsFiles(Path(args.tls_ca), Path(args.tls_cert) if args.tls_cert else None,
+                       Path(args.tls_key) if args.tls_key else None, args.mtls)
+    elif args.tls_cert or args.tls_key or args.mtls:
+        raise MmteleError("TLS needs --tls-ca, the certificate authority the peers trust")
+    return Net(args.prefix, tuple(args.listen), tuple(args.connect),
+               Path(args.key_file) if args.key_file else None, tls,
+               bool(getattr(args, "take_over", False)))
+
+
 def _cmd_side(args: argparse.Namespace) -> int:
     from mmtele.runtime.commands import run_side_process
 
-    return run_side_process(args.command, args.scenario, args.set, args.duration, args.prefix,
-                            args.listen, args.connect, Path(args.out), args.start_at,
-                            args.foxglove, args.cpu, args.io_cpu)
+    return run_side_process(args.command, args.scenario, args.set, args.duration, _net(args),
+                            Path(args.out), args.start_at, args.foxglove, args.cpu, args.io_cpu)
 
 
 def _cmd_relay(args: argparse.Namespace) -> int:
     from mmtele.runtime.commands import run_relay_process
 
-    return run_relay_process(args.prefix, args.listen, args.connect, args.duration, args.link,
+    return run_relay_process(_net(args), args.duration, args.link,
                              Path(args.out) if args.out else None, args.cpu)
+
+
+def _cmd_keygen(args: argparse.Namespace) -> int:
+    from mmtele.runtime.auth import keygen
+
+    path = keygen(Path(args.file), force=args.force)
+    print(f"wrote a new link key to {path} (readable by you only); give it to each side and "
+          "the relay with --key-file")
+    return 0
+
+
+def _security_args(p: argparse.ArgumentParser, operator: bool = False) -> None:
+    p.add_argument("--key-file", default=None, metavar="FILE",
+                   help="the link's key (mmtele keygen FILE): every frame is authenticated "
+                   "under it; without one, loopback endpoints only")
+    p.add_argument("--tls-ca", default=None, metavar="PEM",
+                   help="Zenoh TLS for tls/ endpoints: the certificate authority to trust")
+    p.add_argument("--tls-cert", default=None, metavar="PEM", help="this process's certificate")
+    p.add_argument("--tls-key", default=None, metavar="PEM", help="its private key")
+    p.add_argument("--mtls", action="store_true",
+                   help="mutual TLS: a listener asks every peer for a certificate")
+    if operator:
+        p.add_argument("--take-over", action="store_true",
+                       help="take the robot side from another operator that is still there "
+                       "(logged and counted on both sides)")
 
 
 def _cmd_teleop(args: argparse.Namespace) -> int:
@@ -206,7 +245,8 @@ def _side_args(p: argparse.ArgumentParser, default_out: str) -> None:
     p.add_argument("--duration", type=float, default=20.0, help="seconds to run (default 20)")
     p.add_argument("--prefix", default="mmtele", help="Zenoh key prefix (default mmtele)")
     p.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
-                   help="Zenoh endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable); with "
+                   help="Zenoh endpoint to listen on, e.g. tls/0.0.0.0:7447 with --key-file "
+                   "(repeatable; beyond loopback only with a key); with "
                    "neither --listen nor --connect the robot side listens on "
                    "tcp/127.0.0.1:7447 and the operator side connects to it")
     p.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
@@ -274,6 +314,7 @@ def build_parser() -> argparse.ArgumentParser:
                             ("master", "run the operator side live (Zenoh)")):
         sp = sub.add_parser(which, help=helptext)
         _side_args(sp, "runs/live")
+        _security_args(sp, operator=which == "master")
         sp.set_defaults(func=_cmd_side)
     rl = sub.add_parser("relay", help="delay and loss emulator between the two sides")
     rl.add_argument("--prefix", default="mmtele")
@@ -284,7 +325,12 @@ def build_parser() -> argparse.ArgumentParser:
                     help="each direction's link, as a scenario's channel.forward (YAML)")
     rl.add_argument("--out", help="folder for relay.json")
     _cpu_arg(rl)
+    _security_args(rl)
     rl.set_defaults(func=_cmd_relay)
+    kg = sub.add_parser("keygen", help="write a new key for the live link")
+    kg.add_argument("file", help="where to write it (mode 600)")
+    kg.add_argument("--force", action="store_true", help="replace a key already there")
+    kg.set_defaults(func=_cmd_keygen)
     tp = sub.add_parser("teleop", help="robot side, relay and operator side on this machine")
     tp.add_argument("scenario", nargs="?", default="live")
     tp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")

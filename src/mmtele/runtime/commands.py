@@ -11,12 +11,15 @@ import socket
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from mmtele.errors import LogFileError, MmteleError
+from mmtele.runtime.auth import Tagger, deny_beyond_loopback, keygen, load_key
+from mmtele.runtime.transport import TlsFiles
 
 DEFAULT_SCENARIO = "live"
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
@@ -51,23 +54,53 @@ def pin_to(cpus: list[int] | None) -> list[int]:
     return sorted(os.sched_getaffinity(0))
 
 
+@dataclass(frozen=True)
+class Net:
+    """A process's link: its Zenoh key prefix and endpoints, the key file (None: no key,
+    loopback only), Zenoh's TLS, and for an operator side whether it takes the robot over from
+    another operator."""
+
+    prefix: str = "mmtele"
+    listen: tuple[str, ...] = ()
+    connect: tuple[str, ...] = ()
+    key_file: Path | None = None
+    tls: TlsFiles | None = None
+    take_over: bool = False
+
+    def tagger(self, listen: list[str], connect: list[str]) -> Tagger:
+        """The tagger of this key, once the endpoints are allowed (a key, or loopback only)."""
+        tagger = Tagger(None if self.key_file is None else load_key(self.key_file))
+        deny_beyond_loopback(listen, connect, tagger.keyed)
+        if self.tls is not None:
+            self.tls.check()
+        return tagger
+
+
+NO_PEER = 3
+"""A side's exit status when its peer never appeared (no session was agreed)."""
+
+
 def run_side_process(which: str, scenario: str, overrides: list[str], duration: float,
-                     prefix: str, listen: list[str], connect: list[str], out: Path,
-                     start_at: float | None = None, foxglove: int | None = None,
-                     cpus: list[int] | None = None, io_cpus: list[int] | None = None) -> int:
-    """One side until ``duration`` [s] has run or a signal stops it; writes ``out/<side>.*``.
-    ``cpus``: the CPUs of the side's loop (of the whole process, without ``io_cpus``);
-    ``io_cpus``: those of its other threads (the link's)."""
+                     net: Net, out: Path, start_at: float | None = None,
+                     foxglove: int | None = None, cpus: list[int] | None = None,
+                     io_cpus: list[int] | None = None) -> int:
+    """One side until ``duration`` [s] has run or a signal stops it, on the link ``net``;
+    writes ``out/<side>.*``. ``cpus``: the CPUs of the side's loop (of the whole process,
+    without ``io_cpus``); ``io_cpus``: those of its other threads (the link's). Returns 0, or
+    ``NO_PEER`` if the peer never appeared."""
     from mmtele.analysis.timeseries import Journal, write_timeseries
+    from mmtele.runtime.handshake import OperatorGuard, RobotGuard
     from mmtele.runtime.sides import OperatorSide, RobotSide, record_rows, run_side, warm_up
     from mmtele.runtime.transport import ZenohLink
     from mmtele.scenario import load_scenario
     from mmtele.simulation.record import COLUMNS
 
+    security, prefix, listen, connect = net, net.prefix, list(net.listen), list(net.connect)
     on_cpus = {"io": pin_to(io_cpus or cpus)}
     if not listen and not connect:  # on one machine with no endpoints given: the robot side
         # listens, the operator side connects (scouting is off, so nothing else finds them)
         (listen if which == "slave" else connect).append(DEFAULT_ENDPOINT)
+    tagger = security.tagger(listen, connect)  # before anything starts: a key, or loopback
     sc = load_scenario(scenario, overrides)
     n = int(round(duration / sc.dt))
     warm_up(sc)  # load the compiled steps before the clock runs
@@ -91,14 +124,22 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
     journal = Journal(out / f"{name}.rows", tuple(COLUMNS),  # readable if the process is killed
                       {"mmtele_scenario": yaml.safe_dump(sc.model_dump(mode="json"),
                                                          sort_keys=False)})
+    guard = (OperatorGuard(side, tagger, lambda _b: None, sc.link_timeout,
+                           take_over=security.take_over) if which == "master" else
+             RobotGuard(side, tagger, lambda _b: None, sc.link_timeout))
     link = ZenohLink(prefix, send=[side.send], receive=[side.receive], listen=listen,
-                     connect=connect, inboxes={side.receive: side.inbox})
+                     connect=connect, sinks={side.receive: guard.on_frame}, tls=security.tls)
+    guard.put = link.pubs[side.send].put
+    if isinstance(guard, OperatorGuard):  # the robot side sends nothing before its loop starts
+        guard.quiet_until = (start_at if start_at is not None else time.time()) + 1.0
+    guard.start()
     cpu0 = time.process_time()
     try:
         clock = run_side(side, link, n, stop, start_at, journal,
-                         loop_cpus=cpus if io_cpus else None)
+                         loop_cpus=cpus if io_cpus else None, send=guard.send)
         on_cpus["loop"] = sorted(os.sched_getaffinity(0))
     finally:
+        guard.close()
         link.close()
         journal.close()
         if view is not None:
@@ -106,24 +147,32 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
     write_timeseries(out / f"{name}.parquet", record_rows(side, clock.n), tuple(COLUMNS))
     # every thread of the process (the loop, Zenoh's, the sender), per tick, for the whole run
     process_cpu = (time.process_time() - cpu0) / max(clock.n, 1) * 1e6
-    _write_json(out / f"{name}.json", {**side.summary(), "clock": clock.stats(),
+    _write_json(out / f"{name}.json", {**side.summary(), "link": guard.summary(),
+                                       "clock": clock.stats(),
                                        "process_cpu_per_tick_us": process_cpu,
                                        "cpus": on_cpus,
                                        "host_pauses_before_start": clock.pauses,
                                        "scenario": sc.name, "prefix": prefix,
                                        "listen": listen, "connect": connect,
                                        "started_unix_s": clock.started_unix})
+    if guard.sessions == 0:
+        peer = "robot" if which == "master" else "operator"
+        print(f"mmtele {name}: no {peer} side was ever reached; see {out / (name + '.json')}",
+              file=sys.stderr, flush=True)
+        return NO_PEER
     return 0
 
 
-def run_relay_process(prefix: str, listen: list[str], connect: list[str], duration: float,
-                      link_spec: str, out: Path | None, cpus: list[int] | None = None) -> int:
+def run_relay_process(net: Net, duration: float, link_spec: str, out: Path | None,
+                      cpus: list[int] | None = None) -> int:
     from mmtele.runtime.relay import run_relay
     from mmtele.runtime.transport import ZenohLink
     from mmtele.scenario import LinkConfig, load_scenario, set_override
     from mmtele.simulation.builder import _link_params
 
     pin_to(cpus)
+    security, prefix, listen, connect = net, net.prefix, list(net.listen), list(net.connect)
+    tagger = security.tagger(listen, connect)
     spec = set_override({}, f"link={link_spec}")["link"]
     try:
         lc = LinkConfig.model_validate(spec)
@@ -133,9 +182,10 @@ def run_relay_process(prefix: str, listen: list[str], connect: list[str], durati
     lp = _link_params(sc, lc)
     stop = _stop_flag()
     link = ZenohLink(prefix, send=["robot/cmd", "op/params"], receive=["op/cmd", "robot/params"],
-                     listen=listen, connect=connect)
+                     listen=listen, connect=connect, tls=security.tls)
     try:
-        report = run_relay(link, lp, lp, int(round(duration / 1e-3)), stop=stop)
+        report = run_relay(link, lp, lp, int(round(duration / 1e-3)), stop=stop,
+                           tagger=tagger if tagger.keyed else None)
     finally:
         link.close()
     if out is not None:
@@ -169,6 +219,8 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
     cpu = {"slave": ["--cpu", last, "--io-cpu", first], "master": ["--cpu", first],
            "relay": ["--cpu", first]} if pin and len(mine) >= 2 else \
         {"slave": [], "master": [], "relay": []}
+    out.mkdir(parents=True, exist_ok=True)
+    key = keygen(out / "link.key", force=True)  # this run's own key, for all three processes
     common = ["--duration", str(duration), "--out", str(out)] + sum(
         (["--set", o] for o in overrides), [])
     procs: list[subprocess.Popen[bytes]] = []
@@ -181,6 +233,7 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
             procs.append(subprocess.Popen(exe + ["relay", "--prefix", "mmtele", "--listen",
                                                  endpoint, "--duration", str(duration + 30.0),
                                                  "--link", link, "--out", str(out),
+                                                 "--key-file", str(key),
                                                  *cpu["relay"]],
                                           stdout=logs["relay"], stderr=subprocess.STDOUT))
             conn = ["--connect", endpoint]
@@ -197,7 +250,8 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
                 net = [*net, "--foxglove", str(foxglove + (1 if which == "slave" else 0))]
             logs[which] = (out / f"{which}.log").open("wb")
             procs.append(subprocess.Popen(exe + [which, scenario, "--prefix", prefix] + net
-                                          + common + ["--start-at", repr(start_at)]
+                                          + common + ["--start-at", repr(start_at),
+                                                      "--key-file", str(key)]
                                           + cpu[which],
                                           stdout=logs[which],
                                           stderr=subprocess.STDOUT))

@@ -55,22 +55,31 @@ class RelayDirection:
 
 
 def run_relay(link: Any, forward: LinkParams, backward: LinkParams, n_ticks: int,
-              seed: int = 0, stop: Any = None) -> dict[str, Any]:
+              seed: int = 0, stop: Any = None, tagger: Any = None) -> dict[str, Any]:
     """Relay ``n_ticks`` at 1 kHz over ``link`` (a ZenohLink with send ``robot/cmd``,
-    ``op/params`` and receive ``op/cmd``, ``robot/params``); returns what it did."""
+    ``op/params`` and receive ``op/cmd``, ``robot/params``); returns what it did. With a
+    ``tagger`` (:class:`~mmtele.runtime.auth.Tagger` of the deployment's key) a frame whose tag
+    fails is dropped on arrival and counted, so the relay forwards only what a key holder sent."""
     rng = np.random.default_rng([seed, 7])
     cap = 4096
     fwd = RelayDirection(forward, cap, rng)
     bwd = RelayDirection(backward, cap, rng)
     clock = TickClock(1e-3, n_ticks)
+    refused = {"forward": 0, "backward": 0}
     clock.start()
     for k in range(n_ticks):
         clock.wait()
         clock.begin()
         for _, data in link.drain("op/cmd"):
-            fwd.push(k, data)
+            if tagger is None or tagger.open(data) is not None:
+                fwd.push(k, data)
+            else:
+                refused["forward"] += 1
         for _, data in link.drain("robot/params"):
-            bwd.push(k, data)
+            if tagger is None or tagger.open(data) is not None:
+                bwd.push(k, data)
+            else:
+                refused["backward"] += 1
         for data in fwd.due(k):
             link.put("robot/cmd", data)
         for data in bwd.due(k):
@@ -85,4 +94,6 @@ def run_relay(link: Any, forward: LinkParams, backward: LinkParams, n_ticks: int
         return {"received": int(st[LinkStat.SENT]), "lost": int(st[LinkStat.LOST]),
                 "duplicated": int(st[LinkStat.DUPLICATED]), "forwarded": d.forwarded}
 
-    return {"forward": counts(fwd), "backward": counts(bwd), "clock": clock.stats()}
+    return {"forward": {**counts(fwd), "refused_unauthentic": refused["forward"]},
+            "backward": {**counts(bwd), "refused_unauthentic": refused["backward"]},
+            "keyed": tagger is not None, "clock": clock.stats()}

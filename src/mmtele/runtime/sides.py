@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import math
 import os
-import secrets
 import time
 from abc import ABC, abstractmethod
 from typing import Any
@@ -34,9 +33,19 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mmtele.backends.seam import N_RMEAS, S_F1, S_F_WRIST, S_W, RobotMeasurement
+from mmtele.channel.checks import box_for
 from mmtele.channel.packets import ParamPacket
+from mmtele.channel.receiver import rx_expect
 from mmtele.operator.render import Render
 from mmtele.robot.processing import RobotOut
+from mmtele.robot.safety import (
+    REFLEX_NAMES,
+    SAFE_LIMITED,
+    SAFE_LOST,
+    SAFE_REFLEX,
+    SAFE_REFLEX_T,
+    SAFE_STOPPED,
+)
 from mmtele.runtime import ticks
 from mmtele.runtime.clock import TickClock, host_pauses
 from mmtele.runtime.fastcall import Bound
@@ -84,21 +93,38 @@ class _Side(ABC):
         self.n = n_ticks
         self.view = view
         self.rec = np.full((n_ticks, N_COLUMNS), np.nan)
-        self.rx = Receiver(receive_kind, max_age=sc.channel.max_age)
-        self.session = secrets.randbits(32)
+        self.rx = Receiver(receive_kind, max_age=sc.channel.max_age,
+                           box=box_for(receive_kind, sc.safety),
+                           future=sc.safety.clock_tolerance)
+        self.sess = np.zeros(1, dtype=np.uint64)  # the session agreed; 0: none yet
         self.st = side_state()
         self.inbox = Inbox()
         self.outbox = Outbox()
         b, o = self.inbox, self.outbox
         self.wire = Wire(b.data, b.length, b.arrival, b.idx, self.rx.rx_i, self.rx.rx_seq,
-                         self.rx.rx_f, np.zeros(MAX_FIELDS), np.zeros(3, dtype=np.uint64),
-                         self.st, np.zeros(MAX_FRAME, dtype=np.uint8), o.data, o.length, o.idx,
-                         o.fd, o.one, self.session, sc.link_timeout, np.zeros(MAX_FIELDS))
+                         self.rx.rx_f, self.rx.box, np.zeros(MAX_FIELDS),
+                         np.zeros(3, dtype=np.uint64), self.st,
+                         np.zeros(MAX_FRAME, dtype=np.uint8), o.data, o.length, o.idx, o.fd,
+                         o.one, self.sess, sc.link_timeout, np.zeros(MAX_FIELDS))
         self.out = self.wire.out
         self._tick = Bound(self._tick_function)
 
     _tick_function: Any
     _run_function: Any
+
+    @property
+    def session(self) -> int:
+        """The session agreed with the peer (0: none yet)."""
+        return int(self.sess[0])
+
+    def agree(self, session: int, offset: float = 0.0, uncertainty: float = 0.0) -> None:
+        """From now on take the peer's frames of ``session`` only, with their stamps taken into
+        this side's clock by ``offset`` [s] (this side's clock minus the peer's, known to within
+        ``uncertainty`` [s]), and send in it. The handshake (:mod:`mmtele.runtime.handshake`)
+        calls this; a test that pairs two sides in one process may too."""
+        rx_expect(self.rx.state, session, offset,
+                  future=self.sc.safety.clock_tolerance + max(uncertainty, 0.0))
+        self.sess[0] = np.uint64(session)
 
     @abstractmethod
     def _args(self) -> tuple[Any, ...]:
@@ -239,9 +265,18 @@ class RobotSide(_Side):
             "inert_flags": ro[RobotOut.INERT_FLAGS]})
 
     def summary(self) -> dict[str, Any]:
-        return {"side": "robot", "session": self.session, "params_sent": self.seq,
+        safe = self.side.control.safe
+        ref = self.side.control.ref
+        return {"side": "robot", "session": self.session, "params_sent": int(self.st[ST_SENT]),
                 "commands_accepted": self.rx.accepted, "commands_rejected": self.rx.rejected,
                 "longest_hold_without_commands_s": self.longest_hold,
+                "safety": {"reflex": REFLEX_NAMES[int(safe[SAFE_REFLEX])],
+                           "reflex_at_s": None if math.isnan(safe[SAFE_REFLEX_T])
+                           else float(safe[SAFE_REFLEX_T]),
+                           "operator_lost": bool(safe[SAFE_LOST]),
+                           "ticks_limited": int(safe[SAFE_LIMITED]),
+                           "ticks_stopping_or_stopped": int(safe[SAFE_STOPPED]),
+                           "reference_m": [float(v) for v in ref[:3]]},
                 "final": {"K": float(self.ro[RobotOut.K]), "B": float(self.ro[RobotOut.B]),
                           "n": float(self.ro[RobotOut.N_EXP]),
                           "m": float(self.ro[RobotOut.M])}}
@@ -277,17 +312,25 @@ class _LoopIO:
             self.done = end
 
 
+def pair(op: OperatorSide, robot: RobotSide, session: int = 1) -> tuple[OperatorSide, RobotSide]:
+    """Two sides in one process that agree ``session`` without a handshake (same clock: no
+    offset), for lockstep runs, tests and benchmarks."""
+    op.agree(session)
+    robot.agree(session)
+    return op, robot
+
+
 def warm_up(sc: Scenario) -> None:
     """Load (or compile, the first time) every compiled step and loop both sides call, so a
     side's clock never waits for the compiler."""
-    for side in (OperatorSide(sc, 1), RobotSide(sc, 1)):
+    for side in pair(OperatorSide(sc, 1), RobotSide(sc, 1)):
         side.tick(0, time.perf_counter(), [])
         run_side(side, None, 1)
 
 
 def run_side(side: OperatorSide | RobotSide, link: Any, n_ticks: int,
              stop: Any = None, start_at: float | None = None, journal: Any = None,
-             loop_cpus: list[int] | None = None) -> TickClock:
+             loop_cpus: list[int] | None = None, send: Any = None) -> TickClock:
     """Run ``side`` for ``n_ticks`` at the scenario's rate over ``link`` (a ZenohLink, or any
     object with ``attach(name, outbox)`` whose inbox for the side's frames is ``side.inbox``;
     None: no link), from the wall-clock time ``start_at`` if given; ``stop()`` returning True
@@ -295,9 +338,10 @@ def run_side(side: OperatorSide | RobotSide, link: Any, n_ticks: int,
     (:class:`~mmtele.analysis.timeseries.Journal`) the record is appended to it every
     ``JOURNAL_BLOCK`` ticks, outside the ticks' measured cost. With ``loop_cpus`` the loop's
     thread runs on those CPUs only, once the link's threads are started (they keep theirs).
-    Returns the clock."""
+    ``send``: what the link's sending thread hands each frame to (a guard's ``send``, which
+    tags it; None: the link's publisher). Returns the clock."""
     if link is not None:
-        link.attach(side.send, side.outbox)
+        link.attach(side.send, side.outbox, send)
     if loop_cpus:
         os.sched_setaffinity(0, set(loop_cpus))  # pid 0: this thread alone
     clock = TickClock(side.sc.dt, n_ticks)

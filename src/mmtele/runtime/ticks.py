@@ -41,10 +41,17 @@ from numpy.typing import NDArray
 from mmtele.backends.device import SimDevice, sim_device_read, sim_device_write
 from mmtele.backends.seam import N_SENSOR, RobotMeasurement
 from mmtele.backends.sim_robot import SimRobot, sim_robot_read, sim_robot_write
+from mmtele.channel.checks import FieldBox
 from mmtele.channel.packets import CommandPacket, ParamPacket
-from mmtele.channel.receiver import packet_age
+from mmtele.channel.receiver import RX_OFFSET, packet_age
 from mmtele.operator.side import OperatorSide, command_packet, operator_step
-from mmtele.robot.side import RobotSide, backward_packet, robot_control, robot_estimate
+from mmtele.robot.side import (
+    RobotSide,
+    backward_packet,
+    robot_control,
+    robot_estimate,
+    robot_listen,
+)
 from mmtele.runtime.clock import (
     C_T0,
     CLOCK_REALTIME,
@@ -107,6 +114,7 @@ class Wire(NamedTuple):
     rx_i: NDArray[np.int64]  # the receiver's state (mmtele.runtime.wire.Receiver)
     rx_seq: NDArray[np.uint64]
     rx_f: F
+    box: FieldBox  # the fields' ranges (mmtele.channel.checks)
     row: F  # a decoded frame's packet row
     head: NDArray[np.uint64]  # its kind, session, sequence number
     st: F  # the side's bookkeeping, ST_*
@@ -116,7 +124,7 @@ class Wire(NamedTuple):
     ob_idx: NDArray[np.int64]
     ob_fd: int  # its eventfd (-1: none)
     ob_one: NDArray[np.uint64]
-    session: int  # this side's session number on the wire
+    sess: NDArray[np.uint64]  # (1,) the session the handshake agreed; 0: none yet, send nothing
     link_timeout: float  # how long without frames counts as a lost link [s]
     tx: F  # the packet row to send
 
@@ -157,8 +165,8 @@ def _take(k: int, now: float, wall: float, wr: Wire, into: F) -> bool:
     taken = False
     for f in range(first, written):
         i = f % cap
-        if rx_accept(wr.rx_i, wr.rx_seq, wr.rx_f, wr.ring[i], wr.ring_len[i], wall, wr.row,
-                     wr.head) == 0:
+        if rx_accept(wr.rx_i, wr.rx_seq, wr.rx_f, wr.box, wr.ring[i], wr.ring_len[i], wall,
+                     wr.row, wr.head) == 0:
             for j in range(into.shape[0]):
                 into[j] = wr.row[j]
             st[ST_LAST_ARRIVAL] = wr.ring_arrival[i]
@@ -211,7 +219,8 @@ def operator_tick(k: int, now: float, wall: float, wr: Wire, ev: F, os: Operator
         os.have[0] = 1
         st[ST_HAVE] = 1.0
     have = os.have[0] == 1
-    age = packet_age(wall, os.params[ParamPacket.STAMP]) if have else math.inf
+    age = packet_age(wall, os.params[ParamPacket.STAMP] + wr.rx_f[RX_OFFSET]) if have \
+        else math.inf
     gain = operator_step(os, age)
     sim_device_write(k, dev, os.force)
     t = now - st[ST_T_START]
@@ -223,8 +232,10 @@ def operator_tick(k: int, now: float, wall: float, wr: Wire, ev: F, os: Operator
         record_sim_device(rec, k, dev)
         record_sequences(rec, k, wr.tx[CommandPacket.SEQ], math.nan, math.nan,
                          os.params[ParamPacket.SEQ] if have else math.nan)
+    if wr.sess[0] == 0:  # no session yet: nothing the robot side would take
+        return 0
     st[ST_SENT] += 1.0
-    return encode_into(KIND_COMMAND, wr.session, wr.tx, wr.out)
+    return encode_into(KIND_COMMAND, wr.sess[0], wr.tx, wr.out)
 
 
 _SENSORS = int(RobotMeasurement.SENSORS)
@@ -234,15 +245,15 @@ _SENSORS_END = _SENSORS + N_SENSOR
 @njit(cache=True)
 def robot_tick(k: int, now: float, wall: float, wr: Wire, rs: RobotSide, robot: SimRobot,
                meas: F, rec: F) -> int:
-    """One tick of the robot side: take the command frames that arrived (without one the last
-    is held: the arm keeps its pose and the gripper its width), step the robot, its sensors,
-    filters and estimators, record row ``k``, and encode a parameter frame into ``wr.out`` when
-    the send policy says one is due; returns its length (0: none due)."""
+    """One tick of the robot side: take the command frames that arrived (without one for the
+    link timeout the robot side brakes to a stop and holds; the gripper keeps its width), step
+    the robot, its sensors, filters and estimators, record row ``k``, and encode a parameter
+    frame into ``wr.out`` when the send policy says one is due and a session is agreed; returns
+    its length (0: none)."""
     st = wr.st
     ctl = rs.control
-    _take(k, now, wall, wr, ctl.held)
-    silent = now - st[ST_LAST_ARRIVAL] > wr.link_timeout
-    if silent and wr.rx_i[RX_ACCEPTED] > 0:  # commands came once, and stopped
+    taken = _take(k, now, wall, wr, ctl.held)
+    if robot_listen(ctl, taken, now):  # the operator lost: the robot side stops
         if math.isnan(st[ST_HELD_SINCE]):
             st[ST_HELD_SINCE] = now
         st[ST_LONGEST_HOLD] = max(st[ST_LONGEST_HOLD], now - st[ST_HELD_SINCE])
@@ -252,7 +263,8 @@ def robot_tick(k: int, now: float, wall: float, wr: Wire, rs: RobotSide, robot: 
     robot_control(ctl, meas)
     sim_robot_write(k, robot, ctl.cmd, meas)
     robot_estimate(k, rs, meas)
-    send = backward_packet(k, rs.send, ctl, rs.ro, rs.filters.work, wall, wr.tx)
+    send = backward_packet(k, rs.send, ctl, rs.ro, rs.filters.work, wall, wr.tx) \
+        and wr.sess[0] != 0
     if send:
         st[ST_SENT] += 1.0
     if k < rec.shape[0]:
@@ -262,7 +274,7 @@ def robot_tick(k: int, now: float, wall: float, wr: Wire, rs: RobotSide, robot: 
         record_sequences(rec, k, math.nan,
                          ctl.held[CommandPacket.SEQ] if wr.rx_i[RX_ACCEPTED] > 0 else math.nan,
                          wr.tx[ParamPacket.SEQ] if send else math.nan, math.nan)
-    return encode_into(KIND_PARAMS, wr.session, wr.tx, wr.out) if send else 0
+    return encode_into(KIND_PARAMS, wr.sess[0], wr.tx, wr.out) if send else 0
 
 
 @njit(cache=True, nogil=True)

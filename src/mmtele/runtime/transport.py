@@ -25,7 +25,9 @@ import threading
 import time
 import weakref
 from collections import deque
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -42,9 +44,33 @@ class LinkError(MmteleError):
     """The live link cannot be opened (Zenoh missing, an endpoint refused)."""
 
 
+@dataclass(frozen=True)
+class TlsFiles:
+    """Zenoh's TLS for ``tls/`` endpoints: the certificate authority both sides trust, and this
+    process's certificate and private key (PEM files). With ``mutual`` a listener asks every
+    peer for a certificate the authority signed (mutual TLS), and a connecting process shows its
+    own."""
+
+    ca: Path
+    cert: Path | None = None
+    key: Path | None = None
+    mutual: bool = False
+
+    def check(self) -> None:
+        for name, f in (("--tls-ca", self.ca), ("--tls-cert", self.cert),
+                        ("--tls-key", self.key)):
+            if f is not None and not f.is_file():
+                raise LinkError(f"{name} {str(f)!r}: no such file")
+        if (self.cert is None) != (self.key is None):
+            raise LinkError("--tls-cert and --tls-key go together")
+        if self.mutual and self.cert is None:
+            raise LinkError("--mtls needs this process's --tls-cert and --tls-key")
+
+
 def zenoh_config(listen: Sequence[str] = (), connect: Sequence[str] = (),
-                 scouting: bool = False) -> Any:
-    """A Zenoh peer configuration with these endpoints (``tcp/127.0.0.1:7447``, ...)."""
+                 scouting: bool = False, tls: TlsFiles | None = None) -> Any:
+    """A Zenoh peer configuration with these endpoints (``tcp/127.0.0.1:7447``,
+    ``tls/robot-pc:7447``, ...), multicast scouting off unless asked, and TLS if given."""
     try:
         import zenoh
     except ImportError:
@@ -53,8 +79,17 @@ def zenoh_config(listen: Sequence[str] = (), connect: Sequence[str] = (),
     cfg = zenoh.Config()
     cfg.insert_json5("mode", json.dumps("peer"))
     cfg.insert_json5("scouting/multicast/enabled", json.dumps(bool(scouting)))
+    cfg.insert_json5("scouting/gossip/enabled", json.dumps(False))
     cfg.insert_json5("listen/endpoints", json.dumps(list(listen)))
     cfg.insert_json5("connect/endpoints", json.dumps(list(connect)))
+    if tls is not None:
+        tls.check()
+        t: dict[str, Any] = {"root_ca_certificate": str(tls.ca),
+                             "enable_mtls": bool(tls.mutual)}
+        if tls.cert is not None and tls.key is not None:
+            t.update(listen_certificate=str(tls.cert), listen_private_key=str(tls.key),
+                     connect_certificate=str(tls.cert), connect_private_key=str(tls.key))
+        cfg.insert_json5("transport/link/tls", json.dumps(t))
     return cfg
 
 
@@ -136,33 +171,37 @@ class OutboxSender:
 
 
 class ZenohLink:
-    """Publishers for ``send`` names and queued subscribers for ``receive`` names."""
+    """Publishers for ``send`` names and subscribers for ``receive`` names: each arriving frame
+    goes, with its local arrival time, to the name's sink if one is given (a side's guard,
+    :mod:`mmtele.runtime.handshake`, or an inbox's ``push``), else into a queue."""
 
     def __init__(self, prefix: str, send: Sequence[str], receive: Sequence[str],
                  listen: Sequence[str] = (), connect: Sequence[str] = (),
-                 scouting: bool = False, inboxes: Mapping[str, Inbox] | None = None) -> None:
+                 scouting: bool = False,
+                 sinks: Mapping[str, Callable[[float, bytes], None]] | None = None,
+                 tls: TlsFiles | None = None) -> None:
         import zenoh
 
         try:
-            self.session = zenoh.open(zenoh_config(listen, connect, scouting))
+            self.session = zenoh.open(zenoh_config(listen, connect, scouting, tls))
         except zenoh.ZError as exc:
             raise LinkError(f"cannot open the Zenoh session (listen {list(listen)}, connect "
                             f"{list(connect)}): {exc}") from None
         self.prefix = prefix.rstrip("/")
         self.pubs = {n: self.session.declare_publisher(f"{self.prefix}/{n}") for n in send}
         self.queues: dict[str, deque[tuple[float, bytes]]] = {n: deque() for n in receive}
-        self.inboxes = dict(inboxes or {})
+        self.sinks = dict(sinks or {})
         self.subs = [self.session.declare_subscriber(f"{self.prefix}/{n}", self._sink(n))
                      for n in receive]
         self.senders: list[OutboxSender] = []
 
     def _sink(self, name: str) -> Any:
-        if name in self.inboxes:
-            inbox = self.inboxes[name]
+        if name in self.sinks:
+            sink = self.sinks[name]
 
-            def into_inbox(sample: Any) -> None:
-                inbox.push(time.perf_counter(), sample.payload.to_bytes())
-            return into_inbox
+            def into_sink(sample: Any) -> None:
+                sink(time.perf_counter(), sample.payload.to_bytes())
+            return into_sink
         q = self.queues[name]
 
         def on_sample(sample: Any) -> None:
@@ -172,9 +211,11 @@ class ZenohLink:
     def put(self, name: str, data: bytes) -> None:
         self.pubs[name].put(data)
 
-    def attach(self, name: str, outbox: Outbox) -> None:
-        """Send every frame written into ``outbox`` on ``name``, from a thread of its own."""
-        self.senders.append(OutboxSender(outbox, self.pubs[name].put))
+    def attach(self, name: str, outbox: Outbox,
+               send: Callable[[bytes], None] | None = None) -> None:
+        """Send every frame written into ``outbox`` on ``name``, from a thread of its own;
+        through ``send`` if given (a guard that tags it and puts it here)."""
+        self.senders.append(OutboxSender(outbox, send or self.pubs[name].put))
 
     def drain(self, name: str) -> list[tuple[float, bytes]]:
         """Every frame that arrived on ``name`` since the last call, with its arrival time."""

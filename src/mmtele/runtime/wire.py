@@ -6,43 +6,47 @@ One frame per packet, little-endian::
          0     2  magic b"MM"
          2     1  version (WIRE_VERSION)
          3     1  kind: 1 command, 2 parameters, 3 forces (the rows of mmtele.channel.packets)
-         4     4  session: a random number the sender draws when it starts
-         8     8  sequence number (uint64)
-        16     8  sender's timestamp [s] (float64)
-        24     2  n, the number of float64 fields that follow
-        26  8 n   the packet's fields after SEQ and STAMP, in the layout of its kind
-    26 + 8 n  4  CRC-32 of everything before it
+         4     8  session: the number the two sides' handshake agreed (mmtele.runtime.handshake)
+        12     8  sequence number (uint64)
+        20     8  sender's timestamp [s] (float64)
+        28     2  n, the number of float64 fields that follow
+        30  8 n   the packet's fields after SEQ and STAMP, in the layout of its kind
+    30 + 8 n  4  CRC-32 of everything before it
 
-A command is 126 bytes, a parameter packet 142, a force packet 94. Version 2 added the parameter
-packet's contact model (``ParamPacket.CONTACT``); a version-1 frame is refused as ``version``.
+A command is 130 bytes, a parameter packet 146, a force packet 98. On the link every frame is
+followed by its 16-byte authentication tag (:mod:`mmtele.runtime.auth`), which the link checks and
+strips before a frame reaches this codec. Version 3 widened the session to 64 bits; version 2
+added the parameter packet's contact model. A frame of another version is refused as
+``version``.
 The same rows the simulation passes between its blocks go on the wire unchanged, so the live
 runtime reuses every block.
 
 :func:`decode` raises :class:`WireError` (a :class:`~mmtele.errors.PacketError`) naming why a
 frame is unusable: truncated, bad magic, another version, unknown kind, a length that does not fit
 the kind, a failed checksum, a non-finite stamp. :class:`Receiver` is what a live side runs on
-every frame: it never raises; it decodes, then applies the simulation's receiver rules (newest
-only, not older than ``max_age``, a replayed frame refused: :mod:`mmtele.channel.receiver`'s one
-rule, which the simulated channel applies too), and counts every rejection by reason. A sender
-that restarts draws a new session and starts its sequence again; its first frame is accepted
-when its stamp is newer than the last accepted one, so a restarted robot side is taken back at
-once and an old capture replayed later is not.
+every frame: it never raises; it decodes, then applies the simulation's receiver rules (the
+session the handshake agreed, not older than ``max_age`` nor from the future, every field in its
+box, newest only: :mod:`mmtele.channel.receiver`'s one rule, which the simulated channel applies
+too), and counts every rejection by reason.
 
 The codec and the receiver's rules are compiled (numba), one implementation for both callers: the
 Python functions here for tests, tools and the relay, and the live sides' compiled loops, which
 decode, check and encode frames without leaving compiled code. The CRC-32 is written by hand
 (the table-driven IEEE 802.3 polynomial, equal to ``zlib.crc32``) because compiled code cannot
-call zlib; over a frame's 130 bytes it takes about 0.2 us.
+call zlib; over a frame's 146 bytes it takes about 0.2 us. It guards against corruption only;
+authenticity is the tag's.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from mmtele.channel.checks import FieldBox
 from mmtele.channel.packets import (
     KIND_COMMAND,
     KIND_FORCES,
@@ -62,22 +66,24 @@ from mmtele.channel.receiver import (
     REASONS,
     RX_ACCEPTED,
     RX_COUNTS,
+    RX_HAVE,
     RX_KIND,
     RX_LAST_STAMP,
-    RX_SESSION,
+    U_SEQ,
+    U_SESSION,
     rx_rule,
     rx_state,
 )
 from mmtele.errors import PacketError
 
-__all__ = ["KIND_COMMAND", "KIND_FORCES", "KIND_PARAMS", "REASONS", "RX_ACCEPTED", "RX_SESSION"]
+__all__ = ["KIND_COMMAND", "KIND_FORCES", "KIND_PARAMS", "REASONS", "RX_ACCEPTED"]
 
-WIRE_VERSION = 2
+WIRE_VERSION = 3
 MAGIC = b"MM"
 FIELDS = {KIND_COMMAND: int(CommandPacket.N_FIELDS), KIND_PARAMS: int(ParamPacket.N_FIELDS),
           KIND_FORCES: int(ForcePacket.N_FIELDS)}
 """Fields of each kind's row, SEQ and STAMP included."""
-HEADER_SIZE = 26
+HEADER_SIZE = 30
 CRC_SIZE = 4
 MAX_FIELDS = max(FIELDS.values())
 MAX_FRAME = HEADER_SIZE + 8 * (MAX_FIELDS - 2) + CRC_SIZE
@@ -149,12 +155,12 @@ def encode_into(kind: int, session: int, row: NDArray[np.float64], out: NDArray[
     out[1] = _MAGIC1
     out[2] = WIRE_VERSION
     out[3] = kind
-    _put_uint(out, 4, np.uint64(session & 0xFFFFFFFF), 4)
-    _put_uint(out, 8, np.uint64(row[0]), 8)
+    _put_uint(out, 4, np.uint64(session), 8)
+    _put_uint(out, 12, np.uint64(row[0]), 8)
     rb = row.view(np.uint8)
     for j in range(8):
-        out[16 + j] = rb[8 + j]
-    _put_uint(out, 24, np.uint64(n - 2), 2)
+        out[20 + j] = rb[8 + j]
+    _put_uint(out, 28, np.uint64(n - 2), 2)
     for j in range(8 * (n - 2)):
         out[HEADER_SIZE + j] = rb[16 + j]
     _put_uint(out, size - CRC_SIZE, np.uint64(crc32(out, size - CRC_SIZE)), 4)
@@ -178,7 +184,7 @@ def decode_into(buf: NDArray[np.uint8], n_bytes: int, row: NDArray[np.float64],
     if size == 0:
         return R_KIND
     n = _FIELDS_OF[kind]
-    if int(_get_uint(buf, 24, 2)) != n - 2:
+    if int(_get_uint(buf, 28, 2)) != n - 2:
         return R_LENGTH
     if n_bytes != size:
         return R_TRUNCATED if n_bytes < size else R_LENGTH
@@ -186,23 +192,23 @@ def decode_into(buf: NDArray[np.uint8], n_bytes: int, row: NDArray[np.float64],
         return R_CHECKSUM
     rb = row.view(np.uint8)
     for j in range(8):
-        rb[8 + j] = buf[16 + j]
+        rb[8 + j] = buf[20 + j]
     if not np.isfinite(row[1]):
         return R_STAMP
     for j in range(8 * (n - 2)):
         rb[16 + j] = buf[HEADER_SIZE + j]
-    seq = _get_uint(buf, 8, 8)
+    seq = _get_uint(buf, 12, 8)
     row[0] = float(seq)
     head[0] = np.uint64(kind)
-    head[1] = _get_uint(buf, 4, 4)
+    head[1] = _get_uint(buf, 4, 8)
     head[2] = seq
     return 0
 
 
 @njit(cache=True)
 def rx_accept(rx_i: NDArray[np.int64], rx_seq: NDArray[np.uint64], rx_f: NDArray[np.float64],
-              buf: NDArray[np.uint8], n_bytes: int, now: float, row: NDArray[np.float64],
-              head: NDArray[np.uint64]) -> int:
+              box: FieldBox, buf: NDArray[np.uint8], n_bytes: int, now: float,
+              row: NDArray[np.float64], head: NDArray[np.uint64]) -> int:
     """A receiver on one frame at local wall time ``now`` [s]: decode and check the bytes, then
     the receiver's rule (:func:`mmtele.channel.receiver.rx_rule`). Returns 0 and the frame in
     ``row`` if taken, else the reason code, counted in ``rx_i``."""
@@ -210,7 +216,9 @@ def rx_accept(rx_i: NDArray[np.int64], rx_seq: NDArray[np.uint64], rx_f: NDArray
     if r != 0:
         rx_i[RX_COUNTS + r - 1] += 1
         return r
-    return rx_rule(rx_i, rx_seq, rx_f, int(head[0]), int(head[1]), head[2], row[1], now)
+    kind = int(head[0])
+    return rx_rule(rx_i, rx_seq, rx_f, box.lo, box.hi, box.nan_ok, box.speed, kind, head[1],
+                   row, _FIELDS_OF[kind], now)
 
 
 class WireError(PacketError):
@@ -234,7 +242,8 @@ def encode(kind: int, session: int, row: NDArray[np.float64]) -> bytes:
     if row.shape[0] < n:
         raise ValueError(f"a kind {kind} row has {n} fields, got {row.shape[0]}")
     out = np.empty(MAX_FRAME, dtype=np.uint8)
-    size = encode_into(kind, session, np.ascontiguousarray(row, dtype=np.float64), out)
+    size = encode_into(kind, np.uint64(session),  # type: ignore[arg-type]
+                       np.ascontiguousarray(row, dtype=np.float64), out)
     return out[:size].tobytes()
 
 
@@ -272,9 +281,10 @@ class Receiver:
     """One side's receiver for one kind of frame: decode, check, keep the newest; count. The
     state is in three small arrays, so a compiled loop runs the same rules on it."""
 
-    def __init__(self, kind: int, max_age: float = 5.0) -> None:
-        self.state = rx_state(kind, max_age)
-        self.rx_i, self.rx_seq, self.rx_f = self.state
+    def __init__(self, kind: int, max_age: float = 5.0, box: FieldBox | None = None,
+                 future: float = math.inf) -> None:
+        self.state = rx_state(kind, max_age, box, future)
+        self.rx_i, self.rx_seq, self.rx_f, self.box = self.state
         self._row = np.empty(MAX_FIELDS)
         self._head = np.zeros(3, dtype=np.uint64)
 
@@ -292,12 +302,12 @@ class Receiver:
 
     @property
     def session(self) -> int | None:
-        s = int(self.rx_i[RX_SESSION])
-        return None if s < 0 else s
+        """The session of the last frame taken (None: none yet)."""
+        return int(self.rx_seq[U_SESSION]) if self.rx_i[RX_HAVE] == 1 else None
 
     @property
     def last_seq(self) -> int:
-        return int(self.rx_seq[0]) if self.session is not None else -1
+        return int(self.rx_seq[U_SEQ]) if self.session is not None else -1
 
     @property
     def last_stamp(self) -> float:
@@ -305,6 +315,6 @@ class Receiver:
 
     def accept(self, data: bytes, now: float) -> Frame | None:
         """The frame if it is good and newer than any before, else None (and counted)."""
-        r = rx_accept(self.rx_i, self.rx_seq, self.rx_f, _as_buffer(data), len(data), now,
-                      self._row, self._head)
+        r = rx_accept(self.rx_i, self.rx_seq, self.rx_f, self.box, _as_buffer(data), len(data),
+                      now, self._row, self._head)
         return _frame(self._row, self._head) if r == 0 else None

@@ -1,0 +1,146 @@
+"""The link's key: every frame carries a message authentication code under it.
+
+**The tag.** A frame on the link is the wire frame (:mod:`mmtele.runtime.wire`) or a handshake
+message (:mod:`mmtele.runtime.handshake`) followed by ``TAG_SIZE`` bytes::
+
+    tag = HMAC-SHA256(key, message)[:16]
+
+computed and checked with the standard library's :mod:`hmac` (the check in constant time,
+:func:`hmac.compare_digest`). Truncation to 128 bits is as RFC 2104 section 5 allows. The sides'
+link threads add the tag as a frame leaves and check it as one arrives, before the frame can reach
+a side's compiled loop; a frame without a tag is ``unauthenticated``, one whose tag does not
+match ``bad_mac``, and both are counted with the receiver's other reasons.
+
+**The key** is 32 random bytes (:func:`secrets.token_bytes`) that the deployment holds: ``mmtele
+keygen FILE`` writes one as hex, readable by its owner only, and ``--key-file FILE`` gives it to
+each side and to the relay. A key file that is missing, readable by others, or not 64 hex digits
+is refused with :class:`KeyFileError` before anything starts.
+
+**Without a key** the frames carry a tag under a fixed, public key: it catches corruption as a
+checksum would and nothing more, since anyone can compute it. Such a side listens and connects on
+loopback only (:func:`deny_beyond_loopback`).
+
+Why HMAC-SHA256 from :mod:`hmac`: it is the standard library's, needs no extra dependency, and one
+tag over a 146-byte frame takes about a microsecond here, on the link's threads, not in the
+tick.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import hmac
+import ipaddress
+import os
+import secrets
+import stat
+from collections.abc import Sequence
+from pathlib import Path
+
+from mmtele.errors import MmteleError
+
+TAG_SIZE = 16
+KEY_BYTES = 32
+PUBLIC_KEY = b"mmtele: no key, integrity only"
+"""The tag key of a side run without a key: anyone can compute its tags."""
+
+
+class KeyFileError(MmteleError):
+    """A key file that is missing, unreadable, readable by others or malformed."""
+
+
+class ExposedError(MmteleError):
+    """A side without a key asked to listen or connect beyond loopback."""
+
+
+def keygen(path: Path, force: bool = False) -> Path:
+    """Write a fresh key to ``path`` (owner read/write only); refuses to overwrite one unless
+    ``force``."""
+    if path.exists() and not force:
+        raise KeyFileError(f"{str(path)!r} exists; pass --force to replace the key it holds")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    with os.fdopen(fd, "w", encoding="ascii") as f:
+        f.write(secrets.token_bytes(KEY_BYTES).hex() + "\n")
+    os.replace(tmp, path)
+    return path
+
+
+def load_key(path: Path) -> bytes:
+    """The key in ``path``."""
+    try:
+        st = path.stat()
+        text = path.read_text(encoding="ascii").strip()
+    except FileNotFoundError:
+        raise KeyFileError(f"key file {str(path)!r} not found (make one with: mmtele keygen "
+                           f"{path})") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise KeyFileError(f"cannot read key file {str(path)!r}: {exc}") from None
+    if st.st_mode & (stat.S_IRWXG | stat.S_IRWXO):
+        raise KeyFileError(f"key file {str(path)!r} is readable by others "
+                           f"(mode {stat.S_IMODE(st.st_mode):o}); chmod 600 it")
+    try:
+        key = bytes.fromhex(text)
+    except ValueError:
+        key = b""
+    if len(key) != KEY_BYTES:
+        raise KeyFileError(f"key file {str(path)!r} does not hold {2 * KEY_BYTES} hex digits")
+    return key
+
+
+class Tagger:
+    """Adds and checks the tags of one key (None: the public key, no authentication)."""
+
+    def __init__(self, key: bytes | None) -> None:
+        self.keyed = key is not None
+        self._key = PUBLIC_KEY if key is None else key
+
+    def tag(self, message: bytes) -> bytes:
+        return hmac.digest(self._key, message, hashlib.sha256)[:TAG_SIZE]
+
+    def seal(self, message: bytes) -> bytes:
+        """``message`` with its tag."""
+        return message + self.tag(message)
+
+    def open(self, data: bytes) -> bytes | None:
+        """The message of ``data`` if its tag is good, else None."""
+        if len(data) <= TAG_SIZE:
+            return None
+        message, tag = data[:-TAG_SIZE], data[-TAG_SIZE:]
+        return message if hmac.compare_digest(self.tag(message), tag) else None
+
+
+def _host(endpoint: str) -> str | None:
+    """The host of a Zenoh locator (``tcp/1.2.3.4:7447``, ``tls/[::1]:7447#iface=lo``); None
+    for a locator with no network host (``unixsock-stream/path``)."""
+    proto, _, rest = endpoint.partition("/")
+    if proto.startswith("unix"):
+        return None
+    rest = rest.split("#", 1)[0].split("?", 1)[0]
+    if rest.startswith("["):
+        return rest[1:rest.find("]")]
+    return rest.rsplit(":", 1)[0]
+
+
+def is_loopback(endpoint: str) -> bool:
+    """Whether ``endpoint`` stays on this machine."""
+    host = _host(endpoint)
+    if host is None:
+        return True
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False  # a name: it may resolve anywhere
+
+
+def deny_beyond_loopback(listen: Sequence[str], connect: Sequence[str], keyed: bool) -> None:
+    """Without a key, refuse any endpoint beyond loopback, in one line."""
+    if keyed:
+        return
+    for e in (*listen, *connect):
+        if not is_loopback(e):
+            raise ExposedError(f"{e} is beyond loopback and no key is set: anyone who can reach "
+                               "it could drive the robot; make one with 'mmtele keygen FILE' and "
+                               "give it to every process with --key-file FILE")

@@ -1,0 +1,346 @@
+"""The session handshake: one operator per robot, fresh nonces, and each side's clock offset.
+
+Three authenticated messages (each followed by its tag, :mod:`mmtele.runtime.auth`) on the same
+keys as the frames, through the relay if one runs::
+
+    operator -> robot   HELLO    op_id, n_o, t1                 (t1: operator's clock)
+    robot -> operator   WELCOME  op_id, n_o, n_r, t1, t2        (t2: robot's clock)
+    operator -> robot   CONFIRM  op_id, n_o, n_r, t2, t3        (t3: operator's, on WELCOME)
+    robot -> operator   BUSY     op_id, n_o                     (a second operator refused)
+
+``n_o`` and ``n_r`` are fresh 64-bit nonces (:func:`secrets.randbits`); the session is
+``sid = SHA-256("mmtele session" | n_o | n_r)[:8]``, and every frame of the session carries it in
+its header, under the tag. A frame recorded in an earlier session carries another ``sid`` and is
+refused (``other_session``); one recorded in this session is refused by its sequence number.
+
+**Clock offsets**, each side from its own round trip (the midpoint rule, as NTP)::
+
+    operator:  offset_o = (t1 + t3) / 2 - t2,    uncertainty u_o = (t3 - t1) / 2
+    robot:     offset_r = (t2 + t4) / 2 - t3,    uncertainty u_r = (t4 - t2) / 2
+
+(``t4``: the robot's clock on CONFIRM). A side takes the peer's stamps into its own clock by adding
+its offset, and refuses a frame stamped more than ``clock_tolerance + u`` ahead (``future``).
+
+**One operator.** The robot side answers a HELLO with WELCOME when it has no operator, when the
+HELLO is from its own operator (the same ``op_id``: one that lost the robot's frames and asks
+again), when its operator has been silent longer than the link timeout, or when the HELLO asks to
+take over (``--take-over``); else with BUSY. It adopts a session only on a CONFIRM that matches a
+WELCOME it sent; a take-over and a refusal are logged and counted.
+
+**The operator side** sends HELLO every ``RETRY`` seconds until a WELCOME answers it, and again
+whenever the robot side's frames have been missing for the link timeout (a robot side that
+restarted) once both loops should run (``quiet_until``: a second after the agreed start); it
+repeats CONFIRM until the first frame of the session arrives. Each side says within a second
+when it hears nothing of its peer (:class:`Guard.warnings`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import secrets
+import struct
+import sys
+import threading
+import time
+from collections import Counter, OrderedDict
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from mmtele.channel.receiver import R_BAD_MAC, R_SESSION, R_UNAUTHENTICATED, RX_COUNTS
+from mmtele.runtime.auth import TAG_SIZE, Tagger
+from mmtele.runtime.wire import FIELDS, MAGIC, frame_size
+
+HS_MAGIC = b"MH"
+HS_VERSION = 1
+HELLO, WELCOME, CONFIRM, BUSY = 1, 2, 3, 4
+MESSAGE_NAMES = {HELLO: "hello", WELCOME: "welcome", CONFIRM: "confirm", BUSY: "busy"}
+FLAG_TAKE_OVER = 1
+_MSG = struct.Struct("<2sBBB3xQQQddd")  # magic, version, type, flags, op_id, n_o, n_r, t1, t2, t3
+RETRY = 0.1
+"""Seconds between a HELLO (or CONFIRM) and its repetition while unanswered."""
+WARN_AFTER = 1.0
+"""Seconds of silence from the peer before a side says so."""
+MAX_PENDING = 16
+
+
+def session_id(n_o: int, n_r: int) -> int:
+    """The session the nonces ``n_o``, ``n_r`` make (never 0, which means none)."""
+    h = hashlib.sha256(b"mmtele session" + struct.pack("<QQ", n_o, n_r)).digest()
+    return int.from_bytes(h[:8], "little") or 1
+
+
+@dataclass(frozen=True)
+class Message:
+    kind: int
+    flags: int
+    op_id: int
+    n_o: int
+    n_r: int
+    t1: float
+    t2: float
+    t3: float
+
+    def pack(self) -> bytes:
+        return _MSG.pack(HS_MAGIC, HS_VERSION, self.kind, self.flags, self.op_id, self.n_o,
+                         self.n_r, self.t1, self.t2, self.t3)
+
+
+def parse(msg: bytes) -> Message | None:
+    """The handshake message in ``msg`` (its tag already checked), or None."""
+    if len(msg) != _MSG.size:
+        return None
+    magic, version, kind, flags, op_id, n_o, n_r, t1, t2, t3 = _MSG.unpack(msg)
+    if magic != HS_MAGIC or version != HS_VERSION or kind not in MESSAGE_NAMES:
+        return None
+    return Message(kind, flags, op_id, n_o, n_r, t1, t2, t3)
+
+
+def _peek_session(frame: bytes) -> int:
+    return int.from_bytes(frame[4:12], "little") if len(frame) >= 12 else 0
+
+
+def _log(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
+class Guard:
+    """One side's end of the handshake and the gate of its frames. ``side`` is the live side
+    (:mod:`mmtele.runtime.sides`): its inbox, receiver and :meth:`agree`. ``put`` sends bytes on
+    the side's own key. Frames arrive through :meth:`on_frame` (the link's thread) and leave
+    through :meth:`send` (the outbox's thread)."""
+
+    role = ""
+
+    def __init__(self, side: Any, tagger: Tagger, put: Callable[[bytes], None],
+                 timeout: float, clock: Callable[[], float] = time.time,
+                 log: Callable[[str], None] = _log) -> None:
+        self.side, self.tagger, self.put = side, tagger, put
+        self.timeout = timeout
+        self.clock, self.log = clock, log
+        self.lock = threading.Lock()
+        self.counts: Counter[str] = Counter()
+        self.warnings: list[str] = []
+        self.session = 0
+        self.sessions = 0  # sessions agreed
+        self.peer_seen = False
+        self.last_heard = -float("inf")  # the peer's newest authentic frame of the session
+        self.started = clock()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    # -- frames in and out
+    def on_frame(self, arrival: float, data: bytes) -> None:
+        msg = self.tagger.open(data)
+        rx_i = self.side.rx.rx_i
+        if msg is None:
+            plain = (len(data) > 3 and data[:2] == MAGIC and data[3] in FIELDS
+                     and len(data) == frame_size(data[3])) or \
+                (data[:2] == HS_MAGIC and len(data) == _MSG.size)  # a frame with no tag
+            rx_i[RX_COUNTS + (R_UNAUTHENTICATED if plain else R_BAD_MAC) - 1] += 1
+            return
+        if msg[:2] == HS_MAGIC:
+            m = parse(msg)
+            if m is None:
+                self.counts["malformed"] += 1
+                return
+            with self.lock:
+                self.counts[f"{MESSAGE_NAMES[m.kind]}_received"] += 1
+                self.on_message(m)
+            return
+        if self.session == 0:  # no session agreed yet: nothing to take
+            rx_i[RX_COUNTS + R_SESSION - 1] += 1
+            return
+        if _peek_session(msg) == self.session:
+            self.last_heard = self.clock()
+            self.on_session_frame()
+        self.side.inbox.push(arrival, msg)
+
+    def send(self, frame: bytes) -> None:
+        self.put(self.tagger.seal(frame))
+
+    def _say(self, m: Message) -> None:
+        self.counts[f"{MESSAGE_NAMES[m.kind]}_sent"] += 1
+        self.put(self.tagger.seal(m.pack()))
+
+    def _warn(self, line: str) -> None:
+        self.warnings.append(line)
+        self.log(f"mmtele {self.role}: {line}")
+
+    # -- what each side does
+    def on_message(self, m: Message) -> None:
+        raise NotImplementedError
+
+    def on_session_frame(self) -> None:
+        """The peer's first frame of a session has arrived (after the session's agreement)."""
+
+    def poll(self, now: float) -> None:
+        """Every ``RETRY`` seconds from the guard's thread."""
+
+    # -- the guard's thread
+    def start(self) -> Guard:
+        self._thread = threading.Thread(target=self._run, name=f"mmtele-{self.role}-handshake",
+                                        daemon=True)
+        self._thread.start()
+        return self
+
+    def _run(self) -> None:
+        while not self._stop.wait(RETRY):
+            with self.lock:
+                self.poll(self.clock())
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+
+    def summary(self) -> dict[str, Any]:
+        return {"keyed": self.tagger.keyed, "session": self.session,
+                "sessions_agreed": self.sessions, "peer_seen": self.peer_seen,
+                "handshake": dict(sorted(self.counts.items())), "warnings": list(self.warnings)}
+
+
+class OperatorGuard(Guard):
+    """The operator side's end: asks for a session, measures its clock offset, asks again when
+    the robot side goes silent."""
+
+    role = "master"
+
+    def __init__(self, *args: Any, take_over: bool = False, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.op_id = secrets.randbits(64)
+        self.take_over = take_over
+        self.pending: OrderedDict[int, float] = OrderedDict()  # n_o -> t1
+        self.confirm: Message | None = None  # repeated until the session's first frame
+        self.last_hello = -float("inf")
+        self.busy_said = False
+        self.silence_said = False
+        self.quiet_until = -float("inf")  # the robot side's silence counts from then on
+
+    def _hello(self, now: float) -> None:
+        n_o = secrets.randbits(64)
+        self.pending[n_o] = now
+        while len(self.pending) > MAX_PENDING:
+            self.pending.popitem(last=False)
+        self.last_hello = now
+        self._say(Message(HELLO, FLAG_TAKE_OVER if self.take_over else 0, self.op_id, n_o, 0,
+                          now, 0.0, 0.0))
+
+    def poll(self, now: float) -> None:
+        wants = self.session == 0 or (now > self.quiet_until
+                                      and now - self.last_heard > self.timeout)
+        if wants and now - self.last_hello >= RETRY:
+            self._hello(now)
+        if self.confirm is not None:
+            self._say(self.confirm)
+        if not self.peer_seen and not self.silence_said and now - self.started > WARN_AFTER:
+            self.silence_said = True
+            self._warn(f"no robot side answers (nothing heard for {now - self.started:.1f} s)")
+
+    def on_message(self, m: Message) -> None:
+        if m.op_id != self.op_id or m.n_o not in self.pending:
+            self.counts["stale"] += 1  # an answer to another operator, or a replayed one
+            return
+        if m.kind == BUSY:
+            self.peer_seen = True
+            if not self.busy_said:
+                self.busy_said = True
+                self._warn("the robot side has another operator and refused this one; "
+                           "--take-over takes it")
+            return
+        if m.kind != WELCOME:
+            self.counts["unexpected"] += 1
+            return
+        t3 = self.clock()
+        t1 = self.pending[m.n_o]
+        self.pending.clear()
+        sid = session_id(m.n_o, m.n_r)
+        self.side.agree(sid, offset=(t1 + t3) / 2.0 - m.t2, uncertainty=(t3 - t1) / 2.0)
+        self.session = sid
+        self.sessions += 1
+        self.peer_seen = True
+        self.last_heard = t3
+        self.confirm = Message(CONFIRM, 0, self.op_id, m.n_o, m.n_r, 0.0, m.t2, t3)
+        self._say(self.confirm)
+
+    def on_session_frame(self) -> None:
+        self.confirm = None
+
+
+@dataclass
+class _Pending:
+    n_r: int
+    op_id: int
+    take_over: bool
+    t2: float
+
+
+class RobotGuard(Guard):
+    """The robot side's end: one operator at a time."""
+
+    role = "slave"
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.op_id: int | None = None
+        self.pending: OrderedDict[int, _Pending] = OrderedDict()  # n_o -> what WELCOME said
+        self.busy_logged = -float("inf")
+        self.silence_said = False
+
+    def _free_for(self, op_id: int, take_over: bool, now: float) -> bool:
+        return (self.op_id is None or op_id == self.op_id or take_over
+                or now - self.last_heard > self.timeout)
+
+    def poll(self, now: float) -> None:
+        if not self.peer_seen and not self.silence_said and now - self.started > WARN_AFTER:
+            self.silence_said = True
+            self._warn(f"no operator side has reached this robot side (nothing heard for "
+                       f"{now - self.started:.1f} s)")
+
+    def on_message(self, m: Message) -> None:
+        now = self.clock()
+        self.peer_seen = True
+        take_over = bool(m.flags & FLAG_TAKE_OVER)
+        if m.kind == HELLO:
+            if not self._free_for(m.op_id, take_over, now):
+                self.counts["second_operator_refused"] += 1
+                if now - self.busy_logged > 1.0:
+                    self.busy_logged = now
+                    self._warn(f"refused a second operator ({m.op_id:016x}): operator "
+                               f"{self.op_id:016x} drives this robot side")
+                self._say(Message(BUSY, 0, m.op_id, m.n_o, 0, m.t1, now, 0.0))
+                return
+            n_r = secrets.randbits(64)
+            self.pending[m.n_o] = _Pending(n_r, m.op_id, take_over, now)
+            while len(self.pending) > MAX_PENDING:
+                self.pending.popitem(last=False)
+            self._say(Message(WELCOME, 0, m.op_id, m.n_o, n_r, m.t1, now, 0.0))
+            return
+        if m.kind != CONFIRM:
+            self.counts["unexpected"] += 1
+            return
+        p = self.pending.get(m.n_o)
+        if p is None or p.n_r != m.n_r or p.op_id != m.op_id or p.t2 != m.t2:
+            sid = session_id(m.n_o, m.n_r)
+            self.counts["confirm_repeated" if sid == self.session else "stale"] += 1
+            return
+        del self.pending[m.n_o]
+        if not self._free_for(m.op_id, p.take_over, now):  # another operator won meanwhile
+            self.counts["second_operator_refused"] += 1
+            return
+        before = self.op_id
+        if before is not None and before != m.op_id:
+            how = "--take-over" if p.take_over else \
+                f"its operator silent {now - self.last_heard:.2f} s"
+            self.counts["taken_over"] += 1
+            self._warn(f"operator {m.op_id:016x} took over from {before:016x} ({how})")
+        sid = session_id(m.n_o, m.n_r)
+        self.side.agree(sid, offset=(m.t2 + now) / 2.0 - m.t3, uncertainty=(now - m.t2) / 2.0)
+        self.session = sid
+        self.sessions += 1
+        self.op_id = m.op_id
+        self.last_heard = now
+
+
+__all__ = ["BUSY", "CONFIRM", "HELLO", "TAG_SIZE", "WELCOME", "Guard", "Message",
+           "OperatorGuard", "RobotGuard", "parse", "session_id"]
