@@ -34,6 +34,7 @@ bench: $(VENV)/.dev
 	$(BIN)/python benchmarks/run.py
 	$(BIN)/python benchmarks/live_latency.py
 	$(BIN)/python benchmarks/live_tick.py
+	$(BIN)/python benchmarks/live_auth.py
 
 clean:
 	rm -rf $(VENV) runs build src/*.egg-info

@@ -112,3 +112,16 @@ def test_a_sensor_given_in_part_keeps_its_defaults() -> None:
     assert sc.sensors.wrist_wrench.noise == (0.03, 0.03, 0.03)
     assert sc.sensors.wrist_wrench.bias == (0.02, -0.02, 0.05)
     assert sc.sensors.finger_force.noise == 0.01
+
+
+def test_the_safety_section_is_checked() -> None:
+    sc = load_scenario("paper", ["safety.acceleration_max=500 mm/s^2",
+                                 "safety.finger_force_max=40 N"])
+    assert sc.safety.acceleration_max == pytest.approx(0.5) and sc.safety.finger_force_max == 40.0
+    for bad, says in (("safety.workspace_hi=[0.4, 0.5, 0.9]", "outside the workspace"),
+                      ("safety.workspace_lo=[0.9, -0.5, 0.0]", "must lie below"),
+                      ("safety.speed_max=5 N", "not a unit of velocity"),
+                      ("safety.stop_deceleration=0", "greater than 0"),
+                      ("safety.reflex=1", "reflex")):
+        with pytest.raises(ScenarioError, match=says):
+            load_scenario("paper", [bad])

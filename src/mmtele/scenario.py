@@ -532,6 +532,13 @@ class Scenario(_Strict):
         if not self.signals.cutoff < 0.5 * rate:
             raise ValueError(f"signals.cutoff: {self.signals.cutoff} Hz must be below Nyquist "
                              f"({0.5 * rate:g} Hz)")
+        sf = self.safety
+        p0 = self.robot.start_position
+        if not all(lo <= p <= hi for lo, p, hi in zip(sf.workspace_lo, p0, sf.workspace_hi,
+                                                      strict=True)):
+            raise ValueError(f"robot.start_position {list(p0)} lies outside the workspace "
+                             f"safety.workspace_lo {list(sf.workspace_lo)} .. workspace_hi "
+                             f"{list(sf.workspace_hi)}")
         w0 = self.object.width
         hold = self.operator.hold_width
         if not hold < w0:

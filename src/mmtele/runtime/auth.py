@@ -3,13 +3,14 @@
 **The tag.** A frame on the link is the wire frame (:mod:`mmtele.runtime.wire`) or a handshake
 message (:mod:`mmtele.runtime.handshake`) followed by ``TAG_SIZE`` bytes::
 
-    tag = HMAC-SHA256(key, message)[:16]
+    tag = BLAKE2b-128(message; key)
 
-computed and checked with the standard library's :mod:`hmac` (the check in constant time,
-:func:`hmac.compare_digest`). Truncation to 128 bits is as RFC 2104 section 5 allows. The sides'
-link threads add the tag as a frame leaves and check it as one arrives, before the frame can reach
-a side's compiled loop; a frame without a tag is ``unauthenticated``, one whose tag does not
-match ``bad_mac``, and both are counted with the receiver's other reasons.
+BLAKE2b in its keyed mode, a message authentication code by design (RFC 7693, section 2.9), from
+the standard library's :mod:`hashlib`, with a 128-bit output; the check compares in constant time
+(:func:`hmac.compare_digest`). The sides' link threads add the tag as a frame leaves and check it
+as one arrives, before the frame can reach a side's compiled loop; a frame without a tag is
+``unauthenticated``, one whose tag does not match ``bad_mac``, and both are counted with the
+receiver's other reasons.
 
 **The key** is 32 random bytes (:func:`secrets.token_bytes`) that the deployment holds: ``mmtele
 keygen FILE`` writes one as hex, readable by its owner only, and ``--key-file FILE`` gives it to
@@ -20,9 +21,11 @@ is refused with :class:`KeyFileError` before anything starts.
 checksum would and nothing more, since anyone can compute it. Such a side listens and connects on
 loopback only (:func:`deny_beyond_loopback`).
 
-Why HMAC-SHA256 from :mod:`hmac`: it is the standard library's, needs no extra dependency, and one
-tag over a 146-byte frame takes about a microsecond here, on the link's threads, not in the
-tick.
+Why keyed BLAKE2b rather than HMAC-SHA256: both are in the standard library and both are sound
+MACs, but on this project's machines :func:`hmac.digest` costs 5 us a frame (OpenSSL sets up
+its MAC context anew on every call, 3.7 us even from a copied context), against 1.1 us for
+BLAKE2b from a copied keyed state; at 1 kHz on two threads the difference is most of the
+10 us a tick may spend on authentication (``benchmarks/live_auth.py``).
 """
 
 from __future__ import annotations
@@ -42,6 +45,8 @@ TAG_SIZE = 16
 KEY_BYTES = 32
 PUBLIC_KEY = b"mmtele: no key, integrity only"
 """The tag key of a side run without a key: anyone can compute its tags."""
+PERSON = b"mmtele link v3"
+"""BLAKE2b's personalisation: a tag made for this link is no tag anywhere else."""
 
 
 class KeyFileError(MmteleError):
@@ -93,10 +98,13 @@ class Tagger:
 
     def __init__(self, key: bytes | None) -> None:
         self.keyed = key is not None
-        self._key = PUBLIC_KEY if key is None else key
+        self._keyed = hashlib.blake2b(key=PUBLIC_KEY if key is None else key,
+                                      digest_size=TAG_SIZE, person=PERSON)
 
     def tag(self, message: bytes) -> bytes:
-        return hmac.digest(self._key, message, hashlib.sha256)[:TAG_SIZE]
+        h = self._keyed.copy()  # the keyed state, set up once
+        h.update(message)
+        return h.digest()
 
     def seal(self, message: bytes) -> bytes:
         """``message`` with its tag."""

@@ -96,10 +96,6 @@ def parse(msg: bytes) -> Message | None:
     return Message(kind, flags, op_id, n_o, n_r, t1, t2, t3)
 
 
-def _peek_session(frame: bytes) -> int:
-    return int.from_bytes(frame[4:12], "little") if len(frame) >= 12 else 0
-
-
 def _log(line: str) -> None:
     print(line, file=sys.stderr, flush=True)
 
@@ -121,17 +117,43 @@ class Guard:
         self.lock = threading.Lock()
         self.counts: Counter[str] = Counter()
         self.warnings: list[str] = []
-        self.session = 0
+        self._session = 0
+        self._sid = b""  # the session's 8 bytes as a frame carries them
+        self.inbox = side.inbox
         self.sessions = 0  # sessions agreed
         self.peer_seen = False
-        self.last_heard = -float("inf")  # the peer's newest authentic frame of the session
+        self.heard_at = -float("inf")  # the peer's newest frame of the session [s, perf_counter]
+        self.waiting_first = False  # the session's first frame has yet to arrive
         self.started = clock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
+    @property
+    def session(self) -> int:
+        """The session agreed (0: none)."""
+        return self._session
+
+    @session.setter
+    def session(self, sid: int) -> None:
+        self._session = sid
+        self._sid = sid.to_bytes(8, "little") if sid else b""
+        self.waiting_first = sid != 0
+
+    def silent(self) -> float:
+        """Seconds since the peer's newest frame of the session."""
+        return time.perf_counter() - self.heard_at
+
     # -- frames in and out
     def on_frame(self, arrival: float, data: bytes) -> None:
+        """A frame that arrived at ``arrival`` [s, perf_counter]: its tag checked, a handshake
+        message handled, a frame of the session into the side's inbox; anything else counted."""
         msg = self.tagger.open(data)
+        if msg is not None and msg[4:12] == self._sid and msg[:2] == MAGIC:  # the common case
+            self.heard_at = arrival
+            if self.waiting_first:
+                self.on_session_frame()
+            self.inbox.push(arrival, msg)
+            return
         rx_i = self.side.rx.rx_i
         if msg is None:
             plain = (len(data) > 3 and data[:2] == MAGIC and data[3] in FIELDS
@@ -151,10 +173,7 @@ class Guard:
         if self.session == 0:  # no session agreed yet: nothing to take
             rx_i[RX_COUNTS + R_SESSION - 1] += 1
             return
-        if _peek_session(msg) == self.session:
-            self.last_heard = self.clock()
-            self.on_session_frame()
-        self.side.inbox.push(arrival, msg)
+        self.inbox.push(arrival, msg)  # the compiled receiver refuses it, and counts why
 
     def send(self, frame: bytes) -> None:
         self.put(self.tagger.seal(frame))
@@ -172,7 +191,8 @@ class Guard:
         raise NotImplementedError
 
     def on_session_frame(self) -> None:
-        """The peer's first frame of a session has arrived (after the session's agreement)."""
+        """The peer's first frame of a session has arrived."""
+        self.waiting_first = False
 
     def poll(self, now: float) -> None:
         """Every ``RETRY`` seconds from the guard's thread."""
@@ -227,8 +247,7 @@ class OperatorGuard(Guard):
                           now, 0.0, 0.0))
 
     def poll(self, now: float) -> None:
-        wants = self.session == 0 or (now > self.quiet_until
-                                      and now - self.last_heard > self.timeout)
+        wants = self.session == 0 or (now > self.quiet_until and self.silent() > self.timeout)
         if wants and now - self.last_hello >= RETRY:
             self._hello(now)
         if self.confirm is not None:
@@ -259,11 +278,12 @@ class OperatorGuard(Guard):
         self.session = sid
         self.sessions += 1
         self.peer_seen = True
-        self.last_heard = t3
+        self.heard_at = time.perf_counter()
         self.confirm = Message(CONFIRM, 0, self.op_id, m.n_o, m.n_r, 0.0, m.t2, t3)
         self._say(self.confirm)
 
     def on_session_frame(self) -> None:
+        super().on_session_frame()
         self.confirm = None
 
 
@@ -289,7 +309,7 @@ class RobotGuard(Guard):
 
     def _free_for(self, op_id: int, take_over: bool, now: float) -> bool:
         return (self.op_id is None or op_id == self.op_id or take_over
-                or now - self.last_heard > self.timeout)
+                or self.silent() > self.timeout)
 
     def poll(self, now: float) -> None:
         if not self.peer_seen and not self.silence_said and now - self.started > WARN_AFTER:
@@ -330,8 +350,7 @@ class RobotGuard(Guard):
             return
         before = self.op_id
         if before is not None and before != m.op_id:
-            how = "--take-over" if p.take_over else \
-                f"its operator silent {now - self.last_heard:.2f} s"
+            how = "--take-over" if p.take_over else f"its operator silent {self.silent():.2f} s"
             self.counts["taken_over"] += 1
             self._warn(f"operator {m.op_id:016x} took over from {before:016x} ({how})")
         sid = session_id(m.n_o, m.n_r)
@@ -339,7 +358,7 @@ class RobotGuard(Guard):
         self.session = sid
         self.sessions += 1
         self.op_id = m.op_id
-        self.last_heard = now
+        self.heard_at = time.perf_counter()
 
 
 __all__ = ["BUSY", "CONFIRM", "HELLO", "TAG_SIZE", "WELCOME", "Guard", "Message",
