@@ -9,6 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mmtele.robot.limiter import (
+    REF_N,
     REF_P,
     REF_U,
     LimiterParams,
@@ -31,7 +32,7 @@ H = 1e-3
        st.integers(1, 200))
 def test_the_reference_never_exceeds_its_speed_or_acceleration(
         jumps: list[tuple[float, float, float, float]], hold: int) -> None:
-    ref = np.zeros(6)
+    ref = np.zeros(REF_N)
     p, v = np.empty(3), np.empty(3)
     u_last = np.zeros(3)
     for x, y, z, speed in jumps:  # commands that jump anywhere, with any velocity field
@@ -47,7 +48,7 @@ def test_the_reference_never_exceeds_its_speed_or_acceleration(
 
 
 def test_a_smooth_command_passes_unchanged_and_a_jump_is_reached() -> None:
-    ref = np.zeros(6)
+    ref = np.zeros(REF_N)
     p, v = np.empty(3), np.empty(3)
     t = np.arange(2000) * H
     for k in range(2000):  # 2 cm at 1 Hz from rest: 0.13 m/s, 0.8 m/s^2
@@ -65,7 +66,7 @@ def test_a_smooth_command_passes_unchanged_and_a_jump_is_reached() -> None:
 
 @pytest.mark.parametrize("speed", [0.05, 0.2, 0.5])
 def test_a_stop_ends_within_its_stated_distance(speed: float) -> None:
-    ref = np.zeros(6)
+    ref = np.zeros(REF_N)
     ref[REF_U] = speed
     p, v = np.empty(3), np.empty(3)
     for _ in range(2000):

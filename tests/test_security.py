@@ -250,3 +250,15 @@ def test_frames_cross_tls_and_mutual_tls_refuses_a_peer_without_a_certificate(
             server.close()
         heard[name] = len(got)
     assert heard["with a certificate"] > 0 and heard["without one"] == 0
+
+
+def test_an_operator_side_with_no_robot_side_says_so_and_fails(tmp_path: Path) -> None:
+    key = keygen(tmp_path / "link.key")
+    p = _side("master", tmp_path / "m", 2.0, ["--connect", f"tcp/127.0.0.1:{_port()}"], key)
+    out, _ = p.communicate(timeout=90)
+    assert p.returncode == 3
+    text = out.decode()
+    assert "no robot side answers" in text and "Traceback" not in text
+    m = json.loads((tmp_path / "m" / "master.json").read_text())
+    assert m["link"]["sessions_agreed"] == 0 and m["params_accepted"] == 0
+    assert any("no robot side answers" in w for w in m["link"]["warnings"])

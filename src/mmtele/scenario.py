@@ -444,6 +444,8 @@ class SafetyConfig(_Strict):
     speed_max: Velocity = Field(0.5, gt=0.0, le=2.0, description="[m/s]")
     acceleration_max: Acceleration = Field(10.0, gt=0.0, le=100.0, description="[m/s^2]")
     stop_deceleration: Acceleration = Field(3.0, gt=0.0, le=100.0, description="[m/s^2]")
+    limiter_bandwidth: Frequency = Field(3.0, gt=0.0, le=500.0, description="how fast the "
+                                         "reference takes up a command it cannot pass as it is")
     width_max: Length = Field(0.08, gt=0.0, le=0.5, description="the gripper's opening [m]")
     finger_force_max: Force = Field(60.0, gt=0.0, le=1e4, description="reflex [N]")
     wrist_force_max: Force = Field(60.0, gt=0.0, le=1e4, description="reflex [N]")

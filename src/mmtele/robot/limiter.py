@@ -1,7 +1,8 @@
 """The robot side's reference limiter: the target the controller follows never moves faster than
 ``v_max`` nor accelerates harder than ``a_max``, whatever the commands do; and the stop.
 
-State: the reference position ``p`` [m] and its velocity ``u`` [m/s], shape (3,) each. Each tick
+State (``REF_N``,): the reference position ``p`` [m] and its velocity ``u`` [m/s], shape (3,)
+each, and whether the filter or a stop has it. Each tick
 of length ``h`` [s] takes the newest command (position ``p_c`` [m], velocity ``v_c`` [m/s]):
 
 **Follow.** The command is taken as it is when it is reachable within the limits::
@@ -10,14 +11,18 @@ of length ``h`` [s] takes the newest command (position ``p_c`` [m], velocity ``v
     if |u_new| <= v_max  and  |u_new - u| <= a_max h  and  |v_c| <= v_max:
         p = p_c,  u = u_new,  feed-forward v_c
 
-so at 1 kHz a smooth command passes unchanged. Otherwise (a jump: a command after a gap, a
-forged or faulty one) the reference approaches it on the braking curve, at most ``v_max``::
+so at 1 kHz a smooth command passes unchanged (after the filter or a stop, only with
+``|u_new - u| <= a_max h / 2``, so that the step that lands on the command leaves a velocity the
+next tick can drop). Otherwise (a jump: a command after a gap, a
+jittered one, a faulty one) the reference follows it through a critically damped second-order
+filter of natural frequency ``omega`` with the command's velocity as feed-forward, saturated::
 
-    e = p_c - p,   d = |e|
-    u_des = v_c + e min(1/h, sqrt(2 a_max / d))        approach, able to stop in d
-    u_des = u_des min(1, v_max / |u_des|)               |u| <= v_max
-    u = u + clip_norm(u_des - u, a_max h)               |du/dt| <= a_max
+    a_des = omega^2 (p_c - p) + 2 omega (v_c - u)
+    u = u + clip_norm(a_des h, a_max h)                 |du/dt| <= a_max
+    u = u min(1, v_max / |u|)                           |u| <= v_max
     p = p + u h,   feed-forward u
+
+Unsaturated it is linear and does not overshoot a step; saturated it moves at the limits.
 
 **Stop** (the operator lost, or a reflex): the velocity goes to zero at ``a_stop``, and the
 reference holds where it stopped::
@@ -37,7 +42,9 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-REF_P, REF_U = 0, 3  # the reference's position [m] and velocity [m/s] in its state (6,)
+REF_P, REF_U, REF_FILTERING = 0, 3, 6  # the reference's position [m], velocity [m/s], and 1 while
+# the filter (or a stop) has it
+REF_N = 7
 
 
 class LimiterParams(NamedTuple):
@@ -46,6 +53,7 @@ class LimiterParams(NamedTuple):
     v_max: float  # speed [m/s]
     a_max: float  # acceleration while following [m/s^2]
     a_stop: float  # deceleration of a stop [m/s^2]
+    omega: float = 2.0 * math.pi * 3.0  # the filter's natural frequency [rad/s]
 
 
 def stop_distance(speed: float, a_stop: float, h: float) -> float:
@@ -82,24 +90,33 @@ def limiter_follow(lp: LimiterParams, h: float, ref: NDArray[np.float64],
     ey = p_c[1] - ref[REF_P + 1]
     ez = p_c[2] - ref[REF_P + 2]
     ux, uy, uz = ex / h, ey / h, ez / h  # u_new = (p_c - p) / h
+    # from the filter, back to passing commands only with half the step to spare: the landing
+    # step's velocity must itself be one the next tick can leave (no limit cycle at the target)
+    dv = lp.a_max * h * (0.5 if ref[REF_FILTERING] != 0.0 else 1.0)
     if (_norm(ux, uy, uz) <= lp.v_max
-            and _norm(ux - ref[REF_U], uy - ref[REF_U + 1], uz - ref[REF_U + 2]) <= lp.a_max * h
+            and _norm(ux - ref[REF_U], uy - ref[REF_U + 1], uz - ref[REF_U + 2]) <= dv
             and _norm(v_c[0], v_c[1], v_c[2]) <= lp.v_max):
         ref[REF_U], ref[REF_U + 1], ref[REF_U + 2] = ux, uy, uz
+        ref[REF_FILTERING] = 0.0
         for i in range(3):
             ref[REF_P + i] = p_c[i]
             out_p[i] = p_c[i]
             out_v[i] = v_c[i]
         return True
-    d = _norm(ex, ey, ez)
-    gain = 1.0 / h if d == 0.0 else min(1.0 / h, math.sqrt(2.0 * lp.a_max / d))
-    ux = v_c[0] + ex * gain  # approach on the braking curve
-    uy = v_c[1] + ey * gain
-    uz = v_c[2] + ez * gain
+    w2, w1 = lp.omega * lp.omega, 2.0 * lp.omega
+    ax = w2 * ex + w1 * (v_c[0] - ref[REF_U])  # a_des = omega^2 e + 2 omega (v_c - u)
+    ay = w2 * ey + w1 * (v_c[1] - ref[REF_U + 1])
+    az = w2 * ez + w1 * (v_c[2] - ref[REF_U + 2])
+    n = _norm(ax, ay, az) * h
+    c = 1.0 if n <= lp.a_max * h else lp.a_max * h / n  # |du| <= a_max h
+    ux = ref[REF_U] + ax * h * c
+    uy = ref[REF_U + 1] + ay * h * c
+    uz = ref[REF_U + 2] + az * h * c
     s = _norm(ux, uy, uz)
-    c = 1.0 if s <= lp.v_max else lp.v_max / s  # |u_des| <= v_max
-    _step(lp.a_max * h, h, ref, ux * c - ref[REF_U], uy * c - ref[REF_U + 1],
-          uz * c - ref[REF_U + 2], out_p, out_v)
+    k = 1.0 if s <= lp.v_max else lp.v_max / s  # |u| <= v_max
+    _step(math.inf, h, ref, ux * k - ref[REF_U], uy * k - ref[REF_U + 1],
+          uz * k - ref[REF_U + 2], out_p, out_v)
+    ref[REF_FILTERING] = 1.0
     return False
 
 
@@ -108,3 +125,4 @@ def limiter_stop(lp: LimiterParams, h: float, ref: NDArray[np.float64],
                  out_p: NDArray[np.float64], out_v: NDArray[np.float64]) -> None:
     """One tick of a stop: the velocity to zero at ``a_stop``, then hold."""
     _step(lp.a_stop * h, h, ref, -ref[REF_U], -ref[REF_U + 1], -ref[REF_U + 2], out_p, out_v)
+    ref[REF_FILTERING] = 1.0

@@ -40,7 +40,8 @@ SAFE_W = 3  # the width [m] at which the grasp force was last within its limit; 
 SAFE_LIMITED = 4  # ticks on which the limiter changed the command
 SAFE_STOPPED = 5  # ticks spent stopping or stopped (operator lost or reflex)
 SAFE_REFLEX_T = 6  # when the reflex tripped [s, the robot side's clock]; NaN: never
-SAFE_N = 7
+SAFE_SINCE = 7  # ticks since the held command was taken
+SAFE_N = 8
 
 REFLEX_NAMES = ("none", "finger_force", "wrist_force")
 

@@ -44,7 +44,12 @@ from mmtele.backends.seam import (
     RobotCommand,
     RobotMeasurement,
 )
-from mmtele.baselines.architectures import ARCH_MMT, ArchParams, slave_command, slave_packet
+from mmtele.baselines.architectures import (
+    ARCH_MMT,
+    ArchParams,
+    slave_command,
+    slave_packet,
+)
 from mmtele.channel.packets import ForcePacket, ParamPacket
 from mmtele.channel.policy import N_WATCHED, SendPolicy, SendState, param_send_due
 from mmtele.robot.controller import ControllerParams, controller_step
@@ -63,6 +68,7 @@ from mmtele.robot.safety import (
     SAFE_LIMITED,
     SAFE_LOST,
     SAFE_REFLEX,
+    SAFE_SINCE,
     SAFE_STOPPED,
     SAFE_W,
     ReflexParams,
@@ -85,7 +91,7 @@ class RobotControl(NamedTuple):
     target: NDArray[np.float64]  # (6,) this tick's position [m] and velocity [m/s] target
     cmd: NDArray[np.float64]  # the command to the backend (RobotCommand row)
     lim: LimiterParams
-    ref: NDArray[np.float64]  # (6,) the limiter's reference: position [m], velocity [m/s]
+    ref: NDArray[np.float64]  # (REF_N,) the limiter's reference: position [m], velocity [m/s]
     rp: ReflexParams
     safe: NDArray[np.float64]  # the safety state (SAFE_* of mmtele.robot.safety)
 
@@ -122,6 +128,9 @@ def robot_listen(c: RobotControl, taken: bool, now: float) -> bool:
     lost (no command for the timeout, after one came)."""
     if taken:
         c.safe[SAFE_HEARD] = now
+        c.safe[SAFE_SINCE] = 0.0
+    else:
+        c.safe[SAFE_SINCE] += 1.0
     return operator_watch(c.rp, c.safe, now)
 
 
@@ -134,15 +143,16 @@ def robot_control(c: RobotControl, meas: NDArray[np.float64]) -> None:
     p_cmd = c.target[0:3]
     v_cmd = c.target[3:6]
     w_cmd = slave_command(c.arch, c.end, c.held, c.ap, c.h, p_cmd, v_cmd)
-    safe = c.safe
-    reflex = reflex_step(c.rp, safe, meas, meas[RobotMeasurement.STAMP])
-    if reflex or safe[SAFE_LOST] != 0.0:
-        limiter_stop(c.lim, c.h, c.ref, p_cmd, v_cmd)
-        safe[SAFE_STOPPED] += 1.0
-    elif not limiter_follow(c.lim, c.h, c.ref, p_cmd, v_cmd, p_cmd, v_cmd):
-        safe[SAFE_LIMITED] += 1.0
-    if safe[SAFE_REFLEX] != 0.0:
-        w_cmd = safe[SAFE_W]  # open to the last safe grasp force
+    if c.arch == ARCH_MMT:  # the classic baselines, simulation only, follow their own targets
+        safe = c.safe
+        reflex = reflex_step(c.rp, safe, meas, meas[RobotMeasurement.STAMP])
+        if reflex or safe[SAFE_LOST] != 0.0:
+            limiter_stop(c.lim, c.h, c.ref, p_cmd, v_cmd)
+            safe[SAFE_STOPPED] += 1.0
+        elif not limiter_follow(c.lim, c.h, c.ref, p_cmd, v_cmd, p_cmd, v_cmd):
+            safe[SAFE_LIMITED] += 1.0
+        if safe[SAFE_REFLEX] != 0.0:
+            w_cmd = safe[SAFE_W]  # open to the last safe grasp force
     controller_step(c.ctrl, p_cmd, v_cmd, w_cmd, meas, c.cmd)
 
 

@@ -10,6 +10,7 @@ never reach into a block.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -45,7 +46,7 @@ from mmtele.baselines.architectures import (
     operator_end_init,
     robot_end_init,
 )
-from mmtele.channel.checks import box_for
+from mmtele.channel.checks import box_for, open_box
 from mmtele.channel.network import LinkParams, LinkStat, link_draws, link_state
 from mmtele.channel.packets import (
     KIND_COMMAND,
@@ -72,7 +73,7 @@ from mmtele.operator.render import Render, RenderParams
 from mmtele.operator.side import OperatorConfig, OperatorSide
 from mmtele.robot.controller import ControllerParams
 from mmtele.robot.gate import input_gate
-from mmtele.robot.limiter import REF_P, LimiterParams
+from mmtele.robot.limiter import REF_N, REF_P, LimiterParams
 from mmtele.robot.processing import (
     N_OUT,
     N_WORK,
@@ -265,13 +266,14 @@ def build_robot_side(sc: Scenario) -> RobotSide:
     p0 = np.array(sc.robot.start_position)
     arch = ARCHITECTURES[sc.master.architecture]
     sf = sc.safety
-    ref = np.zeros(6)
+    ref = np.zeros(REF_N)
     ref[REF_P:REF_P + 3] = p0
     control = RobotControl(ctrl=controller_params(sc), arch=arch, ap=arch_params(sc),
                            end=robot_end_init(p0, sc.operator.hold_width), h=h, held=held,
                            target=np.zeros(6), cmd=np.zeros(N_RCMD),
                            lim=LimiterParams(v_max=sf.speed_max, a_max=sf.acceleration_max,
-                                             a_stop=sf.stop_deceleration),
+                                             a_stop=sf.stop_deceleration,
+                                             omega=2.0 * math.pi * sf.limiter_bandwidth),
                            ref=ref,
                            rp=ReflexParams(finger_max=sf.finger_force_max,
                                            wrist_max=sf.wrist_force_max,
@@ -335,7 +337,10 @@ def build_channel(sc: Scenario) -> SimChannel:
     back = KIND_PARAMS if arch == ARCH_MMT else KIND_FORCES
     return SimChannel(
         fwd=fwd, bwd=bwd, fwd_p=_link_params(sc, ch.forward), bwd_p=_link_params(sc, ch.backward),
-        rx_cmd=rx_state(KIND_COMMAND, ch.max_age, box_for(KIND_COMMAND, sc.safety),
+        # the classic baselines (simulation only) take any finite command: a box would change
+        # the loop they close through the operator
+        rx_cmd=rx_state(KIND_COMMAND, ch.max_age,
+                        box_for(KIND_COMMAND, sc.safety) if arch == ARCH_MMT else open_box(),
                         sc.safety.clock_tolerance),
         rx_par=rx_state(back, ch.max_age, box_for(back, sc.safety), sc.safety.clock_tolerance),
         kind_back=back,

@@ -1,0 +1,146 @@
+"""The session handshake in one process, on a bus in memory: sessions, one operator, take-over,
+clock offsets, and frames replayed from an earlier session. The sides are the live sides,
+ticked by hand on clocks the test sets."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from mmtele.runtime.auth import Tagger
+from mmtele.runtime.handshake import OperatorGuard, RobotGuard
+from mmtele.runtime.sides import OperatorSide, RobotSide
+from mmtele.scenario import load_scenario
+
+SC = load_scenario("live")
+KEY = b"\x02" * 32
+
+
+class Bus:
+    """Every frame put on a key reaches every guard that listens to it, when ``flush`` runs."""
+
+    def __init__(self) -> None:
+        self.queue: list[tuple[str, bytes]] = []
+        self.listeners: dict[str, list[Callable[[float, bytes], None]]] = {"cmd": [],
+                                                                           "params": []}
+        self.log: dict[str, list[bytes]] = {"cmd": [], "params": []}
+
+    def put(self, key: str) -> Callable[[bytes], None]:
+        return lambda data: self.queue.append((key, data))
+
+    def flush(self, rounds: int = 4) -> None:
+        for _ in range(rounds):
+            queue, self.queue = self.queue, []
+            for key, data in queue:
+                self.log[key].append(data)
+                for listen in self.listeners[key]:
+                    listen(time.perf_counter(), data)
+
+
+def _operator(bus: Bus, clock: Callable[[], float], take_over: bool = False,
+              ) -> tuple[OperatorSide, OperatorGuard]:
+    side = OperatorSide(SC, 200)
+    g = OperatorGuard(side, Tagger(KEY), bus.put("cmd"), SC.link_timeout, clock=clock,
+                      log=lambda _line: None, take_over=take_over)
+    bus.listeners["params"].append(g.on_frame)
+    return side, g
+
+
+def _robot(bus: Bus, clock: Callable[[], float]) -> tuple[RobotSide, RobotGuard]:
+    side = RobotSide(SC, 200)
+    g = RobotGuard(side, Tagger(KEY), bus.put("params"), SC.link_timeout, clock=clock,
+                   log=lambda _line: None)
+    bus.listeners["cmd"].append(g.on_frame)
+    return side, g
+
+
+def _ticks(op: OperatorSide, robot: RobotSide, bus: Bus, k0: int, n: int, wall_op: float,
+           wall_robot: float) -> None:
+    """``n`` lockstep ticks; frames go out on the bus, tagged as the link's thread tags them."""
+    t = Tagger(KEY)
+    for k in range(k0, k0 + n):
+        cmd = op.tick(k, k * 1e-3, [], wall=wall_op + k * 1e-3)
+        if cmd is not None:
+            bus.put("cmd")(t.seal(cmd))
+        bus.flush(1)
+        par = robot.tick(k, k * 1e-3, [], wall=wall_robot + k * 1e-3)
+        if par is not None:
+            bus.put("params")(t.seal(par))
+        bus.flush(1)
+
+
+def test_a_session_measures_the_clock_offset_and_refuses_the_future() -> None:
+    bus = Bus()
+    skew = 5.0  # the operator's clock runs 5 s ahead of the robot's
+    op, og = _operator(bus, lambda: 1000.0 + skew)
+    robot, rg = _robot(bus, lambda: 1000.0)
+    og.poll(1000.0 + skew)
+    bus.flush()
+    assert og.session == rg.session == op.session == robot.session != 0
+    from mmtele.channel.receiver import RX_OFFSET
+
+    assert abs(robot.rx.rx_f[RX_OFFSET] + skew) < 1e-9  # robot minus operator
+    assert abs(op.rx.rx_f[RX_OFFSET] - skew) < 1e-9
+    _ticks(op, robot, bus, 0, 100, 1000.0 + skew, 1000.0)
+    assert robot.rx.accepted == 100 and sum(robot.rx.rejected.values()) == 0
+    assert op.rx.accepted >= 9
+    # the operator's frames stamped 3 s further ahead than its clock: refused, whatever the skew
+    _ticks(op, robot, bus, 100, 10, 1000.0 + skew + 3.0, 1000.0)
+    assert robot.rx.rejected["future"] == 10
+    _ticks(op, robot, bus, 110, 10, 1000.0 + skew, 1000.0)
+    assert robot.rx.accepted == 110  # and the operator keeps control
+
+
+def test_frames_from_an_earlier_session_are_refused_in_the_next() -> None:
+    bus = Bus()
+    op, og = _operator(bus, lambda: 1000.0)
+    robot, rg = _robot(bus, lambda: 1000.0)
+    og.poll(1000.0)
+    bus.flush()
+    _ticks(op, robot, bus, 0, 50, 1000.0, 1000.0)
+    first = rg.session
+    recorded = list(bus.log["cmd"][-30:])  # authentic frames of the first session
+    # the operator side restarts: a new process, a new handshake, a new session
+    bus.listeners["params"].clear()
+    op2, og2 = _operator(bus, lambda: 1000.0)
+    rg.heard_at = -1e9  # the first operator has been silent past the link timeout
+    og2.poll(1000.0)
+    bus.flush()
+    assert rg.session == og2.session != first and rg.counts["taken_over"] == 1
+    accepted = robot.rx.accepted
+    for data in recorded:  # the capture played back
+        rg.on_frame(time.perf_counter(), data)
+    _ticks(op2, robot, bus, 50, 20, 1000.0 + 0.05, 1000.0 + 0.05)
+    assert robot.rx.rejected["other_session"] >= len(recorded)
+    assert robot.rx.accepted == accepted + 20  # the new operator's frames, each one
+
+
+def test_one_operator_at_a_time_unless_silent_or_taking_over() -> None:
+    bus = Bus()
+    now = [1000.0]
+    op, og = _operator(bus, lambda: now[0])
+    robot, rg = _robot(bus, lambda: now[0])
+    og.poll(now[0])
+    bus.flush()
+    _ticks(op, robot, bus, 0, 20, now[0], now[0])
+    first = rg.session
+    other, g2 = _operator(bus, lambda: now[0])
+    g2.poll(now[0])
+    bus.flush()
+    assert g2.session == 0 and rg.session == first  # refused: the first drives
+    assert rg.counts["second_operator_refused"] == 1 and g2.busy_said
+    assert not np.any(other.sess)
+    # a recorded HELLO played back makes no session: the robot side answers, but no CONFIRM
+    # can follow without the nonce it drew
+    hello = next(d for d in bus.log["cmd"] if d[:2] == b"MH")
+    rg.on_frame(time.perf_counter(), hello)
+    bus.flush()
+    assert rg.session == first
+    # the second operator asks to take over: it is let in, and that is counted
+    third, g3 = _operator(bus, lambda: now[0], take_over=True)
+    g3.poll(now[0])
+    bus.flush()
+    assert rg.session == g3.session != first and rg.counts["taken_over"] == 1
+    assert any("took over" in w for w in rg.warnings)
