@@ -52,7 +52,9 @@ def _wait_until(t: float) -> None:
 def test_two_processes_over_the_relay_estimate_as_one_process_does(tmp_path: Path) -> None:
     s = teleop("live", [], 10.0, 0.1, tmp_path, report=False)
     slave, master = s["sides"]["slave"], s["sides"]["master"]
-    assert master["commands_sent"] == 10000
+    # a command every tick once the handshake (through the relay's 100 ms) has agreed the
+    # session, which on a loaded machine may be a few ticks after the common start
+    assert 9800 <= master["commands_sent"] <= 10000 and master["link"]["sessions_agreed"] >= 1
     # the link carries the traffic both ways (how much of it arrives while the peer still runs
     # depends on this machine's stalls, so the bound is loose)
     assert slave["commands_accepted"] >= 0.8 * master["commands_sent"]
@@ -62,14 +64,13 @@ def test_two_processes_over_the_relay_estimate_as_one_process_does(tmp_path: Pat
     assert abs(est["K"]["difference_pct"]) < 2.0 and abs(est["n"]["difference_pct"]) < 1.0
     assert abs(est["m_x"]["difference_pct"]) < 2.0
     # the bag holds one message per tick on every topic: on /omega_x/pose, stamped k h, the
-    # k-th command the operator side sent
+    # operator side's k-th command
     from rosbags.highlevel import AnyReader
 
     with AnyReader([tmp_path / "bag"]) as reader:
         conn = next(c for c in reader.connections if c.topic == "/omega_x/pose")
         stamps = [t for _, t, _ in reader.messages(connections=[conn])]
-    assert len(stamps) == master["commands_sent"] == s["bag"]["messages_per_topic"][
-        "/omega_x/pose"]
+    assert len(stamps) == 10000 == s["bag"]["messages_per_topic"]["/omega_x/pose"]
     assert stamps == [int(round(k * 1e6)) for k in range(len(stamps))]
     # and the bag's sequence numbers are those the processes sent and used
     from mmtele.bag.messages import typestore
@@ -142,6 +143,10 @@ def test_the_operator_side_fades_when_the_robot_side_dies_and_resumes(tmp_path: 
     assert np.any(gain[(t > back[0] + 0.2) & (t < 10.5)] == 1.0)  # back to full force
     assert m["params_accepted"] > 0
     assert np.max(np.abs(np.diff(rec[:, cols.index("F_finger_render")]))) < 0.2  # no jump
+    # it said so, and agreed a new session with the new robot side
+    w = m["link"]["warnings"]
+    assert any("nothing from the robot side" in x for x in w)
+    assert any("heard again" in x for x in w) and m["link"]["sessions_agreed"] >= 2
 
 
 def test_the_robot_side_stops_and_holds_when_the_operator_side_dies(tmp_path: Path) -> None:
@@ -183,3 +188,4 @@ def test_the_robot_side_stops_and_holds_when_the_operator_side_dies(tmp_path: Pa
     moved = np.max(np.linalg.norm(p[lost:] - p[lost], axis=1))
     assert moved <= stop_distance(u, sc.safety.stop_deceleration, sc.dt) + 2e-3
     assert s["safety"]["operator_lost"] and s["safety"]["reflex"] == "none"
+    assert any("nothing from the operator side" in w for w in s["link"]["warnings"])

@@ -2,8 +2,8 @@
 ``v_max`` nor accelerates harder than ``a_max``, whatever the commands do; and the stop.
 
 State (``REF_N``,): the reference position ``p`` [m] and its velocity ``u`` [m/s], shape (3,)
-each, and whether the filter or a stop has it. Each tick
-of length ``h`` [s] takes the newest command (position ``p_c`` [m], velocity ``v_c`` [m/s]):
+each, and whether the filter or a stop has it. Each tick of length ``h`` [s] takes the newest
+command (position ``p_c`` [m], velocity ``v_c`` [m/s]):
 
 **Follow.** The command is taken as it is when it is reachable within the limits::
 
@@ -11,18 +11,25 @@ of length ``h`` [s] takes the newest command (position ``p_c`` [m], velocity ``v
     if |u_new| <= v_max  and  |u_new - u| <= a_max h  and  |v_c| <= v_max:
         p = p_c,  u = u_new,  feed-forward v_c
 
-so at 1 kHz a smooth command passes unchanged (after the filter or a stop, only with
-``|u_new - u| <= a_max h / 2``, so that the step that lands on the command leaves a velocity the
-next tick can drop). Otherwise (a jump: a command after a gap, a
-jittered one, a faulty one) the reference follows it through a critically damped second-order
-filter of natural frequency ``omega`` with the command's velocity as feed-forward, saturated::
+so at 1 kHz a smooth command passes unchanged. The step that lands on the command after the
+filter or a stop leaves the reference at the command's own velocity, ``u = v_c``: the landing
+step's velocity would be one more step for the next tick to undo.
+
+Otherwise (a jump: a command after a gap, a jittered one, a faulty one, or frames that arrive
+a tick early or late on a real link) the reference follows it through a critically damped
+second-order filter of natural frequency ``omega`` with the command's velocity as feed-forward,
+saturated::
 
     a_des = omega^2 (p_c - p) + 2 omega (v_c - u)
     u = u + clip_norm(a_des h, a_max h)                 |du/dt| <= a_max
     u = u min(1, v_max / |u|)                           |u| <= v_max
     p = p + u h,   feed-forward u
 
-Unsaturated it is linear and does not overshoot a step; saturated it moves at the limits.
+Unsaturated it is linear and does not overshoot a step; saturated it moves at the limits. On a
+loopback link, where frames arrive a tick early or late, the filter has the reference most of
+the time: on the ``live`` scenario's 0.5 Hz circles the reference is then 1.4 mm RMS from the
+operator's scripted intent, against 0.4 mm (the hand's own following error) when every command
+passes.
 
 **Stop** (the operator lost, or a reflex): the velocity goes to zero at ``a_stop``, and the
 reference holds where it stopped::
@@ -90,12 +97,11 @@ def limiter_follow(lp: LimiterParams, h: float, ref: NDArray[np.float64],
     ey = p_c[1] - ref[REF_P + 1]
     ez = p_c[2] - ref[REF_P + 2]
     ux, uy, uz = ex / h, ey / h, ez / h  # u_new = (p_c - p) / h
-    # from the filter, back to passing commands only with half the step to spare: the landing
-    # step's velocity must itself be one the next tick can leave (no limit cycle at the target)
-    dv = lp.a_max * h * (0.5 if ref[REF_FILTERING] != 0.0 else 1.0)
     if (_norm(ux, uy, uz) <= lp.v_max
-            and _norm(ux - ref[REF_U], uy - ref[REF_U + 1], uz - ref[REF_U + 2]) <= dv
+            and _norm(ux - ref[REF_U], uy - ref[REF_U + 1], uz - ref[REF_U + 2]) <= lp.a_max * h
             and _norm(v_c[0], v_c[1], v_c[2]) <= lp.v_max):
+        if ref[REF_FILTERING] != 0.0:  # landing from the filter: go on at the command's velocity
+            ux, uy, uz = v_c[0], v_c[1], v_c[2]  # (its own step would be one more step to undo)
         ref[REF_U], ref[REF_U + 1], ref[REF_U + 2] = ux, uy, uz
         ref[REF_FILTERING] = 0.0
         for i in range(3):

@@ -130,8 +130,8 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
     link = ZenohLink(prefix, send=[side.send], receive=[side.receive], listen=listen,
                      connect=connect, sinks={side.receive: guard.on_frame}, tls=security.tls)
     guard.put = link.pubs[side.send].put
-    if isinstance(guard, OperatorGuard):  # the robot side sends nothing before its loop starts
-        guard.quiet_until = (start_at if start_at is not None else time.time()) + 1.0
+    # neither side sends frames before its loop starts: silence counts from a second after
+    guard.quiet_until = (start_at if start_at is not None else time.time()) + 1.0
     guard.start()
     cpu0 = time.process_time()
     try:

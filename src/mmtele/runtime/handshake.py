@@ -62,6 +62,8 @@ RETRY = 0.1
 WARN_AFTER = 1.0
 """Seconds of silence from the peer before a side says so."""
 MAX_PENDING = 16
+MAX_WARNINGS = 100
+"""Warnings a summary keeps (each is printed when it happens)."""
 
 
 def session_id(n_o: int, n_r: int) -> int:
@@ -124,6 +126,8 @@ class Guard:
         self.peer_seen = False
         self.heard_at = -float("inf")  # the peer's newest frame of the session [s, perf_counter]
         self.waiting_first = False  # the session's first frame has yet to arrive
+        self.silence_said_in_session = False
+        self.quiet_until = -float("inf")  # the peer's silence counts from then on (its start)
         self.started = clock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -183,8 +187,20 @@ class Guard:
         self.put(self.tagger.seal(m.pack()))
 
     def _warn(self, line: str) -> None:
-        self.warnings.append(line)
+        if len(self.warnings) < MAX_WARNINGS:
+            self.warnings.append(line)
         self.log(f"mmtele {self.role}: {line}")
+
+    def _watch_peer(self, peer: str) -> None:
+        """Say when the peer of an agreed session falls silent for ``WARN_AFTER``, and when it is
+        back."""
+        quiet = self.silent()
+        if self.session != 0 and not self.silence_said_in_session and quiet > WARN_AFTER:
+            self.silence_said_in_session = True
+            self._warn(f"nothing from the {peer} side for {quiet:.1f} s")
+        elif self.silence_said_in_session and quiet < WARN_AFTER:
+            self.silence_said_in_session = False
+            self._warn(f"the {peer} side is heard again")
 
     # -- what each side does
     def on_message(self, m: Message) -> None:
@@ -235,7 +251,6 @@ class OperatorGuard(Guard):
         self.last_hello = -float("inf")
         self.busy_said = False
         self.silence_said = False
-        self.quiet_until = -float("inf")  # the robot side's silence counts from then on
 
     def _hello(self, now: float) -> None:
         n_o = secrets.randbits(64)
@@ -255,6 +270,8 @@ class OperatorGuard(Guard):
         if not self.peer_seen and not self.silence_said and now - self.started > WARN_AFTER:
             self.silence_said = True
             self._warn(f"no robot side answers (nothing heard for {now - self.started:.1f} s)")
+        if now > self.quiet_until:
+            self._watch_peer("robot")
 
     def on_message(self, m: Message) -> None:
         if m.op_id != self.op_id or m.n_o not in self.pending:
@@ -316,6 +333,8 @@ class RobotGuard(Guard):
             self.silence_said = True
             self._warn(f"no operator side has reached this robot side (nothing heard for "
                        f"{now - self.started:.1f} s)")
+        if now > self.quiet_until:
+            self._watch_peer("operator")
 
     def on_message(self, m: Message) -> None:
         now = self.clock()

@@ -13,12 +13,13 @@ A side's tick is :func:`~mmtele.runtime.ticks.operator_tick` or
 :meth:`_Side.tick` calls it once (tests, lockstep runs); :func:`run_side` runs the side's
 compiled loop, which leaves compiled code between ticks only for the I/O of :class:`_LoopIO`.
 
-Timestamps on the wire are the sender's ``time.time()``, so the receivers' age rule needs the
-two machines' clocks in step (chrony or PTP; on one machine they are). A parameter packet's age is
-the receiver's wall time minus that stamp (:func:`mmtele.channel.receiver.packet_age`), as in the
+Timestamps on the wire are the sender's ``time.time()``; the handshake
+(:mod:`mmtele.runtime.handshake`) measures each side's offset to the other's clock and
+:meth:`_Side.agree` hands it to the receiver, so a packet's age is the receiver's wall time minus
+the stamp taken into its clock (:func:`mmtele.channel.receiver.packet_age`), as in the
 simulation: the operator side fades out when its newest parameters are older than
-``link_timeout``. The robot side, which holds its last command whatever happens, reports how long
-no command arrived by its local clock.
+``link_timeout``. The robot side stops when no command has arrived for that long by its local
+clock, and reports how long it held.
 """
 
 from __future__ import annotations

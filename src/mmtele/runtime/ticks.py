@@ -263,8 +263,9 @@ def robot_tick(k: int, now: float, wall: float, wr: Wire, rs: RobotSide, robot: 
     robot_control(ctl, meas)
     sim_robot_write(k, robot, ctl.cmd, meas)
     robot_estimate(k, rs, meas)
-    send = backward_packet(k, rs.send, ctl, rs.ro, rs.filters.work, wall, wr.tx) \
-        and wr.sess[0] != 0
+    # no session yet: nothing is sent, and the send policy waits (the first packet is number 1)
+    send = wr.sess[0] != 0 and backward_packet(k, rs.send, ctl, rs.ro, rs.filters.work, wall,
+                                               wr.tx)
     if send:
         st[ST_SENT] += 1.0
     if k < rec.shape[0]:

@@ -31,7 +31,7 @@ _SPEC: list[tuple[str, int, str]] = [
     ("t", 1, "s"),
     ("p_cmd_tx", 3, "m"),  # operator's command as sent
     ("w_cmd_tx", 1, "m"),
-    ("p_cmd_rx", 3, "m"),  # command held by the robot side
+    ("p_cmd_rx", 3, "m"),  # the target the robot side follows (after its reference limiter)
     ("w_cmd_rx", 1, "m"),
     ("p_ee_true", 3, "m"),
     ("v_ee_true", 3, "m/s"),
