@@ -106,3 +106,13 @@ def test_interrupted_run_leaves_a_readable_recording(tmp_path: Path) -> None:
     assert metrics["incomplete"] == {"ticks": 5000, "of": 12000}
     metrics, report = regenerate(tmp_path / "cut")
     assert report.is_file() and metrics["incomplete"]["ticks"] == 5000
+
+
+@pytest.mark.parametrize("duration", ["nan", "-5", "1e9", "inf", "ten"])
+def test_a_side_refuses_a_duration_it_cannot_run(duration: str) -> None:
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "mmtele.cli", "slave", "--duration", duration],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "--duration" in r.stderr and "Traceback" not in r.stderr

@@ -125,3 +125,15 @@ def test_the_safety_section_is_checked() -> None:
                       ("safety.reflex=1", "reflex")):
         with pytest.raises(ScenarioError, match=says):
             load_scenario("paper", [bad])
+
+
+@pytest.mark.parametrize("override", [
+    "robot.start_position=[.nan, 0, 0.35]", "sensors.wrist_wrench.bias=[.inf, 0, 0]",
+    "sensors.finger_force.noise=.inf", "safety.clock_tolerance=.nan",
+    "operator.motion=[{start: 2, duration: 26, frequency: 0.5, amplitude: [0.05, 0.05], "
+    "phase: [.nan, 0]}]"])
+def test_nan_and_infinity_are_refused_by_name(override: str) -> None:
+    key = override.split("=")[0]
+    with pytest.raises(ScenarioError, match="finite number") as exc:
+        load_scenario("paper", [override])
+    assert key.split(".")[0] in str(exc.value)

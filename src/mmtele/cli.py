@@ -16,6 +16,7 @@ status 2; nothing prints a traceback.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -239,10 +240,23 @@ def _cmd_teleop(args: argparse.Namespace) -> int:
     return 0
 
 
+def _seconds(text: str) -> float:
+    """A duration on the command line: finite, positive, at most a day."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+    if not (math.isfinite(v) and 0.0 < v <= 86400.0):
+        raise argparse.ArgumentTypeError(f"{text} s: give a duration above 0 and at most "
+                                         "86400 s (a day)")
+    return v
+
+
 def _side_args(p: argparse.ArgumentParser, default_out: str) -> None:
     p.add_argument("scenario", nargs="?", default="live", help="scenario (default: live)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    p.add_argument("--duration", type=float, default=20.0, help="seconds to run (default 20)")
+    p.add_argument("--duration", type=_seconds, default=20.0,
+                   help="seconds to run (default 20)")
     p.add_argument("--prefix", default="mmtele", help="Zenoh key prefix (default mmtele)")
     p.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
                    help="Zenoh endpoint to listen on, e.g. tls/0.0.0.0:7447 with --key-file "
@@ -320,7 +334,7 @@ def build_parser() -> argparse.ArgumentParser:
     rl.add_argument("--prefix", default="mmtele")
     rl.add_argument("--listen", action="append", default=[], metavar="ENDPOINT")
     rl.add_argument("--connect", action="append", default=[], metavar="ENDPOINT")
-    rl.add_argument("--duration", type=float, default=3600.0)
+    rl.add_argument("--duration", type=_seconds, default=3600.0)
     rl.add_argument("--link", default="{delay: 50 ms}",
                     help="each direction's link, as a scenario's channel.forward (YAML)")
     rl.add_argument("--out", help="folder for relay.json")
@@ -334,7 +348,7 @@ def build_parser() -> argparse.ArgumentParser:
     tp = sub.add_parser("teleop", help="robot side, relay and operator side on this machine")
     tp.add_argument("scenario", nargs="?", default="live")
     tp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    tp.add_argument("--duration", type=float, default=20.0)
+    tp.add_argument("--duration", type=_seconds, default=20.0)
     tp.add_argument("--rtt", default="100 ms", help="round trip through the relay; none: no relay")
     tp.add_argument("--out", help="run folder (default runs/teleop)")
     tp.add_argument("--no-report", action="store_true")

@@ -25,7 +25,8 @@ from mmtele.units import Acceleration, Force, Frequency, Length, Mass, Time, Vel
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # a NaN or infinite value in a scenario is a mistake, never a setting: refused by name
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 # --------------------------------------------------------------------------- object
