@@ -42,6 +42,7 @@ import struct
 import sys
 import threading
 import time
+from abc import ABC, abstractmethod
 from collections import Counter, OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -102,7 +103,7 @@ def _log(line: str) -> None:
     print(line, file=sys.stderr, flush=True)
 
 
-class Guard:
+class Guard(ABC):
     """One side's end of the handshake and the gate of its frames. ``side`` is the live side
     (:mod:`mmtele.runtime.sides`): its inbox, receiver and :meth:`agree`. ``put`` sends bytes on
     the side's own key. Frames arrive through :meth:`on_frame` (the link's thread) and leave
@@ -203,15 +204,17 @@ class Guard:
             self._warn(f"the {peer} side is heard again")
 
     # -- what each side does
+    @abstractmethod
     def on_message(self, m: Message) -> None:
-        raise NotImplementedError
+        """A handshake message whose tag is good (under the guard's lock)."""
 
     def on_session_frame(self) -> None:
         """The peer's first frame of a session has arrived."""
         self.waiting_first = False
 
+    @abstractmethod
     def poll(self, now: float) -> None:
-        """Every ``RETRY`` seconds from the guard's thread."""
+        """Every ``RETRY`` seconds from the guard's thread (under the guard's lock)."""
 
     # -- the guard's thread
     def start(self) -> Guard:
