@@ -44,6 +44,20 @@ def _side(which: str, out: Path, duration: float, start_at: float, net: list[str
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
+def _wait_for_rows(journal: Path, rows: int, timeout: float = 100.0) -> None:
+    """Until a running side's journal holds ``rows`` ticks (or ``timeout`` [s] has passed)."""
+    from mmtele.analysis.timeseries import read_journal
+
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        try:
+            if read_journal(journal)[0].shape[0] >= rows:
+                return
+        except Exception:  # noqa: BLE001 - not written yet
+            pass
+        time.sleep(0.05)
+
+
 def _wait_until(t: float) -> None:
     while time.time() < t:
         time.sleep(0.02)
@@ -153,10 +167,13 @@ def test_the_robot_side_stops_and_holds_when_the_operator_side_dies(tmp_path: Pa
     warm_up(load_scenario("live"))
     ep = f"tcp/127.0.0.1:{_port()}"
     t0 = time.time() + LEAD
-    slave = _side("slave", tmp_path / "s", 8.0, t0, ["--listen", ep])
-    master = _side("master", tmp_path / "m", 8.0, t0, ["--connect", ep])
+    slave = _side("slave", tmp_path / "s", 12.0, t0, ["--listen", ep])
+    master = _side("master", tmp_path / "m", 12.0, t0, ["--connect", ep])
     try:
-        _wait_until(t0 + 3.0)
+        # killed once it has driven 3 s by its own clock (its journal says how far it is): on a
+        # loaded machine the sides may start late, and a kill timed by the wall clock could come
+        # before the operator side ever drove
+        _wait_for_rows(tmp_path / "m" / "master.rows", 3000)
         master.send_signal(signal.SIGKILL)
         master.wait(timeout=10)
         assert slave.wait(timeout=40) == 0
@@ -167,7 +184,11 @@ def test_the_robot_side_stops_and_holds_when_the_operator_side_dies(tmp_path: Pa
     s = json.loads((tmp_path / "s" / "slave.json").read_text())
     assert s["commands_accepted"] > 1000 and s["longest_hold_without_commands_s"] > 3.5
     rec, cols = read_timeseries(tmp_path / "s" / "slave.parquet")
-    after = rec[:, cols.index("t")] > 4.0
+    sc = load_scenario("live")
+    t = rec[:, cols.index("t")]
+    seq = rec[:, cols.index("seq_cmd_rx")]
+    heard = t[np.flatnonzero(np.diff(seq) != 0)[-1] + 1]  # the last command, by the side's clock
+    after = t > heard + sc.link_timeout + 1.0
     for name in ("w_cmd_rx", "p_cmd_x_rx", "p_cmd_y_rx", "p_cmd_z_rx"):
         held = rec[after, cols.index(name)]
         assert np.all(held == held[0]), name  # the last command, held: no closing further
@@ -177,10 +198,6 @@ def test_the_robot_side_stops_and_holds_when_the_operator_side_dies(tmp_path: Pa
     # its operator lost: the reference's stopping distance plus the impedance's lag
     from mmtele.robot.limiter import stop_distance
 
-    sc = load_scenario("live")
-    t = rec[:, cols.index("t")]
-    seq = rec[:, cols.index("seq_cmd_rx")]
-    heard = t[np.flatnonzero(np.diff(seq) != 0)[-1] + 1]
     lost = int(np.searchsorted(t, heard + sc.link_timeout, side="right"))
     ref = rec[:, [cols.index(f"p_cmd_{a}_rx") for a in "xyz"]]
     p = rec[:, [cols.index(f"p_ee_{a}_true") for a in "xyz"]]

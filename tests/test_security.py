@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import secrets
+import signal
 import socket
 import subprocess
 import sys
@@ -94,7 +95,7 @@ def test_forged_replayed_and_out_of_range_frames_are_refused(tmp_path: Path) -> 
     stranger = Tagger(secrets.token_bytes(32))
     robot_ep, op_ep = f"tcp/127.0.0.1:{_port()}", f"tcp/127.0.0.1:{_port()}"
     t0 = time.time() + LEAD
-    duration = 10.0
+    duration = 120.0  # an upper bound: the test stops both sides once every attack is made
     slave = _side("slave", tmp_path / "s", duration, ["--listen", robot_ep], key_file, t0)
     master = _side("master", tmp_path / "m", duration, ["--listen", op_ep, "--connect", robot_ep],
                    key_file, t0)
@@ -104,11 +105,16 @@ def test_forged_replayed_and_out_of_range_frames_are_refused(tmp_path: Path) -> 
                        connect=[robot_ep, op_ep],
                        sinks={"cmd": sniff.sink("cmd"), "params": sniff.sink("params")})
     try:
-        while time.time() < t0 + 2.0:
+        # until the two sides drive (on a loaded machine they start late: wait for their
+        # frames, not for a time)
+        deadline = time.time() + 100.0
+        while (len(sniff.frames["cmd"]) < 100 or len(sniff.frames["params"]) < 30) \
+                and time.time() < deadline:
             time.sleep(0.05)
+        assert len(sniff.frames["cmd"]) >= 100 and len(sniff.frames["params"]) >= 30, \
+            "the forger hears both sides"
         # a second operator, while the first drives
         second = _side("master", tmp_path / "m2", 2.0, ["--connect", robot_ep], key_file)
-        assert sniff.frames["cmd"] and sniff.frames["params"], "the forger hears both sides"
         sid, cmd_seq = sniff.newest("cmd")
         _, par_seq = sniff.newest("params")
         captured_cmd = sniff.frames["cmd"][-50:-50 + N]
@@ -145,9 +151,15 @@ def test_forged_replayed_and_out_of_range_frames_are_refused(tmp_path: Path) -> 
             for f in frames:
                 forger.put("params", f)
                 time.sleep(0.002)
-        assert slave.wait(timeout=60) == 0
+        # the second operator starts, asks, is refused and ends while the first drives (on a
+        # loaded machine its start alone may take many seconds: wait for it, not for a time)
+        assert second.wait(timeout=110) == 3  # never got a session: it says so and fails
+        assert slave.poll() is None and master.poll() is None
+        time.sleep(1.0)
+        for p in (master, slave):  # stopped as a user stops them: they write their files
+            p.send_signal(signal.SIGINT)
         assert master.wait(timeout=60) == 0
-        assert second.wait(timeout=60) == 3  # never got a session: it says so and fails
+        assert slave.wait(timeout=60) == 0
     finally:
         forger.close()
         for p in (slave, master, second):
