@@ -45,7 +45,7 @@ def _params(m: float) -> np.ndarray:
 def _hand(p_i: np.ndarray, v_i: np.ndarray, h: float = 1e-3) -> SimDevice:
     """A hand on the device, following the intent ``p_i``, ``v_i`` (N, 3)."""
     n = p_i.shape[0]
-    script = Script(p_i, v_i, np.zeros_like(p_i), np.full(n, 0.054), np.zeros(n))
+    script = Script(p_i, v_i, np.zeros_like(p_i), np.full(n, 0.054), np.zeros(n), n)
     return SimDevice(state=device_state_init(p_i[0], 0.054), hand=np.zeros(int(Hand.N)), hp=HP,
                      script=script, hand_mode=1, h=h)
 

@@ -58,13 +58,22 @@ class Hand(IntEnum):
 
 
 class Script(NamedTuple):
-    """The operator's sampled intent: ``p``, ``v``, ``a`` (N, 3); ``w``, ``wdot`` (N,)."""
+    """The operator's sampled intent: ``p``, ``v``, ``a`` (R, 3); ``w``, ``wdot`` (R,). A tape
+    of R rows that tick ``k`` reads at row ``k % R`` (:mod:`mmtele.simulation.tapes` writes the
+    rows ahead of the ticks); past the script's ``n`` samples it holds its last."""
 
     p: NDArray[np.float64]
     v: NDArray[np.float64]
     a: NDArray[np.float64]
     w: NDArray[np.float64]
     wdot: NDArray[np.float64]
+    n: int  # samples in the whole script
+
+
+@njit(cache=True, inline="always")
+def script_row(sp: Script, k: int) -> int:
+    """The tape row that holds the script's sample for tick ``k``."""
+    return min(k, sp.n - 1) % sp.p.shape[0]
 
 
 class SimDevice(NamedTuple):
@@ -95,7 +104,7 @@ def sim_device_read(k: int, be: SimDevice, state: NDArray[np.float64]) -> None:
     if be.hand_mode == 0:
         sp = be.script
         p, v, a = sp.p, sp.v, sp.a
-        j = min(k, p.shape[0] - 1)
+        j = script_row(sp, k)
         for i in range(3):
             ds[DeviceState.P + i] = p[j, i]
             ds[DeviceState.V + i] = v[j, i]
@@ -114,7 +123,7 @@ def sim_device_write(k: int, be: SimDevice, force: NDArray[np.float64]) -> None:
         return
     ds, hs, hp, sp, h = be.state, be.hand, be.hp, be.script, be.h
     p_i, v_i = sp.p, sp.v
-    j = min(k, p_i.shape[0] - 1)
+    j = script_row(sp, k)
     for i in range(3):
         v_old = ds[DeviceState.V + i]
         e = p_i[j, i] - ds[DeviceState.P + i]

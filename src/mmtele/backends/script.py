@@ -103,10 +103,14 @@ def script_operator(
     motion: list[MotionSegment],
     hold_width_m: float,
     grip: list[GripSegment],
+    ticks: tuple[int, int] | None = None,
 ) -> OperatorTrajectory:
-    """Sample the operator's script at every tick of a run of ``duration_s``."""
-    n = int(round(duration_s / dt_s))
-    t: NDArray[np.float64] = np.arange(n, dtype=np.float64) * dt_s
+    """Sample the operator's script at every tick of a run of ``duration_s``, or at ticks
+    ``ticks = (k0, k1)`` only: a sample depends on its tick alone, so a long run is sampled a
+    piece at a time (:mod:`mmtele.simulation.tapes`) with the same values as all at once."""
+    k0, k1 = (0, int(round(duration_s / dt_s))) if ticks is None else ticks
+    n = k1 - k0
+    t: NDArray[np.float64] = np.arange(k0, k1, dtype=np.float64) * dt_s
     p = np.tile(np.asarray(start_W, dtype=float), (n, 1))
     v = np.zeros((n, 3))
     a = np.zeros((n, 3))

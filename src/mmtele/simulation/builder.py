@@ -28,7 +28,6 @@ from mmtele.backends.device import (
     device_state_init,
 )
 from mmtele.backends.plant import N_TRUTH, PlantParams, plant_init
-from mmtele.backends.script import GripSegment, MotionSegment, script_operator
 from mmtele.backends.seam import (
     N_DCMD,
     N_DSTATE,
@@ -47,7 +46,7 @@ from mmtele.baselines.architectures import (
     robot_end_init,
 )
 from mmtele.channel.checks import box_for, open_box
-from mmtele.channel.network import LinkParams, LinkStat, link_draws, link_state
+from mmtele.channel.network import N_DRAW, LinkParams, LinkStat, link_state
 from mmtele.channel.packets import (
     KIND_COMMAND,
     KIND_FORCES,
@@ -88,6 +87,7 @@ from mmtele.scenario import LinkConfig, ScalarSensorConfig, Scenario, VectorSens
 from mmtele.signals.filters import design_lowpass
 from mmtele.simulation.loop import SimChannel, run_ticks
 from mmtele.simulation.record import COLUMNS, N_COLUMNS
+from mmtele.simulation.tapes import PIECE, Tapes, ring_rows
 
 __all__ = ["SENSOR_NAMES", "RunResult", "Simulation", "build", "build_channel",
            "build_operator_side", "build_robot_side", "build_sim_device", "build_sim_robot",
@@ -162,16 +162,11 @@ def _sensor_rows(sc: Scenario) -> list[tuple[float, float, float, float, float, 
 
 
 def script_of(sc: Scenario) -> Script:
-    """The operator's intent, sampled at the scenario's rate."""
-    op = sc.operator
-    traj = script_operator(
-        sc.duration, sc.dt, np.array(sc.robot.start_position),
-        [MotionSegment(m.start, m.duration, m.frequency, m.amplitude, m.phase, m.ramp)
-         for m in op.motion],
-        op.hold_width,
-        [GripSegment(g.start, g.duration, g.frequency, g.amplitude, g.ramp) for g in op.grip],
-    )
-    return Script(traj.p, traj.v, traj.a, traj.w, traj.wdot)
+    """The operator's intent, sampled at the scenario's rate: an empty tape that
+    :class:`~mmtele.simulation.tapes.Tapes` fills ahead of the ticks."""
+    rows = ring_rows(sc.n_ticks)
+    return Script(np.zeros((rows, 3)), np.zeros((rows, 3)), np.zeros((rows, 3)),
+                  np.zeros(rows), np.zeros(rows), max(sc.n_ticks, 1))
 
 
 def arch_params(sc: Scenario) -> ArchParams:
@@ -198,12 +193,11 @@ def build_sim_robot(sc: Scenario) -> SimRobot:
     rows = np.array(_sensor_rows(sc))
     decim = np.rint((1.0 / h) / rows[:, 0]).astype(np.int64)
     latency = np.rint(rows[:, 1] / h).astype(np.int64)
-    rng = np.random.default_rng(sc.seed)
     sensors = Sensors(
         hist=np.zeros((int(latency.max()) + 1, N_SENSOR)), decim=decim, latency=latency,
         sigma=rows[:, 2].copy(), bias=rows[:, 3].copy(), resolution=rows[:, 4].copy(),
         lo=rows[:, 5].copy(), hi=rows[:, 6].copy(),
-        noise=rng.standard_normal((n, N_SENSOR)),
+        noise=np.zeros((ring_rows(n), N_SENSOR)),  # a tape: Tapes fills it
         held=np.zeros(N_SENSOR), saturated=np.zeros(N_SENSOR, dtype=np.int64),
     )
     return SimRobot(x=x, pp=pp, sensors=sensors, h=h, truth=np.zeros(N_TRUTH),
@@ -329,11 +323,10 @@ def build_channel(sc: Scenario) -> SimChannel:
     period = _packet_period(sc)
     period_back = period if arch == ARCH_MMT else 1  # the baselines send forces every tick
     ch = sc.channel
-    rng_net = np.random.default_rng([sc.seed, 1])  # a stream of its own: the sensors' stays
     fwd = link_state(_capacity(sc, ch.forward, 1), int(CommandPacket.N_FIELDS),
-                     link_draws(rng_net, n))
+                     np.zeros((ring_rows(n), N_DRAW)))  # tapes: Tapes fills them
     bwd = link_state(_capacity(sc, ch.backward, period_back), int(ParamPacket.N_FIELDS),
-                     link_draws(rng_net, n // period_back + 1))
+                     np.zeros((ring_rows(n), N_DRAW)))
     back = KIND_PARAMS if arch == ARCH_MMT else KIND_FORCES
     return SimChannel(
         fwd=fwd, bwd=bwd, fwd_p=_link_params(sc, ch.forward), bwd_p=_link_params(sc, ch.backward),
@@ -364,37 +357,59 @@ class RunResult:
 
 
 class Simulation:
-    """A built run: the five blocks' bundles and the compiled loop that steps them."""
+    """A built run: the five blocks' bundles, their tapes, and the compiled loop that steps
+    them.
 
-    def __init__(self, sc: Scenario) -> None:
+    With ``keep`` (the default) the record of every tick stays in memory (``self.record``,
+    ``(n_ticks, N_COLUMNS)``), as a study or a test wants it. Without, ``self.record`` is a
+    buffer of one piece and :meth:`run` hands each piece's rows to its ``sink`` as they are
+    made: memory then holds a piece whatever the run's length (:mod:`mmtele.runs` streams them
+    to disk)."""
+
+    def __init__(self, sc: Scenario, keep: bool = True) -> None:
         self.scenario = sc
         self.robot_side = build_robot_side(sc)
         self.robot = build_sim_robot(sc)
         self.operator_side = build_operator_side(sc)
         self.device = build_sim_device(sc)
         self.channel = build_channel(sc)
+        self.tapes = Tapes(sc, self.robot, self.device, (self.channel.fwd, self.channel.bwd))
         self.meas = np.zeros(N_RMEAS)
-        self.record = np.full((sc.n_ticks, N_COLUMNS), np.nan)
+        self.keep = keep
+        self.record = np.full((sc.n_ticks if keep else min(sc.n_ticks, PIECE), N_COLUMNS),
+                              np.nan)
+        self.row0 = 0  # the tick of the buffer's first row (0 when the record is kept whole)
         self.k = 0
         self.changes = sorted((sc.ticks(ch.at), ch) for ch in sc.object.changes)
 
     @property
     def n_ticks(self) -> int:
-        return self.record.shape[0]
+        return self.scenario.n_ticks
 
     def advance(self, n_ticks: int) -> int:
-        """Run up to ``n_ticks`` more ticks; returns how many ran. A step change of the object
-        (``object.changes``) takes effect at the start of its tick."""
+        """Run up to ``n_ticks`` more ticks (at most one piece's worth without ``keep``);
+        returns how many ran. A step change of the object (``object.changes``) takes effect at
+        the start of its tick."""
         k_end = min(self.k + n_ticks, self.n_ticks)
+        if not self.keep:
+            k_end = min(k_end, self.k + self.record.shape[0])
+            self.row0 = self.k
+            self.record[:] = np.nan  # a column a tick leaves unwritten reads NaN
         start = self.k
         while True:
             self.apply_changes(self.k)
             k1 = min(k_end, self.changes[0][0]) if self.changes else k_end
+            k1 = min(k1, self.k + PIECE)
+            self.tapes.fill(self.k, k1)
             run_ticks(self.k, k1, self.robot_side, self.robot, self.operator_side, self.device,
-                      self.channel, self.meas, self.record)
+                      self.channel, self.meas, self.record, self.row0)
             self.k = k1
             if self.k >= k_end:
                 return self.k - start
+
+    def rows(self, k0: int, k1: int) -> NDArray[np.float64]:
+        """The record's rows of ticks ``k0`` to ``k1 - 1`` (those the buffer still holds)."""
+        return self.record[k0 - self.row0:k1 - self.row0]
 
     def apply_changes(self, k: int) -> bool:
         """Apply the object's step changes due by tick ``k`` to the simulated robot; True if one
@@ -409,9 +424,11 @@ class Simulation:
         return changed
 
     def run(
-        self, chunk_ticks: int = 5000, progress: Callable[[int], None] | None = None
+        self, chunk_ticks: int = 5000, progress: Callable[[int], None] | None = None,
+        sink: Callable[[NDArray[np.float64]], None] | None = None,
     ) -> RunResult:
-        """Run to the end; ``progress(ticks_done)`` is called after each chunk.
+        """Run to the end; ``progress(ticks_done)`` is called after each chunk, and
+        ``sink(rows)`` with each chunk's rows (without ``keep``, the only place they go).
 
         The loop is compiled (or loaded from numba's cache) before the clock starts, so
         ``wall_s`` is the simulation's own time.
@@ -419,11 +436,15 @@ class Simulation:
         self.advance(0)
         t0 = time.perf_counter()
         while self.k < self.n_ticks:
+            k0 = self.k
             ran = self.advance(chunk_ticks)
+            if sink is not None:
+                sink(self.rows(k0, self.k))
             if progress is not None:
                 progress(ran)
         wall = time.perf_counter() - t0
-        return RunResult(self.scenario, self.record, counters=self.counters(), wall_s=wall)
+        return RunResult(self.scenario, self.record if self.keep else self.record[:0],
+                         counters=self.counters(), wall_s=wall)
 
     def counters(self) -> dict[str, Any]:
         """Counts of what the blocks skipped, dropped or clipped."""
@@ -443,12 +464,22 @@ class Simulation:
             "params_sent": int(rs.send.tx.seq[0]),
             "link_forward": _link_counts(ch.fwd, ch.rx_cmd),
             "link_backward": _link_counts(ch.bwd, ch.rx_par),
-            "samples_rejected": {name: int(v) for name, v in
-                                 zip(SENSOR_NAMES, rs.gate.rejected, strict=True)},
+            "samples_rejected": samples_rejected(rs.gate),
             "update_energy_J": float(self.operator_side.rendered[Rendered.E_UPDATE]),
             "sensor_saturated": {name: int(v) for name, v in
                                  zip(SENSOR_NAMES, self.robot.sensors.saturated, strict=True)},
         }
+
+
+def samples_rejected(gate: Any) -> dict[str, Any]:
+    """The robot side's input gate's count of bad samples: per channel and kind, and totals
+    per kind (NaN, infinite, outside the sensor's range)."""
+    from mmtele.robot.gate import REJECT_KINDS
+
+    per = {name: {kind: int(v) for kind, v in zip(REJECT_KINDS, row, strict=True)}
+           for name, row in zip(SENSOR_NAMES, gate.rejected, strict=True)}
+    return {"total": {kind: int(gate.rejected[:, i].sum()) for i, kind in enumerate(REJECT_KINDS)},
+            **per}
 
 
 def _refused(rx: RxState) -> int:
@@ -466,6 +497,7 @@ def _link_counts(st: Any, rx: RxState) -> dict[str, int]:
             "rejected_late": c["late"], "lost_to_outage": int(st.stat[LinkStat.OUTAGE])}
 
 
-def build(sc: Scenario) -> Simulation:
-    """Assemble a scenario's blocks into a simulation ready to run."""
-    return Simulation(sc)
+def build(sc: Scenario, keep: bool = True) -> Simulation:
+    """Assemble a scenario's blocks into a simulation ready to run (``keep``: hold the whole
+    record in memory; see :class:`Simulation`)."""
+    return Simulation(sc, keep)

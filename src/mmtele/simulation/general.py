@@ -49,6 +49,7 @@ from mmtele.simulation.recorders import (
     record_sim_device,
     record_sim_robot,
 )
+from mmtele.simulation.tapes import PIECE
 
 _S = int(RobotMeasurement.SENSORS)
 
@@ -84,6 +85,7 @@ class GeneralRun:
         self.device = device if device is not None else SimDeviceBackend(sim.device)
         self.meas = np.zeros(N_RMEAS)
         self.k = 0
+        self._filled = 0
         steps: tuple[Any, ...] = (
             command_packet, link_send, receive, robot_listen, robot_control, robot_estimate,
             backward_packet,
@@ -99,6 +101,9 @@ class GeneralRun:
         meas, rec = self.meas, sim.record
         ctl, snd = rs.control, rs.send
         t = k * os.cfg.h
+        if k >= self._filled:  # the tapes, a piece ahead
+            self._filled = min(k + PIECE, sim.n_ticks)
+            sim.tapes.fill(k, self._filled)
         if isinstance(self.robot, SimRobotBackend) and sim.apply_changes(k):
             self.robot.be = sim.robot  # the object's step change, as the fused loop has it
         self.device.read(k, os.ds)
@@ -128,7 +133,7 @@ class GeneralRun:
             s["record_command"](rec, k, ctl.cmd)
         s["record_operator_side"](rec, k, os, age, gain)
         if isinstance(self.device, SimDeviceBackend):
-            s["record_sim_device"](rec, k, self.device.be)
+            s["record_sim_device"](rec, k, k, self.device.be)
         else:
             s["record_device_state"](rec, k, os.ds)
         s["record_sequences"](rec, k, ch.cmd_tx[CommandPacket.SEQ],

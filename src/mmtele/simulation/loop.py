@@ -102,9 +102,9 @@ def receive(k: int, t: float, link: LinkState, rx: RxState, kind: int,
 @njit(cache=True)
 def run_ticks(k0: int, k1: int, rs: RobotSide, robot: SimRobot, os: OperatorSide,
               dev: SimDevice, ch: SimChannel, meas: NDArray[np.float64],
-              rec: NDArray[np.float64]) -> None:
-    """Run ticks ``k0`` to ``k1 - 1``, writing record rows ``k0`` to ``k1 - 1``; ``meas`` is
-    the robot backend's measurement row."""
+              rec: NDArray[np.float64], row0: int) -> None:
+    """Run ticks ``k0`` to ``k1 - 1``, writing tick ``k``'s record into row ``k - row0`` of
+    ``rec``; ``meas`` is the robot backend's measurement row."""
     h = os.cfg.h
     # the robot side's processing state, taken out of its bundle once per call: numba copies and
     # reference-counts every array of a nested bundle each time it is taken apart, and the
@@ -132,12 +132,13 @@ def run_ticks(k0: int, k1: int, rs: RobotSide, robot: SimRobot, os: OperatorSide
         gain = operator_step(os, age)
         sim_device_write(k, dev, os.force)
 
-        rec[k, Col.T] = t
-        record_robot_side(rec, k, meas[_SENSORS:_SENSORS_END], ro)
-        record_sim_robot(rec, k, robot, ctl.cmd)
-        record_operator_side(rec, k, os, age, gain)
-        record_sim_device(rec, k, dev)
-        record_sequences(rec, k, ch.cmd_tx[CommandPacket.SEQ],
+        r = k - row0
+        rec[r, Col.T] = t
+        record_robot_side(rec, r, meas[_SENSORS:_SENSORS_END], ro)
+        record_sim_robot(rec, r, robot, ctl.cmd)
+        record_operator_side(rec, r, os, age, gain)
+        record_sim_device(rec, r, k, dev)
+        record_sequences(rec, r, ch.cmd_tx[CommandPacket.SEQ],
                          ctl.held[CommandPacket.SEQ] if ch.rx_cmd.i[RX_ACCEPTED] > 0 else np.nan,
                          ch.par_tx[ParamPacket.SEQ] if sent else np.nan,
                          os.params[ParamPacket.SEQ] if os.have[0] == 1 else np.nan)

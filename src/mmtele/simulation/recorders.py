@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from mmtele.backends.device import SimDevice
+from mmtele.backends.device import SimDevice, script_row
 from mmtele.backends.plant import Truth
 from mmtele.backends.seam import S_F1, S_F_WRIST, S_P, S_V, S_W, DeviceState, RobotCommand
 from mmtele.backends.sim_robot import SimRobot
@@ -129,10 +129,11 @@ def record_operator_side(rec: NDArray[np.float64], k: int, os: OperatorSide, age
 
 
 @njit(cache=True)
-def record_sim_device(rec: NDArray[np.float64], k: int, dev: SimDevice) -> None:
-    """Row ``k``'s operator intent (the script) and the device's state after the tick."""
+def record_sim_device(rec: NDArray[np.float64], k: int, tick: int, dev: SimDevice) -> None:
+    """Row ``k``'s operator intent (the script's sample for ``tick``) and the device's state
+    after the tick."""
     sp, ds = dev.script, dev.state
-    j = min(k, sp.p.shape[0] - 1)
+    j = script_row(sp, tick)
     for i in range(3):
         rec[k, Col.P_CMD_X_TX + i] = sp.p[j, i]
         rec[k, Col.A_HAND_X_MASTER + i] = ds[DeviceState.A + i]
