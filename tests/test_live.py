@@ -58,11 +58,6 @@ def _wait_for_rows(journal: Path, rows: int, timeout: float = 100.0) -> None:
         time.sleep(0.05)
 
 
-def _wait_until(t: float) -> None:
-    while time.time() < t:
-        time.sleep(0.02)
-
-
 def test_two_processes_over_the_relay_estimate_as_one_process_does(tmp_path: Path) -> None:
     s = teleop("live", [], 10.0, 0.1, tmp_path, report=False)
     slave, master = s["sides"]["slave"], s["sides"]["master"]
@@ -118,10 +113,13 @@ def test_the_operator_side_fades_when_the_robot_side_dies_and_resumes(tmp_path: 
     master = _side("master", tmp_path / "m", 12.0, t0, ["--listen", ep])
     first = _side("slave", tmp_path / "s1", 12.0, t0, ["--connect", ep])
     try:
-        _wait_until(t0 + 3.0)
-        first.send_signal(signal.SIGKILL)  # the robot side dies at about 3 s
+        # killed once it has run 3 s by its own clock (its journal says how far it is): on a
+        # loaded machine that is later than 3 s of wall time, and the checks below follow it
+        _wait_for_rows(tmp_path / "s1" / "slave.rows", 3000)
+        first.send_signal(signal.SIGKILL)
         first.wait(timeout=10)
-        second = _side("slave", tmp_path / "s2", 4.0, t0 + 7.0, ["--connect", ep])
+        second_at = max(t0 + 7.0, time.time() + 1.5)
+        second = _side("slave", tmp_path / "s2", 4.0, second_at, ["--connect", ep])
         assert second.wait(timeout=40) == 0
         assert master.wait(timeout=40) == 0
     finally:
@@ -132,29 +130,34 @@ def test_the_operator_side_fades_when_the_robot_side_dies_and_resumes(tmp_path: 
     from mmtele.analysis.timeseries import read_journal
 
     rows, jcols = read_journal(tmp_path / "s1" / "slave.rows")
-    assert rows.shape[0] >= 2500 and not (tmp_path / "s1" / "slave.parquet").exists()
+    assert rows.shape[0] >= 3000 and not (tmp_path / "s1" / "slave.parquet").exists()
     assert np.isfinite(rows[:, jcols.index("K_hat")]).all()
     from mmtele.runs import replay_into  # and the estimators replay over it to the bit
 
     replay_into(tmp_path / "s1" / "slave.rows", tmp_path / "replayed", report=False)
     again, acols = read_timeseries(tmp_path / "replayed" / "timeseries.parquet")
-    assert np.array_equal(again[:, acols.index("K_hat")], rows[:, jcols.index("K_hat")])
+    # (a run folder keeps estimates in float32: the journal's, rounded the same way)
+    assert np.array_equal(again[:, acols.index("K_hat")],
+                          rows[:, jcols.index("K_hat")].astype(np.float32))
     m = json.loads((tmp_path / "m" / "master.json").read_text())
     loss = m["link_loss"]
-    # the kill at 3 s (a stall of this machine may add a brief loss of its own: each is handled
-    # the same way, and counted)
-    i = next(j for j, d in enumerate(loss["detected_s"]) if 3.0 < d < 4.0)
+    # the kill (a stall of this machine may add a brief loss of its own: each is handled the
+    # same way, and counted)
+    # the robot side's last journal row is when it died, by its own clock (the test's own view
+    # of the kill lags on a loaded machine)
+    died = float(rows[-1, jcols.index("t")])
+    i = next(j for j, d in enumerate(loss["detected_s"]) if died < d < died + 1.5)
     # to zero within 100 ms of detection: 100 ticks of the side's clock (in wall time too, unless
     # this machine stalls during the fade; the report gives both)
     assert loss["fade_after_detection_ticks"][i] <= 100
     assert loss["fade_after_detection_ms"][i] is not None
-    back = [r for r in loss["recovered_s"] if 6.5 < r < 9.0]  # the second one, from 7 s
+    back = [r for r in loss["recovered_s"] if r > second_at - t0 - 0.5]  # the second one
     assert back
     rec, cols = read_timeseries(tmp_path / "m" / "master.parquet")
     t = rec[:, cols.index("t")]
     gain = rec[:, cols.index("fade_gain_render")]
     assert np.all(gain[(t > loss["faded_to_zero_s"][i] + 0.01) & (t < back[0])] == 0.0)
-    assert np.any(gain[(t > back[0] + 0.2) & (t < 10.5)] == 1.0)  # back to full force
+    assert np.any(gain[t > back[0] + 0.2] == 1.0)  # back to full force
     assert m["params_accepted"] > 0
     assert np.max(np.abs(np.diff(rec[:, cols.index("F_finger_render")]))) < 0.2  # no jump
     # it said so, and agreed a new session with the new robot side

@@ -78,6 +78,7 @@ from mmtele.simulation.builder import (
     build_sim_robot,
 )
 from mmtele.simulation.record import N_COLUMNS, Col
+from mmtele.simulation.tapes import PIECE, Tapes
 
 
 class _Side(ABC):
@@ -86,6 +87,7 @@ class _Side(ABC):
 
     send: str
     receive: str
+    tapes: Tapes
 
     def __init__(self, sc: Scenario, n_ticks: int, receive_kind: int, view: Any) -> None:
         if sc.master.architecture != "mmt":
@@ -93,7 +95,9 @@ class _Side(ABC):
         self.sc = sc
         self.n = n_ticks
         self.view = view
-        self.rec = np.full((n_ticks, N_COLUMNS), np.nan)
+        self._filled = min(PIECE, n_ticks)  # ticks the tapes hold (Tapes fills a piece first)
+        # a ring of the newest rows, which the journal drains (JOURNAL_BLOCK rows at a time)
+        self.rec = np.full((min(n_ticks, LIVE_RING), N_COLUMNS), np.nan)
         self.rx = Receiver(receive_kind, max_age=sc.channel.max_age,
                            box=box_for(receive_kind, sc.safety),
                            future=sc.safety.clock_tolerance)
@@ -138,6 +142,9 @@ class _Side(ABC):
         arrived; returns the frame to send, if one is due."""
         for arrival, data in frames:
             self.inbox.push(arrival, data)
+        if k >= self._filled:  # the tapes, a piece ahead
+            self._filled = min(k + PIECE, self.n)
+            self.tapes.fill(k, self._filled)
         n_out = self._tick(k, now, time.time() if wall is None else wall, self.wire,
                            *self._args())
         if self.view is not None and self.view.due(k):
@@ -160,7 +167,16 @@ class _Side(ABC):
         """The side's newest tick ``k`` to the live view."""
 
     def _t(self, k: int) -> float:
-        return float(self.rec[k, Col.T]) if k < self.n else math.nan
+        return float(self.rec[k % self.rec.shape[0], Col.T]) if k < self.n else math.nan
+
+    def rows(self, k0: int, k1: int) -> NDArray[np.float64]:
+        """The record of ticks ``k0`` to ``k1 - 1``, from the ring (which holds the newest
+        ``LIVE_RING``)."""
+        k1 = min(k1, self.n)
+        if k1 - k0 > self.rec.shape[0]:
+            raise ValueError(f"ticks {k0}-{k1} are no longer all in the record's ring")
+        idx = np.arange(k0, k1) % self.rec.shape[0]
+        return self.rec[idx]
 
 
 class OperatorSide(_Side):
@@ -174,6 +190,7 @@ class OperatorSide(_Side):
         super().__init__(sc, n_ticks, KIND_PARAMS, view)
         self.side = build_operator_side(sc)
         self.device = build_sim_device(sc)
+        self.tapes = Tapes(sc, device=self.device)
         self.ev = np.full((MAX_EVENTS, 5), np.nan)
 
     def _args(self) -> tuple[Any, ...]:
@@ -197,7 +214,8 @@ class OperatorSide(_Side):
             "B": p[ParamPacket.B] if have else math.nan,
             "n": p[ParamPacket.N_EXP] if have else math.nan,
             "m": p[ParamPacket.M] if have else math.nan,
-            "param_age_s": self.rec[k, Col.PARAM_AGE_RX] if k < self.n else math.nan})
+            "param_age_s": self.rec[k % self.rec.shape[0], Col.PARAM_AGE_RX]
+            if k < self.n else math.nan})
 
     def summary(self) -> dict[str, Any]:
         def ok(v: float) -> float | None:  # None: the link came back before the force was zero
@@ -232,6 +250,7 @@ class RobotSide(_Side):
         super().__init__(sc, n_ticks, KIND_COMMAND, view)
         self.side = build_robot_side(sc)
         self.robot = build_sim_robot(sc)
+        self.tapes = Tapes(sc, robot=self.robot)
         self.meas = np.zeros(N_RMEAS)
         self.held = self.side.control.held
         self.ro = self.side.ro
@@ -284,6 +303,7 @@ class RobotSide(_Side):
 
 
 JOURNAL_BLOCK = 100  # ticks between the journal's appends (86 kB each)
+LIVE_RING = 1 << 13  # rows of a live side's record ring (8 s at 1 kHz, 7 MB)
 
 
 class _LoopIO:
@@ -294,6 +314,7 @@ class _LoopIO:
     def __init__(self, side: _Side, clock: TickClock, stop: Any, journal: Any) -> None:
         self.side, self.clock, self.stop, self.journal = side, clock, stop, journal
         self.done = 0  # rows handed to the journal
+        self.filled = min(PIECE, side.n)  # ticks the tapes hold (Tapes fills a piece at first)
         self.last_view = -(1 << 62)
 
     def between(self, k: int) -> int:
@@ -302,14 +323,17 @@ class _LoopIO:
             side.publish(k - 1)  # the newest tick: what the side's arrays hold now
             self.last_view = k - 1
         if self.journal is not None and k - self.done >= JOURNAL_BLOCK:
-            self.journal.append(side.rec[self.done:min(k, side.n)])
+            self.journal.append(side.rows(self.done, k))
             self.done = min(k, side.n)
+        if k + PIECE // 2 > self.filled:  # the tapes, a piece ahead of the ticks
+            self.filled = min(k + PIECE, side.n)  # every two seconds or so, 0.3 ms
+            side.tapes.fill(k, self.filled)
         return 0 if self.stop is not None and self.stop() else 1
 
     def finish(self) -> None:
         if self.journal is not None:
             end = min(self.clock.n, self.side.n)
-            self.journal.append(self.side.rec[self.done:end])
+            self.journal.append(self.side.rows(self.done, end))
             self.done = end
 
 
@@ -357,5 +381,6 @@ def run_side(side: OperatorSide | RobotSide, link: Any, n_ticks: int,
 
 
 def record_rows(side: OperatorSide | RobotSide, ticks: int) -> NDArray[np.float64]:
-    """The rows the side recorded."""
-    return side.rec[:min(ticks, side.n)]
+    """The rows the side recorded, if its ring still holds them all (a run of up to
+    ``LIVE_RING`` ticks; a longer one is in its journal)."""
+    return side.rows(0, min(ticks, side.n))

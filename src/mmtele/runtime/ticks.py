@@ -226,12 +226,13 @@ def operator_tick(k: int, now: float, wall: float, wr: Wire, ev: F, os: Operator
     t = now - st[ST_T_START]
     _watch(k, t, have and age > wr.link_timeout, gain, st, ev)
     st[ST_GAIN] = gain
-    if k < rec.shape[0]:
-        rec[k, Col.T] = t  # when the tick ran, from the side's start
-        record_operator_side(rec, k, os, age, gain)
-        record_sim_device(rec, k, dev)
-        record_sequences(rec, k, wr.tx[CommandPacket.SEQ], math.nan, math.nan,
-                         os.params[ParamPacket.SEQ] if have else math.nan)
+    r = k % rec.shape[0]  # the record is a ring the journal drains
+    rec[r, :] = math.nan  # a column the tick leaves unwritten reads NaN
+    rec[r, Col.T] = t  # when the tick ran, from the side's start
+    record_operator_side(rec, r, os, age, gain)
+    record_sim_device(rec, r, k, dev)
+    record_sequences(rec, r, wr.tx[CommandPacket.SEQ], math.nan, math.nan,
+                     os.params[ParamPacket.SEQ] if have else math.nan)
     if wr.sess[0] == 0:  # no session yet: nothing the robot side would take
         return 0
     st[ST_SENT] += 1.0
@@ -268,13 +269,14 @@ def robot_tick(k: int, now: float, wall: float, wr: Wire, rs: RobotSide, robot: 
                                                wr.tx)
     if send:
         st[ST_SENT] += 1.0
-    if k < rec.shape[0]:
-        rec[k, Col.T] = now - st[ST_T_START]  # when the tick ran, from the side's start
-        record_robot_side(rec, k, meas[_SENSORS:_SENSORS_END], rs.ro)
-        record_sim_robot(rec, k, robot, ctl.cmd)
-        record_sequences(rec, k, math.nan,
-                         ctl.held[CommandPacket.SEQ] if wr.rx_i[RX_ACCEPTED] > 0 else math.nan,
-                         wr.tx[ParamPacket.SEQ] if send else math.nan, math.nan)
+    r = k % rec.shape[0]  # the record is a ring the journal drains
+    rec[r, :] = math.nan  # a column the tick leaves unwritten reads NaN
+    rec[r, Col.T] = now - st[ST_T_START]  # when the tick ran, from the side's start
+    record_robot_side(rec, r, meas[_SENSORS:_SENSORS_END], rs.ro)
+    record_sim_robot(rec, r, robot, ctl.cmd)
+    record_sequences(rec, r, math.nan,
+                     ctl.held[CommandPacket.SEQ] if wr.rx_i[RX_ACCEPTED] > 0 else math.nan,
+                     wr.tx[ParamPacket.SEQ] if send else math.nan, math.nan)
     return encode_into(KIND_PARAMS, wr.sess[0], wr.tx, wr.out) if send else 0
 
 
