@@ -32,7 +32,8 @@ def test_nan_inf_and_out_of_range_samples_are_held_and_counted() -> None:
     bad[8] = 1e6  # wrist force far outside the sensor's range
     robot_side_tick(200, bad, rcfg, gate, filters, est, out)
     assert np.all(np.isfinite(out[: RobotOut.STD_K]))  # the thesis methods report no std
-    assert gate.rejected[0] == 1 and gate.rejected[1] == 1 and gate.rejected[8] == 1
+    # counted by kind: NaN, infinite, out of range
+    assert gate.rejected[0, 0] == 1 and gate.rejected[1, 1] == 1 and gate.rejected[8, 2] == 1
     assert gate.rejected.sum() == 3
     # the held values are the last good ones, so the outputs carry on as if the sample repeated
     np.testing.assert_allclose(out[RobotOut.F1_FILT], reference[RobotOut.F1_FILT], rtol=1e-9)

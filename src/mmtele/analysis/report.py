@@ -15,6 +15,7 @@ Figures (each named as in the report):
 from __future__ import annotations
 
 import html
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +26,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from numpy.typing import NDArray  # noqa: E402
 
-from mmtele.analysis.metrics import amplitude_spectrum, window_mask  # noqa: E402
+from mmtele.analysis.metrics import amplitude_spectrum  # noqa: E402
+from mmtele.analysis.source import ArraySource, RecordSource  # noqa: E402
 from mmtele.analysis.summary import THESIS, Record  # noqa: E402
 from mmtele.scenario import Scenario  # noqa: E402
 
@@ -45,7 +47,8 @@ def _magnified(window: tuple[float, float], span: float = 20.0) -> tuple[float, 
 
 def _force_figure(
     path: Path, t: NDArray[np.float64], meas: NDArray[np.float64], est: NDArray[np.float64],
-    true: NDArray[np.float64], windows: dict[str, tuple[float, float]], title: str, ylabel: str,
+    windows: dict[str, tuple[float, float]], title: str, ylabel: str,
+    zoom: dict[str, Record], names: tuple[str, str, str],
 ) -> None:
     fig = plt.figure(figsize=(11, 6.2), dpi=DPI)
     grid = fig.add_gridspec(2, max(1, len(windows)), height_ratios=[1.1, 1.0])
@@ -63,11 +66,11 @@ def _force_figure(
     ax.grid(alpha=0.3)
     for i, (name, w) in enumerate(windows.items()):
         a, b = _magnified(w)
-        m = window_mask(t, a, b)
+        z = zoom[name]
         sub = fig.add_subplot(grid[1, i])
-        sub.plot(t[m], meas[m], color=C_MEAS, lw=0.9, label="measured (filtered)")
-        sub.plot(t[m], est[m], color=C_EST, lw=0.9, label="estimated")
-        sub.plot(t[m], true[m], color=C_TRUE, lw=0.6, ls="--", label="true")
+        sub.plot(z("t"), z(names[0]), color=C_MEAS, lw=0.9, label="measured (filtered)")
+        sub.plot(z("t"), z(names[1]), color=C_EST, lw=0.9, label="estimated")
+        sub.plot(z("t"), z(names[2]), color=C_TRUE, lw=0.6, ls="--", label="true")
         sub.set_title(f"{name} band, t = {a:g}-{b:g} s", fontsize=9)
         sub.set_xlabel("t [s]")
         sub.set_ylabel(ylabel)
@@ -116,15 +119,12 @@ def _parameters_figure(path: Path, c: Record, sc: Scenario) -> None:
     plt.close(fig)
 
 
-def _spectra_figure(path: Path, c: Record, dt: float) -> None:
+def _spectra_figure(path: Path, src: RecordSource, dt: float) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), dpi=DPI)
     pairs = [("inertial, x axis", "f_wrist_x_filt", "f_wrist_x_hat"),
              ("flexible", "F1_filt", "F1_hat")]
     for ax, (title, meas, est) in zip(axes, pairs, strict=True):
-        m = c(meas)
-        e = m - c(est)
-        f, A_e = amplitude_spectrum(e, dt)
-        _, A_m = amplitude_spectrum(m, dt)
+        f, A_m, A_e = _spectra(src, meas, est, dt)
         keep = (f > 0) & (f <= 50.0)
         ax.loglog(f[keep], A_m[keep], color=C_MEAS, lw=0.7, label="measured force")
         ax.loglog(f[keep], A_e[keep], color=C_EST, lw=0.7, alpha=0.85, label="estimation error")
@@ -136,6 +136,29 @@ def _spectra_figure(path: Path, c: Record, dt: float) -> None:
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
+
+
+def _spectra(src: RecordSource, meas: str, est: str, dt: float) -> tuple[
+        NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Amplitude spectra of the measured force and of the estimation error: over the whole run
+    for a run of up to :data:`SPECTRUM_MAX` ticks, else the RMS over consecutive segments of
+    that many (Welch's average, read a segment at a time)."""
+    if src.n_rows <= SPECTRUM_MAX:
+        d = src.load((meas, est))
+        f, A_e = amplitude_spectrum(d[:, 0] - d[:, 1], dt)
+        _, A_m = amplitude_spectrum(d[:, 0], dt)
+        return f, A_m, A_e
+    acc_m = acc_e = None
+    n_seg = 0
+    for a in range(0, src.n_rows - SPECTRUM_MAX + 1, SPECTRUM_MAX):
+        d = src.load((meas, est), a, a + SPECTRUM_MAX)
+        f, A_e = amplitude_spectrum(d[:, 0] - d[:, 1], dt)
+        _, A_m = amplitude_spectrum(d[:, 0], dt)
+        acc_m = A_m**2 if acc_m is None else acc_m + A_m**2
+        acc_e = A_e**2 if acc_e is None else acc_e + A_e**2
+        n_seg += 1
+    assert acc_m is not None and acc_e is not None
+    return f, np.sqrt(acc_m / n_seg), np.sqrt(acc_e / n_seg)
 
 
 def _rendered_figure(path: Path, c: Record, sc: Scenario) -> None:
@@ -159,26 +182,85 @@ def _rendered_figure(path: Path, c: Record, sc: Scenario) -> None:
     plt.close(fig)
 
 
-def write_figures(run_dir: Path, record: NDArray[np.float64], columns: tuple[str, ...],
-                  sc: Scenario) -> list[str]:
-    """Draw every figure into ``run_dir``; returns their file names."""
-    c = Record(record, columns)
-    t = c("t")
+RAW_MAX = 20_000
+"""A run of up to this many ticks is drawn sample by sample in the overview panels; a longer one
+as the minimum and maximum of each of :data:`BINS` stretches (more than a figure's 1200 pixels
+show), read a block at a time. The magnified views are drawn sample by sample always."""
+
+SPECTRUM_MAX = 1 << 18
+"""The longest stretch (262 s at 1 kHz) whose spectrum is one FFT."""
+
+BINS = 4000
+
+
+def _overview(src: RecordSource, names: tuple[str, ...]) -> Record:
+    """The columns ``names`` (and ``t``) over the whole run, for the overview panels."""
+    cols = ("t", *names)
+    if src.n_rows <= RAW_MAX:
+        d = src.load(cols)
+        return Record({n: d[:, i] for i, n in enumerate(cols)})
+    per = -(-src.n_rows // BINS)
+    lo: list[NDArray[np.float64]] = []
+    hi: list[NDArray[np.float64]] = []
+    carry: NDArray[np.float64] | None = None
+    for blk in src.blocks(cols):
+        if carry is not None:
+            blk = np.vstack([carry, blk])
+        n_full = blk.shape[0] // per * per
+        if n_full:
+            parts = blk[:n_full].reshape(-1, per, len(cols))
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)  # an all-NaN stretch
+                lo.append(np.nanmin(parts, axis=1))
+                hi.append(np.nanmax(parts, axis=1))
+        carry = blk[n_full:] if blk.shape[0] > n_full else None
+    if carry is not None and carry.shape[0]:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            lo.append(np.nanmin(carry, axis=0, keepdims=True))
+            hi.append(np.nanmax(carry, axis=0, keepdims=True))
+    low, high = np.concatenate(lo), np.concatenate(hi)
+    both = np.empty((2 * low.shape[0], len(cols)))
+    both[0::2], both[1::2] = low, high  # a line through each stretch's extremes
+    both[0::2, 0] = both[1::2, 0] = 0.5 * (low[:, 0] + high[:, 0])
+    return Record({n: both[:, i] for i, n in enumerate(cols)})
+
+
+def write_figures(run_dir: Path, record: NDArray[np.float64] | RecordSource,
+                  columns: tuple[str, ...] | None, sc: Scenario) -> list[str]:
+    """Draw every figure into ``run_dir``; returns their file names. ``record``: the record in
+    memory, or a :class:`~mmtele.analysis.source.RecordSource` read a block at a time."""
+    src = record if isinstance(record, RecordSource) else ArraySource(record, columns or ())
     names = []
     for ax in "xyz":
         name = f"inertial_force_{ax}.png"
-        _force_figure(run_dir / name, t, c(f"f_wrist_{ax}_filt"), c(f"f_wrist_{ax}_hat"),
-                      c(f"f_wrist_{ax}_true"), sc.windows("inertial"),
-                      f"inertial model: wrist force along {ax}", f"F_{ax} [N]")
+        cols = (f"f_wrist_{ax}_filt", f"f_wrist_{ax}_hat", f"f_wrist_{ax}_true")
+        c = _overview(src, cols[:2])
+        zoom = {w: _zoom(src, span, cols) for w, span in sc.windows("inertial").items()}
+        _force_figure(run_dir / name, c("t"), c(cols[0]), c(cols[1]), sc.windows("inertial"),
+                      f"inertial model: wrist force along {ax}", f"F_{ax} [N]", zoom, cols)
         names.append(name)
-    _force_figure(run_dir / "flexible_force.png", t, c("F1_filt"), c("F1_hat"), c("F1_true"),
-                  sc.windows("flexible"), "flexible model: finger-1 force", "F1 [N]")
+    cols = ("F1_filt", "F1_hat", "F1_true")
+    c = _overview(src, cols[:2])
+    zoom = {w: _zoom(src, span, cols) for w, span in sc.windows("flexible").items()}
+    _force_figure(run_dir / "flexible_force.png", c("t"), c(cols[0]), c(cols[1]),
+                  sc.windows("flexible"), "flexible model: finger-1 force", "F1 [N]", zoom, cols)
     names.append("flexible_force.png")
-    _parameters_figure(run_dir / "parameters.png", c, sc)
-    _spectra_figure(run_dir / "spectra.png", c, sc.dt)
-    _rendered_figure(run_dir / "rendered.png", c, sc)
+    _parameters_figure(run_dir / "parameters.png", _overview(
+        src, ("m_x_hat", "m_y_hat", "m_z_hat", "K_hat", "B_hat", "n_hat")), sc)
+    _spectra_figure(run_dir / "spectra.png", src, sc.dt)
+    _rendered_figure(run_dir / "rendered.png", _overview(
+        src, ("F_finger_raw", "F_finger_render", "f_hand_x_render", "f_hand_y_render",
+              "f_hand_z_render")), sc)
     names += ["parameters.png", "spectra.png", "rendered.png"]
     return names
+
+
+def _zoom(src: RecordSource, window: tuple[float, float], cols: tuple[str, ...]) -> Record:
+    a, b = _magnified(window)
+    r0, r1 = src.rows_between(a, b)
+    d = src.load(("t", *cols), r0, r1)
+    return Record({n: d[:, i] for i, n in enumerate(("t", *cols))})
 
 
 def _fmt(v: Any, digits: int = 2, unit: str = "") -> str:

@@ -12,17 +12,22 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from mmtele.analysis.limits import MAX_WINDOW_TICKS, check_analysable
 from mmtele.analysis.metrics import (
     convergence_time,
     drift,
     mean_tracking_error,
     parameter_error,
     relative_error_percentiles,
-    window_mask,
 )
+from mmtele.analysis.source import ArraySource, RecordSource
+from mmtele.errors import LogFileError
 from mmtele.models.contact import CONTACT_HUNT_CROSSLEY, CONTACT_KELVIN_VOIGT, contact_forces
 from mmtele.models.inertial import GRAVITY_W
 from mmtele.scenario import Scenario
+
+__all__ = ["MAX_WINDOW_TICKS", "THESIS", "Record", "check_analysable", "compute_metrics",
+           "first_excitation"]
 
 THESIS = {
     "inertial_error_fast_pct": 2.1,
@@ -35,14 +40,69 @@ THESIS = {
 
 
 class Record:
-    """Named access to a run's columns."""
+    """Named access to a run's columns (an array and its column names, or the columns by
+    name)."""
 
-    def __init__(self, record: NDArray[np.float64], columns: tuple[str, ...]) -> None:
-        self.record = record
-        self.index = {name: i for i, name in enumerate(columns)}
+    def __init__(self, record: NDArray[np.float64] | dict[str, NDArray[np.float64]],
+                 columns: tuple[str, ...] = ()) -> None:
+        if isinstance(record, dict):
+            self.named = record
+        else:
+            self.named = {name: record[:, i] for i, name in enumerate(columns)}
 
     def __call__(self, name: str) -> NDArray[np.float64]:
-        return self.record[:, self.index[name]]
+        return self.named[name]
+
+
+_WINDOW_INERTIAL = tuple(f"{q}_{ax}_{r}" for ax in "xyz" for q, r in (
+    ("f_wrist", "hat"), ("f_wrist", "filt"), ("f_wrist", "meas"), ("f_wrist", "true"),
+    ("m", "hat"), ("a_ee", "true")))
+_WINDOW_FLEXIBLE = ("F1_filt", "F1_meas", "F1_true", "F1_hat", "w0_hat", "w_true", "K_hat",
+                    "B_hat", "n_hat", "K_true", "B_true", "n_true")
+
+
+def _window(src: RecordSource, a: float, b: float, names: tuple[str, ...]) -> Record:
+    r0, r1 = src.rows_between(a, b)
+    data = src.load(("t", *names), r0, r1)
+    return Record({n: data[:, i] for i, n in enumerate(("t", *names))})
+
+
+class _Converge:
+    """The first time, from ``t_start``, after which a value stays within ``ref (1 +- band)``
+    to the end, fed a block at a time (:func:`~mmtele.analysis.metrics.convergence_time`)."""
+
+    def __init__(self, ref: float, band: float, t_start: float) -> None:
+        self.ref, self.band, self.t_start = ref, band, t_start
+        self.seen = False
+        self.any_out = False
+        self.t_next: float | None = None  # the time after the last sample outside the band
+        self.pending = False
+
+    def add(self, t: NDArray[np.float64], v: NDArray[np.float64]) -> None:
+        sel = t >= self.t_start
+        if not sel.any():
+            return
+        tt, vv = t[sel], v[sel]
+        if self.pending:
+            self.t_next, self.pending = float(tt[0]), False
+        self.seen = True
+        outside = ~(np.abs(vv - self.ref) <= self.band * abs(self.ref))
+        if outside.any():
+            self.any_out = True
+            last = int(np.nonzero(outside)[0][-1])
+            if last == tt.size - 1:
+                self.t_next, self.pending = None, True
+            else:
+                self.t_next = float(tt[last + 1])
+
+    def result(self) -> float:
+        if not self.seen:
+            return float("nan")
+        if not self.any_out:
+            return 0.0
+        if self.pending or self.t_next is None:
+            return float("nan")
+        return self.t_next - self.t_start
 
 
 def _errors(ref: dict[str, NDArray[np.float64]], est: NDArray[np.float64]) -> dict[str, Any]:
@@ -82,102 +142,179 @@ def first_excitation(sc: Scenario, kind: str) -> float:
 
 
 def compute_metrics(
-    record: NDArray[np.float64],
-    columns: tuple[str, ...],
+    record: NDArray[np.float64] | RecordSource,
+    columns: tuple[str, ...] | None,
     sc: Scenario,
     counters: dict[str, Any] | None = None,
     wall_s: float | None = None,
 ) -> dict[str, Any]:
-    """Every metric of the run, as a JSON-ready mapping."""
-    c = Record(record, columns)
-    t = c("t")
+    """Every metric of the run, as a JSON-ready mapping. ``record``: the record in memory
+    (N, len(columns)), or a :class:`~mmtele.analysis.source.RecordSource` (a Parquet file)
+    that is read one analysis window, or one block, at a time."""
+    src = record if isinstance(record, RecordSource) else ArraySource(record, columns or ())
+    if src.n_rows == 0:
+        raise LogFileError("the record has no rows to analyse")
     band = sc.analysis.convergence_band
     t0 = first_excitation(sc, "motion")
     obj = sc.object
-    truth = {"K": obj.contact.K, "B": obj.contact.B, "n": obj.contact.n, "m": obj.mass}
-
-    # the model's force at the true state: what a local model with these parameters would render
+    truth = {"m": obj.mass}
     g = GRAVITY_W
-    f_model = {ax: c(f"m_{ax}_hat") * (c(f"a_ee_{ax}_true") - g[j]) for j, ax in enumerate("xyz")}
-    w_true = c("w_true")
-    x_w = 0.5 * (c("w0_hat") - w_true)
-    xdot_w = -0.5 * np.gradient(w_true, sc.dt) if w_true.size > 1 else np.zeros_like(w_true)
     model = (CONTACT_KELVIN_VOIGT if sc.estimation.flexible.method == "kelvin_voigt"
              else CONTACT_HUNT_CROSSLEY)
-    F1_model = contact_forces(model, x_w, xdot_w, c("K_hat"), c("B_hat"), c("n_hat"))
-    inertial: dict[str, Any] = {}
+    final_names = ("t", "m_x_hat", "m_y_hat", "m_z_hat", "K_hat", "B_hat", "n_hat", "K_true",
+                   "B_true", "n_true", "E_hand_po", "E_finger_po")
+    last = dict(zip(final_names, src.last(final_names), strict=True))
+
+    inertial: dict[str, Any] = {ax: {} for ax in "xyz"}
+    for wname, (a, b) in sc.windows("inertial").items():
+        c = _window(src, a, b, _WINDOW_INERTIAL)
+        for j, ax in enumerate("xyz"):
+            # the model's force at the true state: what a local model with these parameters
+            # would render
+            f_model = c(f"m_{ax}_hat") * (c(f"a_ee_{ax}_true") - g[j])
+            est = c(f"f_wrist_{ax}_hat")
+            res = _errors({"measured": c(f"f_wrist_{ax}_filt"), "raw": c(f"f_wrist_{ax}_meas"),
+                           "true": c(f"f_wrist_{ax}_true")}, est)
+            res["model_error_vs_true_pct"] = mean_tracking_error(c(f"f_wrist_{ax}_true"),
+                                                                 f_model)
+            res["rms_force_true_N"] = _rms(c(f"f_wrist_{ax}_true"))
+            res["mass_error_pct"] = parameter_error(c(f"m_{ax}_hat"), truth["m"])
+            inertial[ax][wname] = res
+    first = min(sc.windows("inertial").values(), key=lambda w: w[0])
+    cm = _window(src, t0, first[1], ("m_x_hat", "m_y_hat", "m_z_hat"))
     for ax in "xyz":
-        per_axis: dict[str, Any] = {}
-        for wname, (a, b) in sc.windows("inertial").items():
-            m = window_mask(t, a, b)
-            est = c(f"f_wrist_{ax}_hat")[m]
-            res = _errors({"measured": c(f"f_wrist_{ax}_filt")[m],
-                           "raw": c(f"f_wrist_{ax}_meas")[m],
-                           "true": c(f"f_wrist_{ax}_true")[m]}, est)
-            res["model_error_vs_true_pct"] = mean_tracking_error(c(f"f_wrist_{ax}_true")[m],
-                                                                 f_model[ax][m])
-            res["rms_force_true_N"] = _rms(c(f"f_wrist_{ax}_true")[m])
-            res["mass_error_pct"] = parameter_error(c(f"m_{ax}_hat")[m], truth["m"])
-            per_axis[wname] = res
-        first = min(sc.windows("inertial").values(), key=lambda w: w[0])
-        mm = window_mask(t, t0, first[1])
-        per_axis["mass_convergence_s"] = convergence_time(
-            t[mm], c(f"m_{ax}_hat")[mm], truth["m"], band, t0)
-        per_axis["mass_final_kg"] = float(c(f"m_{ax}_hat")[-1])
-        inertial[ax] = per_axis
+        inertial[ax]["mass_convergence_s"] = convergence_time(
+            cm("t"), cm(f"m_{ax}_hat"), truth["m"], band, t0)
+        inertial[ax]["mass_final_kg"] = float(last[f"m_{ax}_hat"])
 
     flexible: dict[str, Any] = {}
     for wname, (a, b) in sc.windows("flexible").items():
-        m = window_mask(t, a, b)
-        res = _errors({"measured": c("F1_filt")[m], "raw": c("F1_meas")[m],
-                       "true": c("F1_true")[m]}, c("F1_hat")[m])
-        res["model_error_vs_true_pct"] = mean_tracking_error(c("F1_true")[m], F1_model[m])
+        r0, r1 = src.rows_between(a, b)
+        p0, p1 = max(r0 - 1, 0), min(r1 + 1, src.n_rows)  # a row each side for the gradient
+        data = src.load(("t", *_WINDOW_FLEXIBLE), p0, p1)
+        full = {n: data[:, i] for i, n in enumerate(("t", *_WINDOW_FLEXIBLE))}
+        w_true = full["w_true"]
+        xdot_all = -0.5 * np.gradient(w_true, sc.dt) if w_true.size > 1 else np.zeros_like(
+            w_true)
+        inner = slice(r0 - p0, r1 - p0)
+        c = Record({n: v[inner] for n, v in full.items()})
+        x_w = 0.5 * (c("w0_hat") - c("w_true"))
+        F1_model = contact_forces(model, x_w, xdot_all[inner], c("K_hat"), c("B_hat"),
+                                  c("n_hat"))
+        res = _errors({"measured": c("F1_filt"), "raw": c("F1_meas"), "true": c("F1_true")},
+                      c("F1_hat"))
+        res["model_error_vs_true_pct"] = mean_tracking_error(c("F1_true"), F1_model)
         for p in ("K", "B", "n"):
-            res[f"{p}_error_pct"] = _tracked_error(c(f"{p}_hat")[m], c(f"{p}_true")[m])
-            res[f"{p}_drift_pct"] = drift(c(f"{p}_hat")[m])
-            res[f"{p}_range"] = _range(c(f"{p}_hat")[m])
+            res[f"{p}_error_pct"] = _tracked_error(c(f"{p}_hat"), c(f"{p}_true"))
+            res[f"{p}_drift_pct"] = drift(c(f"{p}_hat"))
+            res[f"{p}_range"] = _range(c(f"{p}_hat"))
         flexible[wname] = res
+
+    # the whole run, a block at a time
     t0_flex = first_excitation(sc, "grip")
-    after = t >= t0_flex
-    for p in ("K", "B", "n"):
-        flexible[f"{p}_convergence_s"] = convergence_time(t[after], c(f"{p}_hat")[after],
-                                                          float(c(f"{p}_true")[-1]), band, t0_flex)
-        flexible[f"{p}_final"] = float(c(f"{p}_hat")[-1])
+    conv = {p: _Converge(float(last[f"{p}_true"]), band, t0_flex) for p in ("K", "B", "n")}
+    reconv: list[tuple[int, Any, dict[str, _Converge]]] = []
     for i, ch in enumerate(sc.object.changes):
-        after_ch = t >= ch.at
-        flexible[f"change_{i}"] = {
-            "at_s": ch.at,
-            **{f"{p}_reconvergence_s": convergence_time(
-                t[after_ch], c(f"{p}_hat")[after_ch], float(c(f"{p}_true")[after_ch][0]), band,
-                ch.at) for p in ("K", "B", "n") if getattr(ch, p) is not None}}
-    flexible["penetration_range_mm"] = [1e3 * v for v in _range(c("x_filt"))]
-    flags = c("flex_flags_hat")
-    if np.all(flags[np.isfinite(flags)] >= 0) and np.isfinite(flags).any():
-        fl = flags[np.isfinite(flags)].astype(int)
-        flexible["identifiable_fraction"] = {p: float(np.mean((fl >> b) & 1))
+        r_ch, _ = src.rows_between(ch.at, np.inf)
+        at = src.load(("K_true", "B_true", "n_true"), r_ch, r_ch + 1)
+        ref = dict(zip(("K", "B", "n"), at[0] if at.shape[0] else [np.nan] * 3, strict=True))
+        reconv.append((i, ch, {p: _Converge(float(ref[p]), band, ch.at) for p in ("K", "B", "n")
+                               if getattr(ch, p) is not None}))
+    names = ("t", "K_hat", "B_hat", "n_hat", "x_filt", "flex_flags_hat", "F_finger_render",
+             "F_finger_raw", "f_hand_x_render", "f_hand_y_render", "f_hand_z_render",
+             "param_age_rx", "fade_gain_render", "E_hand_po", "E_finger_po", "p_cmd_x_rx",
+             "p_cmd_y_rx", "p_cmd_z_rx", "p_ee_x_true", "p_ee_y_true", "p_ee_z_true", "s_true",
+             "slip_true")
+    at_ = {n: i for i, n in enumerate(names)}
+    pen = [np.inf, -np.inf]
+    flag_n, flag_bits, flags_ok, flags_any = 0, np.zeros(3), True, False
+    mx = {"finger": -np.inf, "hand": -np.inf, "po_hand": -np.inf, "po_finger": -np.inf,
+          "step_finger": 0.0, "step_hand": 0.0, "shift": -np.inf}
+    n_clamped = n_rows = n_slip = 0
+    age_sum, age_n, fade_min, track2 = 0.0, 0, np.inf, 0.0
+    prev_f: NDArray[np.float64] | None = None
+    for blk in src.blocks(names):
+        def col(name: str, b: NDArray[np.float64] = blk) -> NDArray[np.float64]:
+            return b[:, at_[name]]
+
+        t = col("t")
+        for p in ("K", "B", "n"):
+            conv[p].add(t, col(f"{p}_hat"))
+        for _, _, cs in reconv:
+            for p, cv in cs.items():
+                cv.add(t, col(f"{p}_hat"))
+        x = col("x_filt")
+        x = x[np.isfinite(x)]
+        if x.size:
+            pen = [min(pen[0], float(x.min())), max(pen[1], float(x.max()))]
+        fl = col("flex_flags_hat")
+        fl = fl[np.isfinite(fl)]
+        if fl.size:
+            flags_any = True
+            flags_ok = flags_ok and bool(np.all(fl >= 0))
+            fi = fl.astype(int)
+            flag_bits += [np.sum((fi >> b) & 1) for b in range(3)]
+            flag_n += fi.size
+        f_r = np.column_stack([col(f"f_hand_{ax}_render") for ax in "xyz"])
+        F_r = col("F_finger_render")
+        mx["finger"] = max(mx["finger"], float(np.nanmax(F_r, initial=-np.inf)))
+        mx["hand"] = max(mx["hand"], float(np.nanmax(np.linalg.norm(f_r, axis=1),
+                                                     initial=-np.inf)))
+        n_clamped += int(np.sum(col("F_finger_raw") > sc.master.grip_force_limit))
+        age = col("param_age_rx")
+        age_sum += float(np.nansum(age))
+        age_n += int(np.sum(~np.isnan(age)))
+        fade_min = min(fade_min, float(np.nanmin(col("fade_gain_render"), initial=np.inf)))
+        mx["po_hand"] = max(mx["po_hand"], float(np.nanmax(col("E_hand_po"), initial=-np.inf)))
+        mx["po_finger"] = max(mx["po_finger"], float(np.nanmax(col("E_finger_po"),
+                                                               initial=-np.inf)))
+        both = np.column_stack([F_r, f_r])  # the steps, across the blocks' seams
+        if prev_f is not None:
+            both = np.vstack([prev_f, both])
+        d = np.diff(both, axis=0)
+        mx["step_finger"] = max(mx["step_finger"], float(np.nanmax(np.abs(d[:, 0]),
+                                                                   initial=0.0)))
+        mx["step_hand"] = max(mx["step_hand"], float(np.nanmax(np.linalg.norm(d[:, 1:], axis=1),
+                                                               initial=0.0)))
+        prev_f = both[-1:].copy()
+        track2 += float(np.sum(sum((col(f"p_cmd_{ax}_rx") - col(f"p_ee_{ax}_true")) ** 2
+                                   for ax in "xyz")))
+        mx["shift"] = max(mx["shift"], float(np.nanmax(np.abs(col("s_true")), initial=-np.inf)))
+        n_slip += int(np.sum(col("slip_true") > 0.5))
+        n_rows += t.size
+
+    for p in ("K", "B", "n"):
+        flexible[f"{p}_convergence_s"] = conv[p].result()
+        flexible[f"{p}_final"] = float(last[f"{p}_hat"])
+    for i, ch, cs in reconv:
+        flexible[f"change_{i}"] = {"at_s": ch.at, **{f"{p}_reconvergence_s": cv.result()
+                                                      for p, cv in cs.items()}}
+    flexible["penetration_range_mm"] = ([1e3 * v for v in pen] if np.isfinite(pen[0])
+                                        else [float("nan"), float("nan")])
+    if flags_any and flags_ok:
+        flexible["identifiable_fraction"] = {p: float(flag_bits[b] / flag_n)
                                              for b, p in enumerate(("K", "B", "n"))}
 
+    def finite_or_nan(v: float) -> float:
+        return v if np.isfinite(v) else float("nan")
+
     rendered = {
-        "finger_max_N": float(np.nanmax(c("F_finger_render"))),
-        "finger_clamped_fraction": float(np.mean(c("F_finger_raw") > sc.master.grip_force_limit)),
-        "hand_max_N": float(np.nanmax(np.linalg.norm(
-            np.column_stack([c(f"f_hand_{ax}_render") for ax in "xyz"]), axis=1))),
-        "param_age_mean_s": float(np.nanmean(c("param_age_rx"))),
-        "fade_min": float(np.nanmin(c("fade_gain_render"))),
-        "po_hand_J": {"final": float(c("E_hand_po")[-1]), "max": float(np.nanmax(c("E_hand_po")))},
-        "po_finger_J": {"final": float(c("E_finger_po")[-1]),
-                        "max": float(np.nanmax(c("E_finger_po")))},
+        "finger_max_N": finite_or_nan(mx["finger"]),
+        "finger_clamped_fraction": n_clamped / n_rows,
+        "hand_max_N": finite_or_nan(mx["hand"]),
+        "param_age_mean_s": age_sum / age_n if age_n else float("nan"),
+        "fade_min": finite_or_nan(fade_min),
+        "po_hand_J": {"final": float(last["E_hand_po"]), "max": finite_or_nan(mx["po_hand"])},
+        "po_finger_J": {"final": float(last["E_finger_po"]),
+                        "max": finite_or_nan(mx["po_finger"])},
         # the largest change of a rendered force from one tick to the next
-        "max_step_finger_N": float(np.nanmax(np.abs(np.diff(c("F_finger_render"))),
-                                             initial=0.0)),
-        "max_step_hand_N": float(np.nanmax(np.linalg.norm(np.diff(np.column_stack(
-            [c(f"f_hand_{ax}_render") for ax in "xyz"]), axis=0), axis=1), initial=0.0)),
+        "max_step_finger_N": mx["step_finger"],
+        "max_step_hand_N": mx["step_hand"],
     }
     tracking = {
-        "ee_tracking_rms_mm": float(1e3 * np.sqrt(np.mean(
-            sum((c(f"p_cmd_{ax}_rx") - c(f"p_ee_{ax}_true")) ** 2 for ax in "xyz")))),
-        "object_shift_max_mm": float(1e3 * np.nanmax(np.abs(c("s_true")))),
-        "slip_fraction": float(np.mean(c("slip_true") > 0.5)),
+        "ee_tracking_rms_mm": float(1e3 * np.sqrt(track2 / n_rows)),
+        "object_shift_max_mm": float(1e3 * finite_or_nan(mx["shift"])),
+        "slip_fraction": n_slip / n_rows,
     }
     headline = {
         "inertial_error_fast_pct": inertial["x"].get("fast", {}).get(
@@ -202,8 +339,9 @@ def compute_metrics(
     if sc.master.operator == "hand":
         from mmtele.analysis.teleop import teleop_metrics
 
+        t_end = float(last["t"])
         out["teleoperation"] = {"architecture": sc.master.architecture,
-                                **teleop_metrics(record, columns, sc, min(10.0, 0.25 * t[-1]))}
+                                **teleop_metrics(src, None, sc, min(10.0, 0.25 * t_end))}
     if counters is not None:
         out["counters"] = counters
     if wall_s is not None and wall_s > 0.0:

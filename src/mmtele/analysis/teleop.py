@@ -61,47 +61,91 @@ def environment_forces(record: NDArray[np.float64], columns: tuple[str, ...],
     return F_env, f_env * scale[:, None]
 
 
-def _rel_rms(err: NDArray[np.float64], ref: NDArray[np.float64]) -> float:
-    den = float(np.sqrt(np.mean(ref**2))) if ref.size else 0.0
-    if den == 0.0 or not np.all(np.isfinite(err)):
-        return float("nan")
-    return 100.0 * float(np.sqrt(np.mean(err**2))) / den
+_ENV = ("w_grip_master", "wdot_grip_master", "K_true", "B_true", "n_true",
+        "a_hand_x_master", "a_hand_y_master", "a_hand_z_master")
+_NAMES = ("t", *_ENV, "F_finger_render", "f_hand_x_render", "f_hand_y_render",
+          "f_hand_z_render", "E_hand_po", "E_finger_po", "E_pc_master", "p_cmd_x_rx",
+          "p_cmd_y_rx", "p_cmd_z_rx", "p_ee_x_true", "p_ee_y_true", "p_ee_z_true", "slip_true")
 
 
-def teleop_metrics(record: NDArray[np.float64], columns: tuple[str, ...], sc: Scenario,
+def teleop_metrics(record: Any, columns: tuple[str, ...] | None, sc: Scenario,
                    t_from: float = 0.0) -> dict[str, Any]:
-    """Transparency from ``t_from`` [s] on, stability and force jumps over the whole run."""
-    def c(name: str) -> NDArray[np.float64]:
-        return _col(record, columns, name)
+    """Transparency from ``t_from`` [s] on, stability and force jumps over the whole run.
+    ``record``: an array (N, len(columns)) or a :class:`~mmtele.analysis.source.RecordSource`,
+    read a block at a time."""
+    from mmtele.analysis.source import ArraySource, RecordSource
 
-    t = c("t")
-    win = t >= t_from
-    F_env, f_env = environment_forces(record, columns, sc)
-    F_r = c("F_finger_render")
-    f_r = np.column_stack([c(f"f_hand_{ax}_render") for ax in "xyz"])
-    grip_err = _rel_rms((F_r - F_env)[win], F_env[win])
-    hand_err = _rel_rms(np.linalg.norm(f_r - f_env, axis=1)[win],
-                        np.linalg.norm(f_env, axis=1)[win])
-    half = t >= 0.5 * t[-1]
-    ports: dict[str, Any] = {}
-    for port, col in (("hand", "E_hand_po"), ("grip", "E_finger_po")):
-        E = c(col)
-        ports[port] = {"max_J": float(np.nanmax(E)), "final_J": float(E[-1]),
-                       "growth_second_half_J": float(np.nanmax(E[half]) - E[half][0])}
-    stable = all(p["max_J"] <= E_BOUND for p in ports.values())
+    src = record if isinstance(record, RecordSource) else ArraySource(record, columns or ())
+    if src.n_rows == 0:
+        raise ValueError("an empty record has no teleoperation metrics")
+    t_half = 0.5 * float(src.last(["t"])[0])
+    sums = dict.fromkeys(("grip_e2", "grip_r2", "hand_e2", "hand_r2", "track2"), 0.0)
+    n_win = n_all = n_slip = 0
+    finite = True
+    ports = {p: {"max": -np.inf, "half_max": -np.inf, "half_first": np.nan, "final": np.nan}
+             for p in ("hand", "grip")}
+    step_grip = step_hand = 0.0
+    prev: tuple[float, NDArray[np.float64]] | None = None
+    pc_final = np.nan
+    at = {n: i for i, n in enumerate(_NAMES)}
+    for blk in src.blocks(_NAMES):
+        def c(name: str, b: NDArray[np.float64] = blk) -> NDArray[np.float64]:
+            return b[:, at[name]]
+
+        t = c("t")
+        win = t >= t_from
+        F_env, f_env = environment_forces(blk, _NAMES, sc)
+        F_r = c("F_finger_render")
+        f_r = np.column_stack([c(f"f_hand_{ax}_render") for ax in "xyz"])
+        e_grip = (F_r - F_env)[win]
+        e_hand = np.linalg.norm(f_r - f_env, axis=1)[win]
+        finite = finite and bool(np.all(np.isfinite(e_grip)) and np.all(np.isfinite(e_hand)))
+        sums["grip_e2"] += float(np.sum(e_grip**2))
+        sums["grip_r2"] += float(np.sum(F_env[win] ** 2))
+        sums["hand_e2"] += float(np.sum(e_hand**2))
+        sums["hand_r2"] += float(np.sum(np.sum(f_env[win] ** 2, axis=1)))
+        n_win += int(win.sum())
+        half = t >= t_half
+        for port, col in (("hand", "E_hand_po"), ("grip", "E_finger_po")):
+            E, st = c(col), ports[port]
+            st["max"] = max(st["max"], float(np.nanmax(E, initial=-np.inf)))
+            if half.any():
+                if np.isnan(st["half_first"]):
+                    st["half_first"] = float(E[half][0])
+                st["half_max"] = max(st["half_max"], float(np.nanmax(E[half], initial=-np.inf)))
+            st["final"] = float(E[-1])
+        F_all = F_r if prev is None else np.concatenate(([prev[0]], F_r))
+        f_all = f_r if prev is None else np.vstack((prev[1], f_r))
+        step_grip = max(step_grip, float(np.nanmax(np.abs(np.diff(F_all)), initial=0.0)))
+        step_hand = max(step_hand, float(np.nanmax(np.linalg.norm(np.diff(f_all, axis=0),
+                                                                 axis=1), initial=0.0)))
+        prev = (float(F_r[-1]), f_r[-1:].copy())
+        pc_final = float(c("E_pc_master")[-1])
+        sums["track2"] += float(np.sum(sum((c(f"p_cmd_{ax}_rx") - c(f"p_ee_{ax}_true")) ** 2
+                                           for ax in "xyz")))
+        n_slip += int(np.sum(c("slip_true") > 0.5))
+        n_all += t.size
+
+    def rel(e2: float, r2: float) -> float:
+        if n_win == 0 or r2 == 0.0 or not finite:
+            return float("nan")
+        return 100.0 * float(np.sqrt(e2 / n_win)) / float(np.sqrt(r2 / n_win))
+
+    po = {port: {"max_J": st["max"], "final_J": st["final"],
+                 "growth_second_half_J": st["half_max"] - st["half_first"]}
+          for port, st in ports.items()}
+    stable = all(p["max_J"] <= E_BOUND for p in po.values())
     return {
-        "grip_error_pct": grip_err,
-        "hand_error_pct": hand_err,
-        "grip_rms_env_N": float(np.sqrt(np.mean(F_env[win] ** 2))),
-        "hand_rms_env_N": float(np.sqrt(np.mean(np.sum(f_env[win] ** 2, axis=1)))),
-        "po": ports,
+        "grip_error_pct": rel(sums["grip_e2"], sums["grip_r2"]),
+        "hand_error_pct": rel(sums["hand_e2"], sums["hand_r2"]),
+        "grip_rms_env_N": float(np.sqrt(sums["grip_r2"] / n_win)) if n_win else float("nan"),
+        "hand_rms_env_N": float(np.sqrt(sums["hand_r2"] / n_win)) if n_win else float("nan"),
+        "po": po,
         "stable": bool(stable),
         "energy_bound_J": E_BOUND,
-        "max_step_grip_N": float(np.nanmax(np.abs(np.diff(F_r)), initial=0.0)),
-        "max_step_hand_N": float(np.nanmax(np.linalg.norm(np.diff(f_r, axis=0), axis=1),
-                                           initial=0.0)),
-        "pc_dissipated_J": float(c("E_pc_master")[-1]),
-        "robot_tracking_rms_mm": float(1e3 * np.sqrt(np.mean(
-            sum((c(f"p_cmd_{ax}_rx") - c(f"p_ee_{ax}_true")) ** 2 for ax in "xyz")))),
-        "slip_fraction": float(np.mean(c("slip_true") > 0.5)),
+        "max_step_grip_N": step_grip,
+        "max_step_hand_N": step_hand,
+        "pc_dissipated_J": pc_final,
+        "robot_tracking_rms_mm": float(1e3 * np.sqrt(sums["track2"] / n_all)),
+        "slip_fraction": n_slip / n_all,
     }

@@ -10,13 +10,14 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pyarrow as pa
-import pyarrow.parquet as pq
 import yaml
 from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    import pyarrow as pa
 
 from mmtele.errors import LogFileError, ScenarioError
 from mmtele.scenario import Scenario, scenario_from_dict
@@ -33,29 +34,121 @@ def _atomic_write(path: Path, write: Any) -> None:
     os.replace(tmp, path)
 
 
-def write_timeseries(path: Path, record: NDArray[np.float64], columns: tuple[str, ...]) -> None:
-    """Write the record (N, n_columns) as Parquet with each column's unit in its metadata."""
-    fields = [pa.field(name, pa.float64(), metadata={"unit": UNITS.get(name, "")})
+FLOAT64_COLUMNS = frozenset(
+    ["t"] + [c for c in UNITS if c.endswith("_meas") or c.startswith("seq_")])
+"""The columns a run folder keeps in float64; every other is float32. ``t``: float32 resolves
+7.8 ms at a day (1e5 s); the measured inputs (``*_meas``): a replay of the run folder feeds the
+estimators what the run fed them, to the bit; the sequence numbers: float32 counts exactly only
+to 2**24 (4.7 h at 1 kHz). Everything else is an estimate, a truth or a force, where float32's
+relative resolution of 6e-8 is far below any sensor's noise."""
+
+ROW_GROUP = 30_000
+"""Rows per Parquet row group (30 s at 1 kHz, 14 MB in memory): what a writer holds before it
+writes, and what a reader reads at a time."""
+
+MAX_RECORD_TICKS = 7_200_000
+"""The most rows one time series holds (2 h at 1 kHz). A Parquet writer keeps every row group's
+metadata until it writes the footer, 0.19 MB per row group of our 112 columns (measured): 240
+row groups are 46 MB, and a day's 2880 would be 550 MB, past the memory bound of a run. A longer
+run is refused before it starts (:func:`mmtele.runs.check_recordable`)."""
+
+
+def _schema(columns: tuple[str, ...]) -> pa.Schema:
+    import pyarrow as pa
+
+    fields = [pa.field(name, pa.float64() if name in FLOAT64_COLUMNS or name not in UNITS
+                       else pa.float32(), metadata={"unit": UNITS.get(name, "")})
               for name in columns]
-    table = pa.Table.from_arrays([pa.array(record[:, i]) for i in range(len(columns))],
-                                 schema=pa.schema(fields, metadata={"producer": "mmtele"}))
-    _atomic_write(path, lambda p: pq.write_table(table, p, compression="zstd"))
+    return pa.schema(fields, metadata={"producer": "mmtele"})
+
+
+class TimeseriesWriter:
+    """A Parquet time series written as the run goes, a row group at a time, so that memory
+    holds one row group whatever the run's length. zstd compression over byte-stream-split
+    floats (the encoding that lets a compressor see a float's exponent bytes together: 8.7 MB
+    per simulated minute against 21 MB for plain float64). Written to a hidden name and renamed
+    into place by :meth:`close`, so a folder never holds a truncated file under the real name;
+    :meth:`abort` keeps what was written, closed and readable, under the real name."""
+
+    def __init__(self, path: Path, columns: tuple[str, ...]) -> None:
+        import pyarrow.parquet as pq
+
+        self.path = Path(path)
+        self.columns = tuple(columns)
+        self.schema = _schema(self.columns)
+        self.tmp = self.path.with_name(f".{self.path.name}.tmp")
+        # one row group, column by column in its file type, filled in place
+        self.buf = [np.empty(ROW_GROUP, dtype=f.type.to_pandas_dtype()) for f in self.schema]
+        self._held = 0
+        self.rows = 0
+        try:
+            self.writer = pq.ParquetWriter(self.tmp, self.schema, compression="zstd",
+                                           use_dictionary=False, use_byte_stream_split=True)
+        except OSError as exc:
+            raise LogFileError(f"cannot write {str(self.path)!r}: {exc}") from None
+
+    def append(self, rows: NDArray[np.float64]) -> None:
+        """Add rows (n, len(columns)); a row group goes to disk whenever one is full."""
+        a = 0
+        while a < rows.shape[0]:
+            n = min(rows.shape[0] - a, ROW_GROUP - self._held)
+            with np.errstate(over="ignore"):  # beyond float32's 3.4e38: stored as +-inf
+                for i, b in enumerate(self.buf):
+                    b[self._held:self._held + n] = rows[a:a + n, i]
+            self._held += n
+            a += n
+            if self._held == ROW_GROUP:
+                self._flush()
+
+    def _flush(self) -> None:
+        import pyarrow as pa
+
+        arrays = [pa.array(b[:self._held]) for b in self.buf]
+        try:
+            self.writer.write_table(pa.Table.from_arrays(arrays, schema=self.schema))
+        except OSError as exc:
+            raise LogFileError(f"cannot write {str(self.path)!r}: {exc}") from None
+        self.rows += self._held
+        self._held = 0
+
+    def close(self) -> None:
+        """Write what is held and put the file in place."""
+        if self._held:
+            self._flush()
+        try:
+            self.writer.close()
+            os.replace(self.tmp, self.path)
+        except OSError as exc:
+            raise LogFileError(f"cannot write {str(self.path)!r}: {exc}") from None
+
+    def abort(self) -> None:
+        """Keep what was written (an interrupted run's shorter record), or nothing."""
+        try:
+            if self._held:
+                self._flush()
+            self.writer.close()
+            os.replace(self.tmp, self.path)
+        except (OSError, LogFileError):
+            self.tmp.unlink(missing_ok=True)
+
+
+def write_timeseries(path: Path, record: NDArray[np.float64], columns: tuple[str, ...]) -> None:
+    """Write a record (N, n_columns) as a Parquet time series with each column's unit in its
+    metadata (:class:`TimeseriesWriter`, all at once)."""
+    w = TimeseriesWriter(path, columns)
+    for i in range(0, max(record.shape[0], 1), ROW_GROUP):
+        w.append(record[i:i + ROW_GROUP])
+    w.close()
 
 
 def read_timeseries(path: Path) -> tuple[NDArray[np.float64], tuple[str, ...]]:
-    """Read a Parquet time series back into ``(record, columns)``."""
-    if not path.is_file():
-        raise LogFileError(f"time series {str(path)!r} does not exist")
-    try:
-        table = pq.read_table(path)
-    except (pa.ArrowException, OSError) as exc:
-        raise LogFileError(f"time series {str(path)!r} is damaged: {exc}") from None
-    columns = tuple(table.column_names)
-    if "t" not in columns:
-        raise LogFileError(f"time series {str(path)!r} has no 't' column")
-    record = np.column_stack([table.column(c).to_numpy(zero_copy_only=False).astype(float)
-                              for c in columns])
-    return record, columns
+    """Read a whole Parquet time series back into ``(record, columns)`` (float64). For a run of
+    any length read it a row group at a time instead (:class:`mmtele.analysis.source.
+    ParquetSource`)."""
+    from mmtele.analysis.source import ParquetSource
+
+    src = ParquetSource(path)
+    return src.load(src.columns), src.columns
 
 
 class Journal:
@@ -93,17 +186,29 @@ def journal_meta(path: Path) -> dict[str, Any]:
 
 
 def read_journal(path: Path) -> tuple[NDArray[np.float64], tuple[str, ...]]:
-    """A :class:`Journal` back as ``(record, columns)``."""
-    head = Path(path).with_name(Path(path).name + ".json")
-    info = _read_mapping(head, "journal header", json.loads, json.JSONDecodeError)
-    columns = tuple(info.get("columns") or ())
-    if not columns or "t" not in columns:
-        raise LogFileError(f"journal header {str(head)!r} names no columns")
-    if not Path(path).is_file():
-        raise LogFileError(f"journal {str(path)!r} does not exist")
-    raw = np.fromfile(path, dtype="<f8")
-    rows = raw.shape[0] // len(columns)
-    return raw[: rows * len(columns)].reshape(rows, len(columns)).astype(float), columns
+    """A :class:`Journal` back as ``(record, columns)``, whole (a long one a block at a time:
+    :class:`~mmtele.analysis.source.JournalSource`)."""
+    from mmtele.analysis.source import JournalSource
+
+    src = JournalSource(path)
+    return src.load(src.columns), src.columns
+
+
+def journal_to_parquet(journal: Path, parquet: Path) -> int:
+    """Write a journal's rows as a Parquet time series, a row group at a time; returns the
+    rows written."""
+    from mmtele.analysis.source import JournalSource
+
+    src = JournalSource(journal)
+    w = TimeseriesWriter(parquet, src.columns)
+    try:
+        for blk in src.blocks(src.columns):
+            w.append(blk)
+    except BaseException:
+        w.abort()
+        raise
+    w.close()
+    return src.n_rows
 
 
 def write_scenario(path: Path, sc: Scenario) -> None:
@@ -118,7 +223,7 @@ def _read_mapping(path: Path, label: str, parse: Any, errors: Any) -> dict[str, 
         raise LogFileError(f"{label} {str(path)!r} does not exist")
     try:
         data = parse(path.read_text(encoding="utf-8"))
-    except (errors, OSError) as exc:
+    except (errors, OSError, UnicodeDecodeError, RecursionError) as exc:
         raise LogFileError(f"{label} {str(path)!r} is damaged: {exc}") from None
     if not isinstance(data, dict):
         raise LogFileError(f"{label} {str(path)!r} is damaged: not a mapping")

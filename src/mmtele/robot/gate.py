@@ -21,6 +21,10 @@ from numpy.typing import NDArray
 
 from mmtele.backends.seam import N_SENSOR
 
+REJECT_NAN, REJECT_INF, REJECT_RANGE = 0, 1, 2  # the kinds of bad sample a gate counts
+N_REJECT = 3
+REJECT_KINDS = ("nan", "infinite", "out_of_range")
+
 
 class InputGate(NamedTuple):
     """Validity limits of each measured channel and the gate's state."""
@@ -28,14 +32,15 @@ class InputGate(NamedTuple):
     lo: NDArray[np.float64]  # (N_SENSOR,) lowest valid value, the sensor's range
     hi: NDArray[np.float64]  # (N_SENSOR,) highest valid value
     last_good: NDArray[np.float64]  # (N_SENSOR,) NaN until the channel's first good sample
-    rejected: NDArray[np.int64]  # (N_SENSOR,) bad samples per channel
+    rejected: NDArray[np.int64]  # (N_SENSOR, 3) bad samples per channel, by kind (REJECT_*)
     started: NDArray[np.int64]  # (1,) 1 once the filters run
 
 
 def input_gate(lo: NDArray[np.float64], hi: NDArray[np.float64]) -> InputGate:
     """A fresh gate for channels with valid ranges ``[lo, hi]``, each shape (N_SENSOR,)."""
     return InputGate(lo=np.asarray(lo, float).copy(), hi=np.asarray(hi, float).copy(),
-                     last_good=np.full(N_SENSOR, np.nan), rejected=np.zeros(N_SENSOR, np.int64),
+                     last_good=np.full(N_SENSOR, np.nan),
+                     rejected=np.zeros((N_SENSOR, N_REJECT), np.int64),
                      started=np.zeros(1, np.int64))
 
 
@@ -49,8 +54,12 @@ def gate_step(gate: InputGate, y: NDArray[np.float64], clean: NDArray[np.float64
         v = y[c]
         if math.isfinite(v) and lo[c] <= v <= hi[c]:
             last_good[c] = v
+        elif math.isnan(v):
+            rejected[c, REJECT_NAN] += 1
+        elif math.isinf(v):
+            rejected[c, REJECT_INF] += 1
         else:
-            rejected[c] += 1
+            rejected[c, REJECT_RANGE] += 1
         clean[c] = last_good[c]  # hold the last good value
         if not math.isfinite(clean[c]):
             have_all = False
