@@ -4,6 +4,7 @@ and every bad input a named error."""
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -87,7 +88,7 @@ def test_a_runs_bag_opens_with_rosbags_and_with_the_mcap_reader(run_with_bag: Pa
         with f.open("rb") as fh:
             count += sum(1 for _ in make_reader(fh).iter_messages())
     assert count == 8000 * len(TOPICS)
-    assert len(list(bag.glob("*.mcap"))) == 16  # one file per half second
+    assert len(list(bag.glob("*.mcap"))) == 8  # one file per second
 
 
 def test_replay_of_the_bag_reproduces_the_runs_estimates_exactly(run_with_bag: Path,
@@ -163,7 +164,7 @@ def test_a_run_killed_mid_way_leaves_a_bag_both_readers_open(tmp_path: Path) -> 
     bag = out / "bag"
     try:
         deadline = time.monotonic() + 120.0
-        while len(_listed(bag)) < 6:  # three seconds recorded
+        while len(_listed(bag)) < 3:  # three seconds recorded
             assert proc.poll() is None, "the run ended before it could be killed"
             assert time.monotonic() < deadline, "no bag appeared"
             time.sleep(0.05)
@@ -172,18 +173,21 @@ def test_a_run_killed_mid_way_leaves_a_bag_both_readers_open(tmp_path: Path) -> 
         proc.wait(timeout=30)
     stamps = _read_all(bag)
     n = len(stamps["/force_sensor_ros/Force"])
-    assert n >= 3000 and n == 500 * len(_listed(bag))
+    assert n >= 3000 and n == 1000 * len(_listed(bag))
     expected = np.rint(np.arange(n) * 1e-3 * 1e9).astype(np.int64)
     for name, s in stamps.items():
         assert np.array_equal(np.sort(s), expected), name  # contiguous from the start
     for f in bag.glob("*.mcap"):
         with f.open("rb") as fh:
-            assert sum(1 for _ in make_reader(fh).iter_messages()) == 500 * len(TOPICS)
-    # what the kill cost: the file still open, and at most one closed but not yet listed:
-    # two half seconds
+            assert sum(1 for _ in make_reader(fh).iter_messages()) == 1000 * len(TOPICS)
+    # what the kill cost: the file still open (a second); a file closed but not yet listed is
+    # still read by the replay
     present = {f.name for f in bag.glob("*.mcap")}
     assert set(_listed(bag)) <= present and len(present) - len(_listed(bag)) <= 1
     assert len(list(bag.glob(".segment-*"))) <= 1
+    assert main(["replay", str(out / "bag"), "--no-report", "--out", str(tmp_path / "r")]) == 0
+    rep = json.loads((tmp_path / "r" / "metrics.json").read_text(encoding="utf-8"))
+    assert rep["replay"]["ticks"] == 1000 * len(present)
 
 
 def test_bad_recordings_are_named_errors(tmp_path: Path, run_with_bag: Path,

@@ -58,9 +58,15 @@ def parse_topic_map(items: Sequence[str]) -> dict[str, str]:
 
 
 def read_bag(path: Path, topic_map: dict[str, str] | None = None, finger_axis: str = "y"
-             ) -> tuple[dict[str, tuple[NDArray[np.int64], NDArray[np.float64]]], dict[str, Any]]:
+             ) -> tuple[dict[str, tuple[NDArray[np.int64], NDArray[np.float64]]], dict[str, Any],
+                        list[str]]:
     """Every robot-side input topic of a bag: ``{our name: (stamps [ns], values (N, fields))}``,
-    and the bag's custom data. The finger force is taken along ``finger_axis`` of its wrench."""
+    the bag's custom data, and the files skipped. The finger force is taken along
+    ``finger_axis`` of its wrench.
+
+    A bag whose files rosbags cannot read together (one damaged, or one a kill left out of
+    ``metadata.yaml``) is read file by file with the ``mcap`` reader instead: each damaged file
+    is skipped with a warning that names it, and the rest replays."""
     try:
         from rosbags.highlevel import AnyReader
     except ImportError:
@@ -71,41 +77,105 @@ def read_bag(path: Path, topic_map: dict[str, str] | None = None, finger_axis: s
     names = {t: t for t, _, _ in INPUTS}
     names.update(topic_map or {})
     ts = typestore()
-    out: dict[str, tuple[NDArray[np.int64], NDArray[np.float64]]] = {}
+    custom: dict[str, Any] = {}
+    listed = _listed_files(path)
+    on_disk = sorted(p.name for p in path.glob("*.mcap"))
+    unlisted = set(on_disk) - set(listed or ())  # a file a kill closed but did not list
+    if listed is not None and not unlisted:
+        try:
+            with AnyReader([path]) as reader:
+                custom = dict(getattr(reader, "custom_data", None) or {})
+                for bag_reader in getattr(reader, "readers", []):
+                    custom.update(getattr(bag_reader, "custom_data", None) or {})
+                by_topic = {c.topic: (c.msgtype, c) for c in reader.connections}
+                raw_of = {theirs: [bytes(r) for _, _, r in reader.messages(connections=[c])]
+                          for theirs, (_, c) in by_topic.items()
+                          if theirs in names.values()}
+                types = {t: m for t, (m, _) in by_topic.items()}
+                return _decode(path, ts, names, types, raw_of, finger_axis), custom, []
+        except BagError:
+            raise
+        except Exception:  # noqa: BLE001 - rosbags' own errors: read file by file below
+            pass
+    types, raw_of, skipped = _salvage(path, on_disk, names)
+    if not raw_of:
+        raise BagError(f"cannot read bag {str(path)!r}: none of its {len(on_disk)} MCAP files "
+                       "is readable")
+    return _decode(path, ts, names, types, raw_of, finger_axis), custom, skipped
+
+
+def _listed_files(path: Path) -> list[str] | None:
+    import yaml
+
     try:
-        with AnyReader([path]) as reader:
-            custom = dict(getattr(reader, "custom_data", None) or {})
-            for bag_reader in getattr(reader, "readers", []):
-                custom.update(getattr(bag_reader, "custom_data", None) or {})
-            by_topic = {c.topic: c for c in reader.connections}
-            for ours in dict.fromkeys(t for t, _, _ in INPUTS):
-                theirs = names[ours]
-                if theirs not in by_topic:
-                    raise BagError(f"bag {str(path)!r} has no topic {theirs!r} (for {ours}); "
-                                   f"it has: {', '.join(sorted(by_topic))}; map it with "
-                                   f"--topic {ours}=NAME")
-                conn = by_topic[theirs]
-                raw = [bytes(r) for _, _, r in reader.messages(connections=[conn])]
-                topic = TOPIC_BY_NAME[ours]
-                if conn.msgtype != topic.msgtype:
-                    raise BagError(f"topic {theirs!r} is {conn.msgtype}, expected "
-                                   f"{topic.msgtype}")
-                fast = Layout(ts, topic).decode(raw) if raw else None
-                if fast is None:
-                    rows = [generic_values(ts, conn.msgtype, r) for r in raw]
-                    stamps = np.array([s for s, _ in rows], np.int64)
-                    values = np.array([v for _, v in rows], float).reshape(len(rows), -1)
-                else:
-                    stamps, values = fast
-                if ours == "/force_sensor_ros/Force" and finger_axis != "y":
-                    values = values.copy()
-                    values[:, 1] = values[:, AXES[finger_axis]]
-                out[ours] = (stamps, values)
-    except BagError:
-        raise
-    except Exception as exc:  # rosbags' own errors: a damaged or foreign folder
-        raise BagError(f"cannot read bag {str(path)!r}: {exc}") from None
-    return out, custom
+        meta = yaml.safe_load((path / "metadata.yaml").read_text(encoding="utf-8"))
+        info = meta["rosbag2_bagfile_information"]
+        return [str(p) for p in info["relative_file_paths"]]
+    except Exception:  # noqa: BLE001 - no usable metadata: read the files on disk
+        return None
+
+
+def _salvage(path: Path, files: list[str], names: dict[str, str]) -> tuple[
+        dict[str, str], dict[str, list[bytes]], list[str]]:
+    """Each MCAP file on its own, in name (time) order; the unreadable ones skipped."""
+    import warnings
+
+    from mcap.reader import make_reader
+
+    wanted = set(names.values())
+    types: dict[str, str] = {}
+    raw_of: dict[str, list[bytes]] = {}
+    skipped = []
+    for name in files:
+        got: dict[str, list[bytes]] = {}
+        try:
+            with (path / name).open("rb") as fh:
+                for schema, channel, message in make_reader(fh).iter_messages(
+                        topics=sorted(wanted)):
+                    types[channel.topic] = schema.name if schema is not None else ""
+                    got.setdefault(channel.topic, []).append(bytes(message.data))
+        except Exception as exc:  # noqa: BLE001 - a damaged file: skip it, say so
+            warnings.warn(f"bag {str(path)!r}: skipped the damaged file {name} "
+                          f"({type(exc).__name__})", stacklevel=2)
+            skipped.append(name)
+            continue
+        for topic, raw in got.items():
+            raw_of.setdefault(topic, []).extend(raw)
+    return types, raw_of, skipped
+
+
+def _decode(path: Path, ts: Any, names: dict[str, str], types: dict[str, str],
+            raw_of: dict[str, list[bytes]], finger_axis: str
+            ) -> dict[str, tuple[NDArray[np.int64], NDArray[np.float64]]]:
+    out: dict[str, tuple[NDArray[np.int64], NDArray[np.float64]]] = {}
+    for ours in dict.fromkeys(t for t, _, _ in INPUTS):
+        theirs = names[ours]
+        if theirs not in types:
+            raise BagError(f"bag {str(path)!r} has no topic {theirs!r} (for {ours}); "
+                           f"it has: {', '.join(sorted(types))}; map it with "
+                           f"--topic {ours}=NAME")
+        raw = raw_of.get(theirs, [])
+        topic = TOPIC_BY_NAME[ours]
+        if types[theirs] != topic.msgtype:
+            raise BagError(f"topic {theirs!r} is {types[theirs]}, expected {topic.msgtype}")
+        try:
+            fast = Layout(ts, topic).decode(raw) if raw else None
+            if fast is None:
+                rows = [generic_values(ts, types[theirs], r) for r in raw]
+                stamps = np.array([s for s, _ in rows], np.int64)
+                values = np.array([v for _, v in rows], float).reshape(len(rows), -1)
+            else:
+                stamps, values = fast
+        except BagError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - a message that does not decode
+            raise BagError(f"bag {str(path)!r}: topic {theirs!r} holds messages that do not "
+                           f"decode as {topic.msgtype} ({type(exc).__name__})") from None
+        if ours == "/force_sensor_ros/Force" and finger_axis != "y":
+            values = values.copy()
+            values[:, 1] = values[:, AXES[finger_axis]]
+        out[ours] = (stamps, values)
+    return out
 
 
 def resample(topics: dict[str, tuple[NDArray[np.int64], NDArray[np.float64]]], dt: float,
@@ -160,13 +230,22 @@ def replay_ticks(y: NDArray[np.float64], h: float, rs: RobotSide,
         record_robot_side(rec, k, y[k], ro)
 
 
-def replay(y: NDArray[np.float64], sc: Any) -> NDArray[np.float64]:
+def replay(y: NDArray[np.float64], sc: Any,
+           counters: dict[str, Any] | None = None) -> NDArray[np.float64]:
     """Run the robot side of scenario ``sc`` over the inputs ``y``; returns the record
-    ``(N, N_COLUMNS)`` (columns :data:`~mmtele.simulation.record.COLUMNS`)."""
-    from mmtele.simulation.builder import build_robot_side
+    ``(N, N_COLUMNS)`` (columns :data:`~mmtele.simulation.record.COLUMNS`). ``counters``, if
+    given, receives what the robot side's input gate refused, by channel and kind."""
+    from mmtele.simulation.builder import build_robot_side, samples_rejected
 
     rec = np.full((y.shape[0], N_COLUMNS), np.nan)
-    replay_ticks(np.ascontiguousarray(y, dtype=np.float64), sc.dt, build_robot_side(sc), rec)
+    rs = build_robot_side(sc)
+    replay_ticks(np.ascontiguousarray(y, dtype=np.float64), sc.dt, rs, rec)
+    if counters is not None:
+        counters["samples_rejected"] = samples_rejected(rs.gate)
+        counters["flexible_used"] = int(rs.est.flex_counts[0])
+        counters["flexible_skipped"] = int(rs.est.flex_counts[1])
+        counters["inertial_used"] = [int(v) for v in rs.est.inert_counts[:, 0]]
+        counters["inertial_skipped"] = [int(v) for v in rs.est.inert_counts[:, 1]]
     return rec
 
 

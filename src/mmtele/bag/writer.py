@@ -6,8 +6,10 @@ reader opens the result. This recorder therefore splits the bag as ``ros2 bag re
 --max-bag-duration`` does, into one file per ``split`` seconds of message time: each file is
 written by rosbags' own writer in a private folder, closed complete, moved into the bag, and
 ``metadata.yaml`` is rewritten (atomically, by rename) to list every closed file. A kill loses at
-most the file still open and, if it strikes between a file's move and the metadata's rewrite,
-the one just closed: two ``split`` periods, one second with the default of 0.5 s. The bag's
+most the file still open: one ``split`` period, a second by default (a file closed and moved
+before the metadata's rewrite is still in the folder, and :mod:`mmtele.bag.replay` reads it).
+Each file compresses its chunks with zstd (MCAP's own chunk compression, which every MCAP reader
+undoes): 13 MB for the 150 s paper run against 250 MB uncompressed. The bag's
 ``custom_data`` carries the scenario that made it, so :mod:`mmtele.bag.replay` can rebuild the
 robot side.
 """
@@ -28,7 +30,7 @@ from mmtele.bag.messages import TOPICS, BagError, Layout, typestore
 class BagRecorder:
     """Write a run's record, a block of ticks at a time, into a split ROS 2 bag at ``path``."""
 
-    def __init__(self, path: Path, dt: float, split: float = 0.5,
+    def __init__(self, path: Path, dt: float, split: float = 1.0,
                  custom_data: dict[str, str] | None = None) -> None:
         self.path = Path(path)
         if self.path.exists():
@@ -61,13 +63,15 @@ class BagRecorder:
 
     def _segment(self, seg: int, k0: int, rows: NDArray[np.float64],
                  index: dict[str, int]) -> None:
-        from rosbags.rosbag2 import StoragePlugin, Writer
+        from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 
         n = rows.shape[0]
         stamps = np.rint((k0 + np.arange(n)) * self.dt * 1e9).astype(np.int64)
         tmp = self.path / f".segment-{seg}-{k0}"
         shutil.rmtree(tmp, ignore_errors=True)
         writer = Writer(tmp, version=9, storage_plugin=StoragePlugin.MCAP)
+        # MCAP's own chunk compression: each file stays a plain .mcap any MCAP reader opens
+        writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         writer.open()
         conns = []
         encoded = []
