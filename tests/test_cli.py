@@ -90,7 +90,7 @@ def test_interrupted_run_leaves_a_readable_recording(tmp_path: Path) -> None:
     from mmtele.runs import execute, regenerate
     from mmtele.scenario import load_scenario
 
-    sc = load_scenario(Path(__file__).resolve().parent / "data" / "short.yaml")
+    sc = load_scenario("paper")
     calls = []
 
     def stop_after_first_chunk(ticks: int) -> None:
@@ -100,12 +100,14 @@ def test_interrupted_run_leaves_a_readable_recording(tmp_path: Path) -> None:
     with pytest.raises(KeyboardInterrupt):
         execute(sc, tmp_path / "cut", progress=stop_after_first_chunk)
     record, _ = read_timeseries(tmp_path / "cut" / "timeseries.parquet")
-    assert record.shape[0] == calls[0] == 5000
-    assert np.all(np.isfinite(record[:, 0]))
     metrics = json.loads((tmp_path / "cut" / "metrics.json").read_text())
-    assert metrics["incomplete"] == {"ticks": 5000, "of": 12000}
+    ran = metrics["incomplete"]["ticks"]
+    assert calls[0] <= ran < sc.n_ticks and metrics["incomplete"]["of"] == sc.n_ticks
+    assert record.shape[0] == ran and np.all(np.isfinite(record[:, 0]))
+    manifest = json.loads((tmp_path / "cut" / "manifest.json").read_text())
+    assert manifest["status"] == "incomplete"
     metrics, report = regenerate(tmp_path / "cut")
-    assert report.is_file() and metrics["incomplete"]["ticks"] == 5000
+    assert report.is_file() and metrics["incomplete"]["ticks"] == ran
 
 
 @pytest.mark.parametrize("duration", ["nan", "-5", "1e9", "inf", "ten"])

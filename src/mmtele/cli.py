@@ -61,6 +61,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from mmtele.runs import execute
     from mmtele.scenario import load_scenario
 
+    if args.bag:
+        import importlib.util
+
+        if importlib.util.find_spec("rosbags") is None:
+            raise MmteleError("--bag needs the bag extra (rosbags): pip install 'mmtele[bag]'")
     sc = load_scenario(args.scenario, args.set)
     out = Path(args.out) if args.out else Path("runs") / sc.name
     bar = None
@@ -73,13 +78,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
         progress = bar.update
     try:
         metrics, run_dir = execute(sc, out, progress=progress, report=not args.no_report,
-                                   bag=args.bag)
+                                   bag=args.bag, record=args.record, force=args.force)
     finally:
         if bar is not None:
             bar.close()
     print(f"scenario {sc.name} ({sc.duration:g} s, seed {sc.seed})")
     print(_summary_table(metrics))
-    print(f"report: {run_dir / 'report.html'}" if not args.no_report else f"run: {run_dir}")
+    shown = not args.no_report and args.record != "none"
+    print(f"report: {run_dir / 'report.html'}" if shown else f"run: {run_dir}")
     if args.bag:
         print(f"bag: {run_dir / 'bag'}")
     return 0
@@ -93,10 +99,14 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("runs") / f"replay-{src.resolve().name}"
     metrics, run_dir = replay_into(src, out, scenario=args.scenario, overrides=args.set,
                                    topic_map=parse_topic_map(args.topic),
-                                   finger_axis=args.finger_axis, report=not args.no_report)
+                                   finger_axis=args.finger_axis, report=not args.no_report,
+                                   force=args.force)
     r = metrics["replay"]
-    print(f"replayed {r['ticks']} ticks of {r['kind']} {r['source']} "
-          f"({r['missing_samples']} samples missing, held over)")
+    bad = r["rejected_samples"]
+    print(f"replayed {r['ticks']} ticks of {r['kind']} {r['source']}: samples refused and held "
+          f"over: {bad['nan']} missing, {bad['infinite']} infinite, {bad['out_of_range']} out "
+          "of range" + (f"; skipped damaged files {', '.join(r['skipped_files'])}"
+                        if r["skipped_files"] else ""))
     print(_summary_table(metrics))
     print(f"report: {run_dir / 'report.html'}" if not args.no_report else f"run: {run_dir}")
     return 0
@@ -211,9 +221,9 @@ def _cmd_teleop(args: argparse.Namespace) -> int:
     from mmtele.units import parse_quantity
 
     rtt = None if args.rtt in ("none", "0") else parse_quantity(args.rtt, "time")
-    out = Path(args.out) if args.out else Path("runs") / "teleop"
+    out = Path(args.out) if args.out else _fresh_folder(Path("runs"), "teleop")
     s = teleop(args.scenario, args.set, args.duration, rtt, out, report=not args.no_report,
-               foxglove=args.foxglove, pin=not args.no_pin)
+               foxglove=args.foxglove, pin=not args.no_pin, force=args.force)
     for side in ("slave", "master"):
         d = s["sides"][side]
         c = d["clock"]
@@ -238,6 +248,18 @@ def _cmd_teleop(args: argparse.Namespace) -> int:
               f"({v['difference_pct']:+.2f} %" + (f", {sd:+.2f} std)" if sd is not None else ")"))
     print(f"run: {out}")
     return 0
+
+
+def _fresh_folder(parent: Path, stem: str) -> Path:
+    """A new folder name for one run: ``parent/stem-YYYYmmdd-HHMMSS`` (``-2``, ``-3``... if two
+    start in the same second); claimed by the run, so two runs never share it."""
+    import time
+
+    base = f"{stem}-{time.strftime('%Y%m%d-%H%M%S')}"
+    path, i = parent / base, 2
+    while path.exists():
+        path, i = parent / f"{base}-{i}", i + 1
+    return path
 
 
 def _seconds(text: str) -> float:
@@ -295,6 +317,12 @@ def build_parser() -> argparse.ArgumentParser:
                      help="override a scenario key, e.g. --set duration=20 (repeatable)")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.add_argument("--no-report", action="store_true", help="skip figures and HTML")
+    run.add_argument("--record", choices=["full", "summary", "none"], default="full",
+                     help="what the run folder keeps: full (the time series too, default), "
+                     "summary (metrics and report), none (metrics only)")
+    run.add_argument("--force", action="store_true",
+                     help="replace the previous run in --out (only the files its manifest "
+                     "lists are removed)")
     run.add_argument("--bag", action="store_true",
                      help="also record the run as a ROS 2 bag (MCAP) in RUN_DIR/bag")
     run.set_defaults(func=_cmd_run)
@@ -312,6 +340,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="the finger force's axis in its WrenchStamped (default y)")
     rp.add_argument("--out", help="run folder (default: runs/replay-<source name>)")
     rp.add_argument("--no-report", action="store_true", help="skip figures and HTML")
+    rp.add_argument("--force", action="store_true",
+                    help="replace the previous run in --out (only its own files)")
     rp.set_defaults(func=_cmd_replay)
     rep = sub.add_parser("report", help="regenerate the figures and report of a run folder")
     rep.add_argument("run_dir")
@@ -350,7 +380,9 @@ def build_parser() -> argparse.ArgumentParser:
     tp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     tp.add_argument("--duration", type=_seconds, default=20.0)
     tp.add_argument("--rtt", default="100 ms", help="round trip through the relay; none: no relay")
-    tp.add_argument("--out", help="run folder (default runs/teleop)")
+    tp.add_argument("--out", help="run folder (default: a new runs/teleop-<date>-<time>)")
+    tp.add_argument("--force", action="store_true",
+                    help="replace the previous teleop run in --out (only its own files)")
     tp.add_argument("--no-report", action="store_true")
     tp.add_argument("--foxglove", type=int, default=None, metavar="PORT",
                     help="live view: the operator side on ws://127.0.0.1:PORT, the robot side "
@@ -364,17 +396,27 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line_warning(message: Warning | str, category: type[Warning], filename: str,
+                      lineno: int, file: Any = None, line: str | None = None) -> None:
+    print(f"mmtele: warning: {' '.join(str(message).split())}", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
+    import warnings
+
     parser = build_parser()
     args = parser.parse_args(argv)
+    shown, warnings.showwarning = warnings.showwarning, _one_line_warning  # one line too
     try:
         return int(args.func(args))
     except MmteleError as exc:
-        print(f"mmtele: error: {exc}", file=sys.stderr)
+        print(f"mmtele: error: {' '.join(str(exc).split())}", file=sys.stderr)  # one line
         return 2
     except KeyboardInterrupt:
         print("mmtele: interrupted", file=sys.stderr)
         return 130
+    finally:
+        warnings.showwarning = shown
 
 
 if __name__ == "__main__":

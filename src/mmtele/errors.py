@@ -26,3 +26,8 @@ class LogFileError(MmteleError):
 
 class BagError(MmteleError):
     """A ROS 2 bag cannot be written or read: missing, damaged, or without a needed topic."""
+
+
+class RunFolderError(MmteleError):
+    """A run folder cannot be claimed: it holds someone else's files, or a previous run that
+    ``--force`` was not given to replace."""

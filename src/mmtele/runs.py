@@ -3,42 +3,99 @@
 This is the imperative shell around the simulation: it owns the files and the progress bar; the
 blocks it drives know nothing of either. A run folder holds::
 
-    timeseries.parquet   every column of the record, one row per tick (only the ticks that ran,
-                         if the run was interrupted; metrics.json then says "incomplete")
+    manifest.json        whose folder this is: the files, their sizes, complete or incomplete
+                         (mmtele.runfolder), written first and last
+    timeseries.parquet   every column of the record, one row per tick, streamed to disk a row
+                         group at a time as the run goes (only the ticks that ran, if the run was
+                         interrupted; metrics.json then says "incomplete")
     scenario.yaml        the resolved scenario, every default filled in
     metrics.json         every metric of docs/design.md's "Metrics" that applies
     *.png, report.html   the figures and the report that shows them
-    bag/                 with ``bag=True``: the run as a ROS 2 bag (MCAP), split per half
-                         second so a run cut short leaves a readable bag (mmtele.bag.writer)
+    bag/                 with ``bag=True``: the run as a ROS 2 bag (MCAP), split per second so a
+                         run cut short leaves a readable bag (mmtele.bag.writer)
+
+Memory holds a piece of the run (4096 ticks) and one row group, whatever the run's length: the
+analysis reads the Parquet file back a window or a block at a time (mmtele.analysis.source).
+``record`` chooses what stays: ``full`` (everything), ``summary`` (the metrics and the report;
+the time series is deleted once analysed) or ``none`` (the metrics alone).
 """
 
 from __future__ import annotations
 
+import errno
+import shutil
 import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from mmtele.analysis.summary import compute_metrics
-from mmtele.analysis.timeseries import (
-    METRICS,
-    SCENARIO,
-    TIMESERIES,
-    read_scenario,
-    read_timeseries,
-    write_metrics,
-    write_scenario,
-    write_timeseries,
-)
-from mmtele.errors import LogFileError
+from mmtele.errors import LogFileError, MmteleError, RunFolderError
+from mmtele.runfolder import RunFolder, claim
 from mmtele.scenario import Scenario
-from mmtele.simulation import build
 from mmtele.simulation.record import COLUMNS
 
+# what a run folder holds (mmtele.analysis.timeseries writes them; named here so the command
+# line's process imports neither pyarrow nor numba while a child process simulates)
+TIMESERIES = "timeseries.parquet"
+SCENARIO = "scenario.yaml"
+METRICS = "metrics.json"
+
 COLUMNS_T = tuple(COLUMNS)
+RECORD_CHOICES = ("full", "summary", "none")
+FIGURES = ("inertial_force_x.png", "inertial_force_y.png", "inertial_force_z.png",
+           "flexible_force.png", "parameters.png", "spectra.png", "rendered.png", "report.html")
+
+PARQUET_BYTES_PER_TICK = 160
+"""What the time series takes on disk per tick, with a margin (measured 145 bytes, 8.7 MB per
+simulated minute at 1 kHz, for the paper scenario)."""
+BAG_BYTES_PER_TICK = 120
+"""And the bag (measured 13 MB for the 150 s paper run, 87 bytes a tick)."""
 
 
-def write_report(run_dir: Path, record: Any, columns: tuple[str, ...], sc: Scenario,
+def disk_needed(sc: Scenario, bag: bool) -> int:
+    """Bytes a run of ``sc`` writes at most (its time series, which ``summary`` and ``none``
+    also write before they delete it, and the bag)."""
+    return sc.n_ticks * (PARQUET_BYTES_PER_TICK + (BAG_BYTES_PER_TICK if bag else 0)) \
+        + 5_000_000
+
+
+def check_recordable(sc: Scenario, bag: bool) -> None:
+    """Refuse, before it starts, a run longer than one time series holds within the memory
+    bound, saying what disk it would need."""
+    from mmtele.analysis.timeseries import MAX_RECORD_TICKS
+
+    if sc.n_ticks > MAX_RECORD_TICKS:
+        raise RunFolderError(
+            f"a {sc.duration:g} s run records {sc.n_ticks} ticks; one run records at most "
+            f"{MAX_RECORD_TICKS * sc.dt:g} s ({MAX_RECORD_TICKS} ticks) within its memory bound "
+            f"of 400 MB. It would need about {disk_needed(sc, bag) / 1e9:.1f} GB of disk; run it "
+            f"as runs of at most {MAX_RECORD_TICKS * sc.dt:g} s")
+
+
+def check_disk(folder: Path, sc: Scenario, bag: bool) -> None:
+    """Refuse a run the disk under ``folder`` cannot hold, before it starts."""
+    need = disk_needed(sc, bag)
+    probe = folder
+    while not probe.exists():
+        probe = probe.parent
+    free = shutil.disk_usage(probe).free
+    if need > free:
+        raise RunFolderError(f"a {sc.duration:g} s run needs about {need / 1e9:.2f} GB of disk "
+                             f"under {str(folder)!r}, which has {free / 1e9:.2f} GB free")
+
+
+def _disk_error(exc: BaseException, run_dir: Path) -> MmteleError:
+    """An OSError while writing the run, as one line (a full disk named as such)."""
+    code = getattr(exc, "errno", None)
+    if code in (errno.ENOSPC, errno.EFBIG, errno.EDQUOT):
+        return LogFileError(f"the disk under {str(run_dir)!r} is full (or a file-size limit "
+                            "was reached); the run folder is marked incomplete")
+    if isinstance(exc, MmteleError):
+        return exc
+    return LogFileError(f"cannot write the run folder {str(run_dir)!r}: {exc}")
+
+
+def write_report(run_dir: Path, record: Any, columns: tuple[str, ...] | None, sc: Scenario,
                  metrics: dict[str, Any]) -> Path:
     """Figures and ``report.html`` for a run (imports matplotlib only when called)."""
     from mmtele.analysis.report import write_figures, write_html
@@ -53,166 +110,254 @@ def execute(
     progress: Callable[[int], None] | None = None,
     report: bool = True,
     bag: bool = False,
+    record: str = "full",
+    force: bool = False,
 ) -> tuple[dict[str, Any], Path]:
     """Run a scenario and write its folder; returns ``(metrics, run_dir)``. With ``bag`` the run
-    is also recorded, second by second as it runs, into ``run_dir/bag``."""
+    is also recorded, second by second as it runs, into ``run_dir/bag``. ``out_dir`` must be
+    new, empty, or a previous run's folder with ``force`` (:func:`mmtele.runfolder.claim`)."""
+    from mmtele.analysis.limits import check_analysable
+
+    if record not in RECORD_CHOICES:
+        raise ValueError(f"record must be one of {RECORD_CHOICES}")
+    check_analysable(sc)
+    check_recordable(sc, bag)
     run_dir = Path(out_dir)
-    try:
-        run_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise LogFileError(f"cannot create run folder {str(run_dir)!r}: {exc.strerror}") from None
-    write_scenario(run_dir / SCENARIO, sc)
-    sim = build(sc)
-    chunk = 5000
     if bag:
-        import shutil
-
-        from mmtele.bag.writer import BagRecorder
-
-        shutil.rmtree(run_dir / "bag", ignore_errors=True)  # the previous run's, like its files
-        recorder = BagRecorder(run_dir / "bag", sc.dt, custom_data={
-            "mmtele_scenario": (run_dir / SCENARIO).read_text(encoding="utf-8")})
-        chunk = recorder.split_ticks
-        user_progress = progress
-        written = [0]
-
-        def progress(ran: int) -> None:  # record each second as soon as it has run
-            recorder.write_rows(written[0], sim.record[written[0]:sim.k], COLUMNS_T)
-            written[0] = sim.k
-            if user_progress is not None:
-                user_progress(ran)
+        pass  # the bag extra, named before the run starts
+    check_disk(run_dir, sc, bag)
+    folder = claim(run_dir, "run", sc.name, sc.seed, force)
+    folder.add(SCENARIO, TIMESERIES, METRICS)
+    if bag:
+        folder.add("bag/")
+    folder.write()
     try:
-        result = sim.run(chunk_ticks=chunk, progress=progress)
+        return _execute(sc, run_dir, folder, progress, report, bag, record)
     except KeyboardInterrupt:
-        # keep what ran: the rows so far are a readable, shorter recording
-        done = sim.record[: sim.k]
-        write_timeseries(run_dir / TIMESERIES, done, COLUMNS_T)
-        partial = compute_metrics(done, COLUMNS_T, sc, sim.counters())
-        partial["incomplete"] = {"ticks": int(sim.k), "of": sc.n_ticks}
-        write_metrics(run_dir / METRICS, partial)
+        _finish_quietly(folder, "incomplete")
         raise
-    write_timeseries(run_dir / TIMESERIES, result.record, result.columns)
-    metrics = compute_metrics(result.record, result.columns, sc, result.counters, result.wall_s)
+    except (OSError, MmteleError) as exc:
+        _finish_quietly(folder, "incomplete")
+        raise _disk_error(exc, run_dir) from None
+
+
+def _finish_quietly(folder: RunFolder, status: str) -> None:
+    try:
+        folder.finish(status)
+    except OSError:
+        pass  # a full disk: the manifest of the start still says "incomplete"
+
+
+def _execute(sc: Scenario, run_dir: Path, folder: RunFolder,
+             progress: Callable[[int], None] | None, report: bool, bag: bool,
+             record: str) -> tuple[dict[str, Any], Path]:
+    from mmtele.analysis.timeseries import write_scenario
+    from mmtele.simprocess import Interrupted, simulate
+
+    write_scenario(run_dir / SCENARIO, sc)
+    try:
+        kind, a, b = simulate(sc.model_dump(mode="json"), run_dir, bag, progress)
+    except Interrupted as stop:
+        if stop.last is not None and stop.last[0] == "interrupted":
+            _, counters, ticks = stop.last
+            _analyse(sc, run_dir, counters, None, report=False, incomplete=ticks)
+        raise KeyboardInterrupt from None
+    if kind == "error":
+        if b:
+            raise OSError(errno.ENOSPC, a)
+        raise LogFileError(a)
+    metrics = _analyse(sc, run_dir, a, b, report=report and record != "none", folder=folder)
+    if record != "full":
+        (run_dir / TIMESERIES).unlink()
+    folder.finish("complete", record=record)
+    return metrics, run_dir
+
+
+def _analyse(sc: Scenario, run_dir: Path, counters: dict[str, Any], wall_s: float | None,
+             report: bool, folder: RunFolder | None = None,
+             incomplete: int | None = None) -> dict[str, Any]:
+    """The metrics (and with ``report`` the figures) of the time series the child wrote."""
+    from mmtele.analysis.source import ParquetSource
+    from mmtele.analysis.summary import compute_metrics
+    from mmtele.analysis.timeseries import write_metrics
+
+    src = ParquetSource(run_dir / TIMESERIES)
+    if src.n_rows < 2:
+        raise LogFileError(f"the run in {str(run_dir)!r} recorded fewer than two ticks")
+    metrics = compute_metrics(src, None, sc, counters, wall_s)
+    if incomplete is not None:
+        metrics["incomplete"] = {"ticks": int(incomplete), "of": sc.n_ticks}
     write_metrics(run_dir / METRICS, metrics)
     if report:
-        write_report(run_dir, result.record, result.columns, sc, metrics)
-    return metrics, run_dir
+        if folder is not None:
+            folder.add(*FIGURES)
+            folder.write()
+        write_report(run_dir, src, None, sc, metrics)
+    return metrics
 
 
 def regenerate(run_dir: Path) -> tuple[dict[str, Any], Path]:
     """Recompute the metrics and redraw the figures of an existing run folder."""
+    from mmtele.analysis.source import ParquetSource
+    from mmtele.analysis.summary import compute_metrics
+    from mmtele.analysis.timeseries import read_metrics, read_scenario, write_metrics
+
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise LogFileError(f"run folder {str(run_dir)!r} does not exist")
     sc = read_scenario(run_dir / SCENARIO)
-    record, columns = read_timeseries(run_dir / TIMESERIES)
-    if record.shape[0] > sc.n_ticks or record.shape[0] == 0:
-        raise LogFileError(f"time series in {str(run_dir)!r} has {record.shape[0]} rows, its "
+    src = ParquetSource(run_dir / TIMESERIES)
+    if src.n_rows > sc.n_ticks or src.n_rows == 0:
+        raise LogFileError(f"time series in {str(run_dir)!r} has {src.n_rows} rows, its "
                            f"scenario {sc.n_ticks}: they do not belong together")
     old: dict[str, Any] = {}
     if (run_dir / METRICS).is_file():
-        from mmtele.analysis.timeseries import read_metrics
-
         try:
             old = read_metrics(run_dir / METRICS)
         except LogFileError:
             old = {}
-    metrics = compute_metrics(record, columns, sc, old.get("counters"), old.get("wall_s"))
-    if record.shape[0] < sc.n_ticks:
-        metrics["incomplete"] = {"ticks": int(record.shape[0]), "of": sc.n_ticks}
+    metrics = compute_metrics(src, None, sc, old.get("counters"), old.get("wall_s"))
+    for key in ("replay", "live"):  # what the run knew besides its record
+        if key in old:
+            metrics[key] = old[key]
+    if src.n_rows < sc.n_ticks:
+        metrics["incomplete"] = {"ticks": int(src.n_rows), "of": sc.n_ticks}
     write_metrics(run_dir / METRICS, metrics)
-    path = write_report(run_dir, record, columns, sc, metrics)
+    path = write_report(run_dir, src, None, sc, metrics)
     return metrics, path
+
+
+def _embedded_scenario(text: Any, source: Path, overrides: list[str] | None) -> Scenario:
+    """The scenario a recording carries, validated before anything is written."""
+    from mmtele.bag.messages import BagError
+    from mmtele.errors import ScenarioError
+    from mmtele.scenario import parse_yaml, scenario_from_dict, set_override
+
+    what = f"the scenario carried by {str(source)!r}"
+    if not isinstance(text, str):
+        raise BagError(f"{what} is not text")
+    try:
+        data = parse_yaml(text, what)
+    except ScenarioError as exc:
+        raise BagError(str(exc)) from None
+    if not isinstance(data, dict):
+        raise BagError(f"{what} is damaged: not a mapping of keys")
+    for assignment in overrides or []:
+        data = set_override(data, assignment)
+    return scenario_from_dict(data, source=what)
 
 
 def replay_into(source: Path, out_dir: Path, scenario: str | None = None,
                 overrides: list[str] | None = None, topic_map: dict[str, str] | None = None,
-                finger_axis: str = "y", report: bool = True) -> tuple[dict[str, Any], Path]:
+                finger_axis: str = "y", report: bool = True,
+                force: bool = False) -> tuple[dict[str, Any], Path]:
     """Replay a recording (a bag folder, a run folder, a Parquet file or a live side's journal)
-    through the robot side
-    and write a run folder like a simulated run's; returns ``(metrics, run_dir)``.
+    through the robot side and write a run folder like a simulated run's; returns
+    ``(metrics, run_dir)``.
 
     The scenario (the robot side's filters and estimators, the tick) is ``scenario`` if given,
-    else the one the recording carries, else ``paper``; ``overrides`` apply on top."""
+    else the one the recording carries, else ``paper``; ``overrides`` apply on top. Everything is
+    read and checked before the folder is claimed."""
     import numpy as np
-    import yaml
 
+    from mmtele.analysis.limits import check_analysable
+    from mmtele.analysis.source import JournalSource, ParquetSource
+    from mmtele.analysis.summary import compute_metrics
+    from mmtele.analysis.timeseries import TimeseriesWriter, write_metrics, write_scenario
     from mmtele.bag.messages import BagError
     from mmtele.bag.replay import measured_from_record, read_bag, replay, resample
     from mmtele.scenario import load_scenario
-    from mmtele.simulation.record import COLUMNS as ALL
 
     source = Path(source)
     run_dir = Path(out_dir)
-    embedded: str | None = None
+    embedded: Any = None
+    skipped: list[str] = []
     if (source / "metadata.yaml").is_file():
         meta = _read_bag_custom(source)
         embedded = meta.get("mmtele_scenario")
         kind = "bag"
     elif source.is_dir() and (source / TIMESERIES).is_file():
-        embedded = (source / SCENARIO).read_text(encoding="utf-8") if (
-            source / SCENARIO).is_file() else None
+        if (source / SCENARIO).is_file():
+            try:
+                embedded = (source / SCENARIO).read_text(encoding="utf-8")
+            except (OSError, UnicodeDecodeError) as exc:
+                raise LogFileError(f"scenario {str(source / SCENARIO)!r} is damaged: "
+                                   f"{exc}") from None
         source, kind = source / TIMESERIES, "parquet"
     elif source.suffix == ".parquet" and source.is_file():
         kind = "parquet"
     elif source.suffix == ".rows" and source.is_file():  # a live side's journal
-        from mmtele.analysis.timeseries import journal_meta
-
-        embedded = journal_meta(source).get("mmtele_scenario")
         kind = "journal"
+        embedded = JournalSource(source).meta.get("mmtele_scenario")
     else:
         raise BagError(f"{str(source)!r} is neither a ROS 2 bag folder (with metadata.yaml), a "
                        "run folder, a Parquet time series nor a live side's journal (.rows)")
-    try:
-        run_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise LogFileError(f"cannot create run folder {str(run_dir)!r}: {exc.strerror}") from None
     if scenario is not None:
         sc = load_scenario(scenario, overrides)
     elif embedded is not None:
-        src = run_dir / "scenario.recorded.yaml"
-        src.write_text(embedded, encoding="utf-8")
-        if not isinstance(yaml.safe_load(embedded), dict):
-            raise BagError(f"the scenario carried by {str(source)!r} is damaged")
-        sc = load_scenario(src, overrides)
+        sc = _embedded_scenario(embedded, source, overrides)
     else:
         sc = load_scenario("paper", overrides)
     if kind == "bag":
-        topics, _ = read_bag(source, topic_map, finger_axis)
+        topics, _, skipped = read_bag(source, topic_map, finger_axis)
         y = resample(topics, sc.dt)
     else:
-        from mmtele.analysis.timeseries import read_journal
-
-        record, columns = (read_journal(source) if kind == "journal"
-                           else read_timeseries(source))
-        y = measured_from_record(record, columns)
+        rsrc = JournalSource(source) if kind == "journal" else ParquetSource(source)
+        y = measured_from_record(rsrc.load(_MEASURED), _MEASURED)
     if y.shape[0] < 2:
         raise BagError(f"{str(source)!r} holds fewer than two ticks of measurements")
     sc = sc.model_copy(update={"duration": y.shape[0] * sc.dt})
-    rec = replay(y, sc)
-    write_scenario(run_dir / SCENARIO, sc)
-    write_timeseries(run_dir / TIMESERIES, rec, tuple(ALL))
-    with warnings.catch_warnings():  # a recording has no truth: those metrics are NaN
-        warnings.simplefilter("ignore", RuntimeWarning)
-        metrics = compute_metrics(rec, tuple(ALL), sc)
-        metrics["replay"] = {"source": str(source), "kind": kind, "ticks": int(y.shape[0]),
-                             "missing_samples": int(np.isnan(y).sum())}
-        write_metrics(run_dir / METRICS, metrics)
-        if report:
-            write_report(run_dir, rec, tuple(ALL), sc, metrics)
+    check_analysable(sc)
+    folder = claim(run_dir, "replay", sc.name, sc.seed, force)
+    folder.add(SCENARIO, TIMESERIES, METRICS, *(FIGURES if report else ()))
+    folder.write()
+    try:
+        counters: dict[str, Any] = {}
+        rec = replay(y, sc, counters)
+        write_scenario(run_dir / SCENARIO, sc)
+        writer = TimeseriesWriter(run_dir / TIMESERIES, COLUMNS_T)
+        for i in range(0, rec.shape[0], 10_000):
+            writer.append(rec[i:i + 10_000])
+        writer.close()
+        del rec
+        src = ParquetSource(run_dir / TIMESERIES)
+        with warnings.catch_warnings():  # a recording has no truth: those metrics are NaN
+            warnings.simplefilter("ignore", RuntimeWarning)
+            metrics = compute_metrics(src, None, sc, counters)
+            bad = counters["samples_rejected"]["total"]
+            metrics["replay"] = {"source": str(source), "kind": kind, "ticks": int(y.shape[0]),
+                                 "missing_samples": int(np.isnan(y).sum()),
+                                 "rejected_samples": bad, "skipped_files": skipped}
+            write_metrics(run_dir / METRICS, metrics)
+            if report:
+                write_report(run_dir, src, None, sc, metrics)
+        folder.finish("complete")
+    except KeyboardInterrupt:
+        _finish_quietly(folder, "incomplete")
+        raise
+    except (OSError, MmteleError) as exc:
+        _finish_quietly(folder, "incomplete")
+        raise _disk_error(exc, run_dir) from None
     return metrics, run_dir
+
+
+_MEASURED = tuple(["F1_meas", "w_meas"] + [f"{q}_{ax}_meas" for q in ("p_ee", "v_ee", "f_wrist")
+                                           for ax in "xyz"])
 
 
 def _read_bag_custom(bag: Path) -> dict[str, Any]:
     """A bag's ``custom_data`` from its metadata.yaml (empty if it has none)."""
-    import yaml
-
     from mmtele.bag.messages import BagError
+    from mmtele.errors import ScenarioError
+    from mmtele.scenario import parse_yaml
 
+    what = f"bag {str(bag)!r}: metadata.yaml"
     try:
-        meta = yaml.safe_load((bag / "metadata.yaml").read_text(encoding="utf-8"))
-    except (OSError, yaml.YAMLError) as exc:
-        raise BagError(f"bag {str(bag)!r}: metadata.yaml is damaged: {exc}") from None
+        meta = parse_yaml((bag / "metadata.yaml").read_text(encoding="utf-8"), what)
+    except (OSError, UnicodeDecodeError) as exc:
+        raise BagError(f"{what} is damaged: {type(exc).__name__}") from None
+    except ScenarioError as exc:
+        raise BagError(str(exc)) from None
     info = meta.get("rosbag2_bagfile_information") if isinstance(meta, dict) else None
     if not isinstance(info, dict):
         raise BagError(f"bag {str(bag)!r}: metadata.yaml is not a rosbag2 metadata file")

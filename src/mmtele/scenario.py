@@ -478,7 +478,8 @@ class AnalysisConfig(_Strict):
 class Scenario(_Strict):
     """One run: every block's parameters, the script, and the seed."""
 
-    name: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")
+    # a file name of its own: no separators, and not "." or ".." (the run folder is runs/<name>)
+    name: str = Field(min_length=1, max_length=100, pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
     description: str = ""
     seed: int = Field(0, ge=0)
     duration: Time = Field(150.0, gt=0.0, le=86400.0)
@@ -657,18 +658,44 @@ def _read_yaml(path: Path) -> dict[str, Any]:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ScenarioError(f"cannot read scenario {str(path)!r}: {exc.strerror}") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise ScenarioError(f"scenario {str(path)!r} is not valid YAML{where}") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"scenario {str(path)!r} is not UTF-8 text (byte {exc.start} is "
+                            f"0x{exc.object[exc.start]:02x}): is it a scenario file?") from None
+    data = parse_yaml(text, f"scenario {str(path)!r}")
     if data is None:
-        data = {}
+        raise ScenarioError(f"scenario {str(path)!r} is empty: give at least a 'base' or a key "
+                            "(an empty file would silently run the defaults)")
     if not isinstance(data, dict):
         raise ScenarioError(f"scenario {str(path)!r} must be a mapping of keys, "
                             f"got a {type(data).__name__}")
     return data
+
+
+MAX_YAML_DEPTH = 64
+"""The deepest nesting a scenario's YAML may have (a scenario needs five levels)."""
+
+
+def parse_yaml(text: str, what: str) -> Any:
+    """YAML text (a scenario, a ``--set`` value, the scenario a recording carries), refused with
+    :class:`ScenarioError` naming ``what`` if it is not YAML or nests deeper than
+    :data:`MAX_YAML_DEPTH` (which would exhaust the parser's recursion)."""
+    depth = deepest = 0
+    for ch in text:  # a bound on the nesting before the recursive parser sees it
+        if ch in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif ch in "]}":
+            depth = max(depth - 1, 0)
+    if deepest > MAX_YAML_DEPTH or text.count("\n") > 1_000_000:
+        raise ScenarioError(f"{what} nests deeper than {MAX_YAML_DEPTH} levels, or is too long")
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise ScenarioError(f"{what} is not valid YAML{where}") from None
+    except RecursionError:
+        raise ScenarioError(f"{what} nests deeper than the YAML parser can follow") from None
 
 
 def _resolve(path: Path, depth: int = 0) -> dict[str, Any]:
@@ -718,10 +745,7 @@ def set_override(data: dict[str, Any], assignment: str) -> dict[str, Any]:
     if "=" not in assignment:
         raise ScenarioError(f"override {assignment!r} must look like key.sub=value")
     key, raw = assignment.split("=", 1)
-    try:
-        value = yaml.safe_load(raw)
-    except yaml.YAMLError:
-        raise ScenarioError(f"override {assignment!r}: value is not valid YAML") from None
+    value = parse_yaml(raw, f"override {assignment[:60]!r}: value")
     parts = key.strip().split(".")
     out = _merge(data, {})
     node = out

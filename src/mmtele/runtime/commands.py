@@ -88,9 +88,9 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
     writes ``out/<side>.*``. ``cpus``: the CPUs of the side's loop (of the whole process,
     without ``io_cpus``); ``io_cpus``: those of its other threads (the link's). Returns 0, or
     ``NO_PEER`` if the peer never appeared."""
-    from mmtele.analysis.timeseries import Journal, write_timeseries
+    from mmtele.analysis.timeseries import Journal, journal_to_parquet
     from mmtele.runtime.handshake import OperatorGuard, RobotGuard
-    from mmtele.runtime.sides import OperatorSide, RobotSide, record_rows, run_side, warm_up
+    from mmtele.runtime.sides import OperatorSide, RobotSide, run_side, warm_up
     from mmtele.runtime.transport import ZenohLink
     from mmtele.scenario import load_scenario
     from mmtele.simulation.record import COLUMNS
@@ -144,7 +144,7 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
         journal.close()
         if view is not None:
             view.close()
-    write_timeseries(out / f"{name}.parquet", record_rows(side, clock.n), tuple(COLUMNS))
+    journal_to_parquet(out / f"{name}.rows", out / f"{name}.parquet")
     # every thread of the process (the loop, Zenoh's, the sender), per tick, for the whole run
     process_cpu = (time.process_time() - cpu0) / max(clock.n, 1) * 1e6
     _write_json(out / f"{name}.json", {**side.summary(), "link": guard.summary(),
@@ -202,15 +202,25 @@ def _free_port() -> int:
 
 def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | None,
            out: Path, report: bool = True, foxglove: int | None = None,
-           pin: bool = True) -> dict[str, Any]:
+           pin: bool = True, force: bool = False) -> dict[str, Any]:
     """Start the robot side, the relay (when ``rtt`` is given, in seconds) and the operator side
     on this machine, let them run ``duration`` [s], and write the run folder. With ``pin`` and
     two CPUs or more, the robot side's loop runs alone on one and every other thread (the
     operator side, the relay, the link's threads) on another (:func:`pin_to`)."""
+    from mmtele.runfolder import claim
     from mmtele.runtime.sides import warm_up
     from mmtele.scenario import load_scenario
 
-    warm_up(load_scenario(scenario, overrides))  # compile once here, not in each process
+    sc = load_scenario(scenario, overrides)
+    folder = claim(out, "teleop", sc.name, sc.seed, force)  # one run's folder, or refused
+    folder.add("link.key", "relay.log", "relay.json", "slave.log", "master.log", "bag/",
+               *(f"{w}.{ext}" for w in ("slave", "master") for ext in
+                 ("rows", "rows.json", "parquet", "json")),
+               "timeseries.parquet", "metrics.json", "report.html", "inertial_force_x.png",
+               "inertial_force_y.png", "inertial_force_z.png", "flexible_force.png",
+               "parameters.png", "spectra.png", "rendered.png")
+    folder.write()
+    warm_up(sc)  # compile once here, not in each process
     port = _free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
     exe = [sys.executable, "-m", "mmtele.cli"]
@@ -268,19 +278,25 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
             f.close()
     failed = [p.args for p in procs if p.returncode not in (0, -signal.SIGTERM)]
     if failed:
+        folder.finish("incomplete")
         raise MmteleError(f"a side failed; see the logs in {str(out)!r}")
-    return summarise(out, scenario, overrides, rtt, report)
+    summary = summarise(out, scenario, overrides, rtt, report)
+    folder.finish("complete")
+    return summary
 
 
-def link_sequences(master: np.ndarray, slave: np.ndarray, columns: tuple[str, ...],
+def link_sequences(master_src: Any, slave_src: Any, n: int,
                    skew: float = 0.0) -> dict[str, Any]:
     """What the link did, from both sides' records: packets sent, packets used on the other side
     (followed, rendered from), and how long each took from being sent to its first use [ms], by
     the two sides' own clocks (``t`` from each side's start; ``skew`` [s] is how much later the
     operator side started). Ticks would not do: a side whose clock starts afresh after a stall
-    drops ticks, and its tick count falls behind the other's."""
-    c = {name: columns.index(name) for name in ("t", "seq_cmd_tx", "seq_cmd_rx", "seq_param_tx",
-                                                "seq_param_rx")}
+    drops ticks, and its tick count falls behind the other's. ``master_src`` and
+    ``slave_src`` are the two records (:class:`~mmtele.analysis.source.RecordSource`, the first
+    ``n`` rows of each)."""
+    names = ("t", "seq_cmd_tx", "seq_cmd_rx", "seq_param_tx", "seq_param_rx")
+    c = {name: i for i, name in enumerate(names)}
+    master, slave = master_src.load(names, 0, n), slave_src.load(names, 0, n)
 
     def used(tx_rec: np.ndarray, tx: str, rx_rec: np.ndarray, rx: str,
              offset: float) -> dict[str, Any]:
@@ -306,36 +322,50 @@ def summarise(out: Path, scenario: str, overrides: list[str], rtt: float | None,
               report: bool) -> dict[str, Any]:
     """The teleop run folder's summary: both sides' timing and packets, and the live estimates
     against an in-process simulation of the same scenario and link."""
+    from mmtele.analysis.source import ParquetSource
     from mmtele.analysis.summary import compute_metrics
-    from mmtele.analysis.timeseries import read_timeseries, write_metrics
+    from mmtele.analysis.timeseries import TimeseriesWriter, write_metrics
     from mmtele.scenario import load_scenario
     from mmtele.simulation import build
     from mmtele.simulation.record import COLUMNS
 
     sides = {w: json.loads((out / f"{w}.json").read_text(encoding="utf-8"))
              for w in ("master", "slave")}
-    slave, cols = read_timeseries(out / "slave.parquet")
-    master, _ = read_timeseries(out / "master.parquet")
-    n = min(slave.shape[0], master.shape[0])
-    merged = slave[:n].copy()
-    for i in range(len(cols)):  # the operator side's columns beside the robot side's
-        if np.isnan(merged[:, i]).all() and not np.isnan(master[:n, i]).all():
-            merged[:, i] = master[:n, i]
+    slave_src, master_src = ParquetSource(out / "slave.parquet"), ParquetSource(
+        out / "master.parquet")
+    n = min(slave_src.n_rows, master_src.n_rows)
+    cols = tuple(COLUMNS)
+    merged_w = TimeseriesWriter(out / "timeseries.parquet", cols)
+    for s_blk, m_blk in zip(slave_src.blocks(cols, 0, n), master_src.blocks(cols, 0, n),
+                            strict=True):
+        blk = s_blk.copy()  # the operator side's columns beside the robot side's
+        fill = np.isnan(blk).all(axis=0) & ~np.isnan(m_blk).all(axis=0)
+        blk[:, fill] = m_blk[:, fill]
+        merged_w.append(blk)
+    merged_w.close()
+    merged = ParquetSource(out / "timeseries.parquet")
     one_way = f"{(rtt or 0.0) / 2.0} s"
     sc = load_scenario(scenario, [*overrides, f"channel.forward.delay={one_way}",
                                   f"channel.backward.delay={one_way}"])
-    sim = build(sc)
-    sim.advance(n)  # the same scenario in one process, as far as the live run went
+    sim = build(sc, keep=False)
+    last: list[np.ndarray] = []
+    while sim.k < n:  # the same scenario in one process, as far as the live run went
+        k0 = sim.k
+        sim.advance(n - sim.k)
+        if sim.k >= n:
+            last.append(sim.rows(k0, sim.k)[-1])
     idx = {c: i for i, c in enumerate(COLUMNS)}
+    live_last = merged.last(cols)
+    sim_last = last[-1] if last else np.full(len(cols), np.nan)
 
-    def final(rec: np.ndarray, name: str) -> float:
-        return float(rec[n - 1, idx[name]])
+    def final(row: np.ndarray, name: str) -> float:
+        return float(row[idx[name]])
 
-    estimates: dict[str, dict[str, float | None]] = {p: {"live": final(merged, f"{p}_hat"),
-                      "in_process": final(sim.record, f"{p}_hat"),
+    estimates: dict[str, dict[str, float | None]] = {p: {"live": final(live_last, f"{p}_hat"),
+                      "in_process": final(sim_last, f"{p}_hat"),
                       # the in-process estimator's own standard deviation (its window's
                       # Cramer-Rao bound): how far two runs on other noise may differ
-                      "std": final(sim.record, f"{std}_std_hat")}
+                      "std": final(sim_last, f"{std}_std_hat")}
                  for p, std in (("K", "K"), ("B", "B"), ("n", "n"), ("m_x", "m"))}
     for v in estimates.values():
         live, ref, sd = float(v["live"] or 0.0), float(v["in_process"] or 0.0), v["std"]
@@ -345,29 +375,30 @@ def summarise(out: Path, scenario: str, overrides: list[str], rtt: float | None,
     start_skew = sides["master"]["started_unix_s"] - sides["slave"]["started_unix_s"]
     summary = {"duration_s": n * 1e-3, "rtt_s": rtt, "sides": sides,
                "start_skew_s": start_skew, "estimates": estimates,
-               "link": link_sequences(master, slave, tuple(COLUMNS), start_skew)}
+               "link": link_sequences(master_src, slave_src, n, start_skew)}
     import importlib.util
 
     if importlib.util.find_spec("rosbags") is not None:  # the bag extra
-        import shutil
 
         from mmtele.bag.writer import BagRecorder
 
-        shutil.rmtree(out / "bag", ignore_errors=True)
         bag = BagRecorder(out / "bag", sc.dt, custom_data={"mmtele_live": "teleop"})
         # tick k's messages are stamped k h: on /omega_x/pose that is command number k
-        bag.write_rows(0, merged, tuple(COLUMNS))
+        row = 0
+        for blk in merged.blocks(cols):
+            bag.write_rows(row, blk, cols)
+            row += blk.shape[0]
         summary["bag"] = {"path": str(out / "bag"), "messages_per_topic": bag.topic_counts,
                           "commands_sent": sides["master"]["commands_sent"],
                           "param_packets_sent": sides["slave"]["params_sent"]}
     if (out / "relay.json").is_file():
         summary["relay"] = json.loads((out / "relay.json").read_text(encoding="utf-8"))
     sc = sc.model_copy(update={"duration": n * sc.dt})
-    metrics = compute_metrics(merged, tuple(COLUMNS), sc)
+    metrics = compute_metrics(merged, cols, sc)
     metrics["live"] = summary
     write_metrics(out / "metrics.json", metrics)
     if report:
         from mmtele.runs import write_report
 
-        write_report(out, merged, tuple(COLUMNS), sc, metrics)
+        write_report(out, merged, cols, sc, metrics)
     return summary
