@@ -220,7 +220,13 @@ def _cmd_teleop(args: argparse.Namespace) -> int:
     from mmtele.runtime.commands import teleop
     from mmtele.units import parse_quantity
 
-    rtt = None if args.rtt in ("none", "0") else parse_quantity(args.rtt, "time")
+    try:
+        rtt = None if args.rtt in ("none", "0") else parse_quantity(args.rtt, "time")
+    except ValueError as exc:
+        raise MmteleError(f"--rtt {args.rtt!r}: {exc}") from None
+    if rtt is not None and not (math.isfinite(rtt) and 0.0 < rtt <= 10.0):
+        raise MmteleError(f"--rtt {args.rtt!r}: give a round trip above 0 and at most 10 s, "
+                          "or none")
     out = Path(args.out) if args.out else _fresh_folder(Path("runs"), "teleop")
     s = teleop(args.scenario, args.set, args.duration, rtt, out, report=not args.no_report,
                foxglove=args.foxglove, pin=not args.no_pin, force=args.force)

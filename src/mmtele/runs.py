@@ -156,7 +156,7 @@ def _execute(sc: Scenario, run_dir: Path, folder: RunFolder,
 
     write_scenario(run_dir / SCENARIO, sc)
     try:
-        kind, a, b = simulate(sc.model_dump(mode="json"), run_dir, bag, progress)
+        kind, a, b = simulate(run_dir, bag, progress)
     except Interrupted as stop:
         if stop.last is not None and stop.last[0] == "interrupted":
             _, counters, ticks = stop.last

@@ -8,20 +8,22 @@ for the metrics and the report. The child writes:
 
 - ``timeseries.parquet``, a row group at a time (:class:`~mmtele.analysis.timeseries.
   TimeseriesWriter`), and the bag if asked;
-- on the pipe: ``("progress", ticks)`` after each chunk, then ``("done", counters, wall_s)``,
-  ``("interrupted", counters, ticks)`` (SIGINT: the rows so far are in the file, readable) or
-  ``("error", message, disk_full)``.
+- on its standard output, one JSON line each: ``["progress", ticks]`` after each chunk, then
+  ``["done", counters, wall_s]``, ``["interrupted", counters, ticks]`` (SIGINT or SIGTERM: the
+  rows so far are in the file, readable) or ``["error", message, disk_full]``.
 
-The child is started with ``spawn``, so it shares nothing with the parent but the scenario (as a
-mapping) and the folder.
+The child is ``python -m mmtele.simprocess RUN_DIR [--bag]``: it reads the resolved scenario the
+parent wrote into the folder, and shares nothing else with it (no multiprocessing, whose
+resource tracker would be a third process).
 """
 
 from __future__ import annotations
 
 import errno
-import multiprocessing as mp
-import os
+import json
 import signal
+import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -32,18 +34,25 @@ PIECE_TICKS = 4096
 _FULL = (errno.ENOSPC, errno.EFBIG, errno.EDQUOT)
 
 
-def simulate_into(data: dict[str, Any], run_dir: str, bag: bool, conn: Any) -> None:
-    """The child's work: simulate the scenario ``data`` into ``run_dir``, telling ``conn``."""
-    from mmtele.analysis.timeseries import SCENARIO, TIMESERIES, TimeseriesWriter
+class _Pipe:
+    """The child's side: JSON lines on standard output."""
+
+    def send(self, msg: tuple[Any, ...]) -> None:
+        sys.stdout.write(json.dumps(msg) + "\n")
+        sys.stdout.flush()
+
+
+def simulate_into(run_dir: str, bag: bool, conn: Any) -> None:
+    """The child's work: simulate the scenario in ``run_dir`` into it, telling ``conn``."""
+    from mmtele.analysis.timeseries import SCENARIO, TIMESERIES, TimeseriesWriter, read_scenario
     from mmtele.errors import MmteleError
-    from mmtele.scenario import scenario_from_dict
     from mmtele.simulation import build
     from mmtele.simulation.record import COLUMNS
 
     signal.signal(signal.SIGINT, signal.default_int_handler)
     signal.signal(signal.SIGTERM, _interrupt)  # the parent's request to stop
     folder = Path(run_dir)
-    sc = scenario_from_dict(data)
+    sc = read_scenario(folder / SCENARIO)
     cols = tuple(COLUMNS)
     sim = build(sc, keep=False)
     writer = None
@@ -75,57 +84,67 @@ def simulate_into(data: dict[str, Any], run_dir: str, bag: bool, conn: Any) -> N
         if writer is not None:
             writer.abort()  # the rows so far: a readable, shorter recording
         conn.send(("interrupted", sim.counters(), int(sim.k)))
-    except (OSError, MmteleError) as exc:
+    except Exception as exc:  # noqa: BLE001 - to the parent as one line, never a traceback
         if writer is not None:
             writer.abort()
         code = getattr(exc, "errno", None) or getattr(exc.__context__, "errno", None)
-        conn.send(("error", " ".join(str(exc).split()), code in _FULL or "No space" in str(exc)
-                   or "too large" in str(exc)))
+        text = " ".join(str(exc).split())
+        if not isinstance(exc, OSError | MmteleError):
+            text = f"the simulation failed: {type(exc).__name__}: {text}"
+        conn.send(("error", text, code in _FULL or "No space" in text or "too large" in text))
 
 
 def _interrupt(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
 
 
-def simulate(data: dict[str, Any], run_dir: Path, bag: bool,
-             progress: Any = None) -> tuple[str, Any, Any]:
+def simulate(run_dir: Path, bag: bool, progress: Any = None) -> tuple[str, Any, Any]:
     """Run :func:`simulate_into` in a child process and wait for it; returns the child's last
-    message (``done``, ``interrupted`` or ``error``), or ``("error", ..., False)`` if it died."""
-    ctx = mp.get_context("spawn")
-    parent, child = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=simulate_into, args=(data, str(run_dir), bag, child),
-                       name="mmtele-simulation")
-    proc.start()
-    child.close()
+    message (``done``, ``interrupted`` or ``error``), or ``("error", ..., False)`` if it died.
+    A KeyboardInterrupt here (a terminal's Ctrl-C, or ``progress`` raising it) stops the child,
+    waits for what it kept, and raises :class:`Interrupted` with its last message."""
+    cmd = [sys.executable, "-m", "mmtele.simprocess", str(run_dir), *(["--bag"] if bag else [])]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True)
+    assert proc.stdout is not None
     last: tuple[str, Any, Any] | None = None
-    try:
-        while True:
+
+    def read(lines: Any, report: bool) -> tuple[str, Any, Any] | None:
+        got = None
+        for line in lines:
             try:
-                msg = parent.recv()
-            except EOFError:
-                break
+                msg = json.loads(line)
+            except json.JSONDecodeError:
+                continue
             if msg[0] == "progress":
-                if progress is not None:
+                if report and progress is not None:
                     progress(msg[1])
             else:
-                last = msg
+                got = tuple(msg)
+        return got
+
+    try:
+        last = read(proc.stdout, True)
     except KeyboardInterrupt:  # stop the child (a terminal's SIGINT reached it too), then wait
-        if proc.is_alive() and proc.pid is not None:
-            os.kill(proc.pid, signal.SIGTERM)
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGTERM)
         while True:
             try:
-                msg = parent.recv()
-            except (EOFError, KeyboardInterrupt):
+                last = read(proc.stdout, False) or last
+                proc.wait()
                 break
-            if msg[0] != "progress":
-                last = msg
-        proc.join()
+            except KeyboardInterrupt:
+                continue
         raise Interrupted(last) from None
-    proc.join()
+    proc.wait()
     if last is None:
-        return ("error", f"the simulation process died (exit code {proc.exitcode}; out of "
+        return ("error", f"the simulation process died (exit code {proc.returncode}; out of "
                 "memory?)", False)
     return last
+
+
+def _main() -> None:
+    bag = "--bag" in sys.argv[2:]
+    simulate_into(sys.argv[1], bag, _Pipe())
 
 
 class Interrupted(KeyboardInterrupt):
@@ -134,3 +153,7 @@ class Interrupted(KeyboardInterrupt):
     def __init__(self, last: tuple[str, Any, Any] | None) -> None:
         super().__init__()
         self.last = last
+
+
+if __name__ == "__main__":
+    _main()

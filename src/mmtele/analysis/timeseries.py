@@ -42,7 +42,7 @@ estimators what the run fed them, to the bit; the sequence numbers: float32 coun
 to 2**24 (4.7 h at 1 kHz). Everything else is an estimate, a truth or a force, where float32's
 relative resolution of 6e-8 is far below any sensor's noise."""
 
-ROW_GROUP = 30_000
+ROW_GROUP = 10000
 """Rows per Parquet row group (30 s at 1 kHz, 14 MB in memory): what a writer holds before it
 writes, and what a reader reads at a time."""
 
@@ -128,8 +128,12 @@ class TimeseriesWriter:
                 self._flush()
             self.writer.close()
             os.replace(self.tmp, self.path)
-        except (OSError, LogFileError):
-            self.tmp.unlink(missing_ok=True)
+        except Exception:  # noqa: BLE001 - a full disk, a closed file: keep what is readable
+            try:
+                self.writer.close()
+                os.replace(self.tmp, self.path)
+            except Exception:  # noqa: BLE001 - nothing readable: nothing under the real name
+                self.tmp.unlink(missing_ok=True)
 
 
 def write_timeseries(path: Path, record: NDArray[np.float64], columns: tuple[str, ...]) -> None:

@@ -1,0 +1,106 @@
+"""A run folder belongs to one run: a user's files are never touched, ``--force`` replaces only
+the previous run's own files, a full disk leaves a folder marked incomplete, and memory does not
+grow with the run's length."""
+
+from __future__ import annotations
+
+import json
+import resource
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from mmtele.cli import main
+
+SHORT = str(Path(__file__).resolve().parent / "data" / "short.yaml")
+EXE = [sys.executable, "-m", "mmtele.cli"]
+
+
+def _manifest(folder: Path) -> dict:
+    return json.loads((folder / "manifest.json").read_text())
+
+
+def test_force_replaces_only_the_previous_runs_files(tmp_path: Path,
+                                                      capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "r"
+    assert main(["run", SHORT, "--out", str(out), "--no-progress"]) == 0
+    first = _manifest(out)
+    assert first["status"] == "complete" and first["seed"] == 1
+    assert set(first["files"]) >= {"timeseries.parquet", "metrics.json", "report.html"}
+    for name, size in first["files"].items():
+        assert (out / name).stat().st_size == size, name
+    (out / "notes.txt").write_text("the user's own")
+    # without --force: refused, nothing changed
+    assert main(["run", SHORT, "--out", str(out), "--no-progress", "--set", "seed=9"]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert _manifest(out)["seed"] == 1
+    # with it: the old run's files go (its report too), the user's file stays
+    assert main(["run", SHORT, "--out", str(out), "--no-progress", "--no-report", "--force",
+                 "--set", "seed=9"]) == 0
+    second = _manifest(out)
+    assert second["status"] == "complete" and second["seed"] == 9
+    assert not (out / "report.html").exists() and not (out / "parameters.png").exists()
+    assert (out / "notes.txt").read_text() == "the user's own"
+    assert json.loads((out / "metrics.json").read_text())["seed"] == 9
+
+
+def test_a_users_folder_and_bag_are_never_touched(tmp_path: Path,
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    mine = tmp_path / "mine"
+    (mine / "bag").mkdir(parents=True)
+    (mine / "bag" / "keep.mcap").write_bytes(b"the user's recording")
+    assert main(["run", SHORT, "--out", str(mine), "--no-progress", "--bag", "--force"]) == 2
+    assert "not an mmtele run" in capsys.readouterr().err
+    assert (mine / "bag" / "keep.mcap").read_bytes() == b"the user's recording"
+    assert not (mine / "manifest.json").exists()
+
+
+def test_record_summary_and_none_keep_the_metrics(tmp_path: Path) -> None:
+    assert main(["run", SHORT, "--out", str(tmp_path / "s"), "--no-progress",
+                 "--record", "summary"]) == 0
+    assert (tmp_path / "s" / "report.html").is_file()
+    assert not (tmp_path / "s" / "timeseries.parquet").exists()
+    assert main(["run", SHORT, "--out", str(tmp_path / "n"), "--no-progress",
+                 "--record", "none"]) == 0
+    names = {p.name for p in (tmp_path / "n").iterdir()}
+    assert names == {"manifest.json", "metrics.json", "scenario.yaml"}
+    assert set(_manifest(tmp_path / "n")["files"]) == {"metrics.json", "scenario.yaml"}
+
+
+def _limit_files_to_one_megabyte() -> None:
+    resource.setrlimit(resource.RLIMIT_FSIZE, (1_000_000, 1_000_000))
+
+
+def test_a_full_disk_is_one_line_and_an_incomplete_folder(tmp_path: Path) -> None:
+    out = tmp_path / "full"
+    r = subprocess.run([*EXE, "run", SHORT, "--out", str(out), "--no-progress"],
+                       capture_output=True, text=True, timeout=300,
+                       preexec_fn=_limit_files_to_one_megabyte)
+    assert r.returncode == 2, r.stderr
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "is full" in lines[0] and "Traceback" not in r.stderr
+    assert _manifest(out)["status"] == "incomplete"
+
+
+def _peak_mb(args: list[str]) -> float:
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    try:
+        from memory import measure
+    finally:
+        sys.path.pop(0)
+    peak, _, rc = measure([*EXE, *args])
+    assert rc == 0
+    return peak
+
+
+def test_memory_does_not_grow_with_the_runs_length(tmp_path: Path) -> None:
+    # the whole process tree's resident memory, sampled: the analysing parent and the
+    # simulating child together
+    short = _peak_mb(["run", "paper", "--out", str(tmp_path / "a"), "--no-progress",
+                      "--record", "none"])
+    long = _peak_mb(["run", "paper", "--out", str(tmp_path / "b"), "--no-progress",
+                     "--record", "none", "--set", "duration=1200"])
+    assert short <= 400.0
+    assert long <= 1.1 * short, (short, long)
