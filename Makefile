@@ -1,12 +1,13 @@
 # Two commands do all set-up on a fresh machine:
 #   make run   - creates .venv, installs mmtele, runs the thesis experiment into runs/paper/
 #   make test  - installs the test tools if missing, runs the whole suite
+# (make run replaces its own previous runs/paper/, and only the files that run wrote)
 PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 SCENARIO ?= paper
 
-.PHONY: run test lint bench clean
+.PHONY: run test test-busy lint bench clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -21,7 +22,11 @@ $(VENV)/.dev: pyproject.toml | $(BIN)/python
 	touch $(VENV)/.base $@
 
 run: $(VENV)/.base
-	$(BIN)/mmtele run $(SCENARIO)
+	$(BIN)/mmtele run $(SCENARIO) --force
+
+# the suite with two CPU-bound processes beside it, for the length of the suite
+test-busy: $(VENV)/.dev
+	$(BIN)/python tests/under_load.py -n 2 -- $(BIN)/python -m pytest
 
 test: $(VENV)/.dev
 	$(BIN)/python -m pytest

@@ -210,3 +210,48 @@ def test_bad_recordings_are_named_errors(tmp_path: Path, run_with_bag: Path,
         parse_topic_map(["/force_sensor_ros/Force"])
     with pytest.raises(BagError, match="not one of ours"):
         parse_topic_map(["/nope=/x"])
+
+
+def test_a_damaged_file_is_skipped_and_the_rest_replays(tmp_path: Path, run_with_bag: Path,
+                                                        capsys: pytest.CaptureFixture[str]
+                                                        ) -> None:
+    bag = tmp_path / "one_bad"
+    bag.mkdir()
+    files = sorted((run_with_bag / "bag").iterdir())
+    for f in files:
+        (bag / f.name).write_bytes(f.read_bytes())
+    victim = sorted(bag.glob("*.mcap"))[3]
+    data = bytearray(victim.read_bytes())
+    data[len(data) // 3: len(data) // 3 + 64] = bytes(64)  # inside a compressed chunk
+    victim.write_bytes(bytes(data))
+    assert main(["replay", str(bag), "--no-report", "--out", str(tmp_path / "r")]) == 0
+    err = capsys.readouterr().err
+    assert f"skipped the damaged file {victim.name}" in err and "Traceback" not in err
+    rep = json.loads((tmp_path / "r" / "metrics.json").read_text(encoding="utf-8"))
+    assert rep["replay"]["skipped_files"] == [victim.name]
+    assert rep["replay"]["ticks"] == 8000  # the grid spans the bag; the hole is held over
+    # the held-over second is counted as missing, not as good samples
+    assert rep["replay"]["rejected_samples"]["nan"] == 0  # a hold, not NaN: the gate saw none
+    assert not (tmp_path / "r" / "scenario.recorded.yaml").exists()
+
+
+def test_infinite_and_huge_samples_are_counted_by_kind(run_with_bag: Path, tmp_path: Path,
+                                                       capsys: pytest.CaptureFixture[str]
+                                                       ) -> None:
+    from mmtele.analysis.timeseries import read_timeseries, write_timeseries
+
+    rec, cols = read_timeseries(run_with_bag / "timeseries.parquet")
+    i = cols.index("F1_meas")
+    rec[100:110, i] = np.inf
+    rec[200:205, i] = -np.inf
+    rec[300:303, i] = 1e300
+    rec[400:402, cols.index("w_meas")] = np.nan
+    write_timeseries(tmp_path / "bad.parquet", rec, cols)
+    assert main(["replay", str(tmp_path / "bad.parquet"), "--no-report", "--out",
+                 str(tmp_path / "r")]) == 0
+    out = capsys.readouterr().out
+    assert "2 missing, 15 infinite, 3 out of range" in out
+    m = json.loads((tmp_path / "r" / "metrics.json").read_text(encoding="utf-8"))
+    assert m["counters"]["samples_rejected"]["total"] == {"nan": 2, "infinite": 15,
+                                                          "out_of_range": 3}
+    assert m["counters"]["samples_rejected"]["finger_force"]["infinite"] == 15

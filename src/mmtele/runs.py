@@ -25,7 +25,8 @@ from __future__ import annotations
 import errno
 import shutil
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -48,8 +49,8 @@ FIGURES = ("inertial_force_x.png", "inertial_force_y.png", "inertial_force_z.png
 PARQUET_BYTES_PER_TICK = 160
 """What the time series takes on disk per tick, with a margin (measured 145 bytes, 8.7 MB per
 simulated minute at 1 kHz, for the paper scenario)."""
-BAG_BYTES_PER_TICK = 120
-"""And the bag (measured 13 MB for the 150 s paper run, 87 bytes a tick)."""
+BAG_BYTES_PER_TICK = 520
+"""And the bag (measured 72 MB for the 150 s paper run, 480 bytes a tick)."""
 
 
 def disk_needed(sc: Scenario, bag: bool) -> int:
@@ -131,8 +132,16 @@ def execute(
     if bag:
         folder.add("bag/")
     folder.write()
-    try:
+    with _incomplete_on_failure(folder, run_dir):
         return _execute(sc, run_dir, folder, progress, report, bag, record)
+
+
+@contextmanager
+def _incomplete_on_failure(folder: RunFolder, run_dir: Path) -> Iterator[None]:
+    """A failure inside marks the folder incomplete; an OSError becomes one line (a full disk
+    named as such)."""
+    try:
+        yield
     except KeyboardInterrupt:
         _finish_quietly(folder, "incomplete")
         raise
@@ -311,7 +320,7 @@ def replay_into(source: Path, out_dir: Path, scenario: str | None = None,
     folder = claim(run_dir, "replay", sc.name, sc.seed, force)
     folder.add(SCENARIO, TIMESERIES, METRICS, *(FIGURES if report else ()))
     folder.write()
-    try:
+    with _incomplete_on_failure(folder, run_dir):
         counters: dict[str, Any] = {}
         rec = replay(y, sc, counters)
         write_scenario(run_dir / SCENARIO, sc)
@@ -332,12 +341,6 @@ def replay_into(source: Path, out_dir: Path, scenario: str | None = None,
             if report:
                 write_report(run_dir, src, None, sc, metrics)
         folder.finish("complete")
-    except KeyboardInterrupt:
-        _finish_quietly(folder, "incomplete")
-        raise
-    except (OSError, MmteleError) as exc:
-        _finish_quietly(folder, "incomplete")
-        raise _disk_error(exc, run_dir) from None
     return metrics, run_dir
 
 

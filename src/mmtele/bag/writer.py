@@ -9,7 +9,9 @@ written by rosbags' own writer in a private folder, closed complete, moved into 
 most the file still open: one ``split`` period, a second by default (a file closed and moved
 before the metadata's rewrite is still in the folder, and :mod:`mmtele.bag.replay` reads it).
 Each file compresses its chunks with zstd (MCAP's own chunk compression, which every MCAP reader
-undoes): 13 MB for the 150 s paper run against 250 MB uncompressed. The bag's
+undoes): 72 MB for the 150 s paper run against 250 MB uncompressed. Of the 72 MB, 38 MB are
+MCAP's message indexes, 16 bytes per message that the format leaves uncompressed (16 topics at
+1 kHz); rosbags' reader needs them to find a topic's messages, so they stay. The bag's
 ``custom_data`` carries the scenario that made it, so :mod:`mmtele.bag.replay` can rebuild the
 robot side.
 """

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import resource
 import signal
 import socket
 import subprocess
@@ -150,6 +151,9 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
     _write_json(out / f"{name}.json", {**side.summary(), "link": guard.summary(),
                                        "clock": clock.stats(),
                                        "process_cpu_per_tick_us": process_cpu,
+                                       # this process's peak resident memory [MB]
+                                       "peak_rss_MB": resource.getrusage(
+                                           resource.RUSAGE_SELF).ru_maxrss / 1024.0,
                                        "cpus": on_cpus,
                                        "host_pauses_before_start": clock.pauses,
                                        "scenario": sc.name, "prefix": prefix,
@@ -394,7 +398,8 @@ def summarise(out: Path, scenario: str, overrides: list[str], rtt: float | None,
     if (out / "relay.json").is_file():
         summary["relay"] = json.loads((out / "relay.json").read_text(encoding="utf-8"))
     sc = sc.model_copy(update={"duration": n * sc.dt})
-    metrics = compute_metrics(merged, cols, sc)
+    metrics = compute_metrics(merged, cols, sc, {
+        "samples_rejected": sides["slave"].get("samples_rejected")})
     metrics["live"] = summary
     write_metrics(out / "metrics.json", metrics)
     if report:

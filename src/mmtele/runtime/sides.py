@@ -76,6 +76,7 @@ from mmtele.simulation.builder import (
     build_robot_side,
     build_sim_device,
     build_sim_robot,
+    samples_rejected,
 )
 from mmtele.simulation.record import N_COLUMNS, Col
 from mmtele.simulation.tapes import PIECE, Tapes
@@ -290,6 +291,7 @@ class RobotSide(_Side):
         return {"side": "robot", "session": self.session, "params_sent": int(self.st[ST_SENT]),
                 "commands_accepted": self.rx.accepted, "commands_rejected": self.rx.rejected,
                 "longest_hold_without_commands_s": self.longest_hold,
+                "samples_rejected": samples_rejected(self.side.gate),
                 "safety": {"reflex": REFLEX_NAMES[int(safe[SAFE_REFLEX])],
                            "reflex_at_s": None if math.isnan(safe[SAFE_REFLEX_T])
                            else float(safe[SAFE_REFLEX_T]),
