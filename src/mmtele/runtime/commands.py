@@ -351,11 +351,15 @@ def summarise(out: Path, scenario: str, overrides: list[str], rtt: float | None,
     one_way = f"{(rtt or 0.0) / 2.0} s"
     sc = load_scenario(scenario, [*overrides, f"channel.forward.delay={one_way}",
                                   f"channel.backward.delay={one_way}"])
+    # the same scenario in one process, as far as the live run went (which --duration may have
+    # made longer than the scenario's own)
+    sc = sc.model_copy(update={"duration": n * sc.dt})
     sim = build(sc, keep=False)
     last: list[np.ndarray] = []
-    while sim.k < n:  # the same scenario in one process, as far as the live run went
+    while sim.k < n:
         k0 = sim.k
-        sim.advance(n - sim.k)
+        if sim.advance(n - sim.k) == 0:
+            break
         if sim.k >= n:
             last.append(sim.rows(k0, sim.k)[-1])
     idx = {c: i for i, c in enumerate(COLUMNS)}
@@ -397,7 +401,6 @@ def summarise(out: Path, scenario: str, overrides: list[str], rtt: float | None,
                           "param_packets_sent": sides["slave"]["params_sent"]}
     if (out / "relay.json").is_file():
         summary["relay"] = json.loads((out / "relay.json").read_text(encoding="utf-8"))
-    sc = sc.model_copy(update={"duration": n * sc.dt})
     metrics = compute_metrics(merged, cols, sc, {
         "samples_rejected": sides["slave"].get("samples_rejected")})
     metrics["live"] = summary
