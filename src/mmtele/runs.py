@@ -68,9 +68,9 @@ def check_recordable(sc: Scenario, bag: bool) -> None:
     if sc.n_ticks > MAX_RECORD_TICKS:
         raise RunFolderError(
             f"a {sc.duration:g} s run records {sc.n_ticks} ticks; one run records at most "
-            f"{MAX_RECORD_TICKS * sc.dt:g} s ({MAX_RECORD_TICKS} ticks) within its memory bound "
-            f"of 400 MB. It would need about {disk_needed(sc, bag) / 1e9:.1f} GB of disk; run it "
-            f"as runs of at most {MAX_RECORD_TICKS * sc.dt:g} s")
+            f"{MAX_RECORD_TICKS} ticks ({MAX_RECORD_TICKS * sc.dt:g} s here), past which its "
+            f"memory would grow with it. It would need about {disk_needed(sc, bag) / 1e9:.1f} GB "
+            f"of disk; run it as runs of at most {MAX_RECORD_TICKS * sc.dt:g} s")
 
 
 def check_disk(folder: Path, sc: Scenario, bag: bool) -> None:

@@ -163,7 +163,7 @@ class ParquetSource(RecordSource):
 
 class JournalSource(RecordSource):
     """A live side's journal (:class:`~mmtele.analysis.timeseries.Journal`): raw float64 rows
-    beside a JSON header that names the columns, mapped from disk, not read into memory.
+    beside a JSON header that names the columns, read from disk a block at a time.
 
     The rows are checked against the header before anything is read: ``t`` must be finite, at
     least 0 and never fall. Rows of another width than the header's, or bytes that are no
@@ -188,19 +188,24 @@ class JournalSource(RecordSource):
         self.meta = info.get("meta") if isinstance(info.get("meta"), dict) else {}
         if not self.path.is_file():
             raise LogFileError(f"journal {str(self.path)!r} does not exist")
-        width = len(self.columns)
-        size = self.path.stat().st_size
-        self.n_rows = size // (8 * width)
-        self.rows = (np.memmap(self.path, dtype="<f8", mode="r", shape=(self.n_rows, width))
-                     if self.n_rows else np.empty((0, width)))
+        self.width = len(self.columns)
+        self.n_rows = self.path.stat().st_size // (8 * self.width)
         self._at = {c: i for i, c in enumerate(self.columns)}
         self._check()
+
+    def _read(self, a: int, b: int) -> NDArray[np.float64]:
+        """Rows ``a`` to ``b`` from the file (read, not mapped: a mapped file's pages would count
+        in the process's resident memory, the whole journal by the end)."""
+        with self.path.open("rb") as fh:
+            fh.seek(8 * self.width * a)
+            flat = np.fromfile(fh, dtype="<f8", count=(b - a) * self.width)
+        return flat.reshape(-1, self.width)
 
     def _check(self) -> None:
         ti = self._at["t"]
         prev = -np.inf
         for a in range(0, self.n_rows, BLOCK):
-            t = np.asarray(self.rows[a:a + BLOCK, ti])
+            t = self._read(a, min(a + BLOCK, self.n_rows))[:, ti]
             bad = ~np.isfinite(t) | (t < 0.0) | (np.diff(t, prepend=prev) < 0.0)
             if bad.any():
                 row = a + int(np.argmax(bad))
@@ -215,4 +220,4 @@ class JournalSource(RecordSource):
         stop = self.n_rows if stop is None else min(stop, self.n_rows)
         idx = [self._at[n] if n in self._at else self.index(n) for n in names]
         for a in range(start, stop, BLOCK):
-            yield np.asarray(self.rows[a:min(a + BLOCK, stop)])[:, idx].astype(np.float64)
+            yield self._read(a, min(a + BLOCK, stop))[:, idx].astype(np.float64)

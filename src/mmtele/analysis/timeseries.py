@@ -46,11 +46,13 @@ ROW_GROUP = 10000
 """Rows per Parquet row group (30 s at 1 kHz, 14 MB in memory): what a writer holds before it
 writes, and what a reader reads at a time."""
 
-MAX_RECORD_TICKS = 7_200_000
-"""The most rows one time series holds (2 h at 1 kHz). A Parquet writer keeps every row group's
-metadata until it writes the footer, 0.19 MB per row group of our 112 columns (measured): 240
-row groups are 46 MB, and a day's 2880 would be 550 MB, past the memory bound of a run. A longer
-run is refused before it starts (:func:`mmtele.runs.check_recordable`)."""
+MAX_RECORD_TICKS = 3_600_000
+"""The most rows one time series holds (1 h at 1 kHz). A Parquet writer keeps what it knows of
+every row group until it writes the footer, and a reader holds the footer: together about
+0.6 MB per row group of our 112 columns (measured: the paper run peaks at 380 MB for 150 s,
+403 MB for 1200 s, 451 MB for 1 h and 524 MB for 2 h, ``benchmarks/memory.py``). A day's 2880 row
+groups would need some 2 GB, so a longer run is refused before it starts
+(:func:`mmtele.runs.check_recordable`)."""
 
 
 def _schema(columns: tuple[str, ...]) -> pa.Schema:

@@ -306,15 +306,18 @@ def link_sequences(master_src: Any, slave_src: Any, n: int,
              offset: float) -> dict[str, Any]:
         sent = tx_rec[:, c[tx]]
         ok = np.isfinite(sent)
-        sent_at = dict(zip(sent[ok].astype(np.int64).tolist(),
-                           (tx_rec[ok, c["t"]] + offset).tolist(), strict=True))
+        order = np.argsort(sent[ok], kind="stable")
+        s_seq = sent[ok][order].astype(np.int64)  # each number sent, in order, and when
+        s_t = (tx_rec[ok, c["t"]] + offset)[order]
         got = rx_rec[:, c[rx]]
         first = np.isfinite(got) & np.concatenate(([True], got[1:] != got[:-1]))
-        ages = [1e3 * (t - sent_at[int(q)]) for t, q in zip(rx_rec[first, c["t"]], got[first],
-                                                           strict=True) if int(q) in sent_at]
-        a = np.asarray(ages, float)
+        q = got[first].astype(np.int64)
+        pos = np.searchsorted(s_seq, q, side="right") - 1  # the last sending of each
+        known = (pos >= 0) & (s_seq[np.maximum(pos, 0)] == q) if s_seq.size else \
+            np.zeros(q.size, bool)
+        a = 1e3 * (rx_rec[first, c["t"]][known] - s_t[pos[known]])
         return {"sent": int(ok.sum()), "used": int(first.sum()),
-                "used_but_not_sent": int(first.sum()) - len(ages),
+                "used_but_not_sent": int(first.sum()) - int(known.sum()),
                 "sent_to_use_p50_ms": float(np.median(a)) if a.size else None,
                 "sent_to_use_p99_ms": float(np.percentile(a, 99)) if a.size else None}
 
