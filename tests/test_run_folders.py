@@ -97,7 +97,9 @@ def _peak_mb(args: list[str]) -> float:
 
 def test_memory_does_not_grow_with_the_runs_length(tmp_path: Path) -> None:
     # the whole process tree's resident memory, sampled: the analysing parent and the
-    # simulating child together
+    # simulating child together; first a short run, so that nothing is still to compile (the
+    # compiler's own memory is no run's)
+    _peak_mb(["run", SHORT, "--out", str(tmp_path / "warm"), "--no-progress", "--record", "none"])
     short = _peak_mb(["run", "paper", "--out", str(tmp_path / "a"), "--no-progress",
                       "--record", "none"])
     long = _peak_mb(["run", "paper", "--out", str(tmp_path / "b"), "--no-progress",
