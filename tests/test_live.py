@@ -68,7 +68,11 @@ def test_two_processes_over_the_relay_estimate_as_one_process_does(tmp_path: Pat
     # depends on this machine's stalls, so the bound is loose)
     assert slave["commands_accepted"] >= 0.8 * master["commands_sent"]
     assert master["params_accepted"] >= 0.8 * slave["params_sent"]
-    assert sum(slave["commands_rejected"].values()) == 0
+    # a frame of an earlier session is refused, and counted, only if the operator side had to
+    # agree a new one (a stall long enough to look like a lost robot side); nothing else
+    rejected = dict(slave["commands_rejected"])
+    assert sum(v for k, v in rejected.items() if k != "other_session") == 0
+    assert rejected["other_session"] == 0 or master["link"]["sessions_agreed"] > 1
     est = s["estimates"]
     assert abs(est["K"]["difference_pct"]) < 2.0 and abs(est["n"]["difference_pct"]) < 1.0
     assert abs(est["m_x"]["difference_pct"]) < 2.0
