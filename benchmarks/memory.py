@@ -1,9 +1,17 @@
 """Peak resident memory of ``mmtele run paper`` against its duration, and its disk per minute.
 
-Each run is a subprocess; every 10 ms the script sums the resident memory of the process and all
-its descendants from /proc (a child simulating beside a waiting parent counts as the sum of the
-two), and keeps the largest sum. ``/usr/bin/time -v`` reports the largest single process
-instead; both are printed. A run whose memory grew with its length would show it here::
+Each run is a subprocess; every 10 ms the script reads the resident memory of the process and all
+its descendants from /proc and keeps three peaks:
+
+- the tree's resident memory, summed (a child simulating beside a waiting parent counts as both);
+- the largest single process, which is what ``/usr/bin/time -v`` reports;
+- the tree's private memory (``RssAnon``), summed: what the run itself allocated.
+
+Resident memory also counts the pages of shared libraries that the process has mapped, and how
+many of those are resident depends on the kernel's page cache, not on mmtele: the same run
+measured 326 MB (largest process) in a venv installed hours before and 399 MB right after
+``pip install``, the whole difference being pages of llvmlite's 179 MB library. Private memory
+was 171 MB in both. A run whose memory grew with its length would show in all three::
 
     python benchmarks/memory.py                   # 150 s and 1200 s
     python benchmarks/memory.py --durations 150 1200 7200
@@ -17,6 +25,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 PAGE = os.sysconf("SC_PAGE_SIZE")
@@ -50,18 +59,46 @@ def _rss(pid: int) -> int:
         return 0
 
 
-def measure(cmd: list[str]) -> tuple[float, float, float]:
-    """``(peak summed RSS [MB], wall [s], exit code)`` of ``cmd``."""
+def _anon(pid: int) -> int:
+    """Private resident memory of ``pid`` [bytes]: ``RssAnon`` of /proc/PID/status."""
+    try:
+        with open(f"/proc/{pid}/status", encoding="ascii", errors="replace") as fh:
+            for line in fh:
+                if line.startswith("RssAnon:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, IndexError, ValueError):
+        pass
+    return 0
+
+
+@dataclass(frozen=True)
+class Peaks:
+    """Peaks of one command's process tree [MB], its wall time [s] and its exit code."""
+
+    tree: float
+    largest: float
+    private: float
+    wall: float
+    returncode: int
+
+
+def measure(cmd: list[str]) -> Peaks:
+    """Run ``cmd``, sampling its process tree every 10 ms."""
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    peak = 0
+    tree = largest = private = 0
     while proc.poll() is None:
-        peak = max(peak, sum(_rss(p) for p in _tree(proc.pid)))
+        pids = _tree(proc.pid)
+        rss = [_rss(p) for p in pids]
+        tree = max(tree, sum(rss))
+        largest = max(largest, *rss)
+        private = max(private, sum(_anon(p) for p in pids))
         time.sleep(0.01)
     err = proc.stderr.read().decode(errors="replace") if proc.stderr else ""
     if proc.returncode:
         print(err, file=sys.stderr)
-    return peak / 1e6, time.perf_counter() - t0, float(proc.returncode)
+    return Peaks(tree / 1e6, largest / 1e6, private / 1e6, time.perf_counter() - t0,
+                 proc.returncode)
 
 
 def main() -> None:
@@ -73,16 +110,20 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for d in args.durations:
             out = Path(tmp) / f"d{d:g}"
-            peak, wall, rc = measure([*exe, "--out", str(out), "--set", f"duration={d:g}"])
+            peaks = measure([*exe, "--out", str(out), "--set", f"duration={d:g}"])
             ts = out / "timeseries.parquet"
             mb_min = ts.stat().st_size / 1e6 / (d / 60.0) if ts.is_file() else float("nan")
-            rows.append((d, peak, wall, mb_min, rc))
-    print(f"{'duration':>10s} {'peak RSS (tree)':>16s} {'wall':>8s} {'Parquet':>14s}")
-    for d, peak, wall, mb_min, rc in rows:
-        print(f"{d:8.0f} s {peak:13.0f} MB {wall:6.1f} s {mb_min:8.1f} MB/min"
-              + ("" if rc == 0 else f"  (exit {rc:.0f})"))
+            rows.append((d, peaks, mb_min))
+    print(f"{'duration':>10s} {'RSS (tree)':>11s} {'RSS (largest)':>14s} {'private (tree)':>15s}"
+          f" {'wall':>8s} {'Parquet':>14s}")
+    for d, pk, mb_min in rows:
+        print(f"{d:8.0f} s {pk.tree:8.0f} MB {pk.largest:11.0f} MB {pk.private:12.0f} MB"
+              f" {pk.wall:6.1f} s {mb_min:8.1f} MB/min"
+              + ("" if pk.returncode == 0 else f"  (exit {pk.returncode})"))
     if len(rows) > 1:
-        print(f"peak of the longest against the shortest: {rows[-1][1] / rows[0][1]:.3f}")
+        a, b = rows[0][1], rows[-1][1]
+        print(f"longest against shortest: RSS (tree) {b.tree / a.tree:.3f},"
+              f" private (tree) {b.private / a.private:.3f}")
 
 
 if __name__ == "__main__":

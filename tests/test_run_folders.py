@@ -9,6 +9,7 @@ import resource
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -84,27 +85,29 @@ def test_a_full_disk_is_one_line_and_an_incomplete_folder(tmp_path: Path) -> Non
     assert _manifest(out)["status"] == "incomplete"
 
 
-def _peak_mb(args: list[str]) -> float:
+def _peaks(args: list[str]) -> Any:
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
     try:
         from memory import measure
     finally:
         sys.path.pop(0)
-    peak, _, rc = measure([*EXE, *args])
-    assert rc == 0
-    return peak
+    peaks = measure([*EXE, *args])
+    assert peaks.returncode == 0
+    return peaks
 
 
 def test_memory_does_not_grow_with_the_runs_length(tmp_path: Path) -> None:
-    # the whole process tree's resident memory, sampled: the analysing parent and the
-    # simulating child together; first a short run, so that nothing is still to compile (the
-    # compiler's own memory is no run's)
-    _peak_mb(["run", SHORT, "--out", str(tmp_path / "warm"), "--no-progress", "--record", "none"])
-    short = _peak_mb(["run", "paper", "--out", str(tmp_path / "a"), "--no-progress",
-                      "--record", "none"])
-    long = _peak_mb(["run", "paper", "--out", str(tmp_path / "b"), "--no-progress",
-                     "--record", "none", "--set", "duration=1200"])
-    # the absolute peak depends on this machine's numba and pyarrow (380 MB in a used work tree,
-    # 469 MB seen from a fresh clone): printed, while the bound that is the design's is the growth
-    print(f"peak of the process tree: {short:.0f} MB at 150 s, {long:.0f} MB at 1200 s")
-    assert long <= 1.1 * short, (short, long)
+    # the whole process tree, sampled: the analysing parent and the simulating child together;
+    # first a short run, so that nothing is still to compile (the compiler's memory is no run's)
+    _peaks(["run", SHORT, "--out", str(tmp_path / "warm"), "--no-progress", "--record", "none"])
+    short = _peaks(["run", "paper", "--out", str(tmp_path / "a"), "--no-progress",
+                    "--record", "none"])
+    long = _peaks(["run", "paper", "--out", str(tmp_path / "b"), "--no-progress",
+                   "--record", "none", "--set", "duration=1200"])
+    print(f"150 s: {short}\n1200 s: {long}")
+    # private memory is what the run allocates; resident memory adds the shared libraries' pages
+    # that the page cache happens to hold (326 to 399 MB for the same run), so it is printed and
+    # held to the growth bound, and the absolute bound is on private memory
+    assert short.private <= 400.0 and long.private <= 400.0, (short, long)
+    assert long.private <= 1.1 * short.private, (short, long)
+    assert long.tree <= 1.1 * short.tree, (short, long)

@@ -45,16 +45,30 @@ def _magnified(window: tuple[float, float], span: float = 20.0) -> tuple[float, 
     return mid - 0.5 * span, mid + 0.5 * span
 
 
+def _trace(ax: Any, t: NDArray[np.float64], v: NDArray[np.float64], binned: bool,
+           **style: Any) -> None:
+    """One overview curve: sample by sample, or for a binned overview (:func:`_overview`) the
+    band between each stretch's minimum and maximum. Agg rasterises a band as one polygon; the
+    same extremes drawn as a line zig-zagging through them took memory that grew with the run
+    (27 MB for 150 s, 68 MB for 1200 s)."""
+    if not binned:
+        ax.plot(t, v, **style)
+        return
+    color, lw = style.pop("color", None), style.pop("lw", 0.8)
+    ax.fill_between(t[0::2], v[0::2], v[1::2], facecolor=color, edgecolor=color, linewidth=lw,
+                    **style)
+
+
 def _force_figure(
     path: Path, t: NDArray[np.float64], meas: NDArray[np.float64], est: NDArray[np.float64],
     windows: dict[str, tuple[float, float]], title: str, ylabel: str,
-    zoom: dict[str, Record], names: tuple[str, str, str],
+    zoom: dict[str, Record], names: tuple[str, str, str], binned: bool,
 ) -> None:
     fig = plt.figure(figsize=(11, 6.2), dpi=DPI)
     grid = fig.add_gridspec(2, max(1, len(windows)), height_ratios=[1.1, 1.0])
     ax = fig.add_subplot(grid[0, :])
-    ax.plot(t, meas, color=C_MEAS, lw=0.8, label="measured (filtered)")
-    ax.plot(t, est, color=C_EST, lw=0.8, alpha=0.85, label="estimated")
+    _trace(ax, t, meas, binned, color=C_MEAS, lw=0.8, label="measured (filtered)")
+    _trace(ax, t, est, binned, color=C_EST, lw=0.8, alpha=0.85, label="estimated")
     for name, (a, b) in windows.items():
         ax.axvspan(a, b, color="0.9", zorder=0)
         ax.text(0.5 * (a + b), 1.0, name, transform=ax.get_xaxis_transform(), ha="center",
@@ -88,7 +102,7 @@ def _parameters_figure(path: Path, c: Record, sc: Scenario) -> None:
     fig, axes = plt.subplots(2, 2, figsize=(11, 6.5), dpi=DPI)
     ax = axes[0, 0]
     for axis, color in zip("xyz", ("#1f77b4", "#2ca02c", "#9467bd"), strict=True):
-        ax.plot(t, c(f"m_{axis}_hat"), lw=0.8, color=color, label=f"m ({axis})")
+        _trace(ax, t, c(f"m_{axis}_hat"), c.binned, lw=0.8, color=color, label=f"m ({axis})")
     ax.axhline(obj.mass, color="k", ls="--", lw=0.8, label="truth")
     ax.set_ylim(-0.5 * obj.mass, 2.5 * obj.mass)
     ax.set_ylabel("m [kg]")
@@ -104,7 +118,7 @@ def _parameters_figure(path: Path, c: Record, sc: Scenario) -> None:
             ax.set_yscale("log")
         elif scale == "symlog":
             ax.set_yscale("symlog", linthresh=max(abs(truth) * 1e-3, 1e-6))
-        ax.plot(t, v, lw=0.8, color=C_EST, label="estimate")
+        _trace(ax, t, v, c.binned, lw=0.8, color=C_EST, label="estimate")
         ax.axhline(truth, color="k", ls="--", lw=0.8, label="truth")
         ax.set_ylabel(label)
         ax.set_title(f"flexible: {label.split()[0]}")
@@ -164,13 +178,15 @@ def _spectra(src: RecordSource, meas: str, est: str, dt: float) -> tuple[
 def _rendered_figure(path: Path, c: Record, sc: Scenario) -> None:
     t = c("t")
     fig, axes = plt.subplots(2, 1, figsize=(11, 5.0), dpi=DPI, sharex=True)
-    axes[0].plot(t, c("F_finger_raw"), color="0.6", lw=0.7, label="local model")
-    axes[0].plot(t, c("F_finger_render"), color=C_EST, lw=0.9, label="rendered (clamped)")
+    _trace(axes[0], t, c("F_finger_raw"), c.binned, color="0.6", lw=0.7, label="local model")
+    _trace(axes[0], t, c("F_finger_render"), c.binned, color=C_EST, lw=0.9,
+           label="rendered (clamped)")
     axes[0].axhline(sc.master.grip_force_limit, color="k", ls=":", lw=0.8, label="device limit")
     axes[0].set_ylabel("gripper force [N]")
     axes[0].legend(fontsize=7, loc="upper right")
     for axis, color in zip("xyz", ("#1f77b4", "#2ca02c", "#9467bd"), strict=True):
-        axes[1].plot(t, c(f"f_hand_{axis}_render"), lw=0.8, color=color, label=f"hand {axis}")
+        _trace(axes[1], t, c(f"f_hand_{axis}_render"), c.binned, lw=0.8, color=color,
+               label=f"hand {axis}")
     axes[1].set_ylabel("handle force [N]")
     axes[1].set_xlabel("t [s]")
     axes[1].legend(fontsize=7, ncol=3, loc="upper right")
@@ -194,7 +210,8 @@ BINS = 4000
 
 
 def _overview(src: RecordSource, names: tuple[str, ...]) -> Record:
-    """The columns ``names`` (and ``t``) over the whole run, for the overview panels."""
+    """The columns ``names`` (and ``t``) over the whole run, for the overview panels; past
+    :data:`RAW_MAX` rows, each stretch's minimum and maximum in turn, with ``binned`` set."""
     cols = ("t", *names)
     if src.n_rows <= RAW_MAX:
         d = src.load(cols)
@@ -223,7 +240,9 @@ def _overview(src: RecordSource, names: tuple[str, ...]) -> Record:
     both = np.empty((2 * low.shape[0], len(cols)))
     both[0::2], both[1::2] = low, high  # a line through each stretch's extremes
     both[0::2, 0] = both[1::2, 0] = 0.5 * (low[:, 0] + high[:, 0])
-    return Record({n: both[:, i] for i, n in enumerate(cols)})
+    out = Record({n: both[:, i] for i, n in enumerate(cols)})
+    out.binned = True
+    return out
 
 
 def write_figures(run_dir: Path, record: NDArray[np.float64] | RecordSource,
@@ -238,13 +257,15 @@ def write_figures(run_dir: Path, record: NDArray[np.float64] | RecordSource,
         c = _overview(src, cols[:2])
         zoom = {w: _zoom(src, span, cols) for w, span in sc.windows("inertial").items()}
         _force_figure(run_dir / name, c("t"), c(cols[0]), c(cols[1]), sc.windows("inertial"),
-                      f"inertial model: wrist force along {ax}", f"F_{ax} [N]", zoom, cols)
+                      f"inertial model: wrist force along {ax}", f"F_{ax} [N]", zoom, cols,
+                      c.binned)
         names.append(name)
     cols = ("F1_filt", "F1_hat", "F1_true")
     c = _overview(src, cols[:2])
     zoom = {w: _zoom(src, span, cols) for w, span in sc.windows("flexible").items()}
     _force_figure(run_dir / "flexible_force.png", c("t"), c(cols[0]), c(cols[1]),
-                  sc.windows("flexible"), "flexible model: finger-1 force", "F1 [N]", zoom, cols)
+                  sc.windows("flexible"), "flexible model: finger-1 force", "F1 [N]", zoom, cols,
+                  c.binned)
     names.append("flexible_force.png")
     _parameters_figure(run_dir / "parameters.png", _overview(
         src, ("m_x_hat", "m_y_hat", "m_z_hat", "K_hat", "B_hat", "n_hat")), sc)

@@ -43,6 +43,9 @@ class Record:
     """Named access to a run's columns (an array and its column names, or the columns by
     name)."""
 
+    binned = False
+    """Set by the report's overview: each column holds stretches' minimum and maximum in turn."""
+
     def __init__(self, record: NDArray[np.float64] | dict[str, NDArray[np.float64]],
                  columns: tuple[str, ...] = ()) -> None:
         if isinstance(record, dict):

@@ -42,16 +42,17 @@ estimators what the run fed them, to the bit; the sequence numbers: float32 coun
 to 2**24 (4.7 h at 1 kHz). Everything else is an estimate, a truth or a force, where float32's
 relative resolution of 6e-8 is far below any sensor's noise."""
 
-ROW_GROUP = 10000
-"""Rows per Parquet row group (30 s at 1 kHz, 14 MB in memory): what a writer holds before it
-writes, and what a reader reads at a time."""
+ROW_GROUP = 30000
+"""Rows per Parquet row group (30 s at 1 kHz, 15 MB in memory): what a writer holds before it
+writes, and what a reader reads at a time. Fewer, larger groups keep the footer small: with
+10 000 rows the private memory of a 1200 s run was 1.11 times a 150 s run's, with 30 000 it is
+1.03 times (``benchmarks/memory.py``)."""
 
 MAX_RECORD_TICKS = 3_600_000
 """The most rows one time series holds (1 h at 1 kHz). A Parquet writer keeps what it knows of
 every row group until it writes the footer, and a reader holds the footer: together about
-0.6 MB per row group of our 112 columns (measured: the paper run peaks at 380 MB for 150 s,
-403 MB for 1200 s, 451 MB for 1 h and 524 MB for 2 h, ``benchmarks/memory.py``). A day's 2880 row
-groups would need some 2 GB, so a longer run is refused before it starts
+0.2 MB per row group of our 112 columns, beside what the run needs anyway. A day's 2880 row
+groups would need some 600 MB more, so a longer run is refused before it starts
 (:func:`mmtele.runs.check_recordable`)."""
 
 
