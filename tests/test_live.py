@@ -114,7 +114,9 @@ def test_the_operator_side_fades_when_the_robot_side_dies_and_resumes(tmp_path: 
     warm_up(load_scenario("live"))
     ep = f"tcp/127.0.0.1:{_port()}"
     t0 = time.time() + LEAD
-    master = _side("master", tmp_path / "m", 12.0, t0, ["--listen", ep])
+    # the operator side runs until the test stops it: on a loaded machine the second robot side
+    # may take many seconds to start, and it must find the operator side still running
+    master = _side("master", tmp_path / "m", 120.0, t0, ["--listen", ep])
     first = _side("slave", tmp_path / "s1", 12.0, t0, ["--connect", ep])
     try:
         # killed once it has run 3 s by its own clock (its journal says how far it is): on a
@@ -124,7 +126,8 @@ def test_the_operator_side_fades_when_the_robot_side_dies_and_resumes(tmp_path: 
         first.wait(timeout=10)
         second_at = max(t0 + 7.0, time.time() + 1.5)
         second = _side("slave", tmp_path / "s2", 4.0, second_at, ["--connect", ep])
-        assert second.wait(timeout=40) == 0
+        assert second.wait(timeout=100) == 0
+        master.send_signal(signal.SIGTERM)  # a stopped side writes everything, as at its end
         assert master.wait(timeout=40) == 0
     finally:
         for p in (master, first):
