@@ -118,3 +118,24 @@ def test_a_side_refuses_a_duration_it_cannot_run(duration: str) -> None:
     r = subprocess.run([sys.executable, "-m", "mmtele.cli", "slave", "--duration", duration],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "--duration" in r.stderr and "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize("argv, extra", [
+    (["teleop", "--duration", "5"], "live"),
+    (["robot", "--duration", "5"], "live"),
+    (["slave", "--duration", "5"], "live"),
+    (["operator", "--duration", "5"], "live"),
+    (["relay", "--duration", "5"], "live"),
+    (["run", "paper", "--bag"], "bag"),
+])
+def test_a_missing_extra_is_named_before_the_command_starts(
+        argv: list[str], extra: str, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    import mmtele.extras
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(mmtele.extras, "installed", lambda name: name != extra)
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"the {extra} extra" in err[0] and f"mmtele[{extra}]" in err[0]
+    assert not any(tmp_path.iterdir())  # nothing started, nothing written

@@ -1,4 +1,5 @@
-"""The README's scenario example is a valid scenario."""
+"""The README: its scenario example loads, its commands parse and name their extras, and the
+wheel it installs carries the scenarios."""
 
 from __future__ import annotations
 
@@ -20,3 +21,75 @@ def test_readme_scenario_example_loads(tmp_path: Path) -> None:
         path.write_text(block, encoding="utf-8")
         sc = load_scenario(path)
         assert sc.name == yaml.safe_load(block)["name"]
+
+
+def _readme_commands() -> list[tuple[str, str]]:
+    """``(command line, extra)`` of every row of the README's command table."""
+    rows = re.findall(r"^\| `(mmtele [^`]*|\.\.\. [^`]*)`[^|]*\| [^|]* \| `?([a-z]*)`? *\|$",
+                      README.read_text(encoding="utf-8"), re.M)
+    assert len(rows) >= 10, rows
+    return rows
+
+
+def _concrete(line: str) -> list[str]:
+    """A README command line as argv: placeholders filled, optional parts dropped."""
+    line = line.split(" / ")[0]
+    line = re.sub(r"\[--set [^\]]*\]", "--set seed=2", line)
+    line = re.sub(r"\[--seeds N\]", "--seeds 2", line)
+    line = re.sub(r"\[SCENARIO\]", "paper", line)
+    line = re.sub(r"\[--out DIR\]", "--out DIR", line)
+    return line.replace("RUN_DIR", "runs/paper").replace("PORT", "8765").split()[1:]
+
+
+def test_every_readme_command_parses_and_names_its_extra() -> None:
+    from mmtele.cli import build_parser
+    from mmtele.extras import needed
+
+    parser = build_parser()
+    for line, extra in _readme_commands():
+        argv = (["operator", "--foxglove", "8765"] if line.startswith("...")
+                else _concrete(line))
+        args = parser.parse_args(argv)  # every option the README shows exists
+        got = sorted({e for e, _ in needed(args)}
+                     | ({"bag"} if args.command == "replay" else set()))
+        if line.startswith("..."):  # an option on a live side, which needs live besides
+            assert got == sorted({extra, "live"}), (line, got)
+        else:
+            assert got == ([extra] if extra else []), (line, got)
+
+
+def test_make_run_installs_every_extra_the_readme_names() -> None:
+    from mmtele.extras import EXTRAS
+
+    make = (README.parent / "Makefile").read_text(encoding="utf-8")
+    base = re.search(r"pip install --quiet -e '\.\[([a-z,]+)\]'", make)
+    assert base is not None
+    named = {extra for _, extra in _readme_commands() if extra}
+    assert named <= set(base.group(1).split(",")) and named <= set(EXTRAS)
+
+
+def test_an_installed_wheel_carries_the_scenarios(tmp_path: Path) -> None:
+    """``pip wheel .``, unpacked away from the clone: from another directory, ``paper`` is
+    found among the wheel's own files."""
+    import subprocess
+    import sys
+    import zipfile
+
+    root = README.parent
+    r = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet", "-w",
+                        str(tmp_path / "w"), str(root)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    (wheel,) = (tmp_path / "w").glob("mmtele-*.whl")
+    with zipfile.ZipFile(wheel) as z:
+        shipped = {n for n in z.namelist() if n.startswith("mmtele/scenarios/")}
+        z.extractall(tmp_path / "site")
+    assert {f"mmtele/scenarios/{p.name}" for p in (root / "scenarios").glob("*.yaml")} == shipped
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    code = ("import mmtele.scenario as s; p = s.find_scenario('paper'); "
+            "print(p); print(s.load_scenario('paper').name)")
+    r = subprocess.run([sys.executable, "-c", code], cwd=elsewhere, capture_output=True,
+                       text=True, env={"PYTHONPATH": str(tmp_path / "site"), "PATH": ""})
+    assert r.returncode == 0, r.stderr
+    found, name = r.stdout.split()
+    assert Path(found).is_relative_to(tmp_path / "site") and name == "paper"

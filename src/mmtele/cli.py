@@ -61,11 +61,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from mmtele.runs import execute
     from mmtele.scenario import load_scenario
 
-    if args.bag:
-        import importlib.util
-
-        if importlib.util.find_spec("rosbags") is None:
-            raise MmteleError("--bag needs the bag extra (rosbags): pip install 'mmtele[bag]'")
     sc = load_scenario(args.scenario, args.set)
     out = Path(args.out) if args.out else Path("runs") / sc.name
     bar = None
@@ -126,7 +121,7 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 
     found = list_scenarios()
     if not found:
-        print("no scenarios found (looked in ./scenarios and the package's scenarios/)")
+        print("no scenarios found (looked in $MMTELE_SCENARIOS, ./scenarios and the package's own)")
         return 0
     width = max(len(n) for n in found)
     for name, path in found.items():
@@ -180,7 +175,7 @@ def _net(args: argparse.Namespace) -> Any:
 def _cmd_side(args: argparse.Namespace) -> int:
     from mmtele.runtime.commands import run_side_process
 
-    return run_side_process(args.command, args.scenario, args.set, args.duration, _net(args),
+    return run_side_process(args.side, args.scenario, args.set, args.duration, _net(args),
                             Path(args.out), args.start_at, args.foxglove, args.cpu, args.io_cpu)
 
 
@@ -360,12 +355,13 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--quick", action="store_true",
                     help="a smoke run: three estimator cases, or three delays")
     st.set_defaults(func=_cmd_study)
-    for which, helptext in (("slave", "run the robot side live (Zenoh)"),
-                            ("master", "run the operator side live (Zenoh)")):
-        sp = sub.add_parser(which, help=helptext)
+    for which, alias, helptext in (
+            ("robot", "slave", "run the robot side live (Zenoh; alias: slave)"),
+            ("operator", "master", "run the operator side live (Zenoh; alias: master)")):
+        sp = sub.add_parser(which, aliases=[alias], help=helptext)
         _side_args(sp, "runs/live")
-        _security_args(sp, operator=which == "master")
-        sp.set_defaults(func=_cmd_side)
+        _security_args(sp, operator=which == "operator")
+        sp.set_defaults(func=_cmd_side, side=alias)
     rl = sub.add_parser("relay", help="delay and loss emulator between the two sides")
     rl.add_argument("--prefix", default="mmtele")
     rl.add_argument("--listen", action="append", default=[], metavar="ENDPOINT")
@@ -414,6 +410,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     shown, warnings.showwarning = warnings.showwarning, _one_line_warning  # one line too
     try:
+        from mmtele.extras import check
+
+        check(args)  # a missing extra is named before anything starts
         return int(args.func(args))
     except MmteleError as exc:
         print(f"mmtele: error: {' '.join(str(exc).split())}", file=sys.stderr)  # one line

@@ -31,3 +31,7 @@ class BagError(MmteleError):
 class RunFolderError(MmteleError):
     """A run folder cannot be claimed: it holds someone else's files, or a previous run that
     ``--force`` was not given to replace."""
+
+
+class MissingExtraError(MmteleError):
+    """A command needs an optional part of mmtele (an extra) that is not installed."""

@@ -608,7 +608,9 @@ def scenario_dirs() -> list[Path]:
     if env:
         dirs.append(Path(env))
     dirs.append(Path.cwd() / "scenarios")
-    dirs.append(Path(__file__).resolve().parents[2] / "scenarios")
+    # the shipped scenarios: package data of an installed wheel; in a clone, a link to the
+    # repository's scenarios/
+    dirs.append(Path(__file__).resolve().parent / "scenarios")
     seen: list[Path] = []
     for d in dirs:
         if d not in seen:

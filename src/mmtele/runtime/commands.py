@@ -167,6 +167,15 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
     return 0
 
 
+def _last_line(log: Path) -> str:
+    """The last line of a side's log that says something (its one-line error), or a note."""
+    try:
+        lines = [ln.strip() for ln in log.read_text(errors="replace").splitlines() if ln.strip()]
+    except OSError:
+        return "no log"
+    return lines[-1][:300] if lines else "nothing logged"
+
+
 def run_relay_process(net: Net, duration: float, link_spec: str, out: Path | None,
                       cpus: list[int] | None = None) -> int:
     from mmtele.runtime.relay import run_relay
@@ -280,10 +289,14 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
                 p.kill()
         for f in logs.values():
             f.close()
-    failed = [p.args for p in procs if p.returncode not in (0, -signal.SIGTERM)]
+    names = (["relay"] if rtt is not None else []) + ["slave", "master"]
+    failed = [(name, p.returncode) for name, p in zip(names, procs, strict=False)
+              if p.returncode not in (0, -signal.SIGTERM)]
     if failed:
         folder.finish("incomplete")
-        raise MmteleError(f"a side failed; see the logs in {str(out)!r}")
+        said = "; ".join(f"{name} exited {code}: {_last_line(out / f'{name}.log')}"
+                         for name, code in failed)
+        raise MmteleError(f"{said} (logs in {str(out)!r})")
     summary = summarise(out, scenario, overrides, rtt, report)
     folder.finish("complete")
     return summary

@@ -1,0 +1,71 @@
+"""Which optional parts (extras) each command needs, checked before the command starts.
+
+A command whose extra is missing fails at once with :class:`~mmtele.errors.MissingExtraError`,
+naming the extra and how to install it, never in an import error once the run has started.
+``make run`` installs every extra here that is a plain pip package (``.[live,bag,view]``), so
+every command the README lists works after it; ``pip install mmtele`` alone does the main job
+(``mmtele run``)."""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+from dataclasses import dataclass
+from pathlib import Path
+
+from mmtele.errors import MissingExtraError
+
+
+@dataclass(frozen=True)
+class Extra:
+    """One extra: its name in ``pip install 'mmtele[NAME]'``, the module it provides and the
+    distribution that provides it."""
+
+    name: str
+    module: str
+    distribution: str
+
+
+EXTRAS = {e.name: e for e in (
+    Extra("live", "zenoh", "eclipse-zenoh"),
+    Extra("bag", "rosbags", "rosbags"),
+    Extra("view", "foxglove", "foxglove-sdk"),
+)}
+
+LIVE_COMMANDS = frozenset({"robot", "slave", "operator", "master", "relay", "teleop"})
+"""The commands that speak the live link (Zenoh)."""
+
+
+def installed(extra: str) -> bool:
+    """Whether ``extra``'s module can be imported (without importing it)."""
+    return importlib.util.find_spec(EXTRAS[extra].module) is not None
+
+
+def _is_bag(source: str) -> bool:
+    p = Path(source)
+    return p.suffix in (".mcap", ".db3") or (p.is_dir() and (p / "metadata.yaml").is_file())
+
+
+def needed(args: argparse.Namespace) -> list[tuple[str, str]]:
+    """``(extra, what needs it)`` for every extra the parsed command line ``args`` needs."""
+    out = []
+    command = getattr(args, "command", None)
+    if command in LIVE_COMMANDS:
+        out.append(("live", f"mmtele {command}"))
+    if getattr(args, "bag", False):
+        out.append(("bag", f"mmtele {command} --bag"))
+    if command == "replay" and _is_bag(args.source):
+        out.append(("bag", "replaying a ROS 2 bag"))
+    if getattr(args, "foxglove", None) is not None:
+        out.append(("view", "--foxglove"))
+    return out
+
+
+def check(args: argparse.Namespace) -> None:
+    """Raise :class:`MissingExtraError` for the first extra ``args`` needs that is missing."""
+    for extra, what in needed(args):
+        if not installed(extra):
+            e = EXTRAS[extra]
+            raise MissingExtraError(
+                f"{what} needs the {extra} extra ({e.distribution}), which is not installed: "
+                f"pip install 'mmtele[{extra}]' (make run installs it)")
