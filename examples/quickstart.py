@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from mmtele.analysis.console import summary_table
 from mmtele.analysis.summary import compute_metrics
 from mmtele.scenario import load_scenario
 from mmtele.simulation import build
@@ -33,12 +34,9 @@ def main() -> None:
     sc = load_scenario("paper", SHORT if args.short else None)
     result = build(sc).run()
     metrics = compute_metrics(result.record, result.columns, sc, result.counters, result.wall_s)
-    h = metrics["headline"]
-    print(f"{sc.name}: {sc.duration:g} s simulated in {result.wall_s:.2f} s")
-    print(f"inertial error  fast {h['inertial_error_fast_pct']:.2f} %   "
-          f"slow {h['inertial_error_slow_pct']:.2f} %   (thesis 2.1 %, 20.41 %)")
-    print(f"final K = {result.col('K_hat')[-1]:.4g}, n = {result.col('n_hat')[-1]:.3g} "
-          f"(truth {sc.object.contact.K:.4g}, {sc.object.contact.n:g})")
+    print(f"{sc.name}: {sc.duration:g} s simulated in {result.wall_s:.2f} s, with the thesis's "
+          "own estimators, whose failures it reproduces on purpose")
+    print(summary_table(metrics))
     if args.plot:
         from mmtele.runs import write_report
 

@@ -16,3 +16,6 @@ analysis:
   # flexible fast 20-45 s, slow 60-100 s (its section 4.2)
   inertial_windows: {fast: [30 s, 45 s], slow: [60 s, 140 s]}
   flexible_windows: {fast: [20 s, 45 s], slow: [60 s, 100 s]}
+  # the figures' magnified views: the thesis's own
+  inertial_views: {fast: [30 s, 45 s], slow: [80 s, 100 s]}
+  flexible_views: {fast: [35 s, 45 s], slow: [85 s, 110 s]}

@@ -52,7 +52,7 @@ def test_report_regenerates(run_dir: Path, capsys: pytest.CaptureFixture[str]) -
     (run_dir / "parameters.png").unlink()
     assert main(["report", str(run_dir)]) == 0
     assert (run_dir / "parameters.png").is_file()
-    assert "inertial error, fast band" in capsys.readouterr().out
+    assert "inertial (x), fast band" in capsys.readouterr().out
 
 
 def test_user_errors_exit_2_with_one_line(tmp_path: Path,

@@ -12,7 +12,7 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
 @pytest.mark.parametrize("script, args, expect", [
-    ("quickstart.py", ["--short"], "inertial error"),
+    ("quickstart.py", ["--short"], "reproduced on purpose"),
     ("custom_object.py", [], "K: "),
 ])
 def test_example_runs(script: str, args: list[str], expect: str) -> None:

@@ -26,35 +26,9 @@ from mmtele.errors import MmteleError
 
 
 def _summary_table(metrics: dict[str, Any]) -> str:
-    h = metrics["headline"]
-    th = metrics["thesis"]
-    inert = metrics["inertial"]["x"]
-    flex = metrics["flexible"]
+    from mmtele.analysis.console import summary_table
 
-    def f(v: Any, unit: str = " %") -> str:
-        return "  not reached" if v is None else f"{v:10.2f}{unit}"
-
-    def true(section: dict[str, Any], w: str) -> Any:
-        return section.get(w, {}).get("mean_error_vs_true_pct")
-
-    lines = [
-        f"{'figure':34s}{'thesis':>12s}{'vs measured':>14s}{'vs true':>13s}",
-        f"{'inertial error, fast band (x)':34s}{f(th['inertial_error_fast_pct'])}"
-        f"{f(h['inertial_error_fast_pct'])}{f(true(inert, 'fast'))}",
-        f"{'inertial error, slow band (x)':34s}{f(th['inertial_error_slow_pct'])}"
-        f"{f(h['inertial_error_slow_pct'])}{f(true(inert, 'slow'))}",
-        f"{'flexible error, fast band':34s}{f(th['flexible_error_fast_pct'])}"
-        f"{f(h['flexible_error_fast_pct'])}{f(true(flex, 'fast'))}",
-        f"{'flexible error, slow band':34s}{f(th['flexible_error_slow_pct'])}"
-        f"{f(h['flexible_error_slow_pct'])}{f(true(flex, 'slow'))}",
-        f"{'mass convergence (x, +-5 %)':34s}{f(th['mass_convergence_s'], ' s')}"
-        f"{f(h['mass_convergence_s'], ' s')}",
-        f"{'final K, B, n':34s}{flex['K_final']:12.4g}{flex['B_final']:14.4g}"
-        f"{flex['n_final']:13.4g}",
-    ]
-    if "real_time_factor" in metrics:
-        lines.append(f"{'simulation speed':34s}{metrics['real_time_factor']:12.0f} x real time")
-    return "\n".join(lines)
+    return summary_table(metrics)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -315,7 +289,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="scenario name or YAML path (default: paper)")
     run.add_argument("--out", help="run folder (default: runs/<scenario name>)")
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                     help="override a scenario key, e.g. --set duration=20 (repeatable)")
+                     help="override a scenario key, e.g. --set seed=2 (repeatable; a shorter "
+                     "duration cuts the protocol, with a warning that says what it cut)")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.add_argument("--no-report", action="store_true", help="skip figures and HTML")
     run.add_argument("--record", choices=["full", "summary", "none"], default="full",
@@ -420,6 +395,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("mmtele: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader of our output went away (| head): nothing to say
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
     finally:
         warnings.showwarning = shown
 

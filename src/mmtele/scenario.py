@@ -471,6 +471,10 @@ class AnalysisConfig(_Strict):
 
     inertial_windows: dict[str, tuple[Time, Time]] = {}
     flexible_windows: dict[str, tuple[Time, Time]] = {}
+    # the figures' magnified views, by window name; a window without one is shown as the 20 s
+    # around its middle (or whole, if shorter)
+    inertial_views: dict[str, tuple[Time, Time]] = {}
+    flexible_views: dict[str, tuple[Time, Time]] = {}
     convergence_band: float = Field(0.05, gt=0.0, lt=1.0)
 
 
@@ -500,6 +504,21 @@ class Scenario(_Strict):
         named = (self.analysis.inertial_windows if kind == "inertial"
                  else self.analysis.flexible_windows)
         return dict(named) if named else {"all": (0.0, self.duration)}
+
+    def views(self, kind: Literal["inertial", "flexible"]) -> dict[str, tuple[float, float]]:
+        """The figures' magnified view [s] of each analysis window of a sub-model."""
+        named = (self.analysis.inertial_views if kind == "inertial"
+                 else self.analysis.flexible_views)
+        out = {}
+        for w, (a, b) in self.windows(kind).items():
+            if w in named:
+                out[w] = named[w]
+            elif b - a <= 20.0:
+                out[w] = (a, b)
+            else:
+                mid = 0.5 * (a + b)
+                out[w] = (mid - 10.0, mid + 10.0)
+        return out
 
     @property
     def link_timeout(self) -> float:
@@ -565,6 +584,15 @@ class Scenario(_Strict):
         for label, windows in (("inertial_windows", self.analysis.inertial_windows),
                                ("flexible_windows", self.analysis.flexible_windows)):
             for wname, (a, b) in windows.items():
+                if not 0.0 <= a < b <= self.duration + 1e-9:
+                    raise ValueError(f"analysis.{label}.{wname}: [{a}, {b}] s must satisfy "
+                                     f"0 <= start < end <= duration ({self.duration} s)")
+        for kind in ("inertial", "flexible"):
+            label = f"{kind}_views"
+            for wname, (a, b) in getattr(self.analysis, label).items():
+                if wname not in self.windows(kind):
+                    raise ValueError(f"analysis.{label}.{wname}: no analysis window of that "
+                                     f"name (known: {', '.join(self.windows(kind))})")
                 if not 0.0 <= a < b <= self.duration + 1e-9:
                     raise ValueError(f"analysis.{label}.{wname}: [{a}, {b}] s must satisfy "
                                      f"0 <= start < end <= duration ({self.duration} s)")
@@ -711,7 +739,22 @@ def _resolve(path: Path, depth: int = 0) -> dict[str, Any]:
         raise ScenarioError(f"scenario {str(path)!r}: 'base' must be a scenario name")
     base_path = find_scenario(base) if not (path.parent / f"{base}.yaml").is_file() \
         else path.parent / f"{base}.yaml"
-    return _merge(_resolve(base_path, depth + 1), data)
+    return _merge(_drop_stale_views(_resolve(base_path, depth + 1), data), data)
+
+
+def _drop_stale_views(base: dict[str, Any], child: dict[str, Any]) -> dict[str, Any]:
+    """The base's magnified views of a sub-model's windows belong to those windows: a child (a
+    derived file, or an override) that gives new windows and no views of its own gets the
+    default views of its windows, not the base's."""
+    analysis = child.get("analysis")
+    if not isinstance(analysis, dict) or not isinstance(base.get("analysis"), dict):
+        return base
+    out = dict(base)
+    out["analysis"] = dict(base["analysis"])
+    for kind in ("inertial", "flexible"):
+        if f"{kind}_windows" in analysis and f"{kind}_views" not in analysis:
+            out["analysis"].pop(f"{kind}_views", None)
+    return out
 
 
 def _format_errors(source: str, exc: ValidationError) -> str:
@@ -750,6 +793,8 @@ def set_override(data: dict[str, Any], assignment: str) -> dict[str, Any]:
     value = parse_yaml(raw, f"override {assignment[:60]!r}: value")
     parts = key.strip().split(".")
     out = _merge(data, {})
+    if parts[0] == "analysis" and len(parts) == 2 and parts[1].endswith("_windows"):
+        out = _drop_stale_views(out, {"analysis": {parts[1]: value}})
     node = out
     for part in parts[:-1]:
         child = node.get(part)
@@ -766,4 +811,69 @@ def load_scenario(name_or_path: str | Path, overrides: list[str] | None = None) 
     data.setdefault("name", path.stem)
     for assignment in overrides or []:
         data = set_override(data, assignment)
-    return scenario_from_dict(data, source=repr(str(path)))
+    try:
+        return scenario_from_dict(data, source=repr(str(path)))
+    except ScenarioError:
+        shorter = _shortened(path, overrides or [])
+        if shorter is None:
+            raise
+        return shorter
+
+
+def _shortened(path: Path, overrides: list[str]) -> Scenario | None:
+    """With ``--set duration=T`` shorter than the scenario's protocol: the protocol cut at ``T``
+    (segments shortened or dropped, windows clipped or dropped, later changes dropped), and a
+    warning that says what was cut. None if the scenario is invalid for another reason."""
+    import warnings
+
+    from pydantic import TypeAdapter
+
+    durations = [o for o in overrides if o.split("=", 1)[0].strip() == "duration"]
+    if not durations:
+        return None
+    data = _resolve(path)
+    data.setdefault("name", path.stem)
+    for assignment in overrides:
+        if assignment not in durations:
+            data = set_override(data, assignment)
+    try:
+        full = Scenario.model_validate(data)
+        T = float(TypeAdapter(Time).validate_python(
+            parse_yaml(durations[-1].split("=", 1)[1], "duration")))
+    except (ValidationError, ValueError):
+        return None
+    if not 0.0 < T < full.duration:
+        return None
+    d = full.model_dump(mode="json")
+    cut: list[str] = []
+    for label in ("motion", "grip"):
+        kept = []
+        for i, seg in enumerate(d["operator"][label]):
+            if seg["start"] >= T:
+                cut.append(f"operator.{label}[{i}] dropped")
+                continue
+            if seg["start"] + seg["duration"] > T:
+                seg["duration"] = T - seg["start"]
+                cut.append(f"operator.{label}[{i}] ends at {T:g} s")
+            kept.append(seg)
+        d["operator"][label] = kept
+    for label in ("inertial_windows", "flexible_windows", "inertial_views", "flexible_views"):
+        for wname, (a, b) in list(d["analysis"][label].items()):
+            if a >= T:
+                del d["analysis"][label][wname]
+                cut.append(f"analysis.{label}.{wname} dropped")
+            elif b > T:
+                d["analysis"][label][wname] = [a, T]
+                cut.append(f"analysis.{label}.{wname} ends at {T:g} s")
+    changes = [c for c in d["object"]["changes"] if c["at"] < T]
+    if len(changes) < len(d["object"]["changes"]):
+        cut.append("object.changes after it dropped")
+    d["object"]["changes"] = changes
+    d["duration"] = T
+    try:
+        sc = Scenario.model_validate(d)
+    except ValidationError:
+        return None
+    warnings.warn(f"duration {T:g} s is shorter than {full.name}'s protocol "
+                  f"({full.duration:g} s): {'; '.join(cut)}", stacklevel=3)
+    return sc

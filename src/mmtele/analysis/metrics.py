@@ -1,6 +1,10 @@
 """The metrics of docs/design.md ("Metrics"), defined once.
 
 - :func:`mean_tracking_error`: the thesis's ``mean|F_ref - F_est| / RMS(F_ref) * 100 %``.
+- :func:`variation_error`: ``RMS(F_ref - F_est) / RMS(F_ref - mean F_ref) * 100 %``, the error
+  against the force's variation over the window (a constant at the window's mean scores 100 %).
+- :func:`variation_explained`: ``(1 - var(F_ref - F_est) / var(F_ref)) * 100 %``, the share of
+  the force's variation that the estimate follows (a constant scores 0 %, a worse one less).
 - :func:`relative_error_percentiles`: pointwise ``|F_ref - F_est| / |F_ref|``, as percentiles
   (the maximum explodes at zero crossings, so it is not reported).
 - :func:`convergence_time`: the first time after which a parameter stays within a band of a
@@ -31,6 +35,39 @@ def mean_tracking_error(ref: NDArray[np.float64], est: NDArray[np.float64]) -> f
     if rms == 0.0:
         return float("nan")
     return float(100.0 * np.mean(np.abs(ref[ok] - est[ok])) / rms)
+
+
+def _finite_pair(ref: NDArray[np.float64], est: NDArray[np.float64]) -> tuple[
+        NDArray[np.float64], NDArray[np.float64]]:
+    ref = np.asarray(ref, dtype=float)
+    est = np.asarray(est, dtype=float)
+    ok = np.isfinite(ref) & np.isfinite(est)
+    return ref[ok], est[ok]
+
+
+def variation_error(ref: NDArray[np.float64], est: NDArray[np.float64]) -> float:
+    """``RMS(ref - est) / RMS(ref - mean(ref))`` in percent: the error as a share of the
+    reference's variation about its mean. The thesis's measure divides by ``RMS(ref)`` instead,
+    which for a grip force of 13 N that varies by 0.1 N is almost all constant."""
+    r, e = _finite_pair(ref, est)
+    if r.size < 2:
+        return float("nan")
+    spread = float(np.sqrt(np.mean((r - r.mean()) ** 2)))
+    if spread == 0.0:
+        return float("nan")
+    return float(100.0 * np.sqrt(np.mean((r - e) ** 2)) / spread)
+
+
+def variation_explained(ref: NDArray[np.float64], est: NDArray[np.float64]) -> float:
+    """``1 - var(ref - est) / var(ref)`` in percent: how much of the reference's variation the
+    estimate follows, a constant offset forgiven (that is in :func:`variation_error`)."""
+    r, e = _finite_pair(ref, est)
+    if r.size < 2:
+        return float("nan")
+    v = float(np.var(r))
+    if v == 0.0:
+        return float("nan")
+    return float(100.0 * (1.0 - np.var(r - e) / v))
 
 
 def relative_error_percentiles(

@@ -15,6 +15,7 @@ Figures (each named as in the report):
 from __future__ import annotations
 
 import html
+import math
 import warnings
 from pathlib import Path
 from typing import Any
@@ -24,6 +25,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.ticker import FixedLocator, NullLocator  # noqa: E402
 from numpy.typing import NDArray  # noqa: E402
 
 from mmtele.analysis.metrics import amplitude_spectrum  # noqa: E402
@@ -35,14 +37,6 @@ DPI = 110
 C_MEAS = "#1f77b4"
 C_EST = "#d62728"
 C_TRUE = "#555555"
-
-
-def _magnified(window: tuple[float, float], span: float = 20.0) -> tuple[float, float]:
-    a, b = window
-    if b - a <= span:
-        return a, b
-    mid = 0.5 * (a + b)
-    return mid - 0.5 * span, mid + 0.5 * span
 
 
 def _trace(ax: Any, t: NDArray[np.float64], v: NDArray[np.float64], binned: bool,
@@ -59,16 +53,35 @@ def _trace(ax: Any, t: NDArray[np.float64], v: NDArray[np.float64], binned: bool
                     **style)
 
 
+def _fit_to_variation(ax: Any, t: NDArray[np.float64], *series: NDArray[np.float64]) -> None:
+    """Limits that show the forces' variation, not their start from zero (a filter's or an
+    estimator's first samples): the range after the run's first second, when the whole run's
+    range is more than twice that."""
+    v = np.concatenate(series)
+    t = np.concatenate([t] * len(series))
+    ok = np.isfinite(v) & (t > t[0] + 1.0)
+    if not ok.any():
+        return
+    lo, hi = float(np.min(v[ok])), float(np.max(v[ok]))
+    full = float(np.nanmax(v)) - float(np.nanmin(v))
+    span = hi - lo
+    if span > 0.0 and full > 2.0 * span:
+        ax.set_ylim(lo - 0.15 * span, hi + 0.15 * span)
+        ax.text(0.005, 0.02, "the first second off scale (the estimate starting from zero)",
+                transform=ax.transAxes, fontsize=7, color="0.4")
+
+
 def _force_figure(
     path: Path, t: NDArray[np.float64], meas: NDArray[np.float64], est: NDArray[np.float64],
-    windows: dict[str, tuple[float, float]], title: str, ylabel: str,
-    zoom: dict[str, Record], names: tuple[str, str, str], binned: bool,
+    windows: dict[str, tuple[float, float]], views: dict[str, tuple[float, float]], title: str,
+    ylabel: str, zoom: dict[str, Record], names: tuple[str, str, str], binned: bool,
 ) -> None:
     fig = plt.figure(figsize=(11, 6.2), dpi=DPI)
     grid = fig.add_gridspec(2, max(1, len(windows)), height_ratios=[1.1, 1.0])
     ax = fig.add_subplot(grid[0, :])
     _trace(ax, t, meas, binned, color=C_MEAS, lw=0.8, label="measured (filtered)")
     _trace(ax, t, est, binned, color=C_EST, lw=0.8, alpha=0.85, label="estimated")
+    _fit_to_variation(ax, t, meas, est)
     for name, (a, b) in windows.items():
         ax.axvspan(a, b, color="0.9", zorder=0)
         ax.text(0.5 * (a + b), 1.0, name, transform=ax.get_xaxis_transform(), ha="center",
@@ -78,8 +91,8 @@ def _force_figure(
     ax.set_ylabel(ylabel)
     ax.legend(loc="upper right", fontsize=8)
     ax.grid(alpha=0.3)
-    for i, (name, w) in enumerate(windows.items()):
-        a, b = _magnified(w)
+    for i, name in enumerate(windows):
+        a, b = views[name]
         z = zoom[name]
         sub = fig.add_subplot(grid[1, i])
         sub.plot(z("t"), z(names[0]), color=C_MEAS, lw=0.9, label="measured (filtered)")
@@ -96,30 +109,53 @@ def _force_figure(
     plt.close(fig)
 
 
+def _symlog_ticks(v: NDArray[np.float64], linthresh: float) -> list[float]:
+    """0 and at most four decades each side, none inside the linear band around zero (where
+    the labels either side of zero would overlap)."""
+    top = float(np.nanmax(np.abs(v), initial=0.0)) if np.isfinite(v).any() else 0.0
+    lo = math.ceil(math.log10(linthresh)) + 1
+    hi = max(lo, math.floor(math.log10(top)) if top > 0 else lo)
+    step = max(1, math.ceil((hi - lo + 1) / 4))
+    decades = [10.0**k for k in range(lo, hi + 1, step)]
+    return sorted([0.0, *decades, *(-d for d in decades)])
+
+
 def _parameters_figure(path: Path, c: Record, sc: Scenario) -> None:
     t = c("t")
     obj = sc.object
     fig, axes = plt.subplots(2, 2, figsize=(11, 6.5), dpi=DPI)
     ax = axes[0, 0]
-    for axis, color in zip("xyz", ("#1f77b4", "#2ca02c", "#9467bd"), strict=True):
-        _trace(ax, t, c(f"m_{axis}_hat"), c.binned, lw=0.8, color=color, label=f"m ({axis})")
-    ax.axhline(obj.mass, color="k", ls="--", lw=0.8, label="truth")
+    # the truth drawn first and faint, so that an estimate on it (m (z) mostly) stays visible
+    ax.axhline(obj.mass, color="0.55", ls="--", lw=0.8, label="truth", zorder=1)
+    for axis, color, w in zip("xyz", ("#1f77b4", "#2ca02c", "#9467bd"), (0.8, 0.8, 1.4),
+                              strict=True):
+        _trace(ax, t, c(f"m_{axis}_hat"), c.binned, lw=w, color=color, label=f"m ({axis})",
+               zorder=3 if axis == "z" else 2)
     ax.set_ylim(-0.5 * obj.mass, 2.5 * obj.mass)
     ax.set_ylabel("m [kg]")
     ax.legend(fontsize=7, ncol=2)
     ax.set_title("inertial: mass per axis")
-    specs = [("K_hat", obj.contact.K, "K [N/m^n]", "log"), ("B_hat", obj.contact.B,
-             "B [N s/m^(n+1)]", "symlog"), ("n_hat", obj.contact.n, "n [-]", "linear")]
-    for ax, (name, truth, label, scale) in zip(
+    fx = sc.estimation.flexible
+    specs = [("K_hat", obj.contact.K, "K [N/m^n]", "log", fx.K0),
+             ("B_hat", obj.contact.B, "B [N s/m^(n+1)]", "symlog", fx.B0),
+             ("n_hat", obj.contact.n, "n [-]", "linear", fx.n0)]
+    for ax, (name, truth, label, scale, guess) in zip(
             (axes[0, 1], axes[1, 0], axes[1, 1]), specs, strict=True):
+        # the initial guess, before the first sample: the thesis's K0 = 50 predicts 0.03 N at
+        # 3 mm where 13 N is measured, so its first update moves n from 1.3 to about 0.26
+        ax.plot([t[0]], [guess], marker="o", ms=5, mfc="none", color="k", ls="none",
+                label="initial guess", zorder=5)
         v = c(name)
         if scale == "log":
             v = np.where(v > 0, v, np.nan)
             ax.set_yscale("log")
         elif scale == "symlog":
-            ax.set_yscale("symlog", linthresh=max(abs(truth) * 1e-3, 1e-6))
-        _trace(ax, t, v, c.binned, lw=0.8, color=C_EST, label="estimate")
-        ax.axhline(truth, color="k", ls="--", lw=0.8, label="truth")
+            lt = max(abs(truth) * 1e-3, 1e-6)
+            ax.set_yscale("symlog", linthresh=lt, linscale=1.5)
+            ax.yaxis.set_major_locator(FixedLocator(_symlog_ticks(v, lt)))
+            ax.yaxis.set_minor_locator(NullLocator())
+        ax.axhline(truth, color="0.55", ls="--", lw=0.8, label="truth", zorder=1)
+        _trace(ax, t, v, c.binned, lw=0.8, color=C_EST, label="estimate", zorder=2)
         ax.set_ylabel(label)
         ax.set_title(f"flexible: {label.split()[0]}")
         ax.legend(fontsize=7)
@@ -255,17 +291,18 @@ def write_figures(run_dir: Path, record: NDArray[np.float64] | RecordSource,
         name = f"inertial_force_{ax}.png"
         cols = (f"f_wrist_{ax}_filt", f"f_wrist_{ax}_hat", f"f_wrist_{ax}_true")
         c = _overview(src, cols[:2])
-        zoom = {w: _zoom(src, span, cols) for w, span in sc.windows("inertial").items()}
+        zoom = {w: _zoom(src, span, cols) for w, span in sc.views("inertial").items()}
         _force_figure(run_dir / name, c("t"), c(cols[0]), c(cols[1]), sc.windows("inertial"),
+                      sc.views("inertial"),
                       f"inertial model: wrist force along {ax}", f"F_{ax} [N]", zoom, cols,
                       c.binned)
         names.append(name)
     cols = ("F1_filt", "F1_hat", "F1_true")
     c = _overview(src, cols[:2])
-    zoom = {w: _zoom(src, span, cols) for w, span in sc.windows("flexible").items()}
+    zoom = {w: _zoom(src, span, cols) for w, span in sc.views("flexible").items()}
     _force_figure(run_dir / "flexible_force.png", c("t"), c(cols[0]), c(cols[1]),
-                  sc.windows("flexible"), "flexible model: finger-1 force", "F1 [N]", zoom, cols,
-                  c.binned)
+                  sc.windows("flexible"), sc.views("flexible"), "flexible model: finger-1 force",
+                  "F1 [N]", zoom, cols, c.binned)
     names.append("flexible_force.png")
     _parameters_figure(run_dir / "parameters.png", _overview(
         src, ("m_x_hat", "m_y_hat", "m_z_hat", "K_hat", "B_hat", "n_hat")), sc)
@@ -277,8 +314,8 @@ def write_figures(run_dir: Path, record: NDArray[np.float64] | RecordSource,
     return names
 
 
-def _zoom(src: RecordSource, window: tuple[float, float], cols: tuple[str, ...]) -> Record:
-    a, b = _magnified(window)
+def _zoom(src: RecordSource, view: tuple[float, float], cols: tuple[str, ...]) -> Record:
+    a, b = view
     r0, r1 = src.rows_between(a, b)
     d = src.load(("t", *cols), r0, r1)
     return Record({n: d[:, i] for i, n in enumerate(("t", *cols))})
@@ -290,6 +327,13 @@ def _fmt(v: Any, digits: int = 2, unit: str = "") -> str:
     if isinstance(v, float):
         return f"{v:.{digits}f}{unit}"
     return html.escape(str(v))
+
+
+def _cell(v: Any, digits: int, unit: str) -> str:
+    """A figure for a table: a dash where there is none (no truth, no variation)."""
+    if v is None or (isinstance(v, float) and not np.isfinite(v)):
+        return "-"
+    return f"{v:.{digits}f}{unit}"
 
 
 def _explanation(sc: Scenario, metrics: dict[str, Any]) -> str:
@@ -347,12 +391,42 @@ def _explanation(sc: Scenario, metrics: dict[str, Any]) -> str:
             "<code>ln K + n ln x = ln F</code>, and with forgetting the covariance winds up in "
             "the unexcited directions, so they never settle (see <i>parameters.png</i>). "
             "Squeezing the grip (<code>paper-squeeze</code>) makes them identifiable.</p>"
-            "<p>The flexible force error is far below the thesis's 18 % and 7.4 %: with a held "
-            "grip the simulated finger force varies by only a few percent (the object's shift "
-            "under acceleration), so a wandering but force-fitting estimate still predicts it "
-            "well. The thesis's large errors point to force variations its model does not "
-            "contain; the simulator does not contain them either.</p>")
+            "<p>By the thesis's own measure (the mean error over the RMS force) the flexible "
+            "error is far below its 18 % and 7.4 %, but that measure divides by a 13 N grip "
+            "force that is almost all constant. Against the force's variation, which is what an "
+            "operator feels, the estimate fails: see the table below. With a held grip the "
+            "finger force varies because the object shifts between the fingers under "
+            "acceleration, its inertial load passing from one finger to the other. A contact "
+            "model of a held grip is a function of the penetration it sees, which does not "
+            "change, so it cannot produce that variation; its error's spectrum equals the "
+            "measured force's (<i>spectra.png</i>). The robust estimators take the shift out of "
+            "the finger force before they fit (<code>shift_compensation</code>), leaving the "
+            "contact to the flexible model and the shift to the inertial one.</p>")
+    parts.append(_variation_paragraph(metrics))
     return "\n".join(parts)
+
+
+def _variation_paragraph(metrics: dict[str, Any]) -> str:
+    """The share of each force's variation that its estimate follows, per window."""
+    rows = []
+    for kind, sec in (("inertial, x", metrics["inertial"]["x"]),
+                      ("flexible, finger 1", metrics["flexible"])):
+        for w, res in sec.items():
+            if not (isinstance(res, dict) and "variation_explained_vs_measured_pct" in res):
+                continue
+            rows.append(f"<tr><td>{kind}</td><td>{html.escape(w)}</td>"
+                        f"<td>{_cell(res['variation_explained_vs_measured_pct'], 1, ' %')}</td>"
+                        f"<td>{_cell(res.get('variation_explained_vs_true_pct'), 1, ' %')}</td>"
+                        f"<td>{_cell(res.get('variation_error_vs_measured_pct'), 1, ' %')}</td>"
+                        f"<td>{_cell(res['mean_error_vs_measured_pct'], 2, ' %')}</td></tr>")
+    return ("<p><b>The variation each estimate follows.</b> <code>1 - var(F - F_est) / "
+            "var(F)</code> over each window: 100 % follows every change of the force, 0 % is no "
+            "better than a constant at its mean, and less is worse. Beside it the error as a "
+            "share of the variation, <code>RMS(F - F_est) / RMS(F - mean F)</code>, and the "
+            "thesis's measure, which divides by <code>RMS F</code>.</p>"
+            "<table><tr><th>force</th><th>window</th><th>variation followed, vs measured</th>"
+            "<th>vs true</th><th>error / variation</th><th>thesis's measure</th></tr>"
+            + "".join(rows) + "</table>")
 
 
 def write_html(run_dir: Path, sc: Scenario, metrics: dict[str, Any], figures: list[str]) -> Path:

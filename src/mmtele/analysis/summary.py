@@ -19,6 +19,8 @@ from mmtele.analysis.metrics import (
     mean_tracking_error,
     parameter_error,
     relative_error_percentiles,
+    variation_error,
+    variation_explained,
 )
 from mmtele.analysis.source import ArraySource, RecordSource
 from mmtele.errors import LogFileError
@@ -112,6 +114,8 @@ def _errors(ref: dict[str, NDArray[np.float64]], est: NDArray[np.float64]) -> di
     out: dict[str, Any] = {}
     for label, r in ref.items():
         out[f"mean_error_vs_{label}_pct"] = mean_tracking_error(r, est)
+        out[f"variation_error_vs_{label}_pct"] = variation_error(r, est)
+        out[f"variation_explained_vs_{label}_pct"] = variation_explained(r, est)
     out["relative_error_vs_measured_pct"] = relative_error_percentiles(ref["measured"], est)
     return out
 
@@ -327,11 +331,21 @@ def compute_metrics(
         "flexible_error_fast_pct": flexible.get("fast", {}).get("mean_error_vs_measured_pct"),
         "flexible_error_slow_pct": flexible.get("slow", {}).get("mean_error_vs_measured_pct"),
         "mass_convergence_s": inertial["x"]["mass_convergence_s"],
+        # the share of the force's variation each estimate follows (metrics.variation_explained)
+        **{f"{kind}_explained_{w}_pct": res.get(w, {}).get("variation_explained_vs_measured_pct")
+           for kind, res in (("inertial", inertial["x"]), ("flexible", flexible))
+           for w in ("fast", "slow")},
     }
+    truth_final = {"m_kg": obj.mass, **{p: float(last[f"{p}_true"]) for p in ("K", "B", "n")}}
     out: dict[str, Any] = {
         "scenario": sc.name,
         "seed": sc.seed,
         "duration_s": sc.duration,
+        "estimators": {"flexible": sc.estimation.flexible.method,
+                       "inertial": sc.estimation.inertial.method},
+        # the truth at the end, beside the final estimates (NaN where a recording has none)
+        "truth_final": {k: (v if np.isfinite(v) else float("nan"))
+                        for k, v in truth_final.items()},
         "headline": headline,
         "thesis": THESIS,
         "inertial": inertial,

@@ -1,0 +1,81 @@
+"""The summary a run prints: the share of each force's variation its estimate follows (the
+headline), the thesis's own measure beside it, and the final estimates beside the truth, with
+units. A thesis estimator's row says in one line why it fails, since ``paper`` reproduces those
+failures on purpose."""
+
+from __future__ import annotations
+
+import math
+import textwrap
+from typing import Any
+
+WHY_THESIS_FAILS = {
+    "flexible": "the thesis's log-linear RLS, its failure reproduced on purpose: with the grip "
+                "held, ln K and n ln x cannot be told apart, so K, B and n wander; and the "
+                "finger force varies with the object's shift under acceleration, which a "
+                "contact model of a held grip cannot follow",
+    "inertial": "the thesis's RLS, its failure reproduced on purpose: in the slow band the "
+                "load falls to the wrist sensor's noise, so its mass drifts",
+}
+
+UNITS = {"m_kg": "kg", "K": "N/m^n", "B": "N s/m^(n+1)", "n": "-"}
+
+
+def _pct(v: Any, width: int = 10) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return f"{'-':>{width}s}"
+    return f"{v:{width - 2}.1f} %"
+
+
+def _num(v: Any) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return f"{'-':>12s}"
+    return f"{v:12.4g}"
+
+
+def summary_table(metrics: dict[str, Any]) -> str:
+    """The table ``mmtele run``, ``replay`` and ``report`` print."""
+    h = metrics["headline"]
+    th = metrics["thesis"]
+    inert, flex = metrics["inertial"]["x"], metrics["flexible"]
+
+    def of(section: dict[str, Any], w: str, key: str) -> Any:
+        return section.get(w, {}).get(key)
+
+    lines = [
+        f"{'':30s}{'variation followed':>22s}{'thesis measure: mean|e| / RMS F':>40s}",
+        f"{'estimate, window':30s}{'vs measured':>12s}{'vs true':>10s}"
+        f"{'thesis':>12s}{'vs measured':>14s}{'vs true':>12s}",
+    ]
+    for kind, sec in (("inertial (x)", inert), ("flexible", flex)):
+        short = kind.split()[0]
+        for w in [w for w in sec if isinstance(sec[w], dict) and "mean_error_vs_measured_pct"
+                  in sec[w]]:  # the windows the run had: fast and slow, or all
+            key = f"{short}_error_{w}_pct"
+            lines.append(f"{kind + ', ' + w + ' band':30s}"
+                         f"{_pct(of(sec, w, 'variation_explained_vs_measured_pct'), 12)}"
+                         f"{_pct(of(sec, w, 'variation_explained_vs_true_pct'))}"
+                         f"{_pct(th.get(key), 12)}{_pct(sec[w]['mean_error_vs_measured_pct'], 14)}"
+                         f"{_pct(of(sec, w, 'mean_error_vs_true_pct'), 12)}")
+    conv = h.get("mass_convergence_s")
+    reached = conv is not None and math.isfinite(conv)
+    lines.append(f"{'mass convergence (x, +-5 %)':30s}{'':22s}"
+                 f"{th['mass_convergence_s']:10.2f} s"
+                 + (f"{conv:12.2f} s" if reached else f"{'not reached':>14s}"))
+    truth = metrics.get("truth_final", {})
+    lines.append(f"{'final estimate':30s}{'estimate':>12s}{'truth':>12s}  unit")
+    finals = [("m (x)", inert.get("mass_final_kg"), "m_kg"), ("K", flex.get("K_final"), "K"),
+              ("B", flex.get("B_final"), "B"), ("n", flex.get("n_final"), "n")]
+    for label, v, key in finals:
+        lines.append(f"{'  ' + label:30s}{_num(v)}{_num(truth.get(key))}  {UNITS[key]}")
+    methods = metrics.get("estimators", {})
+    for kind in ("flexible", "inertial"):
+        if methods.get(kind) == "thesis":
+            lines += textwrap.wrap(f"{kind}: {WHY_THESIS_FAILS[kind]}", 96,
+                                   subsequent_indent="  ")
+    lines += textwrap.wrap("variation followed: 1 - var(F - F_est) / var(F) over the window, "
+                           "what an operator feels; the thesis's measure divides by RMS F, which "
+                           "a constant grip force dominates", 96, subsequent_indent="  ")
+    if "real_time_factor" in metrics:
+        lines.append(f"{'simulation speed':30s}{metrics['real_time_factor']:10.0f} x real time")
+    return "\n".join(lines)
