@@ -394,7 +394,7 @@ def _explanation(sc: Scenario, metrics: dict[str, Any]) -> str:
             "<p>By the thesis's own measure (the mean error over the RMS force) the flexible "
             "error is far below its 18 % and 7.4 %, but that measure divides by a 13 N grip "
             "force that is almost all constant. Against the force's variation, which is what an "
-            "operator feels, the estimate fails: see the table below. With a held grip the "
+            "operator feels, the estimate fails (the table at the top). With a held grip the "
             "finger force varies because the object shifts between the fingers under "
             "acceleration, its inertial load passing from one finger to the other. A contact "
             "model of a held grip is a function of the penetration it sees, which does not "
@@ -402,7 +402,6 @@ def _explanation(sc: Scenario, metrics: dict[str, Any]) -> str:
             "measured force's (<i>spectra.png</i>). The robust estimators take the shift out of "
             "the finger force before they fit (<code>shift_compensation</code>), leaving the "
             "contact to the flexible model and the shift to the inertial one.</p>")
-    parts.append(_variation_paragraph(metrics))
     return "\n".join(parts)
 
 
@@ -419,7 +418,7 @@ def _variation_paragraph(metrics: dict[str, Any]) -> str:
                         f"<td>{_cell(res.get('variation_explained_vs_true_pct'), 1, ' %')}</td>"
                         f"<td>{_cell(res.get('variation_error_vs_measured_pct'), 1, ' %')}</td>"
                         f"<td>{_cell(res['mean_error_vs_measured_pct'], 2, ' %')}</td></tr>")
-    return ("<p><b>The variation each estimate follows.</b> <code>1 - var(F - F_est) / "
+    return ("<p><code>1 - var(F - F_est) / "
             "var(F)</code> over each window: 100 % follows every change of the force, 0 % is no "
             "better than a constant at its mean, and less is worse. Beside it the error as a "
             "share of the variation, <code>RMS(F - F_est) / RMS(F - mean F)</code>, and the "
@@ -452,7 +451,7 @@ def write_html(run_dir: Path, sc: Scenario, metrics: dict[str, Any], figures: li
     ]
     table = "\n".join(
         f"<tr><td>{html.escape(name)}</td><td>{_fmt(th, 2, unit)}</td>"
-        f"<td><b>{_fmt(ours, 2, unit)}</b></td><td>{_fmt(tr, 2, unit) if tr is not None else ''}"
+        f"<td>{_fmt(ours, 2, unit)}</td><td>{_fmt(tr, 2, unit) if tr is not None else ''}"
         f"</td></tr>" for name, th, ours, tr, unit in rows)
     def span(w: str, p: str) -> str:
         r = flex.get(w, {}).get(f"{p}_range")
@@ -469,6 +468,7 @@ def write_html(run_dir: Path, sc: Scenario, metrics: dict[str, Any], figures: li
                           for w in sc.windows("flexible"))
     imgs = "\n".join(f'<figure><img src="{f}" alt="{f}"><figcaption>{f}</figcaption></figure>'
                      for f in figures)
+    variation = _variation_paragraph(metrics)
     counters = html.escape(str(metrics.get("counters", {})))
     clipped = {k: v for k, v in metrics.get("counters", {}).get("sensor_saturated", {}).items()
                if v}
@@ -504,10 +504,14 @@ code {{ background: #f5f5f5; padding: 0 3px; }}
 <p>Seed {sc.seed}, {sc.duration:g} s at {1.0 / sc.dt:g} Hz, one-way delays
 {1e3 * sc.channel.forward.delay:g} ms / {1e3 * sc.channel.backward.delay:g} ms; {speed}.</p>
 {warning}{warning_inc}
-<h2>Against the thesis</h2>
+<h2>The variation each estimate follows</h2>
+{variation}
+<h2>Against the thesis, by its own measure</h2>
 <p>Mean tracking error, <code>mean|F_ref - F_est| / RMS(F_ref)</code>, over the scenario's
 windows. "Measured" is the sensor signal after the robot side's filters, the force the estimator
-fits and the thesis plotted; "true" is the simulator's force.</p>
+fits and the thesis plotted; "true" is the simulator's force. For the grip force this measure
+divides by 13 N that are almost all constant, so it says little of how well the estimate follows
+the force (above).</p>
 <table><tr><th>figure</th><th>thesis</th><th>this run, vs measured</th><th>this run, vs true</th>
 </tr>
 {table}
