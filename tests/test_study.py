@@ -1,5 +1,6 @@
-"""The estimator study runs end to end (quick: three cases, two seeds) and its figures hold the
-claims the docs make of it."""
+"""The estimator study runs end to end (three cases, the thesis's and the recommended
+estimators, three seeds) and its figures hold the claims the docs make of it; --quick is a
+smaller smoke run."""
 
 from __future__ import annotations
 
@@ -13,11 +14,27 @@ from mmtele.cli import main
 
 @pytest.fixture(scope="module")
 def study(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    from mmtele.studies.estimators import QUICK_METHODS, run_study
+
     out = tmp_path_factory.mktemp("study")
-    assert main(["study", "estimators", "--quick", "--seeds", "3", "--quiet", "--out",
-                 str(out)]) == 0
+    run_study(out, seeds=3, cases_run=("grip held", "grip squeezed", "stiffness step"),
+              methods_run=QUICK_METHODS, references=True)
     assert (out / "report.html").is_file() and (out / "convergence_squeeze.png").is_file()
     return json.loads((out / "study.json").read_text())
+
+
+def test_quick_is_a_smoke_run_that_says_what_it_left_out(tmp_path: Path) -> None:
+    assert main(["study", "estimators", "--quick", "--quiet", "--out", str(tmp_path)]) == 0
+    r = json.loads((tmp_path / "study.json").read_text())
+    assert set(r["cases"]) == {"grip held", "grip squeezed"} and r["efficiency"] == {}
+    assert "No (a quick study): seeds" in (tmp_path / "report.html").read_text()
+
+
+def test_too_few_seeds_give_no_efficiency(study: dict) -> None:
+    for res in study["efficiency"].values():
+        if isinstance(res, dict) and "K" in res:
+            e = res["K"]["efficiency"]
+            assert e is None or e != e  # not estimated: null in JSON
 
 
 def test_gauss_newton_beats_the_thesis_where_it_can(study: dict) -> None:

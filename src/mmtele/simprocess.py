@@ -8,7 +8,8 @@ for the metrics and the report. The child writes:
 
 - ``timeseries.parquet``, a row group at a time (:class:`~mmtele.analysis.timeseries.
   TimeseriesWriter`), and the bag if asked;
-- on its standard output, one JSON line each: ``["progress", ticks]`` after each chunk, then
+- on its standard output, one JSON line each: ``["compiling"]`` first if numba has yet to
+  compile the loop, ``["progress", ticks]`` after each chunk, then
   ``["done", counters, wall_s]``, ``["interrupted", counters, ticks]`` (SIGINT or SIGTERM: the
   rows so far are in the file, readable) or ``["error", message, disk_full]``.
 
@@ -74,6 +75,8 @@ def simulate_into(run_dir: str, bag: bool, conn: Any) -> None:
                 recorder.write_rows(written[0], rows, cols)
             written[0] += rows.shape[0]
 
+        if not compiled_loop_cached():
+            conn.send(("compiling",))
         result = sim.run(chunk_ticks=chunk, progress=lambda n: conn.send(("progress", n)),
                          sink=sink)
         writer.close()
@@ -92,6 +95,26 @@ def simulate_into(run_dir: str, bag: bool, conn: Any) -> None:
         if not isinstance(exc, OSError | MmteleError):
             text = f"the simulation failed: {type(exc).__name__}: {text}"
         conn.send(("error", text, code in _FULL or "No space" in text or "too large" in text))
+
+
+COMPILING = ("compiling the simulation's loops (numba): once per install or code change, about "
+             "90 s on a 2-core machine; later runs load them from the cache in a second or two")
+
+
+def compiled_loop_cached() -> bool:
+    """Whether numba's cache holds the simulation loop, newer than its source: if not, the
+    first chunk compiles it, which a user should be told (the progress bar sits at 0 %)."""
+    import os
+
+    from mmtele.simulation.loop import run_ticks
+
+    impl = run_ticks._cache._impl  # type: ignore[attr-defined]  # numba keeps no public API
+    index = Path(impl.locator._cache_path) / f"{impl.filename_base}.nbi"
+    source = Path(sys.modules[run_ticks.__module__].__file__ or "")
+    try:
+        return os.path.getmtime(index) >= os.path.getmtime(source)
+    except OSError:
+        return False
 
 
 def _interrupt(signum: int, frame: Any) -> None:
@@ -118,6 +141,8 @@ def simulate(run_dir: Path, bag: bool, progress: Any = None) -> tuple[str, Any, 
             if msg[0] == "progress":
                 if report and progress is not None:
                     progress(msg[1])
+            elif msg[0] == "compiling":
+                print(f"mmtele: {COMPILING}", file=sys.stderr, flush=True)
             else:
                 got = tuple(msg)
         return got

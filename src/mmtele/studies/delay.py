@@ -63,13 +63,15 @@ def run_study(out_dir: Path, progress: Callable[[str], None] | None = None, repo
     t0 = time.perf_counter()
     rtts = QUICK_RTT_MS if quick else RTT_MS
     sweep: dict[str, dict[str, dict[str, Any]]] = {}
+    total, done = len(CONDITIONS) * len(ARCHS) * len(rtts), 0
     for cond, c in CONDITIONS.items():
         sweep[cond] = {}
         for arch in ARCHS:
             rows: dict[str, Any] = {}
             for rtt in rtts:
                 rows[str(rtt)] = run_case(arch, rtt, c["loss"], c["jitter_fraction"])
-                say(f"{cond} {arch} {rtt} ms: grip {rows[str(rtt)]['grip_error_pct']:.1f} %, "
+                done += 1
+                say(f"[{done}/{total}] {cond} {arch} {rtt} ms: grip {rows[str(rtt)]['grip_error_pct']:.1f} %, "
                     f"hand {rows[str(rtt)]['hand_error_pct']:.1f} %, "
                     f"{'stable' if rows[str(rtt)]['stable'] else 'UNSTABLE'}")
             sweep[cond][arch] = rows

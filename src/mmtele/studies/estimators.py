@@ -149,7 +149,8 @@ def _efficiency(seeds: int, progress: Callable[[str], None]) -> dict[str, Any]:
     no_forget = ["estimation.flexible.forgetting=1.0", "estimation.inertial.forgetting=1.0"]
     out: dict[str, Any] = {}
     bound: dict[str, float] | None = None
-    for flex, inert in METHODS[:2]:
+    total = 2 * seeds
+    for i_method, (flex, inert) in enumerate(METHODS[:2]):
         finals: dict[str, list[float]] = {"K": [], "B": [], "n": [], "m": []}
         for seed in range(1, seeds + 1):
             sc = _scenario("paper-squeeze", [f"seed={seed}"], flex, inert, no_forget)
@@ -170,7 +171,7 @@ def _efficiency(seeds: int, progress: Callable[[str], None]) -> dict[str, Any]:
                          "m": inertial_crlb(a, sig_w, bias=True, bias_prior_var=prior)["m"],
                          "m_no_prior": inertial_crlb(a, sig_w, bias=True)["m"],
                          "m_axis_x": inertial_axis_crlb(a[:, 0], 0.0, sig_w)}
-            progress(f"efficiency {flex}/{inert} seed {seed}")
+            progress(f"[{i_method * seeds + seed}/{total}] efficiency {flex}/{inert} seed {seed}")
         assert bound is not None
         sc0 = load_scenario("paper-squeeze")
         truth = {"K": sc0.object.contact.K, "B": sc0.object.contact.B,
@@ -184,8 +185,9 @@ def _efficiency(seeds: int, progress: Callable[[str], None]) -> dict[str, Any]:
             crlb = bound["m_axis_x"] if (p == "m" and inert == "thesis") else bound[p]
             res[p] = {"mean": float(arr.mean()), "bias_pct": 100.0 * (arr.mean() - truth[p])
                       / truth[p], "std": math.sqrt(var) if var == var else float("nan"),
-                      "crlb_std": math.sqrt(crlb), "efficiency": crlb / var if var > 0 else
-                      float("nan"),
+                      "crlb_std": math.sqrt(crlb),
+                      "efficiency": crlb / var if var > 0 and arr.size >= MIN_EFFICIENCY_SEEDS
+                      else float("nan"),
                       # a variance from n seeds is known to about sqrt(2 / (n - 1))
                       "efficiency_rel_uncertainty": math.sqrt(2.0 / max(arr.size - 1, 1))}
         out[f"{flex}/{inert}"] = res
@@ -254,23 +256,37 @@ def _references(progress: Callable[[str], None]) -> dict[str, Any]:
     return out
 
 
-QUICK_CASES = ("grip held", "grip squeezed", "stiffness step")
+QUICK_CASES = ("grip held", "grip squeezed")
+QUICK_METHODS = METHODS[:2]
+"""``--quick``: two cases (held, squeezed), the thesis's estimators and the recommended ones,
+no efficiency runs and no comparison with padasip and statsmodels (a smoke run)."""
+
+MIN_EFFICIENCY_SEEDS = 8
+"""Fewer seeds give a variance known to worse than +-50 % (its relative uncertainty is
+``sqrt(2 / (n - 1))``): the efficiency is then reported as not estimated."""
 
 
 def run_study(out_dir: Path, seeds: int = 16, progress: Callable[[str], None] | None = None,
-              report: bool = True, quick: bool = False) -> dict[str, Any]:
-    """Run the whole study into ``out_dir``; returns its results. ``quick`` runs three cases
-    (held, squeezed, stiffness step), for a smoke test."""
+              report: bool = True, quick: bool = False, cases_run: tuple[str, ...] | None = None,
+              methods_run: list[tuple[str, str]] | None = None,
+              references: bool | None = None) -> dict[str, Any]:
+    """Run the study into ``out_dir``; returns its results. ``quick``: :data:`QUICK_CASES` with
+    :data:`QUICK_METHODS`, no efficiency runs and no references, a smoke run. ``cases_run``,
+    ``methods_run`` and ``references`` choose otherwise (the tests' selection)."""
     say = progress or (lambda _msg: None)
     out_dir.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
     cases: dict[str, Any] = {}
     traces: dict[str, dict[str, Any]] = {}
-    for label, base, extra in CASES:
-        if quick and label not in QUICK_CASES:
-            continue
+    methods = methods_run or (QUICK_METHODS if quick else METHODS)
+    wanted = cases_run or (QUICK_CASES if quick else tuple(c[0] for c in CASES))
+    todo = [c for c in CASES if c[0] in wanted]
+    if references is None:
+        references = not quick
+    done = 0
+    for label, base, extra in todo:
         cases[label] = {}
-        for flex, inert in METHODS:
+        for flex, inert in methods:
             sc = _scenario(base, extra, flex, inert)
             r = build(sc).run()
             metrics = compute_metrics(r.record, r.columns, sc, r.counters, r.wall_s)
@@ -281,11 +297,14 @@ def run_study(out_dir: Path, seeds: int = 16, progress: Callable[[str], None] | 
                 traces.setdefault(label, {})[f"{flex}/{inert}"] = {
                     name: rec(name)[keep] for name in ("t", "K_hat", "n_hat", "B_hat",
                                                        "m_x_hat", "K_true")}
-            say(f"{label}: {flex}/{inert}")
+            done += 1
+            say(f"[{done}/{len(todo) * len(methods)}] {label}: {flex}/{inert}")
+    if quick:
+        seeds = 0
     results: dict[str, Any] = {
         "cases": cases,
-        "efficiency": _efficiency(seeds, say),
-        "references": _references(say),
+        "efficiency": _efficiency(seeds, say) if seeds else {},
+        "references": _references(say) if references else {},
         "thesis": THESIS,
         "seeds": seeds,
     }

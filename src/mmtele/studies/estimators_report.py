@@ -13,6 +13,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from mmtele.studies.estimators import MIN_EFFICIENCY_SEEDS  # noqa: E402
+
 COLORS = {"thesis/thesis": "#7f7f7f", "gauss_newton/mass_bias": "#d62728",
           "double_stage/mass_bias": "#1f77b4", "kelvin_voigt/mass_bias": "#2ca02c"}
 DPI = 110
@@ -24,6 +26,13 @@ def _fmt(v: Any, digits: int = 2, unit: str = "") -> str:
     if abs(v) >= 1e4:
         return f"{v:.2e}{unit}"
     return f"{v:.{digits}f}{unit}"
+
+
+def _sig(v: Any, digits: int = 3) -> str:
+    """``digits`` significant digits, for spreads that span decades (a std of 2e-6)."""
+    if v is None or not isinstance(v, int | float) or not math.isfinite(v):
+        return "&ndash;"
+    return f"{v:.{digits}g}"
 
 
 def _traces_figure(path: Path, traces: dict[str, Any], title: str, window: tuple[float, float],
@@ -159,11 +168,14 @@ def write_study_report(out_dir: Path, results: dict[str, Any],
             continue
         for p, e in res.items():
             eff_rows.append(
-                f"<tr><td>{html.escape(name)}</td><td>{p}</td><td>{_fmt(e['mean'], 4)}</td>"
-                f"<td>{_fmt(e['bias_pct'], 3)}</td><td>{_fmt(e['std'], 5)}</td>"
-                f"<td>{_fmt(e['crlb_std'], 5)}</td><td><b>{_fmt(e['efficiency'], 2)}</b> &plusmn; "
-                f"{_fmt(e['efficiency'] * e['efficiency_rel_uncertainty'], 2)}</td>"
-                f"</tr>")
+                f"<tr><td>{html.escape(name)}</td><td>{p}</td><td>{_sig(e['mean'], 5)}</td>"
+                f"<td>{_sig(e['bias_pct'])}</td><td>{_sig(e['std'])}</td>"
+                f"<td>{_sig(e['crlb_std'])}</td><td>" + (
+                    f"<b>{_fmt(e['efficiency'], 2)}</b> &plusmn; "
+                    f"{_fmt(e['efficiency'] * e['efficiency_rel_uncertainty'], 2)}"
+                    if math.isfinite(e["efficiency"]) else
+                    f"not estimated (fewer than {MIN_EFFICIENCY_SEEDS} seeds)")
+                + "</td></tr>")
     ref_rows = []
     def ref_cell(e: dict[str, Any], impl: str) -> str:
         diff = _fmt(e.get(f"{impl}_max_rel_diff"), 2)
@@ -216,7 +228,8 @@ against the filtered measurement. The thesis had {th['inertial_error_fast_pct']}
 {''.join(rows)}
 </table>
 <h2>Efficiency against the Cramer-Rao bound</h2>
-<p>{results['seeds']} seeds of the squeezed grip, without forgetting; the bound uses the true
+<p>{results['seeds'] or "No (a quick study):"} seeds of the squeezed grip, without forgetting;
+the bound uses the true
 inputs and the sensors' white noise, so it is a lower bound for estimators that see filtered,
 noisy inputs.</p>
 <table><tr><th>method</th><th>parameter</th><th>mean</th><th>bias %</th><th>std</th>
