@@ -71,7 +71,8 @@ def run_study(out_dir: Path, progress: Callable[[str], None] | None = None, repo
             for rtt in rtts:
                 rows[str(rtt)] = run_case(arch, rtt, c["loss"], c["jitter_fraction"])
                 done += 1
-                say(f"[{done}/{total}] {cond} {arch} {rtt} ms: grip {rows[str(rtt)]['grip_error_pct']:.1f} %, "
+                say(f"[{done}/{total}] {cond} {arch} {rtt} ms: "
+                    f"grip {rows[str(rtt)]['grip_error_pct']:.1f} %, "
                     f"hand {rows[str(rtt)]['hand_error_pct']:.1f} %, "
                     f"{'stable' if rows[str(rtt)]['stable'] else 'UNSTABLE'}")
             sweep[cond][arch] = rows
