@@ -221,8 +221,26 @@ def _cmd_teleop(args: argparse.Namespace) -> int:
         sd = v.get("difference_in_std")
         print(f"{p:4s} live {v['live']:.6g}  in-process {v['in_process']:.6g}  "
               f"({v['difference_pct']:+.2f} %" + (f", {sd:+.2f} std)" if sd is not None else ")"))
-    print(f"run: {out}")
+    print(_teleop_verdict(s))
+    print(f"report: {out / 'report.html'}" if not args.no_report else f"run: {out}")
     return 0
+
+
+def _teleop_verdict(s: dict[str, Any]) -> str:
+    """One line: ticks within their period, the link's health, and whether a fade was seen."""
+    clocks = {k: s["sides"][k]["clock"] for k in ("slave", "master")}
+    missed = {k: c["missed_deadlines"] / max(c["ticks"], 1) for k, c in clocks.items()}
+    loss = s["sides"]["master"].get("link_loss", {})
+    losses = int(loss.get("losses_detected", 0))
+    ticks = ("ticks within their period" if max(missed.values()) < 0.01 else
+             "ticks late: " + ", ".join(f"{k} missed {100 * v:.1f} %" for k, v in missed.items()))
+    link = ("link healthy" if losses == 0 else
+            f"link lost {losses} time(s), each faded out and back "
+            f"(detection to zero force at most {max(loss.get('fade_after_detection_ticks') or [0])}"
+            " ticks)")
+    fade = ("fade tested" if losses else "fade not tested (the link never dropped; kill a side "
+            "to test it)")
+    return f"verdict: {ticks}; {link}; {fade}"
 
 
 def _fresh_folder(parent: Path, stem: str) -> Path:

@@ -102,19 +102,15 @@ COMPILING = ("compiling the simulation's loops (numba): once per install or code
 
 
 def compiled_loop_cached() -> bool:
-    """Whether numba's cache holds the simulation loop, newer than its source: if not, the
-    first chunk compiles it, which a user should be told (the progress bar sits at 0 %)."""
-    import os
-
+    """Whether numba's cache holds the simulation loop for its present source (numba stamps a
+    cache with a hash of the source file): if not, the first chunk compiles it, which a user
+    should be told, as the progress bar sits at 0 % meanwhile."""
     from mmtele.simulation.loop import run_ticks
 
-    impl = run_ticks._cache._impl  # type: ignore[attr-defined]  # numba keeps no public API
-    index = Path(impl.locator._cache_path) / f"{impl.filename_base}.nbi"
-    source = Path(sys.modules[run_ticks.__module__].__file__ or "")
-    try:
-        return os.path.getmtime(index) >= os.path.getmtime(source)
-    except OSError:
-        return False
+    try:  # numba has no public API for this; its index loader returns {} for a stale index
+        return bool(run_ticks._cache._cache_file._load_index())  # type: ignore[attr-defined]
+    except Exception:  # noqa: BLE001 - no cache, or another numba: say nothing wrong
+        return True
 
 
 def _interrupt(signum: int, frame: Any) -> None:

@@ -329,6 +329,16 @@ def _fmt(v: Any, digits: int = 2, unit: str = "") -> str:
     return html.escape(str(v))
 
 
+def _title(sc: Scenario, metrics: dict[str, Any]) -> str:
+    """What ran: a scenario, a replay of a recording, or a live run."""
+    if "replay" in metrics:
+        r = metrics["replay"]
+        return f"replay of {Path(str(r['source'])).name} ({r['kind']}), scenario {sc.name}"
+    if "live" in metrics:
+        return f"live run, scenario {sc.name}"
+    return sc.name
+
+
 def _cell(v: Any, digits: int, unit: str) -> str:
     """A figure for a table: a dash where there is none (no truth, no variation)."""
     if v is None or (isinstance(v, float) and not np.isfinite(v)):
@@ -343,7 +353,17 @@ def _explanation(sc: Scenario, metrics: dict[str, Any]) -> str:
     pen = flex["penetration_range_mm"]
     parts = [f"<p>Estimators: flexible <code>{html.escape(sc.estimation.flexible.method)}</code>,"
              f" inertial <code>{html.escape(sc.estimation.inertial.method)}</code>.</p>"]
-    if "fast" in inert and "slow" in inert:
+    if "fast" in inert and "slow" in inert and not metrics.get("has_truth", True):
+        fast, slow = inert["fast"], inert["slow"]
+        parts.append(
+            "<p><b>Inertial model.</b> The recording carries no truth, so the estimates are "
+            "judged against the measured force alone: the per-axis model follows "
+            f"{_fmt(fast['variation_explained_vs_measured_pct'], 1)} % of the wrist force's "
+            "variation in the fast band and "
+            f"{_fmt(slow['variation_explained_vs_measured_pct'], 1)} % in the slow band, where "
+            "the force is smaller by the square of the frequency ratio and nearer the sensor's "
+            "noise.</p>")
+    elif "fast" in inert and "slow" in inert:
         fast, slow = inert["fast"], inert["slow"]
         parts.append(
             "<p><b>Inertial model.</b> In the fast band the object's inertial force "
@@ -361,13 +381,22 @@ def _explanation(sc: Scenario, metrics: dict[str, Any]) -> str:
             "rigid-object run (<code>paper-rigid</code>) "
             "gives the same figures, so flexibility is not the cause: the thesis's control "
             "experiment.</p>")
-    if squeezing:
+    method = sc.estimation.flexible.method
+    if squeezing and method != "thesis":
+        parts.append(
+            "<p><b>Flexible model, grip squeezed.</b> The operator squeezes and releases, so "
+            f"the penetration sweeps {pen[0]:.2f}-{pen[1]:.2f} mm: the force's dependence on "
+            "the penetration is now seen over a range, which tells <code>K</code> from "
+            f"<code>n</code>, and the <code>{html.escape(method)}</code> estimator fits them "
+            "where the data determine them (<i>parameters.png</i>).</p>")
+    elif squeezing:
         parts.append(
             "<p><b>Flexible model, grip squeezed.</b> The operator squeezes and releases, so "
             f"the penetration sweeps {pen[0]:.2f}-{pen[1]:.2f} mm and <code>ln x</code> varies: "
             "the regressor <code>[1, xdot, ln x]</code> now has independent columns for "
-            "<code>ln K</code> and <code>n</code>, and the same log-linear RLS that wanders with a "
-            "held grip recovers <code>K</code> and <code>n</code> near the truth. <code>B</code> "
+            "<code>ln K</code> and <code>n</code>, and the thesis's log-linear RLS, which wanders "
+            "with a held grip, recovers <code>K</code> and <code>n</code> near the truth. "
+            "<code>B</code> "
             "stays poorly determined: the penetration rate is small, so "
             "<code>(B/K) xdot</code> carries little of the force and its estimate is noise.</p>")
     elif sc.estimation.flexible.method != "thesis":
@@ -449,26 +478,47 @@ def write_html(run_dir: Path, sc: Scenario, metrics: dict[str, Any], figures: li
         ("Mass convergence (x, +-5 %)", THESIS["mass_convergence_s"],
          h["mass_convergence_s"], None, " s"),
     ]
+    truth = bool(metrics.get("has_truth", True))
     table = "\n".join(
         f"<tr><td>{html.escape(name)}</td><td>{_fmt(th, 2, unit)}</td>"
-        f"<td>{_fmt(ours, 2, unit)}</td><td>{_fmt(tr, 2, unit) if tr is not None else ''}"
-        f"</td></tr>" for name, th, ours, tr, unit in rows)
+        f"<td>{_fmt(ours, 2, unit)}</td>"
+        + (f"<td>{_fmt(tr, 2, unit) if tr is not None else ''}</td>" if truth else "")
+        + "</tr>" for name, th, ours, tr, unit in rows)
+    true_head = "<th>this run, vs true</th>" if truth else ""
     def span(w: str, p: str) -> str:
         r = flex.get(w, {}).get(f"{p}_range")
         return "" if r is None else f"{r[0]:.3g} to {r[1]:.3g}"
 
     params = "\n".join(
-        f"<tr><td>{p}</td><td>{truth:.4g}</td><td>{flex[f'{p}_final']:.4g}</td>"
+        f"<tr><td>{p}</td><td>{_cell(tv if truth else None, 4, '')}</td>"
+        f"<td>{flex[f'{p}_final']:.4g}</td>"
         f"<td>{_fmt(flex[f'{p}_convergence_s'], 2, ' s')}</td>"
         + "".join(f"<td>{span(w, p)}</td>" for w in sc.windows("flexible"))
         + "</tr>"
-        for p, truth in (("K", sc.object.contact.K), ("B", sc.object.contact.B),
-                         ("n", sc.object.contact.n)))
+        for p, tv in (("K", sc.object.contact.K), ("B", sc.object.contact.B),
+                      ("n", sc.object.contact.n)))
     drift_heads = "".join(f"<th>range, {html.escape(w)} band</th>"
                           for w in sc.windows("flexible"))
     imgs = "\n".join(f'<figure><img src="{f}" alt="{f}"><figcaption>{f}</figcaption></figure>'
                      for f in figures)
     variation = _variation_paragraph(metrics)
+    bands = {"fast", "slow"}
+    if bands <= set(sc.windows("inertial")) and bands <= set(sc.windows("flexible")):
+        thesis_section = f"""<h2>Against the thesis, by its own measure</h2>
+<p>Mean tracking error, <code>mean|F_ref - F_est| / RMS(F_ref)</code>, over the scenario's
+windows. "Measured" is the sensor signal after the robot side's filters, the force the estimator
+fits and the thesis plotted; "true" is the simulator's force. For the grip force this measure
+divides by 13 N that are almost all constant, so it says little of how well the estimate follows
+the force (above).</p>
+<table><tr><th>figure</th><th>thesis</th><th>this run, vs measured</th>{true_head}
+</tr>
+{table}
+</table>"""
+    else:
+        thesis_section = ("<h2>Against the thesis</h2><p>This run has no fast and slow bands "
+                          "(its windows: " + ", ".join(sc.windows("flexible")) + "), so the "
+                          "thesis's figures, which are per band, do not apply to it.</p>")
+    title = _title(sc, metrics)
     counters = html.escape(str(metrics.get("counters", {})))
     clipped = {k: v for k, v in metrics.get("counters", {}).get("sensor_saturated", {}).items()
                if v}
@@ -487,7 +537,7 @@ def write_html(run_dir: Path, sc: Scenario, metrics: dict[str, Any], figures: li
         warning_inc = ""
     doc = f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8">
-<title>mmtele report: {html.escape(sc.name)}</title>
+<title>mmtele report: {html.escape(title)}</title>
 <style>
 body {{ font-family: system-ui, sans-serif; max-width: 1200px; margin: 2em auto; padding: 0 1em;
        color: #222; }}
@@ -499,23 +549,14 @@ figure {{ margin: 1.5em 0; }} img {{ max-width: 100%; }}
 figcaption {{ font-size: 0.8em; color: #666; }}
 code {{ background: #f5f5f5; padding: 0 3px; }}
 </style></head><body>
-<h1>mmtele report: {html.escape(sc.name)}</h1>
+<h1>mmtele report: {html.escape(title)}</h1>
 <p>{html.escape(sc.description)}</p>
 <p>Seed {sc.seed}, {sc.duration:g} s at {1.0 / sc.dt:g} Hz, one-way delays
 {1e3 * sc.channel.forward.delay:g} ms / {1e3 * sc.channel.backward.delay:g} ms; {speed}.</p>
 {warning}{warning_inc}
 <h2>The variation each estimate follows</h2>
 {variation}
-<h2>Against the thesis, by its own measure</h2>
-<p>Mean tracking error, <code>mean|F_ref - F_est| / RMS(F_ref)</code>, over the scenario's
-windows. "Measured" is the sensor signal after the robot side's filters, the force the estimator
-fits and the thesis plotted; "true" is the simulator's force. For the grip force this measure
-divides by 13 N that are almost all constant, so it says little of how well the estimate follows
-the force (above).</p>
-<table><tr><th>figure</th><th>thesis</th><th>this run, vs measured</th><th>this run, vs true</th>
-</tr>
-{table}
-</table>
+{thesis_section}
 <h2>Flexible parameters</h2>
 <table><tr><th>parameter</th><th>truth</th><th>final estimate</th><th>convergence (&plusmn;5 %)</th>
 {drift_heads}</tr>

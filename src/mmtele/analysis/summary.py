@@ -336,13 +336,18 @@ def compute_metrics(
            for kind, res in (("inertial", inertial["x"]), ("flexible", flexible))
            for w in ("fast", "slow")},
     }
-    truth_final = {"m_kg": obj.mass, **{p: float(last[f"{p}_true"]) for p in ("K", "B", "n")}}
+    truth_final = {p: float(last[f"{p}_true"]) for p in ("K", "B", "n")}
+    # a recording without the simulator's truth columns has no truth of the mass either: the
+    # scenario's mass is then only the configuration's, not a measured fact
+    has_truth = bool(np.isfinite(truth_final["K"]))
+    truth_final = {"m_kg": obj.mass if has_truth else float("nan"), **truth_final}
     out: dict[str, Any] = {
         "scenario": sc.name,
         "seed": sc.seed,
         "duration_s": sc.duration,
         "estimators": {"flexible": sc.estimation.flexible.method,
                        "inertial": sc.estimation.inertial.method},
+        "has_truth": has_truth,
         # the truth at the end, beside the final estimates (NaN where a recording has none)
         "truth_final": {k: (v if np.isfinite(v) else float("nan"))
                         for k, v in truth_final.items()},
