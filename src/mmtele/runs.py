@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import errno
 import shutil
+import sys
 import warnings
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -322,6 +323,9 @@ def replay_into(source: Path, out_dir: Path, scenario: str | None = None,
     folder.write()
     with _incomplete_on_failure(folder, run_dir):
         counters: dict[str, Any] = {}
+        print(f"mmtele: read {y.shape[0]} ticks from {source}; now the estimators over every "
+              "tick, then the analysis (a 150 s recording takes some 20 s here)",
+              file=sys.stderr, flush=True)
         rec = replay(y, sc, counters)
         write_scenario(run_dir / SCENARIO, sc)
         writer = TimeseriesWriter(run_dir / TIMESERIES, COLUMNS_T)

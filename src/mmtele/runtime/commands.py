@@ -167,6 +167,11 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
     return 0
 
 
+def say(msg: str) -> None:
+    """A progress line on stderr, so that a long wait is never silent."""
+    print(f"mmtele: {msg}", file=sys.stderr, flush=True)
+
+
 def _last_line(log: Path) -> str:
     """The last line of a side's log that says something (its one-line error), or a note."""
     try:
@@ -267,6 +272,10 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
             conn = ["--connect", endpoint]
             prefixes = ("mmtele", "mmtele")
         start_at = time.time() + 8.0  # both clocks start together, after their warm-up
+        relay = f"the relay ({1e3 * rtt:g} ms round trip), " if rtt else ""
+        say(f"started the robot side, {relay}the operator side: their clocks start in 8 s and "
+            f"run {duration:g} s; the "
+            f"comparison and the report follow (logs in {out})")
         for which, prefix, net in (("slave", prefixes[0], slave_net),
                                    ("master", prefixes[1], conn)):
             if foxglove is not None:  # the operator side on the port given, the robot side next
@@ -290,6 +299,7 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
         for f in logs.values():
             f.close()
     names = (["relay"] if rtt is not None else []) + ["slave", "master"]
+    say("the sides are done: comparing with an in-process run and writing the report")
     failed = [(name, p.returncode) for name, p in zip(names, procs, strict=False)
               if p.returncode not in (0, -signal.SIGTERM)]
     if failed:

@@ -102,6 +102,12 @@ def _case_figures(sc: Scenario, rec: Record, metrics: dict[str, Any]) -> dict[st
                                      for w in sc.windows("flexible")},
         "flexible_error_vs_measured_pct": {w: flex[w]["mean_error_vs_measured_pct"]
                                            for w in sc.windows("flexible")},
+        # the share of each force's variation the estimate follows (the run's headline)
+        "inertial_variation_followed_pct": {
+            w: metrics["inertial"]["x"][w]["variation_explained_vs_measured_pct"]
+            for w in sc.windows("inertial")},
+        "flexible_variation_followed_pct": {
+            w: flex[w]["variation_explained_vs_measured_pct"] for w in sc.windows("flexible")},
         "identifiable_fraction": flex.get("identifiable_fraction"),
         "resets": metrics.get("counters", {}).get("flexible_resets"),
     }
@@ -319,16 +325,19 @@ def run_study(out_dir: Path, seeds: int = 16, progress: Callable[[str], None] | 
 
 def summary_lines(results: dict[str, Any]) -> list[str]:
     """The headline table for the terminal."""
-    lines = [f"{'case':16s}{'method':28s}{'K err':>9s}{'n err':>9s}{'B err':>9s}"
-             f"{'m err':>9s}{'F flex':>9s}{'F inert':>9s}"]
+    lines = [f"{'':44s}{'error at the end':^36s}{'variation followed':^20s}",
+             f"{'case':16s}{'method':28s}{'K':>9s}{'n':>9s}{'B':>9s}"
+             f"{'m':>9s}{'flex':>10s}{'inert':>10s}"]
     for label, methods in results["cases"].items():
         for name, v in methods.items():
-            fl = v["flexible_model_error_pct"]
-            il = v["inertial_model_error_pct"]
+            fv = v["flexible_variation_followed_pct"]
+            iv = v["inertial_variation_followed_pct"]
             lines.append(
                 f"{label:16s}{name:28s}{_p(v['K_final_error_pct'])}{_p(v['n_final_error_pct'])}"
                 f"{_p(v['B_final_error_pct'])}{_p(v['mass_final_error_pct'])}"
-                f"{_p(fl.get('slow', fl.get('all')))}{_p(il.get('fast', il.get('all')))}")
+                f" {_p(fv.get('fast', fv.get('all')))}{_p(iv.get('fast', iv.get('all')))}")
+    lines.append("variation followed, fast band: 1 - var(F - F_est) / var(F) against the "
+                 "measured force")
     return lines
 
 

@@ -145,8 +145,8 @@ def write_study_report(out_dir: Path, results: dict[str, Any],
     for label, methods in cases.items():
         for name, v in methods.items():
             fl, il = v["flexible_model_error_pct"], v["inertial_model_error_pct"]
-            fm = v["flexible_error_vs_measured_pct"]
-            im = v["inertial_error_vs_measured_pct"]
+            fm = v["flexible_variation_followed_pct"]
+            im = v["inertial_variation_followed_pct"]
             ch = v.get("change_0") or {}
             ident = v.get("identifiable_fraction") or {}
             rows.append(
@@ -214,16 +214,20 @@ th {{ background: #f3f3f3; }} img {{ max-width: 100%; }}
 <p>Every estimator on every case, from the same initial guess (K = 50, B = 5, n = 1.3,
 m = 0.5 kg). Errors are relative to the truth at the end of the run; "model force error" is
 <code>mean|F(theta_hat, true state) - F_true| / RMS(F_true)</code> over the fast / slow window,
-what a local model with these parameters would render; "vs measured" is the thesis's measure
-against the filtered measurement. The thesis had {th['inertial_error_fast_pct']} % /
+what a local model with these parameters would render; "variation followed" is
+<code>1 - var(F - F_est) / var(F)</code> against the filtered measurement, the share of the
+force's variation that the estimate follows (the thesis's measure divides by the RMS force, which
+a constant grip force dominates). The thesis had {th['inertial_error_fast_pct']} % /
 {th['inertial_error_slow_pct']} % (inertial) and {th['flexible_error_fast_pct']} % /
 {th['flexible_error_slow_pct']} % (flexible) against measured, and its mass settled after
 {th['mass_convergence_s']} s. The study took {results['wall_s']:.0f} s.</p>
 <h2>Cases</h2>
 <table><tr><th>case</th><th>method (flexible/inertial)</th><th>K err %</th><th>n err %</th>
-<th>B err %</th><th>finger model force err %, fast / slow</th><th>finger vs measured %</th>
+<th>B err %</th><th>finger model force err %, fast / slow</th>
+<th>finger force variation followed %, fast / slow</th>
 <th>K to 2 % [s]</th><th>K re-converged after step [s]</th><th>K identifiable (fraction of run)</th>
-<th>m err %</th><th>wrist model force err %, fast / slow</th><th>wrist vs measured %</th>
+<th>m err %</th><th>wrist model force err %, fast / slow</th>
+<th>wrist force variation followed %, fast / slow</th>
 <th>m to 1 % after first motion [s]</th></tr>
 {''.join(rows)}
 </table>
