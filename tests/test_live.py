@@ -61,6 +61,10 @@ def _wait_for_rows(journal: Path, rows: int, timeout: float = 100.0) -> None:
 def test_two_processes_over_the_relay_estimate_as_one_process_does(tmp_path: Path) -> None:
     s = teleop("live", [], 10.0, 0.1, tmp_path, report=False)
     slave, master = s["sides"]["slave"], s["sides"]["master"]
+    from mmtele.analysis.timeseries import read_scenario
+
+    # the folder carries a valid scenario as long as the run, so mmtele report can redraw it
+    assert 0.0 < read_scenario(tmp_path / "scenario.yaml").duration <= 10.0
     # a command every tick once the handshake (through the relay's 100 ms) has agreed the
     # session, which on a loaded machine may be a few ticks after the common start
     assert 9800 <= master["commands_sent"] <= 10000 and master["link"]["sessions_agreed"] >= 1

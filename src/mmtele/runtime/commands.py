@@ -12,6 +12,7 @@ import socket
 import subprocess
 import sys
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -234,7 +235,8 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
     folder.add("link.key", "relay.log", "relay.json", "slave.log", "master.log", "bag/",
                *(f"{w}.{ext}" for w in ("slave", "master") for ext in
                  ("rows", "rows.json", "parquet", "json")),
-               "timeseries.parquet", "metrics.json", "report.html", "inertial_force_x.png",
+               "timeseries.parquet", "scenario.yaml", "metrics.json", "report.html",
+               "inertial_force_x.png",
                "inertial_force_y.png", "inertial_force_z.png", "flexible_force.png",
                "parameters.png", "spectra.png", "rendered.png")
     folder.write()
@@ -430,6 +432,19 @@ def summarise(out: Path, scenario: str, overrides: list[str], rtt: float | None,
     metrics = compute_metrics(merged, cols, sc, {
         "samples_rejected": sides["slave"].get("samples_rejected")})
     metrics["live"] = summary
+    from mmtele.analysis.timeseries import write_scenario
+
+    # so that mmtele report can redraw this folder: a valid scenario as long as the live run,
+    # its protocol cut where the run ended (the comparison above ran the uncut one, whose ticks
+    # up to there are the same script)
+    saved = sc
+    if n * sc.dt < load_scenario(scenario, overrides).duration:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            saved = load_scenario(scenario, [*overrides, f"channel.forward.delay={one_way}",
+                                             f"channel.backward.delay={one_way}",
+                                             f"duration={n * sc.dt}"])
+    write_scenario(out / "scenario.yaml", saved)
     write_metrics(out / "metrics.json", metrics)
     if report:
         from mmtele.runs import write_report
