@@ -32,7 +32,7 @@ def _readme_commands() -> list[tuple[str, str]]:
 
 
 def _concrete(line: str) -> list[str]:
-    """A README command line as argv: placeholders filled, optional parts dropped."""
+    """A README command line as argv: its metavariables filled in, optional parts dropped."""
     line = line.split(" / ")[0]
     line = re.sub(r"\[--set [^\]]*\]", "--set seed=2", line)
     line = re.sub(r"\[--seeds N\]", "--seeds 2", line)

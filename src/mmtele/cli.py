@@ -346,7 +346,7 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--seeds", type=int, default=16, help="seeds for the efficiency runs")
     st.add_argument("--quiet", action="store_true", help="no progress lines")
     st.add_argument("--quick", action="store_true",
-                    help="a smoke run: three estimator cases, or three delays")
+                    help="a smoke run: two estimator cases and two estimators, or three delays")
     st.set_defaults(func=_cmd_study)
     for which, alias, helptext in (
             ("robot", "slave", "run the robot side live (Zenoh; alias: slave)"),

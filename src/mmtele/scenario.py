@@ -807,39 +807,40 @@ def set_override(data: dict[str, Any], assignment: str) -> dict[str, Any]:
 def load_scenario(name_or_path: str | Path, overrides: list[str] | None = None) -> Scenario:
     """Load, merge with its ``base``, apply ``overrides`` and validate a scenario."""
     path = find_scenario(name_or_path)
-    data = _resolve(path)
-    data.setdefault("name", path.stem)
+    base = _resolve(path)
+    base.setdefault("name", path.stem)
+    data = base
     for assignment in overrides or []:
         data = set_override(data, assignment)
     try:
         return scenario_from_dict(data, source=repr(str(path)))
     except ScenarioError:
-        shorter = _shortened(path, overrides or [])
+        durations = [o for o in overrides or [] if o.split("=", 1)[0].strip() == "duration"]
+        if not durations:
+            raise
+        others = base
+        for assignment in overrides or []:
+            if assignment not in durations:
+                others = set_override(others, assignment)
+        shorter = _shortened(others, durations[-1])
         if shorter is None:
             raise
         return shorter
 
 
-def _shortened(path: Path, overrides: list[str]) -> Scenario | None:
-    """With ``--set duration=T`` shorter than the scenario's protocol: the protocol cut at ``T``
-    (segments shortened or dropped, windows clipped or dropped, later changes dropped), and a
-    warning that says what was cut. None if the scenario is invalid for another reason."""
+def _shortened(data: dict[str, Any], duration: str) -> Scenario | None:
+    """With ``--set duration=T`` shorter than the scenario's protocol: the protocol of ``data``
+    (the scenario with every other override) cut at ``T`` (segments shortened or dropped,
+    windows clipped or dropped, later changes dropped), and a warning that says what was cut.
+    None if the scenario is invalid for another reason."""
     import warnings
 
     from pydantic import TypeAdapter
 
-    durations = [o for o in overrides if o.split("=", 1)[0].strip() == "duration"]
-    if not durations:
-        return None
-    data = _resolve(path)
-    data.setdefault("name", path.stem)
-    for assignment in overrides:
-        if assignment not in durations:
-            data = set_override(data, assignment)
     try:
         full = Scenario.model_validate(data)
         T = float(TypeAdapter(Time).validate_python(
-            parse_yaml(durations[-1].split("=", 1)[1], "duration")))
+            parse_yaml(duration.split("=", 1)[1], "duration")))
     except (ValidationError, ValueError):
         return None
     if not 0.0 < T < full.duration:
