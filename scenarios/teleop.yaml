@@ -16,7 +16,8 @@ master:
   operator: hand
 estimation:
   flexible: {method: gauss_newton}
-  inertial: {method: mass_bias}
+  inertial: {method: mass_bias, m0: 500 g}  # the default prior, not the thesis's exact guess
+  beside: null                              # these are already mmtele's estimators
 channel:
   forward: {delay: 50 ms}
   backward: {delay: 50 ms}

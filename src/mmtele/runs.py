@@ -42,6 +42,8 @@ TIMESERIES = "timeseries.parquet"
 SCENARIO = "scenario.yaml"
 METRICS = "metrics.json"
 
+BESIDE = "beside.parquet"  # mmtele.simulation.beside
+BESIDE_FIGURE = "beside.png"
 COLUMNS_T = tuple(COLUMNS)
 RECORD_CHOICES = ("full", "summary", "none")
 FIGURES = ("inertial_force_x.png", "inertial_force_y.png", "inertial_force_z.png",
@@ -57,7 +59,8 @@ BAG_BYTES_PER_TICK = 520
 def disk_needed(sc: Scenario, bag: bool) -> int:
     """Bytes a run of ``sc`` writes at most (its time series, which ``summary`` and ``none``
     also write before they delete it, and the bag)."""
-    return sc.n_ticks * (PARQUET_BYTES_PER_TICK + (BAG_BYTES_PER_TICK if bag else 0)) \
+    series = 2 if sc.estimation.beside is not None else 1  # and the estimators beside
+    return sc.n_ticks * (series * PARQUET_BYTES_PER_TICK + (BAG_BYTES_PER_TICK if bag else 0)) \
         + 5_000_000
 
 
@@ -98,12 +101,35 @@ def _disk_error(exc: BaseException, run_dir: Path) -> MmteleError:
 
 
 def write_report(run_dir: Path, record: Any, columns: tuple[str, ...] | None, sc: Scenario,
-                 metrics: dict[str, Any]) -> Path:
-    """Figures and ``report.html`` for a run (imports matplotlib only when called)."""
+                 metrics: dict[str, Any], beside: Any = None) -> Path:
+    """Figures and ``report.html`` for a run (imports matplotlib only when called); ``beside``:
+    the estimators beside's record source, if the run has one."""
     from mmtele.analysis.report import write_figures, write_html
 
-    figures = write_figures(run_dir, record, columns, sc)
+    figures = write_figures(run_dir, record, columns, sc, beside)
     return write_html(run_dir, sc, metrics, figures)
+
+
+def beside_metrics(sc: Scenario, run_dir: Path, n_rows: int,
+                   counters: dict[str, Any] | None) -> tuple[dict[str, Any] | None, Any]:
+    """The metrics of the estimators beside (:mod:`mmtele.simulation.beside`) and their record
+    source; ``(None, None)`` if the run has none, or a record cut short (an interrupted run)."""
+    from mmtele.analysis.source import ParquetSource
+    from mmtele.analysis.summary import compute_metrics
+
+    second = sc.beside()
+    path = run_dir / BESIDE
+    if second is None or not path.is_file():
+        return None, None
+    src = ParquetSource(path)
+    if src.n_rows != n_rows:
+        return None, None
+    m = compute_metrics(src, None, second, None)
+    out = {k: m[k] for k in ("estimators", "has_truth", "truth_final", "headline", "inertial",
+                             "flexible")}
+    if counters:
+        out["counters"] = counters
+    return out, src
 
 
 def execute(
@@ -129,7 +155,7 @@ def execute(
         pass  # the bag extra, named before the run starts
     check_disk(run_dir, sc, bag)
     folder = claim(run_dir, "run", sc.name, sc.seed, force)
-    folder.add(SCENARIO, TIMESERIES, METRICS)
+    folder.add(SCENARIO, TIMESERIES, METRICS, *((BESIDE,) if sc.estimation.beside else ()))
     if bag:
         folder.add("bag/")
     folder.write()
@@ -179,6 +205,7 @@ def _execute(sc: Scenario, run_dir: Path, folder: RunFolder,
     metrics = _analyse(sc, run_dir, a, b, report=report and record != "none", folder=folder)
     if record != "full":
         (run_dir / TIMESERIES).unlink()
+        (run_dir / BESIDE).unlink(missing_ok=True)
     folder.finish("complete", record=record)
     return metrics, run_dir
 
@@ -194,15 +221,19 @@ def _analyse(sc: Scenario, run_dir: Path, counters: dict[str, Any], wall_s: floa
     src = ParquetSource(run_dir / TIMESERIES)
     if src.n_rows < 2:
         raise LogFileError(f"the run in {str(run_dir)!r} recorded fewer than two ticks")
+    counters = dict(counters)
+    second, bsrc = beside_metrics(sc, run_dir, src.n_rows, counters.pop("beside", None))
     metrics = compute_metrics(src, None, sc, counters, wall_s)
+    if second is not None:
+        metrics["beside"] = second
     if incomplete is not None:
         metrics["incomplete"] = {"ticks": int(incomplete), "of": sc.n_ticks}
     write_metrics(run_dir / METRICS, metrics)
     if report:
         if folder is not None:
-            folder.add(*FIGURES)
+            folder.add(*FIGURES, *((BESIDE_FIGURE,) if bsrc is not None else ()))
             folder.write()
-        write_report(run_dir, src, None, sc, metrics)
+        write_report(run_dir, src, None, sc, metrics, bsrc)
     return metrics
 
 
@@ -227,13 +258,17 @@ def regenerate(run_dir: Path) -> tuple[dict[str, Any], Path]:
         except LogFileError:
             old = {}
     metrics = compute_metrics(src, None, sc, old.get("counters"), old.get("wall_s"))
+    second, bsrc = beside_metrics(sc, run_dir, src.n_rows,
+                                  (old.get("beside") or {}).get("counters"))
+    if second is not None:
+        metrics["beside"] = second
     for key in ("replay", "live"):  # what the run knew besides its record
         if key in old:
             metrics[key] = old[key]
     if src.n_rows < sc.n_ticks:
         metrics["incomplete"] = {"ticks": int(src.n_rows), "of": sc.n_ticks}
     write_metrics(run_dir / METRICS, metrics)
-    path = write_report(run_dir, src, None, sc, metrics)
+    path = write_report(run_dir, src, None, sc, metrics, bsrc)
     return metrics, path
 
 
@@ -273,7 +308,7 @@ def replay_into(source: Path, out_dir: Path, scenario: str | None = None,
     from mmtele.analysis.limits import check_analysable
     from mmtele.analysis.source import JournalSource, ParquetSource
     from mmtele.analysis.summary import compute_metrics
-    from mmtele.analysis.timeseries import TimeseriesWriter, write_metrics, write_scenario
+    from mmtele.analysis.timeseries import write_metrics, write_scenario
     from mmtele.bag.messages import BagError
     from mmtele.bag.replay import measured_from_record, read_bag, replay, resample
     from mmtele.scenario import load_scenario
@@ -328,24 +363,40 @@ def replay_into(source: Path, out_dir: Path, scenario: str | None = None,
               file=sys.stderr, flush=True)
         rec = replay(y, sc, counters)
         write_scenario(run_dir / SCENARIO, sc)
-        writer = TimeseriesWriter(run_dir / TIMESERIES, COLUMNS_T)
-        for i in range(0, rec.shape[0], 10_000):
-            writer.append(rec[i:i + 10_000])
-        writer.close()
+        _write_series(run_dir / TIMESERIES, rec)
         del rec
+        second_sc = sc.beside()
+        second_counters: dict[str, Any] = {}
+        if second_sc is not None:  # the estimators beside, over the same samples
+            folder.add(BESIDE, BESIDE_FIGURE)
+            folder.write()
+            _write_series(run_dir / BESIDE, replay(y, second_sc, second_counters))
         src = ParquetSource(run_dir / TIMESERIES)
         with warnings.catch_warnings():  # a recording has no truth: those metrics are NaN
             warnings.simplefilter("ignore", RuntimeWarning)
             metrics = compute_metrics(src, None, sc, counters)
+            second, bsrc = beside_metrics(sc, run_dir, src.n_rows, second_counters or None)
+            if second is not None:
+                metrics["beside"] = second
             bad = counters["samples_rejected"]["total"]
             metrics["replay"] = {"source": str(source), "kind": kind, "ticks": int(y.shape[0]),
                                  "missing_samples": int(np.isnan(y).sum()),
                                  "rejected_samples": bad, "skipped_files": skipped}
             write_metrics(run_dir / METRICS, metrics)
             if report:
-                write_report(run_dir, src, None, sc, metrics)
+                write_report(run_dir, src, None, sc, metrics, bsrc)
         folder.finish("complete")
     return metrics, run_dir
+
+
+def _write_series(path: Path, rec: Any) -> None:
+    """A record in memory to a Parquet time series."""
+    from mmtele.analysis.timeseries import TimeseriesWriter
+
+    writer = TimeseriesWriter(path, COLUMNS_T)
+    for i in range(0, rec.shape[0], 10_000):
+        writer.append(rec[i:i + 10_000])
+    writer.close()
 
 
 _MEASURED = tuple(["F1_meas", "w_meas"] + [f"{q}_{ax}_meas" for q in ("p_ee", "v_ee", "f_wrist")

@@ -251,7 +251,8 @@ class InertialEstimatorConfig(_RobustCoreConfig):
     excitation gate on the acceleration."""
 
     method: Literal["thesis", "mass_bias"] = "thesis"
-    m0: Mass = Field(0.305, gt=0.0)
+    m0: Mass = Field(0.5, gt=0.0, description="initial mass [kg]: a stated prior, never the "
+                     "object's (the paper scenario sets the thesis's own guess, 305 g)")
     P0: float = Field(1.0, gt=0.0)
     forgetting: float = Field(0.9998, gt=0.0, le=1.0)
     bias: bool = True
@@ -259,9 +260,21 @@ class InertialEstimatorConfig(_RobustCoreConfig):
     m_max: Mass = Field(100.0, gt=0.0)
 
 
+class BesideConfig(_Strict):
+    """A second set of estimators that the robot side runs beside the first on the same
+    samples, for comparison only: its parameters are recorded, never sent (mmtele.simulation.
+    beside). By default mmtele's own robust pair."""
+
+    flexible: FlexibleEstimatorConfig = FlexibleEstimatorConfig(method="gauss_newton")
+    inertial: InertialEstimatorConfig = InertialEstimatorConfig(method="mass_bias")
+
+
 class EstimationConfig(_Strict):
     flexible: FlexibleEstimatorConfig = FlexibleEstimatorConfig()
     inertial: InertialEstimatorConfig = InertialEstimatorConfig()
+    beside: BesideConfig | None = Field(
+        None, description="a second set of estimators over the same samples, recorded beside "
+        "the first for the report (null: none)")
     packet_rate: Frequency = Field(100.0, gt=0.0, description="parameter packets per second")
 
 
@@ -530,6 +543,16 @@ class Scenario(_Strict):
         if self.channel.deadband is not None and self.master.architecture == "mmt":
             gap = max(gap, self.channel.keepalive)
         return b.delay + b.vary + 3.0 * b.jitter + gap + 0.1
+
+    def beside(self) -> Scenario | None:
+        """This scenario with the estimators beside (``estimation.beside``) in the place of the
+        first set; None if it has none."""
+        b = self.estimation.beside
+        if b is None:
+            return None
+        est = self.estimation.model_copy(update={"flexible": b.flexible,
+                                                 "inertial": b.inertial, "beside": None})
+        return self.model_copy(update={"estimation": est})
 
     @property
     def n_ticks(self) -> int:

@@ -10,8 +10,10 @@ for the metrics and the report. The child writes:
   TimeseriesWriter`), and the bag if asked;
 - on its standard output, one JSON line each: ``["compiling"]`` first if numba has yet to
   compile the loop, ``["progress", ticks]`` after each chunk, then
-  ``["done", counters, wall_s]``, ``["interrupted", counters, ticks]`` (SIGINT or SIGTERM: the
-  rows so far are in the file, readable) or ``["error", message, disk_full]``.
+  ``["beside"]`` when the estimators beside (:mod:`mmtele.simulation.beside`) start over the
+  samples just written, ``["done", counters, wall_s]``, ``["interrupted", counters, ticks]``
+  (SIGINT or SIGTERM: the rows so far are in the file, readable) or
+  ``["error", message, disk_full]``.
 
 The child is ``python -m mmtele.simprocess RUN_DIR [--bag]``: it reads the resolved scenario the
 parent wrote into the folder, and shares nothing else with it (no multiprocessing, whose
@@ -58,7 +60,7 @@ def simulate_into(run_dir: str, bag: bool, conn: Any) -> None:
     sim = build(sc, keep=False)
     writer = None
     try:
-        writer = TimeseriesWriter(folder / TIMESERIES, cols)
+        series = writer = TimeseriesWriter(folder / TIMESERIES, cols)
         recorder = None
         chunk = PIECE_TICKS
         if bag:
@@ -70,7 +72,7 @@ def simulate_into(run_dir: str, bag: bool, conn: Any) -> None:
         written = [0]
 
         def sink(rows: Any) -> None:  # each piece to disk as soon as it has run
-            writer.append(rows)
+            series.append(rows)
             if recorder is not None:
                 recorder.write_rows(written[0], rows, cols)
             written[0] += rows.shape[0]
@@ -80,7 +82,14 @@ def simulate_into(run_dir: str, bag: bool, conn: Any) -> None:
         result = sim.run(chunk_ticks=chunk, progress=lambda n: conn.send(("progress", n)),
                          sink=sink)
         writer.close()
-        conn.send(("done", result.counters, result.wall_s))
+        writer = None
+        counters = dict(result.counters)
+        if sc.estimation.beside is not None:
+            from mmtele.simulation.beside import run_beside
+
+            conn.send(("beside",))
+            counters["beside"] = run_beside(folder, sc, TIMESERIES)
+        conn.send(("done", counters, result.wall_s))
     except KeyboardInterrupt:
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # one interrupt: now keep what ran
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
@@ -99,6 +108,10 @@ def simulate_into(run_dir: str, bag: bool, conn: Any) -> None:
 
 COMPILING = ("compiling the simulation's loops (numba): once per install or code change, about "
              "90 s on a 2-core machine; later runs load them from the cache in a second or two")
+
+
+BESIDE = ("now the estimators beside (estimation.beside) over the same samples, then the "
+          "analysis")
 
 
 def compiled_loop_cached() -> bool:
@@ -139,6 +152,9 @@ def simulate(run_dir: Path, bag: bool, progress: Any = None) -> tuple[str, Any, 
                     progress(msg[1])
             elif msg[0] == "compiling":
                 print(f"mmtele: {COMPILING}", file=sys.stderr, flush=True)
+            elif msg[0] == "beside":
+                if report and progress is not None:
+                    print(f"\nmmtele: {BESIDE}", file=sys.stderr, flush=True)
             else:
                 got = tuple(msg)
         return got

@@ -33,6 +33,72 @@ def _num(v: Any) -> str:
     return f"{v:12.4g}"
 
 
+def _dash_or(v: Any, digits: int, unit: str) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-"
+    return f"{v:.{digits}f}{unit}"
+
+
+def beside_rows(metrics: dict[str, Any]) -> list[tuple[str, Any, Any, Any, int, str]]:
+    """(quantity, first set, second set, truth, digits, unit) for the table and the console."""
+    first, second = metrics, metrics["beside"]
+    truth = bool(metrics.get("has_truth", True))
+    ref = "true" if truth else "raw"
+    rows: list[tuple[str, Any, Any, Any, int, str]] = []
+    for kind, get in (("inertial (x)", lambda m: m["inertial"]["x"]),
+                      ("flexible", lambda m: m["flexible"])):
+        for w, res in get(first).items():
+            if not (isinstance(res, dict) and "variation_explained_vs_raw_pct" in res):
+                continue
+            other = get(second).get(w, {})
+            rows.append((f"{kind}, {w}: variation followed vs {ref}",
+                         res.get(f"variation_explained_vs_{ref}_pct"),
+                         other.get(f"variation_explained_vs_{ref}_pct"), None, 1, " %"))
+            if kind.startswith("inertial") and truth:
+                rows.append((f"{kind}, {w}: mass error, mean |e|",
+                             res["mass_error_pct"]["mean_abs"],
+                             other.get("mass_error_pct", {}).get("mean_abs"), None, 1, " %"))
+    ix, bx = first["inertial"]["x"], second["inertial"]["x"]
+    if truth:
+        rows.append(("mass convergence (x, +-5 %)", ix["mass_convergence_s"],
+                     bx["mass_convergence_s"], None, 2, " s"))
+    tf = metrics.get("truth_final", {})
+    rows.append(("final m (x) [kg]", ix["mass_final_kg"], bx["mass_final_kg"], tf.get("m_kg"),
+                 4, ""))
+    for p, unit in (("K", "N/m^n"), ("B", "N s/m^(n+1)"), ("n", "-")):
+        rows.append((f"final {p} [{unit}]", first["flexible"][f"{p}_final"],
+                     second["flexible"][f"{p}_final"], tf.get(p), 4, ""))
+    frac = second["flexible"].get("identifiable_fraction")
+    if frac:
+        for p in ("K", "n"):
+            rows.append((f"{p} reported identifiable (share of ticks)", None,
+                         100.0 * frac[p], None, 0, " %"))
+    return rows
+
+
+def figure(v: Any, digits: int, unit: str) -> str:
+    """A table figure: significant digits for the parameters, fixed for percentages."""
+    if unit or v is None or not isinstance(v, float | int) or not math.isfinite(v):
+        return _dash_or(v, digits, unit)
+    return f"{v:.{digits}g}"
+
+
+def beside_lines(metrics: dict[str, Any]) -> list[str]:
+    """The console's block of both sets."""
+    b = metrics["beside"]["estimators"]
+    a = metrics["estimators"]
+    head = f"{a['flexible']}/{a['inertial']}"
+    other = f"{b['flexible']}/{b['inertial']}"
+    truth = bool(metrics.get("has_truth", True))
+    lines = [f"{'beside, on the same samples':46s}{head:>14s}{other:>25s}"
+             + (f"{'truth':>10s}" if truth else "")]
+    for q, x, y, t, d, u in beside_rows(metrics):
+        t = t if truth else None
+        lines.append(f"{'  ' + q:46s}{figure(x, d, u):>14s}{figure(y, d, u):>25s}"
+                     f"{figure(t, d, u) if t is not None else '':>10s}".rstrip())
+    return lines
+
+
 def summary_table(metrics: dict[str, Any]) -> str:
     """The table ``mmtele run``, ``replay`` and ``report`` print."""
     h = metrics["headline"]
@@ -76,6 +142,8 @@ def summary_table(metrics: dict[str, Any]) -> str:
     lines += textwrap.wrap("variation followed: 1 - var(F - F_est) / var(F) over the window, "
                            "what an operator feels; the thesis's measure divides by RMS F, which "
                            "a constant grip force dominates", 96, subsequent_indent="  ")
+    if "beside" in metrics:
+        lines += beside_lines(metrics)
     if "real_time_factor" in metrics:
         lines.append(f"{'simulation speed':30s}{metrics['real_time_factor']:10.0f} x real time")
     return "\n".join(lines)

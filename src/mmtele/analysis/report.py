@@ -9,7 +9,9 @@ Figures (each named as in the report):
   (Figures E.7 and E.11-E.13);
 - ``spectra.png``: log-log amplitude spectra of the estimation error and of the measured force,
   for the inertial x axis and the flexible model (Figures E.5, E.6, E.9, E.10);
-- ``rendered.png``: the forces the operator side renders on the device, with its limits.
+- ``rendered.png``: the forces the operator side renders on the device, with its limits;
+- ``beside.png``, for a run with estimators beside (``estimation.beside``): both sets' mass,
+  ``K`` and ``n``, and their wrist force in the slow band (:mod:`mmtele.analysis.beside_report`).
 """
 
 from __future__ import annotations
@@ -282,9 +284,11 @@ def _overview(src: RecordSource, names: tuple[str, ...]) -> Record:
 
 
 def write_figures(run_dir: Path, record: NDArray[np.float64] | RecordSource,
-                  columns: tuple[str, ...] | None, sc: Scenario) -> list[str]:
+                  columns: tuple[str, ...] | None, sc: Scenario,
+                  beside: RecordSource | None = None) -> list[str]:
     """Draw every figure into ``run_dir``; returns their file names. ``record``: the record in
-    memory, or a :class:`~mmtele.analysis.source.RecordSource` read a block at a time."""
+    memory, or a :class:`~mmtele.analysis.source.RecordSource` read a block at a time;
+    ``beside``: the record of the estimators beside, if the run has them (``beside.png``)."""
     src = record if isinstance(record, RecordSource) else ArraySource(record, columns or ())
     names = []
     for ax in "xyz":
@@ -311,6 +315,11 @@ def write_figures(run_dir: Path, record: NDArray[np.float64] | RecordSource,
         src, ("F_finger_raw", "F_finger_render", "f_hand_x_render", "f_hand_y_render",
               "f_hand_z_render")), sc)
     names += ["parameters.png", "spectra.png", "rendered.png"]
+    if beside is not None and sc.beside() is not None:
+        from mmtele.analysis.beside_report import FIGURE, beside_figure
+
+        beside_figure(run_dir / FIGURE, src, beside, sc)
+        names.insert(0, FIGURE)
     return names
 
 
@@ -520,6 +529,11 @@ the force (above).</p>
         thesis_section = ("<h2>Against the thesis</h2><p>This run has no fast and slow bands "
                           "(its windows: " + ", ".join(sc.windows("flexible")) + "), so the "
                           "thesis's figures, which are per band, do not apply to it.</p>")
+    beside = ""
+    if "beside" in metrics and sc.beside() is not None:
+        from mmtele.analysis.beside_report import beside_section
+
+        beside = beside_section(sc, metrics)
     title = _title(sc, metrics)
     counters = html.escape(str(metrics.get("counters", {})))
     clipped = {k: v for k, v in metrics.get("counters", {}).get("sensor_saturated", {}).items()
@@ -558,6 +572,7 @@ code {{ background: #f5f5f5; padding: 0 3px; }}
 {warning}{warning_inc}
 <h2>The variation each estimate follows</h2>
 {variation}
+{beside}
 {thesis_section}
 <h2>Flexible parameters</h2>
 <table><tr><th>parameter</th><th>truth</th><th>final estimate</th><th>convergence (&plusmn;5 %)</th>

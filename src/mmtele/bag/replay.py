@@ -221,13 +221,48 @@ def measured_from_record(record: NDArray[np.float64], columns: Sequence[str]
 
 @njit(cache=True)
 def replay_ticks(y: NDArray[np.float64], h: float, rs: RobotSide,
-                 rec: NDArray[np.float64]) -> None:
-    """The robot side's processing over every row of ``y``, recorded as a run records it."""
+                 rec: NDArray[np.float64], k0: int) -> None:
+    """The robot side's processing over every row of ``y`` (ticks ``k0``, ``k0 + 1``, ...),
+    recorded as a run records it."""
     ro = rs.ro
     for k in range(y.shape[0]):
-        robot_side_tick(k, y[k], rs.cfg, rs.gate, rs.filters, rs.est, ro)
-        rec[k, Col.T] = k * h
+        robot_side_tick(k0 + k, y[k], rs.cfg, rs.gate, rs.filters, rs.est, ro)
+        rec[k, Col.T] = (k0 + k) * h
         record_robot_side(rec, k, y[k], ro)
+
+
+class Replayer:
+    """The robot side of a scenario, fed a recording's inputs a block at a time: the same
+    estimates, to the bit, as one call over the whole recording."""
+
+    def __init__(self, sc: Any) -> None:
+        from mmtele.simulation.builder import build_robot_side
+
+        self.h = sc.dt
+        self.rs = build_robot_side(sc)
+        self.k = 0
+
+    def feed(self, y: NDArray[np.float64], rec: NDArray[np.float64] | None = None
+             ) -> NDArray[np.float64]:
+        """The next rows of inputs ``y`` (n, N_SENSOR); returns their record (n, N_COLUMNS),
+        written into ``rec`` if given (other columns are left as they are)."""
+        if rec is None:
+            rec = np.full((y.shape[0], N_COLUMNS), np.nan)
+        replay_ticks(np.ascontiguousarray(y, dtype=np.float64), self.h, self.rs, rec, self.k)
+        self.k += y.shape[0]
+        return rec
+
+    def counters(self) -> dict[str, Any]:
+        """What the robot side's input gate refused, by channel and kind, and how many samples
+        each estimator used and skipped."""
+        from mmtele.simulation.builder import samples_rejected
+
+        est = self.rs.est
+        return {"samples_rejected": samples_rejected(self.rs.gate),
+                "flexible_used": int(est.flex_counts[0]),
+                "flexible_skipped": int(est.flex_counts[1]),
+                "inertial_used": [int(v) for v in est.inert_counts[:, 0]],
+                "inertial_skipped": [int(v) for v in est.inert_counts[:, 1]]}
 
 
 def replay(y: NDArray[np.float64], sc: Any,
@@ -235,19 +270,12 @@ def replay(y: NDArray[np.float64], sc: Any,
     """Run the robot side of scenario ``sc`` over the inputs ``y``; returns the record
     ``(N, N_COLUMNS)`` (columns :data:`~mmtele.simulation.record.COLUMNS`). ``counters``, if
     given, receives what the robot side's input gate refused, by channel and kind."""
-    from mmtele.simulation.builder import build_robot_side, samples_rejected
-
-    rec = np.full((y.shape[0], N_COLUMNS), np.nan)
-    rs = build_robot_side(sc)
-    replay_ticks(np.ascontiguousarray(y, dtype=np.float64), sc.dt, rs, rec)
+    r = Replayer(sc)
+    rec = r.feed(y)
     if counters is not None:
-        counters["samples_rejected"] = samples_rejected(rs.gate)
-        counters["flexible_used"] = int(rs.est.flex_counts[0])
-        counters["flexible_skipped"] = int(rs.est.flex_counts[1])
-        counters["inertial_used"] = [int(v) for v in rs.est.inert_counts[:, 0]]
-        counters["inertial_skipped"] = [int(v) for v in rs.est.inert_counts[:, 1]]
+        counters.update(r.counters())
     return rec
 
 
-__all__ = ["COLUMNS", "INPUTS", "measured_from_record", "parse_topic_map", "read_bag",
+__all__ = ["COLUMNS", "INPUTS", "Replayer", "measured_from_record", "parse_topic_map", "read_bag",
            "replay", "resample"]

@@ -1,0 +1,68 @@
+"""Estimators beside: a second set of estimators over a run's own samples, for comparison.
+
+The robot side's estimators see nothing but its gated, filtered sensor samples
+(:func:`mmtele.robot.processing.robot_side_tick` reads only this tick's measurements), so a
+second robot side fed the samples the run recorded (its ``*_meas`` columns, kept in float64)
+computes, tick for tick, what a second set of estimators running beside the first would have
+computed in the same run. Its parameters are recorded, never sent: the operator side renders
+from the first set alone. ``paper`` runs the thesis's estimators and, beside them, mmtele's
+robust pair (``estimation.beside``), so that one run's report sets them side by side on the same
+data.
+
+The second set runs after the first, in the same child process (:mod:`mmtele.simprocess`),
+reading the run's time series back a row group at a time and writing ``beside.parquet``: the
+time, the simulator's truth and the second robot side's columns; every other column (the
+operator side's, which this set never fed) is NaN. Memory holds one row group.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mmtele.scenario import Scenario
+
+BESIDE = "beside.parquet"
+"""The second set's time series in a run folder (columns as ``timeseries.parquet``)."""
+
+
+def run_beside(folder: Path, sc: Scenario, timeseries: str,
+               progress: Callable[[int], None] | None = None) -> dict[str, Any] | None:
+    """Run the estimators beside (``sc.estimation.beside``) over the samples in
+    ``folder/timeseries`` and write ``folder/beside.parquet``; returns their counters, or None
+    if the scenario has none."""
+    from mmtele.analysis.source import ParquetSource
+    from mmtele.analysis.timeseries import TimeseriesWriter
+    from mmtele.bag.replay import Replayer, measured_from_record
+    from mmtele.simulation.record import COLUMNS
+
+    second = sc.beside()
+    if second is None:
+        return None
+    cols = tuple(COLUMNS)
+    src = ParquetSource(folder / timeseries)
+    measured = tuple(c for c in cols if c.endswith("_meas"))
+    kept = ("t", *(c for c in cols if c.endswith("_true")))
+    at = {c: i for i, c in enumerate(cols)}
+    replayer = Replayer(second)
+    writer = TimeseriesWriter(folder / BESIDE, cols)
+    try:
+        for blk_meas, blk_kept in zip(src.blocks(measured), src.blocks(kept), strict=True):
+            rows = np.full((blk_meas.shape[0], len(cols)), np.nan)
+            for i, c in enumerate(kept):
+                rows[:, at[c]] = blk_kept[:, i]
+            replayer.feed(measured_from_record(blk_meas, measured), rows)
+            writer.append(rows)
+            if progress is not None:
+                progress(replayer.k)
+        writer.close()
+    except BaseException:
+        writer.abort()
+        raise
+    return replayer.counters()
+
+
+__all__ = ["BESIDE", "run_beside"]

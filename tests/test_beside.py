@@ -1,0 +1,57 @@
+"""The estimators beside (``estimation.beside``): a second set over the run's own samples is what
+that set computes when it runs in front, to the bit, and the report sets the two side by side."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+
+from mmtele.cli import main
+
+SHORT = str(Path(__file__).resolve().parent / "data" / "short.yaml")
+COMPARED = ["K_hat", "B_hat", "n_hat", "F1_hat", "m_x_hat", "m_z_hat", "f_wrist_x_hat",
+            "F1_filt", "flex_flags_hat"]
+
+
+def test_the_set_beside_equals_the_same_set_in_front(tmp_path: Path) -> None:
+    both, front = tmp_path / "both", tmp_path / "front"
+    assert main(["run", SHORT, "--out", str(both), "--no-progress"]) == 0
+    assert main(["run", SHORT, "--out", str(front), "--no-progress", "--no-report",
+                 "--set", "estimation.flexible={method: gauss_newton}",
+                 "--set", "estimation.inertial={method: mass_bias}",
+                 "--set", "estimation.beside=null"]) == 0
+    beside = pq.read_table(both / "beside.parquet", columns=COMPARED)
+    alone = pq.read_table(front / "timeseries.parquet", columns=COMPARED)
+    for name in COMPARED:
+        a = beside.column(name).to_numpy()
+        b = alone.column(name).to_numpy()
+        assert np.array_equal(a, b, equal_nan=True), name
+    thesis = pq.read_table(both / "timeseries.parquet", columns=["n_hat"]).column(0).to_numpy()
+    assert not np.array_equal(thesis, beside.column("n_hat").to_numpy(), equal_nan=True)
+
+    m_both = json.loads((both / "metrics.json").read_text())
+    m_front = json.loads((front / "metrics.json").read_text())
+    assert m_both["estimators"] == {"flexible": "thesis", "inertial": "thesis"}
+    assert m_both["beside"]["estimators"] == m_front["estimators"] == {
+        "flexible": "gauss_newton", "inertial": "mass_bias"}
+    assert m_both["beside"]["flexible"]["n_final"] == m_front["flexible"]["n_final"]
+    assert m_both["beside"]["headline"] == m_front["headline"]
+    assert "beside" not in m_front
+
+    page = (both / "report.html").read_text()
+    assert "beside the thesis's, on the same samples" in page
+    assert 'src="beside.png"' in page and (both / "beside.png").stat().st_size > 10_000
+    manifest = json.loads((both / "manifest.json").read_text())
+    assert {"beside.parquet", "beside.png"} <= set(manifest["files"])
+
+
+def test_a_summary_record_keeps_neither_time_series(tmp_path: Path) -> None:
+    out = tmp_path / "s"
+    assert main(["run", SHORT, "--out", str(out), "--no-progress", "--no-report",
+                 "--record", "summary"]) == 0
+    assert not (out / "timeseries.parquet").exists() and not (out / "beside.parquet").exists()
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["beside"]["estimators"]["flexible"] == "gauss_newton"
