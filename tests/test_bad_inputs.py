@@ -91,7 +91,17 @@ def _strings() -> pa.Table:
 
 
 def _lists() -> pa.Table:
-    return pa.table({"t": [0.0, 0.001], "F1_meas": [[1.0], [2.0]]})
+    from mmtele.bag.table import MEASURED
+
+    cols: dict[str, list] = {"t": [0.0, 0.001], **{c: [0.0, 0.0] for c in MEASURED}}
+    cols["F1_meas"] = [[1.0], [2.0]]
+    return pa.table(cols)
+
+
+def _with(make: Callable[[Path], list[str]], *extra: str) -> Callable[[Path], list[str]]:
+    def args(tmp: Path) -> list[str]:
+        return [*make(tmp), *extra]
+    return args
 
 
 def _no_t() -> pa.Table:
@@ -172,9 +182,13 @@ CASES: list[Case] = [
     ("journal embedding invalid YAML", _journal(json.dumps(
         {"columns": ["t", "F1_meas"], "meta": {"mmtele_scenario": "a: ["}}),
         np.zeros(20, "<f8").tobytes()), "not valid YAML"),
-    ("Parquet with a text column", _parquet(_strings), "not numbers"),
-    ("Parquet with a list column", _parquet(_lists), "not numbers"),
-    ("Parquet without t", _parquet(_no_t), "no 't' column"),
+    ("Parquet of a text column alone", _parquet(_strings), "lacks the columns"),
+    ("Parquet whose finger force is lists", _parquet(_lists), "hold no numbers"),
+    ("Parquet without t", _parquet(_no_t), "lacks the columns t"),
+    ("--column onto no column of theirs", _with(_parquet(_lists), "--column", "w_meas=nope"),
+     "as 'nope'"),
+    ("--column of no column of ours", _with(_parquet(_lists), "--column", "force=F1"),
+     "is not one of ours"),
     ("Parquet truncated", _parquet(None, b"PAR1" + bytes(100)), "damaged"),
     ("no such recording", lambda tmp: ["replay", str(tmp / "nowhere")], "neither a ROS 2"),
     # run folders

@@ -62,6 +62,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 def _cmd_replay(args: argparse.Namespace) -> int:
     from mmtele.bag.replay import parse_topic_map
+    from mmtele.bag.table import parse_column_map
     from mmtele.runs import replay_into
 
     src = Path(args.source)
@@ -69,13 +70,16 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     metrics, run_dir = replay_into(src, out, scenario=args.scenario, overrides=args.set,
                                    topic_map=parse_topic_map(args.topic),
                                    finger_axis=args.finger_axis, report=not args.no_report,
-                                   force=args.force)
+                                   force=args.force, column_map=parse_column_map(args.column),
+                                   wrist_force=args.wrist_force, finger_side=args.finger_side)
     r = metrics["replay"]
     bad = r["rejected_samples"]
     print(f"replayed {r['ticks']} ticks of {r['kind']} {r['source']}: samples refused and held "
           f"over: {bad['nan']} missing, {bad['infinite']} infinite, {bad['out_of_range']} out "
           "of range" + (f"; skipped damaged files {', '.join(r['skipped_files'])}"
                         if r["skipped_files"] else ""))
+    for note in r.get("notes", []):
+        print(f"  {note}")
     print(_summary_table(metrics))
     print(f"report: {run_dir / 'report.html'}" if not args.no_report else f"run: {run_dir}")
     return 0
@@ -332,6 +336,15 @@ def build_parser() -> argparse.ArgumentParser:
                     help="read our topic OURS from the bag's THEIRS (repeatable)")
     rp.add_argument("--finger-axis", choices=["x", "y", "z"], default="y",
                     help="the finger force's axis in its WrenchStamped (default y)")
+    rp.add_argument("--column", action="append", default=[], metavar="OURS=THEIRS",
+                    help="read our column OURS (t, F1_meas, w_meas, p_ee_x_meas, ...) from a "
+                    "Parquet table's THEIRS (repeatable)")
+    rp.add_argument("--wrist-force", choices=["object", "hand"], default="object",
+                    help="what the wrist force is: the force on the object, m (a - g), as "
+                    "mmtele records it (default), or the load on the hand (negated)")
+    rp.add_argument("--finger-side", choices=["plus-y", "minus-y"], default="plus-y",
+                    help="the side of the closing axis y on which the finger-force sensor sits "
+                    "(default plus-y; minus-y mirrors the recording's y axis)")
     rp.add_argument("--out", help="run folder (default: runs/replay-<source name>)")
     rp.add_argument("--no-report", action="store_true", help="skip figures and HTML")
     rp.add_argument("--force", action="store_true",

@@ -111,7 +111,9 @@ def write_report(run_dir: Path, record: Any, columns: tuple[str, ...] | None, sc
 
 
 def beside_metrics(sc: Scenario, run_dir: Path, n_rows: int,
-                   counters: dict[str, Any] | None) -> tuple[dict[str, Any] | None, Any]:
+                   counters: dict[str, Any] | None,
+                   excitation: dict[str, float] | None = None
+                   ) -> tuple[dict[str, Any] | None, Any]:
     """The metrics of the estimators beside (:mod:`mmtele.simulation.beside`) and their record
     source; ``(None, None)`` if the run has none, or a record cut short (an interrupted run)."""
     from mmtele.analysis.source import ParquetSource
@@ -124,9 +126,9 @@ def beside_metrics(sc: Scenario, run_dir: Path, n_rows: int,
     src = ParquetSource(path)
     if src.n_rows != n_rows:
         return None, None
-    m = compute_metrics(src, None, second, None)
+    m = compute_metrics(src, None, second, None, excitation=excitation)
     out = {k: m[k] for k in ("estimators", "has_truth", "truth_final", "headline", "inertial",
-                             "flexible")}
+                             "flexible", "validation")}
     if counters:
         out["counters"] = counters
     return out, src
@@ -257,9 +259,11 @@ def regenerate(run_dir: Path) -> tuple[dict[str, Any], Path]:
             old = read_metrics(run_dir / METRICS)
         except LogFileError:
             old = {}
-    metrics = compute_metrics(src, None, sc, old.get("counters"), old.get("wall_s"))
+    excitation = (old.get("replay") or {}).get("excitation")
+    metrics = compute_metrics(src, None, sc, old.get("counters"), old.get("wall_s"),
+                              excitation=excitation)
     second, bsrc = beside_metrics(sc, run_dir, src.n_rows,
-                                  (old.get("beside") or {}).get("counters"))
+                                  (old.get("beside") or {}).get("counters"), excitation)
     if second is not None:
         metrics["beside"] = second
     for key in ("replay", "live"):  # what the run knew besides its record
@@ -295,22 +299,34 @@ def _embedded_scenario(text: Any, source: Path, overrides: list[str] | None) -> 
 def replay_into(source: Path, out_dir: Path, scenario: str | None = None,
                 overrides: list[str] | None = None, topic_map: dict[str, str] | None = None,
                 finger_axis: str = "y", report: bool = True,
-                force: bool = False) -> tuple[dict[str, Any], Path]:
+                force: bool = False, column_map: dict[str, str] | None = None,
+                wrist_force: str = "object", finger_side: str = "plus-y",
+                ) -> tuple[dict[str, Any], Path]:
     """Replay a recording (a bag folder, a run folder, a Parquet file or a live side's journal)
     through the robot side and write a run folder like a simulated run's; returns
     ``(metrics, run_dir)``.
 
     The scenario (the robot side's filters and estimators, the tick) is ``scenario`` if given,
     else the one the recording carries, else ``paper``; ``overrides`` apply on top. Everything is
-    read and checked before the folder is claimed."""
+    read and checked before the folder is claimed.
+
+    The recording is brought into mmtele's conventions (``wrist_force``, ``finger_side``:
+    :mod:`mmtele.bag.conventions`), which its data are checked against, and its phases are
+    found in it (:mod:`mmtele.bag.phases`): the replay starts at a lift-off, ``w0`` comes from
+    a contact onset where the scenario gives none, and unless the scenario came with the
+    recording (its own clock), the analysis windows run from the phases, not from a scenario's
+    clock."""
     import numpy as np
 
     from mmtele.analysis.limits import check_analysable
     from mmtele.analysis.source import JournalSource, ParquetSource
     from mmtele.analysis.summary import compute_metrics
     from mmtele.analysis.timeseries import write_metrics, write_scenario
+    from mmtele.bag.conventions import apply_conventions, check_conventions
     from mmtele.bag.messages import BagError
+    from mmtele.bag.phases import find_phases
     from mmtele.bag.replay import measured_from_record, read_bag, replay, resample
+    from mmtele.bag.table import read_table
     from mmtele.scenario import load_scenario
 
     source = Path(source)
@@ -343,15 +359,31 @@ def replay_into(source: Path, out_dir: Path, scenario: str | None = None,
         sc = _embedded_scenario(embedded, source, overrides)
     else:
         sc = load_scenario("paper", overrides)
+    notes: list[str] = []
     if kind == "bag":
         topics, _, skipped = read_bag(source, topic_map, finger_axis)
         y = resample(topics, sc.dt)
+    elif kind == "parquet":
+        y, notes = read_table(source, sc.dt, column_map)
     else:
-        rsrc = JournalSource(source) if kind == "journal" else ParquetSource(source)
-        y = measured_from_record(rsrc.load(_MEASURED), _MEASURED)
+        y = measured_from_record(JournalSource(source).load(_MEASURED), _MEASURED)
     if y.shape[0] < 2:
         raise BagError(f"{str(source)!r} holds fewer than two ticks of measurements")
-    sc = sc.model_copy(update={"duration": y.shape[0] * sc.dt})
+    y = apply_conventions(y, wrist_force, finger_side)
+    phases = find_phases(y, sc.dt)
+    k0 = int(round(phases.start_s / sc.dt))
+    if k0:
+        notes.append(f"started at the lift-off, {phases.start_s:.3f} s into the recording "
+                     f"(contact at {phases.contact_s:.3f} s): the support phase before it is "
+                     "not fed to the estimators; times count from the lift-off")
+        y = y[k0:]
+    if y.shape[0] < 2:
+        raise BagError(f"{str(source)!r} holds fewer than two ticks after its lift-off")
+    for text in check_conventions(y, sc.dt):
+        warnings.warn(text, stacklevel=2)
+    own_clock = embedded is not None and scenario is None
+    sc, more = _fit_to_recording(sc, phases, y.shape[0], own_clock, overrides or [])
+    notes += more
     check_analysable(sc)
     folder = claim(run_dir, "replay", sc.name, sc.seed, force)
     folder.add(SCENARIO, TIMESERIES, METRICS, *(FIGURES if report else ()))
@@ -374,19 +406,75 @@ def replay_into(source: Path, out_dir: Path, scenario: str | None = None,
         src = ParquetSource(run_dir / TIMESERIES)
         with warnings.catch_warnings():  # a recording has no truth: those metrics are NaN
             warnings.simplefilter("ignore", RuntimeWarning)
-            metrics = compute_metrics(src, None, sc, counters)
-            second, bsrc = beside_metrics(sc, run_dir, src.n_rows, second_counters or None)
+            excitation = _excitation(phases, own_clock)
+            metrics = compute_metrics(src, None, sc, counters, excitation=excitation)
+            second, bsrc = beside_metrics(sc, run_dir, src.n_rows, second_counters or None,
+                                          excitation)
             if second is not None:
                 metrics["beside"] = second
             bad = counters["samples_rejected"]["total"]
             metrics["replay"] = {"source": str(source), "kind": kind, "ticks": int(y.shape[0]),
                                  "missing_samples": int(np.isnan(y).sum()),
-                                 "rejected_samples": bad, "skipped_files": skipped}
+                                 "rejected_samples": bad, "skipped_files": skipped,
+                                 "conventions": {"wrist_force": wrist_force,
+                                                 "finger_side": finger_side},
+                                 "phases": phases.as_dict(), "start_s": phases.start_s,
+                                 "own_clock": own_clock, "excitation": excitation,
+                                 "notes": notes}
             write_metrics(run_dir / METRICS, metrics)
             if report:
                 write_report(run_dir, src, None, sc, metrics, bsrc)
         folder.finish("complete")
     return metrics, run_dir
+
+
+def _fit_to_recording(sc: Scenario, phases: Any, n_ticks: int, own_clock: bool,
+                      overrides: list[str]) -> tuple[Scenario, list[str]]:
+    """The scenario cut to the recording's length; ``w0`` from the contact onset where the
+    scenario gives none; and, for a recording that did not bring its scenario, the analysis
+    windows from its phases (unless ``--set`` names them)."""
+    from mmtele.analysis.limits import MAX_WINDOW_TICKS
+
+    notes: list[str] = []
+    T = n_ticks * sc.dt
+    est = sc.estimation
+    if est.flexible.width is None and phases.w0_m is not None and not own_clock:
+        w0 = float(phases.w0_m)
+        notes.append(f"w0 = {1e3 * w0:.2f} mm, the grip width at the contact onset found in the "
+                     "recording")
+        flex = est.flexible.model_copy(update={"width": w0})
+        beside = est.beside
+        if beside is not None and beside.flexible.width is None:
+            beside = beside.model_copy(update={
+                "flexible": beside.flexible.model_copy(update={"width": w0})})
+        est = est.model_copy(update={"flexible": flex, "beside": beside})
+    elif est.flexible.width is None and not own_clock:
+        notes.append(f"w0 = {1e3 * sc.object.width:.2f} mm, the scenario's object.width: the "
+                     "recording starts in contact, so it shows no onset (set "
+                     "estimation.flexible.width to the object's measured width)")
+    update: dict[str, Any] = {"duration": T, "estimation": est}
+    named = {o.split("=", 1)[0].strip() for o in overrides}
+    if not own_clock and not any(k.startswith("analysis.") for k in named):
+        span = MAX_WINDOW_TICKS * sc.dt
+        motion = (phases.motion_s - phases.start_s) if phases.motion_s is not None else 0.0
+        contact = max(0.0, (phases.contact_s or 0.0) - phases.start_s)
+        inertial = {"from motion": (motion, min(T, motion + span))}
+        flexible = {"in contact": (contact, min(T, contact + span))}
+        update["analysis"] = sc.analysis.model_copy(update={
+            "inertial_windows": inertial, "flexible_windows": flexible,
+            "inertial_views": {}, "flexible_views": {}})
+        notes.append(f"windows from the recording's phases: inertial from the first motion "
+                     f"({motion:.2f} s), flexible from the contact ({contact:.2f} s)")
+    return sc.model_copy(update=update), notes
+
+
+def _excitation(phases: Any, own_clock: bool) -> dict[str, float] | None:
+    """Where convergence is measured from, found in the recording (None: the scenario's)."""
+    if own_clock:
+        return None
+    motion = (phases.motion_s - phases.start_s) if phases.motion_s is not None else 0.0
+    contact = max(0.0, (phases.contact_s or 0.0) - phases.start_s)
+    return {"motion": motion, "grip": contact}
 
 
 def _write_series(path: Path, rec: Any) -> None:

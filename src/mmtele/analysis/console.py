@@ -118,7 +118,8 @@ def summary_table(metrics: dict[str, Any]) -> str:
         for w in [w for w in sec if isinstance(sec[w], dict) and "mean_error_vs_measured_pct"
                   in sec[w]]:  # the windows the run had: fast and slow, or all
             key = f"{short}_error_{w}_pct"
-            lines.append(f"{kind + ', ' + w + ' band':30s}"
+            label = f"{kind}, {w}" + (" band" if w in ("fast", "slow") else "")
+            lines.append(f"{label:30s}"
                          f"{_pct(of(sec, w, 'variation_explained_vs_measured_pct'), 12)}"
                          f"{_pct(of(sec, w, 'variation_explained_vs_true_pct'))}"
                          f"{_pct(th.get(key), 12)}{_pct(sec[w]['mean_error_vs_measured_pct'], 14)}"
@@ -127,7 +128,8 @@ def summary_table(metrics: dict[str, Any]) -> str:
     reached = conv is not None and math.isfinite(conv)
     lines.append(f"{'mass convergence (x, +-5 %)':30s}{'':22s}"
                  f"{th['mass_convergence_s']:10.2f} s"
-                 + (f"{conv:12.2f} s" if reached else f"{'not reached':>14s}"))
+                 + (f"{conv:12.2f} s" if reached else f"{'not reached':>14s}"
+                    if metrics.get("has_truth", True) else f"{'no truth':>14s}"))
     truth = metrics.get("truth_final", {})
     lines.append(f"{'final estimate':30s}{'estimate':>12s}{'truth':>12s}  unit")
     finals = [("m (x)", inert.get("mass_final_kg"), "m_kg"), ("K", flex.get("K_final"), "K"),

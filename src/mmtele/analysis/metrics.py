@@ -115,7 +115,7 @@ def parameter_error(
     """Relative error [%] of a parameter track against the truth: at the end, mean, worst."""
     v = np.asarray(value, dtype=float)
     v = v[np.isfinite(v)]
-    if v.size == 0 or truth == 0.0:
+    if v.size == 0 or truth == 0.0 or not np.isfinite(truth):
         return {"final": float("nan"), "mean_abs": float("nan"), "max_abs": float("nan")}
     with np.errstate(over="ignore", invalid="ignore"):  # a wound-up estimate may be inf
         rel = 100.0 * (v - truth) / abs(truth)

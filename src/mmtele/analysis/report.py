@@ -30,8 +30,10 @@ import numpy as np  # noqa: E402
 from matplotlib.ticker import FixedLocator, NullLocator  # noqa: E402
 from numpy.typing import NDArray  # noqa: E402
 
+from mmtele.analysis.checks_report import recording_section, validation_section  # noqa: E402
 from mmtele.analysis.metrics import amplitude_spectrum  # noqa: E402
 from mmtele.analysis.source import ArraySource, RecordSource  # noqa: E402
+from mmtele.analysis.style import CSS  # noqa: E402
 from mmtele.analysis.summary import THESIS, Record  # noqa: E402
 from mmtele.scenario import Scenario  # noqa: E402
 
@@ -445,6 +447,18 @@ def _explanation(sc: Scenario, metrics: dict[str, Any]) -> str:
     return "\n".join(parts)
 
 
+FOLLOWED_GOOD, FOLLOWED_BAD = 90.0, 50.0
+"""The variation followed [%] from which a report marks an estimate good, and below which bad."""
+
+
+def _followed(v: Any) -> str:
+    """A cell of the variation followed, marked good or bad."""
+    cls = ""
+    if isinstance(v, int | float) and np.isfinite(v):
+        cls = "good" if v >= FOLLOWED_GOOD else "bad" if v < FOLLOWED_BAD else ""
+    return f"<td class='{cls}'>{_cell(v, 1, ' %')}</td>" if cls else f"<td>{_cell(v, 1, ' %')}</td>"
+
+
 def _variation_paragraph(metrics: dict[str, Any]) -> str:
     """The share of each force's variation that its estimate follows, per window."""
     rows = []
@@ -454,15 +468,17 @@ def _variation_paragraph(metrics: dict[str, Any]) -> str:
             if not (isinstance(res, dict) and "variation_explained_vs_measured_pct" in res):
                 continue
             rows.append(f"<tr><td>{kind}</td><td>{html.escape(w)}</td>"
-                        f"<td>{_cell(res['variation_explained_vs_measured_pct'], 1, ' %')}</td>"
-                        f"<td>{_cell(res.get('variation_explained_vs_true_pct'), 1, ' %')}</td>"
+                        f"{_followed(res['variation_explained_vs_measured_pct'])}"
+                        f"{_followed(res.get('variation_explained_vs_true_pct'))}"
                         f"<td>{_cell(res.get('variation_error_vs_measured_pct'), 1, ' %')}</td>"
                         f"<td>{_cell(res['mean_error_vs_measured_pct'], 2, ' %')}</td></tr>")
     return ("<p><code>1 - var(F - F_est) / "
             "var(F)</code> over each window: 100 % follows every change of the force, 0 % is no "
             "better than a constant at its mean, and less is worse. Beside it the error as a "
             "share of the variation, <code>RMS(F - F_est) / RMS(F - mean F)</code>, and the "
-            "thesis's measure, which divides by <code>RMS F</code>.</p>"
+            "thesis's measure, which divides by <code>RMS F</code>. Marked "
+            f"<span class='good'>good</span> from {FOLLOWED_GOOD:g} % and "
+            f"<span class='bad'>bad</span> below {FOLLOWED_BAD:g} %.</p>"
             "<table><tr><th>force</th><th>window</th><th>variation followed, vs measured</th>"
             "<th>vs true</th><th>error / variation</th><th>thesis's measure</th></tr>"
             + "".join(rows) + "</table>")
@@ -486,10 +502,11 @@ def write_html(run_dir: Path, sc: Scenario, metrics: dict[str, Any], figures: li
          h["flexible_error_fast_pct"], vs_true(flex, "fast"), " %"),
         ("Flexible error, slow band", THESIS["flexible_error_slow_pct"],
          h["flexible_error_slow_pct"], vs_true(flex, "slow"), " %"),
-        ("Mass convergence (x, +-5 %)", THESIS["mass_convergence_s"],
-         h["mass_convergence_s"], None, " s"),
     ]
     truth = bool(metrics.get("has_truth", True))
+    if truth:
+        rows.append(("Mass convergence (x, +-5 %)", THESIS["mass_convergence_s"],
+                     h["mass_convergence_s"], None, " s"))
     table = "\n".join(
         f"<tr><td>{html.escape(name)}</td><td>{_fmt(th, 2, unit)}</td>"
         f"<td>{_fmt(ours, 2, unit)}</td>"
@@ -503,7 +520,7 @@ def write_html(run_dir: Path, sc: Scenario, metrics: dict[str, Any], figures: li
     params = "\n".join(
         f"<tr><td>{p}</td><td>{_cell(tv if truth else None, 4, '')}</td>"
         f"<td>{flex[f'{p}_final']:.4g}</td>"
-        f"<td>{_fmt(flex[f'{p}_convergence_s'], 2, ' s')}</td>"
+        f"<td>{_fmt(flex[f'{p}_convergence_s'], 2, ' s') if truth else '- (no truth)'}</td>"
         + "".join(f"<td>{span(w, p)}</td>" for w in sc.windows("flexible"))
         + "</tr>"
         for p, tv in (("K", sc.object.contact.K), ("B", sc.object.contact.B),
@@ -534,6 +551,7 @@ the force (above).</p>
         from mmtele.analysis.beside_report import beside_section
 
         beside = beside_section(sc, metrics)
+    recording = recording_section(metrics)
     title = _title(sc, metrics)
     counters = html.escape(str(metrics.get("counters", {})))
     clipped = {k: v for k, v in metrics.get("counters", {}).get("sensor_saturated", {}).items()
@@ -554,25 +572,17 @@ the force (above).</p>
     doc = f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8">
 <title>mmtele report: {html.escape(title)}</title>
-<style>
-body {{ font-family: system-ui, sans-serif; max-width: 1200px; margin: 2em auto; padding: 0 1em;
-       color: #222; }}
-table {{ border-collapse: collapse; margin: 1em 0; }}
-td, th {{ border: 1px solid #ccc; padding: 4px 10px; text-align: right; }}
-td:first-child, th:first-child {{ text-align: left; }}
-th {{ background: #f3f3f3; }}
-figure {{ margin: 1.5em 0; }} img {{ max-width: 100%; }}
-figcaption {{ font-size: 0.8em; color: #666; }}
-code {{ background: #f5f5f5; padding: 0 3px; }}
-</style></head><body>
+<style>{CSS}</style></head><body>
 <h1>mmtele report: {html.escape(title)}</h1>
 <p>{html.escape(sc.description)}</p>
 <p>Seed {sc.seed}, {sc.duration:g} s at {1.0 / sc.dt:g} Hz, one-way delays
 {1e3 * sc.channel.forward.delay:g} ms / {1e3 * sc.channel.backward.delay:g} ms; {speed}.</p>
 {warning}{warning_inc}
+{recording}
 <h2>The variation each estimate follows</h2>
 {variation}
 {beside}
+{validation_section(metrics)}
 {thesis_section}
 <h2>Flexible parameters</h2>
 <table><tr><th>parameter</th><th>truth</th><th>final estimate</th><th>convergence (&plusmn;5 %)</th>

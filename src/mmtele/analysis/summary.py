@@ -154,15 +154,19 @@ def compute_metrics(
     sc: Scenario,
     counters: dict[str, Any] | None = None,
     wall_s: float | None = None,
+    excitation: dict[str, float] | None = None,
 ) -> dict[str, Any]:
     """Every metric of the run, as a JSON-ready mapping. ``record``: the record in memory
     (N, len(columns)), or a :class:`~mmtele.analysis.source.RecordSource` (a Parquet file)
-    that is read one analysis window, or one block, at a time."""
+    that is read one analysis window, or one block, at a time. ``excitation``: where the
+    motion and the grip start [s] (``{"motion": .., "grip": ..}``), for a recording whose
+    phases were found in its data (:mod:`mmtele.bag.phases`); by default the scenario's."""
     src = record if isinstance(record, RecordSource) else ArraySource(record, columns or ())
     if src.n_rows == 0:
         raise LogFileError("the record has no rows to analyse")
     band = sc.analysis.convergence_band
-    t0 = first_excitation(sc, "motion")
+    starts = excitation or {k: first_excitation(sc, k) for k in ("motion", "grip")}
+    t0 = starts["motion"]
     obj = sc.object
     truth = {"m": obj.mass}
     g = GRAVITY_W
@@ -171,6 +175,11 @@ def compute_metrics(
     final_names = ("t", "m_x_hat", "m_y_hat", "m_z_hat", "K_hat", "B_hat", "n_hat", "K_true",
                    "B_true", "n_true", "E_hand_po", "E_finger_po")
     last = dict(zip(final_names, src.last(final_names), strict=True))
+    # a recording without the simulator's truth columns has no truth of the mass either: the
+    # scenario's mass is then only the configuration's, not a measured fact
+    has_truth = bool(np.isfinite(last["K_true"]))
+    if not has_truth:
+        truth["m"] = float("nan")
 
     inertial: dict[str, Any] = {ax: {} for ax in "xyz"}
     for wname, (a, b) in sc.windows("inertial").items():
@@ -218,7 +227,7 @@ def compute_metrics(
         flexible[wname] = res
 
     # the whole run, a block at a time
-    t0_flex = first_excitation(sc, "grip")
+    t0_flex = starts["grip"]
     conv = {p: _Converge(float(last[f"{p}_true"]), band, t0_flex) for p in ("K", "B", "n")}
     reconv: list[tuple[int, Any, dict[str, _Converge]]] = []
     for i, ch in enumerate(sc.object.changes):
@@ -337,9 +346,6 @@ def compute_metrics(
            for w in ("fast", "slow")},
     }
     truth_final = {p: float(last[f"{p}_true"]) for p in ("K", "B", "n")}
-    # a recording without the simulator's truth columns has no truth of the mass either: the
-    # scenario's mass is then only the configuration's, not a measured fact
-    has_truth = bool(np.isfinite(truth_final["K"]))
     truth_final = {"m_kg": obj.mass if has_truth else float("nan"), **truth_final}
     out: dict[str, Any] = {
         "scenario": sc.name,
@@ -358,6 +364,9 @@ def compute_metrics(
         "rendered": rendered,
         "tracking": tracking,
     }
+    from mmtele.analysis.validation import validate
+
+    out["validation"] = validate(src, sc)
     if sc.master.operator == "hand":
         from mmtele.analysis.teleop import teleop_metrics
 

@@ -12,6 +12,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from mmtele.analysis.style import CSS  # noqa: E402
+
 COLORS = {"mmt": "tab:blue", "dfr": "tab:red", "wave": "tab:green", "tdpa": "tab:orange"}
 NAMES = {"mmt": "MMT", "dfr": "direct force reflection", "wave": "wave variables",
          "tdpa": "TDPA"}
@@ -62,6 +64,46 @@ def _f(v: Any, digits: int = 2) -> str:
     return f"{v:.{digits}f}" if abs(v) < 1e4 else f"{v:.2e}"
 
 
+GOOD_ERROR_PCT = 20.0
+"""A stable run whose force error is under this share of the force's RMS is marked good."""
+
+
+def _mark(row: dict[str, Any], key: str, v: float) -> str:
+    """The cell's class: bad where the run is unstable, good where an error is small."""
+    if not row["stable"]:
+        return "bad"
+    if key.endswith("_error_pct") and math.isfinite(v) and v < GOOD_ERROR_PCT:
+        return "good"
+    return ""
+
+
+def _stable_again(results: dict[str, Any]) -> list[str]:
+    """Why an architecture unstable at some delay passes the energy bound at a longer one, in
+    the run's own numbers: the bound counts the net energy the device gives the operator, and a
+    force this far out of step with the motion takes back over a cycle about what it gives. It
+    passes the stability bound and fails transparency, which its error columns show."""
+    out = []
+    bound = results["energy_bound_J"]
+    for cond, archs in results["sweep"].items():
+        for arch, rows in archs.items():
+            first = None
+            for r in results["rtt_ms"]:
+                row = rows[str(r)]
+                if not row["stable"] and first is None:
+                    first = r
+                elif row["stable"] and first is not None and r > first:
+                    po = max(key_value(row, "po.hand.max_J"), key_value(row, "po.grip.max_J"))
+                    out.append(
+                        f"{NAMES[arch]}, {html.escape(cond)}, {r:g} ms: its observers' largest "
+                        f"net energy is {po:.3g} J against the {bound:g} J bound, because its "
+                        "force is so far out of step with the motion (grip error "
+                        f"{_f(row.get('grip_error_pct'), 0)} %, hand "
+                        f"{_f(row.get('hand_error_pct'), 0)} % of the force's RMS) that over a "
+                        "cycle it takes back about what it gives: stable by the bound, and not "
+                        "transparent")
+    return out
+
+
 def write_delay_report(out_dir: Path, results: dict[str, Any]) -> Path:
     """``report.html`` and the figures of the delay study."""
     figs = [
@@ -75,11 +117,9 @@ def write_delay_report(out_dir: Path, results: dict[str, Any]) -> Path:
     for name, key, label in figs:
         _metric_figure(out_dir / name, results, key, label)
     rtt = results["rtt_ms"]
-    parts = ["<!doctype html><meta charset='utf-8'><title>mmtele delay study</title>",
-             "<style>body{font-family:sans-serif;max-width:1150px;margin:auto}"
-             "td,th{padding:2px 8px;text-align:right}table{border-collapse:collapse}"
-             "tr:nth-child(even){background:#f3f3f3}.bad{color:#b00;font-weight:bold}</style>",
-             "<h1>Delay study</h1>",
+    parts = ["<!doctype html><html lang='en'><head><meta charset='utf-8'>"
+             f"<title>mmtele study: delay</title><style>{CSS}</style></head><body>",
+             "<h1>mmtele study: delay</h1>",
              f"<p>Scenario <code>teleop</code>; transparency from "
              f"{results['transparency_from_s']:g} s on, against the true object at the device's "
              f"state; a run is stable when neither port's passivity observer gives the operator "
@@ -93,6 +133,12 @@ def write_delay_report(out_dir: Path, results: dict[str, Any]) -> Path:
             f"<td>{'stable throughout' if v is None else f'{v:g} ms round trip'}</td>"
             for v in archs.values()) + "</tr>")
     parts.append("</table>")
+    parts.append(f"<p class='note'>Cells: <span class='bad'>bad</span> where the run is "
+                 "unstable; <span class='good'>good</span> where it is stable and the force "
+                 f"error is under {GOOD_ERROR_PCT:g} % of the force's RMS.</p>")
+    reasons = _stable_again(results)
+    if reasons:
+        parts.append("<p>Stable again at a longer delay: " + "; ".join(reasons) + ".</p>")
     for cond, archs in results["sweep"].items():
         parts.append(f"<h2>{html.escape(cond)}</h2><table><tr><th>architecture</th>"
                      "<th>metric</th>" + "".join(f"<th>{r} ms</th>" for r in rtt) + "</tr>")
@@ -109,12 +155,13 @@ def write_delay_report(out_dir: Path, results: dict[str, Any]) -> Path:
                 if all(not math.isfinite(v) for v in vals):
                     continue
                 cells = "".join(
-                    f"<td class='{'' if rows[str(r)]['stable'] else 'bad'}'>{_f(v, 3)}</td>"
+                    f"<td class='{_mark(rows[str(r)], key, v)}'>{_f(v, 3)}</td>"
                     for r, v in zip(rtt, vals, strict=True))
                 parts.append(f"<tr><td>{NAMES[arch]}</td><td>{label}</td>{cells}</tr>")
         parts.append("</table>")
     for name, _key, label in figs:
         parts.append(f"<h3>{html.escape(label)}</h3><img src='{name}' width='1100'>")
+    parts.append("</body></html>")
     path = out_dir / "report.html"
     path.write_text("\n".join(parts), encoding="utf-8")
     return path

@@ -13,6 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from mmtele.analysis.style import CSS  # noqa: E402
 from mmtele.studies.estimators import MIN_EFFICIENCY_SEEDS  # noqa: E402
 
 COLORS = {"thesis/thesis": "#7f7f7f", "gauss_newton/mass_bias": "#d62728",
@@ -67,25 +68,47 @@ def _traces_figure(path: Path, traces: dict[str, Any], title: str, window: tuple
     plt.close(fig)
 
 
+GOOD_PCT = {"K": 2.0, "n": 2.0, "B": 10.0, "m": 1.0}
+"""The dotted line of the error chart: the error [%] below which an estimate counts as good (B
+is the least determined, so its line sits higher)."""
+ERR_FLOOR, ERR_CEIL = 1e-2, 1e4
+"""The error chart's axis [%]; a bar past its end is labelled with its value."""
+
+
+def _judged(v: Any, param: str) -> str:
+    """A final-error cell, marked good within :data:`GOOD_PCT` and bad past ten times it."""
+    cls = ""
+    if isinstance(v, int | float) and math.isfinite(v):
+        cls = ("good" if abs(v) <= GOOD_PCT[param] else
+               "bad" if abs(v) > 10.0 * GOOD_PCT[param] else "")
+    return f"<td class='{cls}'>{_fmt(v)}</td>" if cls else f"<td>{_fmt(v)}</td>"
+
+
 def _errors_figure(path: Path, cases: dict[str, Any]) -> None:
     labels = list(cases)
     methods = list(next(iter(cases.values())))
     params = [("K_final_error_pct", "K"), ("n_final_error_pct", "n"), ("B_final_error_pct", "B"),
               ("mass_final_error_pct", "m")]
-    fig, axes = plt.subplots(1, 4, figsize=(15, 4.4), dpi=DPI, sharey=True)
+    fig, axes = plt.subplots(1, 4, figsize=(15, 4.6), dpi=DPI, sharey=True)
     y = np.arange(len(labels))
     h = 0.8 / len(methods)
     for ax, (key, pname) in zip(axes, params, strict=True):
         for i, meth in enumerate(methods):
-            vals = [abs(cases[c][meth][key]) if math.isfinite(cases[c][meth][key]) else np.nan
-                    for c in labels]
-            ax.barh(y + (i - len(methods) / 2 + 0.5) * h, np.clip(vals, 1e-3, 1e6), height=h,
+            vals = np.array([abs(cases[c][meth][key]) if math.isfinite(cases[c][meth][key])
+                             else np.nan for c in labels])
+            yy = y + (i - len(methods) / 2 + 0.5) * h
+            ax.barh(yy, np.clip(vals, ERR_FLOOR, ERR_CEIL), height=h,
                     color=COLORS.get(meth, "k"), label=meth)
+            for yv, v in zip(yy, vals, strict=True):  # beyond the axis: say by how much
+                if np.isfinite(v) and v > ERR_CEIL:
+                    ax.text(ERR_CEIL * 0.8, yv, f"{v:.0e}", ha="right", va="center",
+                            fontsize=6, color="w")
         ax.set_xscale("log")
-        ax.set_xlim(1e-3, 1e6)
-        ax.axvline(2.0 if pname in ("K", "n") else 10.0 if pname == "B" else 1.0, color="k",
-                   ls=":", lw=0.8)
-        ax.set_title(f"|{pname} error| at the end [%]")
+        ax.set_xlim(ERR_FLOOR, ERR_CEIL)
+        ax.axvline(GOOD_PCT[pname], color="k", ls=":", lw=0.9,
+                   label="good: within this" if pname == "m" else None)
+        ax.set_title(f"|{pname} error| at the end [%]; good < {GOOD_PCT[pname]:g} %",
+                     fontsize=9)
         ax.grid(alpha=0.3, axis="x")
     axes[0].set_yticks(y, labels)
     axes[0].invert_yaxis()
@@ -151,14 +174,14 @@ def write_study_report(out_dir: Path, results: dict[str, Any],
             ident = v.get("identifiable_fraction") or {}
             rows.append(
                 f"<tr><td>{html.escape(label)}</td><td>{html.escape(name)}</td>"
-                f"<td>{_fmt(v['K_final_error_pct'])}</td><td>{_fmt(v['n_final_error_pct'])}</td>"
-                f"<td>{_fmt(v['B_final_error_pct'])}</td>"
+                f"{_judged(v['K_final_error_pct'], 'K')}{_judged(v['n_final_error_pct'], 'n')}"
+                f"{_judged(v['B_final_error_pct'], 'B')}"
                 f"<td>{_fmt(fl.get('fast'))} / {_fmt(fl.get('slow'))}</td>"
                 f"<td>{_fmt(fm.get('fast'))} / {_fmt(fm.get('slow'))}</td>"
                 f"<td>{_fmt(v['K_convergence_2pct_s'], 1)}</td>"
                 f"<td>{_fmt(ch.get('K_reconvergence_s'), 2)}</td>"
                 f"<td>{_fmt(ident.get('K'), 2)}</td>"
-                f"<td>{_fmt(v['mass_final_error_pct'])}</td>"
+                f"{_judged(v['mass_final_error_pct'], 'm')}"
                 f"<td>{_fmt(il.get('fast'))} / {_fmt(il.get('slow'))}</td>"
                 f"<td>{_fmt(im.get('fast'))} / {_fmt(im.get('slow'))}</td>"
                 f"<td>{_fmt(v['mass_convergence_1pct_s'], 2)}</td></tr>")
@@ -202,13 +225,8 @@ def write_study_report(out_dir: Path, results: dict[str, Any],
     th = results["thesis"]
     doc = f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>mmtele study: estimators</title>
-<style>
-body {{ font-family: system-ui, sans-serif; max-width: 1400px; margin: 2em auto; padding: 0 1em;
-       color: #222; }}
-table {{ border-collapse: collapse; margin: 1em 0; font-size: 0.9em; }}
-td, th {{ border: 1px solid #ccc; padding: 3px 8px; text-align: right; }}
-td:first-child, td:nth-child(2), th:first-child {{ text-align: left; }}
-th {{ background: #f3f3f3; }} img {{ max-width: 100%; }}
+<style>{CSS}
+td:nth-child(2) {{ text-align: left; }}
 </style></head><body>
 <h1>mmtele study: estimators</h1>
 <p>Every estimator on every case, from the same initial guess (K = 50, B = 5, n = 1.3,
@@ -222,6 +240,10 @@ a constant grip force dominates). The thesis had {th['inertial_error_fast_pct']}
 {th['flexible_error_slow_pct']} % (flexible) against measured, and its mass settled after
 {th['mass_convergence_s']} s. The study took {results['wall_s']:.0f} s.</p>
 <h2>Cases</h2>
+<p class="note">Final errors marked <span class="good">good</span> within {GOOD_PCT['K']:g} %
+(K, n), {GOOD_PCT['B']:g} % (B) and {GOOD_PCT['m']:g} % (m), and
+<span class="bad">bad</span> past ten times that; a grip held makes K and n unidentifiable, so
+their errors there say only where an estimator was left.</p>
 <table><tr><th>case</th><th>method (flexible/inertial)</th><th>K err %</th><th>n err %</th>
 <th>B err %</th><th>finger model force err %, fast / slow</th>
 <th>finger force variation followed %, fast / slow</th>
