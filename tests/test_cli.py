@@ -139,3 +139,23 @@ def test_a_missing_extra_is_named_before_the_command_starts(
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and f"the {extra} extra" in err[0] and f"mmtele[{extra}]" in err[0]
     assert not any(tmp_path.iterdir())  # nothing started, nothing written
+
+
+def test_the_teleop_verdict_says_only_what_the_fade_did() -> None:
+    from mmtele.cli import _teleop_verdict
+
+    def sides(fade: list[int | None]) -> dict:
+        clock = {"missed_deadlines": 0, "ticks": 1000}
+        return {"sides": {"slave": {"clock": clock}, "master": {"clock": clock, "link_loss": {
+            "losses_detected": len(fade), "fade_after_detection_ticks": fade}}}}
+
+    back = _teleop_verdict(sides([None]))
+    assert "1 came back before the fade reached zero" in back and "not completed" in back
+    assert "faded to zero" not in back
+    both = _teleop_verdict(sides([None, 80]))
+    assert "1 faded to zero (detection to zero force at most 80 ticks)" in both
+    assert both.endswith("fade tested")
+    idle = _teleop_verdict(sides([0]))
+    assert "1 while the force was still zero" in idle and "fade tested" not in idle
+    assert "link healthy" in _teleop_verdict(sides([])) and "not tested" in \
+        _teleop_verdict(sides([]))

@@ -116,6 +116,17 @@ def test_conventions_the_data_contradict_are_named(
     err = capsys.readouterr().err
     assert "--wrist-force hand" in err and "--finger-side minus-y" in err
     assert "Traceback" not in err
+    # the finger on the wrong side: the shift compensation adds the shift instead of removing it
+    assert main(["replay", str(path), "--out", str(tmp_path / "side"), "--no-report",
+                 *_columns(), "--wrist-force", "hand"]) == 0
+    assert main(["replay", str(path), "--out", str(tmp_path / "right"), "--no-report",
+                 *_columns(), "--wrist-force", "hand", "--finger-side", "minus-y"]) == 0
+
+    def followed(run: str) -> float:
+        m = json.loads((tmp_path / run / "metrics.json").read_text())
+        return m["beside"]["flexible"]["in contact"]["variation_explained_vs_raw_pct"]
+
+    assert followed("right") > followed("side") + 5.0
 
 
 def test_a_missing_column_names_the_option(recording: tuple[Path, dict[str, float]],

@@ -238,12 +238,22 @@ def _teleop_verdict(s: dict[str, Any]) -> str:
     losses = int(loss.get("losses_detected", 0))
     ticks = ("ticks within their period" if max(missed.values()) < 0.01 else
              "ticks late: " + ", ".join(f"{k} missed {100 * v:.1f} %" for k, v in missed.items()))
-    link = ("link healthy" if losses == 0 else
-            f"link lost {losses} time(s), each faded out and back "
-            f"(detection to zero force at most {max(loss.get('fade_after_detection_ticks') or [0])}"
-            " ticks)")
-    fade = ("fade tested" if losses else "fade not tested (the link never dropped; kill a side "
-            "to test it)")
+    done = [int(v) for v in loss.get("fade_after_detection_ticks") or [] if v is not None]
+    faded = [v for v in done if v > 0]  # from a force: a fade that ran
+    idle = len(done) - len(faded)  # the force was already zero (still fading in)
+    early = losses - len(done)  # the link came back before the force had reached zero
+    parts = []
+    if faded:
+        parts.append(f"{len(faded)} faded to zero (detection to zero force at most "
+                     f"{max(faded)} ticks)")
+    if idle:
+        parts.append(f"{idle} while the force was still zero")
+    if early:
+        parts.append(f"{early} came back before the fade reached zero")
+    link = "link healthy" if losses == 0 else f"link lost {losses} time(s): " + ", ".join(parts)
+    fade = ("fade tested" if faded else
+            "fade started, not completed (the link came back first)" if losses else
+            "fade not tested (the link never dropped; kill a side to test it)")
     return f"verdict: {ticks}; {link}; {fade}"
 
 

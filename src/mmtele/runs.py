@@ -428,6 +428,11 @@ def replay_into(source: Path, out_dir: Path, scenario: str | None = None,
     return metrics, run_dir
 
 
+SETTLE_S = 5.0
+"""A recording's analysis windows start this long [s] after the phase they follow, so that they
+judge how the estimates follow the force, not how they leave their initial guess."""
+
+
 def _fit_to_recording(sc: Scenario, phases: Any, n_ticks: int, own_clock: bool,
                       overrides: list[str]) -> tuple[Scenario, list[str]]:
     """The scenario cut to the recording's length; ``w0`` from the contact onset where the
@@ -453,18 +458,24 @@ def _fit_to_recording(sc: Scenario, phases: Any, n_ticks: int, own_clock: bool,
                      "recording starts in contact, so it shows no onset (set "
                      "estimation.flexible.width to the object's measured width)")
     update: dict[str, Any] = {"duration": T, "estimation": est}
+    if not own_clock:  # the scenario lends its robot side only; the recording is not its run
+        update["description"] = (f"A recording replayed through the robot side (filters and "
+                                 f"estimators) of scenario {sc.name}.")
     named = {o.split("=", 1)[0].strip() for o in overrides}
     if not own_clock and not any(k.startswith("analysis.") for k in named):
         span = MAX_WINDOW_TICKS * sc.dt
         motion = (phases.motion_s - phases.start_s) if phases.motion_s is not None else 0.0
         contact = max(0.0, (phases.contact_s or 0.0) - phases.start_s)
-        inertial = {"from motion": (motion, min(T, motion + span))}
-        flexible = {"in contact": (contact, min(T, contact + span))}
+        a_i, a_f = min(motion + SETTLE_S, 0.5 * T), min(contact + SETTLE_S, 0.5 * T)
+        inertial = {"from motion": (a_i, min(T, a_i + span))}
+        flexible = {"in contact": (a_f, min(T, a_f + span))}
         update["analysis"] = sc.analysis.model_copy(update={
             "inertial_windows": inertial, "flexible_windows": flexible,
             "inertial_views": {}, "flexible_views": {}})
-        notes.append(f"windows from the recording's phases: inertial from the first motion "
-                     f"({motion:.2f} s), flexible from the contact ({contact:.2f} s)")
+        notes.append(f"windows from the recording's phases, {SETTLE_S:g} s after each (the "
+                     "estimators' start from their initial guess left out): inertial from "
+                     f"{a_i:.2f} s (first motion {motion:.2f} s), flexible from {a_f:.2f} s "
+                     f"(contact {contact:.2f} s)")
     return sc.model_copy(update=update), notes
 
 

@@ -66,16 +66,17 @@ def beside_figure(path: Path, src: RecordSource, bsrc: RecordSource, sc: Scenari
     ax = axes[0, 1]
     views = sc.views("inertial")
     window = "slow" if "slow" in views else list(views)[-1]
-    cols = ("f_wrist_x_meas", "f_wrist_x_hat", "f_wrist_x_true")
+    # the wrist force's filter is the same for both sets: one measured curve
+    cols = ("f_wrist_x_filt", "f_wrist_x_hat", "f_wrist_x_true")
     za, zb = _zoom(src, views[window], cols), _zoom(bsrc, views[window], cols[1:2])
-    ax.plot(za("t"), za(cols[0]), color="0.75", lw=0.5, label="measured (raw)")
+    ax.plot(za("t"), za(cols[0]), color="#9ecae1", lw=0.8, label="measured (filtered)")
     if truth:
         ax.plot(za("t"), za(cols[2]), color=C_TRUE, lw=0.8, ls="--", label="true", zorder=4)
     ax.plot(za("t"), za(cols[1]), color=C_EST, lw=0.9, label=first_name)
     ax.plot(zb("t"), zb(cols[1]), color=C_BESIDE, lw=0.9, label=second_name)
     top = np.nanmax(np.abs(np.concatenate([za(cols[1]), zb(cols[1]), za(cols[2])])))
     if np.isfinite(top) and top > 0:
-        ax.set_ylim(-1.6 * top, 1.6 * top)  # the estimates' scale; the raw noise runs off it
+        ax.set_ylim(-1.6 * top, 1.6 * top)  # the estimates' scale
     ax.set_ylabel("F_x [N]")
     ax.set_title(f"wrist force along x, {window} band's view", fontsize=9)
     ax.legend(fontsize=7, ncol=2, loc="upper right")

@@ -72,7 +72,8 @@ def recording_section(metrics: dict[str, Any]) -> str:
 <p>Conventions assumed: the wrist force is the force on the
 {html.escape(conv['wrist_force'])}{" (as mmtele records it)" if conv['wrist_force'] == 'object'
 else " (negated into the force on the object)"}; the finger-force sensor sits on the
-{html.escape(conv['finger_side'])} side of the closing axis. Phases found in the data: contact
+{html.escape(conv['finger_side'])} side of the closing axis. Phases found in the data, in the
+recording's own time: contact
 onset {onset}{'' if ph['w0_m'] is None else f" (grip width {1e3 * ph['w0_m']:.2f} mm)"},
 lift-off {at(ph['liftoff_s'])}, first motion {at(ph['motion_s'])}. The analysis windows and the
 convergence times follow {clock}.</p>

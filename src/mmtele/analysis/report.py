@@ -102,7 +102,8 @@ def _force_figure(
         sub.plot(z("t"), z(names[0]), color=C_MEAS, lw=0.9, label="measured (filtered)")
         sub.plot(z("t"), z(names[1]), color=C_EST, lw=0.9, label="estimated")
         sub.plot(z("t"), z(names[2]), color=C_TRUE, lw=0.6, ls="--", label="true")
-        sub.set_title(f"{name} band, t = {a:g}-{b:g} s", fontsize=9)
+        band = f"{name} band" if name in ("fast", "slow") else f"window {name}"
+        sub.set_title(f"{band}, t = {a:g}-{b:g} s", fontsize=9)
         sub.set_xlabel("t [s]")
         sub.set_ylabel(ylabel)
         sub.grid(alpha=0.3)
@@ -350,6 +351,16 @@ def _title(sc: Scenario, metrics: dict[str, Any]) -> str:
     return sc.name
 
 
+def _run_line(sc: Scenario, metrics: dict[str, Any], speed: str) -> str:
+    """What ran, in one line: a simulation's seed and link, or a replay's length and tick."""
+    if "replay" in metrics:
+        return (f"{sc.duration:g} s of recording on the robot side's {1e3 * sc.dt:g} ms tick; "
+                f"{speed}.")
+    return (f"Seed {sc.seed}, {sc.duration:g} s at {1.0 / sc.dt:g} Hz, one-way delays "
+            f"{1e3 * sc.channel.forward.delay:g} ms / {1e3 * sc.channel.backward.delay:g} ms; "
+            f"{speed}.")
+
+
 def _cell(v: Any, digits: int, unit: str) -> str:
     """A figure for a table: a dash where there is none (no truth, no variation)."""
     if v is None or (isinstance(v, float) and not np.isfinite(v)):
@@ -525,7 +536,8 @@ def write_html(run_dir: Path, sc: Scenario, metrics: dict[str, Any], figures: li
         + "</tr>"
         for p, tv in (("K", sc.object.contact.K), ("B", sc.object.contact.B),
                       ("n", sc.object.contact.n)))
-    drift_heads = "".join(f"<th>range, {html.escape(w)} band</th>"
+    drift_heads = "".join(f"<th>range, {html.escape(w)}"
+                          f"{' band' if w in ('fast', 'slow') else ''}</th>"
                           for w in sc.windows("flexible"))
     imgs = "\n".join(f'<figure><img src="{f}" alt="{f}"><figcaption>{f}</figcaption></figure>'
                      for f in figures)
@@ -561,7 +573,8 @@ the force (above).</p>
                "widen the sensor's range in the scenario if the hardware allows.</p>"
                if clipped else "")
     rtf = metrics.get("real_time_factor")
-    speed = f"{rtf:.0f}&times; real time" if rtf else "regenerated from the recording"
+    speed = (f"{rtf:.0f}&times; real time" if rtf else "recorded live by the two sides"
+             if "live" in metrics else "analysed from the recording")
     inc = metrics.get("incomplete")
     if inc:
         warning_inc = (f"<p style='color:#b00'><b>Incomplete run:</b> {inc['ticks']} of "
@@ -575,8 +588,7 @@ the force (above).</p>
 <style>{CSS}</style></head><body>
 <h1>mmtele report: {html.escape(title)}</h1>
 <p>{html.escape(sc.description)}</p>
-<p>Seed {sc.seed}, {sc.duration:g} s at {1.0 / sc.dt:g} Hz, one-way delays
-{1e3 * sc.channel.forward.delay:g} ms / {1e3 * sc.channel.backward.delay:g} ms; {speed}.</p>
+<p>{_run_line(sc, metrics, speed)}</p>
 {warning}{warning_inc}
 {recording}
 <h2>The variation each estimate follows</h2>

@@ -14,8 +14,8 @@ read from the measurements themselves (the robot side's inputs on the tick grid,
   onset. Before it the object rests on its support, and the wrist feels the support's reaction,
   not ``m (a - g)``: the replay starts there, so the inertial model never learns from the
   support phase.
-- **first motion**: the end effector's speed first exceeds ``MOTION_SPEED`` (after lift-off, if
-  any): where mass convergence is measured from.
+- **first motion**: the end effector's speed first exceeds ``MOTION_SPEED`` (after the lift, if
+  any, has come to rest): where mass convergence is measured from.
 
 Thresholds are module constants, in SI units, and the report names each phase it found.
 """
@@ -89,7 +89,8 @@ def find_phases(y: NDArray[np.float64], dt: float) -> Phases:
     if contact is not None and np.isfinite(z[contact]):
         liftoff = _first(np.nan_to_num(z - z[contact], nan=0.0) > LIFT, contact)
     speed = np.linalg.norm(np.nan_to_num(y[:, S_V:S_V + 3]), axis=1)
-    motion = _first(speed > MOTION_SPEED, liftoff or 0)
+    rest = 0 if liftoff is None else _first(speed <= MOTION_SPEED, liftoff)  # the lift's end
+    motion = None if rest is None else _first(speed > MOTION_SPEED, rest)
 
     def s(k: int | None) -> float | None:
         return None if k is None else k * dt
