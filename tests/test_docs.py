@@ -50,8 +50,8 @@ def test_every_readme_command_parses_and_names_its_extra() -> None:
         argv = (["operator", "--foxglove", "8765"] if line.startswith("...")
                 else _concrete(line))
         args = parser.parse_args(argv)  # every option the README shows exists
-        got = sorted({e for e, _ in needed(args)}
-                     | ({"bag"} if args.command == "replay" else set()))
+        bag = args.command == "replay" and "/bag" in args.source  # a bag not on this disk
+        got = sorted({e for e, _ in needed(args)} | ({"bag"} if bag else set()))
         if line.startswith("..."):  # an option on a live side, which needs live besides
             assert got == sorted({extra, "live"}), (line, got)
         else:
@@ -93,3 +93,14 @@ def test_an_installed_wheel_carries_the_scenarios(tmp_path: Path) -> None:
     assert r.returncode == 0, r.stderr
     found, name = r.stdout.split()
     assert Path(found).is_relative_to(tmp_path / "site") and name == "paper"
+
+
+def test_the_readmes_column_count_and_the_documented_topics_are_the_codes() -> None:
+    from mmtele.bag.messages import TOPIC_BY_NAME
+    from mmtele.simulation.record import COLUMNS
+
+    claimed = re.search(r"\((\d+) columns", README.read_text(encoding="utf-8"))
+    assert claimed is not None and int(claimed.group(1)) == len(COLUMNS)
+    runtime = (README.parent / "docs" / "runtime.md").read_text(encoding="utf-8")
+    documented = set(re.findall(r"^\| `(/[A-Za-z_/]+)` \|", runtime, re.M))
+    assert documented == set(TOPIC_BY_NAME)
