@@ -21,7 +21,16 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from mmtele.errors import ScenarioError
-from mmtele.units import Acceleration, Force, Frequency, Length, Mass, Time, Velocity
+from mmtele.units import (
+    Acceleration,
+    Force,
+    Frequency,
+    Length,
+    Mass,
+    Pressure,
+    Time,
+    Velocity,
+)
 
 
 class _Strict(BaseModel):
@@ -58,9 +67,26 @@ class ObjectChange(_Strict):
     n: float | None = Field(None, ge=1.0, le=3.0)
 
 
+class MujocoObjectConfig(_Strict):
+    """The object as the MuJoCo backend models it (mmtele.backends.mujoco_scene): a flexcomp
+    block ``object.width`` along the closing axis, ``depth`` by ``height``, of linear elasticity
+    (Young's modulus, Poisson ratio, damping as a time constant), ``count`` vertices per edge (2,
+    the default, runs at about real time on a 2-core machine; 3 is finer and three times
+    slower), and the pads' friction with it."""
+
+    depth: Length = Field(0.040, gt=0.005, le=0.3)
+    height: Length = Field(0.040, gt=0.005, le=0.3)
+    young: Pressure = Field(1.0e5, gt=1e3, le=1e9, description="Young's modulus [Pa]")
+    poisson: float = Field(0.45, ge=0.0, lt=0.5)
+    damping: Time = Field(0.002, ge=0.0, le=1.0, description="flex damping [s]")
+    count: int = Field(2, ge=2, le=6, description="vertices per edge")
+    friction: float = Field(1.2, gt=0.0, le=5.0)
+
+
 class ObjectConfig(_Strict):
     mass: Mass = Field(0.305, gt=0.0, le=50.0)
     width: Length = Field(0.060, gt=0.0, le=0.5)
+    mujoco: MujocoObjectConfig = MujocoObjectConfig()
     contact: ContactConfig = ContactConfig()
     shift: bool = Field(True, description="may the object shift along the closing axis")
     friction: FrictionConfig = FrictionConfig()
@@ -86,6 +112,10 @@ class RobotConfig(_Strict):
     kd: float | None = Field(None, ge=0.0, le=1e5, description="[N s/m]; None: critical")
     start_position: tuple[Length, Length, Length] = (0.45, 0.0, 0.35)
     gripper: GripperConfig = GripperConfig()
+    backend: Literal["sim", "mujoco"] = Field(
+        "sim", description="the robot the robot side runs against: mmtele's simulated plant "
+        "(sim) or a Franka Panda with its hand and a flexcomp object in MuJoCo (mujoco, the "
+        "mujoco extra)")
 
     @property
     def kd_value(self) -> float:

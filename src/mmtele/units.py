@@ -25,6 +25,7 @@ UNITS: dict[str, dict[str, float]] = {
     "stiffness": {"N/m": 1.0, "N/mm": 1e3},
     "damping": {"N*s/m": 1.0, "Ns/m": 1.0},
     "rate": {"1/s": 1.0},
+    "pressure": {"Pa": 1.0, "kPa": 1e3, "MPa": 1e6},
 }
 
 _QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(\S*)\s*$")
@@ -71,3 +72,4 @@ Angle = _quantity("angle")
 Stiffness = _quantity("stiffness")
 Damping = _quantity("damping")
 Rate = _quantity("rate")
+Pressure = _quantity("pressure")

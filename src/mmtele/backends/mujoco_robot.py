@@ -1,0 +1,414 @@
+"""The MuJoCo robot backend: the scene of :mod:`mmtele.backends.mujoco_scene` behind the seam.
+
+It speaks only :class:`~mmtele.backends.seam.RobotMeasurement` and
+:class:`~mmtele.backends.seam.RobotCommand`, as the simulated robot does, so the same robot side
+runs against either (:mod:`mmtele.simulation.general`). Inside, it runs what a Panda user runs at
+1 kHz:
+
+**Control.** A Cartesian impedance at the joint-torque level, after franka_ros2's
+``cartesian_impedance_example_controller``::
+
+    tau = J^T (K e - D xdot) + N (k_n (q_home - q) - d_n qdot) + c(q, qdot) + g(q)
+    e = [p_target - p;  orientation error],  N = I - J^T J^{T+}
+
+with ``K``, ``D`` the translational and rotational stiffness and damping
+(:data:`STIFFNESS`, critically damped), the null-space term that keeps the elbow near the home
+configuration, and the model's Coriolis and gravity (``qfrc_bias``). Positions are in the
+world frame, the arm's base at the origin, as the native simulator's are; the run starts at the
+scenario's ``robot.start_position``. The gripper is driven to the commanded width with the
+commanded force limit, as Franka's gripper is: each finger a stiff position servo whose force
+MuJoCo clamps to the limit.
+
+**Sensors**, as on a rig:
+
+- the flange force/torque sensor, rotated into the world frame; the robot side is given the
+  wrist force after **tool compensation**: ``f = f_flange - m_hand (a_hand - g)``, with the hand's
+  mass (hand and fingers) from the model and its acceleration from the arm's kinematics, so that
+  the inertial estimator sees the object's load alone;
+- the finger positions from the finger joints (the width is their sum);
+- the finger pad's normal force: the contacts of pad 1 with the object, summed along their
+  normals;
+
+each then through the scenario's sensor bank (noise, bias, latency, resolution, range:
+:mod:`mmtele.backends.sensors`), exactly as the native simulator's are.
+
+**Before the run.** The object starts on its support, the gripper open. :meth:`MujocoRobot.
+prepare` closes the gripper on it, lifts it by :data:`LIFT` and lets it settle, as a rig's
+operator grasps and lifts before recording; the run then starts with the object held at
+``HOME``.
+
+**Truth.** What MuJoCo knows: the object's mass (the flex's), its centre's position and
+acceleration, its ``m (a - g)`` from its vertices' accelerations, both pads' contact forces and
+the width. Hunt-Crossley parameters have no truth for a flexcomp: the run's reference is a batch
+least-squares fit over the whole run (:mod:`mmtele.analysis.reference_fit`).
+
+**Speed.** A tick is one ``mj_step`` and the controller. The controller's arithmetic is a
+compiled kernel (:func:`impedance_torque`): written with numpy calls it took 300 us a tick (the
+orientation error alone 70 us, a 6x6 solve 36 us: each small-array call costs microseconds of
+dispatch), against some 5 us compiled, which matters when MuJoCo's step is itself 100-200 us.
+The profile is in ``docs/mujoco.md``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from mmtele.backends.mujoco_scene import ARM_START, HOME, ObjectSpec, scene_xml
+from mmtele.backends.seam import S_F1, S_F_WRIST, S_P, S_V, S_W, RobotCommand, RobotMeasurement
+from mmtele.backends.sensors import Sensors, sensor_bank_step
+from mmtele.errors import MissingExtraError
+from mmtele.simulation.record import Col
+
+STIFFNESS = (3000.0, 3000.0, 3000.0, 50.0, 50.0, 50.0)
+"""Cartesian stiffness [N/m, N m/rad]: translation, rotation."""
+NULL_STIFFNESS = 10.0
+"""Null-space stiffness towards the home configuration [N m/rad]."""
+LIFT = 0.05
+"""How far [m] the object is lifted off its support before the run."""
+R_DOWN = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
+"""The end effector's orientation target: pointing down, fingers closing along world y."""
+G_W = np.array([0.0, 0.0, -9.81])
+_M_STAMP, _M_P, _M_V = int(RobotMeasurement.STAMP), int(RobotMeasurement.P_EE), \
+    int(RobotMeasurement.V_EE)
+_M_W, _M_WDOT, _M_F_GRIP = int(RobotMeasurement.W), int(RobotMeasurement.WDOT), \
+    int(RobotMeasurement.F_GRIP)
+_M_S = int(RobotMeasurement.SENSORS)
+_C_P, _C_V, _C_W, _C_F_MAX = (int(RobotCommand.P), int(RobotCommand.V), int(RobotCommand.W),
+                              int(RobotCommand.F_MAX))
+_T_F1, _T_F2, _T_W, _T_S, _T_SLIP = (int(Col.F1_TRUE), int(Col.F2_TRUE), int(Col.W_TRUE),
+                                     int(Col.S_TRUE), int(Col.SLIP_TRUE))
+_T_P = slice(int(Col.P_EE_X_TRUE), int(Col.P_EE_X_TRUE) + 3)
+_T_V = slice(int(Col.V_EE_X_TRUE), int(Col.V_EE_X_TRUE) + 3)
+_T_A = slice(int(Col.A_EE_X_TRUE), int(Col.A_EE_X_TRUE) + 3)
+_T_AOBJ = slice(int(Col.A_OBJ_X_TRUE), int(Col.A_OBJ_X_TRUE) + 3)
+_T_FW = slice(int(Col.F_WRIST_X_TRUE), int(Col.F_WRIST_X_TRUE) + 3)
+SLIP_TOL = 0.001
+"""How far [m] the object may slide along the pads from where it hung after the lift before a
+tick counts as slipped (``slip_true``)."""
+
+
+@njit(cache=True)
+def impedance_torque(J: NDArray[np.float64], p: NDArray[np.float64], R9: NDArray[np.float64],
+                     target: NDArray[np.float64], v_target: NDArray[np.float64],
+                     qpos: NDArray[np.float64], qvel: NDArray[np.float64],
+                     bias: NDArray[np.float64], q_home: NDArray[np.float64],
+                     kp: NDArray[np.float64], kd: NDArray[np.float64], k_null: float,
+                     d_null: float, tau: NDArray[np.float64]) -> None:
+    """The arm's seven joint torques [N m] into ``tau[:7]``: the Cartesian impedance from the
+    end effector's Jacobian ``J`` (6, 7), position ``p`` and orientation ``R9`` (row-major 3x3)
+    to the ``target`` pointing down (:data:`R_DOWN`), the null-space term and the model's bias
+    forces ``bias`` (Coriolis and gravity, ``qfrc_bias``)."""
+    e = np.empty(6)
+    for i in range(3):
+        e[i] = target[i] - p[i]
+    # orientation error 0.5 sum_i r_i x d_i, r_i the columns of R, d_i those of R_DOWN
+    e[3:] = 0.0
+    for c in range(3):
+        r0, r1, r2 = R9[c], R9[3 + c], R9[6 + c]
+        d0, d1, d2 = R_DOWN[0, c], R_DOWN[1, c], R_DOWN[2, c]
+        e[3] += 0.5 * (r1 * d2 - r2 * d1)
+        e[4] += 0.5 * (r2 * d0 - r0 * d2)
+        e[5] += 0.5 * (r0 * d1 - r1 * d0)
+    qd = qvel[:7]
+    xdot = J @ qd
+    F = np.empty(6)
+    for i in range(6):
+        v_t = v_target[i] if i < 3 else 0.0
+        F[i] = kp[i] * e[i] + kd[i] * (v_t - xdot[i])
+    q_null = k_null * (q_home - qpos[:7]) - d_null * qd
+    JJt = J @ J.T
+    for i in range(6):
+        JJt[i, i] += 1e-6
+    q_null = q_null - J.T @ np.linalg.solve(JJt, J @ q_null)
+    out = J.T @ F + q_null
+    for i in range(7):
+        tau[i] = out[i] + bias[i]
+
+
+def _mujoco() -> Any:
+    try:
+        import mujoco
+    except ImportError:
+        raise MissingExtraError("the MuJoCo backend needs the mujoco extra: pip install "
+                                "'mmtele[mujoco]'") from None
+    return mujoco
+
+
+class MujocoRobot:
+    """The MuJoCo robot, a :class:`~mmtele.backends.seam.RobotBackend`. ``sensors``: the
+    scenario's sensor bank (from the built simulation), ``dt``: the tick [s]."""
+
+    def __init__(self, obj: ObjectSpec, sensors: Sensors, dt: float,
+                 home: tuple[float, float, float] = HOME) -> None:
+        mj = _mujoco()
+        self.mj = mj
+        self.obj = obj
+        self.dt = dt
+        self.home = np.array(home, dtype=float)
+        start = (home[0], home[1], home[2] - LIFT)  # the object on its support, below home
+        self.m = mj.MjModel.from_xml_string(scene_xml(obj, dt, object_at=start))
+        self.d = mj.MjData(self.m)
+        m = self.m
+        self.arm_q = np.array([m.joint(f"link{i}_joint").qposadr[0] for i in range(1, 8)])
+        self.arm_v = np.array([m.joint(f"link{i}_joint").dofadr[0] for i in range(1, 8)])
+        self.finger_q = np.array([m.joint(f"finger_{i}_joint").qposadr[0] for i in (1, 2)])
+        self.finger_v = np.array([m.joint(f"finger_{i}_joint").dofadr[0] for i in (1, 2)])
+        self.servo = np.array([m.actuator(f"finger_{i}_servo").id for i in (1, 2)])
+        # the arm's joints are the model's first seven dofs and actuators, the servos the next
+        # two: the step reads and writes them as slices
+        assert list(self.arm_v) == list(range(7)) and list(self.arm_q) == list(range(7))
+        assert list(self.servo) == [7, 8]
+        self.ee = m.site("ee").id
+        self.flange = m.site("flange").id
+        self.hand = m.body("hand").id
+        self.pads = (m.geom("pad_1").id, m.geom("pad_2").id)
+        self.f_adr = m.sensor("flange_force").adr[0]
+        self.contact_adr = (int(m.sensor("pad_1_contact").adr[0]),
+                            int(m.sensor("pad_2_contact").adr[0]))
+        hand_bodies = [b for b in range(m.nbody) if self._under(b, self.hand)]
+        self.m_hand = float(sum(m.body_mass[b] for b in hand_bodies))
+        self.m_obj = float(m.flex_vertbodyid.size and
+                           sum(m.body_mass[b] for b in m.flex_vertbodyid))
+        self.kp_diag = np.array(STIFFNESS)
+        self.kd_diag = 2.0 * np.sqrt(self.kp_diag)  # critically damped, per axis
+        self.d_null = 2.0 * np.sqrt(NULL_STIFFNESS)
+        self._J = np.zeros((6, 7))
+        self._e = np.zeros(6)
+        self._f_max = -1.0
+        self.sensors = sensors
+        self.u = np.zeros(11)
+        self.truth: dict[str, Any] = {}
+        self._jp = np.zeros((3, m.nv))
+        self._jr = np.zeros((3, m.nv))
+        self._acc = np.zeros(6)
+        self._f6 = np.zeros(6)
+        self._on_pads = np.zeros(3)
+        self._a_hand = np.zeros(3)
+        self._f12 = (0.0, 0.0)
+        self._state = np.zeros(8)  # p (3), v (3), w, wdot at the start of the tick
+        self._tr = np.zeros(15)
+        self._have_truth = False
+        self._read_k = -1
+        self._inv_nvert = 1.0 / max(1, int(m.nflexvert))
+        self._inv_dt = 1.0 / dt
+        self._c_prev = np.zeros(3)
+        self._v_prev = np.zeros(3)
+        self._hang = 0.0
+        self.q_home = self._solve_home(start)
+        self.d.qpos[self.arm_q] = self.q_home
+        self.d.qpos[self.finger_q] = 0.5 * min(0.08, obj.width + 0.012)
+        mj.mj_forward(m, self.d)
+
+    def _under(self, b: int, root: int) -> bool:
+        while b > 0:
+            if b == root:
+                return True
+            b = int(self.m.body_parentid[b])
+        return False
+
+    # ------------------------------------------------------------------ kinematics
+    def _pose_error(self, target: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``[p_target - p; 0.5 sum_i r_i x r_target_i]`` (6,): position and orientation
+        error of the end effector."""
+        d, e = self.d, self._e
+        R = d.site_xmat[self.ee].reshape(3, 3)
+        e[:3] = target - d.site_xpos[self.ee]
+        e[3:] = 0.5 * np.cross(R.T, R_DOWN.T).sum(axis=0)
+        return e
+
+    def _jacobian(self) -> NDArray[np.float64]:
+        """The end effector's Jacobian over the arm's joints (6, 7)."""
+        self.mj.mj_jacSite(self.m, self.d, self._jp, self._jr, self.ee)
+        J = self._J
+        J[:3] = self._jp[:, :7]
+        J[3:] = self._jr[:, :7]
+        return J
+
+    def _solve_home(self, at: tuple[float, float, float]) -> NDArray[np.float64]:
+        """The arm's joints that put the end effector at ``HOME``, pointing down (damped
+        least squares from :data:`ARM_START`)."""
+        mj, m, d = self.mj, self.m, self.d
+        d.qpos[self.arm_q] = ARM_START
+        target = self.home
+        for _ in range(200):
+            mj.mj_kinematics(m, d)
+            mj.mj_comPos(m, d)
+            e = self._pose_error(target)
+            J = self._jacobian()
+            d.qpos[self.arm_q] += J.T @ np.linalg.solve(J @ J.T + 1e-6 * np.eye(6), e)
+            if np.linalg.norm(e) < 1e-8:
+                break
+        return d.qpos[self.arm_q].copy()
+
+    # ------------------------------------------------------------------ one step
+    def _step(self, target: NDArray[np.float64], v_target: NDArray[np.float64], width: float,
+              f_max: float, J: NDArray[np.float64] | None = None) -> None:
+        """The impedance controller and the gripper servo for one tick, then one MuJoCo step
+        (``J``: the Jacobian at this state, if already computed)."""
+        mj, m, d = self.mj, self.m, self.d
+        impedance_torque(self._jacobian() if J is None else J, d.site_xpos[self.ee],
+                         d.site_xmat[self.ee],
+                         target, v_target, d.qpos, d.qvel, d.qfrc_bias, self.q_home,
+                         self.kp_diag, self.kd_diag, NULL_STIFFNESS, self.d_null, d.ctrl)
+        d.ctrl[7] = d.ctrl[8] = 0.5 * min(max(width, 0.0), 0.08)
+        fm = min(max(f_max, 0.0), 70.0)
+        if fm != self._f_max:  # the gripper's force limit: MuJoCo clamps the servo to it
+            m.actuator_forcerange[7:9] = (-fm, fm)
+            self._f_max = fm
+        mj.mj_step(m, d)
+
+    def prepare(self, width: float, f_max: float, reach_s: float = 1.0, close_s: float = 0.8,
+                lift_s: float = 1.0, settle_s: float = 0.7) -> None:
+        """Grasp the object from its support and lift it to the start position before the run:
+        down to it with the gripper open, close to ``width`` with the force limit ``f_max``,
+        lift by :data:`LIFT`, settle."""
+        start = self.home - np.array([0.0, 0.0, LIFT])  # where the object rests
+        zero = np.zeros(3)
+        open_w = min(0.08, self.obj.width + 0.012)
+        n = int(reach_s / self.dt)
+        for i in range(n):
+            s = (i + 1) / n
+            self._step(self.home + (start - self.home) * (3 * s**2 - 2 * s**3), zero, open_w,
+                       f_max)
+        for _ in range(int(close_s / self.dt)):
+            self._step(start, zero, width, f_max)
+        n = int(lift_s / self.dt)
+        for i in range(n):
+            s = (i + 1) / n
+            p = start + np.array([0.0, 0.0, LIFT * (3 * s**2 - 2 * s**3)])
+            self._step(p, zero, width, f_max)
+        for _ in range(int(settle_s / self.dt)):
+            self._step(self.home, zero, width, f_max)
+        d = self.d
+        self._c_prev = d.flexvert_xpos.mean(axis=0)
+        self._have_truth = False
+        self._v_prev = np.zeros(3)
+        self._hang = float(d.site_xpos[self.ee][2] - self._c_prev[2])
+        self._pad_forces()
+        self.wrist_force()
+
+    # ------------------------------------------------------------------ the seam
+    def read(self, k: int, meas: NDArray[np.float64]) -> None:
+        """The robot's state at the start of tick ``k`` (the Jacobian computed here serves the
+        tick's control too: the state does not change until the step)."""
+        d, st = self.d, self._state
+        J = self._jacobian()
+        qpos, qvel = d.qpos, d.qvel
+        st[0:3] = d.site_xpos[self.ee]
+        st[3:6] = (J @ qvel[:7])[:3]
+        st[6] = qpos[7] + qpos[8]
+        st[7] = qvel[7] + qvel[8]
+        meas[_M_STAMP] = k * self.dt
+        meas[_M_P:_M_P + 3] = st[0:3]
+        meas[_M_V:_M_V + 3] = st[3:6]
+        meas[_M_W] = st[6]
+        meas[_M_WDOT] = st[7]
+        meas[_M_F_GRIP] = 0.5 * (self._f12[0] + self._f12[1])  # the last step's contacts
+        self._read_k = k
+
+    def write(self, k: int, cmd: NDArray[np.float64], meas: NDArray[np.float64]) -> None:
+        """Follow ``cmd`` for tick ``k``; the tick's sensor samples into ``meas``."""
+        if self._read_k != k:  # a caller that did not read first: the state for this tick
+            self.read(k, np.zeros(RobotMeasurement.N))
+        u, st = self.u, self._state
+        u[S_W] = st[6]
+        u[S_P:S_P + 3] = st[0:3]
+        u[S_V:S_V + 3] = st[3:6]
+        self._step(cmd[_C_P:_C_P + 3], cmd[_C_V:_C_V + 3], cmd[_C_W], cmd[_C_F_MAX],
+                   self._J)
+        f1, f2 = self._pad_forces()
+        u[S_F1] = f1
+        u[S_F_WRIST:S_F_WRIST + 3] = self.wrist_force()
+        self._truth(f1, f2)
+        s = self.sensors
+        sensor_bank_step(k, u, s, s.noise[k % s.noise.shape[0]], meas[_M_S:_M_S + u.shape[0]])
+
+    # ------------------------------------------------------------------ sensing
+    def _pad_forces(self) -> tuple[float, float]:
+        """The normal force [N] on each finger pad from its contacts with the object (a force
+        sensor in the pad measures it along the pad's normal); also keeps the contacts' total
+        force on the pads [N, world] for :meth:`wrist_force`.
+
+        Read from MuJoCo's ``contact`` sensors (``reduce="netforce"``: the net force of a pad's
+        contacts in the world frame, as the pad exerts it on the object), which MuJoCo computes
+        in its step; a loop over the contacts in Python took 300 us a tick."""
+        d, sd = self.d, self.d.sensordata
+        total = self._on_pads
+        out = [0.0, 0.0]
+        total[:] = 0.0
+        for j, (adr, pad) in enumerate(zip(self.contact_adr, self.pads, strict=True)):
+            f = sd[adr + 1:adr + 4]  # after the count of contacts found
+            normal = d.geom_xmat[pad].reshape(3, 3)[:, 1]  # the pad's y axis, its normal
+            out[j] = abs(float(f @ normal))
+            total -= f
+        self._f12 = (out[0], out[1])
+        return self._f12
+
+    def hand_acceleration(self) -> NDArray[np.float64]:
+        """The hand's linear acceleration less gravity, a - g [m/s^2, world], from the arm's
+        kinematics (what an accelerometer on it would read)."""
+        mj = self.mj
+        mj.mj_rnePostConstraint(self.m, self.d)
+        mj.mj_objectAcceleration(self.m, self.d, mj.mjtObj.mjOBJ_BODY, self.hand, self._acc, 0)
+        return self._acc[3:].copy()
+
+    def flange_force(self) -> NDArray[np.float64]:
+        """The arm's force on the hand at the flange [N, world], as a flange force/torque
+        sensor reads it. MuJoCo's ``force`` sensor leaves out contacts with a flex (it sums
+        ``cfrc_ext``, which holds none of them), so the pads' contacts with the object
+        (:meth:`_pad_forces`, this tick's) are added: the arm carries them."""
+        d = self.d
+        R = d.site_xmat[self.flange].reshape(3, 3)
+        return R @ d.sensordata[self.f_adr:self.f_adr + 3] - self._on_pads
+
+    def wrist_force(self) -> NDArray[np.float64]:
+        """The flange force in the world frame after tool compensation: the hand's force on
+        what it holds [N]."""
+        f_flange = self.flange_force()
+        self._a_hand = self.hand_acceleration()
+        # MuJoCo's accelerations carry -g (its world body accelerates at -g), so this is a - g
+        return f_flange - self.m_hand * self._a_hand
+
+    def _truth(self, f1: float, f2: float) -> None:
+        """This tick's truth: pad forces, the object's centre, its velocity and acceleration
+        (backward differences of the centre, a tick late), the hand's acceleration."""
+        d = self.d
+        c = d.flexvert_xpos.sum(axis=0) * self._inv_nvert
+        v = (c - self._c_prev) * self._inv_dt
+        a = (v - self._v_prev) * self._inv_dt
+        self._c_prev, self._v_prev = c, v
+        tr = self._tr
+        tr[0], tr[1], tr[2] = f1, f2, d.qpos[7] + d.qpos[8]
+        tr[3:6] = c
+        tr[6:9] = a
+        tr[9:12] = self._a_hand + G_W
+        tr[12:15] = -self._on_pads  # the hand's force on the object
+        self._have_truth = True
+
+    def record_truth(self, rec: NDArray[np.float64], r: int) -> None:
+        """Row ``r``'s truth columns, what MuJoCo knows (the Hunt-Crossley columns stay NaN:
+        a flexcomp has no such parameters; the analysis fits its reference)."""
+        if not self._have_truth:
+            return
+        tr, st, row = self._tr, self._state, rec[r]
+        ee = st[0:3]  # the state at the start of the tick, as the native simulator records
+        row[_T_F1], row[_T_F2], row[_T_W] = tr[0], tr[1], tr[2]
+        row[_T_S] = tr[4] - ee[1]  # the object's shift along the closing axis
+        drop = (ee[2] - tr[5]) - self._hang  # how far it has slid along the pads
+        row[_T_SLIP] = 1.0 if abs(drop) > SLIP_TOL else 0.0
+        row[_T_P] = ee
+        row[_T_V] = st[3:6]
+        row[_T_A] = tr[9:12]
+        row[_T_AOBJ] = tr[6:9]
+        row[_T_FW] = tr[12:15]
+
+    def object_mass(self) -> float:
+        """The object's mass [kg]: the sum of its flex's vertex bodies."""
+        return self.m_obj
+
+
+__all__ = ["LIFT", "STIFFNESS", "MujocoRobot"]
