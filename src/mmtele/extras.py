@@ -2,7 +2,7 @@
 
 A command whose extra is missing fails at once with :class:`~mmtele.errors.MissingExtraError`,
 naming the extra and how to install it, never in an import error once the run has started.
-``make run`` installs every extra here that is a plain pip package (``.[live,bag,view]``), so
+``make run`` installs every extra here that is a plain pip package (``.[live,bag,view,mujoco]``), so
 every command the README lists works after it; ``pip install mmtele`` alone does the main job
 (``mmtele run``)."""
 
@@ -30,6 +30,7 @@ EXTRAS = {e.name: e for e in (
     Extra("live", "zenoh", "eclipse-zenoh"),
     Extra("bag", "rosbags", "rosbags"),
     Extra("view", "foxglove", "foxglove-sdk"),
+    Extra("mujoco", "mujoco", "mujoco, gymnasium-robotics"),
 )}
 
 LIVE_COMMANDS = frozenset({"robot", "slave", "operator", "master", "relay", "teleop"})
@@ -38,7 +39,19 @@ LIVE_COMMANDS = frozenset({"robot", "slave", "operator", "master", "relay", "tel
 
 def installed(extra: str) -> bool:
     """Whether ``extra``'s module can be imported (without importing it)."""
+    if extra == "mujoco" and importlib.util.find_spec("gymnasium_robotics") is None:
+        return False  # the Panda's meshes come from it
     return importlib.util.find_spec(EXTRAS[extra].module) is not None
+
+
+def require(extra: str, what: str) -> None:
+    """Raise :class:`MissingExtraError` if ``extra`` is missing, saying that ``what`` needs it
+    (for needs a scenario states, known once it has loaded)."""
+    if not installed(extra):
+        e = EXTRAS[extra]
+        raise MissingExtraError(
+            f"{what} needs the {extra} extra ({e.distribution}), which is not installed: "
+            f"pip install 'mmtele[{extra}]' (make test installs it)")
 
 
 def _is_bag(source: str) -> bool:
@@ -58,6 +71,9 @@ def needed(args: argparse.Namespace) -> list[tuple[str, str]]:
         out.append(("bag", "replaying a ROS 2 bag"))
     if getattr(args, "foxglove", None) is not None:
         out.append(("view", "--foxglove"))
+    sets = [str(a).replace(" ", "") for a in getattr(args, "set", None) or []]
+    if "robot.backend=mujoco" in sets:
+        out.append(("mujoco", "robot.backend=mujoco"))
     return out
 
 

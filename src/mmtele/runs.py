@@ -106,7 +106,7 @@ def write_report(run_dir: Path, record: Any, columns: tuple[str, ...] | None, sc
     the estimators beside's record source, if the run has one."""
     from mmtele.analysis.report import write_figures, write_html
 
-    figures = write_figures(run_dir, record, columns, sc, beside)
+    figures = write_figures(run_dir, record, columns, sc, beside, metrics.get("truth_final"))
     return write_html(run_dir, sc, metrics, figures)
 
 
@@ -152,6 +152,10 @@ def execute(
         raise ValueError(f"record must be one of {RECORD_CHOICES}")
     check_analysable(sc)
     check_recordable(sc, bag)
+    if sc.robot.backend == "mujoco":
+        from mmtele.extras import require
+
+        require("mujoco", "robot.backend: mujoco")
     run_dir = Path(out_dir)
     if bag:
         pass  # the bag extra, named before the run starts

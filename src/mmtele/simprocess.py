@@ -57,8 +57,14 @@ def simulate_into(run_dir: str, bag: bool, conn: Any) -> None:
     folder = Path(run_dir)
     sc = read_scenario(folder / SCENARIO)
     cols = tuple(COLUMNS)
-    sim = build(sc, keep=False)
     writer = None
+    if sc.robot.backend == "mujoco":
+        from mmtele.simulation.mujoco_run import MujocoSimulation
+
+        conn.send(("preparing",))
+        sim: Any = MujocoSimulation(sc)
+    else:
+        sim = build(sc, keep=False)
     try:
         series = writer = TimeseriesWriter(folder / TIMESERIES, cols)
         recorder = None
@@ -77,7 +83,7 @@ def simulate_into(run_dir: str, bag: bool, conn: Any) -> None:
                 recorder.write_rows(written[0], rows, cols)
             written[0] += rows.shape[0]
 
-        if not compiled_loop_cached():
+        if sc.robot.backend == "sim" and not compiled_loop_cached():
             conn.send(("compiling",))
         result = sim.run(chunk_ticks=chunk, progress=lambda n: conn.send(("progress", n)),
                          sink=sink)
@@ -110,6 +116,8 @@ COMPILING = ("compiling the simulation's loops (numba): once per install or code
              "90 s on a 2-core machine; later runs load them from the cache in a second or two")
 
 
+PREPARING = ("MuJoCo: the arm grasps the object from its support and lifts it (3.5 s of "
+             "simulated time) before the run starts")
 BESIDE = ("now the estimators beside (estimation.beside) over the same samples, then the "
           "analysis")
 
@@ -152,6 +160,8 @@ def simulate(run_dir: Path, bag: bool, progress: Any = None) -> tuple[str, Any, 
                     progress(msg[1])
             elif msg[0] == "compiling":
                 print(f"mmtele: {COMPILING}", file=sys.stderr, flush=True)
+            elif msg[0] == "preparing":
+                print(f"mmtele: {PREPARING}", file=sys.stderr, flush=True)
             elif msg[0] == "beside":
                 if report and progress is not None:
                     print(f"\nmmtele: {BESIDE}", file=sys.stderr, flush=True)

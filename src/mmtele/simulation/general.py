@@ -16,6 +16,8 @@ device's state as read).
 from __future__ import annotations
 
 import math
+import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -125,18 +127,22 @@ class GeneralRun:
         gain = s["operator_step"](os, age)
         self.device.write(k, os.force)
 
-        rec[k, Col.T] = t
-        s["record_robot_side"](rec, k, meas[_S:_S + N_SENSOR], rs.ro)
+        r = k - sim.row0  # the record's row: the tick, or its place in a streamed piece
+        rec[r, Col.T] = t
+        s["record_robot_side"](rec, r, meas[_S:_S + N_SENSOR], rs.ro)
         if isinstance(self.robot, SimRobotBackend):
-            s["record_sim_robot"](rec, k, self.robot.be, ctl.cmd)
+            s["record_sim_robot"](rec, r, self.robot.be, ctl.cmd)
         else:
-            s["record_command"](rec, k, ctl.cmd)
-        s["record_operator_side"](rec, k, os, age, gain)
+            s["record_command"](rec, r, ctl.cmd)
+            truth = getattr(self.robot, "record_truth", None)
+            if truth is not None:  # a backend that knows some truth (MuJoCo) writes it
+                truth(rec, r)
+        s["record_operator_side"](rec, r, os, age, gain)
         if isinstance(self.device, SimDeviceBackend):
-            s["record_sim_device"](rec, k, k, self.device.be)
+            s["record_sim_device"](rec, r, k, self.device.be)
         else:
-            s["record_device_state"](rec, k, os.ds)
-        s["record_sequences"](rec, k, ch.cmd_tx[CommandPacket.SEQ],
+            s["record_device_state"](rec, r, os.ds)
+        s["record_sequences"](rec, r, ch.cmd_tx[CommandPacket.SEQ],
                               ctl.held[CommandPacket.SEQ] if ch.rx_cmd.i[RX_ACCEPTED] > 0
                               else math.nan,
                               ch.par_tx[ParamPacket.SEQ] if sent else math.nan,
@@ -144,8 +150,31 @@ class GeneralRun:
         self.k = k + 1
 
     def run(self, n_ticks: int | None = None) -> NDArray[np.float64]:
-        """Run ``n_ticks`` (all that are left if None); returns the record."""
+        """Run ``n_ticks`` (all that are left if None) into a record kept whole; returns it."""
+        if not self.sim.keep:
+            raise ValueError("run() needs a simulation built with keep=True; stream with "
+                             "run_streaming()")
         end = self.sim.n_ticks if n_ticks is None else min(self.k + n_ticks, self.sim.n_ticks)
         while self.k < end:
             self.tick()
         return self.sim.record
+
+    def run_streaming(self, progress: Callable[[int], None] | None = None,
+                      sink: Callable[[NDArray[np.float64]], None] | None = None) -> float:
+        """Run to the end a piece at a time: each piece's rows to ``sink`` as it is made (the
+        simulation's buffer holds one piece), ``progress(ticks)`` after each; returns the
+        wall time [s]."""
+        sim = self.sim
+        t0 = time.perf_counter()
+        while self.k < sim.n_ticks:
+            k0 = self.k
+            k1 = min(k0 + sim.record.shape[0], sim.n_ticks)
+            sim.row0 = k0
+            sim.record[:] = np.nan
+            while self.k < k1:
+                self.tick()
+            if sink is not None:
+                sink(sim.record[:k1 - k0])
+            if progress is not None:
+                progress(k1 - k0)
+        return time.perf_counter() - t0
