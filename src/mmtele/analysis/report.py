@@ -125,9 +125,14 @@ def _symlog_ticks(v: NDArray[np.float64], linthresh: float) -> list[float]:
     return sorted([0.0, *decades, *(-d for d in decades)])
 
 
-def _parameters_figure(path: Path, c: Record, sc: Scenario) -> None:
+def _parameters_figure(path: Path, c: Record, sc: Scenario,
+                       truth: dict[str, float] | None = None) -> None:
     t = c("t")
     obj = sc.object
+    tv = {"K": obj.contact.K, "B": obj.contact.B, "n": obj.contact.n}
+    for p in tv:  # a run's own truth or reference (MuJoCo's fit) over the scenario's
+        if truth is not None and np.isfinite(truth.get(p, np.nan)):
+            tv[p] = float(truth[p])
     fig, axes = plt.subplots(2, 2, figsize=(11, 6.5), dpi=DPI)
     ax = axes[0, 0]
     # the truth drawn first and faint, so that an estimate on it (m (z) mostly) stays visible
@@ -141,10 +146,10 @@ def _parameters_figure(path: Path, c: Record, sc: Scenario) -> None:
     ax.legend(fontsize=7, ncol=2)
     ax.set_title("inertial: mass per axis")
     fx = sc.estimation.flexible
-    specs = [("K_hat", obj.contact.K, "K [N/m^n]", "log", fx.K0),
-             ("B_hat", obj.contact.B, "B [N s/m^(n+1)]", "symlog", fx.B0),
-             ("n_hat", obj.contact.n, "n [-]", "linear", fx.n0)]
-    for ax, (name, truth, label, scale, guess) in zip(
+    specs = [("K_hat", tv["K"], "K [N/m^n]", "log", fx.K0),
+             ("B_hat", tv["B"], "B [N s/m^(n+1)]", "symlog", fx.B0),
+             ("n_hat", tv["n"], "n [-]", "linear", fx.n0)]
+    for ax, (name, true_value, label, scale, guess) in zip(
             (axes[0, 1], axes[1, 0], axes[1, 1]), specs, strict=True):
         # the initial guess, before the first sample: the thesis's K0 = 50 predicts 0.03 N at
         # 3 mm where 13 N is measured, so its first update moves n from 1.3 to about 0.26
@@ -155,11 +160,11 @@ def _parameters_figure(path: Path, c: Record, sc: Scenario) -> None:
             v = np.where(v > 0, v, np.nan)
             ax.set_yscale("log")
         elif scale == "symlog":
-            lt = max(abs(truth) * 1e-3, 1e-6)
+            lt = max(abs(true_value) * 1e-3, 1e-6)
             ax.set_yscale("symlog", linthresh=lt, linscale=1.5)
             ax.yaxis.set_major_locator(FixedLocator(_symlog_ticks(v, lt)))
             ax.yaxis.set_minor_locator(NullLocator())
-        ax.axhline(truth, color="0.55", ls="--", lw=0.8, label="truth", zorder=1)
+        ax.axhline(true_value, color="0.55", ls="--", lw=0.8, label="truth", zorder=1)
         _trace(ax, t, v, c.binned, lw=0.8, color=C_EST, label="estimate", zorder=2)
         ax.set_ylabel(label)
         ax.set_title(f"flexible: {label.split()[0]}")
@@ -288,7 +293,8 @@ def _overview(src: RecordSource, names: tuple[str, ...]) -> Record:
 
 def write_figures(run_dir: Path, record: NDArray[np.float64] | RecordSource,
                   columns: tuple[str, ...] | None, sc: Scenario,
-                  beside: RecordSource | None = None) -> list[str]:
+                  beside: RecordSource | None = None,
+                  truth: dict[str, float] | None = None) -> list[str]:
     """Draw every figure into ``run_dir``; returns their file names. ``record``: the record in
     memory, or a :class:`~mmtele.analysis.source.RecordSource` read a block at a time;
     ``beside``: the record of the estimators beside, if the run has them (``beside.png``)."""
@@ -312,7 +318,7 @@ def write_figures(run_dir: Path, record: NDArray[np.float64] | RecordSource,
                   "F1 [N]", zoom, cols, c.binned)
     names.append("flexible_force.png")
     _parameters_figure(run_dir / "parameters.png", _overview(
-        src, ("m_x_hat", "m_y_hat", "m_z_hat", "K_hat", "B_hat", "n_hat")), sc)
+        src, ("m_x_hat", "m_y_hat", "m_z_hat", "K_hat", "B_hat", "n_hat")), sc, truth)
     _spectra_figure(run_dir / "spectra.png", src, sc.dt)
     _rendered_figure(run_dir / "rendered.png", _overview(
         src, ("F_finger_raw", "F_finger_render", "f_hand_x_render", "f_hand_y_render",
@@ -349,6 +355,19 @@ def _title(sc: Scenario, metrics: dict[str, Any]) -> str:
     if "live" in metrics:
         return f"live run, scenario {sc.name}"
     return sc.name
+
+
+def _reference_note(metrics: dict[str, Any]) -> str:
+    """For an object without Hunt-Crossley parameters (MuJoCo's flexcomp): what "truth" is."""
+    r = metrics.get("reference")
+    if not r:
+        return ""
+    return (f"<p>The object is a MuJoCo flexcomp, which has no Hunt-Crossley parameters: the "
+            f"truth column is the run's reference, a {html.escape(str(r['kind']))} "
+            f"(K = {r['K']:.4g} &plusmn; {r['K_se']:.2g}, B = {r['B']:.4g} &plusmn; "
+            f"{r['B_se']:.2g}, n = {r['n']:.4g} &plusmn; {r['n_se']:.2g}; it follows "
+            f"{_cell(r['explained_pct'], 1, ' %')} of the pad force's variation, RMS residual "
+            f"{r['rms_N']:.3f} N, from {r['samples']} samples).</p>")
 
 
 def _run_line(sc: Scenario, metrics: dict[str, Any], speed: str) -> str:
@@ -534,8 +553,7 @@ def write_html(run_dir: Path, sc: Scenario, metrics: dict[str, Any], figures: li
         f"<td>{_fmt(flex[f'{p}_convergence_s'], 2, ' s') if truth else '- (no truth)'}</td>"
         + "".join(f"<td>{span(w, p)}</td>" for w in sc.windows("flexible"))
         + "</tr>"
-        for p, tv in (("K", sc.object.contact.K), ("B", sc.object.contact.B),
-                      ("n", sc.object.contact.n)))
+        for p, tv in ((p, metrics.get("truth_final", {}).get(p)) for p in ("K", "B", "n")))
     drift_heads = "".join(f"<th>range, {html.escape(w)}"
                           f"{' band' if w in ('fast', 'slow') else ''}</th>"
                           for w in sc.windows("flexible"))
@@ -597,6 +615,7 @@ the force (above).</p>
 {validation_section(metrics)}
 {thesis_section}
 <h2>Flexible parameters</h2>
+{_reference_note(metrics)}
 <table><tr><th>parameter</th><th>truth</th><th>final estimate</th><th>convergence (&plusmn;5 %)</th>
 {drift_heads}</tr>
 {params}

@@ -164,6 +164,13 @@ def compute_metrics(
     src = record if isinstance(record, RecordSource) else ArraySource(record, columns or ())
     if src.n_rows == 0:
         raise LogFileError("the record has no rows to analyse")
+    reference = None
+    if sc.robot.backend == "mujoco":  # a flexcomp has no Hunt-Crossley truth: fit the reference
+        from mmtele.analysis.reference_fit import WithReference, fit_reference
+
+        reference = fit_reference(src, sc.object.width, sc.dt)
+        if np.isfinite(reference["K"]):
+            src = WithReference(src, reference)
     band = sc.analysis.convergence_band
     starts = excitation or {k: first_excitation(sc, k) for k in ("motion", "grip")}
     t0 = starts["motion"]
@@ -364,6 +371,9 @@ def compute_metrics(
         "rendered": rendered,
         "tracking": tracking,
     }
+    if reference is not None:
+        out["reference"] = {"kind": "batch least-squares Hunt-Crossley fit over the run",
+                            **reference}
     from mmtele.analysis.validation import validate
 
     out["validation"] = validate(src, sc)

@@ -1,0 +1,103 @@
+"""The Hunt-Crossley reference of a run whose object has no Hunt-Crossley parameters (a MuJoCo
+flexcomp): a batch least-squares fit over the whole run, against which the estimators are
+judged in place of a truth.
+
+The fit is of the pad's true normal force against the true penetration and its rate::
+
+    F1 = K x^n (1 + (B/K) xdot),   x = (w0 - w) / 2,   xdot = -wdot / 2
+
+by nonlinear least squares (``scipy.optimize.least_squares``) in ``theta = [ln K, n, B/K]``,
+from every :data:`STRIDE`-th tick in contact (``x > 0``, ``F1 > 0.1 N``), with ``w0`` the
+object's width. Its residual says how far the flexcomp is from being a Hunt-Crossley contact at
+all: a reference no estimator can beat. With a held grip the penetration hardly varies and the
+fit is as unidentifiable as the estimators are; the fit reports its own parameters' standard
+errors for that reason.
+
+:class:`WithReference` serves a record with its ``K_true``, ``B_true`` and ``n_true`` columns
+filled with the reference, so that every metric of :mod:`mmtele.analysis.summary` judges against
+it unchanged.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import least_squares
+
+from mmtele.analysis.source import RecordSource
+
+STRIDE = 10
+"""Every this many ticks enter the fit (the force is low-pass; neighbours add little)."""
+
+
+def fit_reference(src: RecordSource, w0: float, dt: float) -> dict[str, Any]:
+    """The reference ``{K, B, n}``, their standard errors, the residual's RMS [N] and the share
+    of the force's variation the fit follows, from the record's ``F1_true`` and ``w_true``."""
+    F_parts, w_parts = [], []
+    for blk in src.blocks(("F1_true", "w_true")):
+        F_parts.append(blk[:, 0])
+        w_parts.append(blk[:, 1])
+    F_all = np.concatenate(F_parts) if F_parts else np.empty(0)
+    w_all = np.concatenate(w_parts) if w_parts else np.empty(0)
+    nan = float("nan")
+    empty = {"K": nan, "B": nan, "n": nan, "K_se": nan, "B_se": nan, "n_se": nan,
+             "rms_N": nan, "explained_pct": nan, "samples": 0}
+    if F_all.size < 10:
+        return empty
+    xdot_all = -0.5 * np.gradient(w_all, dt)
+    x = 0.5 * (w0 - w_all[::STRIDE])
+    xdot = xdot_all[::STRIDE]
+    F = F_all[::STRIDE]
+    ok = np.isfinite(x) & np.isfinite(F) & np.isfinite(xdot) & (x > 1e-5) & (F > 0.1)
+    x, xdot, F = x[ok], xdot[ok], F[ok]
+    if F.size < 10:
+        return empty
+
+    def model(th: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.exp(th[0]) * x ** th[1] * (1.0 + th[2] * xdot)
+
+    # a start from the log-linear fit of the static part, ln F = ln K + n ln x
+    A = np.column_stack([np.ones(F.size), np.log(x)])
+    lnK, n0 = np.linalg.lstsq(A, np.log(F), rcond=None)[0]
+    res = least_squares(lambda th: model(th) - F, x0=[lnK, n0, 0.0], method="lm")
+    th = res.x
+    resid = res.fun
+    dof = max(1, F.size - 3)
+    try:
+        cov = np.linalg.inv(res.jac.T @ res.jac) * float(resid @ resid) / dof
+        se = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    except np.linalg.LinAlgError:
+        se = np.full(3, np.inf)
+    K = float(np.exp(th[0]))
+    var = float(np.var(F))
+    return {"K": K, "B": float(th[2] * K), "n": float(th[1]),
+            "K_se": float(K * se[0]), "B_se": float(abs(K) * se[2]), "n_se": float(se[1]),
+            "rms_N": float(np.sqrt(np.mean(resid**2))),
+            "explained_pct": float(100.0 * (1.0 - np.var(resid) / var)) if var > 0 else nan,
+            "samples": int(F.size)}
+
+
+class WithReference(RecordSource):
+    """``src`` with its ``K_true``, ``B_true``, ``n_true`` columns read as the reference's
+    constants."""
+
+    def __init__(self, src: RecordSource, ref: dict[str, Any]) -> None:
+        self.src = src
+        self.columns = src.columns
+        self.n_rows = src.n_rows
+        self.const = {f"{p}_true": float(ref[p]) for p in ("K", "B", "n")}
+
+    def blocks(self, names: list[str] | tuple[str, ...], start: int = 0,
+               stop: int | None = None) -> Iterator[NDArray[np.float64]]:
+        names = list(names)
+        for blk in self.src.blocks(names, start, stop):
+            for i, n in enumerate(names):
+                if n in self.const:
+                    blk[:, i] = self.const[n]
+            yield blk
+
+
+__all__ = ["STRIDE", "WithReference", "fit_reference"]
