@@ -110,4 +110,10 @@ def test_the_grasp_holds_and_the_estimators_reach_the_reference(short_run: Path)
     inert = m["inertial"]["x"]
     assert abs(inert["mass_final_kg"] - 0.305) < 0.01 * 0.305
     assert m["validation"]["flexible"]["stretches"] >= 1
-    assert "batch least-squares Hunt-Crossley fit" in (short_run / "report.html").read_text()
+    page = (short_run / "report.html").read_text()
+    assert "batch least-squares Hunt-Crossley fit" in page
+    frames = m["counters"]["frames"]  # the robot pictured, or the reason it could not be
+    if frames == "mujoco_frames.png":
+        assert (short_run / frames).stat().st_size > 20_000 and 'src="mujoco_frames.png"' in page
+    else:
+        assert frames.startswith("not rendered") and "No pictures of the robot" in page

@@ -90,3 +90,12 @@ def test_a_kelvin_voigt_run_renders_what_its_packets_say() -> None:
     np.testing.assert_allclose(r.col("F_finger_raw")[have], expected[have], rtol=1e-12,
                                atol=1e-12)
     assert r.col("F_finger_raw")[have].max() > 1.0  # the squeeze was felt
+
+
+def test_symlog_ticks_keep_off_an_estimate_that_ran_to_infinity() -> None:
+    import numpy as np
+
+    from mmtele.analysis.report import _symlog_ticks
+
+    ticks = _symlog_ticks(np.array([1.0, 50.0, np.inf, -np.inf, np.nan, -3e3]), 1.0)
+    assert 0.0 in ticks and all(np.isfinite(ticks)) and max(ticks) <= 1e4

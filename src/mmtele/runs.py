@@ -237,7 +237,9 @@ def _analyse(sc: Scenario, run_dir: Path, counters: dict[str, Any], wall_s: floa
     write_metrics(run_dir / METRICS, metrics)
     if report:
         if folder is not None:
-            folder.add(*FIGURES, *((BESIDE_FIGURE,) if bsrc is not None else ()))
+            folder.add(*FIGURES, *((BESIDE_FIGURE,) if bsrc is not None else ()),
+                       *(("mujoco_frames.png",) if (run_dir / "mujoco_frames.png").is_file()
+                         else ()))
             folder.write()
         write_report(run_dir, src, None, sc, metrics, bsrc)
     return metrics

@@ -59,6 +59,9 @@ def simulate_into(run_dir: str, bag: bool, conn: Any) -> None:
     cols = tuple(COLUMNS)
     writer = None
     if sc.robot.backend == "mujoco":
+        from mmtele.backends.mujoco_frames import choose_gl
+
+        choose_gl()  # before mujoco is imported
         from mmtele.simulation.mujoco_run import MujocoSimulation
 
         conn.send(("preparing",))
@@ -85,8 +88,9 @@ def simulate_into(run_dir: str, bag: bool, conn: Any) -> None:
 
         if sc.robot.backend == "sim" and not compiled_loop_cached():
             conn.send(("compiling",))
+        extra = {"frames_into": folder} if sc.robot.backend == "mujoco" else {}
         result = sim.run(chunk_ticks=chunk, progress=lambda n: conn.send(("progress", n)),
-                         sink=sink)
+                         sink=sink, **extra)
         writer.close()
         writer = None
         counters = dict(result.counters)

@@ -117,7 +117,8 @@ def _force_figure(
 def _symlog_ticks(v: NDArray[np.float64], linthresh: float) -> list[float]:
     """0 and at most four decades each side, none inside the linear band around zero (where
     the labels either side of zero would overlap)."""
-    top = float(np.nanmax(np.abs(v), initial=0.0)) if np.isfinite(v).any() else 0.0
+    finite = v[np.isfinite(v)]  # an estimate that ran to infinity is off the axis, not on it
+    top = float(np.max(np.abs(finite), initial=0.0))
     lo = math.ceil(math.log10(linthresh)) + 1
     hi = max(lo, math.floor(math.log10(top)) if top > 0 else lo)
     step = max(1, math.ceil((hi - lo + 1) / 4))
@@ -324,6 +325,8 @@ def write_figures(run_dir: Path, record: NDArray[np.float64] | RecordSource,
         src, ("F_finger_raw", "F_finger_render", "f_hand_x_render", "f_hand_y_render",
               "f_hand_z_render")), sc)
     names += ["parameters.png", "spectra.png", "rendered.png"]
+    if sc.robot.backend == "mujoco" and (run_dir / "mujoco_frames.png").is_file():
+        names.insert(0, "mujoco_frames.png")  # the run's stills (mmtele.backends.mujoco_frames)
     if beside is not None and sc.beside() is not None:
         from mmtele.analysis.beside_report import FIGURE, beside_figure
 
@@ -582,6 +585,9 @@ the force (above).</p>
 
         beside = beside_section(sc, metrics)
     recording = recording_section(metrics)
+    frames = metrics.get("counters", {}).get("frames")
+    if isinstance(frames, str) and frames.startswith("not rendered"):
+        recording += f"<p class='note'>No pictures of the robot: {html.escape(frames)}.</p>"
     title = _title(sc, metrics)
     counters = html.escape(str(metrics.get("counters", {})))
     clipped = {k: v for k, v in metrics.get("counters", {}).get("sensor_saturated", {}).items()

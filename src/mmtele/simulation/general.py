@@ -88,6 +88,7 @@ class GeneralRun:
         self.meas = np.zeros(N_RMEAS)
         self.k = 0
         self._filled = 0
+        self.after_tick: Callable[[int], None] | None = None  # e.g. a backend's pictures
         steps: tuple[Any, ...] = (
             command_packet, link_send, receive, robot_listen, robot_control, robot_estimate,
             backward_packet,
@@ -147,6 +148,8 @@ class GeneralRun:
                               else math.nan,
                               ch.par_tx[ParamPacket.SEQ] if sent else math.nan,
                               os.params[ParamPacket.SEQ] if have else math.nan)
+        if self.after_tick is not None:
+            self.after_tick(k)
         self.k = k + 1
 
     def run(self, n_ticks: int | None = None) -> NDArray[np.float64]:

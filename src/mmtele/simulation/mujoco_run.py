@@ -11,6 +11,7 @@ operator's first grip width with the gripper's force limit.
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 from numpy.typing import NDArray
@@ -56,15 +57,28 @@ class MujocoSimulation:
         return out
 
     def run(self, chunk_ticks: int = 4096, progress: Callable[[int], None] | None = None,
-            sink: Callable[[NDArray[Any]], None] | None = None) -> Any:
+            sink: Callable[[NDArray[Any]], None] | None = None,
+            frames_into: Path | None = None) -> Any:
+        """Run to the end (streamed to ``sink`` without ``keep``); with ``frames_into``, the
+        stills of :mod:`mmtele.backends.mujoco_frames` are written there."""
         from mmtele.simulation.builder import RunResult
 
+        strip = None
+        if frames_into is not None:
+            from mmtele.backends.mujoco_frames import FrameStrip, phase_ticks
+
+            strip = FrameStrip(self.robot.m, phase_ticks(self.scenario))
+            self.general.after_tick = lambda k: strip.maybe(k, self.robot.d)
         if self.sim.keep:
             wall = _timed(self.general.run)
         else:
             wall = self.general.run_streaming(progress, sink)
+        counters = self.counters()
+        if strip is not None and frames_into is not None:
+            name = strip.write(frames_into)
+            counters["frames"] = name if name else f"not rendered: {strip.reason}"
         return RunResult(self.scenario, self.sim.record if self.sim.keep else
-                         self.sim.record[:0], counters=self.counters(), wall_s=wall)
+                         self.sim.record[:0], counters=counters, wall_s=wall)
 
 
 def _timed(f: Callable[[], Any]) -> float:
