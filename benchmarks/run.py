@@ -333,6 +333,34 @@ def bench_simulator(repeats: int) -> dict[str, float]:
             "interpreted_us_per_tick": interp_wall / 3000 * 1e6}
 
 
+def bench_mujoco(seconds: float, counts: tuple[int, ...]) -> dict[str, float] | None:
+    """The MuJoCo backend on the paper protocol's first ``seconds`` (the grip squeezed), as a
+    real-time factor per block resolution, beside the native simulator's; None without the
+    mujoco extra."""
+    import importlib.util
+
+    if importlib.util.find_spec("mujoco") is None or \
+            importlib.util.find_spec("gymnasium_robotics") is None:
+        return None
+    from mmtele.backends.mujoco_frames import choose_gl
+
+    choose_gl()
+    from mmtele.simulation.mujoco_run import MujocoSimulation
+
+    out = {}
+    for count in counts:
+        sc = load_scenario("paper-squeeze", [f"duration={seconds}", "robot.backend=mujoco",
+                                             "estimation.beside=null",
+                                             f"object.mujoco.count={count}"])
+        ms = MujocoSimulation(sc, keep=True)
+        ms.general.run(10)  # the compiled steps loaded
+        t0 = time.perf_counter()
+        ms.general.run()
+        wall = time.perf_counter() - t0
+        out[f"count_{count}_real_time_factor"] = (sc.n_ticks - 10) * sc.dt / wall
+    return out
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer samples (a smoke run)")
@@ -344,6 +372,7 @@ def main() -> int:
     ticks = bench_ticks(n)
     sim = bench_simulator(1 if args.quick else 3)
     bag = bench_bag(n)
+    mj = bench_mujoco(1.0, (2,)) if args.quick else bench_mujoco(10.0, (2, 3))
 
     print("RLS update, 3 parameters, same data (us per update; ratio = padasip / this)")
     for name, label in (("ours", "mmtele rls_update, called from Python"),
@@ -378,10 +407,18 @@ def main() -> int:
     print(f"  {'same code interpreted (NUMBA_DISABLE_JIT=1)':44s}"
           f"{sim['interpreted_us_per_tick']:9.1f} us/tick"
           f"   {sim['interpreted_real_time_factor']:8.1f} x real time")
+    if mj is None:
+        print("MuJoCo backend: not measured (pip install 'mmtele[mujoco]')")
+    else:
+        print("MuJoCo backend, paper-squeeze (Panda, hand, flexcomp; ratio = native / this)")
+        for key, rtf in mj.items():
+            count = int(key.split("_")[1])
+            print(f"  {f'flexcomp {count}x{count}x{count}':44s}{rtf:9.2f} x real time"
+                  f"   x{sim['real_time_factor'] / rtf:7.0f} slower than native")
     if args.json:
         Path(args.json).write_text(json.dumps({"rls_us": rls, "estimator_us": estimators,
                                                "tick_us": ticks, "simulator": sim,
-                                               "bag_us": bag},
+                                               "bag_us": bag, "mujoco": mj},
                                               indent=2) + "\n")
     return 0
 

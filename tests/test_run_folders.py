@@ -102,8 +102,8 @@ def test_memory_does_not_grow_with_the_runs_length(tmp_path: Path) -> None:
     _peaks(["run", SHORT, "--out", str(tmp_path / "warm"), "--no-progress", "--record", "none"])
     short = _peaks(["run", "paper", "--out", str(tmp_path / "a"), "--no-progress",
                     "--record", "none"])
-    # four times as long: what grew with the run (the figures' overview lines, the Parquet
-    # footer) grew by a quarter over this span; benchmarks/memory.py measures 150 s to 1 h
+    # four times as long, enough for what once grew with the run (the figures' overview lines,
+    # the Parquet footer) to show; benchmarks/memory.py measures 150 s to 1200 s and 1 h
     long = _peaks(["run", "paper", "--out", str(tmp_path / "b"), "--no-progress",
                    "--record", "none", "--set", "duration=600"])
     print(f"150 s: {short}\n600 s: {long}")
