@@ -36,6 +36,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from mmtele.scenario import load_scenario
 
     sc = load_scenario(args.scenario, args.set)
+    if sc.robot.backend == "mujoco":  # a need the scenario states: named before anything
+        from mmtele.extras import require
+
+        require("mujoco", f"scenario {sc.name} (robot.backend: mujoco)")
     out = Path(args.out) if args.out else Path("runs") / sc.name
     bar = None
     progress = None
@@ -128,7 +132,8 @@ def _cmd_study(args: argparse.Namespace) -> int:
     else:
         from mmtele.studies import estimators
 
-        results = estimators.run_study(out, seeds=args.seeds, progress=say, quick=args.quick)
+        results = estimators.run_study(out, seeds=args.seeds, progress=say, quick=args.quick,
+                                       mujoco=args.mujoco)
         summary_lines = estimators.summary_lines
     print("\n".join(summary_lines(results)))
     print(f"report: {out / 'report.html'}")
@@ -370,6 +375,9 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--quiet", action="store_true", help="no progress lines")
     st.add_argument("--quick", action="store_true",
                     help="a smoke run: two estimator cases and two estimators, or three delays")
+    st.add_argument("--mujoco", action="store_true",
+                    help="estimators: also the MuJoCo cases, a Panda holding a flexcomp block "
+                    "(the mujoco extra; about 4 minutes, with --quick one case)")
     st.set_defaults(func=_cmd_study)
     for which, alias, helptext in (
             ("robot", "slave", "run the robot side live (Zenoh; alias: slave)"),

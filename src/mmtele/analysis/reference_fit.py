@@ -33,11 +33,14 @@ STRIDE = 10
 """Every this many ticks enter the fit (the force is low-pass; neighbours add little)."""
 
 
-def fit_reference(src: RecordSource, w0: float, dt: float) -> dict[str, Any]:
+def fit_reference(src: RecordSource, w0: float, dt: float,
+                  window: tuple[float, float] | None = None) -> dict[str, Any]:
     """The reference ``{K, B, n}``, their standard errors, the residual's RMS [N] and the share
-    of the force's variation the fit follows, from the record's ``F1_true`` and ``w_true``."""
+    of the force's variation the fit follows, from the record's ``F1_true`` and ``w_true``
+    over the whole run, or over ``window`` [s] (a squeeze: where the data determine it)."""
     F_parts, w_parts = [], []
-    for blk in src.blocks(("F1_true", "w_true")):
+    r0, r1 = src.rows_between(*window) if window is not None else (0, src.n_rows)
+    for blk in src.blocks(("F1_true", "w_true"), r0, r1):
         F_parts.append(blk[:, 0])
         w_parts.append(blk[:, 1])
     F_all = np.concatenate(F_parts) if F_parts else np.empty(0)

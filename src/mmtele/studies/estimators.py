@@ -275,10 +275,11 @@ MIN_EFFICIENCY_SEEDS = 8
 def run_study(out_dir: Path, seeds: int = 16, progress: Callable[[str], None] | None = None,
               report: bool = True, quick: bool = False, cases_run: tuple[str, ...] | None = None,
               methods_run: list[tuple[str, str]] | None = None,
-              references: bool | None = None) -> dict[str, Any]:
+              references: bool | None = None, mujoco: bool = False) -> dict[str, Any]:
     """Run the study into ``out_dir``; returns its results. ``quick``: :data:`QUICK_CASES` with
     :data:`QUICK_METHODS`, no efficiency runs and no references, a smoke run. ``cases_run``,
-    ``methods_run`` and ``references`` choose otherwise (the tests' selection)."""
+    ``methods_run`` and ``references`` choose otherwise (the tests' selection). ``mujoco``: also
+    the MuJoCo cases (:mod:`mmtele.studies.mujoco_cases`; the mujoco extra, a few minutes)."""
     say = progress or (lambda _msg: None)
     out_dir.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
@@ -314,6 +315,10 @@ def run_study(out_dir: Path, seeds: int = 16, progress: Callable[[str], None] | 
         "thesis": THESIS,
         "seeds": seeds,
     }
+    if mujoco:
+        from mmtele.studies.mujoco_cases import run_cases
+
+        results["mujoco"] = run_cases(say, quick=quick)
     results["wall_s"] = time.perf_counter() - t_start
     write_metrics(out_dir / "study.json", results)
     if report:
@@ -338,6 +343,14 @@ def summary_lines(results: dict[str, Any]) -> list[str]:
                 f" {_p(fv.get('fast', fv.get('all')))}{_p(iv.get('fast', iv.get('all')))}")
     lines.append("variation followed, fast band: 1 - var(F - F_est) / var(F) against the "
                  "measured force")
+    if results.get("mujoco"):
+        lines.append(f"{'MuJoCo, against the batch reference':44s}{'K':>9s}{'n':>9s}{'B':>9s}"
+                     f"{'m to 1 %':>10s}")
+        for label, v in results["mujoco"].items():
+            conv = v["mass_within_1pct_after_motion_s"]
+            lines.append(f"{label:44s}{_p(v['K_error_pct'])}{_p(v['n_error_pct'])}"
+                         f"{_p(v['B_error_pct'])}"
+                         + (f"{conv:9.2f}s" if math.isfinite(conv) else f"{'-':>10s}"))
     return lines
 
 

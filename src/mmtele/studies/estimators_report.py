@@ -223,6 +223,11 @@ def write_study_report(out_dir: Path, results: dict[str, Any],
     imgs = "\n".join(f'<figure><img src="{f}" alt="{f}"><figcaption>{f}</figcaption></figure>'
                      for f in figs)
     th = results["thesis"]
+    mujoco = ""
+    if results.get("mujoco"):
+        from mmtele.studies.mujoco_cases import table_html
+
+        mujoco = table_html(results["mujoco"])
     doc = f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>mmtele study: estimators</title>
 <style>{CSS}
@@ -278,6 +283,7 @@ band, and for one that keeps only the last <code>1/(1 - lam)</code> samples (5 s
 <th>statsmodels RecursiveLS</th></tr>
 {''.join(ref_rows)}
 </table>
+{mujoco}
 <h2>Figures</h2>
 {imgs}
 <p>All numbers are in <code>study.json</code>. Findings: <code>docs/estimation.md</code>.</p>

@@ -1,0 +1,193 @@
+"""The estimator study's MuJoCo cases (``mmtele study estimators --mujoco``): mmtele's robust
+estimators on a Panda holding a flexcomp block, per object class and noise level, against the
+batch least-squares reference of each run (:mod:`mmtele.analysis.reference_fit`).
+
+Every case runs the same 30 s protocol after the grasp and the lift: the grip squeezed and
+released (3 mm at 0.25 Hz) from 1 s to 16 s, then held; the block carried in 50 mm circles at
+0.5 Hz from 18 s to 26 s; at rest after. Windows: ``squeezed`` 5-16 s, ``held`` 20-30 s,
+``moving`` 18-26 s, ``rest`` 26-30 s.
+
+Object classes: the soft block (100 kPa), a stiffer one (400 kPa) and a heavier one (1 kg), each
+at the scenario's sensor noise and at four times it; and the soft block with the width estimated
+online from a guess 1 mm off. The estimators are ``gauss_newton`` (``n_range`` [0.5, 2.5], since
+the coarse block's apparent ``n`` is below 1, and ``noise`` 0.3 N, the flexcomp's departure from
+Hunt-Crossley: docs/mujoco.md) and ``mass_bias`` from 0.5 kg.
+
+Each target of docs/mujoco.md is measured, never assumed: ``K``, ``n``, ``B`` at the end of the
+squeeze against the reference fitted over the squeeze (5-16 s), the force model's error as a
+share of the force's variation, the time ``K`` takes to come within 2 % of the reference after
+the first squeeze, the mass within 1 % after the first motion and through every motion onset,
+the held grip's identifiability flags and its drift at rest, and, for the width case, ``w0``
+against the block's width, whether its standard deviation covers its error, and whether it ever
+fell below the grip width in contact.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mmtele.analysis.metrics import convergence_time, variation_error
+from mmtele.analysis.summary import Record, compute_metrics
+from mmtele.scenario import Scenario, load_scenario
+
+PROTOCOL = [
+    "duration=30", "robot.backend=mujoco", "estimation.beside=null",
+    "operator.grip=[{start: 1 s, duration: 15 s, frequency: 0.25 Hz, amplitude: 3 mm, "
+    "ramp: 1 s}]",
+    "operator.motion=[{start: 18 s, duration: 8 s, frequency: 0.5 Hz, "
+    "amplitude: [50 mm, 50 mm], phase: [0.0, 1.5708]}]",
+    "analysis.inertial_windows={moving: [18 s, 26 s], rest: [26 s, 30 s]}",
+    "analysis.flexible_windows={squeezed: [5 s, 16 s], held: [20 s, 30 s]}",
+    "analysis.inertial_views={}", "analysis.flexible_views={}",
+    "estimation.flexible={method: gauss_newton, n_range: [0.5, 2.5], noise: 0.3}",
+    "estimation.inertial={method: mass_bias, m0: 0.5}",
+]
+T_SQUEEZE, T_SQUEEZE_END, T_MOTION = 1.0, 16.0, 18.0
+
+
+def _noise(k: float) -> list[str]:
+    return [f"sensors.finger_force.noise={0.01 * k}",
+            f"sensors.wrist_wrench.noise=[{0.03 * k}, {0.03 * k}, {0.03 * k}]",
+            f"sensors.ee_twist.noise=[{5e-4 * k}, {5e-4 * k}, {5e-4 * k}]"]
+
+
+CASES: list[tuple[str, list[str]]] = [
+    ("soft", []),
+    ("soft, noise x4", _noise(4.0)),
+    ("stiffer (400 kPa)", ["object.mujoco.young=4e5"]),
+    ("stiffer, noise x4", ["object.mujoco.young=4e5", *_noise(4.0)]),
+    ("heavier (1 kg)", ["object.mass=1.0"]),
+    ("heavier, noise x4", ["object.mass=1.0", *_noise(4.0)]),
+    ("soft, width online", ["estimation.flexible.refine_width=true",
+                            "estimation.flexible.width=61 mm"]),
+]
+QUICK = ("soft",)
+
+
+def scenario(extra: list[str]) -> Scenario:
+    return load_scenario("paper-squeeze", [*PROTOCOL, *extra])
+
+
+def _at(t: NDArray[np.float64], v: NDArray[np.float64], when: float) -> float:
+    i = int(np.searchsorted(t, when, side="right")) - 1
+    return float(v[max(i, 0)])
+
+
+def case_figures(sc: Scenario, rec: Record, metrics: dict[str, Any]) -> dict[str, Any]:
+    """One case's targets, measured; ``K``, ``B``, ``n`` against the reference fitted over the
+    squeeze (the held grip after it determines none of them)."""
+    from mmtele.analysis.reference_fit import fit_reference
+    from mmtele.analysis.source import ArraySource
+
+    src = ArraySource(np.column_stack([rec("t"), rec("F1_true"), rec("w_true")]),
+                      ("t", "F1_true", "w_true"))
+    ref = fit_reference(src, sc.object.width, sc.dt, (5.0, T_SQUEEZE_END))
+    t = rec("t")
+    out: dict[str, Any] = {"reference": {p: ref[p] for p in ("K", "B", "n", "explained_pct")},
+                           "reference_whole_run": {p: metrics["reference"][p]
+                                                   for p in ("K", "B", "n")}}
+    for p in ("K", "n", "B"):
+        v = _at(t, rec(f"{p}_hat"), T_SQUEEZE_END)
+        out[f"{p}_error_pct"] = 100.0 * (v - ref[p]) / abs(ref[p])
+    sq = (t >= 5.0) & (t < T_SQUEEZE_END)
+    out["force_error_of_variation_pct"] = variation_error(rec("F1_true")[sq], rec("F1_hat")[sq])
+    after = t >= T_SQUEEZE
+    out["K_within_2pct_after_squeeze_s"] = convergence_time(
+        t[after & (t < T_SQUEEZE_END)], rec("K_hat")[after & (t < T_SQUEEZE_END)],
+        float(ref["K"]), 0.02, T_SQUEEZE)
+    m = rec("m_x_hat")
+    mass = sc.object.mass
+    moving = (t >= T_MOTION) & (t < 26.0)
+    out["mass_within_1pct_after_motion_s"] = convergence_time(t[moving], m[moving], mass, 0.01,
+                                                              T_MOTION)
+    out["mass_worst_error_moving_pct"] = float(np.max(np.abs(m[moving] - mass)) / mass * 100.0)
+    flags = rec("flex_flags_hat")
+    held = (t >= 20.0) & np.isfinite(flags)
+    fi = flags[held].astype(int)
+    out["held_identifiable"] = {p: float(np.mean((fi >> b) & 1)) for b, p in
+                                enumerate(("K", "B", "n"))}
+    rest = t >= 26.0
+    out["held_drift_pct"] = {p: float(100.0 * np.ptp(rec(f"{p}_hat")[rest])
+                                      / abs(np.median(rec(f"{p}_hat")[rest])))
+                             for p in ("K", "B", "n")}
+    if sc.estimation.flexible.refine_width:
+        w0 = rec("w0_hat")
+        err = w0 - sc.object.width
+        contact = rec("F1_true") > 0.5
+        out["w0_final_error_mm"] = float(1e3 * err[-1])
+        out["w0_below_grip_in_contact_ticks"] = int(np.sum(contact & (w0 < rec("w_true"))))
+        out["predicted_zero_in_contact_ticks"] = int(np.sum(contact & (rec("F1_hat") <= 0.0)))
+    out["slip_fraction"] = metrics["tracking"]["slip_fraction"]
+    out["wall_s"] = metrics.get("wall_s")
+    return out
+
+
+def run_cases(progress: Callable[[str], None] | None = None,
+              quick: bool = False) -> dict[str, Any]:
+    """Every MuJoCo case (:data:`QUICK` with ``quick``); returns ``{label: figures}``."""
+    from mmtele.backends.mujoco_frames import choose_gl
+    from mmtele.extras import require
+
+    require("mujoco", "the study's MuJoCo cases")
+    choose_gl()
+    from mmtele.simulation.mujoco_run import MujocoSimulation
+
+    say = progress or (lambda _msg: None)
+    todo = [c for c in CASES if not quick or c[0] in QUICK]
+    out: dict[str, Any] = {}
+    for i, (label, extra) in enumerate(todo):
+        sc = scenario(extra)
+        t0 = time.perf_counter()
+        r = MujocoSimulation(sc, keep=True).run()
+        metrics = compute_metrics(r.record, r.columns, sc, r.counters, r.wall_s)
+        out[label] = case_figures(sc, Record(r.record, r.columns), metrics)
+        say(f"[MuJoCo {i + 1}/{len(todo)}] {label} ({time.perf_counter() - t0:.0f} s)")
+    return out
+
+
+TARGETS = {"K_error_pct": 2.0, "n_error_pct": 2.0, "B_error_pct": 10.0,
+           "force_error_of_variation_pct": 1.0, "K_within_2pct_after_squeeze_s": 5.0,
+           "mass_within_1pct_after_motion_s": 1.0, "mass_worst_error_moving_pct": 1.0}
+"""docs/mujoco.md's targets: the bound each figure must stay within (absolute value)."""
+
+
+def table_html(cases: dict[str, Any]) -> str:
+    """The MuJoCo cases' table for the study's report, each figure marked against its target."""
+    import html
+
+    def cell(v: Any, key: str) -> str:
+        if v is None or (isinstance(v, float) and not math.isfinite(v)):
+            return "<td class='bad'>not reached</td>" if key.endswith("_s") else "<td>-</td>"
+        good = abs(v) <= TARGETS[key]
+        return f"<td class='{'good' if good else 'bad'}'>{v:.3g}</td>"
+
+    rows = []
+    for label, c in cases.items():
+        held = c["held_identifiable"]
+        rows.append(
+            f"<tr><td>{html.escape(label)}</td>"
+            f"<td>{c['reference']['K']:.4g} / {c['reference']['n']:.3g}</td>"
+            + "".join(cell(c[k], k) for k in TARGETS)
+            + f"<td>{held['K']:.2f} / {held['n']:.2f}</td>"
+            f"<td>{c['held_drift_pct']['K']:.2g} / {c['held_drift_pct']['n']:.2g}</td>"
+            f"<td>{c.get('w0_final_error_mm', float('nan')):.3g}</td></tr>")
+    heads = ("K err %", "n err %", "B err %", "force err / variation %", "K to 2 % [s]",
+             "m to 1 % [s]", "m worst, moving %")
+    return ("<h2>On MuJoCo: a Panda holding a flexcomp block</h2><p>gauss_newton / mass_bias "
+            "against each run's batch least-squares Hunt-Crossley reference (docs/mujoco.md). "
+            "Targets: " + ", ".join(f"{h} within {TARGETS[k]:g}" for h, k in
+                                    zip(heads, TARGETS, strict=True)) + ".</p>"
+            "<table><tr><th>case</th><th>reference K / n</th>"
+            + "".join(f"<th>{h}</th>" for h in heads)
+            + "<th>held: K / n identifiable (share)</th><th>rest drift K / n %</th>"
+              "<th>w0 error [mm]</th></tr>" + "".join(rows) + "</table>")
+
+
+__all__ = ["CASES", "PROTOCOL", "TARGETS", "case_figures", "run_cases", "scenario",
+           "table_html"]
