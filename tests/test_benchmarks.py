@@ -16,5 +16,5 @@ def test_benchmarks_run_quick(tmp_path: Path) -> None:
                          timeout=600, check=False)
     assert out.returncode == 0, out.stderr
     figures = json.loads((tmp_path / "b.json").read_text())
-    assert set(figures) == {"rls_us", "estimator_us", "tick_us", "simulator", "bag_us"}
+    assert set(figures) == {"rls_us", "estimator_us", "tick_us", "simulator", "bag_us", "mujoco"}
     assert "padasip FilterRLS.adapt" in out.stdout

@@ -66,8 +66,11 @@ def test_two_processes_over_the_relay_estimate_as_one_process_does(tmp_path: Pat
     # the folder carries a valid scenario as long as the run, so mmtele report can redraw it
     assert 0.0 < read_scenario(tmp_path / "scenario.yaml").duration <= 10.0
     # a command every tick once the handshake (through the relay's 100 ms) has agreed the
-    # session, which on a loaded machine may be a few ticks after the common start
-    assert 9800 <= master["commands_sent"] <= 10000 and master["link"]["sessions_agreed"] >= 1
+    # session: on a loaded machine a few hundred of the side's own ticks after the common start
+    # (287 when two suites and a study shared the two cores)
+    ticks = master["clock"]["ticks"]
+    assert 0.9 * ticks <= master["commands_sent"] <= ticks
+    assert master["link"]["sessions_agreed"] >= 1
     # the link carries the traffic both ways (how much of it arrives while the peer still runs
     # depends on this machine's stalls, so the bound is loose)
     assert slave["commands_accepted"] >= 0.8 * master["commands_sent"]

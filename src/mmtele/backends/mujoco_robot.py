@@ -96,12 +96,14 @@ def impedance_torque(J: NDArray[np.float64], p: NDArray[np.float64], R9: NDArray
                      target: NDArray[np.float64], v_target: NDArray[np.float64],
                      qpos: NDArray[np.float64], qvel: NDArray[np.float64],
                      bias: NDArray[np.float64], q_home: NDArray[np.float64],
-                     kp: NDArray[np.float64], kd: NDArray[np.float64], k_null: float,
-                     d_null: float, tau: NDArray[np.float64]) -> None:
+                     gains: NDArray[np.float64], tau: NDArray[np.float64]) -> None:
     """The arm's seven joint torques [N m] into ``tau[:7]``: the Cartesian impedance from the
     end effector's Jacobian ``J`` (6, 7), position ``p`` and orientation ``R9`` (row-major 3x3)
     to the ``target`` pointing down (:data:`R_DOWN`), the null-space term and the model's bias
-    forces ``bias`` (Coriolis and gravity, ``qfrc_bias``)."""
+    forces ``bias`` (Coriolis and gravity, ``qfrc_bias``). ``gains`` (14,): the stiffness (6),
+    the damping (6), the null space's stiffness and damping."""
+    kp, kd = gains[0:6], gains[6:12]
+    k_null, d_null = gains[12], gains[13]
     e = np.empty(6)
     for i in range(3):
         e[i] = target[i] - p[i]
@@ -176,6 +178,8 @@ class MujocoRobot:
         self.kp_diag = np.array(STIFFNESS)
         self.kd_diag = 2.0 * np.sqrt(self.kp_diag)  # critically damped, per axis
         self.d_null = 2.0 * np.sqrt(NULL_STIFFNESS)
+        self.gains = np.concatenate([self.kp_diag, self.kd_diag,
+                                     [NULL_STIFFNESS, self.d_null]])
         self._J = np.zeros((6, 7))
         self._e = np.zeros(6)
         self._f_max = -1.0
@@ -253,7 +257,7 @@ class MujocoRobot:
         impedance_torque(self._jacobian() if J is None else J, d.site_xpos[self.ee],
                          d.site_xmat[self.ee],
                          target, v_target, d.qpos, d.qvel, d.qfrc_bias, self.q_home,
-                         self.kp_diag, self.kd_diag, NULL_STIFFNESS, self.d_null, d.ctrl)
+                         self.gains, d.ctrl)
         d.ctrl[7] = d.ctrl[8] = 0.5 * min(max(width, 0.0), 0.08)
         fm = min(max(f_max, 0.0), 70.0)
         if fm != self._f_max:  # the gripper's force limit: MuJoCo clamps the servo to it

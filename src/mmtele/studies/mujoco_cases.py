@@ -45,9 +45,13 @@ PROTOCOL = [
     "analysis.inertial_windows={moving: [18 s, 26 s], rest: [26 s, 30 s]}",
     "analysis.flexible_windows={squeezed: [5 s, 16 s], held: [20 s, 30 s]}",
     "analysis.inertial_views={}", "analysis.flexible_views={}",
-    "estimation.flexible={method: gauss_newton, n_range: [0.5, 2.5], noise: 0.3}",
-    "estimation.inertial={method: mass_bias, m0: 0.5}",
+    "estimation.flexible={method: gauss_newton, n_range: [0.5, 2.5], noise: 0.3, "
+    "reset_threshold: 1e9}",
+    "estimation.inertial={method: mass_bias, m0: 0.5, reset_threshold: 1e9}",
 ]
+"""The protocol. Change detection is off (``reset_threshold`` 1e9): these blocks never change,
+and from the initial guess a firm grip's first errors kept the detector firing every few ticks,
+which froze the estimate at the guess (1472 resets in 6 s; docs/mujoco.md)."""
 T_SQUEEZE, T_SQUEEZE_END, T_MOTION = 1.0, 16.0, 18.0
 
 
@@ -57,13 +61,18 @@ def _noise(k: float) -> list[str]:
             f"sensors.ee_twist.noise=[{5e-4 * k}, {5e-4 * k}, {5e-4 * k}]"]
 
 
+FIRM = ["operator.hold_width=50 mm"]
+"""The firmer grip: 5 mm of penetration per finger, squeezed between 3.5 and 6.5 mm."""
+
 CASES: list[tuple[str, list[str]]] = [
     ("soft", []),
     ("soft, noise x4", _noise(4.0)),
-    ("stiffer (400 kPa)", ["object.mujoco.young=4e5"]),
-    ("stiffer, noise x4", ["object.mujoco.young=4e5", *_noise(4.0)]),
-    ("heavier (1 kg)", ["object.mass=1.0"]),
-    ("heavier, noise x4", ["object.mass=1.0", *_noise(4.0)]),
+    # a stiffer block and a heavier one are gripped firmer (a 54 mm hold let them slide down the
+    # pads: 0.5 mm and 4.4 mm in 4 s of squeezing)
+    ("stiffer (400 kPa)", ["object.mujoco.young=4e5", *FIRM]),
+    ("stiffer, noise x4", ["object.mujoco.young=4e5", *FIRM, *_noise(4.0)]),
+    ("heavier (1 kg)", ["object.mass=1.0", *FIRM]),
+    ("heavier, noise x4", ["object.mass=1.0", *FIRM, *_noise(4.0)]),
     ("soft, width online", ["estimation.flexible.refine_width=true",
                             "estimation.flexible.width=61 mm"]),
 ]
