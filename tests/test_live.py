@@ -81,7 +81,9 @@ def test_two_processes_over_the_relay_estimate_as_one_process_does(tmp_path: Pat
     assert sum(v for k, v in rejected.items() if k != "other_session") == 0
     assert rejected["other_session"] == 0 or master["link"]["sessions_agreed"] > 1
     est = s["estimates"]
-    assert abs(est["K"]["difference_pct"]) < 2.0 and abs(est["n"]["difference_pct"]) < 1.0
+    why = (est, master["link"], master["clock"]["missed_deadlines"],
+           slave["clock"]["missed_deadlines"])  # what a failure needs to be understood
+    assert abs(est["K"]["difference_pct"]) < 2.0 and abs(est["n"]["difference_pct"]) < 1.0, why
     assert abs(est["m_x"]["difference_pct"]) < 2.0
     # the bag holds one message per tick on every topic: on /omega_x/pose, stamped k h, the
     # operator side's k-th command
