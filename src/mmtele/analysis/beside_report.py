@@ -18,7 +18,15 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from mmtele.analysis.console import beside_rows, figure
-from mmtele.analysis.report import C_EST, C_TRUE, DPI, _overview, _trace, _zoom
+from mmtele.analysis.report import (
+    C_EST,
+    C_TRUE,
+    DPI,
+    _overview,
+    _trace,
+    _zoom,
+    finish_grid,
+)
 from mmtele.analysis.source import RecordSource
 from mmtele.scenario import Scenario
 
@@ -80,12 +88,7 @@ def beside_figure(path: Path, src: RecordSource, bsrc: RecordSource, sc: Scenari
     ax.set_ylabel("F_x [N]")
     ax.set_title(f"wrist force along x, {window} band's view", fontsize=9)
     ax.legend(fontsize=7, ncol=2, loc="upper right")
-    for ax in axes.flat:
-        ax.set_xlabel("t [s]")
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    finish_grid(fig, axes, path)
 
 
 def beside_section(sc: Scenario, metrics: dict[str, Any]) -> str:

@@ -172,6 +172,11 @@ def _parameters_figure(path: Path, c: Record, sc: Scenario,
         ax.legend(fontsize=7)
     if obj.contact.model == "hunt_crossley":
         axes[1, 1].set_ylim(-3.0, 5.0)
+    finish_grid(fig, axes, path)
+
+
+def finish_grid(fig: Any, axes: Any, path: Path) -> None:
+    """Label every panel's time axis, grid it, and write the figure to ``path``."""
     for ax in axes.flat:
         ax.set_xlabel("t [s]")
         ax.grid(alpha=0.3)
