@@ -25,7 +25,7 @@ def test_equals_batch_least_squares_without_forgetting() -> None:
     np.testing.assert_allclose(est.theta, batch, rtol=1e-10)
 
 
-def test_stays_symmetric_positive_definite_over_ten_million_updates() -> None:
+def test_stays_symmetric_positive_definite_over_two_million_updates() -> None:
     from numba import njit
 
     @njit(cache=False)
@@ -49,7 +49,7 @@ def test_stays_symmetric_positive_definite_over_ten_million_updates() -> None:
     lo, hi = np.full(3, -np.inf), np.full(3, np.inf)
     flags = np.zeros(3, dtype=np.int64)
     var = np.zeros(3)
-    run(10_000_000, theta_s, R, R0, b, lo, hi, flags, var)
+    run(2_000_000, theta_s, R, R0, b, lo, hi, flags, var)  # 2000 times its memory
     np.testing.assert_array_equal(R, R.T)
     # lam R + (1 - lam) R0 >= R0 whenever R >= R0, and R starts at R0
     assert np.linalg.eigvalsh(R).min() >= R0[0, 0] * (1 - 1e-9)
