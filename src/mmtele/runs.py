@@ -44,6 +44,7 @@ METRICS = "metrics.json"
 
 BESIDE = "beside.parquet"  # mmtele.simulation.beside
 BESIDE_FIGURE = "beside.png"
+FRAMES = "mujoco_frames.png"  # mmtele.backends.mujoco_frames.FRAMES, the MuJoCo run's stills
 COLUMNS_T = tuple(COLUMNS)
 RECORD_CHOICES = ("full", "summary", "none")
 FIGURES = ("inertial_force_x.png", "inertial_force_y.png", "inertial_force_z.png",
@@ -238,8 +239,7 @@ def _analyse(sc: Scenario, run_dir: Path, counters: dict[str, Any], wall_s: floa
     if report:
         if folder is not None:
             folder.add(*FIGURES, *((BESIDE_FIGURE,) if bsrc is not None else ()),
-                       *(("mujoco_frames.png",) if (run_dir / "mujoco_frames.png").is_file()
-                         else ()))
+                       *((FRAMES,) if (run_dir / FRAMES).is_file() else ()))
             folder.write()
         write_report(run_dir, src, None, sc, metrics, bsrc)
     return metrics

@@ -330,8 +330,10 @@ def write_figures(run_dir: Path, record: NDArray[np.float64] | RecordSource,
         src, ("F_finger_raw", "F_finger_render", "f_hand_x_render", "f_hand_y_render",
               "f_hand_z_render")), sc)
     names += ["parameters.png", "spectra.png", "rendered.png"]
-    if sc.robot.backend == "mujoco" and (run_dir / "mujoco_frames.png").is_file():
-        names.insert(0, "mujoco_frames.png")  # the run's stills (mmtele.backends.mujoco_frames)
+    from mmtele.backends.mujoco_frames import FRAMES
+
+    if sc.robot.backend == "mujoco" and (run_dir / FRAMES).is_file():
+        names.insert(0, FRAMES)  # the run's stills
     if beside is not None and sc.beside() is not None:
         from mmtele.analysis.beside_report import FIGURE, beside_figure
 

@@ -61,6 +61,7 @@ from mmtele.backends.mujoco_scene import ARM_START, HOME, ObjectSpec, scene_xml
 from mmtele.backends.seam import S_F1, S_F_WRIST, S_P, S_V, S_W, RobotCommand, RobotMeasurement
 from mmtele.backends.sensors import Sensors, sensor_bank_step
 from mmtele.errors import MissingExtraError
+from mmtele.models.inertial import GRAVITY_W
 from mmtele.simulation.record import Col
 
 STIFFNESS = (3000.0, 3000.0, 3000.0, 50.0, 50.0, 50.0)
@@ -71,7 +72,6 @@ LIFT = 0.05
 """How far [m] the object is lifted off its support before the run."""
 R_DOWN = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
 """The end effector's orientation target: pointing down, fingers closing along world y."""
-G_W = np.array([0.0, 0.0, -9.81])
 _M_STAMP, _M_P, _M_V = int(RobotMeasurement.STAMP), int(RobotMeasurement.P_EE), \
     int(RobotMeasurement.V_EE)
 _M_W, _M_WDOT, _M_F_GRIP = int(RobotMeasurement.W), int(RobotMeasurement.WDOT), \
@@ -389,7 +389,7 @@ class MujocoRobot:
         tr[0], tr[1], tr[2] = f1, f2, d.qpos[7] + d.qpos[8]
         tr[3:6] = c
         tr[6:9] = a
-        tr[9:12] = self._a_hand + G_W
+        tr[9:12] = self._a_hand + GRAVITY_W
         tr[12:15] = -self._on_pads  # the hand's force on the object
         self._have_truth = True
 

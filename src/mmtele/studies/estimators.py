@@ -50,7 +50,8 @@ METHODS: list[tuple[str, str]] = [
 COMMON = ["estimation.inertial.m0=0.5"]
 
 
-def _noise(k: float) -> list[str]:
+def noise_overrides(k: float) -> list[str]:
+    """Overrides that scale every sensor's noise by ``k`` (the noise cases of both studies)."""
     return [f"sensors.finger_force.noise={0.01 * k}",
             f"sensors.wrist_wrench.noise=[{0.03 * k}, {0.03 * k}, {0.03 * k}]",
             f"sensors.ee_twist.noise=[{5e-4 * k}, {5e-4 * k}, {5e-4 * k}]"]
@@ -59,9 +60,9 @@ def _noise(k: float) -> list[str]:
 CASES: list[tuple[str, str, list[str]]] = [
     ("grip held", "paper", []),
     ("grip squeezed", "paper-squeeze", []),
-    ("noise x0.5", "paper-squeeze", _noise(0.5)),
-    ("noise x2", "paper-squeeze", _noise(2.0)),
-    ("noise x4", "paper-squeeze", _noise(4.0)),
+    ("noise x0.5", "paper-squeeze", noise_overrides(0.5)),
+    ("noise x2", "paper-squeeze", noise_overrides(2.0)),
+    ("noise x4", "paper-squeeze", noise_overrides(4.0)),
     ("wrist bias", "paper-squeeze", ["sensors.wrist_wrench.bias=[0.02, -0.02, 0.05]"]),
     ("stiffness step", "paper-stiffness-step", []),
     ("heavy object", "paper-heavy", []),

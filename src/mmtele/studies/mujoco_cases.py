@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 from mmtele.analysis.metrics import convergence_time, variation_error
 from mmtele.analysis.summary import Record, compute_metrics
 from mmtele.scenario import Scenario, load_scenario
+from mmtele.studies.estimators import noise_overrides
 
 PROTOCOL = [
     "duration=30", "robot.backend=mujoco", "estimation.beside=null",
@@ -55,24 +56,18 @@ which froze the estimate at the guess (1472 resets in 6 s; docs/mujoco.md)."""
 T_SQUEEZE, T_SQUEEZE_END, T_MOTION = 1.0, 16.0, 18.0
 
 
-def _noise(k: float) -> list[str]:
-    return [f"sensors.finger_force.noise={0.01 * k}",
-            f"sensors.wrist_wrench.noise=[{0.03 * k}, {0.03 * k}, {0.03 * k}]",
-            f"sensors.ee_twist.noise=[{5e-4 * k}, {5e-4 * k}, {5e-4 * k}]"]
-
-
 FIRM = ["operator.hold_width=50 mm"]
 """The firmer grip: 5 mm of penetration per finger, squeezed between 3.5 and 6.5 mm."""
 
 CASES: list[tuple[str, list[str]]] = [
     ("soft", []),
-    ("soft, noise x4", _noise(4.0)),
+    ("soft, noise x4", noise_overrides(4.0)),
     # a stiffer block and a heavier one are gripped firmer (a 54 mm hold let them slide down the
     # pads: 0.5 mm and 4.4 mm in 4 s of squeezing)
     ("stiffer (400 kPa)", ["object.mujoco.young=4e5", *FIRM]),
-    ("stiffer, noise x4", ["object.mujoco.young=4e5", *FIRM, *_noise(4.0)]),
+    ("stiffer, noise x4", ["object.mujoco.young=4e5", *FIRM, *noise_overrides(4.0)]),
     ("heavier (1 kg)", ["object.mass=1.0", *FIRM]),
-    ("heavier, noise x4", ["object.mass=1.0", *FIRM, *_noise(4.0)]),
+    ("heavier, noise x4", ["object.mass=1.0", *FIRM, *noise_overrides(4.0)]),
     ("soft, width online", ["estimation.flexible.refine_width=true",
                             "estimation.flexible.width=61 mm"]),
 ]
