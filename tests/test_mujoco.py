@@ -81,10 +81,9 @@ def test_after_tool_compensation_the_flange_force_is_the_objects_load() -> None:
         w = 2 * np.pi * 0.5
         p = home + 0.05 * np.array([np.sin(w * t), 1 - np.cos(w * t), 0.0]) * min(1.0, t)
         robot._step(p, zero, 0.054, 70.0)
-        robot._pad_forces()
-        f.append(robot.wrist_force())
-        robot._truth(*robot._f12)
-        a.append(robot._tr[6:9].copy())  # the object's centre, second difference
+        robot._sense()
+        f.append(robot.wrist_force)
+        a.append(robot.object_acceleration)  # the object's centre, second difference
     sos = butter(2, 10.0, fs=1.0 / robot.dt, output="sos")
     f_band = sosfiltfilt(sos, np.array(f), axis=0)[500:]
     load = robot.m_obj * (np.array(a) - np.array([0.0, 0.0, -9.81]))
@@ -117,3 +116,41 @@ def test_the_grasp_holds_and_the_estimators_reach_the_reference(short_run: Path)
         assert (short_run / frames).stat().st_size > 20_000 and 'src="mujoco_frames.png"' in page
     else:
         assert frames.startswith("not rendered") and "No pictures of the robot" in page
+
+
+def test_the_live_robot_side_on_mujoco_is_the_in_process_one() -> None:
+    """``mmtele robot --backend mujoco``: the live robot side ticked in lockstep with a live
+    operator side records, to the bit, what the in-process run on the same MuJoCo robot records,
+    and sends the same parameter packets."""
+    from mmtele.simulation.mujoco_run import MujocoSimulation
+    from mmtele.simulation.record import COLUMNS
+    from test_sides import BACK, MOTION, NOT_COMPARED, _lockstep
+
+    sc = load_scenario("live", ["duration=1.5", f"channel.backward.delay={BACK} ms",
+                                "robot.backend=mujoco", *MOTION])
+    _op, robot, sent = _lockstep(sc)
+    assert robot.backend is not None and len(sent) > 50
+    ref = MujocoSimulation(sc, keep=True).run().record
+    live = robot.rows(0, sc.n_ticks)
+    compared = 0
+    for i, name in enumerate(COLUMNS):
+        if name in NOT_COMPARED or np.isnan(live[:, i]).all():
+            continue  # the operator side's columns are in its own record
+        np.testing.assert_array_equal(live[:, i], ref[:, i], err_msg=name)
+        compared += 1
+    assert compared > 40
+    assert np.isfinite(live[:, Col.F1_TRUE]).all()  # MuJoCo's truth, written live too
+
+
+def test_view_is_refused_in_one_line_without_a_display_or_a_mujoco_robot(
+        monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str],
+        tmp_path: Path) -> None:
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    for argv, says in (([SHORT], "--view needs a display"),
+                       (["paper"], "--view shows the MuJoCo robot; scenario paper runs "
+                        "robot.backend: sim")):
+        assert main(["run", *argv, "--view", "--out", str(tmp_path / "v")]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and says in err[0], err
+        assert not (tmp_path / "v").exists()  # refused before anything was written

@@ -32,14 +32,14 @@ def _summary_table(metrics: dict[str, Any]) -> str:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from mmtele.runs import execute
+    from mmtele.extras import require_backend
+    from mmtele.runs import check_viewable, execute
     from mmtele.scenario import load_scenario
 
     sc = load_scenario(args.scenario, args.set)
-    if sc.robot.backend == "mujoco":  # a need the scenario states: named before anything
-        from mmtele.extras import require
-
-        require("mujoco", f"scenario {sc.name} (robot.backend: mujoco)")
+    require_backend(sc)  # a need the scenario states: named before anything
+    if args.view:
+        check_viewable(sc)
     out = Path(args.out) if args.out else Path("runs") / sc.name
     bar = None
     progress = None
@@ -51,7 +51,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         progress = bar.update
     try:
         metrics, run_dir = execute(sc, out, progress=progress, report=not args.no_report,
-                                   bag=args.bag, record=args.record, force=args.force)
+                                   bag=args.bag, record=args.record, force=args.force,
+                                   view=args.view)
     finally:
         if bar is not None:
             bar.close()
@@ -158,8 +159,21 @@ def _net(args: argparse.Namespace) -> Any:
 def _cmd_side(args: argparse.Namespace) -> int:
     from mmtele.runtime.commands import run_side_process
 
-    return run_side_process(args.side, args.scenario, args.set, args.duration, _net(args),
-                            Path(args.out), args.start_at, args.foxglove, args.cpu, args.io_cpu)
+    return run_side_process(args.side, args.scenario, _with_backend(args), args.duration,
+                            _net(args), Path(args.out), args.start_at, args.foxglove, args.cpu,
+                            args.io_cpu)
+
+
+def _with_backend(args: argparse.Namespace) -> list[str]:
+    """The command's ``--set`` overrides, with ``--backend`` as ``robot.backend``."""
+    backend = getattr(args, "backend", None)
+    return [*args.set, f"robot.backend={backend}"] if backend else list(args.set)
+
+
+def _backend_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--backend", choices=["sim", "mujoco"], default=None,
+                   help="the robot: mmtele's simulated plant, or a MuJoCo Panda holding a "
+                   "flexcomp block (the mujoco extra); default: the scenario's robot.backend")
 
 
 def _cmd_relay(args: argparse.Namespace) -> int:
@@ -206,8 +220,9 @@ def _cmd_teleop(args: argparse.Namespace) -> int:
         raise MmteleError(f"--rtt {args.rtt!r}: give a round trip above 0 and at most 10 s, "
                           "or none")
     out = Path(args.out) if args.out else _fresh_folder(Path("runs"), "teleop")
-    s = teleop(args.scenario, args.set, args.duration, rtt, out, report=not args.no_report,
-               foxglove=args.foxglove, pin=not args.no_pin, force=args.force)
+    s = teleop(args.scenario, _with_backend(args), args.duration, rtt, out,
+               report=not args.no_report, foxglove=args.foxglove, pin=not args.no_pin,
+               force=args.force)
     for side in ("slave", "master"):
         d = s["sides"][side]
         c = d["clock"]
@@ -338,6 +353,9 @@ def build_parser() -> argparse.ArgumentParser:
                      "lists are removed)")
     run.add_argument("--bag", action="store_true",
                      help="also record the run as a ROS 2 bag (MCAP) in RUN_DIR/bag")
+    run.add_argument("--view", action="store_true",
+                     help="show the MuJoCo robot (robot.backend: mujoco) in MuJoCo's "
+                     "interactive viewer as it runs, paced to real time (needs a display)")
     run.set_defaults(func=_cmd_run)
     rp = sub.add_parser("replay", help="run the estimators offline over a recording")
     rp.add_argument("source", help="a ROS 2 bag folder, a run folder, a Parquet time series or a "
@@ -384,6 +402,8 @@ def build_parser() -> argparse.ArgumentParser:
             ("operator", "master", "run the operator side live (Zenoh; alias: master)")):
         sp = sub.add_parser(which, aliases=[alias], help=helptext)
         _side_args(sp, "runs/live")
+        if which == "robot":
+            _backend_arg(sp)
         _security_args(sp, operator=which == "operator")
         sp.set_defaults(func=_cmd_side, side=alias)
     rl = sub.add_parser("relay", help="delay and loss emulator between the two sides")
@@ -405,6 +425,7 @@ def build_parser() -> argparse.ArgumentParser:
     tp.add_argument("scenario", nargs="?", default="live")
     tp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     tp.add_argument("--duration", type=_seconds, default=20.0)
+    _backend_arg(tp)
     tp.add_argument("--rtt", default="100 ms", help="round trip through the relay; none: no relay")
     tp.add_argument("--out", help="run folder (default: a new runs/teleop-<date>-<time>)")
     tp.add_argument("--force", action="store_true",

@@ -12,6 +12,7 @@ import argparse
 import importlib.util
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from mmtele.errors import MissingExtraError
 
@@ -54,6 +55,13 @@ def require(extra: str, what: str) -> None:
             f"pip install 'mmtele[{extra}]' (make test installs it)")
 
 
+def require_backend(sc: Any) -> None:
+    """Raise :class:`MissingExtraError` if the scenario ``sc``'s robot backend needs an extra
+    that is missing (before anything is built or started)."""
+    if sc.robot.backend == "mujoco":
+        require("mujoco", f"scenario {sc.name} (robot.backend: mujoco)")
+
+
 def _is_bag(source: str) -> bool:
     p = Path(source)
     return p.suffix in (".mcap", ".db3") or (p.is_dir() and (p / "metadata.yaml").is_file())
@@ -74,7 +82,7 @@ def needed(args: argparse.Namespace) -> list[tuple[str, str]]:
     if command == "study" and getattr(args, "mujoco", False):
         out.append(("mujoco", "study --mujoco"))
     sets = [str(a).replace(" ", "") for a in getattr(args, "set", None) or []]
-    if "robot.backend=mujoco" in sets:
+    if "robot.backend=mujoco" in sets or getattr(args, "backend", None) == "mujoco":
         out.append(("mujoco", "robot.backend=mujoco"))
     return out
 

@@ -23,6 +23,7 @@ the time series is deleted once analysed) or ``none`` (the metrics alone).
 from __future__ import annotations
 
 import errno
+import os
 import shutil
 import sys
 import warnings
@@ -32,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from mmtele.errors import LogFileError, MmteleError, RunFolderError
+from mmtele.extras import require_backend
 from mmtele.runfolder import RunFolder, claim
 from mmtele.scenario import Scenario
 from mmtele.simulation.record import COLUMNS
@@ -135,6 +137,17 @@ def beside_metrics(sc: Scenario, run_dir: Path, n_rows: int,
     return out, src
 
 
+def check_viewable(sc: Scenario) -> None:
+    """Raise :class:`MmteleError` before anything runs if ``--view`` cannot open MuJoCo's
+    viewer: the scenario's robot is not MuJoCo's, or there is no display."""
+    if sc.robot.backend != "mujoco":
+        raise MmteleError(f"--view shows the MuJoCo robot; scenario {sc.name} runs "
+                          f"robot.backend: {sc.robot.backend} (add --set robot.backend=mujoco)")
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise MmteleError("--view needs a display (neither DISPLAY nor WAYLAND_DISPLAY is "
+                          "set); without one the report's stills show the robot")
+
+
 def execute(
     sc: Scenario,
     out_dir: Path,
@@ -143,9 +156,11 @@ def execute(
     bag: bool = False,
     record: str = "full",
     force: bool = False,
+    view: bool = False,
 ) -> tuple[dict[str, Any], Path]:
     """Run a scenario and write its folder; returns ``(metrics, run_dir)``. With ``bag`` the run
-    is also recorded, second by second as it runs, into ``run_dir/bag``. ``out_dir`` must be
+    is also recorded, second by second as it runs, into ``run_dir/bag``; with ``view`` (the
+    MuJoCo backend) it is shown in MuJoCo's interactive viewer as it runs. ``out_dir`` must be
     new, empty, or a previous run's folder with ``force`` (:func:`mmtele.runfolder.claim`)."""
     from mmtele.analysis.limits import check_analysable
 
@@ -153,10 +168,9 @@ def execute(
         raise ValueError(f"record must be one of {RECORD_CHOICES}")
     check_analysable(sc)
     check_recordable(sc, bag)
-    if sc.robot.backend == "mujoco":
-        from mmtele.extras import require
-
-        require("mujoco", "robot.backend: mujoco")
+    require_backend(sc)
+    if view:
+        check_viewable(sc)
     run_dir = Path(out_dir)
     if bag:
         pass  # the bag extra, named before the run starts
@@ -167,7 +181,7 @@ def execute(
         folder.add("bag/")
     folder.write()
     with _incomplete_on_failure(folder, run_dir):
-        return _execute(sc, run_dir, folder, progress, report, bag, record)
+        return _execute(sc, run_dir, folder, progress, report, bag, record, view)
 
 
 @contextmanager
@@ -193,13 +207,13 @@ def _finish_quietly(folder: RunFolder, status: str) -> None:
 
 def _execute(sc: Scenario, run_dir: Path, folder: RunFolder,
              progress: Callable[[int], None] | None, report: bool, bag: bool,
-             record: str) -> tuple[dict[str, Any], Path]:
+             record: str, view: bool = False) -> tuple[dict[str, Any], Path]:
     from mmtele.analysis.timeseries import write_scenario
     from mmtele.simprocess import Interrupted, simulate
 
     write_scenario(run_dir / SCENARIO, sc)
     try:
-        kind, a, b = simulate(run_dir, bag, progress)
+        kind, a, b = simulate(run_dir, bag, progress, view)
     except Interrupted as stop:
         if stop.last is not None and stop.last[0] == "interrupted":
             _, counters, ticks = stop.last

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import errno
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -45,8 +46,9 @@ class _Pipe:
         sys.stdout.flush()
 
 
-def simulate_into(run_dir: str, bag: bool, conn: Any) -> None:
-    """The child's work: simulate the scenario in ``run_dir`` into it, telling ``conn``."""
+def simulate_into(run_dir: str, bag: bool, conn: Any, view: bool = False) -> None:
+    """The child's work: simulate the scenario in ``run_dir`` into it, telling ``conn``; with
+    ``view``, in MuJoCo's interactive viewer too (``robot.backend: mujoco``)."""
     from mmtele.analysis.timeseries import SCENARIO, TIMESERIES, TimeseriesWriter, read_scenario
     from mmtele.errors import MmteleError
     from mmtele.simulation import build
@@ -61,6 +63,8 @@ def simulate_into(run_dir: str, bag: bool, conn: Any) -> None:
     if sc.robot.backend == "mujoco":
         from mmtele.backends.mujoco_frames import choose_gl
 
+        if view:
+            os.environ.setdefault("MUJOCO_GL", "glfw")  # the viewer's, on the display
         choose_gl()  # before mujoco is imported
         from mmtele.simulation.mujoco_run import MujocoSimulation
 
@@ -88,7 +92,8 @@ def simulate_into(run_dir: str, bag: bool, conn: Any) -> None:
 
         if sc.robot.backend == "sim" and not compiled_loop_cached():
             conn.send(("compiling",))
-        extra = {"frames_into": folder} if sc.robot.backend == "mujoco" else {}
+        extra: dict[str, Any] = ({"frames_into": folder, "view": view}
+                                 if sc.robot.backend == "mujoco" else {})
         result = sim.run(chunk_ticks=chunk, progress=lambda n: conn.send(("progress", n)),
                          sink=sink, **extra)
         writer.close()
@@ -142,12 +147,14 @@ def _interrupt(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
 
 
-def simulate(run_dir: Path, bag: bool, progress: Any = None) -> tuple[str, Any, Any]:
+def simulate(run_dir: Path, bag: bool, progress: Any = None,
+             view: bool = False) -> tuple[str, Any, Any]:
     """Run :func:`simulate_into` in a child process and wait for it; returns the child's last
     message (``done``, ``interrupted`` or ``error``), or ``("error", ..., False)`` if it died.
     A KeyboardInterrupt here (a terminal's Ctrl-C, or ``progress`` raising it) stops the child,
     waits for what it kept, and raises :class:`Interrupted` with its last message."""
-    cmd = [sys.executable, "-m", "mmtele.simprocess", str(run_dir), *(["--bag"] if bag else [])]
+    cmd = [sys.executable, "-m", "mmtele.simprocess", str(run_dir), *(["--bag"] if bag else []),
+           *(["--view"] if view else [])]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True)
     assert proc.stdout is not None
     last: tuple[str, Any, Any] | None = None
@@ -194,8 +201,7 @@ def simulate(run_dir: Path, bag: bool, progress: Any = None) -> tuple[str, Any, 
 
 
 def _main() -> None:
-    bag = "--bag" in sys.argv[2:]
-    simulate_into(sys.argv[1], bag, _Pipe())
+    simulate_into(sys.argv[1], "--bag" in sys.argv[2:], _Pipe(), view="--view" in sys.argv[2:])
 
 
 class Interrupted(KeyboardInterrupt):

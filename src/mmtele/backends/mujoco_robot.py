@@ -81,11 +81,8 @@ _C_P, _C_V, _C_W, _C_F_MAX = (int(RobotCommand.P), int(RobotCommand.V), int(Robo
                               int(RobotCommand.F_MAX))
 _T_F1, _T_F2, _T_W, _T_S, _T_SLIP = (int(Col.F1_TRUE), int(Col.F2_TRUE), int(Col.W_TRUE),
                                      int(Col.S_TRUE), int(Col.SLIP_TRUE))
-_T_P = slice(int(Col.P_EE_X_TRUE), int(Col.P_EE_X_TRUE) + 3)
-_T_V = slice(int(Col.V_EE_X_TRUE), int(Col.V_EE_X_TRUE) + 3)
-_T_A = slice(int(Col.A_EE_X_TRUE), int(Col.A_EE_X_TRUE) + 3)
-_T_AOBJ = slice(int(Col.A_OBJ_X_TRUE), int(Col.A_OBJ_X_TRUE) + 3)
-_T_FW = slice(int(Col.F_WRIST_X_TRUE), int(Col.F_WRIST_X_TRUE) + 3)
+_T_P0, _T_V0, _T_A0 = int(Col.P_EE_X_TRUE), int(Col.V_EE_X_TRUE), int(Col.A_EE_X_TRUE)
+_T_AOBJ0, _T_FW0 = int(Col.A_OBJ_X_TRUE), int(Col.F_WRIST_X_TRUE)
 SLIP_TOL = 0.001
 """How far [m] the object may slide along the pads from where it hung after the lift before a
 tick counts as slipped (``slip_true``)."""
@@ -129,6 +126,114 @@ def impedance_torque(J: NDArray[np.float64], p: NDArray[np.float64], R9: NDArray
     out = J.T @ F + q_null
     for i in range(7):
         tau[i] = out[i] + bias[i]
+
+
+# the backend's scratch after a step (MujocoRobot._buf): both pads' normal forces, the pads'
+# contact force on the object's side, the hand's a - g, the object's centre and its velocity a
+# tick ago, the truth of the tick, the compensated wrist force, the flange force
+B_F12, B_ON, B_AH, B_C, B_V, B_TR, B_WRIST, B_FLANGE, B_SIZE = 0, 2, 5, 8, 11, 14, 29, 32, 35
+# in the truth (B_TR): both pads' forces, the width, the object's centre and acceleration, the
+# hand's acceleration, the hand's force on the object
+TR_F1, TR_F2, TR_W, TR_C, TR_A, TR_A_HAND, TR_F_OBJ = 0, 1, 2, 3, 6, 9, 12
+
+
+@njit(cache=True)
+def read_state(jp: NDArray[np.float64], jr: NDArray[np.float64], x_ee: NDArray[np.float64],
+               qpos: NDArray[np.float64], qvel: NDArray[np.float64], J: NDArray[np.float64],
+               st: NDArray[np.float64], buf: NDArray[np.float64], stamp: float,
+               meas: NDArray[np.float64]) -> None:
+    """The state at the start of a tick from MuJoCo's arrays: the end effector's Jacobian
+    ``J`` (6, 7) from ``jp``, ``jr`` (``mj_jacSite``'s), ``st`` = p, v (J qdot), width, its
+    rate, and the measurement's robot fields (the grip force from the last step's contacts in
+    ``buf``)."""
+    for i in range(3):
+        for j in range(7):
+            J[i, j] = jp[i, j]
+            J[3 + i, j] = jr[i, j]
+    for i in range(3):
+        v = 0.0
+        for j in range(7):
+            v += J[i, j] * qvel[j]
+        st[i] = x_ee[i]
+        st[3 + i] = v
+        meas[_M_P + i] = x_ee[i]
+        meas[_M_V + i] = v
+    st[6] = qpos[7] + qpos[8]
+    st[7] = qvel[7] + qvel[8]
+    meas[_M_STAMP] = stamp
+    meas[_M_W] = st[6]
+    meas[_M_WDOT] = st[7]
+    meas[_M_F_GRIP] = 0.5 * (buf[B_F12] + buf[B_F12 + 1])
+
+
+@njit(cache=True)
+def sense_after_step(sd: NDArray[np.float64], geom_xmat: NDArray[np.float64],
+          site_xmat: NDArray[np.float64], vert: NDArray[np.float64],
+          qpos: NDArray[np.float64], acc: NDArray[np.float64], idx: NDArray[np.int64],
+          par: NDArray[np.float64], st: NDArray[np.float64], buf: NDArray[np.float64],
+          u: NDArray[np.float64]) -> None:
+    """After a step: the pads' forces, the flange force, its tool compensation and the truth
+    into ``buf`` (``B_*``), the sensors' true values into ``u``. ``sd``: MuJoCo's sensor data;
+    ``acc``: the hand's acceleration (``mj_objectAcceleration``, angular then linear, carrying
+    -g); ``idx``: the pads' contact sensors' addresses, the pads' geoms, the flange site, the
+    flange force sensor's address; ``par``: the hand's mass [kg], 1 / vertices, 1 / dt [1/s];
+    ``st``: the state at the start of the tick (:func:`read_state`)."""
+    m_hand, inv_nvert, inv_dt = par[0], par[1], par[2]
+    for i in range(3):
+        buf[B_ON + i] = 0.0
+    for j in range(2):
+        adr, pad = idx[j], idx[2 + j]
+        fn = 0.0
+        for i in range(3):
+            f = sd[adr + 1 + i]  # after the count of contacts found
+            fn += f * geom_xmat[pad, 3 * i + 1]  # along the pad's y axis, its normal
+            buf[B_ON + i] -= f
+        buf[B_F12 + j] = abs(fn)
+    flange, f_adr = idx[4], idx[5]
+    for i in range(3):
+        f = 0.0
+        for c in range(3):
+            f += site_xmat[flange, 3 * i + c] * sd[f_adr + c]
+        buf[B_FLANGE + i] = f - buf[B_ON + i]  # the arm carries the pads' contacts too
+        buf[B_AH + i] = acc[3 + i]
+        buf[B_WRIST + i] = buf[B_FLANGE + i] - m_hand * acc[3 + i]  # f - m_hand (a - g)
+    tr = buf[B_TR:B_TR + 15]
+    tr[TR_F1], tr[TR_F2], tr[TR_W] = buf[B_F12], buf[B_F12 + 1], qpos[7] + qpos[8]
+    for i in range(3):
+        c = 0.0
+        for r in range(vert.shape[0]):
+            c += vert[r, i]
+        c *= inv_nvert
+        v = (c - buf[B_C + i]) * inv_dt  # backward differences, a tick late
+        tr[TR_C + i] = c
+        tr[TR_A + i] = (v - buf[B_V + i]) * inv_dt
+        buf[B_C + i], buf[B_V + i] = c, v
+        tr[TR_A_HAND + i] = acc[3 + i] + GRAVITY_W[i]
+        tr[TR_F_OBJ + i] = -buf[B_ON + i]
+        u[S_P + i] = st[i]
+        u[S_V + i] = st[3 + i]
+        u[S_F_WRIST + i] = buf[B_WRIST + i]
+    u[S_W] = st[6]
+    u[S_F1] = buf[B_F12]
+
+
+@njit(cache=True)
+def truth_row(buf: NDArray[np.float64], st: NDArray[np.float64], hang: float,
+              row: NDArray[np.float64]) -> None:
+    """A record row's truth columns from ``buf`` and the state at the start of the tick
+    ``st``, as the native simulator records them; ``hang``: how far below the end effector the
+    object's centre hung after the lift [m]."""
+    tr = buf[B_TR:B_TR + 15]
+    row[_T_F1], row[_T_F2], row[_T_W] = tr[TR_F1], tr[TR_F2], tr[TR_W]
+    row[_T_S] = tr[TR_C + 1] - st[1]  # the object's shift along the closing axis
+    drop = (st[2] - tr[TR_C + 2]) - hang  # how far it has slid along the pads
+    row[_T_SLIP] = 1.0 if abs(drop) > SLIP_TOL else 0.0
+    for i in range(3):
+        row[_T_P0 + i] = st[i]
+        row[_T_V0 + i] = st[3 + i]
+        row[_T_A0 + i] = tr[TR_A_HAND + i]
+        row[_T_AOBJ0 + i] = tr[TR_A + i]
+        row[_T_FW0 + i] = tr[TR_F_OBJ + i]
 
 
 def _mujoco() -> Any:
@@ -189,18 +294,13 @@ class MujocoRobot:
         self._jp = np.zeros((3, m.nv))
         self._jr = np.zeros((3, m.nv))
         self._acc = np.zeros(6)
-        self._f6 = np.zeros(6)
-        self._on_pads = np.zeros(3)
-        self._a_hand = np.zeros(3)
-        self._f12 = (0.0, 0.0)
+        self._buf = np.zeros(B_SIZE)  # after a step: sense_after_step's B_*
+        self._idx = np.array([*self.contact_adr, *self.pads, self.flange, self.f_adr],
+                             dtype=np.int64)
+        self._par = np.array([self.m_hand, 1.0 / max(1, int(m.nflexvert)), 1.0 / dt])
         self._state = np.zeros(8)  # p (3), v (3), w, wdot at the start of the tick
-        self._tr = np.zeros(15)
         self._have_truth = False
         self._read_k = -1
-        self._inv_nvert = 1.0 / max(1, int(m.nflexvert))
-        self._inv_dt = 1.0 / dt
-        self._c_prev = np.zeros(3)
-        self._v_prev = np.zeros(3)
         self._hang = 0.0
         self.q_home = self._solve_home(start)
         self.d.qpos[self.arm_q] = self.q_home
@@ -287,128 +387,75 @@ class MujocoRobot:
             self._step(p, zero, width, f_max)
         for _ in range(int(settle_s / self.dt)):
             self._step(self.home, zero, width, f_max)
-        d = self.d
-        self._c_prev = d.flexvert_xpos.mean(axis=0)
+        d, buf = self.d, self._buf
+        self._sense()
+        buf[B_C:B_C + 3] = d.flexvert_xpos.mean(axis=0)  # the differences start at rest here
+        buf[B_V:B_V + 3] = 0.0
         self._have_truth = False
-        self._v_prev = np.zeros(3)
-        self._hang = float(d.site_xpos[self.ee][2] - self._c_prev[2])
-        self._pad_forces()
-        self.wrist_force()
+        self._hang = float(d.site_xpos[self.ee][2] - buf[B_C + 2])
 
     # ------------------------------------------------------------------ the seam
     def read(self, k: int, meas: NDArray[np.float64]) -> None:
         """The robot's state at the start of tick ``k`` (the Jacobian computed here serves the
         tick's control too: the state does not change until the step)."""
-        d, st = self.d, self._state
-        J = self._jacobian()
-        qpos, qvel = d.qpos, d.qvel
-        st[0:3] = d.site_xpos[self.ee]
-        st[3:6] = (J @ qvel[:7])[:3]
-        st[6] = qpos[7] + qpos[8]
-        st[7] = qvel[7] + qvel[8]
-        meas[_M_STAMP] = k * self.dt
-        meas[_M_P:_M_P + 3] = st[0:3]
-        meas[_M_V:_M_V + 3] = st[3:6]
-        meas[_M_W] = st[6]
-        meas[_M_WDOT] = st[7]
-        meas[_M_F_GRIP] = 0.5 * (self._f12[0] + self._f12[1])  # the last step's contacts
+        d = self.d
+        self.mj.mj_jacSite(self.m, d, self._jp, self._jr, self.ee)
+        read_state(self._jp, self._jr, d.site_xpos[self.ee], d.qpos, d.qvel, self._J,
+                   self._state, self._buf, k * self.dt, meas)
         self._read_k = k
 
     def write(self, k: int, cmd: NDArray[np.float64], meas: NDArray[np.float64]) -> None:
         """Follow ``cmd`` for tick ``k``; the tick's sensor samples into ``meas``."""
         if self._read_k != k:  # a caller that did not read first: the state for this tick
             self.read(k, np.zeros(RobotMeasurement.N))
-        u, st = self.u, self._state
-        u[S_W] = st[6]
-        u[S_P:S_P + 3] = st[0:3]
-        u[S_V:S_V + 3] = st[3:6]
         self._step(cmd[_C_P:_C_P + 3], cmd[_C_V:_C_V + 3], cmd[_C_W], cmd[_C_F_MAX],
                    self._J)
-        f1, f2 = self._pad_forces()
-        u[S_F1] = f1
-        u[S_F_WRIST:S_F_WRIST + 3] = self.wrist_force()
-        self._truth(f1, f2)
-        s = self.sensors
+        self._sense()
+        s, u = self.sensors, self.u
         sensor_bank_step(k, u, s, s.noise[k % s.noise.shape[0]], meas[_M_S:_M_S + u.shape[0]])
 
     # ------------------------------------------------------------------ sensing
-    def _pad_forces(self) -> tuple[float, float]:
-        """The normal force [N] on each finger pad from its contacts with the object (a force
-        sensor in the pad measures it along the pad's normal); also keeps the contacts' total
-        force on the pads [N, world] for :meth:`wrist_force`.
+    def _sense(self) -> None:
+        """After a step, what the sensors and the truth see (:func:`sense_after_step`).
 
-        Read from MuJoCo's ``contact`` sensors (``reduce="netforce"``: the net force of a pad's
-        contacts in the world frame, as the pad exerts it on the object), which MuJoCo computes
-        in its step; a loop over the contacts in Python took 300 us a tick."""
-        d, sd = self.d, self.d.sensordata
-        total = self._on_pads
-        out = [0.0, 0.0]
-        total[:] = 0.0
-        for j, (adr, pad) in enumerate(zip(self.contact_adr, self.pads, strict=True)):
-            f = sd[adr + 1:adr + 4]  # after the count of contacts found
-            normal = d.geom_xmat[pad].reshape(3, 3)[:, 1]  # the pad's y axis, its normal
-            out[j] = abs(float(f @ normal))
-            total -= f
-        self._f12 = (out[0], out[1])
-        return self._f12
-
-    def hand_acceleration(self) -> NDArray[np.float64]:
-        """The hand's linear acceleration less gravity, a - g [m/s^2, world], from the arm's
-        kinematics (what an accelerometer on it would read)."""
-        mj = self.mj
-        mj.mj_rnePostConstraint(self.m, self.d)
-        mj.mj_objectAcceleration(self.m, self.d, mj.mjtObj.mjOBJ_BODY, self.hand, self._acc, 0)
-        return self._acc[3:].copy()
-
-    def flange_force(self) -> NDArray[np.float64]:
-        """The arm's force on the hand at the flange [N, world], as a flange force/torque
-        sensor reads it. MuJoCo's ``force`` sensor leaves out contacts with a flex (it sums
-        ``cfrc_ext``, which holds none of them), so the pads' contacts with the object
-        (:meth:`_pad_forces`, this tick's) are added: the arm carries them."""
-        d = self.d
-        R = d.site_xmat[self.flange].reshape(3, 3)
-        return R @ d.sensordata[self.f_adr:self.f_adr + 3] - self._on_pads
-
-    def wrist_force(self) -> NDArray[np.float64]:
-        """The flange force in the world frame after tool compensation: the hand's force on
-        what it holds [N]."""
-        f_flange = self.flange_force()
-        self._a_hand = self.hand_acceleration()
-        # MuJoCo's accelerations carry -g (its world body accelerates at -g), so this is a - g
-        return f_flange - self.m_hand * self._a_hand
-
-    def _truth(self, f1: float, f2: float) -> None:
-        """This tick's truth: pad forces, the object's centre, its velocity and acceleration
-        (backward differences of the centre, a tick late), the hand's acceleration."""
-        d = self.d
-        c = d.flexvert_xpos.sum(axis=0) * self._inv_nvert
-        v = (c - self._c_prev) * self._inv_dt
-        a = (v - self._v_prev) * self._inv_dt
-        self._c_prev, self._v_prev = c, v
-        tr = self._tr
-        tr[0], tr[1], tr[2] = f1, f2, d.qpos[7] + d.qpos[8]
-        tr[3:6] = c
-        tr[6:9] = a
-        tr[9:12] = self._a_hand + GRAVITY_W
-        tr[12:15] = -self._on_pads  # the hand's force on the object
+        The pads' forces come from MuJoCo's ``contact`` sensors (``reduce="netforce"``: the
+        net force of a pad's contacts in the world frame, as the pad exerts it on the object),
+        which MuJoCo computes in its step; a loop over the contacts in Python took 300 us a
+        tick. MuJoCo's ``force`` sensor at the flange leaves out contacts with a flex (it sums
+        ``cfrc_ext``, which holds none of them), so the pads' contacts are added to it: the arm
+        carries them. The hand's acceleration is what an accelerometer on it would read, from
+        the arm's kinematics (``mj_objectAcceleration`` after ``mj_rnePostConstraint``);
+        MuJoCo's accelerations carry -g (its world body accelerates at -g), so the tool
+        compensation ``f_flange - m_hand acc`` is ``f_flange - m_hand (a - g)``."""
+        mj, m, d = self.mj, self.m, self.d
+        mj.mj_rnePostConstraint(m, d)
+        mj.mj_objectAcceleration(m, d, mj.mjtObj.mjOBJ_BODY, self.hand, self._acc, 0)
+        sense_after_step(d.sensordata, d.geom_xmat, d.site_xmat, d.flexvert_xpos, d.qpos,
+                         self._acc, self._idx, self._par, self._state, self._buf, self.u)
         self._have_truth = True
+
+    @property
+    def pad_forces(self) -> tuple[float, float]:
+        """Each finger pad's normal force [N] after the last step."""
+        return float(self._buf[B_F12]), float(self._buf[B_F12 + 1])
+
+    @property
+    def wrist_force(self) -> NDArray[np.float64]:
+        """The flange force after tool compensation [N, world]: the hand's force on what it
+        holds, after the last step."""
+        return self._buf[B_WRIST:B_WRIST + 3].copy()
+
+    @property
+    def object_acceleration(self) -> NDArray[np.float64]:
+        """The object's centre's acceleration [m/s^2, world], a backward second difference of
+        its vertices' mean (a tick late)."""
+        return self._buf[B_TR + TR_A:B_TR + TR_A + 3].copy()
 
     def record_truth(self, rec: NDArray[np.float64], r: int) -> None:
         """Row ``r``'s truth columns, what MuJoCo knows (the Hunt-Crossley columns stay NaN:
         a flexcomp has no such parameters; the analysis fits its reference)."""
-        if not self._have_truth:
-            return
-        tr, st, row = self._tr, self._state, rec[r]
-        ee = st[0:3]  # the state at the start of the tick, as the native simulator records
-        row[_T_F1], row[_T_F2], row[_T_W] = tr[0], tr[1], tr[2]
-        row[_T_S] = tr[4] - ee[1]  # the object's shift along the closing axis
-        drop = (ee[2] - tr[5]) - self._hang  # how far it has slid along the pads
-        row[_T_SLIP] = 1.0 if abs(drop) > SLIP_TOL else 0.0
-        row[_T_P] = ee
-        row[_T_V] = st[3:6]
-        row[_T_A] = tr[9:12]
-        row[_T_AOBJ] = tr[6:9]
-        row[_T_FW] = tr[12:15]
+        if self._have_truth:
+            truth_row(self._buf, self._state, self._hang, rec[r])
 
     def object_mass(self) -> float:
         """The object's mass [kg]: the sum of its flex's vertex bodies."""

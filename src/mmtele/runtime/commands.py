@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from mmtele.errors import LogFileError, MmteleError
+from mmtele.extras import require_backend
 from mmtele.runtime.auth import Tagger, deny_beyond_loopback, keygen, load_key
 from mmtele.runtime.transport import TlsFiles
 
@@ -104,6 +105,7 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
         (listen if which == "slave" else connect).append(DEFAULT_ENDPOINT)
     tagger = security.tagger(listen, connect)  # before anything starts: a key, or loopback
     sc = load_scenario(scenario, overrides)
+    require_backend(sc)
     n = int(round(duration / sc.dt))
     warm_up(sc)  # load the compiled steps before the clock runs
     view = None
@@ -231,6 +233,7 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
     from mmtele.scenario import load_scenario
 
     sc = load_scenario(scenario, overrides)
+    require_backend(sc)
     folder = claim(out, "teleop", sc.name, sc.seed, force)  # one run's folder, or refused
     folder.add("link.key", "relay.log", "relay.json", "slave.log", "master.log", "bag/",
                *(f"{w}.{ext}" for w in ("slave", "master") for ext in
@@ -382,14 +385,19 @@ def summarise(out: Path, scenario: str, overrides: list[str], rtt: float | None,
     # the same scenario in one process, as far as the live run went (which --duration may have
     # made longer than the scenario's own)
     sc = sc.model_copy(update={"duration": n * sc.dt})
-    sim = build(sc, keep=False)
     last: list[np.ndarray] = []
-    while sim.k < n:
-        k0 = sim.k
-        if sim.advance(n - sim.k) == 0:
-            break
-        if sim.k >= n:
-            last.append(sim.rows(k0, sim.k)[-1])
+    if sc.robot.backend == "mujoco":  # the same robot in one process
+        from mmtele.simulation.mujoco_run import MujocoSimulation
+
+        MujocoSimulation(sc).general.run_streaming(sink=lambda blk: last.append(blk[-1]))
+    else:
+        sim = build(sc, keep=False)
+        while sim.k < n:
+            k0 = sim.k
+            if sim.advance(n - sim.k) == 0:
+                break
+            if sim.k >= n:
+                last.append(sim.rows(k0, sim.k)[-1])
     idx = {c: i for i, c in enumerate(COLUMNS)}
     live_last = merged.last(cols)
     sim_last = last[-1] if last else np.full(len(cols), np.nan)

@@ -13,6 +13,14 @@ A side's tick is :func:`~mmtele.runtime.ticks.operator_tick` or
 :meth:`_Side.tick` calls it once (tests, lockstep runs); :func:`run_side` runs the side's
 compiled loop, which leaves compiled code between ticks only for the I/O of :class:`_LoopIO`.
 
+A robot side on a backend that is not compiled (``robot.backend: mujoco``) runs the same tick in
+two compiled halves, :func:`~mmtele.runtime.ticks.robot_tick_listen` and
+:func:`~mmtele.runtime.ticks.robot_tick_finish`, around the backend's own ``read`` and ``write``
+(the seam of :mod:`mmtele.backends.seam`), in a loop in Python on the same clock: MuJoCo's step is
+a call into its library, which compiled code cannot make. The physics advances one tick per
+tick run; a tick that misses its deadline delays the physics against the wall clock, and the
+clock's figures count it.
+
 Timestamps on the wire are the sender's ``time.time()``; the handshake
 (:mod:`mmtele.runtime.handshake`) measures each side's offset to the other's clock and
 :meth:`_Side.agree` hands it to the receiver, so a packet's age is the receiver's wall time minus
@@ -47,8 +55,9 @@ from mmtele.robot.safety import (
     SAFE_REFLEX_T,
     SAFE_STOPPED,
 )
+from mmtele.robot.side import robot_control
 from mmtele.runtime import ticks
-from mmtele.runtime.clock import TickClock, host_pauses
+from mmtele.runtime.clock import C_T0, TickClock, host_pauses
 from mmtele.runtime.fastcall import Bound
 from mmtele.runtime.ticks import (
     EV_DETECTED,
@@ -56,6 +65,7 @@ from mmtele.runtime.ticks import (
     EV_RECOVERED,
     EV_ZERO,
     EV_ZERO_TICK,
+    IO_EVERY,
     MAX_EVENTS,
     ST_GAIN,
     ST_HAVE,
@@ -64,6 +74,7 @@ from mmtele.runtime.ticks import (
     ST_N_RECOVERED,
     ST_N_ZERO,
     ST_SENT,
+    ST_T_START,
     Clock,
     Wire,
     side_state,
@@ -241,7 +252,9 @@ class OperatorSide(_Side):
 
 
 class RobotSide(_Side):
-    """The robot, its sensors, filters and estimators; receives commands, sends parameters."""
+    """The robot, its sensors, filters and estimators; receives commands, sends parameters.
+    With ``robot.backend: mujoco`` the robot is the MuJoCo Panda (:attr:`backend`), grasped and
+    lifted when the side is built; the simulated robot's sensor bank and tapes serve it."""
 
     send, receive = "params", "cmd"
     _tick_function = staticmethod(ticks.robot_tick)
@@ -255,6 +268,48 @@ class RobotSide(_Side):
         self.meas = np.zeros(N_RMEAS)
         self.held = self.side.control.held
         self.ro = self.side.ro
+        self.backend: Any = None  # a backend outside compiled code; None: the simulated robot
+        if sc.robot.backend == "mujoco":
+            from mmtele.simulation.mujoco_run import grasped_robot
+
+            self.backend = grasped_robot(sc, self.robot.sensors)
+            self._listen = Bound(ticks.robot_tick_listen)
+            self._control = Bound(robot_control)
+            self._finish = Bound(ticks.robot_tick_finish)
+            self._push = Bound(ticks.outbox_push)
+            self._tick = self._backend_tick  # type: ignore[assignment]
+
+    def _backend_tick(self, k: int, now: float, wall: float, wr: Wire, side: Any, robot: Any,
+                      meas: NDArray[np.float64], rec: NDArray[np.float64]) -> int:
+        """:func:`~mmtele.runtime.ticks.robot_tick` on :attr:`backend`: the two compiled halves
+        around its read and write, and its truth into the record."""
+        be = self.backend
+        self._listen(k, now, wall, wr, side.control)
+        be.read(k, meas)
+        self._control(side.control, meas)
+        be.write(k, side.control.cmd, meas)
+        n_out = int(self._finish(k, now, wall, wr, side, meas, rec))
+        be.record_truth(rec, k % rec.shape[0])
+        return n_out
+
+    def run(self, io: _LoopIO, clock: TickClock, n_ticks: int) -> int:
+        if self.backend is None:
+            return super().run(io, clock, n_ticks)
+        wr, args = self.wire, self._args()
+        wr.st[ST_T_START] = clock.clk[C_T0] * 1e-9
+        ran = 0
+        for k in range(n_ticks):  # the compiled loops' order, in Python
+            if k > 0 and k % IO_EVERY == 0 and io.between(k) == 0:
+                break
+            now = clock.wait()
+            clock.begin()
+            n_out = self._backend_tick(k, now, time.time(), wr, *args)
+            if n_out > 0:
+                self._push(wr, n_out)
+            clock.end()
+            ran = k + 1
+        io.finish()
+        return ran
 
     @property
     def y(self) -> NDArray[np.float64]:
@@ -349,10 +404,19 @@ def pair(op: OperatorSide, robot: RobotSide, session: int = 1) -> tuple[Operator
 
 def warm_up(sc: Scenario) -> None:
     """Load (or compile, the first time) every compiled step and loop both sides call, so a
-    side's clock never waits for the compiler."""
-    for side in pair(OperatorSide(sc, 1), RobotSide(sc, 1)):
+    side's clock never waits for the compiler. On the simulated robot, whatever the scenario's
+    backend: the halves a MuJoCo robot side calls are loaded on it too."""
+    sim = sc.model_copy(update={"robot": sc.robot.model_copy(update={"backend": "sim"})})
+    op, robot = pair(OperatorSide(sim, 1), RobotSide(sim, 1))
+    for side in (op, robot):
         side.tick(0, time.perf_counter(), [])
         run_side(side, None, 1)
+    if sc.robot.backend != "sim":
+        now, wr = time.perf_counter(), robot.wire
+        ticks.robot_tick_listen(1, now, time.time(), wr, robot.side.control)
+        robot_control(robot.side.control, robot.meas)
+        ticks.robot_tick_finish(1, now, time.time(), wr, robot.side, robot.meas, robot.rec)
+        ticks.outbox_push(wr, 0)
 
 
 def run_side(side: OperatorSide | RobotSide, link: Any, n_ticks: int,

@@ -66,6 +66,7 @@ from mmtele.runtime.clock import (
 from mmtele.runtime.wire import KIND_COMMAND, KIND_PARAMS, RX_ACCEPTED, encode_into, rx_accept
 from mmtele.simulation.record import Col
 from mmtele.simulation.recorders import (
+    record_command,
     record_operator_side,
     record_robot_side,
     record_sequences,
@@ -244,15 +245,12 @@ _SENSORS_END = _SENSORS + N_SENSOR
 
 
 @njit(cache=True)
-def robot_tick(k: int, now: float, wall: float, wr: Wire, rs: RobotSide, robot: SimRobot,
-               meas: F, rec: F) -> int:
-    """One tick of the robot side: take the command frames that arrived (without one for the
-    link timeout the robot side brakes to a stop and holds; the gripper keeps its width), step
-    the robot, its sensors, filters and estimators, record row ``k``, and encode a parameter
-    frame into ``wr.out`` when the send policy says one is due and a session is agreed; returns
-    its length (0: none)."""
+def robot_tick_listen(k: int, now: float, wall: float, wr: Wire, ctl: Any) -> None:
+    """The start of a robot tick: take the command frames that arrived, and without one for
+    the link timeout brake to a stop and hold (the gripper keeps its width). ``ctl``: the robot
+    side's control (``RobotSide.control``; the bundle alone, which is cheaper to pass from
+    Python than the whole side)."""
     st = wr.st
-    ctl = rs.control
     taken = _take(k, now, wall, wr, ctl.held)
     if robot_listen(ctl, taken, now):  # the operator lost: the robot side stops
         if math.isnan(st[ST_HELD_SINCE]):
@@ -260,9 +258,17 @@ def robot_tick(k: int, now: float, wall: float, wr: Wire, rs: RobotSide, robot: 
         st[ST_LONGEST_HOLD] = max(st[ST_LONGEST_HOLD], now - st[ST_HELD_SINCE])
     else:
         st[ST_HELD_SINCE] = math.nan
-    sim_robot_read(k, robot, meas)
-    robot_control(ctl, meas)
-    sim_robot_write(k, robot, ctl.cmd, meas)
+
+
+@njit(cache=True)
+def robot_tick_finish(k: int, now: float, wall: float, wr: Wire, rs: RobotSide, meas: F,
+                      rec: F) -> int:
+    """The end of a robot tick, once the backend has been read and commanded: the filters and
+    estimators, row ``k`` of the record (the robot side's columns and the command followed), and
+    a parameter frame encoded into ``wr.out`` when the send policy says one is due and a session
+    is agreed; returns its length (0: none)."""
+    st = wr.st
+    ctl = rs.control
     robot_estimate(k, rs, meas)
     # no session yet: nothing is sent, and the send policy waits (the first packet is number 1)
     send = wr.sess[0] != 0 and backward_packet(k, rs.send, ctl, rs.ro, rs.filters.work, wall,
@@ -273,11 +279,28 @@ def robot_tick(k: int, now: float, wall: float, wr: Wire, rs: RobotSide, robot: 
     rec[r, :] = math.nan  # a column the tick leaves unwritten reads NaN
     rec[r, Col.T] = now - st[ST_T_START]  # when the tick ran, from the side's start
     record_robot_side(rec, r, meas[_SENSORS:_SENSORS_END], rs.ro)
-    record_sim_robot(rec, r, robot, ctl.cmd)
+    record_command(rec, r, ctl.cmd)
     record_sequences(rec, r, math.nan,
                      ctl.held[CommandPacket.SEQ] if wr.rx_i[RX_ACCEPTED] > 0 else math.nan,
                      wr.tx[ParamPacket.SEQ] if send else math.nan, math.nan)
     return encode_into(KIND_PARAMS, wr.sess[0], wr.tx, wr.out) if send else 0
+
+
+@njit(cache=True)
+def robot_tick(k: int, now: float, wall: float, wr: Wire, rs: RobotSide, robot: SimRobot,
+               meas: F, rec: F) -> int:
+    """One tick of the robot side on the simulated robot: :func:`robot_tick_listen`, the
+    robot read, controlled and stepped, :func:`robot_tick_finish`, and the simulated robot's
+    truth into the record; returns the length of the frame to send (0: none). A backend that is
+    not compiled (MuJoCo, a driver) runs the same two halves around its own read and write
+    (:func:`mmtele.runtime.sides.run_side`)."""
+    robot_tick_listen(k, now, wall, wr, rs.control)
+    sim_robot_read(k, robot, meas)
+    robot_control(rs.control, meas)
+    sim_robot_write(k, robot, rs.control.cmd, meas)
+    n_out = robot_tick_finish(k, now, wall, wr, rs, meas, rec)
+    record_sim_robot(rec, k % rec.shape[0], robot, rs.control.cmd)
+    return n_out
 
 
 @njit(cache=True, nogil=True)

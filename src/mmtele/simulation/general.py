@@ -31,7 +31,6 @@ from mmtele.backends.seam import (
     DeviceBackend,
     DeviceState,
     RobotBackend,
-    RobotCommand,
     RobotMeasurement,
 )
 from mmtele.backends.sim_robot import SimRobotBackend
@@ -45,6 +44,7 @@ from mmtele.simulation.builder import Simulation
 from mmtele.simulation.loop import receive
 from mmtele.simulation.record import Col
 from mmtele.simulation.recorders import (
+    record_command,
     record_operator_side,
     record_robot_side,
     record_sequences,
@@ -54,14 +54,6 @@ from mmtele.simulation.recorders import (
 from mmtele.simulation.tapes import PIECE
 
 _S = int(RobotMeasurement.SENSORS)
-
-
-@njit(cache=True)
-def record_command(rec: NDArray[np.float64], k: int, cmd: NDArray[np.float64]) -> None:
-    """Row ``k``'s target the robot followed (``cmd``, RobotCommand), for any robot backend."""
-    for i in range(3):
-        rec[k, Col.P_CMD_X_RX + i] = cmd[RobotCommand.P + i]
-    rec[k, Col.W_CMD_RX] = cmd[RobotCommand.W]
 
 
 @njit(cache=True)

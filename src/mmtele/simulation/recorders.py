@@ -62,6 +62,14 @@ def record_robot_side(rec: NDArray[np.float64], k: int, y_meas: NDArray[np.float
 
 
 @njit(cache=True)
+def record_command(rec: NDArray[np.float64], k: int, cmd: NDArray[np.float64]) -> None:
+    """Row ``k``'s target the robot followed (``cmd``, RobotCommand), for any robot backend."""
+    for i in range(3):
+        rec[k, Col.P_CMD_X_RX + i] = cmd[RobotCommand.P + i]
+    rec[k, Col.W_CMD_RX] = cmd[RobotCommand.W]
+
+
+@njit(cache=True)
 def record_sim_robot(rec: NDArray[np.float64], k: int, be: SimRobot,
                      cmd: NDArray[np.float64]) -> None:
     """Row ``k``'s simulator truth and the target the robot followed (``cmd``, RobotCommand)."""
@@ -70,11 +78,10 @@ def record_sim_robot(rec: NDArray[np.float64], k: int, be: SimRobot,
     for i in range(3):
         rec[k, Col.P_EE_X_TRUE + i] = u[S_P + i]
         rec[k, Col.V_EE_X_TRUE + i] = u[S_V + i]
-        rec[k, Col.P_CMD_X_RX + i] = cmd[RobotCommand.P + i]
         rec[k, Col.A_EE_X_TRUE + i] = truth[Truth.A_EE + i]
         rec[k, Col.A_OBJ_X_TRUE + i] = truth[Truth.A_O + i]
         rec[k, Col.F_WRIST_X_TRUE + i] = truth[Truth.F_WRIST + i]
-    rec[k, Col.W_CMD_RX] = cmd[RobotCommand.W]
+    record_command(rec, k, cmd)
     rec[k, Col.S_TRUE] = truth[Truth.S]
     rec[k, Col.X1_TRUE] = truth[Truth.X1]
     rec[k, Col.X2_TRUE] = truth[Truth.X2]
