@@ -1,6 +1,6 @@
 # The thesis experiment with the operator squeezing and releasing through the gripper DoF.
 # Squeezing moves the penetration over 1.5-4.5 mm, so ln x varies and ln K, n and B/K can be
-# told apart: this is what makes the flexible parameters identifiable (DESIGN.md section 8).
+# told apart: this is what makes the flexible parameters identifiable (docs/design.md, "The thesis experiment").
 base: paper
 name: paper-squeeze
 description: >

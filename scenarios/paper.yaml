@@ -1,4 +1,4 @@
-# The thesis experiment (DESIGN.md section 8), grip held. Calibration: docs/calibration.md.
+# The thesis experiment (docs/design.md, "The thesis experiment"), grip held. Calibration: docs/calibration.md.
 name: paper
 description: >
   The 305 g silicone block, already grasped, is carried in circles in the horizontal plane:

@@ -23,12 +23,12 @@ def test_readme_scenario_example_loads(tmp_path: Path) -> None:
         assert sc.name == yaml.safe_load(block)["name"]
 
 
-def _readme_commands() -> list[tuple[str, str]]:
-    """``(command line, extra)`` of every row of the README's command table."""
-    rows = re.findall(r"^\| `(mmtele [^`]*|\.\.\. [^`]*)`[^|]*\| [^|]* \| `?([a-z]*)`? *\|$",
+def _readme_commands() -> list[tuple[str, list[str]]]:
+    """``(command line, extras)`` of every row of the README's command table."""
+    rows = re.findall(r"^\| `(mmtele [^`]*|\.\.\. [^`]*)`[^|]*\| [^|]* \| ([a-z`, ]*?) *\|$",
                       README.read_text(encoding="utf-8"), re.M)
     assert len(rows) >= 10, rows
-    return rows
+    return [(line, sorted(re.findall(r"[a-z]+", extras))) for line, extras in rows]
 
 
 def _concrete(line: str) -> list[str]:
@@ -46,16 +46,16 @@ def test_every_readme_command_parses_and_names_its_extra() -> None:
     from mmtele.extras import needed
 
     parser = build_parser()
-    for line, extra in _readme_commands():
+    for line, extras in _readme_commands():
         argv = (["operator", "--foxglove", "8765"] if line.startswith("...")
                 else _concrete(line))
         args = parser.parse_args(argv)  # every option the README shows exists
         bag = args.command == "replay" and "/bag" in args.source  # a bag not on this disk
         got = sorted({e for e, _ in needed(args)} | ({"bag"} if bag else set()))
         if line.startswith("..."):  # an option on a live side, which needs live besides
-            assert got == sorted({extra, "live"}), (line, got)
+            assert got == sorted({*extras, "live"}), (line, got)
         else:
-            assert got == ([extra] if extra else []), (line, got)
+            assert got == extras, (line, got)
 
 
 def test_make_run_installs_every_extra_the_readme_names() -> None:
@@ -64,7 +64,7 @@ def test_make_run_installs_every_extra_the_readme_names() -> None:
     make = (README.parent / "Makefile").read_text(encoding="utf-8")
     base = re.search(r"pip install --quiet -e '\.\[([a-z,]+)\]'", make)
     assert base is not None
-    named = {extra for _, extra in _readme_commands() if extra}
+    named = {extra for _, extras in _readme_commands() for extra in extras}
     assert named <= set(base.group(1).split(",")) and named <= set(EXTRAS)
 
 

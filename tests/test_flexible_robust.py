@@ -154,3 +154,32 @@ def test_gauss_newton_stays_healthy_over_two_million_updates() -> None:
     assert np.linalg.eigvalsh(st1.R).min() > 0.0
     K_hat, _, n_hat = robust_flexible_physical(FLEX_GAUSS_NEWTON, st1, st2)
     assert K_hat == pytest.approx(K, rel=1e-3) and n_hat == pytest.approx(N, rel=1e-3)
+
+
+@pytest.mark.parametrize("guess", ["52 mm", "61 mm"])
+def test_the_width_online_stays_in_contact_and_flags_only_what_it_knows(guess: str) -> None:
+    """The three failures an estimated width can have, each checked tick by tick on the thesis
+    protocol with the grip squeezed (true width 60 mm, grip 54 mm): from a guess below the grip
+    (52 mm) every sample would lie outside the model's domain (no penetration) and the estimate
+    could never correct itself; it is raised to the grip while the finger force says contact.
+    The width is never flagged identifiable with an error its standard deviation does not cover,
+    nor are K and n while the grip is held (one combination of the three is known then)."""
+    from mmtele.scenario import load_scenario
+    from mmtele.simulation import build
+    from mmtele.simulation.record import Col
+
+    sc = load_scenario("paper-squeeze", [
+        "duration=30", "estimation.beside=null", "estimation.flexible.method=gauss_newton",
+        "estimation.flexible.refine_width=true", f"estimation.flexible.width={guess}"])
+    r = build(sc).run().record
+    t, w0, sd = r[:, Col.T], r[:, Col.W0_HAT], r[:, Col.W0_STD_HAT]
+    contact = r[:, Col.F1_MEAS] > 0.5
+    assert not np.any(contact & (w0 <= r[:, Col.W_FILT]))  # never below the grip in contact
+    assert np.all(r[contact, Col.X_FILT] > 0.0)  # every sample in the model's domain
+    err = w0 - sc.object.width
+    assert abs(err[-1]) < 1e-4  # within 0.1 mm at the end
+    flags = r[:, Col.FLEX_FLAGS_HAT].astype(int)
+    w0_flagged = (flags >> 3) & 1 == 1
+    assert not np.any(w0_flagged & (np.abs(err) > 2.0 * sd))
+    held = t < 5.0  # before the squeeze starts
+    assert not np.any(held & ((flags & 0b1101) != 0))

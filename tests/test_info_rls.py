@@ -124,3 +124,31 @@ def test_ridge_fits_the_combination_and_holds_the_rest() -> None:
         c = -5.8 + 1e-4 * rng.standard_normal()
         est.update(np.array([1.0, c]), 2.5 + 0.01 * rng.standard_normal())
     np.testing.assert_allclose(est.theta, start, atol=0.01)  # no wandering along the ridge
+
+
+def test_change_detection_waits_until_the_estimate_has_fitted_the_data() -> None:
+    """From a guess far off, the first errors are far above the threshold: an unarmed detector
+    would read them as a change and reset the estimate back to the guess's prior again and
+    again. Armed only once the estimate has fitted, it resets once, at the real change."""
+    from mmtele.estimation.info_rls import ALARM_MEAN
+
+    rng = np.random.default_rng(7)
+    est = InformationRLS([0.0, 0.0], P0=1e-3, lam=0.995, sigma=0.1, tol=np.inf,
+                         reset_threshold=100.0)
+    truth = np.array([5.0, -3.0])
+    peak, resets_at = 0.0, []
+    for k in range(6000):
+        if k == 3000:
+            truth = np.array([1.0, 2.0])  # the object changes
+        phi = rng.standard_normal(2)
+        before = est.resets
+        est.update(phi, float(phi @ truth) + 0.1 * rng.standard_normal())
+        if k < 3000:
+            peak = max(peak, float(est.st.alarm[ALARM_MEAN]))
+        if est.resets != before:
+            resets_at.append(k)
+        if k == 2999:
+            np.testing.assert_allclose(est.theta, [5.0, -3.0], atol=0.02)
+    assert peak > 100.0  # converging, the errors were far above the threshold
+    assert len(resets_at) == 1 and 3000 <= resets_at[0] < 3100, resets_at
+    np.testing.assert_allclose(est.theta, [1.0, 2.0], atol=0.02)

@@ -14,7 +14,11 @@ The package's tree is the system's block diagram (``docs/architecture.md``):
   processes, recordings, metrics and reports, studies.
 """
 
-from mmtele.errors import (
+from mmtele.compiled_cache import use_source_keyed_cache
+
+use_source_keyed_cache()  # before numba is imported: compiled code per version of the source
+
+from mmtele.errors import (  # noqa: E402
     LogFileError,
     MmteleError,
     PacketError,

@@ -395,7 +395,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="a smoke run: two estimator cases and two estimators, or three delays")
     st.add_argument("--mujoco", action="store_true",
                     help="estimators: also the MuJoCo cases, a Panda holding a flexcomp block "
-                    "(the mujoco extra; about 4 minutes, with --quick one case)")
+                    "(the mujoco extra; about 8 minutes, with --quick one case)")
     st.set_defaults(func=_cmd_study)
     for which, alias, helptext in (
             ("robot", "slave", "run the robot side live (Zenoh; alias: slave)"),

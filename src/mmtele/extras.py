@@ -79,6 +79,8 @@ def needed(args: argparse.Namespace) -> list[tuple[str, str]]:
         out.append(("bag", "replaying a ROS 2 bag"))
     if getattr(args, "foxglove", None) is not None:
         out.append(("view", "--foxglove"))
+    if getattr(args, "view", False):
+        out.append(("mujoco", "--view"))
     if command == "study" and getattr(args, "mujoco", False):
         out.append(("mujoco", "study --mujoco"))
     sets = [str(a).replace(" ", "") for a in getattr(args, "set", None) or []]

@@ -200,14 +200,14 @@ def sense_after_step(sd: NDArray[np.float64], geom_xmat: NDArray[np.float64],
     tr = buf[B_TR:B_TR + 15]
     tr[TR_F1], tr[TR_F2], tr[TR_W] = buf[B_F12], buf[B_F12 + 1], qpos[7] + qpos[8]
     for i in range(3):
-        c = 0.0
+        centre = 0.0
         for r in range(vert.shape[0]):
-            c += vert[r, i]
-        c *= inv_nvert
-        v = (c - buf[B_C + i]) * inv_dt  # backward differences, a tick late
-        tr[TR_C + i] = c
+            centre += vert[r, i]
+        centre *= inv_nvert
+        v = (centre - buf[B_C + i]) * inv_dt  # backward differences, a tick late
+        tr[TR_C + i] = centre
         tr[TR_A + i] = (v - buf[B_V + i]) * inv_dt
-        buf[B_C + i], buf[B_V + i] = c, v
+        buf[B_C + i], buf[B_V + i] = centre, v
         tr[TR_A_HAND + i] = acc[3 + i] + GRAVITY_W[i]
         tr[TR_F_OBJ + i] = -buf[B_ON + i]
         u[S_P + i] = st[i]

@@ -89,6 +89,114 @@ def gn_width(st: IRState, w0_fixed: float) -> float:
     return st.theta_s[3] * st.s[3] if st.theta_s.shape[0] == 4 else w0_fixed
 
 
+X_MIN = 1e-5
+"""The least penetration [m] per finger the width estimate keeps while the finger force says the
+fingers are in contact (:func:`gn_width_floor`)."""
+CONTACT_SIGMAS = 5.0
+"""A finger force above this many of the flexible noise's standard deviations means contact."""
+
+
+@njit(cache=True)
+def gn_width_floor(st: IRState, cfg: IRConfig, w: float, F: float) -> None:
+    """Keep the estimated width ``w0`` where the contact can be seen: while the finger force
+    ``F`` [N] says the fingers touch the object, ``w0`` stays at least ``2 X_MIN`` above the
+    grip width ``w`` [m] (its lower bound in the projection, and the estimate raised to it if
+    it is below). A width below the grip would put every sample outside the model's domain
+    (no penetration), so that no sample could ever correct it: the estimate would be locked out
+    of the contact for good. Out of contact the bound is 0. No-op with the width fixed."""
+    if st.theta_s.shape[0] != 4:
+        return
+    if math.isfinite(w) and math.isfinite(F) and F > CONTACT_SIGMAS * math.sqrt(cfg.sigma2):
+        floor_s = (w + 2.0 * X_MIN) / st.s[3]
+        st.lo_s[3] = floor_s
+        if st.theta_s[3] < floor_s:
+            st.theta_s[3] = floor_s
+    else:
+        st.lo_s[3] = 0.0
+
+
+# the width watch (Estimators.width_watch): weighted sums of the penetration and its square
+# (over SPREAD_SAMPLES), of the estimates of ln K, n and w0 (over the estimator's window), of the
+# normalised squared a-priori error weighted by each sample's leverage and of the leverages
+# (over the estimator's window), and of the two windows' weights
+WW_X, WW_X2, WW_LNK, WW_N_EXP, WW_W0, WW_Z, WW_N, WW_NX, WW_LEV, WW_SIZE = range(10)
+Z_FIT = 2.0
+"""With the width estimated, nothing is flagged identifiable while the window's mean of
+``(e / sigma)^2`` exceeds this: the standard deviations are the Cramer-Rao bound at the declared
+noise ``sigma``, which a fit whose errors are larger than that noise does not have. (On a MuJoCo
+block the width and ``n`` then settled together 1.7 mm and 35 % away from the batch optimum,
+with standard deviations of 10 um: a fit that was not the data's.) The mean is weighted by each
+sample's leverage, ``(x - mean x)^2``, the information it carries about the curve's shape, so
+that a held grip after a squeeze, which fits any point of the ridge, does not dilute how badly
+the squeeze itself was fitted."""
+EXCITE = 0.1
+"""With the width estimated, ``K``, ``n`` and ``w0`` count as identifiable only while the
+penetration's recent spread (over the last :data:`SPREAD_SAMPLES`) is at least this fraction of
+its mean: a held grip determines one combination of the three, and an unmodelled force change
+(the object's shift, a flexcomp's chatter) then pulls them along it while the information
+still looks high. The spread is the recent one, not the estimator's whole window: with the
+width free, what a squeeze told is trusted while the squeeze goes on, not for the window's
+memory after it (on a MuJoCo block the three settled 1.7 mm and 35 % off while the window still
+held the squeeze)."""
+SPREAD_SAMPLES = 2000.0
+"""The spread's memory [samples]: 2 s at 1 kHz, half a period of a 0.25 Hz squeeze."""
+WATCH_FILL = 0.1
+"""The width watch judges the spread (and sets any of the three bits) only once its window
+holds this share of its memory (a tenth of ``1 / (1 - lam)`` samples: 0.5 s at the default
+forgetting), so that the spread is the data's, not the filters' start."""
+SETTLED_SIGMAS = 2.0
+"""With the width estimated, ``K``, ``n`` and ``w0`` count as identifiable only once each has
+settled: within this many of its standard deviations of its own average over the window. While
+they are still converging (slowly, along the ridge the width opens) their error is the
+convergence's, which the standard deviation (the window's Cramer-Rao bound) does not cover."""
+
+
+@njit(cache=True)
+def _settled(ww: NDArray[np.float64], i: int, v: float, std: float) -> bool:
+    return abs(v - ww[i] / ww[WW_N]) <= SETTLED_SIGMAS * std
+
+
+@njit(cache=True)
+def gn_width_flags(ww: NDArray[np.float64], lam: float, x: float, z: float,
+                   theta: NDArray[np.float64], std: NDArray[np.float64], flags: int) -> int:
+    """The identifiability bits ``flags`` of a Gauss-Newton estimate with the width estimated,
+    after the width watch ``ww`` has taken this tick's penetration ``x`` [m], its normalised
+    squared a-priori error ``z`` and the estimate ``theta`` = ``[ln K, n, w0]`` with its standard
+    deviations ``std`` (with the estimator's forgetting ``lam``): all cleared while the fit is
+    worse than the noise (:data:`Z_FIT`); bits 0 (K), 2 (n) and 3 (w0) cleared without
+    :data:`EXCITE`, and each until it has settled (:data:`SETTLED_SIGMAS`)."""
+    if math.isfinite(x) and x > 0.0 and math.isfinite(theta[2]) and math.isfinite(z):
+        lev = (x - ww[WW_X] / ww[WW_NX]) ** 2 if ww[WW_NX] > 0.0 else 0.0
+        ww[WW_Z] = lam * ww[WW_Z] + (1.0 - lam) * lev * min(z, 1e6)
+        ww[WW_LEV] = lam * ww[WW_LEV] + (1.0 - lam) * lev
+        ls = 1.0 - 1.0 / SPREAD_SAMPLES  # the spread's forgetting
+        ww[WW_X] = ls * ww[WW_X] + (1.0 - ls) * x
+        ww[WW_X2] = ls * ww[WW_X2] + (1.0 - ls) * x * x
+        ww[WW_NX] = ls * ww[WW_NX] + (1.0 - ls)
+        ww[WW_LNK] = lam * ww[WW_LNK] + (1.0 - lam) * theta[0]
+        ww[WW_N_EXP] = lam * ww[WW_N_EXP] + (1.0 - lam) * theta[1]
+        ww[WW_W0] = lam * ww[WW_W0] + (1.0 - lam) * theta[2]
+        ww[WW_N] = lam * ww[WW_N] + (1.0 - lam)
+    if ww[WW_N] < WATCH_FILL:
+        return flags & ~13  # too few samples yet to judge the spread
+    if not (ww[WW_LEV] > 0.0 and ww[WW_Z] / ww[WW_LEV] <= Z_FIT):
+        return 0  # the errors exceed the noise the standard deviations assume
+    mean = ww[WW_X] / ww[WW_NX]
+    spread = math.sqrt(max(ww[WW_X2] / ww[WW_NX] - mean * mean, 0.0))
+    if not spread >= EXCITE * mean:
+        return flags & ~13  # K, n, w0: one combination of them is known, not each
+    for bit, i, j in ((0, WW_LNK, 0), (2, WW_N_EXP, 1), (3, WW_W0, 2)):
+        if not _settled(ww, i, theta[j], std[j]):
+            flags &= ~(1 << bit)
+    return flags
+
+
+@njit(cache=True)
+def gn_width_std(st: IRState) -> float:
+    """The estimated width's standard deviation [m] (NaN with the width fixed)."""
+    return ir_std(st, 3) if st.theta_s.shape[0] == 4 else math.nan
+
+
 @njit(cache=True)
 def gn_model(theta_s: NDArray[np.float64], s: NDArray[np.float64], x: float, xdot: float,
              phi_s: NDArray[np.float64]) -> float:

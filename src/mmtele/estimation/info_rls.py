@@ -55,6 +55,12 @@ Why this form:
   means the errors are no longer noise: the object changed. The information is reset to the
   prior (covariance resetting; Astrom & Wittenmark 1995, sec. 11.5), and the estimate
   re-converges at the rate of fresh data instead of the forgetting's time constant.
+  The detector is **armed** only once the estimate has fitted the data: after at least
+  ``ARM_SAMPLES`` samples, with the average below ``ARM_FRACTION`` of the threshold. It starts
+  disarmed and disarms at every reset. Large errors while the estimate is still converging
+  (from the initial guess, or after a reset) are then not read as a change: without the rule,
+  a firm grip's first errors on a MuJoCo block fired the detector every few ticks, and each
+  reset sent the estimate back to where it started (1472 resets in 6 s).
 - **Projection.** The estimate stays in the physical box ``[lo, hi]``: a parameter that a step
   would push through its bound is fixed there and the step is solved again for the others, the
   first pass of an active-set method. (Clipping alone would throw the fit away: under a held
@@ -290,8 +296,19 @@ class IRState(NamedTuple):
     var_s: NDArray[np.float64]  # (p,) scaled marginal variances
     phi_s: NDArray[np.float64]  # (p,) scratch
     counts: NDArray[np.int64]  # [samples used, samples skipped, tick open, resets]
-    alarm: NDArray[np.float64]  # (1,) short average of the normalised squared error
+    alarm: NDArray[np.float64]  # (3,) ALARM_*: the detector's average, armed, samples since
     mode: NDArray[np.int64]  # (1,) MODE_LINEAR or MODE_GRADIENT
+
+
+ALARM_MEAN, ALARM_ARMED, ALARM_SINCE = 0, 1, 2
+"""In ``IRState.alarm``: the short average of ``(e / sigma)^2``, 1.0 once the detector is armed,
+and the samples since the start or the last reset."""
+ARM_SAMPLES = 100
+"""Samples after the start or a reset before the change detector may arm (the average's
+length)."""
+ARM_FRACTION = 0.1
+"""The detector arms when the average falls below this fraction of ``reset_threshold`` (at the
+default 100: errors within about 3 sigma RMS), once the estimate has fitted the data."""
 
 
 class IRConfig(NamedTuple):
@@ -323,7 +340,7 @@ def ir_state(
                    lo_s=np.asarray(lo, float) / s, hi_s=np.asarray(hi, float) / s,
                    flags=np.zeros(p, np.int64), var_s=np.full(p, np.inf), phi_s=np.zeros(p),
                    counts=np.zeros(4, np.int64), mode=np.array([mode], np.int64),
-                   alarm=np.zeros(1))
+                   alarm=np.zeros(3))
 
 
 @njit(cache=True)
@@ -337,7 +354,9 @@ def ir_reset(st: IRState) -> None:
             st.R[i, j] = st.R0[i, j]
             acc += st.R0[i, j] * st.theta_s[j]
         st.b[i] = acc if st.mode[0] == MODE_LINEAR else 0.0
-    st.alarm[0] = 0.0
+    st.alarm[ALARM_MEAN] = 0.0
+    st.alarm[ALARM_ARMED] = 0.0  # disarmed until the estimate fits again
+    st.alarm[ALARM_SINCE] = 0.0
     st.counts[3] += 1
 
 
@@ -355,8 +374,13 @@ def ir_add(st: IRState, cfg: IRConfig, e: float) -> None:
     # change detection: a short average of (e / sigma)^2 far above 1 means the object changed,
     # not the noise; the information is then reset to the prior so the estimate re-converges
     z = e * e / cfg.sigma2
-    st.alarm[0] = 0.99 * st.alarm[0] + 0.01 * min(z, 1e6)
-    if st.alarm[0] > cfg.reset_threshold:
+    al = st.alarm
+    al[ALARM_MEAN] = 0.99 * al[ALARM_MEAN] + 0.01 * min(z, 1e6)
+    al[ALARM_SINCE] += 1.0
+    if al[ALARM_ARMED] == 0.0 and al[ALARM_SINCE] >= ARM_SAMPLES and \
+            al[ALARM_MEAN] < ARM_FRACTION * cfg.reset_threshold:
+        al[ALARM_ARMED] = 1.0  # the estimate has fitted the data: a change can now be seen
+    if al[ALARM_ARMED] != 0.0 and al[ALARM_MEAN] > cfg.reset_threshold:
         ir_reset(st)
     if abs(e) < cfg.dead_zone * math.sqrt(cfg.sigma2):
         e = 0.0  # dead zone: the sample's information counts, its correction does not
@@ -408,7 +432,8 @@ class InformationRLS:
     """Object form of the core for one linear regression ``y = phi^T theta``.
 
     Ports: inputs ``phi`` shape (p,) and ``y``; outputs ``theta`` shape (p,), the flags of
-    identifiable parameters and their marginal variances.
+    identifiable parameters and their marginal variances. ``reset_threshold``: change detection
+    (inf: off), with its arming rule.
     """
 
     def __init__(
@@ -422,6 +447,7 @@ class InformationRLS:
         dead_zone: float = 0.0,
         lo: NDArray[np.float64] | list[float] | None = None,
         hi: NDArray[np.float64] | list[float] | None = None,
+        reset_threshold: float = math.inf,
     ) -> None:
         theta0 = np.asarray(theta0, dtype=float)
         p = theta0.size
@@ -433,7 +459,7 @@ class InformationRLS:
                            np.full(p, -np.inf) if lo is None else lo,
                            np.full(p, np.inf) if hi is None else hi)
         self.cfg = IRConfig(lam=lam, sigma2=sigma * sigma, tol=tol, dead_zone=dead_zone,
-                            tol_step=tol)
+                            tol_step=tol, reset_threshold=reset_threshold)
 
     @property
     def theta(self) -> NDArray[np.float64]:
@@ -451,6 +477,11 @@ class InformationRLS:
     @property
     def R(self) -> NDArray[np.float64]:
         return self.st.R
+
+    @property
+    def resets(self) -> int:
+        """Times the change detector has reset the information."""
+        return int(self.st.counts[3])
 
     def update(self, phi: NDArray[np.float64], y: float) -> float:
         """Fold in one sample; returns the a-priori error. NaN input changes nothing."""

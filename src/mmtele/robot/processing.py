@@ -25,6 +25,7 @@ alike, and an offline replay of a recording calls it over the recorded measureme
 
 from __future__ import annotations
 
+import math
 from enum import IntEnum
 from typing import NamedTuple
 
@@ -41,7 +42,11 @@ from mmtele.estimation.flexible import (
 from mmtele.estimation.flexible_robust import (
     FLEX_GAUSS_NEWTON,
     FLEX_THESIS,
+    WW_SIZE,
     gn_width,
+    gn_width_flags,
+    gn_width_floor,
+    gn_width_std,
     robust_flexible_confidence,
     robust_flexible_physical,
     robust_flexible_predict,
@@ -82,7 +87,8 @@ class RobotOut(IntEnum):
     FLEX_FLAGS = 25  # bit set per identifiable parameter: K, B, n, w0 (-1: not assessed)
     INERT_FLAGS = 26  # m, b_x, b_y, b_z (-1: not assessed)
     BIAS = 27  # estimated wrist-force bias [N], 3 entries
-    N_OUT = 30
+    STD_W0 = 30  # the estimated width's standard deviation [m] (NaN: the width is fixed)
+    N_OUT = 31
 
 
 N_OUT = int(RobotOut.N_OUT)
@@ -127,6 +133,7 @@ class Estimators(NamedTuple):
     flex_st1: IRState  # robust flexible, stage 1 (the only one but for double_stage)
     flex_st2: IRState  # robust flexible, stage 2 of double_stage
     inert_st: IRState  # robust inertial: [m(, b_x, b_y, b_z)]
+    width_watch: NDArray[np.float64]  # (WW_SIZE + 6,): the window, then scratch for its flags
 
 
 class RobotSideConfig(NamedTuple):
@@ -204,12 +211,14 @@ def robot_side_tick(
 
     # flexible: penetration from the width, x = (w0 - w) / 2
     fm = cfg.flex_method
-    w0 = cfg.flex_w0 if fm != FLEX_GAUSS_NEWTON else gn_width(est.flex_st1, cfg.flex_w0)
     # the robust methods take force and width through the same two stages as the width rate,
     # so that all three regressors carry the same lag; the thesis's method takes one stage
     matched = fm != FLEX_THESIS and cfg.force_stages == 2
     w_used = f_all[4] if matched else y_filt[S_W]
     F1 = f_all[3] if matched else y_filt[S_F1]
+    if fm == FLEX_GAUSS_NEWTON:  # an estimated width stays above the grip while in contact
+        gn_width_floor(est.flex_st1, cfg.flex_cfg1, w_used, F1)
+    w0 = cfg.flex_w0 if fm != FLEX_GAUSS_NEWTON else gn_width(est.flex_st1, cfg.flex_w0)
     x_pen = 0.5 * (w0 - w_used)
     xdot_pen = -0.5 * d_filt[3]
     # the object's shift under acceleration along the closing axis (y) loads finger 1 by
@@ -228,6 +237,7 @@ def robot_side_tick(
         out[RobotOut.STD_K] = np.nan
         out[RobotOut.STD_B] = np.nan
         out[RobotOut.STD_N] = np.nan
+        out[RobotOut.STD_W0] = np.nan
         out[RobotOut.FLEX_FLAGS] = -1
     else:
         st1 = est.flex_st1
@@ -242,6 +252,16 @@ def robot_side_tick(
         out[RobotOut.STD_K] = std_K
         out[RobotOut.STD_B] = std_B
         out[RobotOut.STD_N] = std_n
+        std_w0 = gn_width_std(st1) if fm == FLEX_GAUSS_NEWTON else np.nan
+        if math.isfinite(std_w0):  # the width estimated: its flags need excitation, settling
+            ww_theta = est.width_watch[WW_SIZE:WW_SIZE + 3]
+            ww_std = est.width_watch[WW_SIZE + 3:WW_SIZE + 6]
+            ww_theta[0], ww_theta[1], ww_theta[2] = math.log(K), n, w0
+            ww_std[0], ww_std[1], ww_std[2] = std_K / K, std_n, std_w0
+            e = F1 - out[RobotOut.F1_HAT]  # the a-priori error, normalised by the noise
+            flags = gn_width_flags(est.width_watch, cfg.flex_cfg1.lam, x_pen,
+                                   e * e / cfg.flex_cfg1.sigma2, ww_theta, ww_std, flags)
+        out[RobotOut.STD_W0] = std_w0
         out[RobotOut.FLEX_FLAGS] = flags
     # inertial: F = m (a - g) (+ b)
     a_f = d_filt[0:3]

@@ -60,6 +60,7 @@ from mmtele.estimation.flexible import thesis_flexible_theta0
 from mmtele.estimation.flexible_robust import (
     FLEX_METHODS,
     FLEX_THESIS,
+    WW_SIZE,
     flexible_contact_model,
     flexible_states,
 )
@@ -234,6 +235,7 @@ def build_robot_side(sc: Scenario) -> RobotSide:
         inert_counts=np.zeros((3, 2), dtype=np.int64), g_W=GRAVITY_W.copy(),
         flex_st1=st1, flex_st2=st2,
         inert_st=mass_bias_state(ie.m0, sigma_i, ie.P0, ie.bias, ie.m_max),
+        width_watch=np.zeros(WW_SIZE + 6),
     )
 
     def core(c: Any, lam: float, sigma: float, step_max: float,

@@ -99,6 +99,7 @@ _SPEC: list[tuple[str, int, str]] = [
     ("seq_cmd_rx", 1, "-"),  # the command the robot side follows
     ("seq_param_tx", 1, "-"),  # the parameter (or force) packet the robot side sent this tick
     ("seq_param_rx", 1, "-"),  # the packet the operator side renders from
+    ("w0_std_hat", 1, "m"),  # the estimated width's standard deviation (NaN: width not estimated)
 ]
 
 COLUMNS, _UNITS = _expand(_SPEC)
@@ -221,5 +222,6 @@ class Col(IntEnum):
     SEQ_CMD_RX = 109
     SEQ_PARAM_TX = 110
     SEQ_PARAM_RX = 111
+    W0_STD_HAT = 112
 
 N_COLUMNS = len(COLUMNS)

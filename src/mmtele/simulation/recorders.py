@@ -53,6 +53,7 @@ def record_robot_side(rec: NDArray[np.float64], k: int, y_meas: NDArray[np.float
     rec[k, Col.B_HAT] = ro[RobotOut.B]
     rec[k, Col.N_HAT] = ro[RobotOut.N_EXP]
     rec[k, Col.W0_HAT] = ro[RobotOut.W0]
+    rec[k, Col.W0_STD_HAT] = ro[RobotOut.STD_W0]
     rec[k, Col.K_STD_HAT] = ro[RobotOut.STD_K]
     rec[k, Col.B_STD_HAT] = ro[RobotOut.STD_B]
     rec[k, Col.N_STD_HAT] = ro[RobotOut.STD_N]

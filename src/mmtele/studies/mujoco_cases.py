@@ -7,7 +7,8 @@ released (3 mm at 0.25 Hz) from 1 s to 16 s, then held; the block carried in 50 
 0.5 Hz from 18 s to 26 s; at rest after. Windows: ``squeezed`` 5-16 s, ``held`` 20-30 s,
 ``moving`` 18-26 s, ``rest`` 26-30 s.
 
-Object classes: the soft block (100 kPa), a stiffer one (400 kPa) and a heavier one (1 kg), each
+Object classes, all on the finer 3 x 3 x 3 block: the soft block (100 kPa), a stiffer one
+(400 kPa) and a heavier one (1 kg), each
 at the scenario's sensor noise and at four times it; and the soft block with the width estimated
 online from a guess 1 mm off. The estimators are ``gauss_newton`` (``n_range`` [0.5, 2.5], since
 the coarse block's apparent ``n`` is below 1, and ``noise`` 0.3 N, the flexcomp's departure from
@@ -46,28 +47,24 @@ PROTOCOL = [
     "analysis.inertial_windows={moving: [18 s, 26 s], rest: [26 s, 30 s]}",
     "analysis.flexible_windows={squeezed: [5 s, 16 s], held: [20 s, 30 s]}",
     "analysis.inertial_views={}", "analysis.flexible_views={}",
-    "estimation.flexible={method: gauss_newton, n_range: [0.5, 2.5], noise: 0.3, "
-    "reset_threshold: 1e9}",
-    "estimation.inertial={method: mass_bias, m0: 0.5, reset_threshold: 1e9}",
+    "object.mujoco.count=3",
+    "estimation.flexible={method: gauss_newton, n_range: [0.5, 2.5], noise: 0.3}",
+    "estimation.inertial={method: mass_bias, m0: 0.5}",
 ]
-"""The protocol. Change detection is off (``reset_threshold`` 1e9): these blocks never change,
-and from the initial guess a firm grip's first errors kept the detector firing every few ticks,
-which froze the estimate at the guess (1472 resets in 6 s; docs/mujoco.md)."""
+"""The protocol, on the finer block (3 x 3 x 3 vertices): the coarse one touches each pad along
+one edge only, pivots on it and slides 7-8 mm down the pads in the lift (docs/mujoco.md). Change
+detection is on, at its default threshold, with its arming rule
+(:mod:`mmtele.estimation.info_rls`)."""
 T_SQUEEZE, T_SQUEEZE_END, T_MOTION = 1.0, 16.0, 18.0
 
-
-FIRM = ["operator.hold_width=50 mm"]
-"""The firmer grip: 5 mm of penetration per finger, squeezed between 3.5 and 6.5 mm."""
 
 CASES: list[tuple[str, list[str]]] = [
     ("soft", []),
     ("soft, noise x4", noise_overrides(4.0)),
-    # a stiffer block and a heavier one are gripped firmer (a 54 mm hold let them slide down the
-    # pads: 0.5 mm and 4.4 mm in 4 s of squeezing)
-    ("stiffer (400 kPa)", ["object.mujoco.young=4e5", *FIRM]),
-    ("stiffer, noise x4", ["object.mujoco.young=4e5", *FIRM, *noise_overrides(4.0)]),
-    ("heavier (1 kg)", ["object.mass=1.0", *FIRM]),
-    ("heavier, noise x4", ["object.mass=1.0", *FIRM, *noise_overrides(4.0)]),
+    ("stiffer (400 kPa)", ["object.mujoco.young=4e5"]),
+    ("stiffer, noise x4", ["object.mujoco.young=4e5", *noise_overrides(4.0)]),
+    ("heavier (1 kg)", ["object.mass=1.0"]),
+    ("heavier, noise x4", ["object.mass=1.0", *noise_overrides(4.0)]),
     ("soft, width online", ["estimation.flexible.refine_width=true",
                             "estimation.flexible.width=61 mm"]),
 ]
@@ -125,9 +122,17 @@ def case_figures(sc: Scenario, rec: Record, metrics: dict[str, Any]) -> dict[str
         err = w0 - sc.object.width
         contact = rec("F1_true") > 0.5
         out["w0_final_error_mm"] = float(1e3 * err[-1])
+        out["w0_final_std_mm"] = float(1e3 * rec("w0_std_hat")[-1])
+        w0_flagged = (np.nan_to_num(flags, nan=0.0).astype(int) >> 3) & 1 == 1
+        out["w0_flagged_share"] = float(np.mean(w0_flagged))
+        out["w0_flagged_uncovered_ticks"] = int(np.sum(
+            w0_flagged & (np.abs(err) > 2.0 * rec("w0_std_hat"))))
         out["w0_below_grip_in_contact_ticks"] = int(np.sum(contact & (w0 < rec("w_true"))))
         out["predicted_zero_in_contact_ticks"] = int(np.sum(contact & (rec("F1_hat") <= 0.0)))
     out["slip_fraction"] = metrics["tracking"]["slip_fraction"]
+    counters = metrics.get("counters", {})
+    out["resets"] = {"flexible": counters.get("flexible_resets"),
+                     "inertial": counters.get("inertial_resets")}
     out["wall_s"] = metrics.get("wall_s")
     return out
 
@@ -180,7 +185,10 @@ def table_html(cases: dict[str, Any]) -> str:
             + "".join(cell(c[k], k) for k in TARGETS)
             + f"<td>{held['K']:.2f} / {held['n']:.2f}</td>"
             f"<td>{c['held_drift_pct']['K']:.2g} / {c['held_drift_pct']['n']:.2g}</td>"
-            f"<td>{c.get('w0_final_error_mm', float('nan')):.3g}</td></tr>")
+            f"<td>{c.get('w0_final_error_mm', float('nan')):.3g}</td>"
+            f"<td>{c.get('w0_flagged_share', float('nan')):.2g}</td>"
+            f"<td>{100.0 * c['slip_fraction']:.0f} %</td>"
+            f"<td>{c['resets']['flexible']}</td></tr>")
     heads = ("K err %", "n err %", "B err %", "force err / variation %", "K to 2 % [s]",
              "m to 1 % [s]", "m worst, moving %")
     return ("<h2>On MuJoCo: a Panda holding a flexcomp block</h2><p>gauss_newton / mass_bias "
@@ -190,7 +198,8 @@ def table_html(cases: dict[str, Any]) -> str:
             "<table><tr><th>case</th><th>reference K / n</th>"
             + "".join(f"<th>{h}</th>" for h in heads)
             + "<th>held: K / n identifiable (share)</th><th>rest drift K / n %</th>"
-              "<th>w0 error [mm]</th></tr>" + "".join(rows) + "</table>")
+              "<th>w0 error [mm]</th><th>w0 flagged (share)</th><th>slip past 1 mm</th>"
+              "<th>resets</th></tr>" + "".join(rows) + "</table>")
 
 
 __all__ = ["CASES", "PROTOCOL", "TARGETS", "case_figures", "run_cases", "scenario",

@@ -1,0 +1,48 @@
+"""The MuJoCo study's cases as tests (``make test-long``; a minute or two each): what
+``docs/mujoco.md`` reports as met is asserted here, on the same 30 s protocol, so that a change
+that loses it fails. What is reported as missed is not asserted."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+pytest.importorskip("gymnasium_robotics")
+
+from mmtele.studies.mujoco_cases import CASES  # noqa: E402
+
+pytestmark = pytest.mark.long
+
+
+def _run(label: str) -> tuple[dict[str, Any], Any]:
+    from mmtele.analysis.summary import Record, compute_metrics
+    from mmtele.backends.mujoco_frames import choose_gl
+    from mmtele.simulation.mujoco_run import MujocoSimulation
+    from mmtele.studies.mujoco_cases import case_figures, scenario
+
+    choose_gl()
+    sc = scenario(dict(CASES)[label])
+    r = MujocoSimulation(sc, keep=True).run()
+    rec = Record(r.record, r.columns)
+    metrics = compute_metrics(r.record, r.columns, sc, r.counters, r.wall_s)
+    return case_figures(sc, rec, metrics), rec
+
+
+@pytest.mark.parametrize("label", [c[0] for c in CASES])
+def test_a_mujoco_case_holds_its_grasp_and_its_estimators(label: str) -> None:
+    fig, rec = _run(label)
+    assert float(np.min(rec("F1_true"))) > 1.0  # the contact is never lost while held
+    assert fig["resets"]["flexible"] <= 1 and fig["resets"]["inertial"] <= 1  # no reset loop
+    if "noise x4" not in label:
+        assert fig["mass_within_1pct_after_motion_s"] <= 1.0
+        assert fig["mass_worst_error_moving_pct"] <= 1.0
+    if label.startswith(("soft", "heavier")) and "width" not in label:
+        assert abs(fig["K_error_pct"]) < 2.0 and abs(fig["n_error_pct"]) < 2.0
+        assert abs(fig["B_error_pct"]) < 10.0
+    if "width" in label:
+        assert fig["w0_below_grip_in_contact_ticks"] == 0  # never below the grip in contact
+        assert fig["predicted_zero_in_contact_ticks"] == 0  # never locked out of the contact
+        assert fig["w0_flagged_uncovered_ticks"] == 0  # never a wrong width flagged
