@@ -13,7 +13,12 @@ of the machine give the context:
   guest cannot see the host descheduling it, so these count as the thread's CPU time, and any
   tick they hit looks that much dearer.
 
-    python benchmarks/live_tick.py [--seconds 8] [--json FILE]
+With ``--mujoco`` (the mujoco extra) the robot side on the MuJoCo Panda too: its two compiled
+halves around MuJoCo's step in the Python loop the runtime runs for that backend, at 1 kHz with
+its sleeps, and the same ticks back to back (no sleep: caches warm), against the robot side on
+the simulated plant in the same run.
+
+    python benchmarks/live_tick.py [--seconds 8] [--mujoco] [--json FILE]
 """
 
 from __future__ import annotations
@@ -72,10 +77,32 @@ def _agreed(side: Any) -> Any:
     return side
 
 
+def mujoco_robot(seconds: float) -> dict[str, Any]:
+    """The robot side on the MuJoCo robot: live (the runtime's loop, sleeping) and back to back,
+    CPU per tick [us]."""
+    from mmtele.backends.mujoco_frames import choose_gl
+
+    choose_gl()
+    sc = load_scenario("live", ["robot.backend=mujoco"])
+    warm_up(sc)
+    n = int(seconds / sc.dt)
+    skip = n // 10
+    live = run_side(_agreed(RobotSide(sc, n)), None, n).cost_ns[skip:]
+    side = _agreed(RobotSide(sc, n))
+    cost = np.zeros(n, dtype=np.int64)
+    for k in range(n):  # back to back
+        c0 = time.thread_time_ns()
+        side.tick(k, k * sc.dt, [])
+        cost[k] = time.thread_time_ns() - c0
+    return {"live": pct(live), "back_to_back": pct(cost[skip:])}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=8.0)
     ap.add_argument("--json", type=Path)
+    ap.add_argument("--mujoco", action="store_true",
+                    help="also the robot side on the MuJoCo robot (the mujoco extra)")
     args = ap.parse_args()
     sc = load_scenario("live")
     warm_up(sc)
@@ -91,6 +118,14 @@ def main() -> None:
         print(f"{name:8s} compiled loop p50 {c['p50_us']:5.1f} p99 {c['p99_us']:6.1f} us | "
               f"Python loop p50 {p['p50_us']:5.1f} p99 {p['p99_us']:6.1f} us | "
               f"{out[name]['ratio_p50']:.1f}x / {out[name]['ratio_p99']:.1f}x")
+    if args.mujoco:
+        mj = out["robot_mujoco"] = mujoco_robot(args.seconds)
+        sim = out["robot"]["compiled_loop"]
+        for how in ("live", "back_to_back"):
+            c = mj[how]
+            print(f"robot on MuJoCo, {how.replace('_', ' '):12s} p50 {c['p50_us']:5.0f} p99 "
+                  f"{c['p99_us']:6.0f} us | {c['p50_us'] / sim['p50_us']:.0f}x the simulated "
+                  "plant's compiled loop at p50")
     out["machine"] = machine(min(args.seconds, 4.0))
     m = out["machine"]
     print(f"machine: a 0.9 ms sleep costs {m['sleep_0.9ms_cpu_us']:.0f} us of CPU; a spinning "

@@ -98,6 +98,7 @@ def test_after_tool_compensation_the_flange_force_is_the_objects_load() -> None:
 def test_the_grasp_holds_and_the_estimators_reach_the_reference(short_run: Path) -> None:
     m = json.loads((short_run / "metrics.json").read_text())
     assert m["counters"]["backend"] == "mujoco"
+    assert np.isfinite(m["counters"]["lift_slide_mm"])  # how far the block slid in the lift
     assert m["tracking"]["slip_fraction"] == 0.0
     f1 = pq.read_table(short_run / "timeseries.parquet", columns=["F1_true"]).column(0)
     assert float(np.min(f1.to_numpy())) > 1.0  # never out of contact while held

@@ -165,15 +165,27 @@ def _cmd_side(args: argparse.Namespace) -> int:
 
 
 def _with_backend(args: argparse.Namespace) -> list[str]:
-    """The command's ``--set`` overrides, with ``--backend`` as ``robot.backend``."""
-    backend = getattr(args, "backend", None)
-    return [*args.set, f"robot.backend={backend}"] if backend else list(args.set)
+    """The command's ``--set`` overrides, with ``--backend`` as ``robot.backend`` and
+    ``--device`` as ``master.device.backend``."""
+    out = list(args.set)
+    if getattr(args, "backend", None):
+        out.append(f"robot.backend={args.backend}")
+    if getattr(args, "device", None):
+        out.append(f"master.device.backend={args.device}")
+    return out
 
 
 def _backend_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument("--backend", choices=["sim", "mujoco"], default=None,
                    help="the robot: mmtele's simulated plant, or a MuJoCo Panda holding a "
                    "flexcomp block (the mujoco extra); default: the scenario's robot.backend")
+
+
+def _device_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--device", choices=["sim", "omega"], default=None,
+                   help="the operator's device: the scripted hand on a simulated device, or a "
+                   "Force Dimension omega.7 (the omega extra and the SDK's library); default: "
+                   "the scenario's master.device.backend")
 
 
 def _cmd_relay(args: argparse.Namespace) -> int:
@@ -404,6 +416,8 @@ def build_parser() -> argparse.ArgumentParser:
         _side_args(sp, "runs/live")
         if which == "robot":
             _backend_arg(sp)
+        else:
+            _device_arg(sp)
         _security_args(sp, operator=which == "operator")
         sp.set_defaults(func=_cmd_side, side=alias)
     rl = sub.add_parser("relay", help="delay and loss emulator between the two sides")
@@ -426,6 +440,7 @@ def build_parser() -> argparse.ArgumentParser:
     tp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     tp.add_argument("--duration", type=_seconds, default=20.0)
     _backend_arg(tp)
+    _device_arg(tp)
     tp.add_argument("--rtt", default="100 ms", help="round trip through the relay; none: no relay")
     tp.add_argument("--out", help="run folder (default: a new runs/teleop-<date>-<time>)")
     tp.add_argument("--force", action="store_true",

@@ -2,9 +2,10 @@
 
 A command whose extra is missing fails at once with :class:`~mmtele.errors.MissingExtraError`,
 naming the extra and how to install it, never in an import error once the run has started.
-``make run`` installs every extra here that is a plain pip package (``.[live,bag,view,mujoco]``), so
-every command the README lists works after it; ``pip install mmtele`` alone does the main job
-(``mmtele run``)."""
+``make run`` installs every extra here that is a plain pip package
+(``.[live,bag,view,mujoco,omega]``), so every command the README lists works after it (the omega
+device also needs the SDK's own library, which comes with the device); ``pip install mmtele``
+alone does the main job (``mmtele run``)."""
 
 from __future__ import annotations
 
@@ -32,6 +33,7 @@ EXTRAS = {e.name: e for e in (
     Extra("bag", "rosbags", "rosbags"),
     Extra("view", "foxglove", "foxglove-sdk"),
     Extra("mujoco", "mujoco", "mujoco, gymnasium-robotics"),
+    Extra("omega", "forcedimension_core", "forcedimension-core"),
 )}
 
 LIVE_COMMANDS = frozenset({"robot", "slave", "operator", "master", "relay", "teleop"})
@@ -60,6 +62,11 @@ def require_backend(sc: Any) -> None:
     that is missing (before anything is built or started)."""
     if sc.robot.backend == "mujoco":
         require("mujoco", f"scenario {sc.name} (robot.backend: mujoco)")
+    if sc.master.device.backend == "omega":
+        require("omega", f"scenario {sc.name} (master.device.backend: omega)")
+        from mmtele.backends.omega import load_dhd
+
+        load_dhd()  # the SDK's own library too, named in one line if missing
 
 
 def _is_bag(source: str) -> bool:
@@ -84,6 +91,8 @@ def needed(args: argparse.Namespace) -> list[tuple[str, str]]:
     if command == "study" and getattr(args, "mujoco", False):
         out.append(("mujoco", "study --mujoco"))
     sets = [str(a).replace(" ", "") for a in getattr(args, "set", None) or []]
+    if "master.device.backend=omega" in sets or getattr(args, "device", None) == "omega":
+        out.append(("omega", "the omega device"))
     if "robot.backend=mujoco" in sets or getattr(args, "backend", None) == "mujoco":
         out.append(("mujoco", "robot.backend=mujoco"))
     return out

@@ -23,6 +23,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from mmtele.errors import ScenarioError
 from mmtele.units import (
     Acceleration,
+    Angle,
     Force,
     Frequency,
     Length,
@@ -434,6 +435,28 @@ class WaveConfig(_Strict):
                               "first-order low-pass, passive since its gain is at most 1 [Hz]")
 
 
+class DeviceConfig(_Strict):
+    """The operator's haptic device. ``sim``: the scripted hand of ``operator`` on a simulated
+    device; ``omega``: a Force Dimension omega.7 (or sigma.7, lambda.7) through its SDK
+    (``mmtele.backends.omega``, the omega extra and Force Dimension's own SDK library). The
+    device's frame (x towards the operator, y to the operator's right, z up) maps to the robot's
+    world frame by a turn of ``yaw`` about z and the motion scale ``scale``, its centre to
+    ``origin`` (None: ``robot.start_position``); the gripper's gap to the robot's grip width by
+    ``grip_offset + grip_scale * gap``. The handle's acceleration, which the SDK does not give, is
+    the velocity's derivative through a first-order low-pass at ``accel_cutoff``."""
+
+    backend: Literal["sim", "omega"] = Field("sim", description="sim, or a Force Dimension "
+                                             "device (omega)")
+    scale: float = Field(1.0, gt=0.0, le=100.0, description="robot m per device m")
+    yaw: Angle = Field(math.pi, ge=-2.0 * math.pi, le=2.0 * math.pi,
+                       description="device frame to robot frame, about z [rad]; 180 deg: "
+                       "the operator faces the same way as the robot")
+    origin: tuple[Length, Length, Length] | None = None
+    grip_scale: float = Field(2.0, gt=0.0, le=100.0, description="robot m of width per m of gap")
+    grip_offset: Length = Field(0.0, ge=-0.2, le=0.2)
+    accel_cutoff: Frequency = Field(30.0, gt=0.0, le=500.0)
+
+
 class MasterConfig(_Strict):
     """omega.7-like device limits, the force scales between robot and device, and the link-loss
     fade: when the newest parameters are older than ``link_timeout`` the forces fade out over
@@ -456,6 +479,7 @@ class MasterConfig(_Strict):
         "reflection), wave (wave variables), tdpa (time-domain passivity); they need a hand")
     dfr: DfrConfig = DfrConfig()
     wave: WaveConfig = WaveConfig()
+    device: DeviceConfig = DeviceConfig()
 
     @model_validator(mode="after")
     def _baselines_need_a_hand(self) -> MasterConfig:

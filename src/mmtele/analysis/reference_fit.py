@@ -13,6 +13,9 @@ all: a reference no estimator can beat. With a held grip the penetration hardly 
 fit is as unidentifiable as the estimators are; the fit reports its own parameters' standard
 errors for that reason.
 
+:func:`fit_reference_with_width` fits ``w0`` too, as the estimator with
+``refine_width`` does: where the data determine the object's apparent width, that is it.
+
 :class:`WithReference` serves a record with its ``K_true``, ``B_true`` and ``n_true`` columns
 filled with the reference, so that every metric of :mod:`mmtele.analysis.summary` judges against
 it unchanged.
@@ -81,6 +84,44 @@ def fit_reference(src: RecordSource, w0: float, dt: float,
             "rms_N": float(np.sqrt(np.mean(resid**2))),
             "explained_pct": float(100.0 * (1.0 - np.var(resid) / var)) if var > 0 else nan,
             "samples": int(F.size)}
+
+
+def fit_reference_with_width(src: RecordSource, w0_guess: float, dt: float,
+                             window: tuple[float, float] | None = None) -> dict[str, Any]:
+    """As :func:`fit_reference` with the width ``w0`` fitted too, from ``w0_guess`` [m]:
+    ``{K, B, n, w0}`` with their standard errors and the RMS residual [N]."""
+    r0, r1 = src.rows_between(*window) if window is not None else (0, src.n_rows)
+    parts = [blk for blk in src.blocks(("F1_true", "w_true"), r0, r1)]
+    nan = float("nan")
+    out = {p: nan for p in ("K", "B", "n", "w0", "K_se", "B_se", "n_se", "w0_se", "rms_N")}
+    if not parts:
+        return out
+    data = np.concatenate(parts)
+    F_all, w_all = data[:, 0], data[:, 1]
+    xdot = (-0.5 * np.gradient(w_all, dt))[::STRIDE]
+    F, w = F_all[::STRIDE], w_all[::STRIDE]
+    ok = np.isfinite(F) & np.isfinite(w) & np.isfinite(xdot) & (F > 0.1)
+    F, w, xdot = F[ok], w[ok], xdot[ok]
+    start = fit_reference(src, w0_guess, dt, window)
+    if F.size < 10 or not np.isfinite(start["K"]):
+        return out
+
+    def resid(th: NDArray[np.float64]) -> NDArray[np.float64]:
+        x = np.maximum(0.5 * (th[3] - w), 1e-9)
+        return np.exp(th[0]) * x ** th[1] * (1.0 + th[2] * xdot) - F
+
+    th0 = [np.log(start["K"]), start["n"], start["B"] / start["K"], w0_guess]
+    res = least_squares(resid, x0=th0, method="lm")
+    th = res.x
+    try:
+        cov = np.linalg.inv(res.jac.T @ res.jac) * float(res.fun @ res.fun) / max(1, F.size - 4)
+        se = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    except np.linalg.LinAlgError:
+        se = np.full(4, np.inf)
+    K = float(np.exp(th[0]))
+    return {"K": K, "B": float(th[2] * K), "n": float(th[1]), "w0": float(th[3]),
+            "K_se": float(K * se[0]), "B_se": float(abs(K) * se[2]), "n_se": float(se[1]),
+            "w0_se": float(se[3]), "rms_N": float(np.sqrt(np.mean(res.fun ** 2)))}
 
 
 class WithReference(RecordSource):

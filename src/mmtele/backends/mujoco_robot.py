@@ -302,6 +302,7 @@ class MujocoRobot:
         self._have_truth = False
         self._read_k = -1
         self._hang = 0.0
+        self.lift_slide = float("nan")
         self.q_home = self._solve_home(start)
         self.d.qpos[self.arm_q] = self.q_home
         self.d.qpos[self.finger_q] = 0.5 * min(0.08, obj.width + 0.012)
@@ -380,6 +381,8 @@ class MujocoRobot:
                        f_max)
         for _ in range(int(close_s / self.dt)):
             self._step(start, zero, width, f_max)
+        d = self.d
+        grasped = float(d.site_xpos[self.ee][2] - d.flexvert_xpos.mean(axis=0)[2])
         n = int(lift_s / self.dt)
         for i in range(n):
             s = (i + 1) / n
@@ -387,12 +390,13 @@ class MujocoRobot:
             self._step(p, zero, width, f_max)
         for _ in range(int(settle_s / self.dt)):
             self._step(self.home, zero, width, f_max)
-        d, buf = self.d, self._buf
+        buf = self._buf
         self._sense()
         buf[B_C:B_C + 3] = d.flexvert_xpos.mean(axis=0)  # the differences start at rest here
         buf[B_V:B_V + 3] = 0.0
         self._have_truth = False
         self._hang = float(d.site_xpos[self.ee][2] - buf[B_C + 2])
+        self.lift_slide = self._hang - grasped  # how far it slid down the pads in the lift [m]
 
     # ------------------------------------------------------------------ the seam
     def read(self, k: int, meas: NDArray[np.float64]) -> None:

@@ -57,10 +57,13 @@ Why this form:
   re-converges at the rate of fresh data instead of the forgetting's time constant.
   The detector is **armed** only once the estimate has fitted the data: after at least
   ``ARM_SAMPLES`` samples, with the average below ``ARM_FRACTION`` of the threshold. It starts
-  disarmed and disarms at every reset. Large errors while the estimate is still converging
-  (from the initial guess, or after a reset) are then not read as a change: without the rule,
-  a firm grip's first errors on a MuJoCo block fired the detector every few ticks, and each
-  reset sent the estimate back to where it started (1472 resets in 6 s).
+  disarmed, so that the large errors of an estimate still converging from its initial guess are
+  not read as a change: without the rule, a firm grip's first errors on a MuJoCo block fired the
+  detector every few ticks, and each reset sent the estimate back to where it started (1472
+  resets in 6 s). Once armed it stays armed: after a real change the estimate is far off, and
+  resetting again while the errors stay large is what lets it follow the new object at the rate
+  of fresh data (disarming at each reset made the study's stiffness step take 3.0 s to
+  re-converge instead of under 2 s).
 - **Projection.** The estimate stays in the physical box ``[lo, hi]``: a parameter that a step
   would push through its bound is fixed there and the step is solved again for the others, the
   first pass of an active-set method. (Clipping alone would throw the fit away: under a held
@@ -302,10 +305,9 @@ class IRState(NamedTuple):
 
 ALARM_MEAN, ALARM_ARMED, ALARM_SINCE = 0, 1, 2
 """In ``IRState.alarm``: the short average of ``(e / sigma)^2``, 1.0 once the detector is armed,
-and the samples since the start or the last reset."""
+and the samples since the start."""
 ARM_SAMPLES = 100
-"""Samples after the start or a reset before the change detector may arm (the average's
-length)."""
+"""Samples after the start before the change detector may arm (the average's length)."""
 ARM_FRACTION = 0.1
 """The detector arms when the average falls below this fraction of ``reset_threshold`` (at the
 default 100: errors within about 3 sigma RMS), once the estimate has fitted the data."""
@@ -355,8 +357,6 @@ def ir_reset(st: IRState) -> None:
             acc += st.R0[i, j] * st.theta_s[j]
         st.b[i] = acc if st.mode[0] == MODE_LINEAR else 0.0
     st.alarm[ALARM_MEAN] = 0.0
-    st.alarm[ALARM_ARMED] = 0.0  # disarmed until the estimate fits again
-    st.alarm[ALARM_SINCE] = 0.0
     st.counts[3] += 1
 
 

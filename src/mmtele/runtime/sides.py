@@ -163,9 +163,14 @@ class _Side(ABC):
             self.publish(k)
         return self.out[:n_out].tobytes() if n_out else None
 
+    backend: Any = None  # a backend outside compiled code; None: the simulated one
+    _push: Any = None
+
     def run(self, io: _LoopIO, clock: TickClock, n_ticks: int) -> int:
-        """The compiled loop on ``clock`` for ``n_ticks`` ticks with ``io`` between them; the
-        ticks run."""
+        """The compiled loop on ``clock`` for ``n_ticks`` ticks with ``io`` between them (with
+        a backend outside compiled code, the same loop in Python); the ticks run."""
+        if self.backend is not None:
+            return self._run_python(io, clock, n_ticks)
         slot = id(io)
         ticks.LOOPS[slot] = io
         try:
@@ -173,6 +178,24 @@ class _Side(ABC):
             return int(self._run_function(slot, n_ticks, c, self.wire, *self._args()))
         finally:
             del ticks.LOOPS[slot]
+
+    def _run_python(self, io: _LoopIO, clock: TickClock, n_ticks: int) -> int:
+        """The compiled loops' order, in Python, around a backend's own read and write."""
+        wr, args = self.wire, self._args()
+        wr.st[ST_T_START] = clock.clk[C_T0] * 1e-9
+        ran = 0
+        for k in range(n_ticks):
+            if k > 0 and k % IO_EVERY == 0 and io.between(k) == 0:
+                break
+            now = clock.wait()
+            clock.begin()
+            n_out = self._tick(k, now, time.time(), wr, *args)
+            if n_out > 0:
+                self._push(wr, n_out)
+            clock.end()
+            ran = k + 1
+        io.finish()
+        return ran
 
     @abstractmethod
     def publish(self, k: int) -> None:
@@ -204,6 +227,36 @@ class OperatorSide(_Side):
         self.device = build_sim_device(sc)
         self.tapes = Tapes(sc, device=self.device)
         self.ev = np.full((MAX_EVENTS, 5), np.nan)
+        if sc.master.device.backend == "omega":  # a Force Dimension device, through its SDK
+            from mmtele.backends.omega import OmegaDevice
+
+            d = sc.master.device
+            origin = d.origin if d.origin is not None else sc.robot.start_position
+            self.backend = OmegaDevice(d, tuple(origin), sc.master.hand_force_limit,
+                                       sc.master.grip_force_limit, sc.dt)
+            self._render = Bound(ticks.operator_tick_render)
+            self._finish = Bound(ticks.operator_tick_finish)
+            self._push = Bound(ticks.outbox_push)
+            self._tick = self._backend_tick  # type: ignore[assignment]
+
+    def _backend_tick(self, k: int, now: float, wall: float, wr: Wire, ev: Any, side: Any,
+                      device: Any, rec: NDArray[np.float64]) -> int:
+        """:func:`~mmtele.runtime.ticks.operator_tick` on :attr:`backend`: its read, the two
+        compiled halves around its write."""
+        be = self.backend
+        be.read(k, side.ds)
+        age = float(self._render(k, now, wall, wr, side))
+        be.write(k, side.force)
+        return int(self._finish(k, now, wr, ev, side, age, rec))
+
+    def run(self, io: _LoopIO, clock: TickClock, n_ticks: int) -> int:
+        if self.backend is None:
+            return super().run(io, clock, n_ticks)
+        self.backend.start()  # forces on, gravity compensation on, the limits set
+        try:
+            return super().run(io, clock, n_ticks)
+        finally:
+            self.backend.stop()  # zero force, forces off, closed: also after an error
 
     def _args(self) -> tuple[Any, ...]:
         return (self.ev, self.side, self.device, self.rec)
@@ -268,7 +321,6 @@ class RobotSide(_Side):
         self.meas = np.zeros(N_RMEAS)
         self.held = self.side.control.held
         self.ro = self.side.ro
-        self.backend: Any = None  # a backend outside compiled code; None: the simulated robot
         if sc.robot.backend == "mujoco":
             from mmtele.simulation.mujoco_run import grasped_robot
 
@@ -291,25 +343,6 @@ class RobotSide(_Side):
         n_out = int(self._finish(k, now, wall, wr, side, meas, rec))
         be.record_truth(rec, k % rec.shape[0])
         return n_out
-
-    def run(self, io: _LoopIO, clock: TickClock, n_ticks: int) -> int:
-        if self.backend is None:
-            return super().run(io, clock, n_ticks)
-        wr, args = self.wire, self._args()
-        wr.st[ST_T_START] = clock.clk[C_T0] * 1e-9
-        ran = 0
-        for k in range(n_ticks):  # the compiled loops' order, in Python
-            if k > 0 and k % IO_EVERY == 0 and io.between(k) == 0:
-                break
-            now = clock.wait()
-            clock.begin()
-            n_out = self._backend_tick(k, now, time.time(), wr, *args)
-            if n_out > 0:
-                self._push(wr, n_out)
-            clock.end()
-            ran = k + 1
-        io.finish()
-        return ran
 
     @property
     def y(self) -> NDArray[np.float64]:
@@ -406,16 +439,25 @@ def warm_up(sc: Scenario) -> None:
     """Load (or compile, the first time) every compiled step and loop both sides call, so a
     side's clock never waits for the compiler. On the simulated robot, whatever the scenario's
     backend: the halves a MuJoCo robot side calls are loaded on it too."""
-    sim = sc.model_copy(update={"robot": sc.robot.model_copy(update={"backend": "sim"})})
+    sim = sc.model_copy(update={
+        "robot": sc.robot.model_copy(update={"backend": "sim"}),
+        "master": sc.master.model_copy(update={
+            "device": sc.master.device.model_copy(update={"backend": "sim"})})})
     op, robot = pair(OperatorSide(sim, 1), RobotSide(sim, 1))
     for side in (op, robot):
         side.tick(0, time.perf_counter(), [])
         run_side(side, None, 1)
+    now = time.perf_counter()
     if sc.robot.backend != "sim":
-        now, wr = time.perf_counter(), robot.wire
+        wr = robot.wire
         ticks.robot_tick_listen(1, now, time.time(), wr, robot.side.control)
         robot_control(robot.side.control, robot.meas)
         ticks.robot_tick_finish(1, now, time.time(), wr, robot.side, robot.meas, robot.rec)
+        ticks.outbox_push(wr, 0)
+    if sc.master.device.backend != "sim":
+        wr = op.wire
+        age = ticks.operator_tick_render(1, now, time.time(), wr, op.side)
+        ticks.operator_tick_finish(1, now, wr, op.ev, op.side, age, op.rec)
         ticks.outbox_push(wr, 0)
 
 

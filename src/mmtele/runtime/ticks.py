@@ -67,6 +67,7 @@ from mmtele.runtime.wire import KIND_COMMAND, KIND_PARAMS, RX_ACCEPTED, encode_i
 from mmtele.simulation.record import Col
 from mmtele.simulation.recorders import (
     record_command,
+    record_device_state,
     record_operator_side,
     record_robot_side,
     record_sequences,
@@ -208,13 +209,12 @@ def _watch(k: int, t: float, lost: bool, gain: float, st: F, ev: F) -> None:
 
 
 @njit(cache=True)
-def operator_tick(k: int, now: float, wall: float, wr: Wire, ev: F, os: OperatorSide,
-                  dev: SimDevice, rec: F) -> int:
-    """One tick of the operator side at local time ``now`` [s, perf_counter] and wall time
-    ``wall`` [s]: take the parameter frames that arrived, render, fade on link loss, move the
-    device, record row ``k``, encode the command frame into ``wr.out``; returns its length."""
+def operator_tick_render(k: int, now: float, wall: float, wr: Wire, os: OperatorSide) -> float:
+    """The first half of an operator tick, once the device has been read into ``os.ds``: the
+    command packet, the parameter frames that arrived, the rendering and the fade on link
+    loss (the forces for the device in ``os.force``); returns the newest parameters' age [s]
+    (inf: none yet), the fade gain in ``wr.st[ST_GAIN]``."""
     st = wr.st
-    sim_device_read(k, dev, os.ds)
     command_packet(os, k, wall, wr.tx)
     if _take(k, now, wall, wr, os.params):
         os.have[0] = 1
@@ -222,22 +222,48 @@ def operator_tick(k: int, now: float, wall: float, wr: Wire, ev: F, os: Operator
     have = os.have[0] == 1
     age = packet_age(wall, os.params[ParamPacket.STAMP] + wr.rx_f[RX_OFFSET]) if have \
         else math.inf
-    gain = operator_step(os, age)
-    sim_device_write(k, dev, os.force)
+    st[ST_GAIN] = operator_step(os, age)
+    return age
+
+
+@njit(cache=True)
+def operator_tick_finish(k: int, now: float, wr: Wire, ev: F, os: OperatorSide, age: float,
+                         rec: F) -> int:
+    """The second half, once the device has been written: the link-loss account, row ``k`` of
+    the record (the operator side's columns, the device's state as read), and the command frame
+    encoded into ``wr.out``; returns its length (0: no session yet)."""
+    st = wr.st
+    gain = st[ST_GAIN]
+    have = os.have[0] == 1
     t = now - st[ST_T_START]
     _watch(k, t, have and age > wr.link_timeout, gain, st, ev)
-    st[ST_GAIN] = gain
     r = k % rec.shape[0]  # the record is a ring the journal drains
     rec[r, :] = math.nan  # a column the tick leaves unwritten reads NaN
     rec[r, Col.T] = t  # when the tick ran, from the side's start
     record_operator_side(rec, r, os, age, gain)
-    record_sim_device(rec, r, k, dev)
+    record_device_state(rec, r, os.ds)
     record_sequences(rec, r, wr.tx[CommandPacket.SEQ], math.nan, math.nan,
                      os.params[ParamPacket.SEQ] if have else math.nan)
     if wr.sess[0] == 0:  # no session yet: nothing the robot side would take
         return 0
     st[ST_SENT] += 1.0
     return encode_into(KIND_COMMAND, wr.sess[0], wr.tx, wr.out)
+
+
+@njit(cache=True)
+def operator_tick(k: int, now: float, wall: float, wr: Wire, ev: F, os: OperatorSide,
+                  dev: SimDevice, rec: F) -> int:
+    """One tick of the operator side on the simulated device at local time ``now`` [s,
+    perf_counter] and wall time ``wall`` [s]: read the device, :func:`operator_tick_render`,
+    move the device, :func:`operator_tick_finish`, and the simulated device's truth into the
+    record; returns the command frame's length. A device outside compiled code (an omega.7)
+    runs the same two halves around its own read and write."""
+    sim_device_read(k, dev, os.ds)
+    age = operator_tick_render(k, now, wall, wr, os)
+    sim_device_write(k, dev, os.force)
+    n_out = operator_tick_finish(k, now, wr, ev, os, age, rec)
+    record_sim_device(rec, k % rec.shape[0], k, dev)
+    return n_out
 
 
 _SENSORS = int(RobotMeasurement.SENSORS)

@@ -21,7 +21,6 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
 from mmtele.backends.device import SimDeviceBackend
@@ -29,7 +28,6 @@ from mmtele.backends.seam import (
     N_RMEAS,
     N_SENSOR,
     DeviceBackend,
-    DeviceState,
     RobotBackend,
     RobotMeasurement,
 )
@@ -45,6 +43,7 @@ from mmtele.simulation.loop import receive
 from mmtele.simulation.record import Col
 from mmtele.simulation.recorders import (
     record_command,
+    record_device_state,
     record_operator_side,
     record_robot_side,
     record_sequences,
@@ -54,18 +53,6 @@ from mmtele.simulation.recorders import (
 from mmtele.simulation.tapes import PIECE
 
 _S = int(RobotMeasurement.SENSORS)
-
-
-@njit(cache=True)
-def record_device_state(rec: NDArray[np.float64], k: int, ds: NDArray[np.float64]) -> None:
-    """Row ``k``'s device state as the operator side read it (DeviceState), for any device
-    backend."""
-    for i in range(3):
-        rec[k, Col.P_HAND_X_MASTER + i] = ds[DeviceState.P + i]
-        rec[k, Col.V_HAND_X_MASTER + i] = ds[DeviceState.V + i]
-        rec[k, Col.A_HAND_X_MASTER + i] = ds[DeviceState.A + i]
-    rec[k, Col.W_GRIP_MASTER] = ds[DeviceState.W]
-    rec[k, Col.WDOT_GRIP_MASTER] = ds[DeviceState.WDOT]
 
 
 class GeneralRun:

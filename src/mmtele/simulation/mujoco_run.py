@@ -62,6 +62,7 @@ class MujocoSimulation:
         out = self.sim.counters()
         out["backend"] = "mujoco"
         out["object_mass_kg"] = self.robot.object_mass()
+        out["lift_slide_mm"] = 1e3 * self.robot.lift_slide  # down the pads in the lift
         return out
 
     def run(self, chunk_ticks: int = 4096, progress: Callable[[int], None] | None = None,

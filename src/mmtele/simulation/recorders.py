@@ -71,6 +71,18 @@ def record_command(rec: NDArray[np.float64], k: int, cmd: NDArray[np.float64]) -
 
 
 @njit(cache=True)
+def record_device_state(rec: NDArray[np.float64], k: int, ds: NDArray[np.float64]) -> None:
+    """Row ``k``'s device state as the operator side read it (DeviceState), for any device
+    backend."""
+    for i in range(3):
+        rec[k, Col.P_HAND_X_MASTER + i] = ds[DeviceState.P + i]
+        rec[k, Col.V_HAND_X_MASTER + i] = ds[DeviceState.V + i]
+        rec[k, Col.A_HAND_X_MASTER + i] = ds[DeviceState.A + i]
+    rec[k, Col.W_GRIP_MASTER] = ds[DeviceState.W]
+    rec[k, Col.WDOT_GRIP_MASTER] = ds[DeviceState.WDOT]
+
+
+@njit(cache=True)
 def record_sim_robot(rec: NDArray[np.float64], k: int, be: SimRobot,
                      cmd: NDArray[np.float64]) -> None:
     """Row ``k``'s simulator truth and the target the robot followed (``cmd``, RobotCommand)."""

@@ -118,6 +118,11 @@ def case_figures(sc: Scenario, rec: Record, metrics: dict[str, Any]) -> dict[str
                                       / abs(np.median(rec(f"{p}_hat")[rest])))
                              for p in ("K", "B", "n")}
     if sc.estimation.flexible.refine_width:
+        from mmtele.analysis.reference_fit import fit_reference_with_width
+
+        free = fit_reference_with_width(src, sc.object.width, sc.dt, (5.0, T_SQUEEZE_END))
+        out["reference_w0_free"] = {p: free[p] for p in ("w0", "w0_se", "K", "n", "rms_N")}
+        out["reference_rms_N"] = ref["rms_N"]
         w0 = rec("w0_hat")
         err = w0 - sc.object.width
         contact = rec("F1_true") > 0.5
@@ -131,6 +136,7 @@ def case_figures(sc: Scenario, rec: Record, metrics: dict[str, Any]) -> dict[str
         out["predicted_zero_in_contact_ticks"] = int(np.sum(contact & (rec("F1_hat") <= 0.0)))
     out["slip_fraction"] = metrics["tracking"]["slip_fraction"]
     counters = metrics.get("counters", {})
+    out["lift_slide_mm"] = counters.get("lift_slide_mm")
     out["resets"] = {"flexible": counters.get("flexible_resets"),
                      "inertial": counters.get("inertial_resets")}
     out["wall_s"] = metrics.get("wall_s")
