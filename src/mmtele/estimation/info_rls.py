@@ -60,10 +60,12 @@ Why this form:
   disarmed, so that the large errors of an estimate still converging from its initial guess are
   not read as a change: without the rule, a firm grip's first errors on a MuJoCo block fired the
   detector every few ticks, and each reset sent the estimate back to where it started (1472
-  resets in 6 s). Once armed it stays armed: after a real change the estimate is far off, and
-  resetting again while the errors stay large is what lets it follow the new object at the rate
-  of fresh data (disarming at each reset made the study's stiffness step take 3.0 s to
-  re-converge instead of under 2 s).
+  resets in 6 s). After a reset it re-arms once the estimate has fitted again, or after
+  ``REARM_SAMPLES`` if it has not: after a real change the estimate is far off, and resetting
+  again while the errors stay large lets it follow the new object at the rate of fresh data
+  (re-arming only on a fit made the study's stiffness step take 3.0 s to re-converge instead of
+  under 2 s), while a reset every few samples of a large transient would never let the
+  information build up (an estimated width then ended 6 mm off).
 - **Projection.** The estimate stays in the physical box ``[lo, hi]``: a parameter that a step
   would push through its bound is fixed there and the step is solved again for the others, the
   first pass of an active-set method. (Clipping alone would throw the fit away: under a held
@@ -304,10 +306,15 @@ class IRState(NamedTuple):
 
 
 ALARM_MEAN, ALARM_ARMED, ALARM_SINCE = 0, 1, 2
-"""In ``IRState.alarm``: the short average of ``(e / sigma)^2``, 1.0 once the detector is armed,
-and the samples since the start."""
+"""In ``IRState.alarm``: the short average of ``(e / sigma)^2``; the detector's state (0.0 not
+yet armed, 1.0 armed, 2.0 re-converging after a reset); the samples since the start or the last
+reset."""
 ARM_SAMPLES = 100
-"""Samples after the start before the change detector may arm (the average's length)."""
+"""Samples after the start before the change detector may arm, and between two resets (the
+average's length)."""
+REARM_SAMPLES = 500
+"""After a reset the detector re-arms once the estimate has fitted again, or after this many
+samples if it has not (0.5 s at 1 kHz)."""
 ARM_FRACTION = 0.1
 """The detector arms when the average falls below this fraction of ``reset_threshold`` (at the
 default 100: errors within about 3 sigma RMS), once the estimate has fitted the data."""
@@ -357,6 +364,8 @@ def ir_reset(st: IRState) -> None:
             acc += st.R0[i, j] * st.theta_s[j]
         st.b[i] = acc if st.mode[0] == MODE_LINEAR else 0.0
     st.alarm[ALARM_MEAN] = 0.0
+    st.alarm[ALARM_SINCE] = 0.0
+    st.alarm[ALARM_ARMED] = 2.0  # re-converging: armed again once fitted, or after REARM_SAMPLES
     st.counts[3] += 1
 
 
@@ -377,10 +386,12 @@ def ir_add(st: IRState, cfg: IRConfig, e: float) -> None:
     al = st.alarm
     al[ALARM_MEAN] = 0.99 * al[ALARM_MEAN] + 0.01 * min(z, 1e6)
     al[ALARM_SINCE] += 1.0
-    if al[ALARM_ARMED] == 0.0 and al[ALARM_SINCE] >= ARM_SAMPLES and \
+    if al[ALARM_ARMED] != 1.0 and al[ALARM_SINCE] >= ARM_SAMPLES and \
             al[ALARM_MEAN] < ARM_FRACTION * cfg.reset_threshold:
         al[ALARM_ARMED] = 1.0  # the estimate has fitted the data: a change can now be seen
-    if al[ALARM_ARMED] != 0.0 and al[ALARM_MEAN] > cfg.reset_threshold:
+    elif al[ALARM_ARMED] == 2.0 and al[ALARM_SINCE] >= REARM_SAMPLES:
+        al[ALARM_ARMED] = 1.0  # a reset's re-convergence has had its time
+    if al[ALARM_ARMED] == 1.0 and al[ALARM_MEAN] > cfg.reset_threshold:
         ir_reset(st)
     if abs(e) < cfg.dead_zone * math.sqrt(cfg.sigma2):
         e = 0.0  # dead zone: the sample's information counts, its correction does not

@@ -13,13 +13,17 @@ A side's tick is :func:`~mmtele.runtime.ticks.operator_tick` or
 :meth:`_Side.tick` calls it once (tests, lockstep runs); :func:`run_side` runs the side's
 compiled loop, which leaves compiled code between ticks only for the I/O of :class:`_LoopIO`.
 
-A robot side on a backend that is not compiled (``robot.backend: mujoco``) runs the same tick in
-two compiled halves, :func:`~mmtele.runtime.ticks.robot_tick_listen` and
-:func:`~mmtele.runtime.ticks.robot_tick_finish`, around the backend's own ``read`` and ``write``
-(the seam of :mod:`mmtele.backends.seam`), in a loop in Python on the same clock: MuJoCo's step is
-a call into its library, which compiled code cannot make. The physics advances one tick per
-tick run; a tick that misses its deadline delays the physics against the wall clock, and the
-clock's figures count it.
+A side on a backend that is not compiled runs the same tick in two compiled halves around the
+backend's own ``read`` and ``write`` (the seam of :mod:`mmtele.backends.seam`), in a loop in
+Python on the same clock: the robot side on the MuJoCo Panda (``robot.backend: mujoco``:
+:func:`~mmtele.runtime.ticks.robot_tick_listen`, :func:`~mmtele.runtime.ticks.robot_tick_finish`),
+whose step is a call into MuJoCo's library, which compiled code cannot make; the operator side on
+a Force Dimension device (``master.device.backend: omega``:
+:func:`~mmtele.runtime.ticks.operator_tick_render`,
+:func:`~mmtele.runtime.ticks.operator_tick_finish`), which is driven through its SDK. MuJoCo's
+physics advances one tick per tick run, so a tick that misses its deadline delays the physics
+against the wall clock, and the clock's figures count it. The device is opened and made safe
+when the loop starts, and released when it ends, also after an error.
 
 Timestamps on the wire are the sender's ``time.time()``; the handshake
 (:mod:`mmtele.runtime.handshake`) measures each side's offset to the other's clock and
