@@ -93,6 +93,30 @@ def test_a_session_measures_the_clock_offset_and_refuses_the_future() -> None:
     assert robot.rx.accepted == 110  # and the operator keeps control
 
 
+def test_the_confirm_leaves_before_the_first_frame_of_the_session() -> None:
+    """The operator's tick sends in a session as soon as the side has agreed it, from another
+    thread: CONFIRM must be on the wire by then, or the robot side sees a frame before its
+    session and counts it as one of another (once in a CI run, on a loaded machine)."""
+    from mmtele.runtime.handshake import CONFIRM, parse
+
+    bus = Bus()
+    op, og = _operator(bus, lambda: 1000.0)
+    _robot(bus, lambda: 1000.0)
+    on_wire_at_agree: list[list[int]] = []
+    agree = op.agree
+
+    def watched(session: int, offset: float = 0.0, uncertainty: float = 0.0) -> None:
+        kinds = [m.kind for k, d in bus.queue if k == "cmd"
+                 for m in [parse(Tagger(KEY).open(d) or b"")] if m is not None]
+        on_wire_at_agree.append(kinds)
+        agree(session, offset, uncertainty)
+
+    op.agree = watched  # type: ignore[method-assign]
+    og.poll(1000.0)
+    bus.flush()
+    assert len(on_wire_at_agree) == 1 and CONFIRM in on_wire_at_agree[0]
+
+
 def test_frames_from_an_earlier_session_are_refused_in_the_next() -> None:
     bus = Bus()
     op, og = _operator(bus, lambda: 1000.0)

@@ -294,13 +294,16 @@ class OperatorGuard(Guard):
         t1 = self.pending[m.n_o]
         self.pending.clear()
         sid = session_id(m.n_o, m.n_r)
+        # CONFIRM leaves before the side sends in the session: the tick's thread sends a frame
+        # of it as soon as agree() returns, and the robot side counts a frame that comes before
+        # its session as one of another (other_session)
+        self.confirm = Message(CONFIRM, 0, self.op_id, m.n_o, m.n_r, 0.0, m.t2, t3)
+        self._say(self.confirm)
         self.side.agree(sid, offset=(t1 + t3) / 2.0 - m.t2, uncertainty=(t3 - t1) / 2.0)
         self.session = sid
         self.sessions += 1
         self.peer_seen = True
         self.heard_at = time.perf_counter()
-        self.confirm = Message(CONFIRM, 0, self.op_id, m.n_o, m.n_r, 0.0, m.t2, t3)
-        self._say(self.confirm)
 
     def on_session_frame(self) -> None:
         super().on_session_frame()
