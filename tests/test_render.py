@@ -99,3 +99,34 @@ def test_symlog_ticks_keep_off_an_estimate_that_ran_to_infinity() -> None:
 
     ticks = _symlog_ticks(np.array([1.0, 50.0, np.inf, -np.inf, np.nan, -3e3]), 1.0)
     assert 0.0 in ticks and all(np.isfinite(ticks)) and max(ticks) <= 1e4
+
+
+def test_a_nearly_massless_estimate_renders_a_bounded_force_and_nan_renders_nothing() -> None:
+    """A 3 g estimate (an object not weighed yet, or a wrong one) once made the proxy's step
+    diverge to an infinite handle force, and the clamp passed the NaN that followed to the
+    device (seen on the Franka stand-in). The proxy is now at least the mass its step can carry
+    (19 g here), and a force that is not finite renders as zero."""
+    from mmtele.operator.coupling import stable_proxy_mass
+    from mmtele.operator.render import clamp_to_device
+
+    assert stable_proxy_mass(CP, 1e-3) == pytest.approx(0.5 * (300.0 * 1e-6 + 2 * 19.0 * 1e-3))
+    ds = np.zeros(int(DeviceState.N))
+    ds[DeviceState.P:DeviceState.P + 3] = (0.45, 0.0, 0.35)
+    ds[DeviceState.W] = 0.07
+    p = _packet(CONTACT_HUNT_CROSSLEY, 8e4, 2.4e4, 1.5)
+    p[ParamPacket.M:ParamPacket.M + 3] = 0.003
+    rs = rendered_init(ds[DeviceState.P:DeviceState.P + 3])
+    out = np.zeros(int(Render.N_OUT))
+    peak = 0.0
+    for k in range(3000):
+        ds[DeviceState.P + 2] = 0.35 + 0.01 * np.sin(2 * np.pi * k * 1e-3)  # the hand moves
+        ds[DeviceState.V + 2] = 0.01 * 2 * np.pi * np.cos(2 * np.pi * k * 1e-3)
+        render_coupled(rs, ds, p, True, CP, RP, 1e-3, out)
+        peak = max(peak, float(np.abs(out[Render.F_HAND_RAW:Render.F_HAND_RAW + 3]).max()))
+    assert np.isfinite(peak) and peak < 2.0, peak  # the raw force: not the clamp's doing
+    for bad in (np.nan, np.inf):
+        out[:] = 0.0
+        out[Render.F_FINGER_RAW], out[Render.F_HAND_RAW + 2] = bad, bad
+        clamp_to_device(RP, out)
+        assert out[Render.F_FINGER] == 0.0
+        assert np.all(out[Render.F_HAND:Render.F_HAND + 3] == 0.0)

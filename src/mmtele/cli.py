@@ -172,13 +172,24 @@ def _with_backend(args: argparse.Namespace) -> list[str]:
         out.append(f"robot.backend={args.backend}")
     if getattr(args, "device", None):
         out.append(f"master.device.backend={args.device}")
+    if getattr(args, "robot_ip", None):
+        out.append(f"robot.franka.ip={args.robot_ip}")
+    if getattr(args, "ros2", False):
+        out.append("ros2.publish=true")
     return out
 
 
 def _backend_arg(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--backend", choices=["sim", "mujoco"], default=None,
-                   help="the robot: mmtele's simulated plant, or a MuJoCo Panda holding a "
-                   "flexcomp block (the mujoco extra); default: the scenario's robot.backend")
+    p.add_argument("--backend", choices=["sim", "mujoco", "franka"], default=None,
+                   help="the robot: mmtele's simulated plant, a MuJoCo Panda holding a "
+                   "flexcomp block (the mujoco extra), or a Franka robot through libfranka "
+                   "(the franka extra, docs/hardware.md); default: the scenario's "
+                   "robot.backend")
+    p.add_argument("--robot-ip", default=None,
+                   help="the Franka robot's address (robot.franka.ip)")
+    p.add_argument("--ros2", action="store_true",
+                   help="publish the side's record on ROS 2 topics (ros2.publish; the ros2 "
+                   "extra)")
 
 
 def _device_arg(p: argparse.ArgumentParser) -> None:

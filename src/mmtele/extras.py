@@ -34,6 +34,8 @@ EXTRAS = {e.name: e for e in (
     Extra("view", "foxglove", "foxglove-sdk"),
     Extra("mujoco", "mujoco", "mujoco, gymnasium-robotics"),
     Extra("omega", "forcedimension_core", "forcedimension-core"),
+    Extra("franka", "pylibfranka", "pylibfranka"),
+    Extra("ros2", "cyclonedds", "cyclonedds, rosbags"),
 )}
 
 LIVE_COMMANDS = frozenset({"robot", "slave", "operator", "master", "relay", "teleop"})
@@ -44,6 +46,8 @@ def installed(extra: str) -> bool:
     """Whether ``extra``'s module can be imported (without importing it)."""
     if extra == "mujoco" and importlib.util.find_spec("gymnasium_robotics") is None:
         return False  # the Panda's meshes come from it
+    if extra == "ros2" and importlib.util.find_spec("rosbags") is None:
+        return False  # ROS 2's message definitions come from it
     return importlib.util.find_spec(EXTRAS[extra].module) is not None
 
 
@@ -62,6 +66,12 @@ def require_backend(sc: Any) -> None:
     that is missing (before anything is built or started)."""
     if sc.robot.backend == "mujoco":
         require("mujoco", f"scenario {sc.name} (robot.backend: mujoco)")
+    if sc.robot.backend == "franka":
+        require("franka", f"scenario {sc.name} (robot.backend: franka)")
+    if sc.sensors.finger_force.source == "ros2":
+        require("ros2", f"scenario {sc.name} (sensors.finger_force.source: ros2)")
+    if sc.ros2.publish:
+        require("ros2", f"scenario {sc.name} (ros2.publish)")
     if sc.master.device.backend == "omega":
         require("omega", f"scenario {sc.name} (master.device.backend: omega)")
         from mmtele.backends.omega import load_dhd
@@ -95,6 +105,10 @@ def needed(args: argparse.Namespace) -> list[tuple[str, str]]:
         out.append(("omega", "the omega device"))
     if "robot.backend=mujoco" in sets or getattr(args, "backend", None) == "mujoco":
         out.append(("mujoco", "robot.backend=mujoco"))
+    if "robot.backend=franka" in sets or getattr(args, "backend", None) == "franka":
+        out.append(("franka", "robot.backend=franka"))
+    if "ros2.publish=true" in sets or getattr(args, "ros2", False):
+        out.append(("ros2", "--ros2"))
     return out
 
 

@@ -29,6 +29,7 @@ from mmtele.units import (
     Length,
     Mass,
     Pressure,
+    Stiffness,
     Time,
     Velocity,
 )
@@ -103,6 +104,41 @@ class GripperConfig(_Strict):
     force_max: Force = Field(70.0, gt=0.0, le=1e4)
 
 
+class FrankaConfig(_Strict):
+    """A Franka robot through pylibfranka (``robot.backend: franka``, the franka extra;
+    ``mmtele.backends.franka``). The arm follows the robot side's target as a Cartesian pose
+    under its own Cartesian impedance (``impedance``: translational [N/m] and rotational
+    [N m/rad] stiffness), through a limiter of ``speed_max`` and ``acceleration_max``; it comes
+    to rest if the robot side writes nothing for ``stale_after``. The collision thresholds
+    (``collision_torque`` per joint [N m], ``collision_force`` per Cartesian axis [N], lower and
+    upper alike) are franka_ros's defaults. ``realtime: enforce`` refuses a host without a
+    real-time kernel, as libfranka does; ``ignore`` is for a simulator (franky-sim). The gripper
+    moves when the target width changes by more than ``grip_deadband``, at ``grip_speed``."""
+
+    ip: str = Field("127.0.0.1", min_length=1, max_length=253,
+                    pattern=r"^[A-Za-z0-9][A-Za-z0-9.:-]*$")
+    realtime: Literal["enforce", "ignore"] = "enforce"
+    impedance: tuple[Stiffness, Stiffness] = (3000.0, 300.0)
+    collision_torque: tuple[float, float, float, float, float, float, float] = (
+        20.0, 20.0, 18.0, 18.0, 16.0, 14.0, 12.0)
+    collision_force: tuple[float, float, float, float, float, float] = (
+        20.0, 20.0, 20.0, 25.0, 25.0, 25.0)
+    speed_max: Velocity = Field(0.5, gt=0.0, le=1.7)
+    acceleration_max: Acceleration = Field(5.0, gt=0.0, le=13.0)
+    stale_after: Time = Field(0.05, gt=0.0, le=1.0)
+    grip_deadband: Length = Field(0.0005, ge=0.0, le=0.01)
+    grip_speed: Velocity = Field(0.05, gt=0.0, le=0.1)
+
+    @model_validator(mode="after")
+    def _positive(self) -> FrankaConfig:
+        if min(self.collision_torque) <= 0.0 or min(self.collision_force) <= 0.0:
+            raise ValueError("collision thresholds must be > 0")
+        if not (0.0 < self.impedance[0] <= 3000.0 and 0.0 < self.impedance[1] <= 300.0):
+            raise ValueError(f"impedance {list(self.impedance)} must be within (0, 3000] N/m "
+                             "and (0, 300] N m/rad, the robot's own limits")
+        return self
+
+
 class RobotConfig(_Strict):
     """A Cartesian end effector under a passive PD tracking controller. 3 kg of apparent mass and
     1500 N/m are typical of a Franka Panda in Cartesian impedance control; ``kd`` defaults to
@@ -113,10 +149,11 @@ class RobotConfig(_Strict):
     kd: float | None = Field(None, ge=0.0, le=1e5, description="[N s/m]; None: critical")
     start_position: tuple[Length, Length, Length] = (0.45, 0.0, 0.35)
     gripper: GripperConfig = GripperConfig()
-    backend: Literal["sim", "mujoco"] = Field(
+    backend: Literal["sim", "mujoco", "franka"] = Field(
         "sim", description="the robot the robot side runs against: mmtele's simulated plant "
-        "(sim) or a Franka Panda with its hand and a flexcomp object in MuJoCo (mujoco, the "
-        "mujoco extra)")
+        "(sim), a Franka Panda with its hand and a flexcomp object in MuJoCo (mujoco, the "
+        "mujoco extra), or a Franka robot through libfranka (franka, the franka extra)")
+    franka: FrankaConfig = FrankaConfig()
 
     @property
     def kd_value(self) -> float:
@@ -143,6 +180,29 @@ class ScalarSensorConfig(_SensorBase):
     def _range_ordered(self) -> ScalarSensorConfig:
         if not self.range[0] < self.range[1]:
             raise ValueError(f"range must be [lo, hi] with lo < hi, got {list(self.range)}")
+        return self
+
+
+class FingerForceConfig(ScalarSensorConfig):
+    """The finger force, from the robot backend (``source: backend``: the simulated pad, MuJoCo's
+    pads) or from a ROS 2 topic (``source: ros2``: the ``field`` of the messages on ``topic``,
+    times ``scale``, through the ros2 extra), the way a fingertip force/torque sensor publishes
+    it. A topic silent for ``stale_after`` gives no sample, which the robot side's gate refuses:
+    the estimators hold. A Franka Hand measures no finger force, so the franka backend needs
+    the topic."""
+
+    source: Literal["backend", "ros2"] = "backend"
+    topic: str = Field("/force_sensor_ros/Force", pattern=r"^/?[A-Za-z][A-Za-z0-9_/]*$")
+    msgtype: str = Field("geometry_msgs/msg/WrenchStamped",
+                         pattern=r"^[A-Za-z0-9_]+/msg/[A-Za-z0-9_]+$")
+    field: str = Field("wrench.force.z", pattern=r"^[A-Za-z_][A-Za-z0-9_.]*$")
+    scale: float = Field(1.0, ge=-1e6, le=1e6)
+    stale_after: Time = Field(0.05, gt=0.0, le=10.0)
+
+    @model_validator(mode="after")
+    def _scaled(self) -> FingerForceConfig:
+        if self.scale == 0.0:
+            raise ValueError("scale must not be 0")
         return self
 
 
@@ -178,7 +238,7 @@ class SensorsConfig(_Strict):
       no bias unless a scenario sets one.
     """
 
-    finger_force: ScalarSensorConfig = ScalarSensorConfig(
+    finger_force: FingerForceConfig = FingerForceConfig(
         noise=0.01, resolution=0.005, range=(-120.0, 120.0))
     grip_width: ScalarSensorConfig = ScalarSensorConfig(
         noise=2e-6, resolution=1e-5, range=(0.0, 0.08))
@@ -546,6 +606,19 @@ class AnalysisConfig(_Strict):
 
 
 # --------------------------------------------------------------------------- scenario
+class Ros2Config(_Strict):
+    """ROS 2 topics through Cyclone DDS (the ros2 extra, ``mmtele.ros2``): ROS 2 domain
+    ``domain_id``, on loopback only unless ``interface`` (an address or an interface name) is
+    given. ``publish: true`` has each live side publish its record on the bag's topics at
+    ``rate``."""
+
+    domain_id: int = Field(0, ge=0, le=232)
+    interface: str | None = Field(None, min_length=1, max_length=64,
+                                  pattern=r"^[A-Za-z0-9_.:-]+$")
+    publish: bool = False
+    rate: Frequency = Field(50.0, gt=0.0, le=1000.0)
+
+
 class Scenario(_Strict):
     """One run: every block's parameters, the script, and the seed."""
 
@@ -565,6 +638,7 @@ class Scenario(_Strict):
     master: MasterConfig = MasterConfig()
     safety: SafetyConfig = SafetyConfig()
     analysis: AnalysisConfig = AnalysisConfig()
+    ros2: Ros2Config = Ros2Config()
 
     def windows(self, kind: Literal["inertial", "flexible"]) -> dict[str, tuple[float, float]]:
         """The analysis windows of a sub-model; the whole run if the scenario names none."""
@@ -632,6 +706,13 @@ class Scenario(_Strict):
         if not self.signals.cutoff < 0.5 * rate:
             raise ValueError(f"signals.cutoff: {self.signals.cutoff} Hz must be below Nyquist "
                              f"({0.5 * rate:g} Hz)")
+        if self.sensors.finger_force.source == "ros2" and self.robot.backend == "sim":
+            raise ValueError("sensors.finger_force.source: ros2 needs a robot backend that runs "
+                             "outside compiled code (robot.backend: mujoco or franka)")
+        if self.robot.backend == "franka" and self.sensors.finger_force.source != "ros2":
+            raise ValueError("robot.backend: franka needs sensors.finger_force.source: ros2 "
+                             "(a Franka Hand measures no finger force; a fingertip sensor's "
+                             "topic gives it)")
         sf = self.safety
         p0 = self.robot.start_position
         if not all(lo <= p <= hi for lo, p, hi in zip(sf.workspace_lo, p0, sf.workspace_hi,

@@ -134,13 +134,22 @@ def rendered_params_step(rs: NDArray[np.float64], params: NDArray[np.float64], m
     rs[Rendered.W0] = _approach(rs[Rendered.W0], w0, step)
 
 
+@njit(cache=True, inline="always")
+def stable_proxy_mass(cp: CouplingParams, h: float) -> float:
+    """The lightest proxy [kg] the coupling can step at ``h`` [s]: the proxy's explicit step is
+    stable while ``(k_c h^2 + 2 b_c h) / m < 4``; this is twice that bound (19 g for the default
+    coupling at 1 kHz). A lighter estimate (an object still being weighed, or a wrong one) is
+    rendered as this mass: below it the proxy's step diverges, and the handle force with it."""
+    return 0.5 * (cp.k_c * h * h + 2.0 * cp.b_c * h)
+
+
 @njit(cache=True)
 def coupled_render(rs: NDArray[np.float64], ds: NDArray[np.float64], cp: CouplingParams,
                    rp: RenderParams, h: float,
                    f_hand: NDArray[np.float64]) -> float:
     """Step the proxy and return the finger force [N] on the device; the handle force [N] goes
     into ``f_hand`` (3,). Both before the device's clamp and the fade."""
-    m = rs[Rendered.M]
+    m = max(rs[Rendered.M], stable_proxy_mass(cp, h))
     g_W = (rp.g_x, rp.g_y, rp.g_z)
     for i in range(3):
         fc = cp.k_c * (ds[DeviceState.P + i] - rs[Rendered.P_PROXY + i]) + cp.b_c * (

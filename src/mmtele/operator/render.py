@@ -99,10 +99,16 @@ def render_step(
 @njit(cache=True)
 def clamp_to_device(rp: RenderParams, out: NDArray[np.float64]) -> None:
     """The device's limits: the finger force into ``[0, grip_force_limit]``, the handle force's
-    norm to ``hand_force_limit`` (direction kept), from the raw entries of ``out``."""
-    out[Render.F_FINGER] = min(max(out[Render.F_FINGER_RAW], 0.0), rp.grip_force_limit)
+    norm to ``hand_force_limit`` (direction kept), from the raw entries of ``out``. A raw force
+    that is not finite renders as zero (on every axis, for the handle): never NaN to a
+    device."""
+    f = out[Render.F_FINGER_RAW]
+    out[Render.F_FINGER] = min(max(f, 0.0), rp.grip_force_limit) if math.isfinite(f) else 0.0
     norm = math.sqrt(out[Render.F_HAND_RAW] ** 2 + out[Render.F_HAND_RAW + 1] ** 2
                      + out[Render.F_HAND_RAW + 2] ** 2)
-    scale = rp.hand_force_limit / norm if norm > rp.hand_force_limit else 1.0
+    if not math.isfinite(norm):
+        scale = 0.0
+    else:
+        scale = rp.hand_force_limit / norm if norm > rp.hand_force_limit else 1.0
     for i in range(3):
-        out[Render.F_HAND + i] = out[Render.F_HAND_RAW + i] * scale
+        out[Render.F_HAND + i] = out[Render.F_HAND_RAW + i] * scale if scale > 0.0 else 0.0

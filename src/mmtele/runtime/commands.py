@@ -117,6 +117,13 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
                 LiveView("/mmtele/robot", ROBOT_SCHEMA, foxglove, tick=sc.dt))
         print(f"live view: ws://127.0.0.1:{view.port}", flush=True)
     side = (OperatorSide if which == "master" else RobotSide)(sc, n, view)
+    if sc.ros2.publish:  # the record on the bag's topics, for RViz, PlotJuggler and Foxglove
+        from mmtele.ros2.domain import participant
+        from mmtele.ros2.publisher import RecordPublisher
+
+        side.ros2 = RecordPublisher(participant(sc.ros2.domain_id, sc.ros2.interface),
+                                    "operator" if which == "master" else "robot",
+                                    tuple(COLUMNS), sc.ros2.rate, sc.dt)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

@@ -168,6 +168,7 @@ class _Side(ABC):
         return self.out[:n_out].tobytes() if n_out else None
 
     backend: Any = None  # a backend outside compiled code; None: the simulated one
+    ros2: Any = None  # a RecordPublisher (mmtele.ros2.publisher): the record on ROS 2 topics
     _push: Any = None
 
     def run(self, io: _LoopIO, clock: TickClock, n_ticks: int) -> int:
@@ -325,10 +326,26 @@ class RobotSide(_Side):
         self.meas = np.zeros(N_RMEAS)
         self.held = self.side.control.held
         self.ro = self.side.ro
-        if sc.robot.backend == "mujoco":
-            from mmtele.simulation.mujoco_run import grasped_robot
+        self.finger: Any = None  # a ROS 2 topic as the finger force (mmtele.ros2.source)
+        if sc.robot.backend != "sim":
+            if sc.robot.backend == "mujoco":
+                from mmtele.simulation.mujoco_run import grasped_robot
 
-            self.backend = grasped_robot(sc, self.robot.sensors)
+                self.backend = grasped_robot(sc, self.robot.sensors)
+            else:  # a Franka robot, through libfranka: started when the side runs
+                from mmtele.backends.franka import FrankaRobot
+
+                self.backend = FrankaRobot(sc.robot.franka, sc.robot.start_position, sc.dt)
+            ff = sc.sensors.finger_force
+            if ff.source == "ros2":
+                from mmtele.ros2.domain import participant
+                from mmtele.ros2.source import TopicSource
+
+                self.finger = TopicSource(participant(sc.ros2.domain_id, sc.ros2.interface),
+                                          ff.topic, ff.msgtype, ff.field, ff.scale,
+                                          ff.stale_after)
+                if hasattr(self.backend, "finger"):
+                    self.backend.finger = self.finger
             self._listen = Bound(ticks.robot_tick_listen)
             self._control = Bound(robot_control)
             self._finish = Bound(ticks.robot_tick_finish)
@@ -344,9 +361,30 @@ class RobotSide(_Side):
         be.read(k, meas)
         self._control(side.control, meas)
         be.write(k, side.control.cmd, meas)
+        if self.finger is not None:
+            meas[int(RobotMeasurement.SENSORS) + S_F1] = self.finger.sample()
         n_out = int(self._finish(k, now, wall, wr, side, meas, rec))
         be.record_truth(rec, k % rec.shape[0])
         return n_out
+
+    _started = False
+
+    def prepare(self) -> None:
+        """Start a backend that must be started (a Franka robot: its processes up and
+        controlling, or a one-line error), before the side's clock starts."""
+        start = getattr(self.backend, "start", None)
+        if start is not None and not self._started:
+            start()
+            self._started = True
+
+    def run(self, io: _LoopIO, clock: TickClock, n_ticks: int) -> int:
+        if not hasattr(self.backend, "start"):
+            return super().run(io, clock, n_ticks)
+        self.prepare()
+        try:
+            return super().run(io, clock, n_ticks)
+        finally:
+            self.backend.stop()  # the arm to rest: also after an error
 
     @property
     def y(self) -> NDArray[np.float64]:
@@ -380,7 +418,13 @@ class RobotSide(_Side):
     def summary(self) -> dict[str, Any]:
         safe = self.side.control.safe
         ref = self.side.control.ref
-        return {"side": "robot", "session": self.session, "params_sent": int(self.st[ST_SENT]),
+        extra: dict[str, Any] = {}
+        if hasattr(self.backend, "summary"):
+            extra["backend"] = self.backend.summary()
+        if self.finger is not None:
+            extra["finger_force_topic"] = self.finger.summary()
+        return {**extra, "side": "robot", "session": self.session,
+                "params_sent": int(self.st[ST_SENT]),
                 "commands_accepted": self.rx.accepted, "commands_rejected": self.rx.rejected,
                 "longest_hold_without_commands_s": self.longest_hold,
                 "samples_rejected": samples_rejected(self.side.gate),
@@ -410,12 +454,17 @@ class _LoopIO:
         self.done = 0  # rows handed to the journal
         self.filled = min(PIECE, side.n)  # ticks the tapes hold (Tapes fills a piece at first)
         self.last_view = -(1 << 62)
+        self.last_ros2 = -(1 << 62)
 
     def between(self, k: int) -> int:
         side = self.side
         if side.view is not None and k - 1 - self.last_view >= side.view.period:
             side.publish(k - 1)  # the newest tick: what the side's arrays hold now
             self.last_view = k - 1
+        ros2 = side.ros2
+        if ros2 is not None and k - 1 - self.last_ros2 >= ros2.period:
+            ros2.publish(k - 1, side.rows(k - 1, k)[0])
+            self.last_ros2 = k - 1
         if self.journal is not None and k - self.done >= JOURNAL_BLOCK:
             self.journal.append(side.rows(self.done, k))
             self.done = min(k, side.n)
@@ -485,6 +534,8 @@ def run_side(side: OperatorSide | RobotSide, link: Any, n_ticks: int,
     if start_at is not None and start_at - time.time() > 1.2:  # while waiting for the start:
         clock.pauses = host_pauses(1.0)  # how much of the loop's CPU the machine takes
     io = _LoopIO(side, clock, stop, journal)
+    if isinstance(side, RobotSide):
+        side.prepare()  # a robot that takes seconds to start, before the clock runs
     clock.start(start_at)
     cpu0 = time.thread_time()
     side.run(io, clock, n_ticks)

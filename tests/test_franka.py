@@ -1,0 +1,161 @@
+"""The robot side on a Franka robot through pylibfranka, end to end, against the stand-in
+(franky-sim with a 300 g block on a pedestal and a pad sensor on ROS 2, on loopback): a scripted
+operator grasps the block, the stand-in takes the pedestal away, the operator carries the block in
+circles and then goes away. Everything asserted is on the robot side's own record and counters
+(the robot's clock: a tick per robot cycle), nothing on the wall clock."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pylibfranka")
+pytest.importorskip("franky_sim")
+pytest.importorskip("cyclonedds")
+pytest.importorskip("zenoh")
+
+from mmtele.analysis.timeseries import read_timeseries  # noqa: E402
+from mmtele.runtime.sides import warm_up  # noqa: E402
+from mmtele.scenario import load_scenario  # noqa: E402
+
+EXE = [sys.executable, "-m", "mmtele.cli"]
+DOMAIN = 41  # a ROS 2 domain of this test's own
+HOST = "127.0.41.1"  # and a loopback address (franky-sim serves libfranka's fixed ports)
+MASS = 0.300  # the stand-in's block [kg]
+ROBOT_S = 14.0  # the robot side's run [s of the robot's clock]
+LOSE_AT = 9000  # the robot side's tick at which the operator side is killed
+
+
+def _record(path: Path) -> dict[str, np.ndarray]:
+    rec, cols = read_timeseries(path)
+    return {c: rec[:, i] for i, c in enumerate(cols)}
+
+
+def _wait_for_rows(journal: Path, rows: int, proc: subprocess.Popen[bytes],
+                   timeout: float) -> None:
+    from mmtele.analysis.timeseries import read_journal
+
+    deadline = time.time() + timeout
+    while time.time() < deadline and proc.poll() is None:
+        try:
+            if read_journal(journal)[0].shape[0] >= rows:
+                return
+        except Exception:  # noqa: BLE001 - not written yet
+            pass
+        time.sleep(0.1)
+
+
+def _wait_for(proc: subprocess.Popen[str], text: str, timeout: float) -> None:
+    deadline = time.time() + timeout
+    assert proc.stdout is not None
+    while time.time() < deadline:
+        line = proc.stdout.readline()
+        if text in line:
+            return
+        if proc.poll() is not None:
+            break
+    raise AssertionError(f"the stand-in did not say {text!r}")
+
+
+@pytest.fixture(scope="module")
+def franka_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("franka")
+    warm_up(load_scenario("franka-standin"))  # compiled once, before the processes start
+    standin = subprocess.Popen([sys.executable, "-m", "mmtele.backends.franka_standin",
+                                "--domain", str(DOMAIN), "--hostname", HOST],
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    procs = []
+    try:
+        _wait_for(standin, "franka stand-in: robot at", 120.0)
+        start_at = time.time() + 10.0
+        common = ["franka-standin", "--start-at", repr(start_at)]
+        robot = subprocess.Popen(EXE + ["robot", *common, "--backend", "franka", "--robot-ip",
+                                        HOST, "--set", f"ros2.domain_id={DOMAIN}",
+                                        "--duration", str(ROBOT_S), "--out", str(out)],
+                                 stdout=subprocess.DEVNULL, stderr=open(out / "robot.log", "w"))
+        operator = subprocess.Popen(EXE + ["operator", *common, "--duration", "300",
+                                           "--out", str(out / "op")], stdout=subprocess.DEVNULL,
+                                    stderr=subprocess.DEVNULL)
+        procs = [robot, operator]
+        # franky-sim runs slower than real time, and the robot side ticks on its clock: the
+        # operator side is killed once the robot side has recorded LOSE_AT ticks
+        _wait_for_rows(out / "slave.rows", LOSE_AT, robot, 400.0)
+        operator.kill()
+        assert robot.wait(timeout=400) == 0, (out / "robot.log").read_text()
+    finally:
+        for p in [*procs, standin]:
+            if p.poll() is None:
+                p.terminate()
+                try:
+                    p.wait(timeout=10)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+    return out
+
+
+def test_the_arm_follows_the_operator_and_stops_when_it_is_lost(franka_run: Path) -> None:
+    s = json.loads((franka_run / "slave.json").read_text())
+    be = s["backend"]
+    why = (be, s["clock"]["missed_deadlines"])
+    # a tick per robot cycle: the side waited for each new state (a few may come two at a time)
+    assert be["ticks_without_a_new_state"] == 0, why
+    assert be["cycles_late"] < 0.01 * s["clock"]["ticks"], why
+    assert be["arm"] == "stopped" and be["messages"] == []  # no reflex, no error
+    r = _record(franka_run / "slave.parquet")
+    p = np.column_stack([r[f"p_ee_{a}_meas"] for a in "xyz"])
+    target = np.column_stack([r[f"p_cmd_{a}_rx"] for a in "xyz"])
+    # the operator's circles, followed: 30 mm circles, the arm within 2 mm of the robot side's
+    # target at the best lag, and that lag below 150 ms
+    seq = r["seq_cmd_rx"]
+    lost = int(np.flatnonzero(np.diff(seq) != 0)[-1]) + 1  # the last command taken
+    assert lost > 0.8 * LOSE_AT
+    move = (seq >= 5000) & (np.arange(len(seq)) < lost)  # the circles, ramped up
+    assert move.sum() > 1000 and np.ptp(target[move, 0]) > 0.04
+    errs = []
+    for lag in range(0, 150, 5):
+        i = np.flatnonzero(move)
+        errs.append(np.sqrt(np.mean(np.sum((p[i] - target[i - lag]) ** 2, axis=1))))
+    assert min(errs) < 2e-3, errs
+    # the operator gone: the robot side stops the arm within 25 mm, and it stays at rest
+    after = p[lost:]
+    assert len(after) > 1500
+    assert np.max(np.linalg.norm(after - after[0], axis=1)) < 0.025
+    v = np.column_stack([r[f"v_ee_{a}_meas"] for a in "xyz"])
+    assert np.max(np.linalg.norm(v[-500:], axis=1)) < 2e-3
+    assert s["safety"]["operator_lost"] is True
+
+
+def test_the_gripper_grasps_and_the_estimators_run_on_the_robots_signals(
+        franka_run: Path) -> None:
+    s = json.loads((franka_run / "slave.json").read_text())
+    be = s["backend"]
+    r = _record(franka_run / "slave.parquet")
+    w, f1 = r["w_meas"], r["F1_meas"]
+    k = np.arange(len(w))  # the robot side's ticks: its clock, a robot cycle each
+    # the fingers closed from 80 mm onto the 50 mm block and press it (the pad sensor's topic)
+    assert np.nanmax(w[k < 500]) > 0.075
+    seq = r["seq_cmd_rx"]
+    grasped = (k > 2000) & (k < LOSE_AT)
+    assert 0.046 < np.nanmedian(w[grasped & np.isfinite(w)]) < 0.0505
+    assert np.median(f1[grasped]) > 1.0
+    assert be["gripper_motions"] >= 1 and be["gripper_motions_failed"] == 0
+    # no width while the fingers move: those samples were refused, and counted
+    assert be["ticks_without_width"] > 0
+    assert s["samples_rejected"]["grip_width"]["nan"] == be["ticks_without_width"]
+    assert s["finger_force_topic"]["taken"] > 1000
+    # the wrist force is the block's weight once the pedestal is gone, and the mass estimate
+    # from it is the block's, within 10 %
+    fz = r["f_wrist_z_meas"]
+    carry = (seq >= 5000) & (k < LOSE_AT)
+    assert abs(np.median(fz[carry]) - MASS * 9.81) < 0.1 * MASS * 9.81
+    m = np.median(r["m_x_hat"][carry])
+    assert abs(m - MASS) < 0.1 * MASS, m
+    # the flexible estimator ran on those samples (its figures are not asserted: a Franka Hand
+    # gives no width while it moves, docs/hardware.md)
+    assert np.all(np.isfinite(r["K_hat"][k > 3000]))
