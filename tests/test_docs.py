@@ -25,10 +25,10 @@ def test_readme_scenario_example_loads(tmp_path: Path) -> None:
 
 def _readme_commands() -> list[tuple[str, list[str]]]:
     """``(command line, extras)`` of every row of the README's command table."""
-    rows = re.findall(r"^\| `(mmtele [^`]*|\.\.\. [^`]*)`[^|]*\| [^|]* \| ([a-z`, ]*?) *\|$",
+    rows = re.findall(r"^\| `(mmtele [^`]*|\.\.\. [^`]*)`[^|]*\| [^|]* \| ([a-z0-9`, -]*?) *\|$",
                       README.read_text(encoding="utf-8"), re.M)
     assert len(rows) >= 10, rows
-    return [(line, sorted(re.findall(r"[a-z]+", extras))) for line, extras in rows]
+    return [(line, sorted(re.findall(r"[a-z][a-z0-9-]*", extras))) for line, extras in rows]
 
 
 def _concrete(line: str) -> list[str]:
@@ -62,7 +62,7 @@ def test_make_run_installs_every_extra_the_readme_names() -> None:
     from mmtele.extras import EXTRAS
 
     make = (README.parent / "Makefile").read_text(encoding="utf-8")
-    base = re.search(r"pip install --quiet -e '\.\[([a-z,]+)\]'", make)
+    base = re.search(r"pip install --quiet -e '\.\[([a-z0-9,-]+)\]'", make)
     assert base is not None
     named = {extra for _, extras in _readme_commands() for extra in extras}
     assert named <= set(base.group(1).split(",")) and named <= set(EXTRAS)

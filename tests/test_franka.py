@@ -122,11 +122,14 @@ def test_the_arm_follows_the_operator_and_stops_when_it_is_lost(franka_run: Path
         i = np.flatnonzero(move)
         errs.append(np.sqrt(np.mean(np.sum((p[i] - target[i - lag]) ** 2, axis=1))))
     assert min(errs) < 2e-3, errs
+    print(f"tracking: {1e3 * min(errs):.2f} mm RMS at a lag of {int(np.argmin(errs)) * 5} ticks")
     # the operator gone: the robot side stops the arm within 25 mm, and it stays at rest
     after = p[lost:]
     assert len(after) > 1500
     assert np.max(np.linalg.norm(after - after[0], axis=1)) < 0.025
     v = np.column_stack([r[f"v_ee_{a}_meas"] for a in "xyz"])
+    print(f"operator lost at tick {lost}: the arm at {1e3 * np.linalg.norm(v[lost]):.1f} mm/s "
+          f"moved {1e3 * np.max(np.linalg.norm(after - after[0], axis=1)):.2f} mm after")
     assert np.max(np.linalg.norm(v[-500:], axis=1)) < 2e-3
     assert s["safety"]["operator_lost"] is True
 
@@ -156,6 +159,9 @@ def test_the_gripper_grasps_and_the_estimators_run_on_the_robots_signals(
     assert abs(np.median(fz[carry]) - MASS * 9.81) < 0.1 * MASS * 9.81
     m = np.median(r["m_x_hat"][carry])
     assert abs(m - MASS) < 0.1 * MASS, m
+    print(f"grasp: width {1e3 * np.nanmedian(w[grasped & np.isfinite(w)]):.2f} mm, pad "
+          f"{np.median(f1[grasped]):.2f} N; wrist z {np.median(fz[carry]):.3f} N; mass "
+          f"{1e3 * m:.1f} g; {be['ticks_without_width']} of {len(w)} ticks without a width")
     # the flexible estimator ran on those samples (its figures are not asserted: a Franka Hand
     # gives no width while it moves, docs/hardware.md)
     assert np.all(np.isfinite(r["K_hat"][k > 3000]))

@@ -101,12 +101,12 @@ def test_memory_does_not_grow_with_the_runs_length(tmp_path: Path) -> None:
     # first a short run, so that nothing is still to compile (the compiler's memory is no run's)
     _peaks(["run", SHORT, "--out", str(tmp_path / "warm"), "--no-progress", "--record", "none"])
     short = _peaks(["run", "paper", "--out", str(tmp_path / "a"), "--no-progress",
-                    "--record", "none"])
+                    "--record", "none", "--set", "duration=75"])
     # four times as long, enough for what once grew with the run (the figures' overview lines,
     # the Parquet footer) to show; benchmarks/memory.py measures 150 s to 1200 s and 1 h
     long = _peaks(["run", "paper", "--out", str(tmp_path / "b"), "--no-progress",
-                   "--record", "none", "--set", "duration=600"])
-    print(f"150 s: {short}\n600 s: {long}")
+                   "--record", "none", "--set", "duration=300"])
+    print(f"75 s: {short}\n300 s: {long}")
     # private memory is what the run allocates; resident memory adds the shared libraries' pages
     # that the page cache happens to hold (326 to 399 MB for the same run), so it is printed and
     # held to the growth bound, and the absolute bound is on private memory

@@ -25,7 +25,8 @@ so the commanded pose is continuous in velocity with bounded acceleration (a jer
 ``a_max / dt``), as libfranka's motion generators require. Its orientation is held at the
 start's. A robot side that stops writing for ``stale_after`` (its process stalled, or died) gets
 ``p_target = p_c``, ``v_ff = 0``: the limiter brings the arm to rest within
-``v^2 / (2 a_max)`` (25 mm at 0.5 m/s and 5 m/s^2).
+``v^2 / (2 a_max)`` (25 mm at 0.5 m/s and 5 m/s^2). A robot side whose process is gone (its
+parent pid changed) is taken as a stop: the arm comes to rest and control ends.
 
 **Reflexes.** Before control the loop sets libfranka's collision thresholds and the Cartesian
 impedance; a robot found in reflex mode is recovered once (``automatic_error_recovery``) before
@@ -43,6 +44,7 @@ motion, so no width is measured while the fingers move: the state says so (``mov
 from __future__ import annotations
 
 import math
+import os
 import time
 from typing import Any
 
@@ -138,6 +140,7 @@ def arm_main(ip: str, realtime: bool, cfg: dict[str, Any], state_arr: Any,
         return
     v_max, a_max, stale = cfg["v_max"], cfg["a_max"], cfg["stale_after"]
     c = np.zeros(N_CMD)
+    parent = os.getppid()
     try:
         ctl = robot.start_cartesian_pose_control(pf.ControllerMode.CartesianImpedance)
         rs, _ = ctl.readOnce()
@@ -157,7 +160,8 @@ def arm_main(ip: str, realtime: bool, cfg: dict[str, Any], state_arr: Any,
             cmd.read(c)
             if c[C_COUNT] != last_count:
                 last_count, fresh_at = c[C_COUNT], cycles
-            stopping = stopping or c[C_STOP] > 0.0
+            stopping = stopping or c[C_STOP] > 0.0 or (cycles % 100 == 0
+                                                       and os.getppid() != parent)
             if stopping or last_count < 0 or (cycles - fresh_at) * 1e-3 > stale:
                 target, v_ff = p_c, np.zeros(3)
                 n_stale += int(not stopping and last_count >= 0)
@@ -204,9 +208,10 @@ def gripper_main(ip: str, cfg: dict[str, Any], state_arr: Any, cmd_arr: Any,
     commanded = math.nan
     motions = failed = 0
     deadband, speed = cfg["deadband"], cfg["speed"]
+    parent = os.getppid()
     while True:
         cmd.read(c)
-        if c[GC_STOP] > 0.0:
+        if c[GC_STOP] > 0.0 or os.getppid() != parent:  # told to, or the robot side is gone
             break
         target, force = float(c[GC_W]), float(c[GC_F])
         if c[GC_SEQ] > 0 and math.isfinite(target) and (
