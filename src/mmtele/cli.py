@@ -118,6 +118,24 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from mmtele.sweeps.runner import run_sweep
+    from mmtele.sweeps.spec import SweepError, expand, load_spec
+
+    spec = load_spec(Path(args.spec))
+    if args.workers is not None and not 1 <= args.workers <= 1024:
+        raise SweepError(f"--workers {args.workers}: give 1 to 1024")
+    n = len(expand(spec, f"sweep {spec.name}"))  # every run validated before any starts
+    out = Path(args.out) if args.out else Path("runs") / f"sweep-{spec.name}"
+    print(f"mmtele: sweep {spec.name}: {n} runs into {out}", file=sys.stderr, flush=True)
+    c = run_sweep(spec, out, args.keep, args.scheduler, args.workers,
+                  progress=not args.no_progress)
+    print(f"{c['runs']} runs: {c['completed']} completed, {c['failed']} failed, "
+          f"{c['skipped']} done before")
+    print(f"table: {out / 'results.parquet'}\nreport: {out / 'report.html'}")
+    return 1 if c["failed"] else 0
+
+
 def _cmd_study(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("runs") / f"study-{args.study}"
 
@@ -420,6 +438,18 @@ def build_parser() -> argparse.ArgumentParser:
                     help="estimators: also the MuJoCo cases, a Panda holding a flexcomp block "
                     "(the mujoco extra; about 8 minutes, with --quick one case)")
     st.set_defaults(func=_cmd_study)
+    sw = sub.add_parser("sweep", help="run a sweep spec on Dask (the sweep extra)")
+    sw.add_argument("spec", help="a sweep spec (YAML; docs/sweeps.md)")
+    sw.add_argument("--out", help="the sweep's folder (default: runs/sweep-<name>)")
+    sw.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                    help="a running Dask scheduler (tcp://host:8786); default: a local cluster")
+    sw.add_argument("--workers", type=int, default=None,
+                    help="local workers (default: one per core)")
+    sw.add_argument("--keep", choices=["none", "metrics", "full"], default="none",
+                    help="what each run leaves besides its row: nothing, its metrics, its "
+                    "whole folder (default none)")
+    sw.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sw.set_defaults(func=_cmd_sweep)
     for which, alias, helptext in (
             ("robot", "slave", "run the robot side live (Zenoh; alias: slave)"),
             ("operator", "master", "run the operator side live (Zenoh; alias: master)")):

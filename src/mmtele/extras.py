@@ -38,6 +38,7 @@ EXTRAS = {e.name: e for e in (
     Extra("franka", "pylibfranka", "pylibfranka"),
     Extra("ros2", "cyclonedds", "cyclonedds, rosbags"),
     Extra("franka-sim", "franky_sim", "franky-sim"),
+    Extra("sweep", "distributed", "dask[distributed]"),
 )}
 
 LIVE_COMMANDS = frozenset({"robot", "slave", "operator", "master", "relay", "teleop"})
@@ -100,6 +101,8 @@ def needed(args: argparse.Namespace) -> list[tuple[str, str]]:
         out.append(("view", "--foxglove"))
     if getattr(args, "view", False):
         out.append(("mujoco", "--view"))
+    if command == "sweep":
+        out.append(("sweep", "mmtele sweep"))
     if command == "study" and getattr(args, "mujoco", False):
         out.append(("mujoco", "study --mujoco"))
     sets = [str(a).replace(" ", "") for a in getattr(args, "set", None) or []]

@@ -157,11 +157,14 @@ def execute(
     record: str = "full",
     force: bool = False,
     view: bool = False,
+    in_process: bool = False,
 ) -> tuple[dict[str, Any], Path]:
     """Run a scenario and write its folder; returns ``(metrics, run_dir)``. With ``bag`` the run
     is also recorded, second by second as it runs, into ``run_dir/bag``; with ``view`` (the
     MuJoCo backend) it is shown in MuJoCo's interactive viewer as it runs. ``out_dir`` must be
-    new, empty, or a previous run's folder with ``force`` (:func:`mmtele.runfolder.claim`)."""
+    new, empty, or a previous run's folder with ``force`` (:func:`mmtele.runfolder.claim`).
+    With ``in_process`` the simulation runs in this process instead of a child (a sweep's
+    worker: its compiled code already loaded; the record streams to disk all the same)."""
     from mmtele.analysis.limits import check_analysable
 
     if record not in RECORD_CHOICES:
@@ -181,7 +184,7 @@ def execute(
         folder.add("bag/")
     folder.write()
     with _incomplete_on_failure(folder, run_dir):
-        return _execute(sc, run_dir, folder, progress, report, bag, record, view)
+        return _execute(sc, run_dir, folder, progress, report, bag, record, view, in_process)
 
 
 @contextmanager
@@ -207,13 +210,15 @@ def _finish_quietly(folder: RunFolder, status: str) -> None:
 
 def _execute(sc: Scenario, run_dir: Path, folder: RunFolder,
              progress: Callable[[int], None] | None, report: bool, bag: bool,
-             record: str, view: bool = False) -> tuple[dict[str, Any], Path]:
+             record: str, view: bool = False,
+             in_process: bool = False) -> tuple[dict[str, Any], Path]:
     from mmtele.analysis.timeseries import write_scenario
-    from mmtele.simprocess import Interrupted, simulate
+    from mmtele.simprocess import Interrupted, simulate, simulate_here
 
     write_scenario(run_dir / SCENARIO, sc)
     try:
-        kind, a, b = simulate(run_dir, bag, progress, view)
+        kind, a, b = (simulate_here(run_dir, bag) if in_process
+                      else simulate(run_dir, bag, progress, view))
     except Interrupted as stop:
         if stop.last is not None and stop.last[0] == "interrupted":
             _, counters, ticks = stop.last

@@ -28,6 +28,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -54,8 +55,10 @@ def simulate_into(run_dir: str, bag: bool, conn: Any, view: bool = False) -> Non
     from mmtele.simulation import build
     from mmtele.simulation.record import COLUMNS
 
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, _interrupt)  # the parent's request to stop
+    main = threading.current_thread() is threading.main_thread()
+    if main:  # a child of its own; in a sweep's worker thread the worker's signals stand
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        signal.signal(signal.SIGTERM, _interrupt)  # the parent's request to stop
     folder = Path(run_dir)
     sc = read_scenario(folder / SCENARIO)
     cols = tuple(COLUMNS)
@@ -106,8 +109,9 @@ def simulate_into(run_dir: str, bag: bool, conn: Any, view: bool = False) -> Non
             counters["beside"] = run_beside(folder, sc, TIMESERIES)
         conn.send(("done", counters, result.wall_s))
     except KeyboardInterrupt:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)  # one interrupt: now keep what ran
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        if main:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)  # one interrupt: now keep what ran
+            signal.signal(signal.SIGTERM, signal.SIG_IGN)
         if writer is not None:
             writer.abort()  # the rows so far: a readable, shorter recording
         conn.send(("interrupted", sim.counters(), int(sim.k)))
@@ -145,6 +149,29 @@ def compiled_loop_cached() -> bool:
 
 def _interrupt(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
+
+
+class _Collect:
+    """:func:`simulate_into`'s messages kept, in this process: the last that is not progress."""
+
+    def __init__(self) -> None:
+        self.last: tuple[Any, ...] | None = None
+
+    def send(self, msg: tuple[Any, ...]) -> None:
+        if msg[0] not in ("progress", "compiling", "preparing", "beside"):
+            self.last = msg
+
+
+def simulate_here(run_dir: Path, bag: bool) -> tuple[str, Any, Any]:
+    """:func:`simulate_into` in this process (a sweep's worker, which already has the compiled
+    code loaded); returns its last message as :func:`simulate` does."""
+    conn = _Collect()
+    simulate_into(str(run_dir), bag, conn)
+    if conn.last is None:
+        return ("error", "the simulation ended without a result", False)
+    if conn.last[0] == "interrupted":
+        raise KeyboardInterrupt
+    return conn.last
 
 
 def simulate(run_dir: Path, bag: bool, progress: Any = None,

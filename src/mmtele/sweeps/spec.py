@@ -1,0 +1,205 @@
+"""A sweep spec: a base scenario, fixed overrides, axes over any scenario key, zipped axes and
+seeds; and the runs it makes.
+
+.. code-block:: yaml
+
+    name: delay-and-method
+    base: teleop                       # a scenario name or file
+    set: {duration: 20 s}              # every run's overrides
+    axes:                              # the product of these
+      channel.forward.delay: {from: 0 ms, to: 200 ms, num: 5}
+      estimation.flexible.method: [gauss_newton, rls]
+    zip:                               # each group varies together (same length)
+      - {object.mass: [200 g, 305 g, 1 kg], object.contact.K: [5e4, 8e4, 2e5]}
+    seeds: 4                           # seeds 0..3 (or a list)
+
+An axis is a list of values, or a range ``{from, to, num}`` whose ends carry the same kind of
+unit (``0 ms`` to ``2 s``); a range's values are written with the SI unit of that kind, so a key
+of another kind refuses them by name. Every run's scenario is built and validated before
+anything runs: an unknown key, a bad unit, a value out of range or an empty axis is a
+:class:`SweepError` naming the spec and the key.
+
+A run is keyed by the SHA-256 of its resolved scenario (as JSON) and mmtele's version
+(:attr:`Run.key`): the same run in another sweep, or the same sweep again, has the same key.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from mmtele.errors import MmteleError, ScenarioError
+from mmtele.units import _QUANTITY, UNITS
+
+
+class SweepError(MmteleError):
+    """A sweep spec that cannot be run, or a sweep that cannot go on."""
+
+
+class Range(BaseModel):
+    model_config = ConfigDict(extra="forbid", populate_by_name=True)
+
+    start: float | str = Field(alias="from")
+    stop: float | str = Field(alias="to")
+    num: int = Field(ge=1, le=100_000)
+
+
+class SweepSpec(BaseModel):
+    """The spec as written (see the module's docstring)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    name: str = Field(min_length=1, max_length=100, pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
+    base: str = Field(min_length=1)
+    description: str = ""
+    set: dict[str, Any] = {}
+    axes: dict[str, list[Any] | Range] = {}
+    zip: list[dict[str, list[Any] | Range]] = []
+    seeds: int | list[int] = Field(1)
+
+    @model_validator(mode="after")
+    def _seeds(self) -> SweepSpec:
+        s = self.seeds
+        if isinstance(s, int) and not 1 <= s <= 100_000:
+            raise ValueError(f"seeds: {s} must be 1 to 100000 (or a list of seeds)")
+        if isinstance(s, list) and (not s or min(s) < 0 or len(set(s)) != len(s)):
+            raise ValueError("seeds: a list of distinct seeds >= 0, not empty")
+        return self
+
+    @property
+    def seed_list(self) -> list[int]:
+        return list(range(self.seeds)) if isinstance(self.seeds, int) else list(self.seeds)
+
+
+def _kind_of(unit: str, where: str) -> str:
+    kinds = [k for k, table in UNITS.items() if unit in table]
+    if not kinds:
+        raise SweepError(f"{where}: {unit!r} is not a unit mmtele knows")
+    return kinds[0]
+
+
+def _si(value: float | str, where: str) -> tuple[float, str | None]:
+    """``value`` in SI and its kind (None: a plain number)."""
+    if isinstance(value, bool):
+        raise SweepError(f"{where}: a range's ends are numbers, not {value!r}")
+    if isinstance(value, int | float):
+        return float(value), None
+    m = _QUANTITY.match(value)
+    if m is None:
+        raise SweepError(f"{where}: {value!r} is not a number with a unit")
+    number, unit = float(m.group(1)), m.group(2)
+    if not unit:
+        return number, None
+    kind = _kind_of(unit, where)
+    return number * UNITS[kind][unit], kind
+
+
+def axis_values(key: str, axis: list[Any] | Range, where: str) -> list[Any]:
+    """The values an axis takes, as scenario values (a range's in its kind's SI unit)."""
+    if isinstance(axis, list):
+        if not axis:
+            raise SweepError(f"{where}: axis {key} is empty")
+        return list(axis)
+    a, ka = _si(axis.start, f"{where}: {key}.from")
+    b, kb = _si(axis.stop, f"{where}: {key}.to")
+    if ka != kb and None not in (ka, kb):
+        raise SweepError(f"{where}: {key} runs from a {ka} to a {kb}")
+    kind = ka or kb
+    values = np.linspace(a, b, axis.num)
+    if kind is None:
+        return [float(v) for v in values]
+    unit = next(iter(UNITS[kind]))
+    return [f"{float(v)!r} {unit}" for v in values]
+
+
+@dataclass(frozen=True)
+class Run:
+    """One run of a sweep: its swept values (key -> value as written), seed, overrides, key."""
+
+    index: int
+    values: dict[str, Any]
+    seed: int
+    overrides: tuple[str, ...]
+    key: str
+    scenario: dict[str, Any]  # the resolved scenario, JSON-able
+
+
+def _override(key: str, value: Any) -> str:
+    text = value if isinstance(value, str) else json.dumps(value)
+    return f"{key}={text}"
+
+
+def load_spec(path: Path) -> SweepSpec:
+    """Read and validate a spec file (raises :class:`SweepError` in one line)."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise SweepError(f"cannot read sweep spec {str(path)!r}: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise SweepError(f"sweep spec {str(path)!r} is not UTF-8 text") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise SweepError(f"sweep spec {str(path)!r} is not valid YAML: "
+                         f"{str(exc).splitlines()[0]}") from None
+    if not isinstance(data, dict):
+        raise SweepError(f"sweep spec {str(path)!r} must be a mapping")
+    data.setdefault("name", path.stem)
+    try:
+        return SweepSpec.model_validate(data)
+    except ValidationError as exc:
+        e = exc.errors()[0]
+        loc = ".".join(str(p) for p in e["loc"])
+        raise SweepError(f"sweep spec {str(path)!r}: {loc}: {e['msg']}") from None
+
+
+def expand(spec: SweepSpec, where: str = "sweep") -> list[Run]:
+    """Every run of ``spec``, each scenario built and validated (raises :class:`SweepError` for
+    the first that is not)."""
+    from mmtele import __version__
+    from mmtele.scenario import load_scenario
+
+    fixed = [_override(k, v) for k, v in spec.set.items()]
+    groups: list[list[dict[str, Any]]] = []
+    for key, axis in spec.axes.items():
+        groups.append([{key: v} for v in axis_values(key, axis, where)])
+    for i, group in enumerate(spec.zip):
+        cols = {k: axis_values(k, a, f"{where}: zip[{i}]") for k, a in group.items()}
+        lengths = {len(v) for v in cols.values()}
+        if not cols or len(lengths) != 1:
+            raise SweepError(f"{where}: zip[{i}]'s axes must have one length, got "
+                             f"{ {k: len(v) for k, v in cols.items()} }")
+        n = lengths.pop()
+        groups.append([{k: v[j] for k, v in cols.items()} for j in range(n)])
+    runs: list[Run] = []
+    seen: dict[str, int] = {}
+    for combo in itertools.product(*groups) if groups else [()]:
+        values: dict[str, Any] = {}
+        for part in combo:
+            values.update(part)
+        for seed in spec.seed_list:
+            overrides = (*fixed, *(_override(k, v) for k, v in values.items()), f"seed={seed}")
+            try:
+                sc = load_scenario(spec.base, list(overrides))
+            except ScenarioError as exc:
+                raise SweepError(f"{where}: run {values or ''} seed {seed}: {exc}") from None
+            resolved = sc.model_dump(mode="json")
+            blob = json.dumps({"scenario": resolved, "mmtele": __version__}, sort_keys=True)
+            key = hashlib.sha256(blob.encode()).hexdigest()[:20]
+            if key in seen:
+                raise SweepError(f"{where}: runs {seen[key]} and {len(runs)} are the same "
+                                 f"scenario ({values}, seed {seed})")
+            seen[key] = len(runs)
+            runs.append(Run(len(runs), dict(values), seed, overrides, key, resolved))
+    return runs
+
+
+__all__ = ["Run", "SweepError", "SweepSpec", "axis_values", "expand", "load_spec"]
