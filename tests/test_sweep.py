@@ -113,6 +113,12 @@ def test_dask_equals_sequential_survives_a_killed_worker_and_resumes(tmp_path: P
         # the same spec again: nothing new runs
         again = run_sweep(spec, tmp_path / "dask", client=client, progress=False)
         assert (again["completed"], again["skipped"]) == (0, 8)
+        # a damaged record (a disk that filled mid-write): that run, and only it, runs again
+        victim = next((tmp_path / "dask" / "done").glob("*.json"))
+        good = victim.read_text()
+        victim.write_text(good[: len(good) // 2])
+        third = run_sweep(spec, tmp_path / "dask", client=client, progress=False)
+        assert (third["completed"], third["skipped"]) == (1, 7)
     for f in (tmp_path / "seq" / "done").glob("*.json"):
         seq = _untimed(json.loads(f.read_text())["metrics"])
         par = _untimed(json.loads((tmp_path / "dask" / "done" / f.name).read_text())["metrics"])

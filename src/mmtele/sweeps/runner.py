@@ -82,6 +82,13 @@ def run_one(run: dict[str, Any], root: str, keep: str) -> dict[str, Any]:
             shutil.rmtree(out, ignore_errors=True)
 
 
+def _readable(p: Path) -> bool:
+    try:
+        return isinstance(json.loads(p.read_text(encoding="utf-8")), dict)
+    except (OSError, ValueError):
+        return False
+
+
 def _write_done(done: Path, run: Run, result: dict[str, Any]) -> None:
     tmp = done / f".{run.key}.tmp"
     tmp.write_text(json.dumps({"key": run.key, "index": run.index, "values": run.values,
@@ -121,7 +128,7 @@ def run_sweep(spec: SweepSpec, out: Path, keep: str = "none", scheduler: str | N
     except OSError as exc:
         raise SweepError(f"cannot write the sweep's folder {str(out)!r}: "
                          f"{exc.strerror}") from None
-    have = {p.stem for p in done.glob("*.json")}
+    have = {p.stem for p in done.glob("*.json") if _readable(p)}  # a damaged one runs again
     todo = [r for r in runs if r.key not in have]
     counts = {"runs": len(runs), "skipped": len(runs) - len(todo), "completed": 0, "failed": 0}
     if todo:
