@@ -2,7 +2,8 @@
 
 ``results.parquet``: one row per run of the spec (in the spec's order), its swept values, seed,
 status, wall time and every metric flattened (:mod:`mmtele.sweeps.table`). ``report.html``: for
-each headline metric, a figure against each swept key: the mean over seeds and their spread
+each headline metric (and each window's flexible model error and final mass error) that some run
+computed, a figure against each swept key: the mean over seeds and their spread
 (minimum to maximum), one line per value of the other swept keys.
 """
 
@@ -11,6 +12,7 @@ from __future__ import annotations
 import html
 import json
 import math
+import re
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +20,11 @@ import numpy as np
 
 from mmtele.sweeps.spec import Run
 from mmtele.sweeps.table import row, si_value
+
+FIGURED = re.compile(r"^(headline\.[a-z_]+|flexible\.[^.]+\.mean_error_vs_measured_pct"
+                     r"|inertial\.x\.[^.]+\.mass_error_pct\.final)$")
+"""The metrics the report draws: the headline, and per analysis window the flexible model's
+error and the final mass error (x axis); the table has every metric."""
 
 
 def collect(out: Path, runs: list[Run]) -> list[dict[str, Any]]:
@@ -80,10 +87,15 @@ def write_report(out: Path, runs: list[Run], rows: list[dict[str, Any]]) -> None
 
     keys = list(runs[0].values) if runs else []
     ok = [r for r in rows if r["status"] == "ok"]
-    metrics = sorted(k for k in (ok[0] if ok else {}) if k.startswith("headline.")
-                     and isinstance(ok[0][k], float))
+    named = sorted({k for r in ok for k, v in r.items()
+                    if FIGURED.match(k) and isinstance(v, float)})
+    # a metric no run computed (its window lies outside the runs) gets no empty figure
+    metrics = [k for k in named if any(math.isfinite(r.get(k, math.nan)) for r in ok)]
+    unplotted = [k for k in named if k not in metrics]
     figs = out / "figures"
     figs.mkdir(exist_ok=True)
+    for old in figs.glob("*.png"):  # the previous report's: a metric may have gone
+        old.unlink()
     parts = [f"<h1>Sweep {html.escape(out.name)}</h1>",
              f"<p>{len(rows)} of {len(runs)} runs done, "
              f"{sum(r['status'] == 'failed' for r in rows)} failed.</p>"]
@@ -124,6 +136,10 @@ def write_report(out: Path, runs: list[Run], rows: list[dict[str, Any]]) -> None
             fig.savefig(figs / name, dpi=90)
             plt.close(fig)
             parts.append(f'<img src="figures/{html.escape(name)}" alt="{html.escape(m)}">')
+    if unplotted:
+        parts.append("<p>Not computed in these runs (their windows lie outside the runs): "
+                     + ", ".join(html.escape(k) for k in unplotted) + ".</p>")
+    parts.append("<p>Every metric of every run is in <code>results.parquet</code>.</p>")
     failed = [r for r in rows if r["status"] == "failed"]
     if failed:
         parts.append("<h2>Failed runs</h2><ul>" + "".join(
