@@ -80,6 +80,7 @@ class FrankaRobot:
         self.width_missing = 0
         self.said: list[str] = []
         self.finger: Any = None  # a TopicSource, set by the robot side
+        self._f = math.nan  # its sample this tick [N]
 
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> None:
@@ -166,7 +167,7 @@ class FrankaRobot:
         meas[m.V_EE:m.V_EE + 3] = a[fw.A_V:fw.A_V + 3]
         meas[m.W] = g[fw.G_WIDTH]
         meas[m.WDOT] = 0.0
-        f = self.finger.sample() if self.finger is not None else math.nan
+        f = self._f = self.finger.sample() if self.finger is not None else math.nan
         meas[m.F_GRIP] = f if math.isfinite(f) else 0.0
 
     def write(self, k: int, cmd: NDArray[np.float64], meas: NDArray[np.float64]) -> None:
@@ -179,7 +180,7 @@ class FrankaRobot:
         self.grip_cmd.write({fw.GC_W: cmd[c.W], fw.GC_F: cmd[c.F_MAX]})
         a, g = self._a, self._g  # as read this tick
         y = meas[_M_S:]
-        y[S_F1] = self.finger.sample() if self.finger is not None else math.nan
+        y[S_F1] = self._f  # the sample read with this tick's state
         moving = g[fw.G_MOVING] > 0.0
         y[S_W] = math.nan if moving else g[fw.G_WIDTH]
         self.width_missing += int(moving)

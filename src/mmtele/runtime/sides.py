@@ -361,7 +361,7 @@ class RobotSide(_Side):
         be.read(k, meas)
         self._control(side.control, meas)
         be.write(k, side.control.cmd, meas)
-        if self.finger is not None:
+        if self.finger is not None and not hasattr(be, "finger"):  # one that does not take it
             meas[int(RobotMeasurement.SENSORS) + S_F1] = self.finger.sample()
         n_out = int(self._finish(k, now, wall, wr, side, meas, rec))
         be.record_truth(rec, k % rec.shape[0])
