@@ -1,13 +1,14 @@
 # The live robot side on a Franka robot through libfranka, against the stand-in
 # (python -m mmtele.backends.franka_standin: franky-sim with a 300 g, 50 mm block and a pad
 # sensor on ROS 2). The operator holds the block at 40 mm, squeezes it slowly by 2 mm, and
-# carries it in 3 cm circles.
+# carries it in 3 cm circles from 10 s on (the operator's clock: against franky-sim, which runs
+# slower than real time, the grasp and the lift need that long of it).
 base: live
 name: franka-standin
 description: >
   The live robot side on a Franka robot (franky-sim on loopback, real time ignored), the finger
   force from the stand-in's pad sensor on ROS 2, a 300 g block grasped at 40 mm.
-duration: 30 s
+duration: 220 s
 object:
   mass: 300 g
   width: 50 mm
@@ -19,6 +20,6 @@ sensors:
 operator:
   hold_width: 40 mm
   motion:
-    - {start: 3 s, duration: 24 s, frequency: 0.25 Hz, amplitude: [30 mm, 30 mm], phase: [0.0, 1.5708], ramp: 2 s}
+    - {start: 10 s, duration: 200 s, frequency: 0.25 Hz, amplitude: [30 mm, 30 mm], phase: [0.0, 1.5708], ramp: 2 s}
   grip:
-    - {start: 3 s, duration: 24 s, frequency: 0.1 Hz, amplitude: 2 mm, ramp: 2 s}
+    - {start: 10 s, duration: 200 s, frequency: 0.1 Hz, amplitude: 2 mm, ramp: 2 s}

@@ -115,7 +115,7 @@ def test_the_arm_follows_the_operator_and_stops_when_it_is_lost(franka_run: Path
     seq = r["seq_cmd_rx"]
     lost = int(np.flatnonzero(np.diff(seq) != 0)[-1]) + 1  # the last command taken
     assert lost > 0.8 * LOSE_AT
-    move = (seq >= 5000) & (np.arange(len(seq)) < lost)  # the circles, ramped up
+    move = (seq >= 12000) & (np.arange(len(seq)) < lost)  # the circles, ramped up
     assert move.sum() > 1000 and np.ptp(target[move, 0]) > 0.04
     errs = []
     for lag in range(0, 150, 5):
@@ -123,11 +123,17 @@ def test_the_arm_follows_the_operator_and_stops_when_it_is_lost(franka_run: Path
         errs.append(np.sqrt(np.mean(np.sum((p[i] - target[i - lag]) ** 2, axis=1))))
     assert min(errs) < 2e-3, errs
     print(f"tracking: {1e3 * min(errs):.2f} mm RMS at a lag of {int(np.argmin(errs)) * 5} ticks")
-    # the operator gone: the robot side stops the arm within 25 mm, and it stays at rest
+    # the operator gone: the robot side notices within its link timeout (its own ticks) and
+    # brings the target to rest at its stop deceleration, so the arm stops within what the
+    # speed it had allows (plus 50 ms of the arm's lag and 2 mm), and it stays at rest
+    sc = load_scenario("franka-standin")
+    v = np.column_stack([r[f"v_ee_{a}_meas"] for a in "xyz"])
+    speed = float(np.linalg.norm(v[lost]))
+    bound = (speed * (sc.link_timeout + 0.05) + speed ** 2 / (2 * sc.safety.stop_deceleration)
+             + 0.002)
     after = p[lost:]
     assert len(after) > 1500
-    assert np.max(np.linalg.norm(after - after[0], axis=1)) < 0.025
-    v = np.column_stack([r[f"v_ee_{a}_meas"] for a in "xyz"])
+    assert np.max(np.linalg.norm(after - after[0], axis=1)) < bound, bound
     print(f"operator lost at tick {lost}: the arm at {1e3 * np.linalg.norm(v[lost]):.1f} mm/s "
           f"moved {1e3 * np.max(np.linalg.norm(after - after[0], axis=1)):.2f} mm after")
     assert np.max(np.linalg.norm(v[-500:], axis=1)) < 2e-3
@@ -155,7 +161,7 @@ def test_the_gripper_grasps_and_the_estimators_run_on_the_robots_signals(
     # the wrist force is the block's weight once the pedestal is gone, and the mass estimate
     # from it is the block's, within 10 %
     fz = r["f_wrist_z_meas"]
-    carry = (seq >= 5000) & (k < LOSE_AT)
+    carry = (seq >= 12000) & (k < LOSE_AT)
     assert abs(np.median(fz[carry]) - MASS * 9.81) < 0.1 * MASS * 9.81
     m = np.median(r["m_x_hat"][carry])
     assert abs(m - MASS) < 0.1 * MASS, m
