@@ -103,8 +103,10 @@ def test_the_arm_follows_the_operator_and_stops_when_it_is_lost(franka_run: Path
     s = json.loads((franka_run / "slave.json").read_text())
     be = s["backend"]
     why = (be, s["clock"]["missed_deadlines"])
-    # a tick per robot cycle: the side waited for each new state (a few may come two at a time)
-    assert be["ticks_without_a_new_state"] == 0, why
+    # a tick per robot cycle: the side waited for each new state. A host that stalls the
+    # stand-in for longer than the backend's WAIT (50 ms of the wall clock) gives a tick the
+    # newest state again, counted: two in 14,000 on a loaded CI machine, so rare is the claim
+    assert be["ticks_without_a_new_state"] <= 0.002 * s["clock"]["ticks"], why
     assert be["cycles_late"] < 0.01 * s["clock"]["ticks"], why
     assert be["arm"] == "stopped" and be["messages"] == []  # no reflex, no error
     r = _record(franka_run / "slave.parquet")
