@@ -70,7 +70,7 @@ def test_make_run_installs_every_extra_the_readme_names() -> None:
 
 def test_an_installed_wheel_carries_the_scenarios(tmp_path: Path) -> None:
     """``pip wheel .``, unpacked away from the clone: from another directory, ``paper`` is
-    found among the wheel's own files."""
+    found among the wheel's own files, and the studies' specs are in it."""
     import subprocess
     import sys
     import zipfile
@@ -82,8 +82,10 @@ def test_an_installed_wheel_carries_the_scenarios(tmp_path: Path) -> None:
     (wheel,) = (tmp_path / "w").glob("mmtele-*.whl")
     with zipfile.ZipFile(wheel) as z:
         shipped = {n for n in z.namelist() if n.startswith("mmtele/scenarios/")}
+        specs = {n for n in z.namelist() if n.startswith("mmtele/studies/specs/")}
         z.extractall(tmp_path / "site")
     assert {f"mmtele/scenarios/{p.name}" for p in (root / "scenarios").glob("*.yaml")} == shipped
+    assert specs == {"mmtele/studies/specs/estimators.yaml", "mmtele/studies/specs/delay.yaml"}
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     code = ("import mmtele.scenario as s; p = s.find_scenario('paper'); "

@@ -24,14 +24,14 @@ def _run(label: str) -> tuple[dict[str, Any], Any]:
     from mmtele.studies.mujoco_cases import case_figures, scenario
 
     choose_gl()
-    sc = scenario(dict(CASES)[label])
+    sc = scenario(label)
     r = MujocoSimulation(sc, keep=True).run()
     rec = Record(r.record, r.columns)
     metrics = compute_metrics(r.record, r.columns, sc, r.counters, r.wall_s)
     return case_figures(sc, rec, metrics), rec
 
 
-@pytest.mark.parametrize("label", [c[0] for c in CASES])
+@pytest.mark.parametrize("label", CASES)
 def test_a_mujoco_case_holds_its_grasp_and_its_estimators(label: str) -> None:
     fig, rec = _run(label)
     assert float(np.min(rec("F1_true"))) > 1.0  # the contact is never lost while held

@@ -5,7 +5,9 @@ smaller smoke run."""
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -13,12 +15,24 @@ from mmtele.cli import main
 
 
 @pytest.fixture(scope="module")
-def study(tmp_path_factory: pytest.TempPathFactory) -> dict:
+def client() -> Iterator[Any]:
+    """A two-worker local Dask cluster, as ``mmtele study`` makes on this machine."""
+    pytest.importorskip("distributed")
+    from dask.distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None, host="127.0.0.1") as cluster, \
+            Client(cluster) as c:
+        yield c
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory: pytest.TempPathFactory, client: Any) -> dict:
     from mmtele.studies.estimators import QUICK_METHODS, run_study
 
     out = tmp_path_factory.mktemp("study")
     run_study(out, seeds=3, cases_run=("grip held", "grip squeezed", "stiffness step"),
-              methods_run=QUICK_METHODS, references=True)
+              methods_run=QUICK_METHODS, references=True, client=client)
     assert (out / "report.html").is_file() and (out / "convergence_squeeze.png").is_file()
     return json.loads((out / "study.json").read_text())
 
@@ -66,10 +80,39 @@ def test_references_agree_with_batch_least_squares(study: dict) -> None:
         assert refs["padasip_max_rel_diff"] < 1e-9
 
 
-def test_delay_study_quick_writes_its_report(tmp_path: Path) -> None:
+def test_the_shipped_specs_run_what_the_studies_say() -> None:
+    from mmtele.studies import delay, estimators
+    from mmtele.sweeps.spec import expand
+
+    runs = expand(delay.study_spec())
+    assert len(runs) == 2 * 4 * 8
+    for r in runs:  # each condition's link, as the study states it
+        cond = delay.CONDITIONS[r.values["part"]]
+        for way in ("forward", "backward"):
+            link = r.scenario["channel"][way]
+            assert link["loss"] == cond["loss"]
+            assert link["jitter"] == pytest.approx(cond["jitter_fraction"] * link["delay"])
+    assert {round(2e3 * r.scenario["channel"]["forward"]["delay"]) for r in runs} == \
+        {0, 10, 50, 100, 200, 500, 1000, 2000}
+    runs = expand(estimators.study_spec(seeds=16))
+    cases = [r for r in runs if r.values["part"] == "cases"]
+    assert len(cases) == len(estimators.CASES) * len(estimators.METHODS) == 32
+    for r in runs:  # every method starts from the same mass guess, not the truth
+        if r.values["part"] in ("cases", "efficiency"):
+            assert r.scenario["estimation"]["inertial"]["m0"] == 0.5
+    eff = [r for r in runs if r.values["part"] == "efficiency"]
+    assert sorted({r.seed for r in eff}) == list(range(1, 17))
+    assert all(r.scenario["estimation"]["flexible"]["forgetting"] == 1.0 for r in eff)
+
+
+def test_delay_study_quick_writes_its_report_and_resumes(tmp_path: Path, client: Any) -> None:
     from mmtele.studies.delay import run_study
 
-    r = run_study(tmp_path, quick=True)
+    r = run_study(tmp_path, quick=True, client=client)
+    said: list[str] = []
+    again = run_study(tmp_path, quick=True, client=client, progress=said.append)
+    assert "0 runs done, 24 done before" in said, said  # the same study again: nothing runs
+    assert json.dumps(again["sweep"]) == json.dumps(r["sweep"])
     for name in ("study.json", "report.html", "transparency_grip.png", "stability_grip.png",
                  "force_jump.png"):
         assert (tmp_path / name).is_file()

@@ -60,12 +60,44 @@ def test_a_spec_expands_to_validated_runs_with_units(tmp_path: Path) -> None:
         [(pytest.approx(0.01), pytest.approx(0.01)), (pytest.approx(0.02), pytest.approx(0.02))]
 
 
+def test_cases_and_parts_expand_with_their_own_bases_tasks_and_seeds() -> None:
+    spec = SweepSpec.model_validate({
+        "name": "p", "base": "paper", "set": {"duration": "30 s"}, "seeds": [3],
+        "parts": [
+            {"name": "held", "cases": {"light": {"set": {"object.mass": "200 g"}},
+                                       "squeezed": {"base": "paper-squeeze"}},
+             "axes": {"channel.forward.delay": ["0 ms", "10 ms"]}},
+            {"name": "delay", "task": "delay.case", "base": "teleop", "seeds": [1, 2],
+             "set": {"duration": "2 s"}}]})
+    runs = expand(spec)
+    assert [(r.values.get("case"), r.values["part"], r.task, r.seed) for r in runs] == [
+        ("light", "held", "metrics", 3), ("light", "held", "metrics", 3),
+        ("squeezed", "held", "metrics", 3), ("squeezed", "held", "metrics", 3),
+        (None, "delay", "delay.case", 1), (None, "delay", "delay.case", 2)]
+    assert runs[0].scenario["object"]["mass"] == 0.2 and runs[2].scenario["object"]["mass"] \
+        == pytest.approx(0.305)
+    assert runs[2].scenario["operator"]["grip"] != runs[0].scenario["operator"]["grip"]
+    assert runs[4].scenario["duration"] == 2.0 and runs[0].scenario["duration"] == 30.0
+    # the same scenario under another task is another run
+    other = expand(SweepSpec.model_validate({"name": "q", "base": "teleop", "task": "delay.case",
+                                             "set": {"duration": "2 s"}, "seeds": [1]}))
+    plain = expand(SweepSpec.model_validate({"name": "q", "base": "teleop",
+                                             "set": {"duration": "2 s"}, "seeds": [1]}))
+    assert other[0].key == runs[4].key != plain[0].key
+
+
 @pytest.mark.parametrize(("text", "says"), [
     ("base: paper\naxes: {object.mas: [1, 2]}", "object.mas"),
     ("base: paper\naxes: {object.mass: {from: 1 s, to: 2 s, num: 3}}", "not a unit of mass"),
     ("base: paper\naxes: {object.mass: []}", "axis object.mass is empty"),
     ("base: paper\naxes: {object.mass: {from: 1 kg, to: 2 m, num: 3}}", "runs from a mass"),
-    ("base: paper\nzip: [{object.mass: [1, 2], seed: [1]}]", "one length"),
+    ("base: paper\nzip: [{object.mass: [1, 2], duration: [1 s]}]", "one length"),
+    ("base: paper\naxes: {seed: [1, 2]}", "the spec sets itself"),
+    ("base: paper\ntask: estimators.cases", "is not one of"),
+    ("parts: [{name: a, axes: {object.mass: [1]}}]", "has no base"),
+    ("base: paper\naxes: {object.mass: [1]}\nparts: [{name: a}]", "belong to each part"),
+    ("base: paper\nparts: [{name: a}, {name: a}]", "one name"),
+    ("base: paper\ncases: {x: {set: {object.mas: 1}}}", "object.mas"),
     ("base: paper\nseeds: 0", "seeds"),
     ("base: paper\naxis: {}", "axis"),
 ])
@@ -129,3 +161,39 @@ def test_dask_equals_sequential_survives_a_killed_worker_and_resumes(tmp_path: P
     assert len(table["run"]) == 8 and set(table["status"]) == {"ok"}
     assert sorted(set(table["sweep.channel.forward.delay.si"])) == [0.0, pytest.approx(0.02)]
     assert (tmp_path / "dask" / "report.html").is_file()
+
+
+def test_a_running_cluster_takes_the_sweep_by_its_address(tmp_path: Path) -> None:
+    """``--scheduler``: ``dask scheduler`` and ``dask worker`` as a lab starts them, on loopback."""
+    pytest.importorskip("distributed")
+    import socket
+    import subprocess
+    import sys
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    addr = f"tcp://127.0.0.1:{port}"
+    dask = str(Path(sys.executable).parent / "dask")
+    procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                               "--no-dashboard"], stderr=subprocess.DEVNULL)]
+    try:
+        procs.append(subprocess.Popen([dask, "worker", addr, "--nworkers", "1", "--nthreads",
+                                       "1", "--host", "127.0.0.1", "--no-dashboard"],
+                                      stderr=subprocess.DEVNULL))
+        spec = _spec(tmp_path, "base: paper\nset: {duration: 1 s, analysis.inertial_windows: {},"
+                               " analysis.flexible_windows: {}}\naxes: {object.mass: [250 g, "
+                               "400 g]}\n")
+        assert main(["sweep", str(spec), "--scheduler", addr, "--out", str(tmp_path / "o"),
+                     "--no-progress"]) == 0
+        import pyarrow.parquet as pq
+
+        table = pq.read_table(tmp_path / "o" / "results.parquet").to_pydict()
+        assert table["status"] == ["ok", "ok"] and table["sweep.object.mass.si"] == [0.25, 0.4]
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()

@@ -5,8 +5,8 @@
     mmtele run [SCENARIO] [--out DIR] [--set key.sub=value ...]   run into runs/<name>/
     mmtele report RUN_DIR                                         regenerate a run's report
     mmtele scenarios                                              list the scenarios
-    mmtele study estimators [--seeds N]                           the estimator study
-    mmtele study delay                                            architectures against delay
+    mmtele study estimators [--seeds N] [--scheduler ADDRESS]     the estimator study, on Dask
+    mmtele study delay [--scheduler ADDRESS]                      architectures against delay
     mmtele replay BAG_OR_RUN [--scenario S] [--topic OURS=THEIRS]  estimators over a recording
 
 Errors a user can cause (a bad scenario, a missing run folder) print one line and exit with
@@ -143,16 +143,21 @@ def _cmd_study(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(f"  {msg}", file=sys.stderr)
 
+    from mmtele.sweeps.spec import SweepError
+
+    if args.workers is not None and not 1 <= args.workers <= 1024:
+        raise SweepError(f"--workers {args.workers}: give 1 to 1024")
+    where = {"bar": not args.quiet, "scheduler": args.scheduler, "workers": args.workers}
     if args.study == "delay":
         from mmtele.studies import delay
 
-        results = delay.run_study(out, progress=say, quick=args.quick)
+        results = delay.run_study(out, progress=say, quick=args.quick, **where)
         summary_lines = delay.summary_lines
     else:
         from mmtele.studies import estimators
 
         results = estimators.run_study(out, seeds=args.seeds, progress=say, quick=args.quick,
-                                       mujoco=args.mujoco)
+                                       mujoco=args.mujoco, **where)
         summary_lines = estimators.summary_lines
     print("\n".join(summary_lines(results)))
     print(f"report: {out / 'report.html'}")
@@ -437,6 +442,10 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--mujoco", action="store_true",
                     help="estimators: also the MuJoCo cases, a Panda holding a flexcomp block "
                     "(the mujoco extra; about 8 minutes, with --quick one case)")
+    st.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                    help="a running Dask scheduler (tcp://host:8786); default: a local cluster")
+    st.add_argument("--workers", type=int, default=None,
+                    help="the local cluster's worker processes (default: one per core)")
     st.set_defaults(func=_cmd_study)
     sw = sub.add_parser("sweep", help="run a sweep spec on Dask (the sweep extra)")
     sw.add_argument("spec", help="a sweep spec (YAML; docs/sweeps.md)")

@@ -103,6 +103,8 @@ def needed(args: argparse.Namespace) -> list[tuple[str, str]]:
         out.append(("mujoco", "--view"))
     if command == "sweep":
         out.append(("sweep", "mmtele sweep"))
+    if command == "study":
+        out.append(("sweep", f"mmtele study {args.study}"))
     if command == "study" and getattr(args, "mujoco", False):
         out.append(("mujoco", "study --mujoco"))
     sets = [str(a).replace(" ", "") for a in getattr(args, "set", None) or []]

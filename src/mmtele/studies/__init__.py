@@ -1,1 +1,74 @@
-"""Studies: many runs of the simulator, compared, and written to one report."""
+"""Studies: many runs of the simulator, compared, and written to one report.
+
+Each study is a sweep spec shipped in the package (``studies/specs/<name>.yaml``): its runs go to
+Dask as any sweep's do (:mod:`mmtele.sweeps`), each computing the study's own figures (its
+task, :mod:`mmtele.sweeps.tasks`); the study reads the records back and writes its report.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Callable
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from mmtele.sweeps.spec import Run, SweepSpec, expand, spec_from_dict
+
+
+def shipped_spec(name: str) -> dict[str, Any]:
+    """The study's spec as parsed YAML (a fresh copy, to select from)."""
+    text = resources.files("mmtele.studies").joinpath(f"specs/{name}.yaml").read_text("utf-8")
+    data: dict[str, Any] = yaml.safe_load(text)
+    return copy.deepcopy(data)
+
+
+def part_of(data: dict[str, Any], name: str) -> dict[str, Any]:
+    """The part ``name`` of a parsed spec."""
+    return next(p for p in data["parts"] if p["name"] == name)
+
+
+def case_scenario(study: str, part: str, case: str, index: int = 0) -> Any:
+    """The scenario of one run of a shipped study (its ``index``-th in that case)."""
+    from mmtele.scenario import scenario_from_dict
+
+    data = shipped_spec(study)
+    p = part_of(data, part)
+    p["cases"] = {case: p["cases"][case]}
+    data["parts"] = [p]
+    run = expand(spec_from_dict(data, f"study {study}"), f"study {study}")[index]
+    return scenario_from_dict(run.scenario, f"study {study}: {case}")
+
+
+def run_study_spec(spec: SweepSpec, out: Path, progress: Callable[[str], None] | None = None,
+                   bar: bool = False, scheduler: str | None = None, workers: int | None = None,
+                   client: Any = None) -> list[tuple[Run, dict[str, Any]]]:
+    """Run ``spec`` on Dask into ``out`` (resuming what is done there; ``bar``: a progress bar);
+    every run with its figures. A run that failed stops the study by name (its record says
+    why; the next invocation runs it again)."""
+    from mmtele.errors import MmteleError
+    from mmtele.sweeps.runner import read_done, run_sweep
+
+    progress = progress or _quiet
+    progress(f"{spec.name}: its runs on Dask "
+             f"({'scheduler ' + scheduler if scheduler else 'a local cluster'})")
+    counts = run_sweep(spec, out, keep="none", scheduler=scheduler, workers=workers,
+                       progress=bar, client=client, results=False)
+    runs: list[Run] = counts["run_list"]
+    records = {d["key"]: d for d in read_done(out, runs)}
+    failed = [(r, records.get(r.key, {})) for r in runs if not records.get(r.key, {}).get("ok")]
+    if failed:
+        r, d = failed[0]
+        raise MmteleError(f"study {spec.name}: {len(failed)} of {len(runs)} runs failed; the "
+                          f"first, {r.values} seed {r.seed}: {d.get('error', 'no record')}")
+    progress(f"{counts['completed']} runs done, {counts['skipped']} done before")
+    return [(r, records[r.key]["metrics"]) for r in runs]
+
+
+def _quiet(_msg: str) -> None:
+    """A progress that says nothing (and shows no bar)."""
+
+
+__all__ = ["case_scenario", "part_of", "run_study_spec", "shipped_spec"]

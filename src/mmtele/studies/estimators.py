@@ -1,6 +1,11 @@
 """``mmtele study estimators``: every estimator on every case, against the truth, the Cramer-Rao
 bound, outside reference implementations and the thesis.
 
+The study is the sweep spec ``studies/specs/estimators.yaml``: its runs go to Dask together
+(a local cluster, or ``--scheduler``), each computing its figures on its worker (the tasks
+below), and the report is written from their records. Running it again into the same folder
+resumes: only what is not done runs.
+
 Cases (each a shipped scenario, some with overrides): the thesis experiment with the grip held
 (``paper``), with the grip squeezed (``paper-squeeze``), a noise sweep on the squeeze (every
 sensor's noise times 0.5, 2 and 4), a wrist-sensor bias, a step of the object's stiffness
@@ -38,41 +43,29 @@ from mmtele.analysis.metrics import convergence_time, window_mask
 from mmtele.analysis.summary import THESIS, Record, compute_metrics
 from mmtele.analysis.timeseries import write_metrics
 from mmtele.estimation.rls import RecursiveLeastSquares
-from mmtele.scenario import Scenario, load_scenario
+from mmtele.scenario import Scenario
 from mmtele.simulation import build
+from mmtele.studies import part_of, run_study_spec, shipped_spec
+from mmtele.sweeps.spec import Run, SweepSpec, spec_from_dict
 
-METHODS: list[tuple[str, str]] = [
-    ("thesis", "thesis"),
-    ("gauss_newton", "mass_bias"),
-    ("double_stage", "mass_bias"),
-    ("kelvin_voigt", "mass_bias"),
-]
-COMMON = ["estimation.inertial.m0=0.5"]
+TRACED = ("grip squeezed", "stiffness step", "grip held")
+"""The cases whose estimates the report draws over time (at 50 Hz)."""
 
 
-def noise_overrides(k: float) -> list[str]:
-    """Overrides that scale every sensor's noise by ``k`` (the noise cases of both studies)."""
-    return [f"sensors.finger_force.noise={0.01 * k}",
-            f"sensors.wrist_wrench.noise=[{0.03 * k}, {0.03 * k}, {0.03 * k}]",
-            f"sensors.ee_twist.noise=[{5e-4 * k}, {5e-4 * k}, {5e-4 * k}]"]
+def _cases_part() -> dict[str, Any]:
+    return part_of(shipped_spec("estimators"), "cases")
 
 
-CASES: list[tuple[str, str, list[str]]] = [
-    ("grip held", "paper", []),
-    ("grip squeezed", "paper-squeeze", []),
-    ("noise x0.5", "paper-squeeze", noise_overrides(0.5)),
-    ("noise x2", "paper-squeeze", noise_overrides(2.0)),
-    ("noise x4", "paper-squeeze", noise_overrides(4.0)),
-    ("wrist bias", "paper-squeeze", ["sensors.wrist_wrench.bias=[0.02, -0.02, 0.05]"]),
-    ("stiffness step", "paper-stiffness-step", []),
-    ("heavy object", "paper-heavy", []),
-]
+def _methods(part: dict[str, Any]) -> list[tuple[str, str]]:
+    z = part["zip"][0]
+    return list(zip(z["estimation.flexible.method"], z["estimation.inertial.method"],
+                    strict=True))
 
 
-def _scenario(base: str, extra: list[str], flex: str, inert: str,
-              more: list[str] | None = None) -> Scenario:
-    return load_scenario(base, [*COMMON, *extra, f"estimation.flexible.method={flex}",
-                                f"estimation.inertial.method={inert}", *(more or [])])
+METHODS: list[tuple[str, str]] = _methods(_cases_part())
+"""(flexible, inertial) method pairs, as the spec's ``cases`` part zips them."""
+CASES: tuple[str, ...] = tuple(_cases_part()["cases"])
+"""The case labels, in the spec's order."""
 
 
 def _mass_convergence(t: NDArray[np.float64], m: NDArray[np.float64], truth: float,
@@ -151,43 +144,60 @@ def _case_figures(sc: Scenario, rec: Record, metrics: dict[str, Any]) -> dict[st
     return out
 
 
-def _efficiency(seeds: int, progress: Callable[[str], None]) -> dict[str, Any]:
+def case_task(sc: Scenario, values: dict[str, Any]) -> dict[str, Any]:
+    """The ``estimators.case`` task: one estimator pair on one case, the study's figures (and,
+    for :data:`TRACED` cases, the estimates at 50 Hz)."""
+    r = build(sc).run()
+    metrics = compute_metrics(r.record, r.columns, sc, r.counters, r.wall_s)
+    rec = Record(r.record, r.columns)
+    out = _case_figures(sc, rec, metrics)
+    if values.get("case") in TRACED:
+        keep = slice(None, None, 20)  # 50 Hz is plenty for the figures
+        out["traces"] = {name: rec(name)[keep].tolist()
+                         for name in ("t", "K_hat", "n_hat", "B_hat", "m_x_hat", "K_true")}
+    return out
+
+
+def efficiency_task(sc: Scenario, values: dict[str, Any]) -> dict[str, Any]:
+    """The ``estimators.efficiency`` task: one seed's final estimates, and the Cramer-Rao bound
+    of its data (the study takes the first seed's)."""
+    r = build(sc).run()
+    rec = Record(r.record, r.columns)
+    finals = {p: float(rec(f"{p}_hat")[-1]) for p in ("K", "B", "n")}
+    finals["m"] = float(rec("m_x_hat")[-1])
+    c = sc.object.contact
+    a = np.column_stack([rec(f"a_obj_{ax}_true") for ax in "xyz"])
+    fb = flexible_crlb(rec("x1_true"), rec("x1dot_true"), c.K, c.B, c.n,
+                       sc.sensors.finger_force.noise)
+    sig_w = sc.sensors.wrist_wrench.noise[0]
+    # the mass_bias estimator's prior on each bias: P0 times its 0.1 N scale squared
+    prior = sc.estimation.inertial.P0 * 0.1**2
+    bound = {**{k: float(v) for k, v in fb.items()},
+             "m": float(inertial_crlb(a, sig_w, bias=True, bias_prior_var=prior)["m"]),
+             "m_no_prior": float(inertial_crlb(a, sig_w, bias=True)["m"]),
+             "m_axis_x": float(inertial_axis_crlb(a[:, 0], 0.0, sig_w))}
+    truth = {"K": c.K, "B": c.B, "n": c.n, "m": sc.object.mass}
+    return {"finals": finals, "bound": bound, "truth": truth}
+
+
+def _efficiency(runs: list[tuple[Run, dict[str, Any]]]) -> dict[str, Any]:
     """Spread of the final estimates over seeds, without forgetting, against the bound."""
-    no_forget = ["estimation.flexible.forgetting=1.0", "estimation.inertial.forgetting=1.0"]
     out: dict[str, Any] = {}
     bound: dict[str, float] | None = None
-    total = 2 * seeds
-    for i_method, (flex, inert) in enumerate(METHODS[:2]):
-        finals: dict[str, list[float]] = {"K": [], "B": [], "n": [], "m": []}
-        for seed in range(1, seeds + 1):
-            sc = _scenario("paper-squeeze", [f"seed={seed}"], flex, inert, no_forget)
-            r = build(sc).run()
-            rec = Record(r.record, r.columns)
-            for p in ("K", "B", "n"):
-                finals[p].append(float(rec(f"{p}_hat")[-1]))
-            finals["m"].append(float(rec("m_x_hat")[-1]))
-            if bound is None:
-                c = sc.object.contact
-                a = np.column_stack([rec(f"a_obj_{ax}_true") for ax in "xyz"])
-                fb = flexible_crlb(rec("x1_true"), rec("x1dot_true"), c.K, c.B, c.n,
-                                   sc.sensors.finger_force.noise)
-                sig_w = sc.sensors.wrist_wrench.noise[0]
-                # the mass_bias estimator's prior on each bias: P0 times its 0.1 N scale squared
-                prior = sc.estimation.inertial.P0 * 0.1**2
-                bound = {**fb,
-                         "m": inertial_crlb(a, sig_w, bias=True, bias_prior_var=prior)["m"],
-                         "m_no_prior": inertial_crlb(a, sig_w, bias=True)["m"],
-                         "m_axis_x": inertial_axis_crlb(a[:, 0], 0.0, sig_w)}
-            progress(f"[{i_method * seeds + seed}/{total}] efficiency {flex}/{inert} seed {seed}")
-        assert bound is not None
-        sc0 = load_scenario("paper-squeeze")
-        truth = {"K": sc0.object.contact.K, "B": sc0.object.contact.B,
-                 "n": sc0.object.contact.n, "m": sc0.object.mass}
+    by_method: dict[str, list[dict[str, Any]]] = {}
+    for run, fig in sorted(runs, key=lambda rf: rf[0].seed):
+        name = (f"{run.values['estimation.flexible.method']}/"
+                f"{run.values['estimation.inertial.method']}")
+        by_method.setdefault(name, []).append(fig)
+    if not by_method:
+        return out
+    first = next(iter(by_method.values()))[0]
+    bound, truth = first["bound"], first["truth"]
+    for name, figs in by_method.items():
+        inert = name.split("/")[1]
         res = {}
-        for p, vals in finals.items():
-            if p == "m_no_prior":
-                continue
-            arr = np.array(vals)
+        for p in ("K", "B", "n", "m"):
+            arr = np.array([f["finals"][p] for f in figs])
             var = float(np.var(arr, ddof=1)) if arr.size > 1 else float("nan")
             crlb = bound["m_axis_x"] if (p == "m" and inert == "thesis") else bound[p]
             res[p] = {"mean": float(arr.mean()), "bias_pct": 100.0 * (arr.mean() - truth[p])
@@ -197,19 +207,18 @@ def _efficiency(seeds: int, progress: Callable[[str], None]) -> dict[str, Any]:
                       else float("nan"),
                       # a variance from n seeds is known to about sqrt(2 / (n - 1))
                       "efficiency_rel_uncertainty": math.sqrt(2.0 / max(arr.size - 1, 1))}
-        out[f"{flex}/{inert}"] = res
-    if bound is not None:
-        out["bound_notes"] = {
-            "m_no_prior_std": math.sqrt(bound["m_no_prior"]),
-            "note": "mass_bias carries a prior on each bias (std 0.1 N at P0 = 1); its bound "
-                    "is the Bayesian one with that prior. Without it m and b_z are told apart "
-                    "by the horizontal motion alone."}
+        out[name] = res
+    out["bound_notes"] = {
+        "m_no_prior_std": math.sqrt(bound["m_no_prior"]),
+        "note": "mass_bias carries a prior on each bias (std 0.1 N at P0 = 1); its bound "
+                "is the Bayesian one with that prior. Without it m and b_z are told apart "
+                "by the horizontal motion alone."}
     return out
 
 
-def _references(progress: Callable[[str], None]) -> dict[str, Any]:
-    """Our RLS, padasip and statsmodels on the same filtered data, against batch LS."""
-    sc = load_scenario("paper-squeeze")
+def references_task(sc: Scenario, values: dict[str, Any]) -> dict[str, Any]:
+    """The ``estimators.references`` task: our RLS, padasip and statsmodels on the same
+    filtered data, against batch least squares."""
     r = build(sc).run()
     rec = Record(r.record, r.columns)
     x, xdot, F = rec("x_filt"), rec("xdot_filt"), rec("F1_filt")
@@ -259,7 +268,6 @@ def _references(progress: Callable[[str], None]) -> dict[str, Any]:
                 diff = np.abs(np.array(entry[impl]) - batch) / np.maximum(np.abs(batch), 1e-12)
                 entry[f"{impl}_max_rel_diff"] = float(diff.max())
         out[name] = entry
-        progress(f"reference {name}")
     return out
 
 
@@ -273,53 +281,83 @@ MIN_EFFICIENCY_SEEDS = 8
 ``sqrt(2 / (n - 1))``): the efficiency is then reported as not estimated."""
 
 
+def study_spec(seeds: int = 16, quick: bool = False, cases_run: tuple[str, ...] | None = None,
+               methods_run: list[tuple[str, str]] | None = None,
+               references: bool | None = None, mujoco: bool = False) -> SweepSpec:
+    """The shipped spec, with the parts and runs a :func:`run_study` call selects."""
+    data = shipped_spec("estimators")
+    methods = methods_run or (QUICK_METHODS if quick else METHODS)
+    wanted = cases_run or (QUICK_CASES if quick else CASES)
+    parts = []
+    cases = part_of(data, "cases")
+    cases["cases"] = {k: v for k, v in cases["cases"].items() if k in wanted}
+    cases["zip"] = [{"estimation.flexible.method": [f for f, _ in methods],
+                     "estimation.inertial.method": [i for _, i in methods]}]
+    if cases["cases"]:
+        parts.append(cases)
+    if seeds and not quick:
+        eff = part_of(data, "efficiency")
+        eff["seeds"] = list(range(1, seeds + 1))
+        parts.append(eff)
+    if references if references is not None else not quick:
+        parts.append(part_of(data, "references"))
+    if mujoco:
+        from mmtele.extras import require
+
+        require("mujoco", "the study's MuJoCo cases")
+        mj = part_of(data, "mujoco")
+        if quick:
+            mj["cases"] = {k: v for k, v in mj["cases"].items() if k in MUJOCO_QUICK}
+        parts.append(mj)
+    order = [p["name"] for p in data["parts"]]  # the spec's: its longest run first
+    data["parts"] = sorted(parts, key=lambda p: order.index(p["name"]))
+    return spec_from_dict(data, "study estimators")
+
+
+MUJOCO_QUICK = ("soft",)
+"""``--quick --mujoco``: the soft block alone."""
+
+
 def run_study(out_dir: Path, seeds: int = 16, progress: Callable[[str], None] | None = None,
               report: bool = True, quick: bool = False, cases_run: tuple[str, ...] | None = None,
               methods_run: list[tuple[str, str]] | None = None,
-              references: bool | None = None, mujoco: bool = False) -> dict[str, Any]:
-    """Run the study into ``out_dir``; returns its results. ``quick``: :data:`QUICK_CASES` with
+              references: bool | None = None, mujoco: bool = False, bar: bool = False,
+              scheduler: str | None = None, workers: int | None = None,
+              client: Any = None) -> dict[str, Any]:
+    """Run the study into ``out_dir`` on Dask (a local cluster of ``workers``, a running one at
+    ``scheduler``, or ``client``); returns its results. ``quick``: :data:`QUICK_CASES` with
     :data:`QUICK_METHODS`, no efficiency runs and no references, a smoke run. ``cases_run``,
     ``methods_run`` and ``references`` choose otherwise (the tests' selection). ``mujoco``: also
     the MuJoCo cases (:mod:`mmtele.studies.mujoco_cases`; the mujoco extra, a few minutes)."""
-    say = progress or (lambda _msg: None)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    spec = study_spec(seeds, quick, cases_run, methods_run, references, mujoco)
     t_start = time.perf_counter()
+    done = run_study_spec(spec, out_dir, progress, bar, scheduler, workers, client)
     cases: dict[str, Any] = {}
     traces: dict[str, dict[str, Any]] = {}
-    methods = methods_run or (QUICK_METHODS if quick else METHODS)
-    wanted = cases_run or (QUICK_CASES if quick else tuple(c[0] for c in CASES))
-    todo = [c for c in CASES if c[0] in wanted]
-    if references is None:
-        references = not quick
-    done = 0
-    for label, base, extra in todo:
-        cases[label] = {}
-        for flex, inert in methods:
-            sc = _scenario(base, extra, flex, inert)
-            r = build(sc).run()
-            metrics = compute_metrics(r.record, r.columns, sc, r.counters, r.wall_s)
-            rec = Record(r.record, r.columns)
-            cases[label][f"{flex}/{inert}"] = _case_figures(sc, rec, metrics)
-            if label in ("grip squeezed", "stiffness step", "grip held"):
-                keep = slice(None, None, 20)  # 50 Hz is plenty for the figures
-                traces.setdefault(label, {})[f"{flex}/{inert}"] = {
-                    name: rec(name)[keep] for name in ("t", "K_hat", "n_hat", "B_hat",
-                                                       "m_x_hat", "K_true")}
-            done += 1
-            say(f"[{done}/{len(todo) * len(methods)}] {label}: {flex}/{inert}")
-    if quick:
-        seeds = 0
+    for run, fig in done:
+        if run.values["part"] != "cases":
+            continue
+        label = run.values["case"]
+        name = f"{run.values['estimation.flexible.method']}/" \
+               f"{run.values['estimation.inertial.method']}"
+        fig = dict(fig)
+        tr = fig.pop("traces", None)
+        cases.setdefault(label, {})[name] = fig
+        if tr is not None:
+            traces.setdefault(label, {})[name] = {k: np.asarray(v, dtype=float)
+                                                  for k, v in tr.items()}
+    eff = [(r, f) for r, f in done if r.values["part"] == "efficiency"]
+    refs = [f for r, f in done if r.values["part"] == "references"]
     results: dict[str, Any] = {
         "cases": cases,
-        "efficiency": _efficiency(seeds, say) if seeds else {},
-        "references": _references(say) if references else {},
+        "efficiency": _efficiency(eff),
+        "references": refs[0] if refs else {},
         "thesis": THESIS,
-        "seeds": seeds,
+        "seeds": len({r.seed for r, _ in eff}),
     }
-    if mujoco:
-        from mmtele.studies.mujoco_cases import run_cases
-
-        results["mujoco"] = run_cases(say, quick=quick)
+    mj = {r.values["case"]: f for r, f in done if r.values["part"] == "mujoco"}
+    if mj:
+        results["mujoco"] = mj
     results["wall_s"] = time.perf_counter() - t_start
     write_metrics(out_dir / "study.json", results)
     if report:
@@ -361,4 +399,5 @@ def _p(v: Any) -> str:
     return f"{v:8.2f}%" if abs(v) < 1e4 else f"{v:8.1e}%"
 
 
-__all__ = ["CASES", "METHODS", "run_study", "summary_lines"]
+__all__ = ["CASES", "METHODS", "case_task", "efficiency_task", "references_task", "run_study",
+           "study_spec", "summary_lines"]

@@ -2,7 +2,8 @@
 estimators on a Panda holding a flexcomp block, per object class and noise level, against the
 batch least-squares reference of each run (:mod:`mmtele.analysis.reference_fit`).
 
-Every case runs the same 30 s protocol after the grasp and the lift: the grip squeezed and
+The cases are the ``mujoco`` part of the study's spec (``studies/specs/estimators.yaml``). Every
+case runs the same 30 s protocol after the grasp and the lift: the grip squeezed and
 released (3 mm at 0.25 Hz) from 1 s to 16 s, then held; the block carried in 50 mm circles at
 0.5 Hz from 18 s to 26 s; at rest after. Windows: ``squeezed`` 5-16 s, ``held`` 20-30 s,
 ``moving`` 18-26 s, ``rest`` 26-30 s.
@@ -26,8 +27,6 @@ fell below the grip width in contact.
 from __future__ import annotations
 
 import math
-import time
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -35,44 +34,35 @@ from numpy.typing import NDArray
 
 from mmtele.analysis.metrics import convergence_time, variation_error
 from mmtele.analysis.summary import Record, compute_metrics
-from mmtele.scenario import Scenario, load_scenario
-from mmtele.studies.estimators import noise_overrides
+from mmtele.scenario import Scenario
+from mmtele.studies import case_scenario, part_of, shipped_spec
 
-PROTOCOL = [
-    "duration=30", "robot.backend=mujoco", "estimation.beside=null",
-    "operator.grip=[{start: 1 s, duration: 15 s, frequency: 0.25 Hz, amplitude: 3 mm, "
-    "ramp: 1 s}]",
-    "operator.motion=[{start: 18 s, duration: 8 s, frequency: 0.5 Hz, "
-    "amplitude: [50 mm, 50 mm], phase: [0.0, 1.5708]}]",
-    "analysis.inertial_windows={moving: [18 s, 26 s], rest: [26 s, 30 s]}",
-    "analysis.flexible_windows={squeezed: [5 s, 16 s], held: [20 s, 30 s]}",
-    "analysis.inertial_views={}", "analysis.flexible_views={}",
-    "object.mujoco.count=3",
-    "estimation.flexible={method: gauss_newton, n_range: [0.5, 2.5], noise: 0.3}",
-    "estimation.inertial={method: mass_bias, m0: 0.5}",
-]
-"""The protocol, on the finer block (3 x 3 x 3 vertices): the coarse one touches each pad along
-one edge only, pivots on it and slides 7-8 mm down the pads in the lift (docs/mujoco.md). Change
-detection is on, at its default threshold, with its arming rule
-(:mod:`mmtele.estimation.info_rls`)."""
+CASES: tuple[str, ...] = tuple(part_of(shipped_spec("estimators"), "mujoco")["cases"])
+"""The case labels of the spec's ``mujoco`` part (its ``set`` is the protocol, on the finer
+block, 3 x 3 x 3 vertices: the coarse one touches each pad along one edge only, pivots on it
+and slides 7-8 mm down the pads in the lift, docs/mujoco.md). Change detection is on, at its
+default threshold, with its arming rule (:mod:`mmtele.estimation.info_rls`)."""
 T_SQUEEZE, T_SQUEEZE_END, T_MOTION = 1.0, 16.0, 18.0
 
 
-CASES: list[tuple[str, list[str]]] = [
-    ("soft", []),
-    ("soft, noise x4", noise_overrides(4.0)),
-    ("stiffer (400 kPa)", ["object.mujoco.young=4e5"]),
-    ("stiffer, noise x4", ["object.mujoco.young=4e5", *noise_overrides(4.0)]),
-    ("heavier (1 kg)", ["object.mass=1.0"]),
-    ("heavier, noise x4", ["object.mass=1.0", *noise_overrides(4.0)]),
-    ("soft, width online", ["estimation.flexible.refine_width=true",
-                            "estimation.flexible.width=61 mm"]),
-]
-QUICK = ("soft",)
+def scenario(label: str) -> Scenario:
+    """The scenario of the MuJoCo case ``label``."""
+    sc: Scenario = case_scenario("estimators", "mujoco", label)
+    return sc
 
 
-def scenario(extra: list[str]) -> Scenario:
-    return load_scenario("paper-squeeze", [*PROTOCOL, *extra])
+def case_task(sc: Scenario, values: dict[str, Any]) -> dict[str, Any]:
+    """The ``estimators.mujoco`` task: one MuJoCo case's figures."""
+    from mmtele.backends.mujoco_frames import choose_gl
+    from mmtele.extras import require
+
+    require("mujoco", "the study's MuJoCo cases")
+    choose_gl()
+    from mmtele.simulation.mujoco_run import MujocoSimulation
+
+    r = MujocoSimulation(sc, keep=True).run()
+    metrics = compute_metrics(r.record, r.columns, sc, r.counters, r.wall_s)
+    return case_figures(sc, Record(r.record, r.columns), metrics)
 
 
 def _at(t: NDArray[np.float64], v: NDArray[np.float64], when: float) -> float:
@@ -143,29 +133,6 @@ def case_figures(sc: Scenario, rec: Record, metrics: dict[str, Any]) -> dict[str
     return out
 
 
-def run_cases(progress: Callable[[str], None] | None = None,
-              quick: bool = False) -> dict[str, Any]:
-    """Every MuJoCo case (:data:`QUICK` with ``quick``); returns ``{label: figures}``."""
-    from mmtele.backends.mujoco_frames import choose_gl
-    from mmtele.extras import require
-
-    require("mujoco", "the study's MuJoCo cases")
-    choose_gl()
-    from mmtele.simulation.mujoco_run import MujocoSimulation
-
-    say = progress or (lambda _msg: None)
-    todo = [c for c in CASES if not quick or c[0] in QUICK]
-    out: dict[str, Any] = {}
-    for i, (label, extra) in enumerate(todo):
-        sc = scenario(extra)
-        t0 = time.perf_counter()
-        r = MujocoSimulation(sc, keep=True).run()
-        metrics = compute_metrics(r.record, r.columns, sc, r.counters, r.wall_s)
-        out[label] = case_figures(sc, Record(r.record, r.columns), metrics)
-        say(f"[MuJoCo {i + 1}/{len(todo)}] {label} ({time.perf_counter() - t0:.0f} s)")
-    return out
-
-
 TARGETS = {"K_error_pct": 2.0, "n_error_pct": 2.0, "B_error_pct": 10.0,
            "force_error_of_variation_pct": 1.0, "K_within_2pct_after_squeeze_s": 5.0,
            "mass_within_1pct_after_motion_s": 1.0, "mass_worst_error_moving_pct": 1.0}
@@ -208,5 +175,4 @@ def table_html(cases: dict[str, Any]) -> str:
               "<th>resets</th></tr>" + "".join(rows) + "</table>")
 
 
-__all__ = ["CASES", "PROTOCOL", "TARGETS", "case_figures", "run_cases", "scenario",
-           "table_html"]
+__all__ = ["CASES", "TARGETS", "case_figures", "case_task", "scenario", "table_html"]

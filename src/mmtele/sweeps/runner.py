@@ -21,8 +21,9 @@ recorded as failed, with its error, and counted; the sweep goes on.
 
 **Resume.** Each finished run writes ``done/<key>.json`` (its swept values, seed and metrics)
 under the sweep's folder, atomically, before it counts as done. A second invocation of the same
-spec skips every run whose key is there; an interrupted sweep resumes where it stopped. The
-table (``results.parquet``) is rebuilt from ``done/`` at the end of every invocation.
+spec skips every run whose key is there and ran (a failed run runs again); an interrupted
+sweep resumes where it stopped. The table (``results.parquet``) is rebuilt from ``done/`` at
+the end of every invocation.
 
 **What is kept** per run (``--keep``): ``none`` (the default: only its row), ``metrics`` (its
 folder with ``metrics.json`` and the scenario), ``full`` (its folder as ``mmtele run`` leaves
@@ -60,12 +61,23 @@ def warm() -> str:
 
 
 def run_one(run: dict[str, Any], root: str, keep: str) -> dict[str, Any]:
-    """One run (a task on a worker): its metrics, or its error."""
+    """One run (a task on a worker): its metrics (or its task's figures), or its error."""
     from mmtele.runs import execute
     from mmtele.scenario import scenario_from_dict
 
     sc = scenario_from_dict(run["scenario"], f"sweep run {run['key']}")
     t0 = time.perf_counter()
+    task = run.get("task", "metrics")
+    if task != "metrics":
+        from mmtele.sweeps.tasks import task_function
+
+        try:
+            figures = task_function(task)(sc, run.get("values", {}))
+            return {"ok": True, "metrics": figures, "wall_s": time.perf_counter() - t0,
+                    "worker": os.getpid()}
+        except Exception as exc:  # noqa: BLE001 - a failed run is recorded, the sweep goes on
+            return {"ok": False, "error": f"{type(exc).__name__}: {exc}",
+                    "wall_s": time.perf_counter() - t0, "worker": os.getpid()}
     out = Path(root) / "runs" / run["key"] if keep != "none" else \
         Path(tempfile.mkdtemp(prefix=f"mmtele-sweep-{run['key']}-"))
     try:
@@ -82,11 +94,16 @@ def run_one(run: dict[str, Any], root: str, keep: str) -> dict[str, Any]:
             shutil.rmtree(out, ignore_errors=True)
 
 
-def _readable(p: Path) -> bool:
+def _payload(r: Run) -> dict[str, Any]:
+    return {"key": r.key, "scenario": r.scenario, "task": r.task, "values": r.values}
+
+
+def _readable(p: Path, ok: bool = False) -> bool:
     try:
-        return isinstance(json.loads(p.read_text(encoding="utf-8")), dict)
+        d = json.loads(p.read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return False
+    return isinstance(d, dict) and (not ok or d.get("ok") is True)
 
 
 def _write_done(done: Path, run: Run, result: dict[str, Any]) -> None:
@@ -112,9 +129,10 @@ def _client(scheduler: str | None, workers: int | None) -> Any:
 
 def run_sweep(spec: SweepSpec, out: Path, keep: str = "none", scheduler: str | None = None,
               workers: int | None = None, progress: bool = True,
-              client: Any = None) -> dict[str, Any]:
+              client: Any = None, results: bool = True) -> dict[str, Any]:
     """Run every run of ``spec`` not yet done under ``out``; write the table and the report
-    data; return counts."""
+    (unless ``results`` is false: a study writes its own); return counts and the runs
+    (``counts["run_list"]``, in the spec's order)."""
     from mmtele.sweeps.results import write_results
 
     if keep not in KEEP:
@@ -128,9 +146,11 @@ def run_sweep(spec: SweepSpec, out: Path, keep: str = "none", scheduler: str | N
     except OSError as exc:
         raise SweepError(f"cannot write the sweep's folder {str(out)!r}: "
                          f"{exc.strerror}") from None
-    have = {p.stem for p in done.glob("*.json") if _readable(p)}  # a damaged one runs again
+    # a damaged record runs again, and so does a failed run (its cause may have been the host)
+    have = {p.stem for p in done.glob("*.json") if _readable(p, ok=True)}
     todo = [r for r in runs if r.key not in have]
-    counts = {"runs": len(runs), "skipped": len(runs) - len(todo), "completed": 0, "failed": 0}
+    counts: dict[str, Any] = {"runs": len(runs), "skipped": len(runs) - len(todo),
+                              "completed": 0, "failed": 0}
     if todo:
         own = client is None
         client = client or _client(scheduler, workers)
@@ -143,8 +163,21 @@ def run_sweep(spec: SweepSpec, out: Path, keep: str = "none", scheduler: str | N
                 cluster = getattr(client, "cluster", None)
                 if cluster is not None:
                     cluster.close()
-    write_results(out, runs)
+    if results:
+        write_results(out, runs)
+    counts["run_list"] = runs
     return counts
+
+
+def read_done(out: Path, runs: list[Run]) -> list[dict[str, Any]]:
+    """The records of ``runs`` under ``out`` (``{key, values, seed, ok, metrics|error}``), in
+    order; a run not done (or whose record is damaged) has none."""
+    records = []
+    for r in runs:
+        p = out / "done" / f"{r.key}.json"
+        if _readable(p):
+            records.append(json.loads(p.read_text(encoding="utf-8")))
+    return records
 
 
 def _run_all(client: Any, todo: list[Run], out: Path, keep: str, done: Path,
@@ -154,7 +187,7 @@ def _run_all(client: Any, todo: list[Run], out: Path, keep: str, done: Path,
 
     futures = {}
     for r in todo:
-        f = client.submit(run_one, {"key": r.key, "scenario": r.scenario}, str(out), keep,
+        f = client.submit(run_one, _payload(r), str(out), keep,
                           key=f"mmtele-run-{r.key}", pure=False)
         futures[f] = r
     bar = tqdm(total=len(todo), unit="run", disable=not progress, dynamic_ncols=True)
@@ -185,11 +218,11 @@ def sequential(spec: SweepSpec, out: Path, keep: str = "none",
     done = out / "done"
     done.mkdir(parents=True, exist_ok=True)
     for r in runs:
-        _write_done(done, r, run_one({"key": r.key, "scenario": r.scenario}, str(out), keep))
+        _write_done(done, r, run_one(_payload(r), str(out), keep))
         if progress is not None:
             progress(r.key)
     write_results(out, runs)
     return {"runs": len(runs)}
 
 
-__all__ = ["KEEP", "run_one", "run_sweep", "sequential", "warm"]
+__all__ = ["KEEP", "read_done", "run_one", "run_sweep", "sequential", "warm"]

@@ -13,13 +13,22 @@ seeds; and the runs it makes.
       - {object.mass: [200 g, 305 g, 1 kg], object.contact.K: [5e4, 8e4, 2e5]}
     seeds: 4                           # seeds 0..3 (or a list)
 
+**Cases** are named variants that a grid cannot express, each its own base and overrides
+(``cases: {held: {base: paper}, squeezed: {base: paper-squeeze, set: {...}}}``); they are a
+swept key of their own, ``case``, crossed with the axes. **Parts** are sweeps of their own in
+one spec, each with its own axes, cases, seeds and task (the top level's ``base``, ``set``,
+``seeds`` and ``task`` are their defaults); their runs go to the cluster together, and their
+name is the swept key ``part``. A **task** says what a run computes: ``metrics`` (the default:
+``metrics.json``, as ``mmtele run`` writes it) or one of the studies' own
+(:data:`mmtele.sweeps.tasks.TASKS`).
+
 An axis is a list of values, or a range ``{from, to, num}`` whose ends carry the same kind of
 unit (``0 ms`` to ``2 s``); a range's values are written with the SI unit of that kind, so a key
 of another kind refuses them by name. Every run's scenario is built and validated before
 anything runs: an unknown key, a bad unit, a value out of range or an empty axis is a
 :class:`SweepError` naming the spec and the key.
 
-A run is keyed by the SHA-256 of its resolved scenario (as JSON) and mmtele's version
+A run is keyed by the SHA-256 of its resolved scenario (as JSON), its task and mmtele's version
 (:attr:`Run.key`): the same run in another sweep, or the same sweep again, has the same key.
 """
 
@@ -52,31 +61,105 @@ class Range(BaseModel):
     num: int = Field(ge=1, le=100_000)
 
 
+NAME = r"^[A-Za-z0-9_][A-Za-z0-9_. -]*$"
+RESERVED = ("case", "part", "seed")
+"""Swept keys a spec sets itself: a case's name, a part's name, the seed."""
+
+
+def _check_seeds(s: int | list[int] | None) -> None:
+    if isinstance(s, int) and not 1 <= s <= 100_000:
+        raise ValueError(f"seeds: {s} must be 1 to 100000 (or a list of seeds)")
+    if isinstance(s, list) and (not s or min(s) < 0 or len(set(s)) != len(s)):
+        raise ValueError("seeds: a list of distinct seeds >= 0, not empty")
+
+
+def _check_task(task: str | None) -> None:
+    from mmtele.sweeps.tasks import TASKS
+
+    if task is not None and task not in TASKS:
+        raise ValueError(f"task: {task!r} is not one of {', '.join(TASKS)}")
+
+
+def _check_keys(axes: dict[str, Any], zipped: list[dict[str, Any]]) -> None:
+    for key in [*axes, *(k for g in zipped for k in g)]:
+        if key in RESERVED:
+            raise ValueError(f"{key!r} is a swept key the spec sets itself (cases, parts, "
+                             f"seeds), not an axis")
+
+
+class Case(BaseModel):
+    """A named variant: its own base scenario (default: its part's) and overrides."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    base: str | None = Field(None, min_length=1)
+    set: dict[str, Any] = {}
+
+
+class Part(BaseModel):
+    """A sweep of its own inside a spec (see the module's docstring)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    name: str = Field(min_length=1, max_length=100, pattern=NAME)
+    base: str | None = Field(None, min_length=1)
+    set: dict[str, Any] = {}
+    axes: dict[str, list[Any] | Range] = {}
+    zip: list[dict[str, list[Any] | Range]] = []
+    cases: dict[str, Case] = {}
+    seeds: int | list[int] | None = None
+    task: str | None = None
+
+    @model_validator(mode="after")
+    def _valid(self) -> Part:
+        _check_seeds(self.seeds)
+        _check_task(self.task)
+        _check_keys(self.axes, self.zip)
+        return self
+
+
 class SweepSpec(BaseModel):
     """The spec as written (see the module's docstring)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     name: str = Field(min_length=1, max_length=100, pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
-    base: str = Field(min_length=1)
+    base: str | None = Field(None, min_length=1)
     description: str = ""
     set: dict[str, Any] = {}
     axes: dict[str, list[Any] | Range] = {}
     zip: list[dict[str, list[Any] | Range]] = []
+    cases: dict[str, Case] = {}
+    parts: list[Part] = []
     seeds: int | list[int] = Field(1)
+    task: str = "metrics"
 
     @model_validator(mode="after")
-    def _seeds(self) -> SweepSpec:
-        s = self.seeds
-        if isinstance(s, int) and not 1 <= s <= 100_000:
-            raise ValueError(f"seeds: {s} must be 1 to 100000 (or a list of seeds)")
-        if isinstance(s, list) and (not s or min(s) < 0 or len(set(s)) != len(s)):
-            raise ValueError("seeds: a list of distinct seeds >= 0, not empty")
+    def _valid(self) -> SweepSpec:
+        _check_seeds(self.seeds)
+        _check_task(self.task)
+        _check_keys(self.axes, self.zip)
+        if self.parts and (self.axes or self.zip or self.cases):
+            raise ValueError("a spec with parts sweeps in its parts: axes, zip and cases "
+                             "belong to each part")
+        names = [p.name for p in self.parts]
+        if len(set(names)) != len(names):
+            raise ValueError(f"parts: two parts have one name ({names})")
+        parts: list[Part | SweepSpec] = [*self.parts] or [self]
+        for part in parts:
+            bases = [c.base for c in part.cases.values()] or [None]
+            if any((b or part.base or self.base) is None for b in bases):
+                raise ValueError("base: a run has no base scenario (set base at the top, in "
+                                 "its part or in its case)")
         return self
 
     @property
     def seed_list(self) -> list[int]:
-        return list(range(self.seeds)) if isinstance(self.seeds, int) else list(self.seeds)
+        return _seed_list(self.seeds)
+
+
+def _seed_list(seeds: int | list[int]) -> list[int]:
+    return list(range(seeds)) if isinstance(seeds, int) else list(seeds)
 
 
 def _kind_of(unit: str, where: str) -> str:
@@ -125,11 +208,12 @@ class Run:
     """One run of a sweep: its swept values (key -> value as written), seed, overrides, key."""
 
     index: int
-    values: dict[str, Any]
+    values: dict[str, Any]  # with ``part`` and ``case`` where the spec has them
     seed: int
     overrides: tuple[str, ...]
     key: str
     scenario: dict[str, Any]  # the resolved scenario, JSON-able
+    task: str = "metrics"
 
 
 def _override(key: str, value: Any) -> str:
@@ -153,12 +237,35 @@ def load_spec(path: Path) -> SweepSpec:
     if not isinstance(data, dict):
         raise SweepError(f"sweep spec {str(path)!r} must be a mapping")
     data.setdefault("name", path.stem)
+    return spec_from_dict(data, f"sweep spec {str(path)!r}")
+
+
+def spec_from_dict(data: dict[str, Any], where: str) -> SweepSpec:
+    """A spec from its parsed YAML (raises :class:`SweepError` in one line)."""
     try:
         return SweepSpec.model_validate(data)
     except ValidationError as exc:
         e = exc.errors()[0]
         loc = ".".join(str(p) for p in e["loc"])
-        raise SweepError(f"sweep spec {str(path)!r}: {loc}: {e['msg']}") from None
+        raise SweepError(f"{where}: {loc}: {e['msg']}") from None
+
+
+def _grid(part: Part | SweepSpec, where: str) -> list[list[dict[str, Any]]]:
+    """The groups whose product is the part's runs: cases, then axes, then zipped groups."""
+    groups: list[list[dict[str, Any]]] = []
+    if part.cases:
+        groups.append([{"case": name} for name in part.cases])
+    for key, axis in part.axes.items():
+        groups.append([{key: v} for v in axis_values(key, axis, where)])
+    for i, group in enumerate(part.zip):
+        cols = {k: axis_values(k, a, f"{where}: zip[{i}]") for k, a in group.items()}
+        lengths = {len(v) for v in cols.values()}
+        if not cols or len(lengths) != 1:
+            raise SweepError(f"{where}: zip[{i}]'s axes must have one length, got "
+                             f"{ {k: len(v) for k, v in cols.items()} }")
+        n = lengths.pop()
+        groups.append([{k: v[j] for k, v in cols.items()} for j in range(n)])
+    return groups
 
 
 def expand(spec: SweepSpec, where: str = "sweep") -> list[Run]:
@@ -167,39 +274,42 @@ def expand(spec: SweepSpec, where: str = "sweep") -> list[Run]:
     from mmtele import __version__
     from mmtele.scenario import load_scenario
 
-    fixed = [_override(k, v) for k, v in spec.set.items()]
-    groups: list[list[dict[str, Any]]] = []
-    for key, axis in spec.axes.items():
-        groups.append([{key: v} for v in axis_values(key, axis, where)])
-    for i, group in enumerate(spec.zip):
-        cols = {k: axis_values(k, a, f"{where}: zip[{i}]") for k, a in group.items()}
-        lengths = {len(v) for v in cols.values()}
-        if not cols or len(lengths) != 1:
-            raise SweepError(f"{where}: zip[{i}]'s axes must have one length, got "
-                             f"{ {k: len(v) for k, v in cols.items()} }")
-        n = lengths.pop()
-        groups.append([{k: v[j] for k, v in cols.items()} for j in range(n)])
     runs: list[Run] = []
     seen: dict[str, int] = {}
-    for combo in itertools.product(*groups) if groups else [()]:
-        values: dict[str, Any] = {}
-        for part in combo:
-            values.update(part)
-        for seed in spec.seed_list:
-            overrides = (*fixed, *(_override(k, v) for k, v in values.items()), f"seed={seed}")
-            try:
-                sc = load_scenario(spec.base, list(overrides))
-            except ScenarioError as exc:
-                raise SweepError(f"{where}: run {values or ''} seed {seed}: {exc}") from None
-            resolved = sc.model_dump(mode="json")
-            blob = json.dumps({"scenario": resolved, "mmtele": __version__}, sort_keys=True)
-            key = hashlib.sha256(blob.encode()).hexdigest()[:20]
-            if key in seen:
-                raise SweepError(f"{where}: runs {seen[key]} and {len(runs)} are the same "
-                                 f"scenario ({values}, seed {seed})")
-            seen[key] = len(runs)
-            runs.append(Run(len(runs), dict(values), seed, overrides, key, resolved))
+    parts: list[Part | SweepSpec] = [*spec.parts] or [spec]
+    for part in parts:
+        in_part = where if part is spec else f"{where}: part {part.name}"
+        fixed = {**spec.set, **part.set} if part is not spec else dict(spec.set)
+        task = (part.task if isinstance(part, Part) else None) or spec.task
+        seeds = _seed_list(part.seeds if part.seeds is not None else spec.seeds)
+        groups = _grid(part, in_part)
+        for combo in itertools.product(*groups) if groups else [()]:
+            values: dict[str, Any] = {"part": part.name} if part is not spec else {}
+            for chunk in combo:
+                values.update(chunk)
+            case = part.cases.get(values.get("case", ""), Case())
+            base = case.base or part.base or spec.base
+            assert base is not None  # the spec's validator saw to it
+            swept = {k: v for k, v in values.items() if k not in RESERVED}
+            for seed in seeds:
+                overrides = (*(_override(k, v) for k, v in {**fixed, **case.set}.items()),
+                             *(_override(k, v) for k, v in swept.items()), f"seed={seed}")
+                try:
+                    sc = load_scenario(base, list(overrides))
+                except ScenarioError as exc:
+                    raise SweepError(f"{in_part}: run {values or ''} seed {seed}: "
+                                     f"{exc}") from None
+                resolved = sc.model_dump(mode="json")
+                blob = json.dumps({"scenario": resolved, "task": task, "mmtele": __version__},
+                                  sort_keys=True)
+                key = hashlib.sha256(blob.encode()).hexdigest()[:20]
+                if key in seen:
+                    raise SweepError(f"{in_part}: runs {seen[key]} and {len(runs)} are the "
+                                     f"same scenario and task ({values}, seed {seed})")
+                seen[key] = len(runs)
+                runs.append(Run(len(runs), dict(values), seed, overrides, key, resolved, task))
     return runs
 
 
-__all__ = ["Run", "SweepError", "SweepSpec", "axis_values", "expand", "load_spec"]
+__all__ = ["Case", "Part", "Run", "SweepError", "SweepSpec", "axis_values", "expand",
+           "load_spec", "spec_from_dict"]
