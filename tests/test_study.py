@@ -37,8 +37,10 @@ def study(tmp_path_factory: pytest.TempPathFactory, client: Any) -> dict:
     return json.loads((out / "study.json").read_text())
 
 
-def test_quick_is_a_smoke_run_that_says_what_it_left_out(tmp_path: Path) -> None:
-    assert main(["study", "estimators", "--quick", "--quiet", "--out", str(tmp_path)]) == 0
+def test_quick_is_a_smoke_run_that_says_what_it_left_out(tmp_path: Path, client: Any) -> None:
+    # the command line, on a running cluster (the fixture's) by its address
+    assert main(["study", "estimators", "--quick", "--quiet", "--out", str(tmp_path),
+                 "--scheduler", client.scheduler.address]) == 0
     r = json.loads((tmp_path / "study.json").read_text())
     assert set(r["cases"]) == {"grip held", "grip squeezed"} and r["efficiency"] == {}
     assert "No (a quick study): seeds" in (tmp_path / "report.html").read_text()
