@@ -12,6 +12,7 @@ from typing import Any
 import pytest
 
 from mmtele.cli import main
+from mmtele.studies import Where
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +33,7 @@ def study(tmp_path_factory: pytest.TempPathFactory, client: Any) -> dict:
 
     out = tmp_path_factory.mktemp("study")
     run_study(out, seeds=3, cases_run=("grip held", "grip squeezed", "stiffness step"),
-              methods_run=QUICK_METHODS, references=True, client=client)
+              methods_run=QUICK_METHODS, references=True, where=Where(client=client))
     assert (out / "report.html").is_file() and (out / "convergence_squeeze.png").is_file()
     return json.loads((out / "study.json").read_text())
 
@@ -110,9 +111,9 @@ def test_the_shipped_specs_run_what_the_studies_say() -> None:
 def test_delay_study_quick_writes_its_report_and_resumes(tmp_path: Path, client: Any) -> None:
     from mmtele.studies.delay import run_study
 
-    r = run_study(tmp_path, quick=True, client=client)
+    r = run_study(tmp_path, quick=True, where=Where(client=client))
     said: list[str] = []
-    again = run_study(tmp_path, quick=True, client=client, progress=said.append)
+    again = run_study(tmp_path, quick=True, where=Where(client=client), progress=said.append)
     assert "0 runs done, 24 done before" in said, said  # the same study again: nothing runs
     assert json.dumps(again["sweep"]) == json.dumps(r["sweep"])
     for name in ("study.json", "report.html", "transparency_grip.png", "stability_grip.png",

@@ -147,17 +147,19 @@ def _cmd_study(args: argparse.Namespace) -> int:
 
     if args.workers is not None and not 1 <= args.workers <= 1024:
         raise SweepError(f"--workers {args.workers}: give 1 to 1024")
-    where = {"bar": not args.quiet, "scheduler": args.scheduler, "workers": args.workers}
+    from mmtele.studies import Where
+
+    where = Where(args.scheduler, args.workers, bar=not args.quiet)
     if args.study == "delay":
         from mmtele.studies import delay
 
-        results = delay.run_study(out, progress=say, quick=args.quick, **where)
+        results = delay.run_study(out, progress=say, quick=args.quick, where=where)
         summary_lines = delay.summary_lines
     else:
         from mmtele.studies import estimators
 
         results = estimators.run_study(out, seeds=args.seeds, progress=say, quick=args.quick,
-                                       mujoco=args.mujoco, **where)
+                                       mujoco=args.mujoco, where=where)
         summary_lines = estimators.summary_lines
     print("\n".join(summary_lines(results)))
     print(f"report: {out / 'report.html'}")
@@ -176,7 +178,7 @@ def _net(args: argparse.Namespace) -> Any:
         raise MmteleError("TLS needs --tls-ca, the certificate authority the peers trust")
     return Net(args.prefix, tuple(args.listen), tuple(args.connect),
                Path(args.key_file) if args.key_file else None, tls,
-               bool(getattr(args, "take_over", False)))
+               bool(getattr(args, "take_over", False)), args.zenoh_transport == "lowlatency")
 
 
 def _cmd_side(args: argparse.Namespace) -> int:
@@ -248,6 +250,9 @@ def _security_args(p: argparse.ArgumentParser, operator: bool = False) -> None:
     p.add_argument("--tls-key", default=None, metavar="PEM", help="its private key")
     p.add_argument("--mtls", action="store_true",
                    help="mutual TLS: a listener asks every peer for a certificate")
+    p.add_argument("--zenoh-transport", choices=["lowlatency", "default"], default="lowlatency",
+                   help="Zenoh's unicast transport: lowlatency (no batching or priorities; "
+                   "the default) or Zenoh's default one; every peer must use the same")
     if operator:
         p.add_argument("--take-over", action="store_true",
                        help="take the robot side from another operator that is still there "
@@ -266,9 +271,25 @@ def _cmd_teleop(args: argparse.Namespace) -> int:
         raise MmteleError(f"--rtt {args.rtt!r}: give a round trip above 0 and at most 10 s, "
                           "or none")
     out = Path(args.out) if args.out else _fresh_folder(Path("runs"), "teleop")
-    s = teleop(args.scenario, _with_backend(args), args.duration, rtt, out,
-               report=not args.no_report, foxglove=args.foxglove, pin=not args.no_pin,
-               force=args.force)
+    if args.netns:
+        from mmtele.runtime.netns import Hosts
+
+        if args.foxglove is not None:
+            raise MmteleError("--foxglove serves on this machine's loopback, which a side in "
+                              "its own namespace cannot reach: leave one of them out")
+        with Hosts() as hosts:
+            s = teleop(args.scenario, _with_backend(args), args.duration, rtt, out.resolve(),
+                       report=not args.no_report, pin=not args.no_pin, force=args.force,
+                       hosts=hosts)
+        print(f"two hosts: the operator side at {hosts.address['master']}, the relay at "
+              f"{hosts.address['relay_master']} and {hosts.address['relay_slave']}, the robot "
+              f"side at {hosts.address['slave']}, with mutual TLS; the operator's link carried "
+              f"{s['veth_bytes']['master']['tx_bytes']} bytes out and "
+              f"{s['veth_bytes']['master']['rx_bytes']} in")
+    else:
+        s = teleop(args.scenario, _with_backend(args), args.duration, rtt, out,
+                   report=not args.no_report, foxglove=args.foxglove, pin=not args.no_pin,
+                   force=args.force)
     for side in ("slave", "master"):
         d = s["sides"][side]
         c = d["clock"]
@@ -499,6 +520,9 @@ def build_parser() -> argparse.ArgumentParser:
     tp.add_argument("--foxglove", type=int, default=None, metavar="PORT",
                     help="live view: the operator side on ws://127.0.0.1:PORT, the robot side "
                     "on PORT+1")
+    tp.add_argument("--netns", action="store_true",
+                    help="each process in a network namespace of its own, joined by veth "
+                    "pairs, with mutual TLS: two hosts on one machine (root; docs/runtime.md)")
     tp.add_argument("--no-pin", action="store_true",
                     help="let the processes run on any CPU (default, with two or more: the "
                     "robot side's loop alone on one, every other thread on another)")

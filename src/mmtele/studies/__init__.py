@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Callable
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -42,20 +43,33 @@ def case_scenario(study: str, part: str, case: str, index: int = 0) -> Any:
     return scenario_from_dict(run.scenario, f"study {study}: {case}")
 
 
+@dataclass(frozen=True)
+class Where:
+    """Where a study's runs go: a running scheduler's address, or a local cluster of
+    ``workers`` processes (None: one per core), or an open ``client``; ``bar``: a progress bar
+    over the runs."""
+
+    scheduler: str | None = None
+    workers: int | None = None
+    client: Any = None
+    bar: bool = False
+
+
 def run_study_spec(spec: SweepSpec, out: Path, progress: Callable[[str], None] | None = None,
-                   bar: bool = False, scheduler: str | None = None, workers: int | None = None,
-                   client: Any = None) -> list[tuple[Run, dict[str, Any]]]:
-    """Run ``spec`` on Dask into ``out`` (resuming what is done there; ``bar``: a progress bar);
-    every run with its figures. A run that failed stops the study by name (its record says
-    why; the next invocation runs it again)."""
+                   where: Where | None = None) -> list[tuple[Run, dict[str, Any]]]:
+    """Run ``spec`` on Dask (``where``) into ``out``, resuming what is done there; every run
+    with its figures. A run that failed stops the study by name (its record says why; the next
+    invocation runs it again)."""
+    w = where or Where()
+    scheduler = w.scheduler
     from mmtele.errors import MmteleError
     from mmtele.sweeps.runner import read_done, run_sweep
 
     progress = progress or _quiet
     progress(f"{spec.name}: its runs on Dask "
              f"({'scheduler ' + scheduler if scheduler else 'a local cluster'})")
-    counts = run_sweep(spec, out, keep="none", scheduler=scheduler, workers=workers,
-                       progress=bar, client=client, results=False)
+    counts = run_sweep(spec, out, keep="none", scheduler=scheduler, workers=w.workers,
+                       progress=w.bar, client=w.client, results=False)
     runs: list[Run] = counts["run_list"]
     records = {d["key"]: d for d in read_done(out, runs)}
     failed = [(r, records.get(r.key, {})) for r in runs if not records.get(r.key, {}).get("ok")]
@@ -71,4 +85,4 @@ def _quiet(_msg: str) -> None:
     """A progress that says nothing (and shows no bar)."""
 
 
-__all__ = ["case_scenario", "part_of", "run_study_spec", "shipped_spec"]
+__all__ = ["Where", "case_scenario", "part_of", "run_study_spec", "shipped_spec"]

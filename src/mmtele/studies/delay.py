@@ -26,7 +26,7 @@ from mmtele.analysis.teleop import E_BOUND, teleop_metrics
 from mmtele.analysis.timeseries import write_metrics
 from mmtele.scenario import Scenario, load_scenario
 from mmtele.simulation import build
-from mmtele.studies import run_study_spec, shipped_spec
+from mmtele.studies import Where, run_study_spec, shipped_spec
 from mmtele.sweeps.spec import SweepSpec, spec_from_dict
 
 ARCHS = ("mmt", "dfr", "wave", "tdpa")
@@ -94,12 +94,11 @@ def first_unstable(rows: dict[str, Any]) -> float | None:
 
 
 def run_study(out_dir: Path, progress: Callable[[str], None] | None = None, report: bool = True,
-              quick: bool = False, bar: bool = False, scheduler: str | None = None,
-              workers: int | None = None, client: Any = None) -> dict[str, Any]:
-    """Run the sweep into ``out_dir`` on Dask (a local cluster of ``workers``, a running one at
-    ``scheduler``, or ``client``); returns its results (also ``study.json``)."""
+              quick: bool = False, where: Where | None = None) -> dict[str, Any]:
+    """Run the sweep into ``out_dir`` on Dask (``where``: a local cluster by default); returns
+    its results (also ``study.json``)."""
     t0 = time.perf_counter()
-    done = run_study_spec(study_spec(quick), out_dir, progress, bar, scheduler, workers, client)
+    done = run_study_spec(study_spec(quick), out_dir, progress, where)
     sweep: dict[str, dict[str, dict[str, Any]]] = {}
     conditions: dict[str, dict[str, float]] = {}
     rtts: set[float] = set()

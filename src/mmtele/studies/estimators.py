@@ -45,7 +45,7 @@ from mmtele.analysis.timeseries import write_metrics
 from mmtele.estimation.rls import RecursiveLeastSquares
 from mmtele.scenario import Scenario
 from mmtele.simulation import build
-from mmtele.studies import part_of, run_study_spec, shipped_spec
+from mmtele.studies import Where, part_of, run_study_spec, shipped_spec
 from mmtele.sweeps.spec import Run, SweepSpec, spec_from_dict
 
 TRACED = ("grip squeezed", "stiffness step", "grip held")
@@ -321,17 +321,16 @@ MUJOCO_QUICK = ("soft",)
 def run_study(out_dir: Path, seeds: int = 16, progress: Callable[[str], None] | None = None,
               report: bool = True, quick: bool = False, cases_run: tuple[str, ...] | None = None,
               methods_run: list[tuple[str, str]] | None = None,
-              references: bool | None = None, mujoco: bool = False, bar: bool = False,
-              scheduler: str | None = None, workers: int | None = None,
-              client: Any = None) -> dict[str, Any]:
-    """Run the study into ``out_dir`` on Dask (a local cluster of ``workers``, a running one at
-    ``scheduler``, or ``client``); returns its results. ``quick``: :data:`QUICK_CASES` with
+              references: bool | None = None, mujoco: bool = False,
+              where: Where | None = None) -> dict[str, Any]:
+    """Run the study into ``out_dir`` on Dask (``where``: a local cluster by default); returns
+    its results. ``quick``: :data:`QUICK_CASES` with
     :data:`QUICK_METHODS`, no efficiency runs and no references, a smoke run. ``cases_run``,
     ``methods_run`` and ``references`` choose otherwise (the tests' selection). ``mujoco``: also
     the MuJoCo cases (:mod:`mmtele.studies.mujoco_cases`; the mujoco extra, a few minutes)."""
     spec = study_spec(seeds, quick, cases_run, methods_run, references, mujoco)
     t_start = time.perf_counter()
-    done = run_study_spec(spec, out_dir, progress, bar, scheduler, workers, client)
+    done = run_study_spec(spec, out_dir, progress, where)
     cases: dict[str, Any] = {}
     traces: dict[str, dict[str, Any]] = {}
     for run, fig in done:
