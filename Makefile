@@ -7,7 +7,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 SCENARIO ?= paper
 
-.PHONY: run test test-busy test-long lint bench clean
+.PHONY: run test test-busy test-long test-netns lint bench clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -36,6 +36,10 @@ test: $(VENV)/.dev
 # the MuJoCo study's cases as tests (about 10 minutes on 2 cores)
 test-long: $(VENV)/.dev
 	$(BIN)/python -m pytest -m long
+
+# two hosts on one machine: the sides and the relay in network namespaces, with TLS (root)
+test-netns: $(VENV)/.dev
+	$(BIN)/python -m pytest -m netns -p no:cacheprovider
 
 lint: $(VENV)/.dev
 	$(BIN)/ruff check src tests benchmarks examples

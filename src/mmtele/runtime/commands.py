@@ -22,7 +22,7 @@ import numpy as np
 from mmtele.errors import LogFileError, MmteleError
 from mmtele.extras import require_backend
 from mmtele.runtime.auth import Tagger, deny_beyond_loopback, keygen, load_key
-from mmtele.runtime.transport import TlsFiles
+from mmtele.runtime.transport import LOWLATENCY, TlsFiles
 
 DEFAULT_SCENARIO = "live"
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
@@ -69,6 +69,7 @@ class Net:
     key_file: Path | None = None
     tls: TlsFiles | None = None
     take_over: bool = False
+    lowlatency: bool = LOWLATENCY  # Zenoh's low-latency transport (every peer must agree)
 
     def tagger(self, listen: list[str], connect: list[str]) -> Tagger:
         """The tagger of this key, once the endpoints are allowed (a key, or loopback only)."""
@@ -139,7 +140,8 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
                            take_over=security.take_over) if which == "master" else
              RobotGuard(side, tagger, lambda _b: None, sc.link_timeout))
     link = ZenohLink(prefix, send=[side.send], receive=[side.receive], listen=listen,
-                     connect=connect, sinks={side.receive: guard.on_frame}, tls=security.tls)
+                     connect=connect, sinks={side.receive: guard.on_frame}, tls=security.tls,
+                     lowlatency=security.lowlatency)
     guard.put = link.pubs[side.send].put
     # neither side sends frames before its loop starts: silence counts from a second after
     guard.quiet_until = (start_at if start_at is not None else time.time()) + 1.0
@@ -210,7 +212,8 @@ def run_relay_process(net: Net, duration: float, link_spec: str, out: Path | Non
     lp = _link_params(sc, lc)
     stop = _stop_flag()
     link = ZenohLink(prefix, send=["robot/cmd", "op/params"], receive=["op/cmd", "robot/params"],
-                     listen=listen, connect=connect, tls=security.tls)
+                     listen=listen, connect=connect, tls=security.tls,
+                     lowlatency=security.lowlatency)
     try:
         report = run_relay(link, lp, lp, int(round(duration / 1e-3)), stop=stop,
                            tagger=tagger if tagger.keyed else None)
@@ -230,18 +233,25 @@ def _free_port() -> int:
 
 def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | None,
            out: Path, report: bool = True, foxglove: int | None = None,
-           pin: bool = True, force: bool = False) -> dict[str, Any]:
+           pin: bool = True, force: bool = False, hosts: Any = None) -> dict[str, Any]:
     """Start the robot side, the relay (when ``rtt`` is given, in seconds) and the operator side
     on this machine, let them run ``duration`` [s], and write the run folder. With ``pin`` and
     two CPUs or more, the robot side's loop runs alone on one and every other thread (the
-    operator side, the relay, the link's threads) on another (:func:`pin_to`)."""
+    operator side, the relay, the link's threads) on another (:func:`pin_to`). With ``hosts``
+    (:class:`~mmtele.runtime.netns.Hosts`, entered) each process runs in its own network
+    namespace and they talk through the relay over the veth pairs, with mutual TLS on
+    certificates made for the run (``tls/`` in the folder) besides the key."""
     from mmtele.runfolder import claim
     from mmtele.runtime.sides import warm_up
     from mmtele.scenario import load_scenario
 
     sc = load_scenario(scenario, overrides)
     require_backend(sc)
+    if hosts is not None and rtt is None:
+        raise MmteleError("the two-host run goes through the relay: give a round trip (--rtt)")
     folder = claim(out, "teleop", sc.name, sc.seed, force)  # one run's folder, or refused
+    if hosts is not None:
+        folder.add("tls/")
     folder.add("link.key", "relay.log", "relay.json", "slave.log", "master.log", "bag/",
                *(f"{w}.{ext}" for w in ("slave", "master") for ext in
                  ("rows", "rows.json", "parquet", "json")),
@@ -254,6 +264,22 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
     port = _free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
     exe = [sys.executable, "-m", "mmtele.cli"]
+    wrap: dict[str, list[str]] = {"slave": [], "master": [], "relay": []}
+    tls: dict[str, list[str]] = {"slave": [], "master": [], "relay": []}
+    relay_listen = ["--listen", endpoint]
+    side_connect = {"slave": ["--connect", endpoint], "master": ["--connect", endpoint]}
+    if hosts is not None:
+        from mmtele.runtime.netns import certificates
+
+        certs = certificates(out / "tls", hosts)
+        for role in wrap:
+            wrap[role] = hosts.wrap(role)
+            cert, pem_key = certs[role]
+            tls[role] = ["--tls-ca", str(out / "tls" / "ca.pem"), "--tls-cert", str(cert),
+                         "--tls-key", str(pem_key), "--mtls"]
+        ep = {r: f"tls/{hosts.address[f'relay_{r}']}:7447" for r in ("master", "slave")}
+        relay_listen = ["--listen", ep["master"], "--listen", ep["slave"]]
+        side_connect = {r: ["--connect", ep[r]] for r in ("master", "slave")}
     mine = sorted(os.sched_getaffinity(0))
     first, last = str(mine[0]), str(mine[-1])
     cpu = {"slave": ["--cpu", last, "--io-cpu", first], "master": ["--cpu", first],
@@ -270,22 +296,25 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
         if rtt is not None:
             logs["relay"] = (out / "relay.log").open("wb")
             link = f"{{delay: {rtt / 2.0} s}}"
-            procs.append(subprocess.Popen(exe + ["relay", "--prefix", "mmtele", "--listen",
-                                                 endpoint, "--duration", str(duration + 30.0),
-                                                 "--link", link, "--out", str(out),
-                                                 "--key-file", str(key),
-                                                 *cpu["relay"]],
-                                          stdout=logs["relay"], stderr=subprocess.STDOUT))
-            conn = ["--connect", endpoint]
+            procs.append(subprocess.Popen(wrap["relay"] + exe + [
+                "relay", "--prefix", "mmtele", *relay_listen, "--duration",
+                str(duration + 30.0), "--link", link, "--out", str(out), "--key-file", str(key),
+                *tls["relay"], *cpu["relay"]], stdout=logs["relay"], stderr=subprocess.STDOUT))
             prefixes = ("mmtele/robot", "mmtele/op")
-            slave_net = conn
+            slave_net, conn = side_connect["slave"], side_connect["master"]
         else:
             slave_net = ["--listen", endpoint]
             conn = ["--connect", endpoint]
             prefixes = ("mmtele", "mmtele")
-        start_at = time.time() + 8.0  # both clocks start together, after their warm-up
+        # both clocks start together, after their warm-up: a side takes 6-8 s to import, load
+        # its compiled code and open its link when three processes start at once on two cores,
+        # and about 2 s more in a namespace of its own over TLS (measured by the time its first
+        # frame arrived); one that is late starts its clock late and agrees its session later
+        lead = 8.0 if hosts is None else 12.0
+        start_at = time.time() + lead
         relay = f"the relay ({1e3 * rtt:g} ms round trip), " if rtt else ""
-        say(f"started the robot side, {relay}the operator side: their clocks start in 8 s and "
+        say(f"started the robot side, {relay}the operator side: their clocks start in "
+            f"{lead:g} s and "
             f"run {duration:g} s; the "
             f"comparison and the report follow (logs in {out})")
         for which, prefix, net in (("slave", prefixes[0], slave_net),
@@ -293,10 +322,11 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
             if foxglove is not None:  # the operator side on the port given, the robot side next
                 net = [*net, "--foxglove", str(foxglove + (1 if which == "slave" else 0))]
             logs[which] = (out / f"{which}.log").open("wb")
-            procs.append(subprocess.Popen(exe + [which, scenario, "--prefix", prefix] + net
+            procs.append(subprocess.Popen(wrap[which] + exe
+                                          + [which, scenario, "--prefix", prefix] + net
                                           + common + ["--start-at", repr(start_at),
                                                       "--key-file", str(key)]
-                                          + cpu[which],
+                                          + tls[which] + cpu[which],
                                           stdout=logs[which],
                                           stderr=subprocess.STDOUT))
         for p in procs[-2:]:
@@ -320,6 +350,8 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
                          for name, code in failed)
         raise MmteleError(f"{said} (logs in {str(out)!r})")
     summary = summarise(out, scenario, overrides, rtt, report)
+    if hosts is not None:  # the kernel's counters: the traffic crossed the pairs
+        summary["veth_bytes"] = {role: hosts.link_bytes(role) for role in ("master", "slave")}
     folder.finish("complete")
     return summary
 

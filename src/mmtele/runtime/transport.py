@@ -67,10 +67,22 @@ class TlsFiles:
             raise LinkError("--mtls needs this process's --tls-cert and --tls-key")
 
 
+LOWLATENCY = True
+"""The transport every mmtele process uses by default: Zenoh's low-latency unicast transport,
+with QoS off (which that transport requires). It sends each message at once, with no batching,
+no priority queues and no fragmentation: a message must fit one transport batch (64 kB; an
+mmtele frame is under 200 bytes), and a link's messages share one queue, which mmtele's traffic
+(one stream of small frames each way) does not notice. Every peer of one deployment must use the
+same transport: a peer on Zenoh's default one cannot open a session with it (``--zenoh-transport
+default`` on every process, for a peer that needs it)."""
+
+
 def zenoh_config(listen: Sequence[str] = (), connect: Sequence[str] = (),
-                 scouting: bool = False, tls: TlsFiles | None = None) -> Any:
+                 scouting: bool = False, tls: TlsFiles | None = None,
+                 lowlatency: bool = LOWLATENCY) -> Any:
     """A Zenoh peer configuration with these endpoints (``tcp/127.0.0.1:7447``,
-    ``tls/robot-pc:7447``, ...), multicast scouting off unless asked, and TLS if given."""
+    ``tls/robot-pc:7447``, ...), multicast scouting off unless asked, TLS if given, and the
+    low-latency transport unless told otherwise (:data:`LOWLATENCY`)."""
     try:
         import zenoh
     except ImportError:
@@ -82,6 +94,13 @@ def zenoh_config(listen: Sequence[str] = (), connect: Sequence[str] = (),
     cfg.insert_json5("scouting/gossip/enabled", json.dumps(False))
     cfg.insert_json5("listen/endpoints", json.dumps(list(listen)))
     cfg.insert_json5("connect/endpoints", json.dumps(list(connect)))
+    # a peer not yet listening (or lost) is tried again within half a second, not after
+    # Zenoh's backoff to 4 s: a side that starts before its relay would otherwise miss seconds
+    cfg.insert_json5("connect/retry", json.dumps({"period_init_ms": 100, "period_max_ms": 500,
+                                                  "period_increase_factor": 2}))
+    if lowlatency:
+        cfg.insert_json5("transport/unicast/lowlatency", "true")
+        cfg.insert_json5("transport/unicast/qos/enabled", "false")
     if tls is not None:
         tls.check()
         t: dict[str, Any] = {"root_ca_certificate": str(tls.ca),
@@ -179,11 +198,11 @@ class ZenohLink:
                  listen: Sequence[str] = (), connect: Sequence[str] = (),
                  scouting: bool = False,
                  sinks: Mapping[str, Callable[[float, bytes], None]] | None = None,
-                 tls: TlsFiles | None = None) -> None:
+                 tls: TlsFiles | None = None, lowlatency: bool = LOWLATENCY) -> None:
         import zenoh
 
         try:
-            self.session = zenoh.open(zenoh_config(listen, connect, scouting, tls))
+            self.session = zenoh.open(zenoh_config(listen, connect, scouting, tls, lowlatency))
         except zenoh.ZError as exc:
             raise LinkError(f"cannot open the Zenoh session (listen {list(listen)}, connect "
                             f"{list(connect)}): {exc}") from None
