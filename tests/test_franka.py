@@ -154,7 +154,10 @@ def test_the_gripper_grasps_and_the_estimators_run_on_the_robots_signals(
     seq = r["seq_cmd_rx"]
     grasped = (k > 2000) & (k < LOSE_AT)
     assert 0.046 < np.nanmedian(w[grasped & np.isfinite(w)]) < 0.0505
-    assert np.median(f1[grasped]) > 1.0
+    # the pad's topic gives a sample a tick; one that came late (a loaded host) is no sample,
+    # refused and counted, never a wrong number: rare, and the rest press the block
+    assert np.mean(np.isfinite(f1[grasped])) > 0.95
+    assert np.nanmedian(f1[grasped]) > 1.0
     assert be["gripper_motions"] >= 1 and be["gripper_motions_failed"] == 0
     # no width while the fingers move: those samples were refused, and counted
     assert be["ticks_without_width"] > 0
@@ -168,7 +171,7 @@ def test_the_gripper_grasps_and_the_estimators_run_on_the_robots_signals(
     m = np.median(r["m_x_hat"][carry])
     assert abs(m - MASS) < 0.1 * MASS, m
     print(f"grasp: width {1e3 * np.nanmedian(w[grasped & np.isfinite(w)]):.2f} mm, pad "
-          f"{np.median(f1[grasped]):.2f} N; wrist z {np.median(fz[carry]):.3f} N; mass "
+          f"{np.nanmedian(f1[grasped]):.2f} N; wrist z {np.median(fz[carry]):.3f} N; mass "
           f"{1e3 * m:.1f} g; {be['ticks_without_width']} of {len(w)} ticks without a width")
     # the flexible estimator ran on those samples (its figures are not asserted: a Franka Hand
     # gives no width while it moves, docs/hardware.md)
