@@ -7,7 +7,6 @@ task, :mod:`mmtele.sweeps.tasks`); the study reads the records back and writes i
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import resources
@@ -22,8 +21,8 @@ from mmtele.sweeps.spec import Run, SweepSpec, expand, spec_from_dict
 def shipped_spec(name: str) -> dict[str, Any]:
     """The study's spec as parsed YAML (a fresh copy, to select from)."""
     text = resources.files("mmtele.studies").joinpath(f"specs/{name}.yaml").read_text("utf-8")
-    data: dict[str, Any] = yaml.safe_load(text)
-    return copy.deepcopy(data)
+    data: dict[str, Any] = yaml.safe_load(text)  # parsed afresh: the caller may change it
+    return data
 
 
 def part_of(data: dict[str, Any], name: str) -> dict[str, Any]:
@@ -60,15 +59,14 @@ def run_study_spec(spec: SweepSpec, out: Path, progress: Callable[[str], None] |
     """Run ``spec`` on Dask (``where``) into ``out``, resuming what is done there; every run
     with its figures. A run that failed stops the study by name (its record says why; the next
     invocation runs it again)."""
-    w = where or Where()
-    scheduler = w.scheduler
     from mmtele.errors import MmteleError
     from mmtele.sweeps.runner import read_done, run_sweep
 
+    w = where or Where()
     progress = progress or _quiet
     progress(f"{spec.name}: its runs on Dask "
-             f"({'scheduler ' + scheduler if scheduler else 'a local cluster'})")
-    counts = run_sweep(spec, out, keep="none", scheduler=scheduler, workers=w.workers,
+             f"({'scheduler ' + w.scheduler if w.scheduler else 'a local cluster'})")
+    counts = run_sweep(spec, out, keep="none", scheduler=w.scheduler, workers=w.workers,
                        progress=w.bar, client=w.client, results=False)
     runs: list[Run] = counts["run_list"]
     records = {d["key"]: d for d in read_done(out, runs)}

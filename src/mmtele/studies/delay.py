@@ -61,10 +61,6 @@ def run_case(arch: str, rtt_ms: float, loss: float, jitter_fraction: float,
     return case_task(sc, {})
 
 
-def _zip_rows(part: dict[str, Any]) -> int:
-    return len(next(iter(part["zip"][0].values())))
-
-
 def study_spec(quick: bool = False) -> SweepSpec:
     """The shipped spec (``quick``: the round trips of :data:`QUICK_RTT_MS` alone)."""
     data = shipped_spec("delay")

@@ -52,19 +52,16 @@ TRACED = ("grip squeezed", "stiffness step", "grip held")
 """The cases whose estimates the report draws over time (at 50 Hz)."""
 
 
-def _cases_part() -> dict[str, Any]:
-    return part_of(shipped_spec("estimators"), "cases")
-
-
 def _methods(part: dict[str, Any]) -> list[tuple[str, str]]:
     z = part["zip"][0]
     return list(zip(z["estimation.flexible.method"], z["estimation.inertial.method"],
                     strict=True))
 
 
-METHODS: list[tuple[str, str]] = _methods(_cases_part())
+_CASES_PART = part_of(shipped_spec("estimators"), "cases")
+METHODS: list[tuple[str, str]] = _methods(_CASES_PART)
 """(flexible, inertial) method pairs, as the spec's ``cases`` part zips them."""
-CASES: tuple[str, ...] = tuple(_cases_part()["cases"])
+CASES: tuple[str, ...] = tuple(_CASES_PART["cases"])
 """The case labels, in the spec's order."""
 
 

@@ -76,8 +76,7 @@ def run_one(run: dict[str, Any], root: str, keep: str) -> dict[str, Any]:
             return {"ok": True, "metrics": figures, "wall_s": time.perf_counter() - t0,
                     "worker": os.getpid()}
         except Exception as exc:  # noqa: BLE001 - a failed run is recorded, the sweep goes on
-            return {"ok": False, "error": f"{type(exc).__name__}: {exc}",
-                    "wall_s": time.perf_counter() - t0, "worker": os.getpid()}
+            return _failed(exc, t0)
     out = Path(root) / "runs" / run["key"] if keep != "none" else \
         Path(tempfile.mkdtemp(prefix=f"mmtele-sweep-{run['key']}-"))
     try:
@@ -87,23 +86,29 @@ def run_one(run: dict[str, Any], root: str, keep: str) -> dict[str, Any]:
         return {"ok": True, "metrics": metrics, "wall_s": time.perf_counter() - t0,
                 "worker": os.getpid()}
     except Exception as exc:  # noqa: BLE001 - a failed run is recorded, the sweep goes on
-        return {"ok": False, "error": f"{type(exc).__name__}: {exc}",
-                "wall_s": time.perf_counter() - t0, "worker": os.getpid()}
+        return _failed(exc, t0)
     finally:
         if keep == "none":
             shutil.rmtree(out, ignore_errors=True)
+
+
+def _failed(exc: Exception, t0: float) -> dict[str, Any]:
+    """The record of a run that raised."""
+    return {"ok": False, "error": f"{type(exc).__name__}: {exc}",
+            "wall_s": time.perf_counter() - t0, "worker": os.getpid()}
 
 
 def _payload(r: Run) -> dict[str, Any]:
     return {"key": r.key, "scenario": r.scenario, "task": r.task, "values": r.values}
 
 
-def _readable(p: Path, ok: bool = False) -> bool:
+def _record(p: Path) -> dict[str, Any] | None:
+    """A run's record, or None if there is none or it cannot be read (a damaged one)."""
     try:
         d = json.loads(p.read_text(encoding="utf-8"))
     except (OSError, ValueError):
-        return False
-    return isinstance(d, dict) and (not ok or d.get("ok") is True)
+        return None
+    return d if isinstance(d, dict) else None
 
 
 def _write_done(done: Path, run: Run, result: dict[str, Any]) -> None:
@@ -147,7 +152,7 @@ def run_sweep(spec: SweepSpec, out: Path, keep: str = "none", scheduler: str | N
         raise SweepError(f"cannot write the sweep's folder {str(out)!r}: "
                          f"{exc.strerror}") from None
     # a damaged record runs again, and so does a failed run (its cause may have been the host)
-    have = {p.stem for p in done.glob("*.json") if _readable(p, ok=True)}
+    have = {p.stem for p in done.glob("*.json") if (_record(p) or {}).get("ok") is True}
     todo = [r for r in runs if r.key not in have]
     counts: dict[str, Any] = {"runs": len(runs), "skipped": len(runs) - len(todo),
                               "completed": 0, "failed": 0}
@@ -172,12 +177,8 @@ def run_sweep(spec: SweepSpec, out: Path, keep: str = "none", scheduler: str | N
 def read_done(out: Path, runs: list[Run]) -> list[dict[str, Any]]:
     """The records of ``runs`` under ``out`` (``{key, values, seed, ok, metrics|error}``), in
     order; a run not done (or whose record is damaged) has none."""
-    records = []
-    for r in runs:
-        p = out / "done" / f"{r.key}.json"
-        if _readable(p):
-            records.append(json.loads(p.read_text(encoding="utf-8")))
-    return records
+    records = (_record(out / "done" / f"{r.key}.json") for r in runs)
+    return [d for d in records if d is not None]
 
 
 def _run_all(client: Any, todo: list[Run], out: Path, keep: str, done: Path,
