@@ -116,6 +116,9 @@ def test_delay_study_quick_writes_its_report_and_resumes(tmp_path: Path, client:
     again = run_study(tmp_path, quick=True, where=Where(client=client), progress=said.append)
     assert "0 runs done, 24 done before" in said, said  # the same study again: nothing runs
     assert json.dumps(again["sweep"]) == json.dumps(r["sweep"])
+    # and its report says so, rather than a study of a second
+    assert "24 of them done before" in (tmp_path / "report.html").read_text()
+    assert again["runs"]["runs_wall_s"] == pytest.approx(r["runs"]["runs_wall_s"])
     for name in ("study.json", "report.html", "transparency_grip.png", "stability_grip.png",
                  "force_jump.png"):
         assert (tmp_path / name).is_file()

@@ -55,10 +55,12 @@ class Where:
 
 
 def run_study_spec(spec: SweepSpec, out: Path, progress: Callable[[str], None] | None = None,
-                   where: Where | None = None) -> list[tuple[Run, dict[str, Any]]]:
+                   where: Where | None = None,
+                   ) -> tuple[list[tuple[Run, dict[str, Any]]], dict[str, Any]]:
     """Run ``spec`` on Dask (``where``) into ``out``, resuming what is done there; every run
-    with its figures. A run that failed stops the study by name (its record says why; the next
-    invocation runs it again)."""
+    with its figures, and what this invocation did (``runs``, ``ran``, ``done_before``, and
+    ``runs_wall_s``: the runs' own time, summed, including those done before). A run that failed
+    stops the study by name (its record says why; the next invocation runs it again)."""
     from mmtele.errors import MmteleError
     from mmtele.sweeps.runner import read_done, run_sweep
 
@@ -76,11 +78,25 @@ def run_study_spec(spec: SweepSpec, out: Path, progress: Callable[[str], None] |
         raise MmteleError(f"study {spec.name}: {len(failed)} of {len(runs)} runs failed; the "
                           f"first, {r.values} seed {r.seed}: {d.get('error', 'no record')}")
     progress(f"{counts['completed']} runs done, {counts['skipped']} done before")
-    return [(r, records[r.key]["metrics"]) for r in runs]
+    info = {"runs": len(runs), "ran": counts["completed"], "done_before": counts["skipped"],
+            "runs_wall_s": float(sum(records[r.key].get("wall_s", 0.0) for r in runs))}
+    return [(r, records[r.key]["metrics"]) for r in runs], info
+
+
+def took(results: dict[str, Any]) -> str:
+    """What a study's report says of its time: this invocation's, and its runs' own (a study
+    that resumed ran only some of them, or none)."""
+    info = results.get("runs")
+    if not info:
+        return f"The study took {results['wall_s']:.0f} s."
+    before = (f", {info['done_before']} of them done before and taken from their records"
+              if info["done_before"] else "")
+    return (f"This invocation took {results['wall_s']:.0f} s for {info['runs']} runs{before}; "
+            f"the runs took {info['runs_wall_s']:.0f} s of the workers' time in all.")
 
 
 def _quiet(_msg: str) -> None:
     """A progress that says nothing (and shows no bar)."""
 
 
-__all__ = ["Where", "case_scenario", "part_of", "run_study_spec", "shipped_spec"]
+__all__ = ["Where", "case_scenario", "part_of", "run_study_spec", "shipped_spec", "took"]

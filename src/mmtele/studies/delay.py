@@ -94,7 +94,7 @@ def run_study(out_dir: Path, progress: Callable[[str], None] | None = None, repo
     """Run the sweep into ``out_dir`` on Dask (``where``: a local cluster by default); returns
     its results (also ``study.json``)."""
     t0 = time.perf_counter()
-    done = run_study_spec(study_spec(quick), out_dir, progress, where)
+    done, info = run_study_spec(study_spec(quick), out_dir, progress, where)
     sweep: dict[str, dict[str, dict[str, Any]]] = {}
     conditions: dict[str, dict[str, float]] = {}
     rtts: set[float] = set()
@@ -121,7 +121,8 @@ def run_study(out_dir: Path, progress: Callable[[str], None] | None = None, repo
                                          for arch, rows in archs.items()}
                                   for cond, archs in sweep.items()},
     }
-    results["wall_s"] = time.perf_counter() - t0
+    results["wall_s"] = time.perf_counter() - t0  # this invocation's
+    results["runs"] = info
     write_metrics(out_dir / "study.json", results)
     if report:
         from mmtele.studies.delay_report import write_delay_report

@@ -13,6 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from mmtele.analysis.style import CSS  # noqa: E402
+from mmtele.studies import took  # noqa: E402
 
 COLORS = {"mmt": "tab:blue", "dfr": "tab:red", "wave": "tab:green", "tdpa": "tab:orange"}
 NAMES = {"mmt": "MMT", "dfr": "direct force reflection", "wave": "wave variables",
@@ -123,8 +124,7 @@ def write_delay_report(out_dir: Path, results: dict[str, Any]) -> Path:
              f"<p>Scenario <code>teleop</code>; transparency from "
              f"{results['transparency_from_s']:g} s on, against the true object at the device's "
              f"state; a run is stable when neither port's passivity observer gives the operator "
-             f"more than {results['energy_bound_J']:g} J. Wall time "
-             f"{results['wall_s']:.0f} s.</p>"]
+             f"more than {results['energy_bound_J']:g} J. {took(results)}</p>"]
     parts.append("<h2>Where each architecture goes unstable</h2><table><tr><th>condition</th>"
                  + "".join(f"<th>{NAMES[a]}</th>" for a in next(iter(
                      results["first_unstable_rtt_ms"].values()))) + "</tr>")

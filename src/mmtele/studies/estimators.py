@@ -327,7 +327,7 @@ def run_study(out_dir: Path, seeds: int = 16, progress: Callable[[str], None] | 
     the MuJoCo cases (:mod:`mmtele.studies.mujoco_cases`; the mujoco extra, a few minutes)."""
     spec = study_spec(seeds, quick, cases_run, methods_run, references, mujoco)
     t_start = time.perf_counter()
-    done = run_study_spec(spec, out_dir, progress, where)
+    done, info = run_study_spec(spec, out_dir, progress, where)
     cases: dict[str, Any] = {}
     traces: dict[str, dict[str, Any]] = {}
     for run, fig in done:
@@ -354,7 +354,8 @@ def run_study(out_dir: Path, seeds: int = 16, progress: Callable[[str], None] | 
     mj = {r.values["case"]: f for r, f in done if r.values["part"] == "mujoco"}
     if mj:
         results["mujoco"] = mj
-    results["wall_s"] = time.perf_counter() - t_start
+    results["wall_s"] = time.perf_counter() - t_start  # this invocation's
+    results["runs"] = info
     write_metrics(out_dir / "study.json", results)
     if report:
         from mmtele.studies.estimators_report import write_study_report

@@ -14,6 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from mmtele.analysis.style import CSS  # noqa: E402
+from mmtele.studies import took  # noqa: E402
 from mmtele.studies.estimators import MIN_EFFICIENCY_SEEDS  # noqa: E402
 
 COLORS = {"thesis/thesis": "#7f7f7f", "gauss_newton/mass_bias": "#d62728",
@@ -243,7 +244,7 @@ force's variation that the estimate follows (the thesis's measure divides by the
 a constant grip force dominates). The thesis had {th['inertial_error_fast_pct']} % /
 {th['inertial_error_slow_pct']} % (inertial) and {th['flexible_error_fast_pct']} % /
 {th['flexible_error_slow_pct']} % (flexible) against measured, and its mass settled after
-{th['mass_convergence_s']} s. The study took {results['wall_s']:.0f} s.</p>
+{th['mass_convergence_s']} s. {took(results)}</p>
 <h2>Cases</h2>
 <p class="note">Final errors marked <span class="good">good</span> within {GOOD_PCT['K']:g} %
 (K, n), {GOOD_PCT['B']:g} % (B) and {GOOD_PCT['m']:g} % (m), and
