@@ -5,6 +5,7 @@ grow with the run's length."""
 from __future__ import annotations
 
 import json
+import platform
 import resource
 import subprocess
 import sys
@@ -96,17 +97,26 @@ def _peaks(args: list[str]) -> Any:
     return peaks
 
 
+def test_large_blocks_are_mapped_on_glibc() -> None:
+    from mmtele.heap import fix_mmap_threshold
+
+    assert fix_mmap_threshold() == (sys.platform == "linux"
+                                    and platform.libc_ver()[0] == "glibc")
+
+
 def test_memory_does_not_grow_with_the_runs_length(tmp_path: Path) -> None:
     # the whole process tree, sampled: the analysing parent and the simulating child together;
     # first a short run, so that nothing is still to compile (the compiler's memory is no run's)
     _peaks(["run", SHORT, "--out", str(tmp_path / "warm"), "--no-progress", "--record", "none"])
+    # the short run holds every analysis window whole (the last ends at 140 s): a 75 s run cut
+    # the slow windows to 15 s, and their longer loads in the 300 s run read as 10 % growth
     short = _peaks(["run", "paper", "--out", str(tmp_path / "a"), "--no-progress",
-                    "--record", "none", "--set", "duration=75"])
+                    "--record", "none", "--set", "duration=150"])
     # four times as long, enough for what once grew with the run (the figures' overview lines,
     # the Parquet footer) to show; benchmarks/memory.py measures 150 s to 1200 s and 1 h
     long = _peaks(["run", "paper", "--out", str(tmp_path / "b"), "--no-progress",
-                   "--record", "none", "--set", "duration=300"])
-    print(f"75 s: {short}\n300 s: {long}")
+                   "--record", "none", "--set", "duration=600"])
+    print(f"150 s: {short}\n600 s: {long}")
     # private memory is what the run allocates; resident memory adds the shared libraries' pages
     # that the page cache happens to hold (326 to 399 MB for the same run), so it is printed and
     # held to the growth bound, and the absolute bound is on private memory

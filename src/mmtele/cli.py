@@ -540,6 +540,9 @@ def _one_line_warning(message: Warning | str, category: type[Warning], filename:
 def main(argv: list[str] | None = None) -> int:
     import warnings
 
+    from mmtele.heap import fix_mmap_threshold
+
+    fix_mmap_threshold()  # an analysis's windows, mapped and unmapped, not holes in the heap
     parser = build_parser()
     args = parser.parse_args(argv)
     shown, warnings.showwarning = warnings.showwarning, _one_line_warning  # one line too

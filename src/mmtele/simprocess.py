@@ -52,9 +52,11 @@ def simulate_into(run_dir: str, bag: bool, conn: Any, view: bool = False) -> Non
     ``view``, in MuJoCo's interactive viewer too (``robot.backend: mujoco``)."""
     from mmtele.analysis.timeseries import SCENARIO, TIMESERIES, TimeseriesWriter, read_scenario
     from mmtele.errors import MmteleError
+    from mmtele.heap import fix_mmap_threshold
     from mmtele.simulation import build
     from mmtele.simulation.record import COLUMNS
 
+    fix_mmap_threshold()  # the record's pieces, mapped and unmapped, not holes in the heap
     main = threading.current_thread() is threading.main_thread()
     if main:  # a child of its own; in a sweep's worker thread the worker's signals stand
         signal.signal(signal.SIGINT, signal.default_int_handler)
