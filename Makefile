@@ -33,7 +33,7 @@ test-busy: $(VENV)/.dev
 test: $(VENV)/.dev
 	$(BIN)/python -m pytest
 
-# the MuJoCo study's cases as tests (about 10 minutes on 2 cores)
+# the MuJoCo study's cases as tests (about 3 minutes on 2 cores)
 test-long: $(VENV)/.dev
 	$(BIN)/python -m pytest -m long
 

@@ -12,11 +12,13 @@ from mmtele.estimation.flexible_robust import (
     FLEX_DOUBLE_STAGE,
     FLEX_GAUSS_NEWTON,
     FLEX_KELVIN_VOIGT,
+    WW_SIZE,
     flexible_states,
     onset_step,
     robust_flexible_physical,
     robust_flexible_predict,
     robust_flexible_step,
+    settled_flags,
     width_from_onset,
 )
 from mmtele.estimation.info_rls import IRConfig
@@ -183,3 +185,25 @@ def test_the_width_online_stays_in_contact_and_flags_only_what_it_knows(guess: s
     assert not np.any(w0_flagged & (np.abs(err) > 2.0 * sd))
     held = t < 5.0  # before the squeeze starts
     assert not np.any(held & ((flags & 0b1101) != 0))
+
+
+def _watch(theta_of_tick: list[tuple[float, float, float]], std: float) -> list[int]:
+    """The known-width flags, all three bits set by the information rule, of an estimate that
+    goes through ``theta_of_tick`` with the relative standard deviation ``std``."""
+    ww = np.zeros(WW_SIZE)
+    s = np.full(3, std)
+    return [settled_flags(ww, 0.9998, np.array(th), s, 0b111) for th in theta_of_tick]
+
+
+def test_a_settled_estimate_keeps_its_flags_and_a_drifting_one_loses_them() -> None:
+    rng = np.random.default_rng(3)
+    steady = [(math.log(8e4) + 0.001 * z, 1.5 + 0.001 * z, 0.05) for z in rng.normal(size=20000)]
+    flags = _watch(steady, 0.002)  # scattered within half its standard deviation
+    assert all(f == 0 for f in flags[:500])  # no average yet over the first 0.5 s
+    assert np.mean([f == 0b111 for f in flags[1000:]]) > 0.95
+    # K sliding along the ridge by 2 % a second (a block creeping under a held grip), n with it
+    drift = [(math.log(8e4) + 2e-5 * k, 1.5 - 3e-5 * k, 0.05) for k in range(20000)]
+    flags = _watch(drift, 0.002)
+    assert all(f == 0 for f in flags[2000:])  # K and n not settled, and B = (B/K) K with K
+    drift_n = [(math.log(8e4), 1.5 - 3e-5 * k, 0.05) for k in range(20000)]
+    assert all(f == 0b011 for f in _watch(drift_n, 0.002)[2000:])  # n alone moves

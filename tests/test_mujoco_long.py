@@ -42,6 +42,12 @@ def test_a_mujoco_case_holds_its_grasp_and_its_estimators(label: str) -> None:
     if label.startswith(("soft", "heavier")) and "width" not in label:
         assert abs(fig["K_error_pct"]) < 2.0 and abs(fig["n_error_pct"]) < 2.0
         assert abs(fig["B_error_pct"]) < 10.0
+    if label.startswith(("soft", "stiffer")) and "width" not in label:
+        # the block creeps along the pads in the held grip and K drifts 14-17 % with it (n
+        # 2.6 %): not flagged identifiable (the information rule alone flagged them throughout;
+        # the stiffer block's n is flagged 14 % of the held grip, docs/mujoco.md)
+        assert fig["held_identifiable"]["K"] < 0.05 and fig["held_identifiable"]["n"] < 0.2
+    assert fig["held_identifiable"]["B"] <= fig["held_identifiable"]["K"]  # B = (B/K) K
     if "width" in label:
         assert fig["w0_below_grip_in_contact_ticks"] == 0  # never below the grip in contact
         assert fig["predicted_zero_in_contact_ticks"] == 0  # never locked out of the contact

@@ -65,3 +65,15 @@ def test_rigid_object_fails_at_low_frequency_too(paper: dict) -> None:
     assert rigid["inertial_error_slow_pct"] == pytest.approx(
         paper["headline"]["inertial_error_slow_pct"], rel=0.2)
     assert rigid["inertial_error_slow_pct"] > 5 * rigid["inertial_error_fast_pct"]
+
+
+def test_only_the_right_contact_model_is_flagged_identifiable_while_squeezed() -> None:
+    # Gauss-Newton fits the simulator's Hunt-Crossley contact; Kelvin-Voigt cannot (its K ends
+    # 94 % off) and double stage is biased by the log (53 % off): the information rule alone
+    # flagged them identifiable 99 % and 90 % of the run, as their estimates moved with the
+    # squeeze's phase by far more than their standard deviations allow
+    frac = {m: _metrics("paper-squeeze", "duration=60", f"estimation.flexible.method={m}")
+            ["flexible"]["identifiable_fraction"] for m in ("gauss_newton", "kelvin_voigt",
+                                                           "double_stage")}
+    assert frac["gauss_newton"]["K"] > 0.75 and frac["gauss_newton"]["n"] > 0.75  # from 0 s
+    assert frac["kelvin_voigt"]["K"] < 0.2 and frac["double_stage"]["K"] < 0.2

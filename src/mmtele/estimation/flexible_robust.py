@@ -191,6 +191,52 @@ def gn_width_flags(ww: NDArray[np.float64], lam: float, x: float, z: float,
     return flags
 
 
+WW_BETA = WW_W0
+"""With the width known, the watch's slot for ``w0`` holds the damping ratio ``B/K`` [s/m]."""
+SETTLED_FLOOR = 0.01
+"""With the width known, an estimate that stays within this fraction of its own average over the
+window has settled, however small its standard deviation: a parameter that moves by 1 % moves the
+model's force by about as much, which the operator side's rendering does not tell from noise. On
+the native squeeze the standard deviations of ``K`` and ``n`` are 0.01-0.1 %, and the estimate's
+wander with the squeeze's phase (the filters' lag on a nonlinear model) crossed two of them at a
+third of the ticks while staying within 0.05 % of the truth."""
+
+
+@njit(cache=True)
+def settled_flags(ww: NDArray[np.float64], lam: float, theta: NDArray[np.float64],
+                  std: NDArray[np.float64], flags: int) -> int:
+    """The identifiability bits ``flags`` of a robust estimate with the width known, after the
+    watch ``ww`` has taken this tick's ``theta`` = ``[ln K, n, B/K]`` with its standard deviations
+    ``std``: bits 0 (K), 1 (B) and 2 (n) each cleared until its estimate has settled within
+    :data:`SETTLED_SIGMAS` standard deviations (or :data:`SETTLED_FLOOR`) of its own average over
+    the estimator's window (forgetting ``lam``), and bit 1 with bit 0
+    (``B = (B/K) K``). The information rule alone keeps a squeeze's bits set for as long as the
+    window remembers the squeeze, which is right while the data go on agreeing with it; a
+    contact that changes under a held grip (a block creeping along the pads) then pulls the
+    estimate along the ridge ``ln K + n ln x`` faster than its standard deviation allows, and
+    the bits say so."""
+    if not flags & 1:  # the information alone does not determine K: the average starts afresh
+        ww[WW_LNK] = ww[WW_N_EXP] = ww[WW_BETA] = ww[WW_N] = 0.0
+    if math.isfinite(theta[0]) and math.isfinite(theta[1]) and math.isfinite(theta[2]):
+        ww[WW_LNK] = lam * ww[WW_LNK] + (1.0 - lam) * theta[0]
+        ww[WW_N_EXP] = lam * ww[WW_N_EXP] + (1.0 - lam) * theta[1]
+        ww[WW_BETA] = lam * ww[WW_BETA] + (1.0 - lam) * theta[2]
+        ww[WW_N] = lam * ww[WW_N] + (1.0 - lam)
+    fixed = 4 if std[1] == 0.0 else 0  # n fixed by the model (Kelvin-Voigt): nothing to settle
+    if ww[WW_N] < WATCH_FILL:
+        return flags & (~7 | fixed)  # too few samples yet to have an average
+    for bit, i, j in ((0, WW_LNK, 0), (2, WW_N_EXP, 1), (1, WW_BETA, 2)):
+        avg = ww[i] / ww[WW_N]
+        # ln K: a relative tolerance already; n and B/K: relative to their average
+        floor = SETTLED_FLOOR * (1.0 if j == 0 else abs(avg))
+        moved = abs(theta[j] - avg)
+        if std[j] != 0.0 and not moved <= max(SETTLED_SIGMAS * std[j], floor):
+            flags &= ~(1 << bit)
+    if not flags & 1:
+        flags &= ~2  # B = (B/K) K moves with K
+    return flags
+
+
 @njit(cache=True)
 def gn_width_std(st: IRState) -> float:
     """The estimated width's standard deviation [m] (NaN with the width fixed)."""

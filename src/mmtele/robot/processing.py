@@ -51,6 +51,7 @@ from mmtele.estimation.flexible_robust import (
     robust_flexible_physical,
     robust_flexible_predict,
     robust_flexible_step,
+    settled_flags,
 )
 from mmtele.estimation.inertial import (
     INERT_THESIS,
@@ -261,6 +262,12 @@ def robot_side_tick(
             e = F1 - out[RobotOut.F1_HAT]  # the a-priori error, normalised by the noise
             flags = gn_width_flags(est.width_watch, cfg.flex_cfg1.lam, x_pen,
                                    e * e / cfg.flex_cfg1.sigma2, ww_theta, ww_std, flags)
+        elif K > 0.0:  # the width known: each bit needs its estimate settled
+            ww_theta = est.width_watch[WW_SIZE:WW_SIZE + 3]
+            ww_std = est.width_watch[WW_SIZE + 3:WW_SIZE + 6]
+            ww_theta[0], ww_theta[1], ww_theta[2] = math.log(K), n, B / K
+            ww_std[0], ww_std[1], ww_std[2] = std_K / K, std_n, std_B / K
+            flags = settled_flags(est.width_watch, cfg.flex_cfg1.lam, ww_theta, ww_std, flags)
         out[RobotOut.STD_W0] = std_w0
         out[RobotOut.FLEX_FLAGS] = flags
     # inertial: F = m (a - g) (+ b)

@@ -58,11 +58,15 @@ def case_task(sc: Scenario, values: dict[str, Any]) -> dict[str, Any]:
 
     require("mujoco", "the study's MuJoCo cases")
     choose_gl()
+    import mujoco
+
     from mmtele.simulation.mujoco_run import MujocoSimulation
 
     r = MujocoSimulation(sc, keep=True).run()
     metrics = compute_metrics(r.record, r.columns, sc, r.counters, r.wall_s)
-    return case_figures(sc, Record(r.record, r.columns), metrics)
+    out = case_figures(sc, Record(r.record, r.columns), metrics)
+    out["engine"] = f"MuJoCo {mujoco.__version__}"  # the figures change with the engine's version
+    return out
 
 
 def _at(t: NDArray[np.float64], v: NDArray[np.float64], when: float) -> float:
@@ -164,8 +168,11 @@ def table_html(cases: dict[str, Any]) -> str:
             f"<td>{c['resets']['flexible']}</td></tr>")
     heads = ("K err %", "n err %", "B err %", "force err / variation %", "K to 2 % [s]",
              "m to 1 % [s]", "m worst, moving %")
+    engines = sorted({str(c.get("engine", "MuJoCo, version not recorded")) for c in
+                      cases.values()})
     return ("<h2>On MuJoCo: a Panda holding a flexcomp block</h2><p>gauss_newton / mass_bias "
-            "against each run's batch least-squares Hunt-Crossley reference (docs/mujoco.md). "
+            "against each run's batch least-squares Hunt-Crossley reference (docs/mujoco.md), "
+            f"on {html.escape(', '.join(engines))}. "
             "Targets: " + ", ".join(f"{h} within {TARGETS[k]:g}" for h, k in
                                     zip(heads, TARGETS, strict=True)) + ".</p>"
             "<table><tr><th>case</th><th>reference K / n</th>"

@@ -268,6 +268,16 @@ def _grid(part: Part | SweepSpec, where: str) -> list[list[dict[str, Any]]]:
     return groups
 
 
+def _engine_version(dist: str) -> str:
+    """The installed version of the distribution ``dist``, or ``"absent"``."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version(dist)
+    except PackageNotFoundError:
+        return "absent"
+
+
 def expand(spec: SweepSpec, where: str = "sweep") -> list[Run]:
     """Every run of ``spec``, each scenario built and validated (raises :class:`SweepError` for
     the first that is not)."""
@@ -300,8 +310,10 @@ def expand(spec: SweepSpec, where: str = "sweep") -> list[Run]:
                     raise SweepError(f"{in_part}: run {values or ''} seed {seed}: "
                                      f"{exc}") from None
                 resolved = sc.model_dump(mode="json")
-                blob = json.dumps({"scenario": resolved, "task": task, "mmtele": __version__},
-                                  sort_keys=True)
+                keyed = {"scenario": resolved, "task": task, "mmtele": __version__}
+                if sc.robot.backend == "mujoco":  # its figures change with the engine's version
+                    keyed["engine"] = _engine_version("mujoco")
+                blob = json.dumps(keyed, sort_keys=True)
                 key = hashlib.sha256(blob.encode()).hexdigest()[:20]
                 if key in seen:
                     raise SweepError(f"{in_part}: runs {seen[key]} and {len(runs)} are the "
