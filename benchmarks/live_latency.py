@@ -25,7 +25,11 @@ the echo runs in a network namespace of its own, joined to this one's by a veth 
 Loopback (or the test's own namespaces) only; a bounded number of frames. Needs the ``live``
 extra.
 
-    python benchmarks/live_latency.py [--n 3000] [--two-hosts] [--json FILE]
+Bare Zenoh and mmtele's link take turns (``--rounds``, each ``n / rounds`` frames), so that a
+change in the host's load falls on both; each round's ratio is reported beside the ratio over
+all frames. Every frame of a round is counted on both links.
+
+    python benchmarks/live_latency.py [--n 3000] [--rounds 6] [--two-hosts] [--json FILE]
 """
 
 from __future__ import annotations
@@ -74,20 +78,21 @@ def echo(port_udp: int, endpoint: str, transport: str, tls: list[str]) -> None:
             done.set()
 
     tagger = Tagger(KEY)
-    mpong = session.declare_publisher("bench/mmtele/pong")
-    inbox, outbox = Inbox(), Outbox()
-    sender = OutboxSender(outbox, lambda frame: mpong.put(tagger.seal(frame)))
+    subs = [session.declare_subscriber("bench/bare/ping", on_bare)]
+    senders = []
+    for path in ("mmtele",):
+        pong_pub = session.declare_publisher(f"bench/{path}/pong")
+        inbox, outbox = Inbox(), Outbox()
+        senders.append(OutboxSender(outbox, lambda f, p=pong_pub: p.put(tagger.seal(f))))
 
-    def on_mmtele(sample: Any) -> None:  # the guard's common case, then the tick's write
-        arrival = time.perf_counter()
-        msg = tagger.open(sample.payload.to_bytes())
-        if msg is None:
-            return
-        inbox.push(arrival, msg)
-        _write(outbox, msg)
-
-    subs = [session.declare_subscriber("bench/bare/ping", on_bare),
-            session.declare_subscriber("bench/mmtele/ping", on_mmtele)]
+        def on_mmtele(sample: Any, inbox: Any = inbox, outbox: Any = outbox) -> None:
+            arrival = time.perf_counter()  # the guard's common case, then the tick's write
+            msg = tagger.open(sample.payload.to_bytes())
+            if msg is None:
+                return
+            inbox.push(arrival, msg)
+            _write(outbox, msg)
+        subs.append(session.declare_subscriber(f"bench/{path}/ping", on_mmtele))
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind((endpoint.split("/")[1].rsplit(":", 1)[0], port_udp))
     sock.settimeout(0.2)
@@ -98,7 +103,8 @@ def echo(port_udp: int, endpoint: str, transport: str, tls: list[str]) -> None:
             sock.sendto(data, addr)
         except TimeoutError:
             pass
-    sender.close()
+    for sender in senders:
+        sender.close()
     for s in subs:
         s.undeclare()
     session.close()
@@ -130,7 +136,37 @@ def _pace(k: int, t0: float) -> None:
         time.sleep(delay)
 
 
-def zenoh_links(endpoint: str, transport: str, n: int, tls: Any) -> dict[str, Any]:
+def _ping_bare(ping: Any, bare: list[float], n: int) -> None:
+    frame = bytearray(SIZE)
+    t0 = time.perf_counter()
+    for k in range(n):
+        _pace(k, t0)
+        _stamp(frame, time.perf_counter())
+        ping.put(bytes(frame))
+    time.sleep(0.1)  # the last pongs
+
+
+def _ping_mmtele(outbox: Any, inbox: Any, n: int) -> list[float]:
+    frame = bytearray(SIZE)
+    first = int(inbox.idx[0])
+    t0 = time.perf_counter()
+    for k in range(n):
+        _pace(k, t0)
+        _stamp(frame, time.perf_counter())
+        _write(outbox, bytes(frame))
+    time.sleep(0.1)
+    rtt = []
+    for j in range(first, int(inbox.idx[0])):  # the inbox holds every frame of the run
+        i = j % inbox.data.shape[0]
+        sent = float(np.frombuffer(inbox.data[i, 8:16].tobytes(), dtype=np.float64)[0])
+        rtt.append(float(inbox.arrival[i]) - sent)
+    return rtt
+
+
+def zenoh_links(endpoint: str, transport: str, n: int, tls: Any, rounds: int) -> dict[str, Any]:
+    """Bare Zenoh and mmtele's link, ``rounds`` times one right after the other (``n / rounds``
+    frames each), so that a change in the host's load falls on both: every round's p50s, their
+    ratio, and the percentiles over all the frames."""
     import zenoh
 
     from mmtele.runtime.transport import Inbox, Outbox, OutboxSender, zenoh_config
@@ -151,60 +187,63 @@ def zenoh_links(endpoint: str, transport: str, n: int, tls: Any) -> dict[str, An
                 bare.append(t - float(np.frombuffer(data[8:16], dtype=np.float64)[0]))
             got.set()
         sub = session.declare_subscriber("bench/bare/pong", on_pong)
-        frame = bytearray(SIZE)
-        for _ in range(400):  # until the peers have met
-            got.clear()
-            ping.put(b"hello")
-            if got.wait(0.05):
-                break
-        t0 = time.perf_counter()
-        for k in range(n):
-            _pace(k, t0)
-            _stamp(frame, time.perf_counter())
-            ping.put(bytes(frame))
-        time.sleep(0.2)
-        out["bare_zenoh"] = _pct(bare)
-        sub.undeclare()
         # mmtele's: the outbox, the sender with the tag; the guard's receive path, the inbox
         tagger = Tagger(KEY)
-        mping = session.declare_publisher("bench/mmtele/ping")
-        inbox, outbox = Inbox(), Outbox()
-        sender = OutboxSender(outbox, lambda f: mping.put(tagger.seal(f)))
-        met = threading.Event()
+        per = max(n // rounds, 1)
+        paths = {}
+        for path in ("mmtele",):
+            mping = session.declare_publisher(f"bench/{path}/ping")
+            inbox, outbox = Inbox(capacity=per + 1024), Outbox()
+            handoff: list[float] = []
 
-        def on_mpong(sample: Any) -> None:
-            arrival = time.perf_counter()
-            msg = tagger.open(sample.payload.to_bytes())
-            if msg is not None:
-                inbox.push(arrival, msg)
-                met.set()
-        msub = session.declare_subscriber("bench/mmtele/pong", on_mpong)
-        for _ in range(400):
-            met.clear()
-            _write(outbox, bytes(frame))
-            if met.wait(0.05):
+            def send(f: bytes, pub: Any = mping, h: list[float] = handoff) -> None:
+                # the sender, woken: how long after the tick's write
+                h.append(time.perf_counter() - float(np.frombuffer(f[8:16], np.float64)[0]))
+                pub.put(tagger.seal(f))
+            sender = OutboxSender(outbox, send)
+            met = threading.Event()
+
+            def on_mpong(sample: Any, inbox: Any = inbox, met: Any = met) -> None:
+                arrival = time.perf_counter()
+                msg = tagger.open(sample.payload.to_bytes())
+                if msg is not None:
+                    inbox.push(arrival, msg)
+                    met.set()
+            msub = session.declare_subscriber(f"bench/{path}/pong", on_mpong)
+            paths[path] = (inbox, outbox, handoff, sender, msub, met)
+        for _ in range(400):  # until the peers have met, on every link
+            got.clear()
+            for p in paths.values():
+                p[5].clear()
+                _write(p[1], bytes(SIZE))
+            ping.put(b"hello")
+            if got.wait(0.05) and all(p[5].wait(0.05) for p in paths.values()):
                 break
         time.sleep(0.1)
-        first = int(inbox.idx[0])
-        written = np.zeros(n)
-        t0 = time.perf_counter()
-        for k in range(n):
-            _pace(k, t0)
-            written[k] = time.perf_counter()
-            _stamp(frame, written[k])
-            _write(outbox, bytes(frame))
-        time.sleep(0.2)
-        cap = inbox.data.shape[0]
-        rtt = []
-        for j in range(max(first, int(inbox.idx[0]) - cap), int(inbox.idx[0])):
-            i = j % cap
-            sent = float(np.frombuffer(inbox.data[i, 8:16].tobytes(), dtype=np.float64)[0])
-            if sent >= t0:
-                rtt.append(float(inbox.arrival[i]) - sent)
-        # the inbox keeps its newest frames only: the figures are of those
-        out["mmtele_link"] = _pct(rtt)
-        sender.close()
-        msub.undeclare()
+        bare.clear()
+        for p in paths.values():
+            p[2].clear()
+        all_bare: list[float] = []
+        rtts: dict[str, list[float]] = {path: [] for path in paths}
+        ratios: dict[str, list[float]] = {path: [] for path in paths}
+        for _ in range(rounds):
+            _ping_bare(ping, bare, per)
+            for path, p in paths.items():
+                rtt = _ping_mmtele(p[1], p[0], per)
+                if bare and rtt:
+                    ratios[path].append(float(np.median(rtt) / np.median(bare)))
+                rtts[path] += rtt
+            all_bare += bare
+            bare.clear()
+        out["bare_zenoh"] = _pct(all_bare)
+        for path, label in (("mmtele", "mmtele_link"),):
+            inbox, outbox, handoff, sender, msub, _ = paths[path]
+            out[label] = _pct(rtts[path])
+            out[label]["round_ratios_p50"] = ratios[path]
+            out[label]["sender_handoff"] = _pct(handoff)
+            sender.close()
+            msub.undeclare()
+        sub.undeclare()
         ping.put(b"stop")
         time.sleep(0.1)
     finally:
@@ -236,7 +275,8 @@ def _free(kind: int, host: str) -> int:
         return int(s.getsockname()[1])
 
 
-def run(n: int, here: list[str], host: str, tls_echo: list[str], tls_here: Any) -> dict:
+def run(n: int, here: list[str], host: str, tls_echo: list[str], tls_here: Any,
+        rounds: int) -> dict:
     """Every link in every configuration; the echo started with ``here`` (a namespace's prefix,
     or nothing) on ``host``."""
     res: dict[str, Any] = {}
@@ -251,7 +291,7 @@ def run(n: int, here: list[str], host: str, tls_echo: list[str], tls_here: Any) 
             time.sleep(2.5)
             if transport == "lowlatency":  # before the Zenoh links, whose end stops the echo
                 res["udp"] = udp_link(host, port_udp, n)
-            res[transport] = zenoh_links(endpoint, transport, n, tls_here)
+            res[transport] = zenoh_links(endpoint, transport, n, tls_here, rounds)
         finally:
             try:
                 child.wait(timeout=30)
@@ -266,13 +306,21 @@ def report(res: dict[str, Any], where: str) -> None:
     print(f"  {'plain UDP':44s} p50 {u['p50_us']:7.1f}  p99 {u['p99_us']:7.1f}  "
           f"({u['n']} frames)")
     for transport in ("lowlatency", "default"):
-        for name, label in (("bare_zenoh", "bare Zenoh"), ("mmtele_link", "mmtele's link")):
-            z = res[transport][name]
-            print(f"  {label + ', ' + transport + ' transport':44s} p50 {z['p50_us']:7.1f}  "
-                  f"p99 {z['p99_us']:7.1f}  ({z['n']} frames)")
-        r = res[transport]["mmtele_link"]["p50_us"] / res[transport]["bare_zenoh"]["p50_us"]
-        res[transport]["ratio_p50"] = r
-        print(f"  mmtele's link / bare Zenoh at p50, {transport}: x{r:.2f}")
+        z = res[transport]["bare_zenoh"]
+        print(f"  {'bare Zenoh, ' + transport + ' transport':52s} p50 {z['p50_us']:7.1f}  "
+              f"p99 {z['p99_us']:7.1f}  ({z['n']} frames)")
+        for name, label in (("mmtele_link", "mmtele's link"),):
+            m = res[transport][name]
+            r = m["p50_us"] / z["p50_us"]
+            m["ratio_p50"] = r
+            rr = m["round_ratios_p50"]
+            h = m["sender_handoff"]
+            print(f"  {label:52s} p50 {m['p50_us']:7.1f}  p99 {m['p99_us']:7.1f}  "
+                  f"({m['n']} frames)")
+            print(f"    / bare Zenoh at p50: x{r:.2f} over all frames, round by round median "
+                  f"x{np.median(rr):.2f} (x{min(rr):.2f} to x{max(rr):.2f}, {len(rr)} rounds); "
+                  f"of it the sender's hand-off at this end (the tick's write to the sender's "
+                  f"send) p50 {h['p50_us']:.1f} p99 {h['p99_us']:.1f}")
     f = res["lowlatency"]["bare_zenoh"]["p50_us"] / u["p50_us"]
     res["bare_over_udp_p50"] = f
     print(f"  bare Zenoh (lowlatency) / plain UDP at p50: x{f:.2f}")
@@ -281,6 +329,8 @@ def report(res: dict[str, Any], where: str) -> None:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=3000)
+    parser.add_argument("--rounds", type=int, default=6,
+                        help="bare Zenoh and mmtele's link take turns this many times")
     parser.add_argument("--two-hosts", action="store_true",
                         help="the echo in a network namespace of its own, over TLS (root)")
     parser.add_argument("--json")
@@ -289,7 +339,7 @@ def main() -> int:
     if args.echo:
         echo(int(args.echo[0]), args.echo[1], args.echo[2], args.echo[3:])
         return 0
-    out: dict[str, Any] = {"loopback": run(args.n, [], "127.0.0.1", [], None)}
+    out: dict[str, Any] = {"loopback": run(args.n, [], "127.0.0.1", [], None, args.rounds)}
     report(out["loopback"], "loopback")
     if args.two_hosts:
         import tempfile
@@ -301,7 +351,8 @@ def main() -> int:
             # the ping in the operator's namespace, the echo in the robot's: two veth pairs and
             # the relay's namespace's kernel between them
             inner = [*hosts.wrap("master"), sys.executable, __file__, "--inner-two-hosts",
-                     str(args.n), hosts.address["slave"], str(Path(tmp) / "ca.pem"),
+                     str(args.n), str(args.rounds), hosts.address["slave"],
+                     str(Path(tmp) / "ca.pem"),
                      *map(str, certs["master"]), *map(str, certs["slave"]),
                      " ".join(hosts.wrap("slave"))]
             r = subprocess.run(inner, capture_output=True, text=True, timeout=600)
@@ -318,11 +369,11 @@ def main() -> int:
 def inner_two_hosts(argv: list[str]) -> int:
     """In the operator's namespace: every link to an echo in the robot's, over the route
     through the relay's namespace."""
-    n, host, ca, cert, key, e_cert, e_key, wrap = argv
+    n, rounds, host, ca, cert, key, e_cert, e_key, wrap = argv
     from mmtele.runtime.transport import TlsFiles
 
     tls = TlsFiles(Path(ca), Path(cert), Path(key), True)
-    res = run(int(n), wrap.split(), host, [ca, e_cert, e_key], tls)
+    res = run(int(n), wrap.split(), host, [ca, e_cert, e_key], tls, int(rounds))
     print(json.dumps(res))
     return 0
 

@@ -11,7 +11,11 @@ of the machine give the context:
   virtual CPU through the host);
 - the share of a spinning thread's time lost to pauses of over 50 us: on a virtual machine the
   guest cannot see the host descheduling it, so these count as the thread's CPU time, and any
-  tick they hit looks that much dearer.
+  tick they hit looks that much dearer;
+- a null tick beside each side: a compiled loop on the same clock, sleeping to the same
+  deadlines, whose tick only sums memory for the side's median CPU time. Its tail is what the
+  machine adds to any tick of that length (the sleep's cold caches, interrupts, the host's
+  pauses); the side's p99 beyond it is the tick's own.
 
 With ``--mujoco`` (the mujoco extra) the robot side on the MuJoCo Panda too: its two compiled
 halves around MuJoCo's step in the Python loop the runtime runs for that backend, at 1 kHz with
@@ -30,8 +34,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numba import njit
 
-from mmtele.runtime.clock import TickClock
+from mmtele.runtime.clock import TickClock, clock_begin, clock_end, clock_wait
 from mmtele.runtime.sides import OperatorSide, RobotSide, run_side, warm_up
 from mmtele.scenario import load_scenario
 
@@ -53,6 +58,39 @@ def python_loop(side: OperatorSide | RobotSide, n: int) -> np.ndarray:
         side.tick(k, now, [])
         cost[k] = time.thread_time_ns() - c0
     return cost
+
+
+@njit(nogil=True)
+def _null_loop(clk: np.ndarray, lateness: np.ndarray, cost: np.ndarray, ts: np.ndarray,
+               n: int, buf: np.ndarray, m: int, wait: bool) -> float:
+    """``n`` null ticks: each sums the first ``m`` values of ``buf`` (memory a tick touches),
+    on the runtime's clock (sleeping to each deadline if ``wait``), its CPU time recorded."""
+    acc = 0.0
+    for k in range(n):
+        if wait:
+            clock_wait(clk, lateness, ts)
+        clock_begin(clk, ts)
+        for i in range(m):
+            acc += buf[i]
+        buf[k % m] = acc * 1e-300  # a store, so the sum is not hoisted out of the loop
+        clock_end(clk, cost, ts)
+    return acc
+
+
+def null_tick(median_us: float, n: int, period: float) -> dict[str, float]:
+    """A tick that does nothing but touch memory for ``median_us`` of CPU at the median, in the
+    same sleep-and-wake loop as a side's: its tail is the machine's, not the tick's."""
+    buf = np.random.default_rng(0).random(1 << 18)  # 2 MB: more than any side's state
+    m = 4096
+    for _ in range(6):  # calibrated back to back, where the caches stay warm
+        clock = TickClock(period, 2000)
+        _null_loop(clock.clk, clock.lateness_ns, clock.cost_ns, clock.ts, 2000, buf, m, False)
+        got = float(np.median(clock.cost_ns[200:2000])) * 1e-3
+        m = int(min(max(m * median_us / max(got, 1e-3), 16), buf.shape[0]))
+    clock = TickClock(period, n)
+    clock.start()
+    _null_loop(clock.clk, clock.lateness_ns, clock.cost_ns, clock.ts, n, buf, m, True)
+    return pct(clock.cost_ns[n // 10:n])
 
 
 def machine(seconds: float) -> dict[str, float]:
@@ -113,11 +151,26 @@ def main() -> None:
         compiled = run_side(_agreed(kind(sc, n)), None, n).cost_ns[skip:]
         python = python_loop(_agreed(kind(sc, n)), n)[skip:]
         c, p = pct(compiled), pct(python)
-        out[name] = {"compiled_loop": c, "python_loop": p,
-                     "ratio_p50": p["p50_us"] / c["p50_us"], "ratio_p99": p["p99_us"] / c["p99_us"]}
+        z = null_tick(c["p50_us"], n, sc.dt)
+        out[name] = {"compiled_loop": c, "python_loop": p, "null_tick": z,
+                     "ratio_p50": p["p50_us"] / c["p50_us"], "ratio_p99": p["p99_us"] / c["p99_us"],
+                     "p99_over_null_us": c["p99_us"] - z["p99_us"]}
         print(f"{name:8s} compiled loop p50 {c['p50_us']:5.1f} p99 {c['p99_us']:6.1f} us | "
               f"Python loop p50 {p['p50_us']:5.1f} p99 {p['p99_us']:6.1f} us | "
               f"{out[name]['ratio_p50']:.1f}x / {out[name]['ratio_p99']:.1f}x")
+        print(f"{'':8s} a null tick of the same median: p50 {z['p50_us']:5.1f} p99 "
+              f"{z['p99_us']:6.1f} us; the side's p99 beyond it: "
+              f"{out[name]['p99_over_null_us']:+.1f} us")
+        # the ticks that send a parameter frame (the robot side's, every 1 / packet_rate)
+        every = int(round(1.0 / (sc.estimation.packet_rate * sc.dt)))
+        k = np.arange(skip, n)
+        with_frame = pct(compiled[(k % every) == 0])
+        others = pct(compiled[(k % every) != 0])
+        out[name]["ticks_of_a_parameter_frame"] = with_frame
+        out[name]["other_ticks"] = others
+        print(f"{'':8s} every {every}th tick (a parameter frame's): p50 {with_frame['p50_us']:5.1f}"
+              f" p99 {with_frame['p99_us']:6.1f} us; the others p50 {others['p50_us']:5.1f} "
+              f"p99 {others['p99_us']:6.1f} us")
     if args.mujoco:
         mj = out["robot_mujoco"] = mujoco_robot(args.seconds)
         sim = out["robot"]["compiled_loop"]
