@@ -46,11 +46,16 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numba import njit, objmode
 
 from mmtele.runtime.auth import Tagger
+from mmtele.runtime.clock import CLOCK_MONOTONIC, notify, now_ns, sleep_until, store_release
 from mmtele.runtime.wire import KIND_PARAMS, frame_size
 
 SIZE = frame_size(KIND_PARAMS)
+PATHS = ("mmtele", "inline")
+"""mmtele's link with each way of sending: the runtime's sending thread, woken through an
+eventfd (``--send thread``), and the loop itself through objmode (``--send inline``)."""
 KEY = bytes(range(32))  # a benchmark's key: both ends hold it
 PERIOD = 1e-3
 
@@ -63,7 +68,14 @@ def echo(port_udp: int, endpoint: str, transport: str, tls: list[str]) -> None:
     """Echo all three links at once, until told to stop (or two minutes)."""
     import zenoh
 
-    from mmtele.runtime.transport import Inbox, Outbox, OutboxSender, TlsFiles, zenoh_config
+    from mmtele.runtime.transport import (
+        Inbox,
+        InlineSender,
+        Outbox,
+        OutboxSender,
+        TlsFiles,
+        zenoh_config,
+    )
 
     t = TlsFiles(Path(tls[0]), Path(tls[1]), Path(tls[2]), True) if tls else None
     session = zenoh.open(zenoh_config(listen=[endpoint], tls=t,
@@ -80,18 +92,24 @@ def echo(port_udp: int, endpoint: str, transport: str, tls: list[str]) -> None:
     tagger = Tagger(KEY)
     subs = [session.declare_subscriber("bench/bare/ping", on_bare)]
     senders = []
-    for path in ("mmtele",):
+    for path in PATHS:
         pong_pub = session.declare_publisher(f"bench/{path}/pong")
         inbox, outbox = Inbox(), Outbox()
-        senders.append(OutboxSender(outbox, lambda f, p=pong_pub: p.put(tagger.seal(f))))
 
-        def on_mmtele(sample: Any, inbox: Any = inbox, outbox: Any = outbox) -> None:
+        def seal(f: bytes, p: Any = pong_pub) -> None:
+            p.put(tagger.seal(f))
+        inline = InlineSender(outbox, seal) if path == "inline" else None
+        if inline is None:
+            senders.append(OutboxSender(outbox, seal))
+        push = _pusher(outbox, inline, in_loop=False)
+
+        def on_mmtele(sample: Any, inbox: Any = inbox, push: Any = push) -> None:
             arrival = time.perf_counter()  # the guard's common case, then the tick's write
             msg = tagger.open(sample.payload.to_bytes())
             if msg is None:
                 return
             inbox.push(arrival, msg)
-            _write(outbox, msg)
+            push(msg)
         subs.append(session.declare_subscriber(f"bench/{path}/ping", on_mmtele))
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind((endpoint.split("/")[1].rsplit(":", 1)[0], port_udp))
@@ -110,7 +128,66 @@ def echo(port_udp: int, endpoint: str, transport: str, tls: list[str]) -> None:
     session.close()
 
 
-def _write(outbox: Any, frame: bytes) -> None:
+_INLINE: dict[int, Any] = {}  # the inline senders, by slot, for the compiled loop's objmode call
+
+
+def _flush(slot: int) -> None:
+    _INLINE[slot]()
+
+
+@njit(nogil=True)
+def _send_from_loop(slot: int) -> None:
+    """What a side's compiled loop does with ``--send inline`` after a tick that wrote a frame:
+    take the interpreter's lock (objmode, from code that runs without it) and send."""
+    with objmode():
+        _flush(slot)
+
+
+def _pusher(outbox: Any, inline: Any, in_loop: bool = True) -> Any:
+    """How a tick hands a frame to the link: into the ring and a wake for the sending thread,
+    or (``inline``, an InlineSender) into the ring and sent at once: through objmode from a
+    compiled loop's code (``in_loop``), or directly by a thread that holds the lock (the echo's
+    callback)."""
+    if inline is None:
+        return lambda frame: _write(outbox, frame)
+    slot = id(inline)
+    _INLINE[slot] = inline.flush
+
+    def push(frame: bytes) -> None:
+        _write(outbox, frame, wake=False)
+        if in_loop:
+            _send_from_loop(slot)
+        else:
+            inline.flush()
+    return push
+
+
+@njit(nogil=True)
+def _ping_loop(n: int, t0_ns: int, ob: Any, ob_len: Any, ob_idx: Any, fd: int, one: Any,
+               frame: Any, stamp: Any, inline: bool, slot: int, ts: Any) -> None:
+    """The ping end of mmtele's link as a side's compiled loop runs it, without the lock:
+    sleep to each millisecond, stamp the frame, write it into the outbox ring, and wake the
+    sending thread, or (``inline``) send it from here through objmode."""
+    raw = stamp.view(np.uint8)
+    for k in range(n):
+        sleep_until(t0_ns + k * 1_000_000, ts)
+        stamp[0] = now_ns(CLOCK_MONOTONIC, ts) * 1e-9  # time.perf_counter's clock
+        for j in range(8):
+            frame[8 + j] = raw[j]
+        w = ob_idx[0]
+        i = w % ob.shape[0]
+        for j in range(frame.shape[0]):
+            ob[i, j] = frame[j]
+        ob_len[i] = frame.shape[0]
+        store_release(ob_idx, 0, w + 1)
+        if inline:
+            with objmode():
+                _flush(slot)
+        else:
+            notify(fd, one)
+
+
+def _write(outbox: Any, frame: bytes, wake: bool = True) -> None:
     """What a side's compiled tick does to send: the frame into the ring, the count raised, the
     sender woken."""
     cap = outbox.data.shape[0]
@@ -118,7 +195,8 @@ def _write(outbox: Any, frame: bytes) -> None:
     outbox.data[i, :len(frame)] = np.frombuffer(frame, dtype=np.uint8)
     outbox.length[i] = len(frame)
     outbox.idx[0] += 1
-    os.eventfd_write(outbox.fd, 1)
+    if wake:
+        os.eventfd_write(outbox.fd, 1)
 
 
 def _pct(x: list[float]) -> dict[str, float]:
@@ -146,14 +224,12 @@ def _ping_bare(ping: Any, bare: list[float], n: int) -> None:
     time.sleep(0.1)  # the last pongs
 
 
-def _ping_mmtele(outbox: Any, inbox: Any, n: int) -> list[float]:
-    frame = bytearray(SIZE)
+def _ping_mmtele(outbox: Any, inline: Any, inbox: Any, n: int) -> list[float]:
     first = int(inbox.idx[0])
-    t0 = time.perf_counter()
-    for k in range(n):
-        _pace(k, t0)
-        _stamp(frame, time.perf_counter())
-        _write(outbox, bytes(frame))
+    slot = id(inline) if inline is not None else 0
+    _ping_loop(n, time.perf_counter_ns() + 1_000_000, outbox.data, outbox.length, outbox.idx,
+               outbox.fd, outbox.one, np.zeros(SIZE, dtype=np.uint8), np.zeros(1),
+               inline is not None, slot, np.zeros(2, dtype=np.int64))
     time.sleep(0.1)
     rtt = []
     for j in range(first, int(inbox.idx[0])):  # the inbox holds every frame of the run
@@ -169,7 +245,13 @@ def zenoh_links(endpoint: str, transport: str, n: int, tls: Any, rounds: int) ->
     ratio, and the percentiles over all the frames."""
     import zenoh
 
-    from mmtele.runtime.transport import Inbox, Outbox, OutboxSender, zenoh_config
+    from mmtele.runtime.transport import (
+        Inbox,
+        InlineSender,
+        Outbox,
+        OutboxSender,
+        zenoh_config,
+    )
 
     session = zenoh.open(zenoh_config(connect=[endpoint], tls=tls,
                                       lowlatency=transport == "lowlatency"))
@@ -191,16 +273,17 @@ def zenoh_links(endpoint: str, transport: str, n: int, tls: Any, rounds: int) ->
         tagger = Tagger(KEY)
         per = max(n // rounds, 1)
         paths = {}
-        for path in ("mmtele",):
+        for path in PATHS:
             mping = session.declare_publisher(f"bench/{path}/ping")
             inbox, outbox = Inbox(capacity=per + 1024), Outbox()
             handoff: list[float] = []
 
             def send(f: bytes, pub: Any = mping, h: list[float] = handoff) -> None:
-                # the sender, woken: how long after the tick's write
+                # the send: how long after the tick's write
                 h.append(time.perf_counter() - float(np.frombuffer(f[8:16], np.float64)[0]))
                 pub.put(tagger.seal(f))
-            sender = OutboxSender(outbox, send)
+            inline = InlineSender(outbox, send) if path == "inline" else None
+            sender = OutboxSender(outbox, send) if inline is None else None
             met = threading.Event()
 
             def on_mpong(sample: Any, inbox: Any = inbox, met: Any = met) -> None:
@@ -210,12 +293,13 @@ def zenoh_links(endpoint: str, transport: str, n: int, tls: Any, rounds: int) ->
                     inbox.push(arrival, msg)
                     met.set()
             msub = session.declare_subscriber(f"bench/{path}/pong", on_mpong)
-            paths[path] = (inbox, outbox, handoff, sender, msub, met)
+            _pusher(outbox, inline)  # registers the inline sender for the loop's objmode
+            paths[path] = (inbox, (outbox, inline), handoff, sender, msub, met)
         for _ in range(400):  # until the peers have met, on every link
             got.clear()
             for p in paths.values():
                 p[5].clear()
-                _write(p[1], bytes(SIZE))
+                _ping_mmtele(*p[1], p[0], 1)
             ping.put(b"hello")
             if got.wait(0.05) and all(p[5].wait(0.05) for p in paths.values()):
                 break
@@ -229,19 +313,20 @@ def zenoh_links(endpoint: str, transport: str, n: int, tls: Any, rounds: int) ->
         for _ in range(rounds):
             _ping_bare(ping, bare, per)
             for path, p in paths.items():
-                rtt = _ping_mmtele(p[1], p[0], per)
+                rtt = _ping_mmtele(*p[1], p[0], per)
                 if bare and rtt:
                     ratios[path].append(float(np.median(rtt) / np.median(bare)))
                 rtts[path] += rtt
             all_bare += bare
             bare.clear()
         out["bare_zenoh"] = _pct(all_bare)
-        for path, label in (("mmtele", "mmtele_link"),):
-            inbox, outbox, handoff, sender, msub, _ = paths[path]
+        for path, label in (("mmtele", "mmtele_link"), ("inline", "mmtele_link_inline")):
+            inbox, push, handoff, sender, msub, _ = paths[path]
             out[label] = _pct(rtts[path])
             out[label]["round_ratios_p50"] = ratios[path]
             out[label]["sender_handoff"] = _pct(handoff)
-            sender.close()
+            if sender is not None:
+                sender.close()
             msub.undeclare()
         sub.undeclare()
         ping.put(b"stop")
@@ -309,7 +394,8 @@ def report(res: dict[str, Any], where: str) -> None:
         z = res[transport]["bare_zenoh"]
         print(f"  {'bare Zenoh, ' + transport + ' transport':52s} p50 {z['p50_us']:7.1f}  "
               f"p99 {z['p99_us']:7.1f}  ({z['n']} frames)")
-        for name, label in (("mmtele_link", "mmtele's link"),):
+        for name, label in (("mmtele_link", "mmtele's link, a sending thread (default)"),
+                            ("mmtele_link_inline", "mmtele's link, sent from the loop (inline)")):
             m = res[transport][name]
             r = m["p50_us"] / z["p50_us"]
             m["ratio_p50"] = r
@@ -319,8 +405,8 @@ def report(res: dict[str, Any], where: str) -> None:
                   f"({m['n']} frames)")
             print(f"    / bare Zenoh at p50: x{r:.2f} over all frames, round by round median "
                   f"x{np.median(rr):.2f} (x{min(rr):.2f} to x{max(rr):.2f}, {len(rr)} rounds); "
-                  f"of it the sender's hand-off at this end (the tick's write to the sender's "
-                  f"send) p50 {h['p50_us']:.1f} p99 {h['p99_us']:.1f}")
+                  f"the tick's write to the send at this end p50 {h['p50_us']:.1f} "
+                  f"p99 {h['p99_us']:.1f}")
     f = res["lowlatency"]["bare_zenoh"]["p50_us"] / u["p50_us"]
     res["bare_over_udp_p50"] = f
     print(f"  bare Zenoh (lowlatency) / plain UDP at p50: x{f:.2f}")

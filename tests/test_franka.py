@@ -7,6 +7,7 @@ circles and then goes away. Everything asserted is on the robot side's own recor
 from __future__ import annotations
 
 import json
+import signal
 import subprocess
 import sys
 import time
@@ -28,8 +29,10 @@ EXE = [sys.executable, "-m", "mmtele.cli"]
 DOMAIN = 41  # a ROS 2 domain of this test's own
 HOST = "127.0.41.1"  # and a loopback address (franky-sim serves libfranka's fixed ports)
 MASS = 0.300  # the stand-in's block [kg]
-ROBOT_S = 14.0  # the robot side's run [s of the robot's clock]
-LOSE_AT = 9000  # the robot side's tick at which the operator side is killed
+ROBOT_S = 300.0  # the robot side's longest run [s of the robot's clock]; stopped before
+LOSE_AT = 9000  # the robot side's ticks before the operator side may be killed
+CIRCLES_SEQ = 16000  # and the operator's command that must have come first: 4 s of circles
+AFTER = 3000  # the robot side's ticks after that, before it is stopped
 
 
 def _record(path: Path) -> dict[str, np.ndarray]:
@@ -38,17 +41,22 @@ def _record(path: Path) -> dict[str, np.ndarray]:
 
 
 def _wait_for_rows(journal: Path, rows: int, proc: subprocess.Popen[bytes],
-                   timeout: float) -> None:
+                   timeout: float, seq: float = 0.0) -> int:
+    """Until the robot side's journal holds ``rows`` rows and has taken the operator's command
+    ``seq``; returns its rows."""
     from mmtele.analysis.timeseries import read_journal
 
     deadline = time.time() + timeout
     while time.time() < deadline and proc.poll() is None:
         try:
-            if read_journal(journal)[0].shape[0] >= rows:
-                return
+            got, cols = read_journal(journal)
+            taken = got[:, list(cols).index("seq_cmd_rx")]
+            if got.shape[0] >= rows and np.nanmax(taken, initial=-1.0) >= seq:
+                return int(got.shape[0])
         except Exception:  # noqa: BLE001 - not written yet
             pass
-        time.sleep(0.1)
+        time.sleep(0.5)
+    raise AssertionError(f"the robot side did not reach {rows} rows and command {seq}")
 
 
 def _wait_for(proc: subprocess.Popen[str], text: str, timeout: float) -> None:
@@ -83,11 +91,16 @@ def franka_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
                                            "--out", str(out / "op")], stdout=subprocess.DEVNULL,
                                     stderr=subprocess.DEVNULL)
         procs = [robot, operator]
-        # franky-sim runs slower than real time, and the robot side ticks on its clock: the
-        # operator side is killed once the robot side has recorded LOSE_AT ticks
-        _wait_for_rows(out / "slave.rows", LOSE_AT, robot, 400.0)
+        # the robot side ticks on franky-sim's clock, which runs from a tenth of real time (a
+        # loaded host) to faster than it (MuJoCo 4.1, a quiet one), and the operator side on
+        # the wall clock: the operator is killed once the robot side has recorded LOSE_AT
+        # ticks and taken the operator's command CIRCLES_SEQ, and the robot side is stopped
+        # AFTER ticks later
+        at = _wait_for_rows(out / "slave.rows", LOSE_AT, robot, 400.0, CIRCLES_SEQ)
         operator.kill()
-        assert robot.wait(timeout=400) == 0, (out / "robot.log").read_text()
+        _wait_for_rows(out / "slave.rows", at + AFTER, robot, 400.0)
+        robot.send_signal(signal.SIGTERM)  # as a user's Ctrl-C: it stops and writes its files
+        assert robot.wait(timeout=120) == 0, (out / "robot.log").read_text()
     finally:
         for p in [*procs, standin]:
             if p.poll() is None:
@@ -152,7 +165,8 @@ def test_the_gripper_grasps_and_the_estimators_run_on_the_robots_signals(
     # the fingers closed from 80 mm onto the 50 mm block and press it (the pad sensor's topic)
     assert np.nanmax(w[k < 500]) > 0.075
     seq = r["seq_cmd_rx"]
-    grasped = (k > 2000) & (k < LOSE_AT)
+    lost = int(np.flatnonzero(np.diff(seq) != 0)[-1]) + 1  # the last command taken
+    grasped = (k > 2000) & (k < lost)
     assert 0.046 < np.nanmedian(w[grasped & np.isfinite(w)]) < 0.0505
     # the pad's topic gives a sample a tick; one that came late (a loaded host) is no sample,
     # refused and counted, never a wrong number: rare, and the rest press the block
@@ -166,7 +180,7 @@ def test_the_gripper_grasps_and_the_estimators_run_on_the_robots_signals(
     # the wrist force is the block's weight once the pedestal is gone, and the mass estimate
     # from it is the block's, within 10 %
     fz = r["f_wrist_z_meas"]
-    carry = (seq >= 12000) & (k < LOSE_AT)
+    carry = (seq >= 12000) & (k < lost)
     assert abs(np.median(fz[carry]) - MASS * 9.81) < 0.1 * MASS * 9.81
     m = np.median(r["m_x_hat"][carry])
     assert abs(m - MASS) < 0.1 * MASS, m
@@ -176,3 +190,11 @@ def test_the_gripper_grasps_and_the_estimators_run_on_the_robots_signals(
     # the flexible estimator ran on those samples (its figures are not asserted: a Franka Hand
     # gives no width while it moves, docs/hardware.md)
     assert np.all(np.isfinite(r["K_hat"][k > 3000]))
+
+
+def test_the_robot_side_reports_its_own_run(franka_run: Path) -> None:
+    # its estimates against its own measurements, as for a rig's recording (no truth)
+    rep = franka_run / "slave-report"
+    assert (rep / "report.html").is_file() and (rep / "parameters.png").is_file()
+    m = json.loads((rep / "metrics.json").read_text())
+    assert m["inertial"]["x"]["mass_final_kg"] == pytest.approx(MASS, rel=0.1)

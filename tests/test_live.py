@@ -40,7 +40,8 @@ records fewer ticks before the kill the tests time by the wall clock."""
 def _side(which: str, out: Path, duration: float, start_at: float, net: list[str],
           ) -> subprocess.Popen[bytes]:
     return subprocess.Popen(EXE + [which, "--duration", str(duration), "--out", str(out),
-                                   "--start-at", repr(start_at), *net],
+                                   "--start-at", repr(start_at), *net,
+                                   *(["--no-report"] if which == "slave" else [])],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 

@@ -44,7 +44,8 @@ def _side(which: str, out: Path, duration: float, net: list[str], key: Path,
           ) -> subprocess.Popen[bytes]:
     at = [] if start_at is None else ["--start-at", repr(start_at)]
     return subprocess.Popen(EXE + [which, "--duration", str(duration), "--out", str(out),
-                                   "--key-file", str(key), *at, *net, *(extra or [])],
+                                   "--key-file", str(key), *at, *net, *(extra or []),
+                                   *(["--no-report"] if which in ("slave", "robot") else [])],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
 
 

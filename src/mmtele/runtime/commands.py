@@ -70,6 +70,7 @@ class Net:
     tls: TlsFiles | None = None
     take_over: bool = False
     lowlatency: bool = LOWLATENCY  # Zenoh's low-latency transport (every peer must agree)
+    inline_send: bool = False  # a side's loop sends its frames itself, not its sending thread
 
     def tagger(self, listen: list[str], connect: list[str]) -> Tagger:
         """The tagger of this key, once the endpoints are allowed (a key, or loopback only)."""
@@ -87,11 +88,12 @@ NO_PEER = 3
 def run_side_process(which: str, scenario: str, overrides: list[str], duration: float,
                      net: Net, out: Path, start_at: float | None = None,
                      foxglove: int | None = None, cpus: list[int] | None = None,
-                     io_cpus: list[int] | None = None) -> int:
+                     io_cpus: list[int] | None = None, report: bool = True) -> int:
     """One side until ``duration`` [s] has run or a signal stops it, on the link ``net``;
-    writes ``out/<side>.*``. ``cpus``: the CPUs of the side's loop (of the whole process,
-    without ``io_cpus``); ``io_cpus``: those of its other threads (the link's). Returns 0, or
-    ``NO_PEER`` if the peer never appeared."""
+    writes ``out/<side>.*``, and for the robot side with ``report`` its own report in
+    ``out/slave-report/`` (:func:`robot_report`). ``cpus``: the CPUs of the side's loop (of
+    the whole process, without ``io_cpus``); ``io_cpus``: those of its other threads (the
+    link's). Returns 0, or ``NO_PEER`` if the peer never appeared."""
     from mmtele.analysis.timeseries import Journal, journal_to_parquet
     from mmtele.runtime.handshake import OperatorGuard, RobotGuard
     from mmtele.runtime.sides import OperatorSide, RobotSide, run_side, warm_up
@@ -149,7 +151,8 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
     cpu0 = time.process_time()
     try:
         clock = run_side(side, link, n, stop, start_at, journal,
-                         loop_cpus=cpus if io_cpus else None, send=guard.send)
+                         loop_cpus=cpus if io_cpus else None, send=guard.send,
+                         inline=security.inline_send)
         on_cpus["loop"] = sorted(os.sched_getaffinity(0))
     finally:
         guard.close()
@@ -171,6 +174,13 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
                                        "scenario": sc.name, "prefix": prefix,
                                        "listen": listen, "connect": connect,
                                        "started_unix_s": clock.started_unix})
+    if report and which == "slave" and guard.sessions and clock.n >= 2:
+        try:
+            robot_report(out / ROBOT_REPORT, out / f"{name}.parquet", scenario, overrides,
+                         clock.n * sc.dt)
+        except (MmteleError, OSError) as exc:  # the run is on disk: say why it has no report
+            print(f"mmtele {name}: no report: {' '.join(str(exc).split())}", file=sys.stderr,
+                  flush=True)
     if guard.sessions == 0:
         peer = "robot" if which == "master" else "operator"
         print(f"mmtele {name}: no {peer} side was ever reached; see {out / (name + '.json')}",
@@ -225,6 +235,35 @@ def run_relay_process(net: Net, duration: float, link_spec: str, out: Path | Non
     return 0
 
 
+ROBOT_REPORT = "slave-report"
+"""The robot side's own report, beside its record (``mmtele robot``; not under ``teleop``,
+whose report has both sides)."""
+
+
+def robot_report(folder: Path, record: Path, scenario: str, overrides: list[str],
+                 ran_s: float) -> None:
+    """The report of a robot side's own record ``record`` (Parquet) in ``folder``: its estimates
+    against its own measurements, as for a recording (a rig has no truth), under the scenario
+    cut to the ``ran_s`` [s] the side ran."""
+    import warnings
+
+    from mmtele.analysis.source import ParquetSource
+    from mmtele.analysis.summary import compute_metrics
+    from mmtele.analysis.timeseries import write_metrics, write_scenario
+    from mmtele.runs import write_report
+    from mmtele.scenario import load_scenario
+
+    with warnings.catch_warnings():  # a run shorter than the protocol cuts it, as it should
+        warnings.simplefilter("ignore", UserWarning)
+        sc = load_scenario(scenario, [*overrides, f"duration={ran_s}"])
+    folder.mkdir(parents=True, exist_ok=True)
+    src = ParquetSource(record)
+    metrics = compute_metrics(src, None, sc)
+    write_scenario(folder / "scenario.yaml", sc)
+    write_metrics(folder / "metrics.json", metrics)
+    write_report(folder, src, None, sc, metrics)
+
+
 def _free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind(("127.0.0.1", 0))
@@ -233,14 +272,16 @@ def _free_port() -> int:
 
 def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | None,
            out: Path, report: bool = True, foxglove: int | None = None,
-           pin: bool = True, force: bool = False, hosts: Any = None) -> dict[str, Any]:
+           pin: bool = True, force: bool = False, hosts: Any = None,
+           send: str = "thread") -> dict[str, Any]:
     """Start the robot side, the relay (when ``rtt`` is given, in seconds) and the operator side
     on this machine, let them run ``duration`` [s], and write the run folder. With ``pin`` and
     two CPUs or more, the robot side's loop runs alone on one and every other thread (the
     operator side, the relay, the link's threads) on another (:func:`pin_to`). With ``hosts``
     (:class:`~mmtele.runtime.netns.Hosts`, entered) each process runs in its own network
     namespace and they talk through the relay over the veth pairs, with mutual TLS on
-    certificates made for the run (``tls/`` in the folder) besides the key."""
+    certificates made for the run (``tls/`` in the folder) besides the key. ``send``: who
+    sends each side's frames, ``thread`` or ``inline`` (each side's ``--send``)."""
     from mmtele.runfolder import claim
     from mmtele.runtime.sides import warm_up
     from mmtele.scenario import load_scenario
@@ -326,6 +367,8 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
                                           + [which, scenario, "--prefix", prefix] + net
                                           + common + ["--start-at", repr(start_at),
                                                       "--key-file", str(key)]
+                                          + (["--no-report"] if which == "slave" else [])
+                                          + ["--send", send]
                                           + tls[which] + cpu[which],
                                           stdout=logs[which],
                                           stderr=subprocess.STDOUT))
