@@ -197,9 +197,9 @@ SETTLED_FLOOR = 0.01
 """With the width known, an estimate that stays within this fraction of its own average over the
 window has settled, however small its standard deviation: a parameter that moves by 1 % moves the
 model's force by about as much, which the operator side's rendering does not tell from noise. On
-the native squeeze the standard deviations of ``K`` and ``n`` are 0.01-0.1 %, and the estimate's
-wander with the squeeze's phase (the filters' lag on a nonlinear model) crossed two of them at a
-third of the ticks while staying within 0.05 % of the truth."""
+the native squeeze, without this floor, Gauss-Newton's ``K`` and ``n`` were flagged 68 % of the
+run instead of 96 %, the estimate's wander with the squeeze's phase crossing two standard
+deviations, while its ``K`` ended within 0.003 % of the truth."""
 
 
 @njit(cache=True)

@@ -235,6 +235,16 @@ def run_relay_process(net: Net, duration: float, link_spec: str, out: Path | Non
     return 0
 
 
+def cut_scenario(scenario: str, overrides: list[str], ran_s: float) -> Any:
+    """The scenario a live run of ``ran_s`` [s] ran, for its report: its protocol cut there (a
+    run shorter than the protocol is meant, so the warning that says so is not shown)."""
+    from mmtele.scenario import load_scenario
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        return load_scenario(scenario, [*overrides, f"duration={ran_s}"])
+
+
 ROBOT_REPORT = "slave-report"
 """The robot side's own report, beside its record (``mmtele robot``; not under ``teleop``,
 whose report has both sides)."""
@@ -245,17 +255,12 @@ def robot_report(folder: Path, record: Path, scenario: str, overrides: list[str]
     """The report of a robot side's own record ``record`` (Parquet) in ``folder``: its estimates
     against its own measurements, as for a recording (a rig has no truth), under the scenario
     cut to the ``ran_s`` [s] the side ran."""
-    import warnings
-
     from mmtele.analysis.source import ParquetSource
     from mmtele.analysis.summary import compute_metrics
     from mmtele.analysis.timeseries import write_metrics, write_scenario
     from mmtele.runs import write_report
-    from mmtele.scenario import load_scenario
 
-    with warnings.catch_warnings():  # a run shorter than the protocol cuts it, as it should
-        warnings.simplefilter("ignore", UserWarning)
-        sc = load_scenario(scenario, [*overrides, f"duration={ran_s}"])
+    sc = cut_scenario(scenario, overrides, ran_s)
     folder.mkdir(parents=True, exist_ok=True)
     src = ParquetSource(record)
     metrics = compute_metrics(src, None, sc)
@@ -529,11 +534,8 @@ def summarise(out: Path, scenario: str, overrides: list[str], rtt: float | None,
     # up to there are the same script)
     saved = sc
     if n * sc.dt < load_scenario(scenario, overrides).duration:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", UserWarning)
-            saved = load_scenario(scenario, [*overrides, f"channel.forward.delay={one_way}",
-                                             f"channel.backward.delay={one_way}",
-                                             f"duration={n * sc.dt}"])
+        saved = cut_scenario(scenario, [*overrides, f"channel.forward.delay={one_way}",
+                                        f"channel.backward.delay={one_way}"], n * sc.dt)
     write_scenario(out / "scenario.yaml", saved)
     write_metrics(out / "metrics.json", metrics)
     if report:
