@@ -143,6 +143,11 @@ TARGETS = {"K_error_pct": 2.0, "n_error_pct": 2.0, "B_error_pct": 10.0,
 """docs/mujoco.md's targets: the bound each figure must stay within (absolute value)."""
 
 
+def _or_dash(v: Any, fmt: str) -> str:
+    """``v`` formatted, or a dash where a case has no such figure (the width known)."""
+    return "-" if v is None or not math.isfinite(v) else format(v, fmt)
+
+
 def table_html(cases: dict[str, Any]) -> str:
     """The MuJoCo cases' table for the study's report, each figure marked against its target."""
     import html
@@ -162,8 +167,8 @@ def table_html(cases: dict[str, Any]) -> str:
             + "".join(cell(c[k], k) for k in TARGETS)
             + f"<td>{held['K']:.2f} / {held['n']:.2f}</td>"
             f"<td>{c['held_drift_pct']['K']:.2g} / {c['held_drift_pct']['n']:.2g}</td>"
-            f"<td>{c.get('w0_final_error_mm', float('nan')):.3g}</td>"
-            f"<td>{c.get('w0_flagged_share', float('nan')):.2g}</td>"
+            f"<td>{_or_dash(c.get('w0_final_error_mm'), '.3g')}</td>"
+            f"<td>{_or_dash(c.get('w0_flagged_share'), '.2g')}</td>"
             f"<td>{100.0 * c['slip_fraction']:.0f} %</td>"
             f"<td>{c['resets']['flexible']}</td></tr>")
     heads = ("K err %", "n err %", "B err %", "force err / variation %", "K to 2 % [s]",
