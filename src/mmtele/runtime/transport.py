@@ -192,9 +192,10 @@ class OutboxSender:
 class InlineSender:
     """An outbox's frames sent from the thread that wrote them: a side's loop calls
     :meth:`flush` after each tick that wrote a frame (``--send inline``). No sending thread is
-    woken, which took 31-34 us a frame on a two-core virtual machine; the loop instead takes the
+    woken, which took 18-23 us a frame on a two-core virtual machine; the loop instead takes the
     interpreter's lock, tags and puts the frame itself, after the tick's measured work and
-    before its next wait."""
+    before its next wait (15-17 us from the write to the send, and about 60 us more of the
+    operator loop's CPU per tick: ``docs/runtime.md``)."""
 
     def __init__(self, outbox: Outbox, send: Any) -> None:
         self.outbox, self.send = outbox, send

@@ -58,14 +58,13 @@ def case_task(sc: Scenario, values: dict[str, Any]) -> dict[str, Any]:
 
     require("mujoco", "the study's MuJoCo cases")
     choose_gl()
-    import mujoco
-
     from mmtele.simulation.mujoco_run import MujocoSimulation
+    from mmtele.sweeps.spec import engine_version
 
     r = MujocoSimulation(sc, keep=True).run()
     metrics = compute_metrics(r.record, r.columns, sc, r.counters, r.wall_s)
     out = case_figures(sc, Record(r.record, r.columns), metrics)
-    out["engine"] = f"MuJoCo {mujoco.__version__}"  # the figures change with the engine's version
+    out["engine"] = f"MuJoCo {engine_version('mujoco')}"  # the figures change with the engine
     return out
 
 

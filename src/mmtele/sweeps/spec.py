@@ -268,7 +268,7 @@ def _grid(part: Part | SweepSpec, where: str) -> list[list[dict[str, Any]]]:
     return groups
 
 
-def _engine_version(dist: str) -> str:
+def engine_version(dist: str) -> str:
     """The installed version of the distribution ``dist``, or ``"absent"``."""
     from importlib.metadata import PackageNotFoundError, version
 
@@ -312,7 +312,7 @@ def expand(spec: SweepSpec, where: str = "sweep") -> list[Run]:
                 resolved = sc.model_dump(mode="json")
                 keyed = {"scenario": resolved, "task": task, "mmtele": __version__}
                 if sc.robot.backend == "mujoco":  # its figures change with the engine's version
-                    keyed["engine"] = _engine_version("mujoco")
+                    keyed["engine"] = engine_version("mujoco")
                 blob = json.dumps(keyed, sort_keys=True)
                 key = hashlib.sha256(blob.encode()).hexdigest()[:20]
                 if key in seen:
@@ -323,5 +323,5 @@ def expand(spec: SweepSpec, where: str = "sweep") -> list[Run]:
     return runs
 
 
-__all__ = ["Case", "Part", "Run", "SweepError", "SweepSpec", "axis_values", "expand",
-           "load_spec", "spec_from_dict"]
+__all__ = ["Case", "Part", "Run", "SweepError", "SweepSpec", "axis_values", "engine_version",
+           "expand", "load_spec", "spec_from_dict"]
