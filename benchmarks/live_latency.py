@@ -36,8 +36,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import socket
+import struct
 import subprocess
 import sys
 import threading
@@ -54,8 +54,11 @@ from mmtele.runtime.wire import KIND_PARAMS, frame_size
 
 SIZE = frame_size(KIND_PARAMS)
 PATHS = ("mmtele", "inline")
-"""mmtele's link with each way of sending: the runtime's sending thread, woken through an
-eventfd (``--send thread``), and the loop itself through objmode (``--send inline``)."""
+"""mmtele's link as the runtime sends (its sending thread, woken through an eventfd), and, for
+what that hand-off costs, a loop that sends each frame itself through objmode. The runtime does
+not offer the second: the low-latency transport's send can block for seconds when a peer stops
+reading, and a loop that sent would stop its clock for as long (``docs/runtime.md``)."""
+STAMP = struct.Struct("<d")  # a frame's stamp at byte 8, read on the send path without numpy
 KEY = bytes(range(32))  # a benchmark's key: both ends hold it
 PERIOD = 1e-3
 
@@ -68,14 +71,7 @@ def echo(port_udp: int, endpoint: str, transport: str, tls: list[str]) -> None:
     """Echo all three links at once, until told to stop (or two minutes)."""
     import zenoh
 
-    from mmtele.runtime.transport import (
-        Inbox,
-        InlineSender,
-        Outbox,
-        OutboxSender,
-        TlsFiles,
-        zenoh_config,
-    )
+    from mmtele.runtime.transport import Inbox, Outbox, OutboxSender, TlsFiles, zenoh_config
 
     t = TlsFiles(Path(tls[0]), Path(tls[1]), Path(tls[2]), True) if tls else None
     session = zenoh.open(zenoh_config(listen=[endpoint], tls=t,
@@ -90,6 +86,9 @@ def echo(port_udp: int, endpoint: str, transport: str, tls: list[str]) -> None:
             done.set()
 
     tagger = Tagger(KEY)
+    scratch = Outbox()  # compile the tick's write before the first frame
+    _tick_write(scratch.data, scratch.length, scratch.idx, scratch.fd, scratch.one,
+                np.zeros(SIZE, np.uint8), False)
     subs = [session.declare_subscriber("bench/bare/ping", on_bare)]
     senders = []
     for path in PATHS:
@@ -98,7 +97,7 @@ def echo(port_udp: int, endpoint: str, transport: str, tls: list[str]) -> None:
 
         def seal(f: bytes, p: Any = pong_pub) -> None:
             p.put(tagger.seal(f))
-        inline = InlineSender(outbox, seal) if path == "inline" else None
+        inline = LoopSender(outbox, seal) if path == "inline" else None
         if inline is None:
             senders.append(OutboxSender(outbox, seal))
         push = _pusher(outbox, inline, in_loop=False)
@@ -128,7 +127,18 @@ def echo(port_udp: int, endpoint: str, transport: str, tls: list[str]) -> None:
     session.close()
 
 
-_INLINE: dict[int, Any] = {}  # the inline senders, by slot, for the compiled loop's objmode call
+class LoopSender:
+    """An outbox's frames sent from the thread that wrote them (the benchmark's ``inline``)."""
+
+    def __init__(self, outbox: Any, send: Any) -> None:
+        self.outbox, self.send = outbox, send
+
+    def flush(self) -> None:
+        for data in self.outbox.take():
+            self.send(data)
+
+
+_INLINE: dict[int, Any] = {}  # the loop senders, by slot, for the compiled loop's objmode call
 
 
 def _flush(slot: int) -> None:
@@ -137,24 +147,27 @@ def _flush(slot: int) -> None:
 
 @njit(nogil=True)
 def _send_from_loop(slot: int) -> None:
-    """What a side's compiled loop does with ``--send inline`` after a tick that wrote a frame:
-    take the interpreter's lock (objmode, from code that runs without it) and send."""
+    """What a loop that sent its frames itself would do after a tick that wrote one: take the
+    interpreter's lock (objmode, from code that runs without it) and send."""
     with objmode():
         _flush(slot)
 
 
 def _pusher(outbox: Any, inline: Any, in_loop: bool = True) -> Any:
     """How a tick hands a frame to the link: into the ring and a wake for the sending thread,
-    or (``inline``, an InlineSender) into the ring and sent at once: through objmode from a
+    or (``inline``, a LoopSender) into the ring and sent at once: through objmode from a
     compiled loop's code (``in_loop``), or directly by a thread that holds the lock (the echo's
-    callback)."""
+    callback). The echo's write is compiled code that runs without the lock, as the other
+    side's tick would write it, so that the woken sender does not wait for the lock on the
+    callback that wrote."""
+    ob = (outbox.data, outbox.length, outbox.idx, outbox.fd, outbox.one)
     if inline is None:
-        return lambda frame: _write(outbox, frame)
+        return lambda frame: _tick_write(*ob, np.frombuffer(frame, np.uint8), True)
     slot = id(inline)
     _INLINE[slot] = inline.flush
 
     def push(frame: bytes) -> None:
-        _write(outbox, frame, wake=False)
+        _tick_write(*ob, np.frombuffer(frame, np.uint8), False)
         if in_loop:
             _send_from_loop(slot)
         else:
@@ -187,16 +200,19 @@ def _ping_loop(n: int, t0_ns: int, ob: Any, ob_len: Any, ob_idx: Any, fd: int, o
             notify(fd, one)
 
 
-def _write(outbox: Any, frame: bytes, wake: bool = True) -> None:
-    """What a side's compiled tick does to send: the frame into the ring, the count raised, the
-    sender woken."""
-    cap = outbox.data.shape[0]
-    i = int(outbox.idx[0]) % cap
-    outbox.data[i, :len(frame)] = np.frombuffer(frame, dtype=np.uint8)
-    outbox.length[i] = len(frame)
-    outbox.idx[0] += 1
+@njit(nogil=True)
+def _tick_write(ob: Any, ob_len: Any, ob_idx: Any, fd: int, one: Any, frame: Any,
+                wake: bool) -> None:
+    """What a side's compiled tick does to send (:func:`mmtele.runtime.ticks.outbox_push`): the
+    frame into the ring, the count raised, the sender woken."""
+    w = ob_idx[0]
+    i = w % ob.shape[0]
+    for j in range(frame.shape[0]):
+        ob[i, j] = frame[j]
+    ob_len[i] = frame.shape[0]
+    store_release(ob_idx, 0, w + 1)
     if wake:
-        os.eventfd_write(outbox.fd, 1)
+        notify(fd, one)
 
 
 def _pct(x: list[float]) -> dict[str, float]:
@@ -245,13 +261,7 @@ def zenoh_links(endpoint: str, transport: str, n: int, tls: Any, rounds: int) ->
     ratio, and the percentiles over all the frames."""
     import zenoh
 
-    from mmtele.runtime.transport import (
-        Inbox,
-        InlineSender,
-        Outbox,
-        OutboxSender,
-        zenoh_config,
-    )
+    from mmtele.runtime.transport import Inbox, Outbox, OutboxSender, zenoh_config
 
     session = zenoh.open(zenoh_config(connect=[endpoint], tls=tls,
                                       lowlatency=transport == "lowlatency"))
@@ -280,9 +290,9 @@ def zenoh_links(endpoint: str, transport: str, n: int, tls: Any, rounds: int) ->
 
             def send(f: bytes, pub: Any = mping, h: list[float] = handoff) -> None:
                 # the send: how long after the tick's write
-                h.append(time.perf_counter() - float(np.frombuffer(f[8:16], np.float64)[0]))
+                h.append(time.perf_counter() - STAMP.unpack_from(f, 8)[0])
                 pub.put(tagger.seal(f))
-            inline = InlineSender(outbox, send) if path == "inline" else None
+            inline = LoopSender(outbox, send) if path == "inline" else None
             sender = OutboxSender(outbox, send) if inline is None else None
             met = threading.Event()
 
@@ -394,8 +404,8 @@ def report(res: dict[str, Any], where: str) -> None:
         z = res[transport]["bare_zenoh"]
         print(f"  {'bare Zenoh, ' + transport + ' transport':52s} p50 {z['p50_us']:7.1f}  "
               f"p99 {z['p99_us']:7.1f}  ({z['n']} frames)")
-        for name, label in (("mmtele_link", "mmtele's link, a sending thread (default)"),
-                            ("mmtele_link_inline", "mmtele's link, sent from the loop (inline)")):
+        for name, label in (("mmtele_link", "mmtele's link (its sending thread)"),
+                            ("mmtele_link_inline", "a loop that sent itself (not offered)")):
             m = res[transport][name]
             r = m["p50_us"] / z["p50_us"]
             m["ratio_p50"] = r

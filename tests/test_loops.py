@@ -8,7 +8,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from mmtele.analysis.timeseries import Journal, read_journal
 from mmtele.runtime.sides import OperatorSide, RobotSide, pair, run_side
@@ -40,9 +39,7 @@ class MemoryLink:
             self.sender.close()
 
 
-@pytest.mark.parametrize("inline", [False, True], ids=["sending thread", "sent inline"])
-def test_both_compiled_loops_talk_and_refuse_bad_frames(tmp_path: Path, inline: bool) -> None:
-    # inline: each loop sends its frames itself, through objmode, and wakes no thread
+def test_both_compiled_loops_talk_and_refuse_bad_frames(tmp_path: Path) -> None:
     sc = load_scenario("live")
     n = 2000
     op, robot = pair(OperatorSide(sc, n), RobotSide(sc, n))
@@ -53,11 +50,10 @@ def test_both_compiled_loops_talk_and_refuse_bad_frames(tmp_path: Path, inline: 
     start = time.time() + 0.2
     clocks = {}
     threads = [threading.Thread(target=lambda: clocks.__setitem__(
-                   "op", run_side(op, op_link, n, start_at=start, send=op_link._send,
-                                  inline=inline))),
+                   "op", run_side(op, op_link, n, start_at=start, send=op_link._send))),
                threading.Thread(target=lambda: clocks.__setitem__(
                    "robot", run_side(robot, robot_link, n, start_at=start, journal=journal,
-                                     send=robot_link._send, inline=inline)))]
+                                     send=robot_link._send)))]
     for t in threads:
         t.start()
     for t in threads:
@@ -66,7 +62,6 @@ def test_both_compiled_loops_talk_and_refuse_bad_frames(tmp_path: Path, inline: 
     robot_link.close()
     journal.close()
     assert clocks["op"].n == n and clocks["robot"].n == n
-    assert (op_link.sender is None) == inline and (robot.wire.ob_fd == -1) == inline
     assert op_link.sent == n  # a command every tick
     assert robot_link.sent == robot.seq == robot.summary()["params_sent"] \
         == n // robot.side.send.pol.period

@@ -62,3 +62,73 @@ def test_two_hosts_over_tls_through_the_relay_estimate_as_one_process_does(
     link = s["link"]
     print(f"command sent to use p50 {link['commands']['sent_to_use_p50_ms']:.2f} ms (relay "
           f"10 ms each way); bytes on the operator's pair {s['veth_bytes']['master']}")
+
+
+CUT = 12.0
+"""Seconds the operator side's cable is out [s]: longer than Zenoh's lease (10 s), so the
+session ends while it is out."""
+
+
+def _wait_for_rows(journal: Path, rows: int, timeout: float = 120.0) -> None:
+    import time
+
+    from mmtele.analysis.timeseries import read_journal
+
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        try:
+            if read_journal(journal)[0].shape[0] >= rows:
+                return
+        except Exception:  # noqa: BLE001 - not written yet
+            pass
+        time.sleep(0.05)
+
+
+def test_a_pulled_cable_blocks_the_link_not_the_operator_sides_clock(tmp_path: Path) -> None:
+    # the low-latency transport writes to the socket in the sender's thread; with the cable out
+    # the socket's buffer fills and that write waits until the session ends. It must wait in the
+    # link's sending thread, while the operator side's loop keeps its clock and fades the force
+    import shutil
+    import threading
+    import time
+
+    if shutil.which("openssl") is None:
+        pytest.skip("needs the openssl command to make the run's certificates")
+    from mmtele.runtime.commands import teleop
+
+    done: dict[str, object] = {}
+
+    def run() -> None:
+        try:
+            done["summary"] = teleop("live", [], 20.0, 0.02, tmp_path, report=False,
+                                     hosts=hosts)
+        except BaseException as exc:  # noqa: BLE001 - re-raised below, on the test's thread
+            done["error"] = exc
+
+    with netns.Hosts() as hosts:
+        t = threading.Thread(target=run)
+        t.start()
+        # pulled once the operator side has run 3 s by its own clock (its journal says so)
+        _wait_for_rows(tmp_path / "master.rows", 3000)
+        hosts.cut("master")
+        time.sleep(CUT)
+        hosts.cut("master", up=True)
+        t.join(timeout=300)
+    assert "error" not in done, done.get("error")
+    m = json.loads((tmp_path / "master.json").read_text())
+    sender, clock = m["link"]["senders"][0], m["clock"]
+    why = (sender, clock["lateness"], clock["restarts_after_stall"], m["link_loss"])
+    # the link did block: one send waited seconds (the test proves nothing otherwise) ...
+    assert sender["longest_send_s"] > 2.0, why
+    # ... and what the loop wrote meanwhile was dropped from the ring, not queued
+    assert sender["frames_lost_unsent"] > 1000, why
+    # while the loop kept its clock: no tick later than a tenth of that send
+    assert clock["lateness"]["max_us"] * 1e-6 < 0.1 * sender["longest_send_s"], why
+    # and faded the force to zero within 100 of its ticks of finding the link lost
+    loss = m["link_loss"]
+    assert loss["losses_detected"] >= 1, why
+    assert loss["fade_after_detection_ticks"][0] is not None, why
+    assert loss["fade_after_detection_ticks"][0] <= 100, why
+    print(f"longest send {sender['longest_send_s']:.1f} s, {sender['frames_lost_unsent']} "
+          f"frames not sent; the loop's latest tick {clock['lateness']['max_us'] / 1e3:.1f} ms "
+          f"late; faded in {loss['fade_after_detection_ticks'][0]} ticks")

@@ -178,8 +178,7 @@ def _net(args: argparse.Namespace) -> Any:
         raise MmteleError("TLS needs --tls-ca, the certificate authority the peers trust")
     return Net(args.prefix, tuple(args.listen), tuple(args.connect),
                Path(args.key_file) if args.key_file else None, tls,
-               bool(getattr(args, "take_over", False)), args.zenoh_transport == "lowlatency",
-               getattr(args, "send", "thread") == "inline")
+               bool(getattr(args, "take_over", False)), args.zenoh_transport == "lowlatency")
 
 
 def _cmd_side(args: argparse.Namespace) -> int:
@@ -241,7 +240,7 @@ def _cmd_keygen(args: argparse.Namespace) -> int:
     return 0
 
 
-def _security_args(p: argparse.ArgumentParser, operator: bool = False, side: bool = True) -> None:
+def _security_args(p: argparse.ArgumentParser, operator: bool = False) -> None:
     p.add_argument("--key-file", default=None, metavar="FILE",
                    help="the link's key (mmtele keygen FILE): every frame is authenticated "
                    "under it; without one, loopback endpoints only")
@@ -254,11 +253,6 @@ def _security_args(p: argparse.ArgumentParser, operator: bool = False, side: boo
     p.add_argument("--zenoh-transport", choices=["lowlatency", "default"], default="lowlatency",
                    help="Zenoh's unicast transport: lowlatency (no batching or priorities; "
                    "the default) or Zenoh's default one; every peer must use the same")
-    if side:
-        p.add_argument("--send", choices=["thread", "inline"], default="thread",
-                       help="who sends the side's frames: the link's thread, woken by the loop "
-                       "(the default), or the loop itself right after each tick (no wake-up "
-                       "in the latency, the interpreter's lock in the loop; docs/runtime.md)")
     if operator:
         p.add_argument("--take-over", action="store_true",
                        help="take the robot side from another operator that is still there "
@@ -286,7 +280,7 @@ def _cmd_teleop(args: argparse.Namespace) -> int:
         with Hosts() as hosts:
             s = teleop(args.scenario, _with_backend(args), args.duration, rtt, out.resolve(),
                        report=not args.no_report, pin=not args.no_pin, force=args.force,
-                       hosts=hosts, send=args.send)
+                       hosts=hosts)
         print(f"two hosts: the operator side at {hosts.address['master']}, the relay at "
               f"{hosts.address['relay_master']} and {hosts.address['relay_slave']}, the robot "
               f"side at {hosts.address['slave']}, with mutual TLS; the operator's link carried "
@@ -295,7 +289,7 @@ def _cmd_teleop(args: argparse.Namespace) -> int:
     else:
         s = teleop(args.scenario, _with_backend(args), args.duration, rtt, out,
                    report=not args.no_report, foxglove=args.foxglove, pin=not args.no_pin,
-                   force=args.force, send=args.send)
+                   force=args.force)
     for side in ("slave", "master"):
         d = s["sides"][side]
         c = d["clock"]
@@ -508,7 +502,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="each direction's link, as a scenario's channel.forward (YAML)")
     rl.add_argument("--out", help="folder for relay.json")
     _cpu_arg(rl)
-    _security_args(rl, side=False)
+    _security_args(rl)
     rl.set_defaults(func=_cmd_relay)
     kg = sub.add_parser("keygen", help="write a new key for the live link")
     kg.add_argument("file", help="where to write it (mode 600)")
@@ -534,9 +528,6 @@ def build_parser() -> argparse.ArgumentParser:
     tp.add_argument("--no-pin", action="store_true",
                     help="let the processes run on any CPU (default, with two or more: the "
                     "robot side's loop alone on one, every other thread on another)")
-    tp.add_argument("--send", choices=["thread", "inline"], default="thread",
-                    help="who sends each side's frames: the link's thread (default) or the "
-                    "side's loop itself (robot and operator --send)")
     tp.set_defaults(func=_cmd_teleop)
     sc = sub.add_parser("scenarios", help="list the scenarios")
     sc.set_defaults(func=_cmd_scenarios)

@@ -70,7 +70,6 @@ class Net:
     tls: TlsFiles | None = None
     take_over: bool = False
     lowlatency: bool = LOWLATENCY  # Zenoh's low-latency transport (every peer must agree)
-    inline_send: bool = False  # a side's loop sends its frames itself, not its sending thread
 
     def tagger(self, listen: list[str], connect: list[str]) -> Tagger:
         """The tagger of this key, once the endpoints are allowed (a key, or loopback only)."""
@@ -151,8 +150,7 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
     cpu0 = time.process_time()
     try:
         clock = run_side(side, link, n, stop, start_at, journal,
-                         loop_cpus=cpus if io_cpus else None, send=guard.send,
-                         inline=security.inline_send)
+                         loop_cpus=cpus if io_cpus else None, send=guard.send)
         on_cpus["loop"] = sorted(os.sched_getaffinity(0))
     finally:
         guard.close()
@@ -163,7 +161,8 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
     journal_to_parquet(out / f"{name}.rows", out / f"{name}.parquet")
     # every thread of the process (the loop, Zenoh's, the sender), per tick, for the whole run
     process_cpu = (time.process_time() - cpu0) / max(clock.n, 1) * 1e6
-    _write_json(out / f"{name}.json", {**side.summary(), "link": guard.summary(),
+    _write_json(out / f"{name}.json", {**side.summary(),
+                                       "link": {**guard.summary(), **link.summary()},
                                        "clock": clock.stats(),
                                        "process_cpu_per_tick_us": process_cpu,
                                        # this process's peak resident memory [MB]
@@ -277,16 +276,14 @@ def _free_port() -> int:
 
 def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | None,
            out: Path, report: bool = True, foxglove: int | None = None,
-           pin: bool = True, force: bool = False, hosts: Any = None,
-           send: str = "thread") -> dict[str, Any]:
+           pin: bool = True, force: bool = False, hosts: Any = None) -> dict[str, Any]:
     """Start the robot side, the relay (when ``rtt`` is given, in seconds) and the operator side
     on this machine, let them run ``duration`` [s], and write the run folder. With ``pin`` and
     two CPUs or more, the robot side's loop runs alone on one and every other thread (the
     operator side, the relay, the link's threads) on another (:func:`pin_to`). With ``hosts``
     (:class:`~mmtele.runtime.netns.Hosts`, entered) each process runs in its own network
     namespace and they talk through the relay over the veth pairs, with mutual TLS on
-    certificates made for the run (``tls/`` in the folder) besides the key. ``send``: who
-    sends each side's frames, ``thread`` or ``inline`` (each side's ``--send``)."""
+    certificates made for the run (``tls/`` in the folder) besides the key."""
     from mmtele.runfolder import claim
     from mmtele.runtime.sides import warm_up
     from mmtele.scenario import load_scenario
@@ -373,7 +370,6 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
                                           + common + ["--start-at", repr(start_at),
                                                       "--key-file", str(key)]
                                           + (["--no-report"] if which == "slave" else [])
-                                          + ["--send", send]
                                           + tls[which] + cpu[which],
                                           stdout=logs[which],
                                           stderr=subprocess.STDOUT))

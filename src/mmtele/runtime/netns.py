@@ -127,6 +127,13 @@ class Hosts:
             subprocess.run(["ip", "netns", "del", name], capture_output=True, timeout=20)
         self._made.clear()
 
+    def cut(self, role: str, up: bool = False) -> None:
+        """Pull a side's cable (``master`` or ``slave``) at the relay's end: that pair's veth
+        end in the relay's namespace goes down, and whatever either end sends over it is lost,
+        as when a cable or a switch port fails. ``up``: plug it back in."""
+        dev = f"mmt{1 if role == 'master' else 2}r{self.tag}"[:15]
+        _ip("-n", self.names["relay"], "link", "set", dev, "up" if up else "down")
+
     def link_bytes(self, role: str) -> dict[str, int]:
         """Bytes received and sent on a side's veth end (``master`` or ``slave``), from the
         kernel's counters: evidence that the traffic crossed the pair."""

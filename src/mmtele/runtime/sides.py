@@ -198,8 +198,6 @@ class _Side(ABC):
             if n_out > 0:
                 self._push(wr, n_out)
             clock.end()
-            if n_out > 0 and wr.ob_fd < 0:  # sent inline: after the tick's measured work
-                io.send_now()
             ran = k + 1
         io.finish()
         return ran
@@ -457,11 +455,6 @@ class _LoopIO:
         self.filled = min(PIECE, side.n)  # ticks the tapes hold (Tapes fills a piece at first)
         self.last_view = -(1 << 62)
         self.last_ros2 = -(1 << 62)
-        self.inline: Any = None  # an InlineSender: the loop sends its frames itself
-
-    def send_now(self) -> None:
-        """The frames the tick just wrote, sent from the loop's thread (inline)."""
-        self.inline.flush()
 
     def between(self, k: int) -> int:
         side = self.side
@@ -523,8 +516,7 @@ def warm_up(sc: Scenario) -> None:
 
 def run_side(side: OperatorSide | RobotSide, link: Any, n_ticks: int,
              stop: Any = None, start_at: float | None = None, journal: Any = None,
-             loop_cpus: list[int] | None = None, send: Any = None,
-             inline: bool = False) -> TickClock:
+             loop_cpus: list[int] | None = None, send: Any = None) -> TickClock:
     """Run ``side`` for ``n_ticks`` at the scenario's rate over ``link`` (a ZenohLink, or any
     object with ``attach(name, outbox)`` whose inbox for the side's frames is ``side.inbox``;
     None: no link), from the wall-clock time ``start_at`` if given; ``stop()`` returning True
@@ -533,17 +525,10 @@ def run_side(side: OperatorSide | RobotSide, link: Any, n_ticks: int,
     ``JOURNAL_BLOCK`` ticks, outside the ticks' measured cost. With ``loop_cpus`` the loop's
     thread runs on those CPUs only, once the link's threads are started (they keep theirs).
     ``send``: what the link's sending thread hands each frame to (a guard's ``send``, which
-    tags it; None: the link's publisher). With ``inline`` the loop's own thread sends each
-    frame right after the tick that wrote it, through the interpreter's lock, instead of waking
-    the link's sending thread (:class:`~mmtele.runtime.transport.InlineSender`). Returns the
-    clock."""
-    inline_sender = None
-    if link is not None and inline:
-        from mmtele.runtime.transport import InlineSender
-
-        inline_sender = InlineSender(side.outbox, send or link.pubs[side.send].put)
-        side.wire = side.wire._replace(ob_fd=-1)  # the loop sends; nobody to wake
-    elif link is not None:
+    tags it; None: the link's publisher). The loop never sends itself: a send can block for
+    seconds (:class:`~mmtele.runtime.transport.OutboxSender`), and the loop must keep its
+    clock. Returns the clock."""
+    if link is not None:
         link.attach(side.send, side.outbox, send)
     if loop_cpus:
         os.sched_setaffinity(0, set(loop_cpus))  # pid 0: this thread alone
@@ -551,7 +536,6 @@ def run_side(side: OperatorSide | RobotSide, link: Any, n_ticks: int,
     if start_at is not None and start_at - time.time() > 1.2:  # while waiting for the start:
         clock.pauses = host_pauses(1.0)  # how much of the loop's CPU the machine takes
     io = _LoopIO(side, clock, stop, journal)
-    io.inline = inline_sender
     if isinstance(side, RobotSide):
         side.prepare()  # a robot that takes seconds to start, before the clock runs
     clock.start(start_at)

@@ -124,7 +124,7 @@ class Wire(NamedTuple):
     ob: NDArray[np.uint8]  # the outbox ring (mmtele.runtime.transport.Outbox)
     ob_len: NDArray[np.int64]
     ob_idx: NDArray[np.int64]
-    ob_fd: int  # its eventfd (-1: none; the loop then sends each frame itself, inline)
+    ob_fd: int  # its eventfd, which wakes the link's sending thread
     ob_one: NDArray[np.uint64]
     sess: NDArray[np.uint64]  # (1,) the session the handshake agreed; 0: none yet, send nothing
     link_timeout: float  # how long without frames counts as a lost link [s]
@@ -358,12 +358,6 @@ def _io_end(slot: int) -> None:
     LOOPS[slot].finish()
 
 
-def _send(slot: int) -> None:
-    """The frames the tick wrote, sent from the loop's own thread (``ob_fd`` -1: the link's
-    inline sender, :class:`mmtele.runtime.transport.InlineSender`)."""
-    LOOPS[slot].send_now()
-
-
 # The two loops differ only in the tick they call. One loop taking the tick as an argument
 # would be shorter, but numba does not reuse its cache for a function passed as an argument:
 # every process would compile it afresh (measured: 9 s before a side can start, against 2.4 s).
@@ -387,9 +381,6 @@ def operator_run(slot: int, n_ticks: int, c: Clock, wr: Wire, ev: F, os: Operato
         if n_out > 0:
             outbox_push(wr, n_out)
         clock_end(c.clk, c.cost, c.ts)
-        if n_out > 0 and wr.ob_fd < 0:  # sent inline: after the tick's measured work
-            with objmode():
-                _send(slot)
         ran = k + 1
     with objmode():
         _io_end(slot)
@@ -416,9 +407,6 @@ def robot_run(slot: int, n_ticks: int, c: Clock, wr: Wire, rs: RobotSide, robot:
         if n_out > 0:
             outbox_push(wr, n_out)
         clock_end(c.clk, c.cost, c.ts)
-        if n_out > 0 and wr.ob_fd < 0:  # sent inline: after the tick's measured work
-            with objmode():
-                _send(slot)
         ran = k + 1
     with objmode():
         _io_end(slot)

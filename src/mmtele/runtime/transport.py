@@ -114,21 +114,38 @@ def zenoh_config(listen: Sequence[str] = (), connect: Sequence[str] = (),
 
 class Inbox:
     """A ring of frames, written as they arrive and read once per tick. A frame longer than any
-    kind is stored cut, with a length that marks it too long (the decoder refuses it)."""
+    kind is stored cut, with a length that marks it too long (the decoder refuses it).
+
+    :meth:`push` runs on the link's thread for every frame, with memory the thread last touched
+    a millisecond ago: it writes through memoryviews of the arrays and keeps its own count as a
+    Python integer, so that a frame costs a slice copy and three stores, not a dozen numpy
+    calls (0.5 against 2.2 us a frame, measured hot)."""
 
     def __init__(self, capacity: int = INBOX_CAPACITY) -> None:
         self.data = np.zeros((capacity, MAX_FRAME), dtype=np.uint8)
         self.length = np.zeros(capacity, dtype=np.int64)
         self.arrival = np.zeros(capacity)
         self.idx = np.zeros(3, dtype=np.int64)  # written, read, lost to overrun
+        self._flat = self.data.data.cast("B")
+        self._length = self.length.data.cast("B").cast("q")
+        self._arrival = self.arrival.data.cast("B").cast("d")
+        self._idx = self.idx.data.cast("B").cast("q")
+        self._written = 0
 
     def push(self, arrival: float, data: bytes) -> None:
-        i = int(self.idx[0]) % self.data.shape[0]
-        m = min(len(data), MAX_FRAME)
-        self.data[i, :m] = np.frombuffer(data, dtype=np.uint8, count=m)
-        self.length[i] = len(data) if len(data) <= MAX_FRAME else MAX_FRAME + 1
-        self.arrival[i] = arrival
-        self.idx[0] += 1
+        w = self._written
+        i = w % len(self._length)
+        n = len(data)
+        at = i * MAX_FRAME
+        if n <= MAX_FRAME:
+            self._flat[at:at + n] = data
+            self._length[i] = n
+        else:
+            self._flat[at:at + MAX_FRAME] = data[:MAX_FRAME]
+            self._length[i] = MAX_FRAME + 1
+        self._arrival[i] = arrival
+        self._written = w + 1
+        self._idx[0] = w + 1  # one aligned 8-byte store, after the slot's: the frame is out
 
     @property
     def overrun(self) -> int:
@@ -136,7 +153,8 @@ class Inbox:
 
 
 class Outbox:
-    """A ring of frames a side's compiled loop writes; :class:`OutboxSender` sends them."""
+    """A ring of frames a side's compiled loop writes; :class:`OutboxSender` sends them.
+    :meth:`take` reads it through memoryviews, as :meth:`Inbox.push` writes its ring."""
 
     def __init__(self, capacity: int = OUTBOX_CAPACITY) -> None:
         self.data = np.zeros((capacity, MAX_FRAME), dtype=np.uint8)
@@ -144,19 +162,25 @@ class Outbox:
         self.idx = np.zeros(3, dtype=np.int64)  # written, taken by the sender, lost to overrun
         self.fd = os.eventfd(0, os.EFD_CLOEXEC)
         self.one = np.ones(1, dtype=np.uint64)
+        self._flat = self.data.data.cast("B")
+        self._length = self.length.data.cast("B").cast("q")
+        self._idx = self.idx.data.cast("B").cast("q")
         self._closer = weakref.finalize(self, os.close, self.fd)
 
     def take(self) -> list[bytes]:
         """The frames written since the last call, oldest first."""
-        cap = self.data.shape[0]
-        written = int(self.idx[0])
-        first = int(self.idx[1])
+        idx, length, flat = self._idx, self._length, self._flat
+        cap = len(length)
+        written = idx[0]  # the writer raises it after the slot's stores
+        first = idx[1]
         if written - first > cap:
-            self.idx[2] += written - first - cap
+            idx[2] += written - first - cap
             first = written - cap
-        out = [self.data[f % cap, :int(self.length[f % cap])].tobytes()
-               for f in range(first, written)]
-        self.idx[1] = written
+        out = []
+        for f in range(first, written):
+            at = (f % cap) * MAX_FRAME
+            out.append(bytes(flat[at:at + length[f % cap]]))
+        idx[1] = written
         return out
 
     def close(self) -> None:
@@ -164,20 +188,33 @@ class Outbox:
 
 
 class OutboxSender:
-    """A thread that sleeps on an outbox's eventfd and hands each frame to ``send``."""
+    """A thread that sleeps on an outbox's eventfd and hands each frame to ``send``.
+
+    It is the only caller of ``send`` for its outbox, so a send that blocks blocks this thread
+    alone: the low-latency transport writes to the socket in the caller's thread, and when a
+    peer stops reading (a stalled process, a link whose packets go nowhere) that write waits
+    once the socket's buffer is full, until Zenoh's lease ends the session (``docs/runtime.md``).
+    The loop meanwhile keeps its clock; what it writes meanwhile overruns the ring and is
+    counted, and the longest send is kept (:meth:`summary`)."""
 
     def __init__(self, outbox: Outbox, send: Any) -> None:
         self.outbox, self.send = outbox, send
         self.sent = 0
+        self.longest_s = 0.0  # the longest single send [s]
         self._stop = False
         self.thread = threading.Thread(target=self._run, name="mmtele-send", daemon=True)
         self.thread.start()
 
     def _run(self) -> None:
+        clock = time.perf_counter
         while True:
             os.eventfd_read(self.outbox.fd)  # blocks without the GIL until frames are written
             for data in self.outbox.take():
+                t = clock()
                 self.send(data)
+                took = clock() - t
+                if took > self.longest_s:
+                    self.longest_s = took
                 self.sent += 1
             if self._stop:
                 return
@@ -188,23 +225,11 @@ class OutboxSender:
         os.eventfd_write(self.outbox.fd, 1)
         self.thread.join(timeout=2.0)
 
-
-class InlineSender:
-    """An outbox's frames sent from the thread that wrote them: a side's loop calls
-    :meth:`flush` after each tick that wrote a frame (``--send inline``). No sending thread is
-    woken, which took 18-23 us a frame on a two-core virtual machine; the loop instead takes the
-    interpreter's lock, tags and puts the frame itself, after the tick's measured work and
-    before its next wait (15-17 us from the write to the send, and about 60 us more of the
-    operator loop's CPU per tick: ``docs/runtime.md``)."""
-
-    def __init__(self, outbox: Outbox, send: Any) -> None:
-        self.outbox, self.send = outbox, send
-        self.sent = 0
-
-    def flush(self) -> None:
-        for data in self.outbox.take():
-            self.send(data)
-            self.sent += 1
+    def summary(self) -> dict[str, Any]:
+        """Frames sent, frames the loop wrote that were overwritten before this thread took
+        them, and the longest single send [s]."""
+        return {"frames_sent": self.sent, "frames_lost_unsent": int(self.outbox.idx[2]),
+                "longest_send_s": self.longest_s}
 
 
 class ZenohLink:
@@ -253,6 +278,10 @@ class ZenohLink:
         """Send every frame written into ``outbox`` on ``name``, from a thread of its own;
         through ``send`` if given (a guard that tags it and puts it here)."""
         self.senders.append(OutboxSender(outbox, send or self.pubs[name].put))
+
+    def summary(self) -> dict[str, Any]:
+        """Each sending thread's :meth:`OutboxSender.summary` (one per attached outbox)."""
+        return {"senders": [sender.summary() for sender in self.senders]}
 
     def drain(self, name: str) -> list[tuple[float, bytes]]:
         """Every frame that arrived on ``name`` since the last call, with its arrival time."""
