@@ -187,17 +187,10 @@ def _ping_loop(n: int, t0_ns: int, ob: Any, ob_len: Any, ob_idx: Any, fd: int, o
         stamp[0] = now_ns(CLOCK_MONOTONIC, ts) * 1e-9  # time.perf_counter's clock
         for j in range(8):
             frame[8 + j] = raw[j]
-        w = ob_idx[0]
-        i = w % ob.shape[0]
-        for j in range(frame.shape[0]):
-            ob[i, j] = frame[j]
-        ob_len[i] = frame.shape[0]
-        store_release(ob_idx, 0, w + 1)
+        _tick_write(ob, ob_len, ob_idx, fd, one, frame, not inline)
         if inline:
             with objmode():
                 _flush(slot)
-        else:
-            notify(fd, one)
 
 
 @njit(nogil=True)

@@ -17,6 +17,7 @@ import pytest
 
 pytest.importorskip("zenoh")
 
+from journals import wait_for_rows  # noqa: E402
 from mmtele.analysis.timeseries import read_timeseries  # noqa: E402
 from mmtele.runtime.commands import teleop  # noqa: E402
 from mmtele.runtime.sides import warm_up  # noqa: E402
@@ -43,20 +44,6 @@ def _side(which: str, out: Path, duration: float, start_at: float, net: list[str
                                    "--start-at", repr(start_at), *net,
                                    *(["--no-report"] if which == "slave" else [])],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-
-
-def _wait_for_rows(journal: Path, rows: int, timeout: float = 100.0) -> None:
-    """Until a running side's journal holds ``rows`` ticks (or ``timeout`` [s] has passed)."""
-    from mmtele.analysis.timeseries import read_journal
-
-    deadline = time.time() + timeout
-    while time.time() < deadline:
-        try:
-            if read_journal(journal)[0].shape[0] >= rows:
-                return
-        except Exception:  # noqa: BLE001 - not written yet
-            pass
-        time.sleep(0.05)
 
 
 def test_two_processes_over_the_relay_estimate_as_one_process_does(tmp_path: Path) -> None:
@@ -131,7 +118,7 @@ def test_the_operator_side_fades_when_the_robot_side_dies_and_resumes(tmp_path: 
     try:
         # killed once it has run 3 s by its own clock (its journal says how far it is): on a
         # loaded machine that is later than 3 s of wall time, and the checks below follow it
-        _wait_for_rows(tmp_path / "s1" / "slave.rows", 3000)
+        wait_for_rows(tmp_path / "s1" / "slave.rows", 3000)
         first.send_signal(signal.SIGKILL)
         first.wait(timeout=10)
         second_at = max(t0 + 7.0, time.time() + 1.5)
@@ -193,7 +180,7 @@ def test_the_robot_side_stops_and_holds_when_the_operator_side_dies(tmp_path: Pa
         # killed once it has driven 3 s by its own clock (its journal says how far it is): on a
         # loaded machine the sides may start late, and a kill timed by the wall clock could come
         # before the operator side ever drove
-        _wait_for_rows(tmp_path / "m" / "master.rows", 3000)
+        wait_for_rows(tmp_path / "m" / "master.rows", 3000)
         master.send_signal(signal.SIGKILL)
         master.wait(timeout=10)
         assert slave.wait(timeout=40) == 0

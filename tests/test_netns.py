@@ -12,6 +12,7 @@ import pytest
 
 pytest.importorskip("zenoh")
 
+from journals import wait_for_rows  # noqa: E402
 from mmtele.runtime import netns  # noqa: E402
 
 WHY = netns.available()
@@ -69,21 +70,6 @@ CUT = 12.0
 session ends while it is out."""
 
 
-def _wait_for_rows(journal: Path, rows: int, timeout: float = 120.0) -> None:
-    import time
-
-    from mmtele.analysis.timeseries import read_journal
-
-    deadline = time.time() + timeout
-    while time.time() < deadline:
-        try:
-            if read_journal(journal)[0].shape[0] >= rows:
-                return
-        except Exception:  # noqa: BLE001 - not written yet
-            pass
-        time.sleep(0.05)
-
-
 def test_a_pulled_cable_blocks_the_link_not_the_operator_sides_clock(tmp_path: Path) -> None:
     # the low-latency transport writes to the socket in the sender's thread; with the cable out
     # the socket's buffer fills and that write waits until the session ends. It must wait in the
@@ -109,7 +95,7 @@ def test_a_pulled_cable_blocks_the_link_not_the_operator_sides_clock(tmp_path: P
         t = threading.Thread(target=run)
         t.start()
         # pulled once the operator side has run 3 s by its own clock (its journal says so)
-        _wait_for_rows(tmp_path / "master.rows", 3000)
+        wait_for_rows(tmp_path / "master.rows", 3000)
         hosts.cut("master")
         time.sleep(CUT)
         hosts.cut("master", up=True)
