@@ -1,7 +1,9 @@
 """Two hosts on one machine: the robot side, the relay and the operator side each in a network
 namespace of its own, joined by veth pairs, over a real IP path that is not loopback, with the
 link's key and mutual TLS (``make test-netns``; root only, skipped where namespaces cannot be
-made). Only the addresses the test's own namespaces hold are used; nothing timed is asserted."""
+made); and the operator side's cable pulled, which blocks its link's sending thread but not its
+clock. Only the addresses the test's own namespaces hold are used; nothing is timed by the wall
+clock: what is asserted comes from the sides' own clocks and counters."""
 
 from __future__ import annotations
 

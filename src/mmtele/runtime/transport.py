@@ -119,7 +119,7 @@ class Inbox:
     :meth:`push` runs on the link's thread for every frame, with memory the thread last touched
     a millisecond ago: it writes through memoryviews of the arrays and keeps its own count as a
     Python integer, so that a frame costs a slice copy and three stores, not a dozen numpy
-    calls (0.5 against 2.2 us a frame, measured hot)."""
+    calls (0.39 against 2.2 us a frame, measured hot)."""
 
     def __init__(self, capacity: int = INBOX_CAPACITY) -> None:
         self.data = np.zeros((capacity, MAX_FRAME), dtype=np.uint8)
