@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from mmtele.analysis.timeseries import Journal, read_journal
-from mmtele.runtime.sides import OperatorSide, RobotSide, pair, run_side
+from mmtele.runtime.sides import OperatorSide, RobotSide, pair, run_side, warm_up
 from mmtele.runtime.transport import Inbox, Outbox, OutboxSender
 from mmtele.runtime.wire import FIELDS, KIND_COMMAND, encode
 from mmtele.scenario import load_scenario
@@ -41,6 +41,7 @@ class MemoryLink:
 
 def test_both_compiled_loops_talk_and_refuse_bad_frames(tmp_path: Path) -> None:
     sc = load_scenario("live")
+    warm_up(sc)  # compiled before the threads start, as a side does before its clock runs
     n = 2000
     op, robot = pair(OperatorSide(sc, n), RobotSide(sc, n))
     long = encode(KIND_COMMAND, 1, np.zeros(FIELDS[KIND_COMMAND])) + bytes(400)  # over the ring's
