@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from mmtele.analysis.felt import felt_metrics
 from mmtele.analysis.limits import MAX_WINDOW_TICKS, check_analysable
 from mmtele.analysis.metrics import (
     convergence_time,
@@ -124,6 +125,11 @@ def _rms(x: NDArray[np.float64]) -> float:
     return float(np.sqrt(np.mean(x**2))) if x.size else float("nan")
 
 
+def _rms_finite(x: NDArray[np.float64]) -> float:
+    """RMS of the finite values; NaN for none."""
+    return _rms(x[np.isfinite(x)])
+
+
 def _tracked_error(value: NDArray[np.float64], truth: NDArray[np.float64]) -> dict[str, float]:
     """Relative error [%] of a parameter against a truth that may step: at the end, mean, worst."""
     ok = np.isfinite(value) & np.isfinite(truth) & (truth != 0.0)
@@ -139,6 +145,31 @@ def _range(x: NDArray[np.float64]) -> list[float]:
     """``[min, max]`` of the finite values; NaN for none."""
     x = x[np.isfinite(x)]
     return [float(x.min()), float(x.max())] if x.size else [float("nan"), float("nan")]
+
+
+PEN_DECIMATE = 10
+"""Every this many ticks' penetration is kept for its percentiles (1 % of a run's ticks)."""
+
+BOUND_TOL = 0.01
+"""An estimate within this share of its range's width from a bound is at the bound."""
+
+
+def _near_bound(v: NDArray[np.float64], bounds: tuple[float, float] | None) -> int:
+    """Ticks at which ``v`` lies within :data:`BOUND_TOL` of the range's width of a bound."""
+    if bounds is None:
+        return 0
+    lo, hi = bounds
+    tol = BOUND_TOL * (hi - lo)
+    return int(np.sum((v <= lo + tol) | (v >= hi - tol)))
+
+
+def _excitation_mm(samples: list[NDArray[np.float64]]) -> float:
+    """The penetration's excitation [mm]: its 99th less its 1st percentile over the run, the
+    range a squeeze sweeps, with single spikes and noise's tails left out."""
+    if not samples:
+        return float("nan")
+    x = np.concatenate(samples)
+    return float(1e3 * (np.percentile(x, 99.0) - np.percentile(x, 1.0)))
 
 
 def first_excitation(sc: Scenario, kind: str) -> float:
@@ -201,6 +232,7 @@ def compute_metrics(
             res["model_error_vs_true_pct"] = mean_tracking_error(c(f"f_wrist_{ax}_true"),
                                                                  f_model)
             res["rms_force_true_N"] = _rms(c(f"f_wrist_{ax}_true"))
+            res["residual_rms_N"] = _rms_finite(c(f"f_wrist_{ax}_filt") - est)
             res["mass_error_pct"] = parameter_error(c(f"m_{ax}_hat"), truth["m"])
             inertial[ax][wname] = res
     first = min(sc.windows("inertial").values(), key=lambda w: w[0])
@@ -227,6 +259,7 @@ def compute_metrics(
         res = _errors({"measured": c("F1_filt"), "raw": c("F1_meas"), "true": c("F1_true")},
                       c("F1_hat"))
         res["model_error_vs_true_pct"] = mean_tracking_error(c("F1_true"), F1_model)
+        res["residual_rms_N"] = _rms_finite(c("F1_filt") - c("F1_hat"))
         for p in ("K", "B", "n"):
             res[f"{p}_error_pct"] = _tracked_error(c(f"{p}_hat"), c(f"{p}_true"))
             res[f"{p}_drift_pct"] = drift(c(f"{p}_hat"))
@@ -253,7 +286,10 @@ def compute_metrics(
     flag_n, flag_bits, flags_ok, flags_any = 0, np.zeros(3), True, False
     mx = {"finger": -np.inf, "hand": -np.inf, "po_hand": -np.inf, "po_finger": -np.inf,
           "step_finger": 0.0, "step_hand": 0.0, "shift": -np.inf}
-    n_clamped = n_rows = n_slip = 0
+    n_clamped = n_rows = n_slip = n_bound = 0
+    pen_samples: list[NDArray[np.float64]] = []
+    n_range = (None if sc.estimation.flexible.method == "thesis"
+               else sc.estimation.flexible.n_range)
     age_sum, age_n, fade_min, track2 = 0.0, 0, np.inf, 0.0
     prev_f: NDArray[np.float64] | None = None
     for blk in src.blocks(names):
@@ -267,9 +303,11 @@ def compute_metrics(
             for p, cv in cs.items():
                 cv.add(t, col(f"{p}_hat"))
         x = col("x_filt")
+        n_bound += _near_bound(col("n_hat"), n_range)
         x = x[np.isfinite(x)]
         if x.size:
             pen = [min(pen[0], float(x.min())), max(pen[1], float(x.max()))]
+            pen_samples.append(x[::PEN_DECIMATE])
         fl = col("flex_flags_hat")
         fl = fl[np.isfinite(fl)]
         if fl.size:
@@ -314,6 +352,14 @@ def compute_metrics(
                                                       for p, cv in cs.items()}}
     flexible["penetration_range_mm"] = ([1e3 * v for v in pen] if np.isfinite(pen[0])
                                         else [float("nan"), float("nan")])
+    flexible["penetration_excitation_mm"] = _excitation_mm(pen_samples)
+    for p in ("K", "B", "n"):
+        tv = float(last[f"{p}_true"])
+        flexible[f"{p}_final_error_pct"] = (100.0 * (float(last[f"{p}_hat"]) - tv) / abs(tv)
+                                            if np.isfinite(tv) and tv != 0.0 else float("nan"))
+    if n_range is not None:
+        flexible["n_range"] = list(n_range)
+        flexible["n_at_bound_fraction"] = n_bound / n_rows
     if flags_any and flags_ok:
         flexible["identifiable_fraction"] = {p: float(flag_bits[b] / flag_n)
                                              for b, p in enumerate(("K", "B", "n"))}
@@ -377,6 +423,7 @@ def compute_metrics(
     from mmtele.analysis.validation import validate
 
     out["validation"] = validate(src, sc)
+    out["felt"] = felt_metrics(src, sc)
     if sc.master.operator == "hand":
         from mmtele.analysis.teleop import teleop_metrics
 

@@ -463,6 +463,8 @@ class Simulation:
             "inertial_skipped": [int(v) for v in est.inert_counts[:, 1]],
             "commands_dropped": _refused(ch.rx_cmd),
             "params_dropped": _refused(ch.rx_par),
+            "params_refused": refused_by_reason(ch.rx_par),
+            "commands_refused": refused_by_reason(ch.rx_cmd),
             "params_sent": int(rs.send.tx.seq[0]),
             "link_forward": _link_counts(ch.fwd, ch.rx_cmd),
             "link_backward": _link_counts(ch.bwd, ch.rx_par),
@@ -482,6 +484,11 @@ def samples_rejected(gate: Any) -> dict[str, Any]:
            for name, row in zip(SENSOR_NAMES, gate.rejected, strict=True)}
     return {"total": {kind: int(gate.rejected[:, i].sum()) for i, kind in enumerate(REJECT_KINDS)},
             **per}
+
+
+def refused_by_reason(rx: RxState) -> dict[str, int]:
+    """The packets a receiver refused, by reason (only the reasons that occurred)."""
+    return {r: v for r, v in rx_counts(rx).items() if r != "accepted" and v}
 
 
 def _refused(rx: RxState) -> int:
