@@ -240,6 +240,7 @@ def _analyse(sc: Scenario, run_dir: Path, counters: dict[str, Any], wall_s: floa
              report: bool, folder: RunFolder | None = None,
              incomplete: int | None = None) -> dict[str, Any]:
     """The metrics (and with ``report`` the figures) of the time series the child wrote."""
+    from mmtele.analysis.claims import conclude
     from mmtele.analysis.source import ParquetSource
     from mmtele.analysis.summary import compute_metrics
     from mmtele.analysis.timeseries import write_metrics
@@ -254,6 +255,7 @@ def _analyse(sc: Scenario, run_dir: Path, counters: dict[str, Any], wall_s: floa
         metrics["beside"] = second
     if incomplete is not None:
         metrics["incomplete"] = {"ticks": int(incomplete), "of": sc.n_ticks}
+    conclude(sc, metrics)
     write_metrics(run_dir / METRICS, metrics)
     if report:
         if folder is not None:
@@ -266,6 +268,7 @@ def _analyse(sc: Scenario, run_dir: Path, counters: dict[str, Any], wall_s: floa
 
 def regenerate(run_dir: Path) -> tuple[dict[str, Any], Path]:
     """Recompute the metrics and redraw the figures of an existing run folder."""
+    from mmtele.analysis.claims import conclude
     from mmtele.analysis.source import ParquetSource
     from mmtele.analysis.summary import compute_metrics
     from mmtele.analysis.timeseries import read_metrics, read_scenario, write_metrics
@@ -296,6 +299,7 @@ def regenerate(run_dir: Path) -> tuple[dict[str, Any], Path]:
             metrics[key] = old[key]
     if src.n_rows < sc.n_ticks:
         metrics["incomplete"] = {"ticks": int(src.n_rows), "of": sc.n_ticks}
+    conclude(sc, metrics)
     write_metrics(run_dir / METRICS, metrics)
     path = write_report(run_dir, src, None, sc, metrics, bsrc)
     return metrics, path
@@ -343,6 +347,7 @@ def replay_into(source: Path, out_dir: Path, scenario: str | None = None,
     clock."""
     import numpy as np
 
+    from mmtele.analysis.claims import conclude
     from mmtele.analysis.limits import check_analysable
     from mmtele.analysis.source import JournalSource, ParquetSource
     from mmtele.analysis.summary import compute_metrics
@@ -446,6 +451,7 @@ def replay_into(source: Path, out_dir: Path, scenario: str | None = None,
                                  "phases": phases.as_dict(), "start_s": phases.start_s,
                                  "own_clock": own_clock, "excitation": excitation,
                                  "notes": notes}
+            conclude(sc, metrics)
             write_metrics(run_dir / METRICS, metrics)
             if report:
                 write_report(run_dir, src, None, sc, metrics, bsrc)

@@ -117,10 +117,37 @@ the object's shift out of the finger force.</p>
 {html.escape(ie.inertial.method)}</th>{"<th>truth</th>" if truth else ""}</tr>
 {rows}
 </table>
-<p>With the grip held, neither contact model follows the finger force's variation: it comes from
-the object's shift, which a function of a constant penetration cannot produce. What separates
-the flexible estimators there is whether their parameters are physical and whether they say what
-the data determine (<i>{FIGURE}</i>).</p>"""
+{_beside_finding(metrics)}"""
+
+
+def _beside_finding(metrics: dict[str, Any]) -> str:
+    """What the table shows of the finger force, from each set's own findings: which sets
+    follow its variation in which window, and, for a held grip seen in the data, why."""
+    from mmtele.analysis import prose
+    from mmtele.analysis.claims import finding, windows
+
+    verdict, grip = prose.grip(metrics)
+    sets = (("the first set", metrics), ("the set beside", metrics["beside"]))
+    said = []
+    for name, m in sets:
+        for w in windows(m, "flexible"):
+            f = finding(m, "follows", section="flexible", window=w)
+            if f.value is None:
+                continue
+            how = "follows" if f.yes else "does not follow" if f.no else "follows in part"
+            said.append(f"{name} {how} the finger force's variation in the {w} window "
+                        f"({f.value:.1f} % vs measured)")
+    if not said:
+        return ""
+    first = "; ".join(said)
+    text = html.escape((grip + " " if grip else "") + first[0].upper() + first[1:] + ".")
+    if verdict == "held" and all(finding(m, "follows", section="flexible", window=w).no
+                                 for _, m in sets for w in windows(m, "flexible")):
+        text += (" With a constant penetration the variation comes from the object's shift, "
+                 "which a contact model cannot produce; what separates the sets there is "
+                 f"whether their parameters are physical and say what the data determine "
+                 f"(<i>{FIGURE}</i>).")
+    return f"<p>{text}</p>"
 
 
 __all__ = ["FIGURE", "beside_figure", "beside_section"]

@@ -1,22 +1,14 @@
 """The summary a run prints: the share of each force's variation its estimate follows (the
 headline), the thesis's own measure beside it, and the final estimates beside the truth, with
-units. A thesis estimator's row says in one line why it fails, since ``paper`` reproduces those
-failures on purpose."""
+units. Every sentence under the table comes from a finding of the run
+(:mod:`mmtele.analysis.prose`); the thesis's figures appear only where the run is the thesis's
+experiment, and the run's warnings come first."""
 
 from __future__ import annotations
 
 import math
 import textwrap
 from typing import Any
-
-WHY_THESIS_FAILS = {
-    "flexible": "the thesis's log-linear RLS, its failure reproduced on purpose: with the grip "
-                "held, ln K and n ln x cannot be told apart, so K, B and n wander; and the "
-                "finger force varies with the object's shift under acceleration, which a "
-                "contact model of a held grip cannot follow",
-    "inertial": "the thesis's RLS, its failure reproduced on purpose: in the slow band the "
-                "load falls to the wrist sensor's noise, so its mass drifts",
-}
 
 UNITS = {"m_kg": "kg", "K": "N/m^n", "B": "N s/m^(n+1)", "n": "-"}
 
@@ -101,8 +93,10 @@ def beside_lines(metrics: dict[str, Any]) -> list[str]:
 
 def summary_table(metrics: dict[str, Any]) -> str:
     """The table ``mmtele run``, ``replay`` and ``report`` print."""
+    from mmtele.analysis import prose
+
     h = metrics["headline"]
-    th = metrics["thesis"]
+    th = metrics.get("thesis") or {}
     inert, flex = metrics["inertial"]["x"], metrics["flexible"]
 
     def of(section: dict[str, Any], w: str, key: str) -> Any:
@@ -126,8 +120,9 @@ def summary_table(metrics: dict[str, Any]) -> str:
                          f"{_pct(of(sec, w, 'mean_error_vs_true_pct'), 12)}")
     conv = h.get("mass_convergence_s")
     reached = conv is not None and math.isfinite(conv)
+    thesis_conv = th.get("mass_convergence_s")
     lines.append(f"{'mass convergence (x, +-5 %)':30s}{'':22s}"
-                 f"{th['mass_convergence_s']:10.2f} s"
+                 + (f"{thesis_conv:10.2f} s" if thesis_conv is not None else f"{'-':>12s}")
                  + (f"{conv:12.2f} s" if reached else f"{'not reached':>14s}"
                     if metrics.get("has_truth", True) else f"{'no truth':>14s}"))
     truth = metrics.get("truth_final", {})
@@ -136,16 +131,29 @@ def summary_table(metrics: dict[str, Any]) -> str:
               ("B", flex.get("B_final"), "B"), ("n", flex.get("n_final"), "n")]
     for label, v, key in finals:
         lines.append(f"{'  ' + label:30s}{_num(v)}{_num(truth.get(key))}  {UNITS[key]}")
-    methods = metrics.get("estimators", {})
-    for kind in ("flexible", "inertial"):
-        if methods.get(kind) == "thesis":
-            lines += textwrap.wrap(f"{kind}: {WHY_THESIS_FAILS[kind]}", 96,
-                                   subsequent_indent="  ")
+    if not th:
+        lines.append("thesis: this run is not the thesis's experiment; its published figures "
+                     "do not apply")
+    _, grip = prose.grip(metrics)
+    said = [prose.front(metrics), *([grip] if grip else []),
+            *prose.follows(metrics, "flexible", "finger-force"), *prose.parameters(metrics),
+            *prose.felt(metrics)]
+    for sentence in said:
+        lines += textwrap.wrap(sentence, 96, subsequent_indent="  ")
     lines += textwrap.wrap("variation followed: 1 - var(F - F_est) / var(F) over the window, "
                            "what an operator feels; the thesis's measure divides by RMS F, which "
                            "a constant grip force dominates", 96, subsequent_indent="  ")
     if "beside" in metrics:
         lines += beside_lines(metrics)
+    ws = metrics.get("warnings") or []
+    if ws:
+        lines.append(f"warnings ({len(ws)}), each from a metric in metrics.json (warnings):")
+        for w in ws:
+            text = (f"{len(w['figure'])} figures are not meaningful (their reasons: "
+                    "metrics.json, not_meaningful)" if w["code"] == "not_meaningful"
+                    else w["message"])
+            lines += textwrap.wrap(f"{w['code']}: {text}", 96, initial_indent="  ! ",
+                                   subsequent_indent="    ")
     if "real_time_factor" in metrics:
         lines.append(f"{'simulation speed':30s}{metrics['real_time_factor']:10.0f} x real time")
     return "\n".join(lines)

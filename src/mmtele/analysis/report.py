@@ -380,6 +380,19 @@ def _reference_note(metrics: dict[str, Any]) -> str:
             f"{r['rms_N']:.3f} N, from {r['samples']} samples).</p>")
 
 
+def _kind(sc: Scenario, metrics: dict[str, Any]) -> str:
+    """What kind of run this is, in a few words, for the thesis section's note."""
+    if "replay" in metrics:
+        return "a replay of a recording"
+    if "live" in metrics:
+        return "a live run"
+    if sc.robot.backend != "sim":
+        return f"a simulation on the {sc.robot.backend} backend"
+    if not metrics.get("has_truth", True):
+        return "a run without the simulator's truth"
+    return "windows " + ", ".join(sc.windows("flexible"))
+
+
 def _run_line(sc: Scenario, metrics: dict[str, Any], speed: str) -> str:
     """What ran, in one line: a simulation's seed and link, or a replay's length and tick."""
     if "replay" in metrics:
@@ -397,94 +410,118 @@ def _cell(v: Any, digits: int, unit: str) -> str:
     return f"{v:.{digits}f}{unit}"
 
 
+def _paragraph(title: str, sentences: list[str]) -> str:
+    if not sentences:
+        return ""
+    return f"<p><b>{html.escape(title)}.</b> " + html.escape(" ".join(sentences)) + "</p>"
+
+
 def _explanation(sc: Scenario, metrics: dict[str, Any]) -> str:
-    squeezing = bool(sc.operator.grip)
-    flex = metrics["flexible"]
-    inert = metrics["inertial"]["x"]
-    pen = flex["penetration_range_mm"]
-    parts = [f"<p>Estimators: flexible <code>{html.escape(sc.estimation.flexible.method)}</code>,"
-             f" inertial <code>{html.escape(sc.estimation.inertial.method)}</code>.</p>"]
-    if "fast" in inert and "slow" in inert and not metrics.get("has_truth", True):
-        fast, slow = inert["fast"], inert["slow"]
-        parts.append(
-            "<p><b>Inertial model.</b> The recording carries no truth, so the estimates are "
-            "judged against the measured force alone: the per-axis model follows "
-            f"{_fmt(fast['variation_explained_vs_measured_pct'], 1)} % of the wrist force's "
-            "variation in the fast band and "
-            f"{_fmt(slow['variation_explained_vs_measured_pct'], 1)} % in the slow band, where "
-            "the force is smaller by the square of the frequency ratio and nearer the sensor's "
-            "noise.</p>")
-    elif "fast" in inert and "slow" in inert:
-        fast, slow = inert["fast"], inert["slow"]
-        parts.append(
-            "<p><b>Inertial model.</b> In the fast band the object's inertial force "
-            f"(RMS {fast['rms_force_true_N']:.3f} N along x) stands well above the wrist "
-            "sensor's noise, and the per-axis RLS tracks the measured force to "
-            f"{_fmt(fast['mean_error_vs_measured_pct'])} %. In the slow band the acceleration is "
-            f"smaller by the square of the frequency ratio, the force (RMS "
-            f"{slow['rms_force_true_N']:.4f} N) sinks towards the sensor's noise floor, and the "
-            f"error against the measured force grows to {_fmt(slow['mean_error_vs_measured_pct'])}"
-            f" %. The mass estimate itself stays within {_fmt(slow['mass_error_pct']['mean_abs'])}"
-            " % of the truth on average there, and the estimate is closer to the true force "
-            f"({_fmt(slow['mean_error_vs_true_pct'])} %) than to the measured one: what the thesis "
-            "saw as a failure at low frequency is mostly the noise that the filtered measurement "
-            "still carries, as the inertial force falls towards the sensor's noise floor. The "
-            "rigid-object run (<code>paper-rigid</code>) "
-            "gives the same figures, so flexibility is not the cause: the thesis's control "
-            "experiment.</p>")
+    """What the figures show, each sentence from a finding of this run
+    (:mod:`mmtele.analysis.prose`)."""
+    from mmtele.analysis import prose
+
+    _, grip = prose.grip(metrics)
     method = sc.estimation.flexible.method
-    if squeezing and method != "thesis":
-        parts.append(
-            "<p><b>Flexible model, grip squeezed.</b> The operator squeezes and releases, so "
-            f"the penetration sweeps {pen[0]:.2f}-{pen[1]:.2f} mm: the force's dependence on "
-            "the penetration is now seen over a range, which tells <code>K</code> from "
-            f"<code>n</code>, and the <code>{html.escape(method)}</code> estimator fits them "
-            "where the data determine them (<i>parameters.png</i>).</p>")
-    elif squeezing:
-        parts.append(
-            "<p><b>Flexible model, grip squeezed.</b> The operator squeezes and releases, so "
-            f"the penetration sweeps {pen[0]:.2f}-{pen[1]:.2f} mm and <code>ln x</code> varies: "
-            "the regressor <code>[1, xdot, ln x]</code> now has independent columns for "
-            "<code>ln K</code> and <code>n</code>, and the thesis's log-linear RLS, which wanders "
-            "with a held grip, recovers <code>K</code> and <code>n</code> near the truth. "
-            "<code>B</code> "
-            "stays poorly determined: the penetration rate is small, so "
-            "<code>(B/K) xdot</code> carries little of the force and its estimate is noise.</p>")
-    elif sc.estimation.flexible.method != "thesis":
-        frac = flex.get("identifiable_fraction") or {}
-        parts.append(
-            "<p><b>Flexible model, grip held.</b> With the grip held the penetration the "
-            f"estimator sees hardly changes ({pen[0]:.3f}-{pen[1]:.3f} mm), so <code>ln K</code> "
-            "and <code>n ln x</code> cannot be told apart. The "
-            f"<code>{html.escape(sc.estimation.flexible.method)}</code> estimator reports "
-            f"<code>K</code> identifiable {100 * frac.get('K', 0.0):.0f} % and <code>n</code> "
-            f"{100 * frac.get('n', 0.0):.0f} % of the time, holds them where it cannot, and fits "
-            "the force along the one direction the data determine. Squeezing the grip "
-            "(<code>paper-squeeze</code>) makes them identifiable.</p>")
-    else:
-        parts.append(
-            "<p><b>Flexible model, grip held.</b> With the grip held the penetration the "
-            f"estimator sees hardly changes ({pen[0]:.3f}-{pen[1]:.3f} mm: sensor noise only; "
-            "the object's shift between the fingers is invisible to it), so <code>ln K</code> and "
-            "<code>n ln x</code> cannot be told apart. The regression fits the force while "
-            "<code>K</code> and <code>n</code> slide along the ridge "
-            "<code>ln K + n ln x = ln F</code>, and with forgetting the covariance winds up in "
-            "the unexcited directions, so they never settle (see <i>parameters.png</i>; its "
-            "very first update moves <code>n</code> from the initial guess 1.3 to about 0.26, "
-            "because <code>K0 = 50</code> predicts 0.03 N at 3 mm where 13 N is measured). "
-            "Squeezing the grip (<code>paper-squeeze</code>) makes them identifiable.</p>"
-            "<p>By the thesis's own measure (the mean error over the RMS force) the flexible "
-            "error is far below its 18 % and 7.4 %, but that measure divides by a 13 N grip "
-            "force that is almost all constant. Against the force's variation, which is what an "
-            "operator feels, the estimate fails (the table at the top). With a held grip the "
-            "finger force varies because the object shifts between the fingers under "
-            "acceleration, its inertial load passing from one finger to the other. A contact "
-            "model of a held grip is a function of the penetration it sees, which does not "
-            "change, so it cannot produce that variation; its error's spectrum equals the "
-            "measured force's (<i>spectra.png</i>). The robust estimators take the shift out of "
-            "the finger force before they fit (<code>shift_compensation</code>), leaving the "
-            "contact to the flexible model and the shift to the inertial one.</p>")
-    return "\n".join(parts)
+    parts = [f"<p>Estimators: flexible <code>{html.escape(method)}</code>,"
+             f" inertial <code>{html.escape(sc.estimation.inertial.method)}</code>.</p>",
+             _paragraph("Inertial model", prose.follows(metrics, "inertial.x", "inertial (x)")
+                        + prose.inertial(metrics)),
+             _paragraph("Flexible model", ([grip] if grip else [])
+                        + prose.follows(metrics, "flexible", "finger-force")
+                        + prose.parameters(metrics)
+                        + prose.held_grip_physics(metrics, method))]
+    return "\n".join(p for p in parts if p)
+
+
+def warnings_section(metrics: dict[str, Any]) -> str:
+    """The run's warnings (:func:`mmtele.analysis.claims.run_warnings`), marked, at the top."""
+    ws = metrics.get("warnings") or []
+    if not ws:
+        return ""
+    items = "".join(f"<li><code>{html.escape(w['code'])}</code>: {html.escape(w['message'])}"
+                    "</li>" for w in ws)
+    return (f"<div class='warnings'><p><b>Warnings ({len(ws)})</b>, each from the metric it "
+            f"names in <code>metrics.json</code> (<code>warnings</code>):</p><ul>{items}</ul>"
+            "</div>")
+
+
+def felt_section(sc: Scenario, metrics: dict[str, Any]) -> str:
+    """What the operator felt (:mod:`mmtele.analysis.felt`): in words from its findings, and
+    the figures per window."""
+    from mmtele.analysis import prose
+    from mmtele.analysis.meaningful import why_not
+
+    fm = metrics.get("felt")
+    if not fm:
+        return ""
+    rows = []
+    for kind, sec in (("finger", fm.get("finger") or {}), ("hand (x)", fm.get("hand_x") or {})):
+        for w, r in sec.items():
+            cells = []
+            for key in ("followed_pct", "followed_at_lag_pct"):
+                reason = why_not(r, key)
+                cells.append(f"<td title='{html.escape(reason)}'>not meaningful</td>" if reason
+                             else _followed(r.get(key)))
+            rows.append(f"<tr><td>{kind}</td><td>{html.escape(w)}</td>{''.join(cells)}"
+                        f"<td>{_cell(1e3 * r['lag_s'], 0, ' ms')}</td>"
+                        f"<td>{_cell(r.get('variation_rms_N'), 3, ' N')}</td>"
+                        f"<td>{_cell(r.get('error_rms_N'), 3, ' N')}</td></tr>")
+    rd = metrics.get("rendered", {})
+    c = metrics.get("counters", {})
+    refused = c.get("params_refused")
+    po_f, po_h = rd.get("po_finger_J") or {}, rd.get("po_hand_J") or {}
+    refusal = (", ".join(f"{html.escape(k)}: {v}" for k, v in refused.items())
+               if isinstance(refused, dict) and refused else "none")
+    return f"""<h2>What the operator felt</h2>
+<p>{html.escape(prose.front(metrics))} {html.escape(" ".join(prose.felt(metrics)))}</p>
+<p>The forces the device rendered, taken back to the robot's scale, against the forces the robot
+measured (filtered), per window: the share of the measured variation followed at zero lag and at
+the lead that follows most (the operator side renders from its own device state, ahead of the
+robot by about the forward delay).</p>
+<table><tr><th>force</th><th>window</th><th>followed, zero lag</th><th>followed, best lead</th>
+<th>lead</th><th>measured variation (RMS)</th><th>error (RMS)</th></tr>
+{"".join(rows)}
+</table>
+<table><tr><th>over the run</th><th>figure</th></tr>
+<tr><td>no finger force rendered, share of the ticks the robot held the object</td>
+<td>{_cell(_pct100(fm.get("finger_zero_fraction")), 1, " %")}</td></tr>
+<tr><td>forces faded below full gain, share of the run</td>
+<td>{_cell(_pct100(fm.get("faded_fraction")), 1, " %")}</td></tr>
+<tr><td>parameters older than the link timeout ({_cell(fm.get("link_timeout_s"), 3, " s")}),
+share of the run</td><td>{_cell(_pct100(fm.get("stale_fraction")), 1, " %")}</td></tr>
+<tr><td>mean age of the parameters rendered</td>
+<td>{_cell(rd.get("param_age_mean_s"), 2, " s")}</td></tr>
+<tr><td>parameter packets refused, by reason</td><td>{refusal}</td></tr>
+<tr><td>passivity observer's energy, finger: final / largest</td>
+<td>{_cell(po_f.get("final"), 4, " J")} / {_cell(po_f.get("max"), 4, " J")}</td></tr>
+<tr><td>passivity observer's energy, hand: final / largest</td>
+<td>{_cell(po_h.get("final"), 4, " J")} / {_cell(po_h.get("max"), 4, " J")}</td></tr>
+</table>"""
+
+
+def _pct100(v: Any) -> Any:
+    return 100.0 * v if isinstance(v, int | float) else v
+
+
+def counters_table(counters: dict[str, Any]) -> str:
+    """The run's counters as a table: one row a counter, a nested one flattened by its path,
+    zero entries of a per-channel count left out."""
+    rows: list[tuple[str, str]] = []
+
+    def walk(prefix: str, v: Any) -> None:
+        if isinstance(v, dict):
+            for k, x in v.items():
+                walk(f"{prefix}.{k}" if prefix else str(k), x)
+        else:
+            if prefix.count(".") >= 2 and v == 0:
+                return
+            rows.append((prefix, ", ".join(map(str, v)) if isinstance(v, list) else str(v)))
+
+    walk("", counters)
+    body = "".join(f"<tr><td><code>{html.escape(k)}</code></td><td>{html.escape(v)}</td></tr>"
+                   for k, v in rows)
+    return f"<table><tr><th>counter</th><th>value</th></tr>{body}</table>"
 
 
 FOLLOWED_GOOD, FOLLOWED_BAD = 90.0, 50.0
@@ -499,6 +536,20 @@ def _followed(v: Any) -> str:
     return f"<td class='{cls}'>{_cell(v, 1, ' %')}</td>" if cls else f"<td>{_cell(v, 1, ' %')}</td>"
 
 
+def _marked(res: dict[str, Any], key: str, cell: Any) -> str:
+    """A table cell of ``res[key]``, or "not meaningful" with its reason as the cell's title."""
+    from mmtele.analysis.meaningful import why_not
+
+    reason = why_not(res, key)
+    if reason:
+        return f"<td class='nm' title='{html.escape(reason)}'>not meaningful</td>"
+    return str(cell(res.get(key)))
+
+
+def _plain(digits: int) -> Any:
+    return lambda v: f"<td>{_cell(v, digits, ' %')}</td>"
+
+
 def _variation_paragraph(metrics: dict[str, Any]) -> str:
     """The share of each force's variation that its estimate follows, per window."""
     rows = []
@@ -508,10 +559,10 @@ def _variation_paragraph(metrics: dict[str, Any]) -> str:
             if not (isinstance(res, dict) and "variation_explained_vs_measured_pct" in res):
                 continue
             rows.append(f"<tr><td>{kind}</td><td>{html.escape(w)}</td>"
-                        f"{_followed(res['variation_explained_vs_measured_pct'])}"
-                        f"{_followed(res.get('variation_explained_vs_true_pct'))}"
-                        f"<td>{_cell(res.get('variation_error_vs_measured_pct'), 1, ' %')}</td>"
-                        f"<td>{_cell(res['mean_error_vs_measured_pct'], 2, ' %')}</td></tr>")
+                        f"{_marked(res, 'variation_explained_vs_measured_pct', _followed)}"
+                        f"{_marked(res, 'variation_explained_vs_true_pct', _followed)}"
+                        f"{_marked(res, 'variation_error_vs_measured_pct', _plain(1))}"
+                        f"{_marked(res, 'mean_error_vs_measured_pct', _plain(2))}</tr>")
     return ("<p><code>1 - var(F - F_est) / "
             "var(F)</code> over each window: 100 % follows every change of the force, 0 % is no "
             "better than a constant at its mean, and less is worse. Beside it the error as a "
@@ -570,8 +621,7 @@ def write_html(run_dir: Path, sc: Scenario, metrics: dict[str, Any], figures: li
     imgs = "\n".join(f'<figure><img src="{f}" alt="{f}"><figcaption>{f}</figcaption></figure>'
                      for f in figures)
     variation = _variation_paragraph(metrics)
-    bands = {"fast", "slow"}
-    if bands <= set(sc.windows("inertial")) and bands <= set(sc.windows("flexible")):
+    if "thesis" in metrics:
         thesis_section = f"""<h2>Against the thesis, by its own measure</h2>
 <p>Mean tracking error, <code>mean|F_ref - F_est| / RMS(F_ref)</code>, over the scenario's
 windows. "Measured" is the sensor signal after the robot side's filters, the force the estimator
@@ -583,9 +633,11 @@ the force (above).</p>
 {table}
 </table>"""
     else:
-        thesis_section = ("<h2>Against the thesis</h2><p>This run has no fast and slow bands "
-                          "(its windows: " + ", ".join(sc.windows("flexible")) + "), so the "
-                          "thesis's figures, which are per band, do not apply to it.</p>")
+        thesis_section = ("<h2>Against the thesis</h2><p>This run is not the thesis's "
+                          "experiment (a simulation on mmtele's own plant, with its truth and "
+                          "its fast and slow bands; this one: " + html.escape(_kind(sc, metrics))
+                          + "), so the thesis's published figures do not apply to it and are "
+                          "not shown.</p>")
     beside = ""
     if "beside" in metrics and sc.beside() is not None:
         from mmtele.analysis.beside_report import beside_section
@@ -596,13 +648,8 @@ the force (above).</p>
     if isinstance(frames, str) and frames.startswith("not rendered"):
         recording += f"<p class='note'>No pictures of the robot: {html.escape(frames)}.</p>"
     title = _title(sc, metrics)
-    counters = html.escape(str(metrics.get("counters", {})))
-    clipped = {k: v for k, v in metrics.get("counters", {}).get("sensor_saturated", {}).items()
-               if v}
-    warning = ("<p style='color:#b00'><b>Warning:</b> sensor samples clipped at their range: "
-               f"{html.escape(str(clipped))}. Estimates fitted to clipped samples are biased; "
-               "widen the sensor's range in the scenario if the hardware allows.</p>"
-               if clipped else "")
+    counters = counters_table(metrics.get("counters", {}))
+    warning = warnings_section(metrics)
     rtf = metrics.get("real_time_factor")
     speed = (f"{rtf:.0f}&times; real time" if rtf else "recorded live by the two sides"
              if "live" in metrics else "analysed from the recording")
@@ -622,6 +669,7 @@ the force (above).</p>
 <p>{_run_line(sc, metrics, speed)}</p>
 {warning}{warning_inc}
 {recording}
+{felt_section(sc, metrics)}
 <h2>The variation each estimate follows</h2>
 {variation}
 {beside}
@@ -638,7 +686,7 @@ the force (above).</p>
 <h2>Figures</h2>
 {imgs}
 <h2>Counters</h2>
-<p><code>{counters}</code></p>
+{counters}
 <p>All metrics are in <code>metrics.json</code>; the full time series is in
 <code>timeseries.parquet</code>; the resolved scenario is in <code>scenario.yaml</code>.</p>
 </body></html>

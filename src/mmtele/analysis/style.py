@@ -15,6 +15,9 @@ code { background: #f5f5f5; padding: 0 3px; }
 .good { color: #17663a; background: #e9f6ee; }
 .bad { color: #b00; background: #fbeaea; font-weight: bold; }
 .note { font-size: 0.85em; color: #555; }
+.nm { color: #777; font-style: italic; }
+.warnings { border-left: 5px solid #b00; background: #fdf3f3; padding: 0.3em 1em; margin: 1em 0; }
+.warnings li { margin: 0.2em 0; }
 """
 
 __all__ = ["CSS"]

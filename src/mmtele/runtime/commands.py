@@ -254,6 +254,7 @@ def robot_report(folder: Path, record: Path, scenario: str, overrides: list[str]
     """The report of a robot side's own record ``record`` (Parquet) in ``folder``: its estimates
     against its own measurements, as for a recording (a rig has no truth), under the scenario
     cut to the ``ran_s`` [s] the side ran."""
+    from mmtele.analysis.claims import conclude
     from mmtele.analysis.source import ParquetSource
     from mmtele.analysis.summary import compute_metrics
     from mmtele.analysis.timeseries import write_metrics, write_scenario
@@ -262,7 +263,7 @@ def robot_report(folder: Path, record: Path, scenario: str, overrides: list[str]
     sc = cut_scenario(scenario, overrides, ran_s)
     folder.mkdir(parents=True, exist_ok=True)
     src = ParquetSource(record)
-    metrics = compute_metrics(src, None, sc)
+    metrics = conclude(sc, compute_metrics(src, None, sc))
     write_scenario(folder / "scenario.yaml", sc)
     write_metrics(folder / "metrics.json", metrics)
     write_report(folder, src, None, sc, metrics)
@@ -523,6 +524,7 @@ def summarise(out: Path, scenario: str, overrides: list[str], rtt: float | None,
     metrics = compute_metrics(merged, cols, sc, {
         "samples_rejected": sides["slave"].get("samples_rejected")})
     metrics["live"] = summary
+    from mmtele.analysis.claims import conclude
     from mmtele.analysis.timeseries import write_scenario
 
     # so that mmtele report can redraw this folder: a valid scenario as long as the live run,
@@ -533,6 +535,7 @@ def summarise(out: Path, scenario: str, overrides: list[str], rtt: float | None,
         saved = cut_scenario(scenario, [*overrides, f"channel.forward.delay={one_way}",
                                         f"channel.backward.delay={one_way}"], n * sc.dt)
     write_scenario(out / "scenario.yaml", saved)
+    conclude(sc, metrics)
     write_metrics(out / "metrics.json", metrics)
     if report:
         from mmtele.runs import write_report
