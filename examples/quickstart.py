@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from mmtele.analysis.claims import conclude
 from mmtele.analysis.console import summary_table
 from mmtele.analysis.summary import compute_metrics
 from mmtele.scenario import load_scenario
@@ -33,9 +34,10 @@ def main() -> None:
 
     sc = load_scenario("paper", SHORT if args.short else None)
     result = build(sc).run()
-    metrics = compute_metrics(result.record, result.columns, sc, result.counters, result.wall_s)
+    metrics = conclude(sc, compute_metrics(result.record, result.columns, sc, result.counters,
+                                           result.wall_s))
     print(f"{sc.name}: {sc.duration:g} s simulated in {result.wall_s:.2f} s, with the thesis's "
-          "own estimators, whose failures it reproduces on purpose")
+          "own estimators in front")
     print(summary_table(metrics))
     if args.plot:
         from mmtele.runs import write_report

@@ -12,7 +12,7 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
 @pytest.mark.parametrize("script, args, expect", [
-    ("quickstart.py", ["--short"], "reproduced on purpose"),
+    ("quickstart.py", ["--short"], "rendered from the estimators in front"),
     ("custom_object.py", [], "K: "),
 ])
 def test_example_runs(script: str, args: list[str], expect: str) -> None:
