@@ -530,6 +530,9 @@ class MasterConfig(_Strict):
     hand_force_limit: Force = Field(12.0, gt=0.0, le=100.0)
     link_timeout: Time | None = Field(None, gt=0.0, le=60.0)
     fade_time: Time = Field(0.5, gt=0.0, le=10.0)
+    render_shift: bool = Field(
+        True, description="render on the gripper the object's shift load -m_hat a_y / 2 "
+        "(inertial model, handle acceleration) beside the contact model (operator: position)")
     operator: Literal["position", "hand"] = Field(
         "position", description="position: the script drives the device exactly; hand: a hand "
         "impedance follows the script and feels the rendered forces")

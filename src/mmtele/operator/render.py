@@ -10,7 +10,17 @@ From the latest parameter packet and the device's own state (never the delayed m
       F_grip = K_hat x_m^n_hat + B_hat x_m^n_hat xdot_m     (Hunt-Crossley)
       F_grip = K_hat x_m + B_hat xdot_m                      (Kelvin-Voigt)
 
-  scaled to the device by ``1 / grip_force_scale`` and clamped to ``[0, grip_force_limit]``.
+  With ``shift`` on (``master.render_shift``), and only while the contact pushes, the object's
+  shift load on finger 1 from the inertial model and the handle's own acceleration is added::
+
+      F_grip += -m_hat_y a_m_y / 2                          (the two sub-models together)
+
+  so that the operator's finger feels the force's variation under acceleration that a contact
+  model of a held grip cannot produce. It is a force on the gripper's port driven by the
+  handle's acceleration: the gripper port's passivity observer counts its energy, and in a held
+  grip (``xdot_m = 0``) it does no work.
+  The finger force is scaled to the device by ``1 / grip_force_scale`` and clamped to
+  ``[0, grip_force_limit]``.
 - **Hand force** on the device's handle: the reaction of the carried object on the hand::
 
       F_hand = -m_hat (a_m - g) / hand_force_scale
@@ -48,6 +58,7 @@ class RenderParams(NamedTuple):
     g_x: float  # gravity the local models assume [m/s^2]
     g_y: float
     g_z: float
+    shift: float = 0.0  # 1: render the object's shift load on the gripper, 0: the contact alone
 
 
 class Render(IntEnum):
@@ -84,6 +95,8 @@ def render_step(
     model = contact_model_of(params[ParamPacket.CONTACT])
     F_grip = contact_force(model, x_m, xdot_m, params[ParamPacket.K], params[ParamPacket.B],
                            params[ParamPacket.N_EXP])
+    if rp.shift > 0.0 and F_grip > 0.0:  # only on a contact that pushes
+        F_grip += shift_load(params[ParamPacket.M + 1], a_m_W[1])
     f_finger = F_grip / rp.grip_force_scale
     if not math.isfinite(f_finger):
         f_finger = 0.0
@@ -94,6 +107,18 @@ def render_step(
         f = -m_hat * (a_m_W[i] - g[i]) / rp.hand_force_scale  # F_hand = -m (a - g) / scale
         out[Render.F_HAND_RAW + i] = f if math.isfinite(f) else 0.0
     clamp_to_device(rp, out)
+
+
+@njit(cache=True, inline="always")
+def shift_load(m_y: float, a_y: float) -> float:
+    """The object's shift load on finger 1 [N]: ``-m a_y / 2``, from the inertial model's mass
+    along the closing axis ``m_y`` [kg] and the handle's acceleration along it ``a_y``
+    [m/s^2]. Finger 1 sits on +y; under an acceleration along y the object presses on the
+    finger behind it, so that ``F1 - F2 = -m a_y`` (the plant's coupling of the two sub-models,
+    :mod:`mmtele.backends.plant`) and finger 1 carries half of it. NaN-free: 0 for a mass or
+    acceleration that is not finite."""
+    f = -0.5 * m_y * a_y  # F1 - F_grip = -m a_y / 2
+    return f if math.isfinite(f) else 0.0
 
 
 @njit(cache=True)
