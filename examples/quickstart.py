@@ -36,8 +36,9 @@ def main() -> None:
     result = build(sc).run()
     metrics = conclude(sc, compute_metrics(result.record, result.columns, sc, result.counters,
                                            result.wall_s))
-    print(f"{sc.name}: {sc.duration:g} s simulated in {result.wall_s:.2f} s, with the thesis's "
-          "own estimators in front")
+    e = sc.estimation
+    print(f"{sc.name}: {sc.duration:g} s simulated in {result.wall_s:.2f} s, estimators "
+          f"{e.flexible.method} / {e.inertial.method} in front")
     print(summary_table(metrics))
     if args.plot:
         from mmtele.runs import write_report

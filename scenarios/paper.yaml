@@ -12,14 +12,15 @@ operator:
     - {start: 20 s, duration: 25 s, frequency: 0.5 Hz, amplitude: [75 mm, 75 mm], phase: [0.0, 1.5708]}
     - {start: 60 s, duration: 80 s, frequency: 0.12 Hz, amplitude: [75 mm, 75 mm], phase: [0.0, 1.5708]}
 estimation:
-  # the thesis's estimators with the thesis's initial guess; its mass guess, 305 g, is its
-  # block's true mass (mmtele's default prior is 0.5 kg, which the estimators beside start from)
-  inertial: {method: thesis, m0: 305 g}
-  flexible: {method: thesis}
-  # mmtele's robust pair on the same samples, for the report's comparison (recorded, not sent)
+  # mmtele's robust pair in front: the operator side renders from them, from mmtele's default
+  # mass prior (0.5 kg)
+  flexible: {method: gauss_newton}
+  inertial: {method: mass_bias}
+  # the thesis's estimators on the same samples, for the reproduction of its figures (recorded,
+  # not sent), with the thesis's initial guess; its mass guess, 305 g, is its block's true mass
   beside:
-    flexible: {method: gauss_newton}
-    inertial: {method: mass_bias}
+    flexible: {method: thesis}
+    inertial: {method: thesis, m0: 305 g}
 analysis:
   # the thesis's windows: inertial fast from its magnified plot (30-45 s), slow 60-140 s;
   # flexible fast 20-45 s, slow 60-100 s (its section 4.2)

@@ -20,8 +20,8 @@ def test_the_set_beside_equals_the_same_set_in_front(tmp_path: Path) -> None:
     both, front = tmp_path / "both", tmp_path / "front"
     assert main(["run", SHORT, "--out", str(both), "--no-progress"]) == 0
     assert main(["run", SHORT, "--out", str(front), "--no-progress", "--no-report",
-                 "--set", "estimation.flexible={method: gauss_newton}",
-                 "--set", "estimation.inertial={method: mass_bias}",
+                 "--set", "estimation.flexible={method: thesis}",
+                 "--set", "estimation.inertial={method: thesis, m0: 305 g}",
                  "--set", "estimation.beside=null"]) == 0
     beside = pq.read_table(both / "beside.parquet", columns=COMPARED)
     alone = pq.read_table(front / "timeseries.parquet", columns=COMPARED)
@@ -29,20 +29,20 @@ def test_the_set_beside_equals_the_same_set_in_front(tmp_path: Path) -> None:
         a = beside.column(name).to_numpy()
         b = alone.column(name).to_numpy()
         assert np.array_equal(a, b, equal_nan=True), name
-    thesis = pq.read_table(both / "timeseries.parquet", columns=["n_hat"]).column(0).to_numpy()
-    assert not np.array_equal(thesis, beside.column("n_hat").to_numpy(), equal_nan=True)
+    robust = pq.read_table(both / "timeseries.parquet", columns=["n_hat"]).column(0).to_numpy()
+    assert not np.array_equal(robust, beside.column("n_hat").to_numpy(), equal_nan=True)
 
     m_both = json.loads((both / "metrics.json").read_text())
     m_front = json.loads((front / "metrics.json").read_text())
-    assert m_both["estimators"] == {"flexible": "thesis", "inertial": "thesis"}
+    assert m_both["estimators"] == {"flexible": "gauss_newton", "inertial": "mass_bias"}
     assert m_both["beside"]["estimators"] == m_front["estimators"] == {
-        "flexible": "gauss_newton", "inertial": "mass_bias"}
+        "flexible": "thesis", "inertial": "thesis"}
     assert m_both["beside"]["flexible"]["n_final"] == m_front["flexible"]["n_final"]
     assert m_both["beside"]["headline"] == m_front["headline"]
     assert "beside" not in m_front
 
     page = (both / "report.html").read_text()
-    assert "beside the thesis's, on the same samples" in page
+    assert "The thesis's estimators beside mmtele's, on the same samples" in page
     assert 'src="beside.png"' in page and (both / "beside.png").stat().st_size > 10_000
     manifest = json.loads((both / "manifest.json").read_text())
     assert {"beside.parquet", "beside.png"} <= set(manifest["files"])
@@ -54,4 +54,4 @@ def test_a_summary_record_keeps_neither_time_series(tmp_path: Path) -> None:
                  "--record", "summary"]) == 0
     assert not (out / "timeseries.parquet").exists() and not (out / "beside.parquet").exists()
     metrics = json.loads((out / "metrics.json").read_text())
-    assert metrics["beside"]["estimators"]["flexible"] == "gauss_newton"
+    assert metrics["beside"]["estimators"]["flexible"] == "thesis"

@@ -122,13 +122,16 @@ def _num(text: str) -> float:
 
 def test_the_readmes_paper_figures_are_a_paper_runs(tmp_path: Path) -> None:
     """The README's tables of ``make run``: each figure against a ``paper`` run of this code,
-    to the digits printed; the mmtele column is the robust pair in front, which the set beside
-    equals to the bit (tests/test_beside.py); the size per simulated minute of its Parquet."""
+    to the digits printed; the size per simulated minute of its Parquet; the robust pair's final
+    K and n (in front in ``paper``)."""
     from mmtele.analysis.summary import compute_metrics
     from mmtele.analysis.timeseries import TimeseriesWriter
     from mmtele.simulation import build
 
-    sc = load_scenario("paper")
+    # the thesis's set in front, as paper runs it beside (the same to the bit, test_beside.py)
+    sc = load_scenario("paper", ["estimation.flexible={method: thesis}",
+                                 "estimation.inertial={method: thesis, m0: 305 g}",
+                                 "estimation.beside=null"])
     r = build(sc).run()
     m = compute_metrics(r.record, r.columns, sc, r.counters)
     ix, fl = m["inertial"]["x"], m["flexible"]
@@ -140,20 +143,17 @@ def test_the_readmes_paper_figures_are_a_paper_runs(tmp_path: Path) -> None:
         assert _num(cells[2]) == round(sec[w]["variation_explained_vs_true_pct"], 1)
         assert _num(cells[4]) == round(sec[w]["mean_error_vs_measured_pct"], 2)
     assert _num(_readme_row("mass convergence (±5 %)")[4]) == round(ix["mass_convergence_s"], 2)
+    robust = load_scenario("paper", ["estimation.beside=null"])  # mmtele's pair in front
+    rb = build(robust).run()
+    mb = compute_metrics(rb.record, rb.columns, robust, rb.counters)
     path = tmp_path / "timeseries.parquet"
-    w = TimeseriesWriter(path, r.columns)
-    w.append(r.record)
+    w = TimeseriesWriter(path, rb.columns)
+    w.append(rb.record)
     w.close()
     per_min = path.stat().st_size / 1e6 / (sc.duration / 60.0)
     said = re.search(r"\(([\d.]+) MB per simulated minute for `paper`\)",
                      README.read_text(encoding="utf-8"))
     assert said and abs(float(said.group(1)) - per_min) <= 0.05 + 1e-9
-
-    robust = load_scenario("paper", ["estimation.flexible={method: gauss_newton}",
-                                     "estimation.inertial={method: mass_bias, m0: 0.5}",
-                                     "estimation.beside=null"])
-    rb = build(robust).run()
-    mb = compute_metrics(rb.record, rb.columns, robust, rb.counters)
     k, n = _readme_row("final K, n")[2].split(",")
     assert _num(k) == float(f"{mb['flexible']['K_final']:.4g}")
     assert _num(n) == float(f"{mb['flexible']['n_final']:.4g}")

@@ -1,6 +1,7 @@
 """The thesis's findings, reproduced by the shipped scenarios with the thesis's estimators.
 
 These are the acceptance figures of the baseline: each full 150 s run takes well under a second.
+``paper`` runs the thesis's estimators beside mmtele's; here they run in front.
 """
 
 from __future__ import annotations
@@ -15,8 +16,14 @@ from mmtele.scenario import load_scenario
 from mmtele.simulation import build
 
 
+THESIS_FRONT = ("estimation.flexible={method: thesis}",
+                "estimation.inertial={method: thesis, m0: 305 g}")
+"""The thesis's estimators in front, as ``paper`` runs them beside (the same to the bit,
+tests/test_beside.py)."""
+
+
 def _metrics(name: str, *overrides: str) -> dict[str, Any]:
-    sc = load_scenario(name, list(overrides))
+    sc = load_scenario(name, [*THESIS_FRONT, *overrides])
     r = build(sc).run()
     return compute_metrics(r.record, r.columns, sc, r.counters)
 

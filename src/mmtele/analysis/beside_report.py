@@ -103,15 +103,23 @@ def beside_section(sc: Scenario, metrics: dict[str, Any]) -> str:
         for q, a, b, t, d, u in beside_rows(metrics))
     ref = ("the simulator's truth and the raw measurement, which both share" if truth
            else "the raw measurement, which both share (the recording has no truth)")
-    return f"""<h2>mmtele's estimators beside the thesis's, on the same samples</h2>
+    def who(e: Any) -> str:
+        return "the thesis's" if (e.flexible.method, e.inertial.method) == ("thesis", "thesis") \
+            else "mmtele's"
+
+    prior = (f"from the thesis's own guess (mass {ie.inertial.m0:g} kg)"
+             if ie.inertial.method == "thesis" else
+             f"from its prior (mass {ie.inertial.m0:g} kg), not from the answer")
+    head = who(ie)
+    head = f"{head[0].upper() + head[1:]} estimators beside {who(fe)}"
+    return f"""<h2>{head}, on the same samples</h2>
 <p>The robot side ran a second set of estimators over the same sensor samples as the first
 (<code>estimation.beside</code>): flexible <code>{html.escape(ie.flexible.method)}</code> and
 inertial <code>{html.escape(ie.inertial.method)}</code> beside
 <code>{html.escape(fe.flexible.method)}</code> and <code>{html.escape(fe.inertial.method)}</code>.
 Its parameters were recorded, not sent: the operator side rendered from the first set. The
-second set starts from mmtele's own prior (mass {ie.inertial.m0:g} kg), not from the answer.
-Both are judged against {ref}: the filtered force each fits differs, as the robust methods take
-the object's shift out of the finger force.</p>
+second set starts {prior}. Both are judged against {ref}: the filtered force each fits differs,
+as the robust methods take the object's shift out of the finger force.</p>
 <table><tr><th>quantity</th><th>{html.escape(fe.flexible.method)} /
 {html.escape(fe.inertial.method)}</th><th>{html.escape(ie.flexible.method)} /
 {html.escape(ie.inertial.method)}</th>{"<th>truth</th>" if truth else ""}</tr>

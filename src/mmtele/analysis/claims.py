@@ -172,11 +172,27 @@ def all_findings(metrics: dict[str, Any]) -> list[Finding]:
     return out
 
 
+THESIS_PAIR = {"flexible": "thesis", "inertial": "thesis"}
+
+
+def thesis_set(metrics: dict[str, Any]) -> tuple[str, dict[str, Any]] | None:
+    """Where the thesis's estimators ran in this run: ``("front", metrics)``, ``("beside",
+    metrics["beside"])``, or None."""
+    if metrics.get("estimators") == THESIS_PAIR:
+        return "front", metrics
+    b = metrics.get("beside")
+    if isinstance(b, dict) and b.get("estimators") == THESIS_PAIR:
+        return "beside", b
+    return None
+
+
 def is_thesis_experiment(sc: Scenario, metrics: dict[str, Any]) -> bool:
     """Whether the thesis's published figures apply to this run: a simulation on mmtele's own
-    plant with the truth, the thesis's fast and slow bands, no replay and no live run."""
+    plant with the truth, the thesis's fast and slow bands, the thesis's estimators in front or
+    beside, no replay and no live run."""
     bands = {"fast", "slow"}
     return (sc.robot.backend == "sim" and bool(metrics.get("has_truth", True))
+            and thesis_set(metrics) is not None
             and "replay" not in metrics and "live" not in metrics
             and bands <= set(sc.windows("inertial")) and bands <= set(sc.windows("flexible")))
 
@@ -301,12 +317,15 @@ def conclude(sc: Scenario, metrics: dict[str, Any]) -> dict[str, Any]:
     marked = guard(metrics)
     if is_thesis_experiment(sc, metrics):
         metrics["thesis"] = THESIS
+        metrics["thesis_set"] = thesis_set(metrics)[0]  # type: ignore[index]
     else:
         metrics.pop("thesis", None)
+        metrics.pop("thesis_set", None)
     metrics["claims"] = [f.as_dict() for f in all_findings(metrics)]
     metrics["warnings"] = run_warnings(sc, metrics, marked)
     return metrics
 
 
 __all__ = ["BY_ID", "CLAIMS", "Claim", "Finding", "all_findings", "conclude", "declared_noise",
-           "finding", "is_thesis_experiment", "judge", "run_warnings", "why_not", "windows"]
+           "finding", "is_thesis_experiment", "judge", "run_warnings", "thesis_set", "why_not",
+           "windows"]

@@ -91,12 +91,45 @@ def beside_lines(metrics: dict[str, Any]) -> list[str]:
     return lines
 
 
+def thesis_rows(metrics: dict[str, Any]) -> list[tuple[str, Any, Any, Any, str]]:
+    """(figure, the thesis's, its estimators' here vs measured, vs true, unit): the thesis's
+    figures of merit for the set of the run that holds its estimators (front or beside)."""
+    from mmtele.analysis.claims import thesis_set
+
+    where = thesis_set(metrics)
+    if where is None or "thesis" not in metrics:
+        return []
+    ts, th = where[1], metrics["thesis"]
+    h = ts["headline"]
+    rows = []
+    for kind, sec in (("inertial", ts["inertial"]["x"]), ("flexible", ts["flexible"])):
+        for w in ("fast", "slow"):
+            rows.append((f"{kind}{' (x)' if kind == 'inertial' else ''}, {w} band",
+                         th[f"{kind}_error_{w}_pct"], h[f"{kind}_error_{w}_pct"],
+                         sec.get(w, {}).get("mean_error_vs_true_pct"), " %"))
+    rows.append(("mass convergence (x, +-5 %)", th["mass_convergence_s"],
+                 h["mass_convergence_s"], None, " s"))
+    return rows
+
+
+def thesis_lines(metrics: dict[str, Any]) -> list[str]:
+    """The console's block of the thesis's figures, for its estimators run beside."""
+    lines = [f"{'the thesis by its measure, mean|e| / RMS F':46s}{'thesis':>10s}"
+             f"{'its estimators here':>21s}{'vs true':>10s}"]
+    for q, a, b, t, u in thesis_rows(metrics):
+        lines.append(f"{'  ' + q:46s}{_dash_or(a, 2, u):>10s}{_dash_or(b, 2, u):>21s}"
+                     f"{_dash_or(t, 2, u) if t is not None else '':>10s}".rstrip())
+    return lines
+
+
 def summary_table(metrics: dict[str, Any]) -> str:
     """The table ``mmtele run``, ``replay`` and ``report`` print."""
     from mmtele.analysis import prose
 
     h = metrics["headline"]
-    th = metrics.get("thesis") or {}
+    # the thesis's published figures beside this table only where its estimators are in front;
+    # run beside, they have their own block (thesis_lines)
+    th = (metrics.get("thesis") or {}) if metrics.get("thesis_set") == "front" else {}
     inert, flex = metrics["inertial"]["x"], metrics["flexible"]
 
     def of(section: dict[str, Any], w: str, key: str) -> Any:
@@ -131,9 +164,11 @@ def summary_table(metrics: dict[str, Any]) -> str:
               ("B", flex.get("B_final"), "B"), ("n", flex.get("n_final"), "n")]
     for label, v, key in finals:
         lines.append(f"{'  ' + label:30s}{_num(v)}{_num(truth.get(key))}  {UNITS[key]}")
-    if not th:
+    if "thesis" not in metrics:
         lines.append("thesis: this run is not the thesis's experiment; its published figures "
                      "do not apply")
+    elif metrics.get("thesis_set") == "beside":
+        lines += thesis_lines(metrics)
     _, grip = prose.grip(metrics)
     said = [prose.front(metrics), *([grip] if grip else []),
             *prose.follows(metrics, "flexible", "finger-force"), *prose.parameters(metrics),

@@ -8,14 +8,26 @@ the robot's scale (``grip_force_scale``, ``hand_force_scale``)::
     f_felt_x(t) = -hand_force_scale * f_hand_x_render(t)           [N]   wrist load felt (x)
     followed    = 1 - var(F_meas(t) - F_felt(t + lag)) / var(F_meas)      [%]
 
-``F_meas`` is the robot side's filtered finger force (``F1_filt``) and ``f_wrist_x_filt``. The
+``F_meas`` is the finger-force sensor's own reading (``F1_meas``; the robust estimators' filtered
+``F1_filt`` has the object's shift taken out, and the operator should feel the shift) and the
+filtered wrist force ``f_wrist_x_filt``; the sensor's noise caps the finger's share below 100 %. The
 operator side renders from its own device state, so its force leads the robot's measurement by
 about the forward delay; ``lag`` [s] is the shift in ``[-max_lag, max_lag]`` that follows most,
 reported beside the figure at zero lag.
 
-Over the whole run: the share of ticks the finger force rendered was zero while the robot held
-the object (``finger_zero_fraction``), the share faded below full gain (``faded_fraction``), and
-the share the newest parameters were older than the link timeout (``stale_fraction``).
+With the shift load rendered (``master.render_shift``, :func:`mmtele.operator.render.
+shift_load`), ``contact_only_followed_at_lag_pct`` is the same share for the contact model alone:
+the rendered force less the recorded ``fade * (-m_y_rx a_y / 2)`` where a force was rendered
+(the device's clamp, which would cut both, is not undone).
+
+Over the whole run: the share of the ticks the robot held the object with no finger force
+rendered (``finger_zero_fraction``) and the time [s] of the last such tick (``finger_zero_last_s``:
+a run whose only ones are its first, before the first packet, never left the operator without a
+finger force after them); the share of the run faded below full gain (``faded_fraction``) and with
+parameters older than the link timeout (``stale_fraction``).
+
+``noise_ceiling_pct`` per finger window: the most a perfect rendering can follow of the sensor's
+reading, ``1 - sigma^2 / var(F_meas)`` with ``sigma`` the finger sensor's declared noise.
 """
 
 from __future__ import annotations
@@ -86,14 +98,29 @@ def felt_metrics(src: RecordSource, sc: Scenario) -> dict[str, Any]:
     out: dict[str, Any] = {"finger": {}, "hand_x": {}}
     ch = sc.channel
     max_lag = min(MAX_LAG_S, ch.forward.delay + ch.backward.delay + 0.2)
+    shift = ms.render_shift and ms.operator == "position" and ms.architecture == "mmt"
+    out["shift_rendered"] = bool(shift)
     for w, (a, b) in sc.windows("flexible").items():
-        c = _window(src, a, b, ("F1_filt", "F_finger_render"))
+        c = _window(src, a, b, ("F1_meas", "F_finger_render", "m_y_rx", "a_hand_y_master",
+                                "fade_gain_render", "F1_true"))
         felt = ms.grip_force_scale * c["F_finger_render"]
-        lag, best = best_lag(c["F1_filt"], felt, sc.dt, max_lag)
-        out["finger"][w] = {"followed_pct": variation_explained(c["F1_filt"], felt),
-                            **_spreads(c["F1_filt"], felt),
+        lag, best = best_lag(c["F1_meas"], felt, sc.dt, max_lag)
+        out["finger"][w] = {"followed_pct": variation_explained(c["F1_meas"], felt),
+                            **_spreads(c["F1_meas"], felt),
                             "followed_at_lag_pct": best, "lag_s": lag,
-                            "mean_felt_N": _mean(felt), "mean_measured_N": _mean(c["F1_filt"])}
+                            "mean_felt_N": _mean(felt), "mean_measured_N": _mean(c["F1_meas"])}
+        sigma = sc.sensors.finger_force.noise
+        v_meas = float(np.nanvar(c["F1_meas"])) if c["F1_meas"].size > 1 else float("nan")
+        out["finger"][w]["noise_ceiling_pct"] = (100.0 * (1.0 - sigma**2 / v_meas)
+                                                 if v_meas > 0.0 else float("nan"))
+        if np.isfinite(c["F1_true"]).any():  # the simulator's force, without the sensor's noise
+            out["finger"][w]["followed_vs_true_at_lag_pct"] = best_lag(c["F1_true"], felt, sc.dt,
+                                                                       max_lag)[1]
+        if shift:  # the contact model alone: the rendered force less its shift load
+            load = -0.5 * c["m_y_rx"] * c["a_hand_y_master"]  # render.shift_load
+            contact = felt - np.where(felt > 0.0, c["fade_gain_render"] * load, 0.0)
+            _, alone = best_lag(c["F1_meas"], contact, sc.dt, max_lag)
+            out["finger"][w]["contact_only_followed_at_lag_pct"] = alone
     for w, (a, b) in sc.windows("inertial").items():
         c = _window(src, a, b, ("f_wrist_x_filt", "f_hand_x_render"))
         felt = -ms.hand_force_scale * c["f_hand_x_render"]
@@ -103,17 +130,23 @@ def felt_metrics(src: RecordSource, sc: Scenario) -> dict[str, Any]:
                             "followed_at_lag_pct": best, "lag_s": lag}
     timeout = sc.link_timeout
     n = held = zero = faded = stale = 0
-    for blk in src.blocks(("F1_filt", "F_finger_render", "fade_gain_render", "param_age_rx")):
+    last_zero = float("nan")
+    for blk in src.blocks(("F1_meas", "F_finger_render", "fade_gain_render", "param_age_rx",
+                           "t")):
         n += blk.shape[0]
         hold = blk[:, 0] > HELD_N
         held += int(hold.sum())
-        zero += int(np.sum(hold & ~(blk[:, 1] > ZERO_N)))
+        nothing = hold & ~(blk[:, 1] > ZERO_N)
+        zero += int(np.sum(nothing))
+        if nothing.any():
+            last_zero = float(blk[np.nonzero(nothing)[0][-1], 4])
         faded += int(np.sum(blk[:, 2] < 1.0))
         age = blk[:, 3]
         stale += int(np.sum(~(age <= timeout)))  # no parameters yet counts as stale
     out["ticks"] = n
     out["held_ticks"] = held
     out["finger_zero_fraction"] = zero / held if held else float("nan")
+    out["finger_zero_last_s"] = last_zero
     out["faded_fraction"] = faded / n if n else float("nan")
     out["stale_fraction"] = stale / n if n else float("nan")
     out["link_timeout_s"] = timeout

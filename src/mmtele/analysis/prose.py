@@ -159,17 +159,38 @@ def felt(metrics: dict[str, Any]) -> list[str]:
                        f"{r.get('variation_rms_N', float('nan')):.3g} N).")
             continue
         verb = ("felt" if f.yes else "did not feel" if f.no else "felt in part")
+        extra = []
+        true = r.get("followed_vs_true_at_lag_pct")
+        if isinstance(true, float) and true == true:
+            extra.append(f"{true:.1f} % of the simulator's true finger force, without the "
+                         "sensor's noise")
+        alone = r.get("contact_only_followed_at_lag_pct")
+        if isinstance(alone, float) and alone == alone:
+            extra.append(f"the contact model alone, without the shift load, {alone:.1f} %")
+        ceiling = r.get("noise_ceiling_pct")
+        limited = (not f.yes and isinstance(ceiling, float) and ceiling == ceiling
+                   and ceiling < c.yes)
+        tail = f" ({'; '.join(extra)})" if extra else ""
+        if limited:
+            out.append(f"In {_band(w)} the sensor's noise caps what its reading can show: the "
+                       f"operator's finger force followed {f.value:.1f} % of the measured "
+                       f"variation at a lead of {1e3 * r['lag_s']:.0f} ms, of at most "
+                       f"{ceiling:.1f} % that the declared noise leaves{tail}.")
+            continue
         out.append(f"In {_band(w)} the operator {verb} the measured finger force's variation: "
                    f"{f.value:.1f} % followed at a lead of {1e3 * r['lag_s']:.0f} ms"
-                   + ("" if f.yes else f" (from {c.yes:g} %)") + ".")
+                   + ("" if f.yes else f" (from {c.yes:g} %)") + tail + ".")
     z = finding(metrics, "felt_nothing")
     if z.value is not None:
         if z.yes:
             out.append(f"The operator felt no finger force for {100 * z.value:.1f} % of the "
                        "ticks the robot held the object.")
         elif z.no:
+            last = fm.get("finger_zero_last_s")
             out.append("The operator felt a finger force whenever the robot held the object "
-                       f"(none rendered on {100 * z.value:.2f} % of those ticks).")
+                       f"(none rendered on {100 * z.value:.2f} % of those ticks"
+                       + (f", the last at {last:.3f} s" if isinstance(last, float)
+                          and last == last else "") + ").")
     return out
 
 

@@ -34,7 +34,7 @@ from mmtele.analysis.checks_report import recording_section, validation_section 
 from mmtele.analysis.metrics import amplitude_spectrum  # noqa: E402
 from mmtele.analysis.source import ArraySource, RecordSource  # noqa: E402
 from mmtele.analysis.style import CSS  # noqa: E402
-from mmtele.analysis.summary import THESIS, Record  # noqa: E402
+from mmtele.analysis.summary import Record  # noqa: E402
 from mmtele.scenario import Scenario  # noqa: E402
 
 DPI = 110
@@ -463,6 +463,8 @@ def felt_section(sc: Scenario, metrics: dict[str, Any]) -> str:
                 reason = why_not(r, key)
                 cells.append(f"<td title='{html.escape(reason)}'>not meaningful</td>" if reason
                              else _followed(r.get(key)))
+            for key in ("followed_vs_true_at_lag_pct", "contact_only_followed_at_lag_pct"):
+                cells.append(_followed(r.get(key)) if key in r else "<td>-</td>")
             rows.append(f"<tr><td>{kind}</td><td>{html.escape(w)}</td>{''.join(cells)}"
                         f"<td>{_cell(1e3 * r['lag_s'], 0, ' ms')}</td>"
                         f"<td>{_cell(r.get('variation_rms_N'), 3, ' N')}</td>"
@@ -476,10 +478,14 @@ def felt_section(sc: Scenario, metrics: dict[str, Any]) -> str:
     return f"""<h2>What the operator felt</h2>
 <p>{html.escape(prose.front(metrics))} {html.escape(" ".join(prose.felt(metrics)))}</p>
 <p>The forces the device rendered, taken back to the robot's scale, against the forces the robot
-measured (filtered), per window: the share of the measured variation followed at zero lag and at
-the lead that follows most (the operator side renders from its own device state, ahead of the
-robot by about the forward delay).</p>
+measured (the finger-force sensor's reading, the filtered wrist force), per window: the share of
+the measured variation followed at zero lag and at the lead that follows most (the operator side
+renders from its own device state, ahead of the robot by about the forward delay), the same
+against the simulator's true force where the run has it, and, where the shift load is rendered
+(<code>master.render_shift</code>: the inertial model's <code>-m a_y / 2</code> from the
+handle's acceleration, on top of the contact model), the contact model's share alone.</p>
 <table><tr><th>force</th><th>window</th><th>followed, zero lag</th><th>followed, best lead</th>
+<th>vs true, best lead</th><th>contact model alone</th>
 <th>lead</th><th>measured variation (RMS)</th><th>error (RMS)</th></tr>
 {"".join(rows)}
 </table>
@@ -577,33 +583,18 @@ def _variation_paragraph(metrics: dict[str, Any]) -> str:
 
 def write_html(run_dir: Path, sc: Scenario, metrics: dict[str, Any], figures: list[str]) -> Path:
     """Write ``report.html`` with the summary table beside the thesis's figures."""
-    h = metrics["headline"]
-    inert_x = metrics["inertial"]["x"]
+    from mmtele.analysis.console import thesis_rows
+
     flex = metrics["flexible"]
-
-    def vs_true(section: dict[str, Any], window: str) -> Any:
-        return section.get(window, {}).get("mean_error_vs_true_pct")
-
-    rows = [
-        ("Inertial error, fast band (x)", THESIS["inertial_error_fast_pct"],
-         h["inertial_error_fast_pct"], vs_true(inert_x, "fast"), " %"),
-        ("Inertial error, slow band (x)", THESIS["inertial_error_slow_pct"],
-         h["inertial_error_slow_pct"], vs_true(inert_x, "slow"), " %"),
-        ("Flexible error, fast band", THESIS["flexible_error_fast_pct"],
-         h["flexible_error_fast_pct"], vs_true(flex, "fast"), " %"),
-        ("Flexible error, slow band", THESIS["flexible_error_slow_pct"],
-         h["flexible_error_slow_pct"], vs_true(flex, "slow"), " %"),
-    ]
     truth = bool(metrics.get("has_truth", True))
-    if truth:
-        rows.append(("Mass convergence (x, +-5 %)", THESIS["mass_convergence_s"],
-                     h["mass_convergence_s"], None, " s"))
     table = "\n".join(
         f"<tr><td>{html.escape(name)}</td><td>{_fmt(th, 2, unit)}</td>"
         f"<td>{_fmt(ours, 2, unit)}</td>"
         + (f"<td>{_fmt(tr, 2, unit) if tr is not None else ''}</td>" if truth else "")
-        + "</tr>" for name, th, ours, tr, unit in rows)
-    true_head = "<th>this run, vs true</th>" if truth else ""
+        + "</tr>" for name, th, ours, tr, unit in thesis_rows(metrics))
+    true_head = "<th>vs true</th>" if truth else ""
+    where = ("in front" if metrics.get("thesis_set") == "front" else
+             "beside mmtele's, over the same samples (recorded, not sent)")
     def span(w: str, p: str) -> str:
         r = flex.get(w, {}).get(f"{p}_range")
         return "" if r is None else f"{r[0]:.3g} to {r[1]:.3g}"
@@ -628,7 +619,8 @@ windows. "Measured" is the sensor signal after the robot side's filters, the for
 fits and the thesis plotted; "true" is the simulator's force. For the grip force this measure
 divides by 13 N that are almost all constant, so it says little of how well the estimate follows
 the force (above).</p>
-<table><tr><th>figure</th><th>thesis</th><th>this run, vs measured</th>{true_head}
+<p>The thesis's estimators ran {where} in this run; the figures are theirs.</p>
+<table><tr><th>figure</th><th>thesis</th><th>its estimators here, vs measured</th>{true_head}
 </tr>
 {table}
 </table>"""
