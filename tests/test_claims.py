@@ -40,8 +40,13 @@ ROBUST = ("estimation.flexible.method=gauss_newton", "estimation.inertial.method
           "estimation.beside=null")
 
 
+THESIS_FRONT = ("estimation.flexible={method: thesis}",
+                "estimation.inertial={method: thesis, m0: 305 g}", "estimation.beside=null")
+"""The thesis's estimators in front, where the old templates wrote most of their sentences."""
+
+
 def _run(*overrides: str) -> tuple[Scenario, Any]:
-    sc = load_scenario(DATA / "short.yaml", list(overrides))
+    sc = load_scenario(DATA / "short.yaml", [*THESIS_FRONT, *overrides])
     return sc, build(sc).run()
 
 
@@ -60,7 +65,7 @@ def cases() -> dict[str, tuple[Scenario, dict[str, Any]]]:
     held_sc, held = _run()
     sq_sc, sq = _run(*SQUEEZE)
     rob_sc, rob = _run(*SQUEEZE, *ROBUST)
-    nb_sc = load_scenario(DATA / "short.yaml", ["analysis.inertial_windows={}",
+    nb_sc = load_scenario(DATA / "short.yaml", [*THESIS_FRONT, "analysis.inertial_windows={}",
                                                 "analysis.flexible_windows={}"])
     out = {
         # the squeezed record analysed under the held scenario, and the other way round

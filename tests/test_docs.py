@@ -154,6 +154,26 @@ def test_the_readmes_paper_figures_are_a_paper_runs(tmp_path: Path) -> None:
     said = re.search(r"\(([\d.]+) MB per simulated minute for `paper`\)",
                      README.read_text(encoding="utf-8"))
     assert said and abs(float(said.group(1)) - per_min) <= 0.05 + 1e-9
+    refused = m["counters"]["params_refused"]
+    share = sum(refused.values()) / m["counters"]["link_backward"]["delivered"]
+    said = re.search(r"refused (\d+) % of them and the operator\s+felt no finger force for "
+                     r"(\d+) % of the run", README.read_text(encoding="utf-8"))
+    assert said and int(said.group(1)) == round(100 * share)
+    assert int(said.group(2)) == round(100 * m["felt"]["finger_zero_fraction"])
+    felt = mb["felt"]["finger"]
+    for label, key in (("finger force: variation followed, vs the sensor's reading",
+                        "followed_at_lag_pct"),
+                       ("the most the sensor's noise (0.01 N) lets a reading show",
+                        "noise_ceiling_pct"),
+                       ("finger force: vs the simulator's true force",
+                        "followed_vs_true_at_lag_pct"),
+                       ("the contact model alone, without the shift load",
+                        "contact_only_followed_at_lag_pct")):
+        cells = _readme_row(label)
+        for cell, w in zip(cells[1:], ("fast", "slow"), strict=True):
+            assert _num(cell) == round(felt[w][key], 1) + 0.0, (label, w)
+    assert felt["fast"]["followed_at_lag_pct"] >= 90.0  # issue 27's target for the flagship
+    assert mb["felt"]["finger_zero_last_s"] < 0.1  # only before the first packet
     k, n = _readme_row("final K, n")[2].split(",")
     assert _num(k) == float(f"{mb['flexible']['K_final']:.4g}")
     assert _num(n) == float(f"{mb['flexible']['n_final']:.4g}")

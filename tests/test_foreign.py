@@ -102,9 +102,12 @@ def test_their_conventions_map_onto_ours_and_the_phases_are_found(
     w0_used = pq.read_table(out / "timeseries.parquet", columns=["w0_hat"]).column(0)
     assert np.nanmax(np.abs(w0_used.to_numpy() - ph["w0_m"])) < 1e-6
     # no support phase in what the estimators saw: the masses hold the object's
-    assert abs(m["beside"]["inertial"]["x"]["mass_final_kg"] - MASS) < 0.05 * MASS
+    assert abs(m["inertial"]["x"]["mass_final_kg"] - MASS) < 0.05 * MASS  # mmtele's, from 0.5 kg
     assert set(m["inertial"]["x"]) >= {"from motion"} and set(m["flexible"]) >= {"in contact"}
     assert m["validation"]["inertial_x"]["stretches"] >= 1
+    # a replay counts its estimators' resets as a simulated run does
+    assert isinstance(m["counters"]["flexible_resets"], int)
+    assert isinstance(m["counters"]["inertial_resets"], int)
 
 
 def test_conventions_the_data_contradict_are_named(
@@ -124,7 +127,7 @@ def test_conventions_the_data_contradict_are_named(
 
     def followed(run: str) -> float:
         m = json.loads((tmp_path / run / "metrics.json").read_text())
-        return m["beside"]["flexible"]["in contact"]["variation_explained_vs_raw_pct"]
+        return m["flexible"]["in contact"]["variation_explained_vs_raw_pct"]  # mmtele's, in front
 
     assert followed("right") > followed("side") + 5.0
 

@@ -15,7 +15,6 @@ from mmtele.analysis.summary import THESIS, compute_metrics
 from mmtele.scenario import load_scenario
 from mmtele.simulation import build
 
-
 THESIS_FRONT = ("estimation.flexible={method: thesis}",
                 "estimation.inertial={method: thesis, m0: 305 g}")
 """The thesis's estimators in front, as ``paper`` runs them beside (the same to the bit,

@@ -47,7 +47,7 @@ CLAIMS: tuple[Claim, ...] = (
     Claim("follows", "the estimate follows the force's variation",
           "{section}.{window}.variation_explained_vs_measured_pct", 90.0, 50.0, "%"),
     Claim("near_truth", "the final estimate lies near its truth or reference",
-          "flexible.{p}_final_error_pct", 5.0, 20.0, "%", above=False),
+          "flexible.{p}_final_error_pct", 5.0, 5.0, "%", above=False),
     Claim("converged", "the estimate converged (stayed within the band to the end)",
           "flexible.{p}_convergence_s", 0.0, 0.0, "s"),
     Claim("mass_near_truth", "the mass estimate stays near the truth in the window",

@@ -80,11 +80,10 @@ def parameters(metrics: dict[str, Any]) -> list[str]:
             continue
         e = flex[f"{p}_final_error_pct"]
         conv = finding(metrics, "converged", p=p)
-        how = ("near" if f.yes else "not near" if f.no else "borderline near")
+        how = "near" if f.yes else "not near"
         s = f"Final {p} = {flex[f'{p}_final']:.4g} lies {e:+.1f} % from {ref}: {how} it"
         s += (f" (within {BY_ID['near_truth'].yes:g} %)" if f.yes else
-              f" (past {BY_ID['near_truth'].no:g} %)" if f.no else
-              f" (between {BY_ID['near_truth'].yes:g} and {BY_ID['near_truth'].no:g} %)")
+              f" (past {BY_ID['near_truth'].no:g} %)")
         if conv.yes:
             s += f"; it converged {conv.value:.2f} s after the excitation began"
         elif conv.no:
@@ -177,9 +176,12 @@ def felt(metrics: dict[str, Any]) -> list[str]:
                        f"variation at a lead of {1e3 * r['lag_s']:.0f} ms, of at most "
                        f"{ceiling:.1f} % that the declared noise leaves{tail}.")
             continue
+        if not f.yes:
+            extra.insert(0, f"{c.yes:g} % counts as felt")
+            tail = f" ({'; '.join(extra)})"
         out.append(f"In {_band(w)} the operator {verb} the measured finger force's variation: "
-                   f"{f.value:.1f} % followed at a lead of {1e3 * r['lag_s']:.0f} ms"
-                   + ("" if f.yes else f" (from {c.yes:g} %)") + tail + ".")
+                   f"{f.value:.1f} % followed at a lead of {1e3 * r['lag_s']:.0f} ms" + tail
+                   + ".")
     z = finding(metrics, "felt_nothing")
     if z.value is not None:
         if z.yes:

@@ -253,12 +253,15 @@ class Replayer:
         return rec
 
     def counters(self) -> dict[str, Any]:
-        """What the robot side's input gate refused, by channel and kind, and how many samples
-        each estimator used and skipped."""
+        """What the robot side's input gate refused, by channel and kind, how many samples
+        each estimator used and skipped, and how often each reset on a detected change (the
+        counters a simulated run carries)."""
         from mmtele.simulation.builder import samples_rejected
 
         est = self.rs.est
         return {"samples_rejected": samples_rejected(self.rs.gate),
+                "flexible_resets": int(est.flex_st1.counts[3]),
+                "inertial_resets": int(est.inert_st.counts[3]),
                 "flexible_used": int(est.flex_counts[0]),
                 "flexible_skipped": int(est.flex_counts[1]),
                 "inertial_used": [int(v) for v in est.inert_counts[:, 0]],
