@@ -31,6 +31,7 @@ from matplotlib.ticker import FixedLocator, NullLocator  # noqa: E402
 from numpy.typing import NDArray  # noqa: E402
 
 from mmtele.analysis.checks_report import recording_section, validation_section  # noqa: E402
+from mmtele.analysis.live import live_section  # noqa: E402
 from mmtele.analysis.metrics import amplitude_spectrum  # noqa: E402
 from mmtele.analysis.source import ArraySource, RecordSource  # noqa: E402
 from mmtele.analysis.style import CSS  # noqa: E402
@@ -58,21 +59,36 @@ def _trace(ax: Any, t: NDArray[np.float64], v: NDArray[np.float64], binned: bool
 
 
 def _fit_to_variation(ax: Any, t: NDArray[np.float64], *series: NDArray[np.float64]) -> None:
-    """Limits that show the forces' variation, not their start from zero (a filter's or an
-    estimator's first samples): the range after the run's first second, when the whole run's
-    range is more than twice that."""
-    v = np.concatenate(series)
-    t = np.concatenate([t] * len(series))
-    ok = np.isfinite(v) & (t > t[0] + 1.0)
-    if not ok.any():
+    """Limits that show the forces' variation, robustly: after the run's first second (a
+    filter's or an estimator's start from zero), the estimate's 0.5th to 99.5th percentile
+    joined with the measured force's 5th to 95th, when the whole range is more than twice that.
+    A spike (a MuJoCo contact's 6e8 N) or a measured chatter of +-3 N then no longer hides an
+    estimate's +-0.2 N; the share of the samples beyond the axis is written in the corner. Any
+    further ``series`` (the truth, on MuJoCo the pad's unfiltered chatter) count for that share,
+    not for the limits."""
+    late = t > t[0] + 1.0
+    parts = []
+    for v, (qlo, qhi) in zip(series[:2], ((5.0, 95.0), (0.5, 99.5)), strict=False):
+        ok = np.isfinite(v) & late
+        if ok.any():
+            parts.append(np.percentile(v[ok], [qlo, qhi]))
+    if not parts:
         return
-    lo, hi = float(np.min(v[ok])), float(np.max(v[ok]))
-    full = float(np.nanmax(v)) - float(np.nanmin(v))
+    lo = float(min(p[0] for p in parts))
+    hi = float(max(p[1] for p in parts))
+    allv = np.concatenate(series)
+    fin = allv[np.isfinite(allv)]
+    if fin.size == 0:
+        return
     span = hi - lo
-    if span > 0.0 and full > 2.0 * span:
-        ax.set_ylim(lo - 0.15 * span, hi + 0.15 * span)
-        ax.text(0.005, 0.02, "the first second off scale (the estimate starting from zero)",
-                transform=ax.transAxes, fontsize=7, color="0.4")
+    if span > 0.0 and float(fin.max() - fin.min()) > 2.0 * span:
+        ylo, yhi = lo - 0.15 * span, hi + 0.15 * span
+        ax.set_ylim(ylo, yhi)
+        out = float(np.mean((fin < ylo) | (fin > yhi)))
+        top = float(np.abs(fin).max())
+        ax.text(0.01, 0.02, f"axis fitted: {100 * out:.2g} % of samples beyond it "
+                f"(max |F| {top:.3g} N)", transform=ax.transAxes, fontsize=6.5, color="0.3",
+                bbox={"facecolor": "white", "alpha": 0.7, "edgecolor": "none", "pad": 1})
 
 
 def _force_figure(
@@ -101,7 +117,9 @@ def _force_figure(
         sub = fig.add_subplot(grid[1, i])
         sub.plot(z("t"), z(names[0]), color=C_MEAS, lw=0.9, label="measured (filtered)")
         sub.plot(z("t"), z(names[1]), color=C_EST, lw=0.9, label="estimated")
-        sub.plot(z("t"), z(names[2]), color=C_TRUE, lw=0.6, ls="--", label="true")
+        sub.plot(z("t"), z(names[2]), color=C_TRUE, lw=0.6, ls="--", label="true", alpha=0.5,
+                 zorder=1)
+        _fit_to_variation(sub, z("t"), z(names[0]), z(names[1]), z(names[2]))
         band = f"{name} band" if name in ("fast", "slow") else f"window {name}"
         sub.set_title(f"{band}, t = {a:g}-{b:g} s", fontsize=9)
         sub.set_xlabel("t [s]")
@@ -661,6 +679,7 @@ the force (above).</p>
 <p>{_run_line(sc, metrics, speed)}</p>
 {warning}{warning_inc}
 {recording}
+{live_section(metrics)}
 {felt_section(sc, metrics)}
 <h2>The variation each estimate follows</h2>
 {variation}
