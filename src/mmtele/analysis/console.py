@@ -171,6 +171,7 @@ def summary_table(metrics: dict[str, Any]) -> str:
         lines += thesis_lines(metrics)
     _, grip = prose.grip(metrics)
     said = [prose.front(metrics), *([grip] if grip else []),
+            *prose.mass_convergence(metrics),
             *prose.follows(metrics, "flexible", "finger-force"), *prose.parameters(metrics),
             *prose.felt(metrics)]
     for sentence in said:

@@ -94,9 +94,22 @@ def parameters(metrics: dict[str, Any]) -> list[str]:
     return out
 
 
+def mass_convergence(metrics: dict[str, Any]) -> list[str]:
+    """What the mass's convergence time means for this run (0.00 s: within the band from the
+    motion's first tick)."""
+    conv = (metrics.get("inertial", {}).get("x") or {}).get("mass_convergence_s")
+    if not (isinstance(conv, float) and conv == conv and metrics.get("has_truth", True)):
+        return []
+    if conv == 0.0:
+        return ["The mass estimate (x) was within 5 % of the truth from the motion's first tick "
+                "to the end (its convergence time, 0.00 s)."]
+    return [f"The mass estimate (x) stayed within 5 % of the truth from {conv:.2f} s after the "
+            "motion began to the end."]
+
+
 def inertial(metrics: dict[str, Any]) -> list[str]:
     """The mass against the truth, and whether the estimate is closer to the true force."""
-    out = []
+    out = mass_convergence(metrics)
     for w in windows(metrics, "inertial.x"):
         m = finding(metrics, "mass_near_truth", window=w)
         if m.value is not None:
@@ -196,4 +209,5 @@ def felt(metrics: dict[str, Any]) -> list[str]:
     return out
 
 
-__all__ = ["felt", "follows", "front", "grip", "held_grip_physics", "inertial", "parameters"]
+__all__ = ["felt", "follows", "front", "grip", "held_grip_physics", "inertial",
+           "mass_convergence", "parameters"]
