@@ -145,7 +145,7 @@ def test_a_missing_extra_is_named_before_the_command_starts(
 
 
 def test_the_teleop_verdict_says_only_what_the_fade_did() -> None:
-    from mmtele.cli import _teleop_verdict
+    from mmtele.analysis.live import verdict as _teleop_verdict
 
     def sides(fade: list[int | None]) -> dict:
         clock = {"missed_deadlines": 0, "ticks": 1000}

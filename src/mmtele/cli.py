@@ -312,36 +312,13 @@ def _cmd_teleop(args: argparse.Namespace) -> int:
         sd = v.get("difference_in_std")
         print(f"{p:4s} live {v['live']:.6g}  in-process {v['in_process']:.6g}  "
               f"({v['difference_pct']:+.2f} %" + (f", {sd:+.2f} std)" if sd is not None else ")"))
-    print(_teleop_verdict(s))
+    from mmtele.analysis.live import verdict
+
+    print(verdict(s))
     print(f"report: {out / 'report.html'}" if not args.no_report else f"run: {out}")
     return 0
 
 
-def _teleop_verdict(s: dict[str, Any]) -> str:
-    """One line: ticks within their period, the link's health, and whether a fade was seen."""
-    clocks = {k: s["sides"][k]["clock"] for k in ("slave", "master")}
-    missed = {k: c["missed_deadlines"] / max(c["ticks"], 1) for k, c in clocks.items()}
-    loss = s["sides"]["master"].get("link_loss", {})
-    losses = int(loss.get("losses_detected", 0))
-    ticks = ("ticks within their period" if max(missed.values()) < 0.01 else
-             "ticks late: " + ", ".join(f"{k} missed {100 * v:.1f} %" for k, v in missed.items()))
-    done = [int(v) for v in loss.get("fade_after_detection_ticks") or [] if v is not None]
-    faded = [v for v in done if v > 0]  # from a force: a fade that ran
-    idle = len(done) - len(faded)  # the force was already zero (still fading in)
-    early = losses - len(done)  # the link came back before the force had reached zero
-    parts = []
-    if faded:
-        parts.append(f"{len(faded)} faded to zero (detection to zero force at most "
-                     f"{max(faded)} ticks)")
-    if idle:
-        parts.append(f"{idle} while the force was still zero")
-    if early:
-        parts.append(f"{early} came back before the fade reached zero")
-    link = "link healthy" if losses == 0 else f"link lost {losses} time(s): " + ", ".join(parts)
-    fade = ("fade tested" if faded else
-            "fade started, not completed (the link came back first)" if losses else
-            "fade not tested (the link never dropped; kill a side to test it)")
-    return f"verdict: {ticks}; {link}; {fade}"
 
 
 def _fresh_folder(parent: Path, stem: str) -> Path:
