@@ -79,11 +79,57 @@ def _axis(rows: list[dict[str, Any]], key: str) -> list[Any]:
     return [r.get(si, r.get(f"sweep.{key}")) for r in rows]
 
 
+def _si_unit(rows: list[dict[str, Any]], key: str) -> str:
+    """The SI unit of a swept key, from the unit its values were written in (``50 ms``: s);
+    empty for a plain number or a name."""
+    from mmtele.units import UNITS
+
+    for r in rows:
+        v = r.get(f"sweep.{key}")
+        if isinstance(v, str) and " " in v.strip():
+            unit = v.strip().split()[-1]
+            for table in UNITS.values():
+                if unit in table:
+                    return next(u for u, f in table.items() if f == 1.0)
+    return ""
+
+
+def _zipped(keys: list[str], rows: list[dict[str, Any]]) -> list[list[str]]:
+    """The swept keys in groups that move together (a ``zip``: each one's value fixes the
+    others' in every run), so that a group is drawn as one axis."""
+    groups: list[list[str]] = []
+    for k in keys:
+        for g in groups:
+            pairs = {(str(r.get(f"sweep.{g[0]}")), str(r.get(f"sweep.{k}"))) for r in rows}
+            firsts = {a for a, _ in pairs}
+            seconds = {b for _, b in pairs}
+            if len(pairs) == len(firsts) == len(seconds):
+                g.append(k)
+                break
+        else:
+            groups.append([k])
+    return groups
+
+
+def _metric_label(m: str) -> str:
+    """A metric's axis label, with its unit by name."""
+    name = m.removeprefix("headline.")
+    for suffix, unit in (("_pct", "%"), ("_s", "s"), ("_kg", "kg"), ("_N", "N"), ("_mm", "mm")):
+        if name.endswith(suffix):
+            return f"{name.removesuffix(suffix).replace('_', ' ')} [{unit}]"
+    return name.replace("_", " ")
+
+
 def write_report(out: Path, runs: list[Run], rows: list[dict[str, Any]]) -> None:
+    """``report.html``: per group of swept keys (zipped keys as one axis) and metric, the mean
+    over seeds and the spread, one line per value of the other keys; in the style sheet of every
+    mmtele report, the axes' units by name, values rounded, legends beside the plot."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    from mmtele.analysis.style import CSS
 
     keys = list(runs[0].values) if runs else []
     ok = [r for r in rows if r["status"] == "ok"]
@@ -91,20 +137,23 @@ def write_report(out: Path, runs: list[Run], rows: list[dict[str, Any]]) -> None
                     if FIGURED.match(k) and isinstance(v, float)})
     # a metric no run computed (its window lies outside the runs) gets no empty figure
     metrics = [k for k in named if any(math.isfinite(r.get(k, math.nan)) for r in ok)]
-    unplotted = [k for k in named if k not in metrics]
     figs = out / "figures"
     figs.mkdir(exist_ok=True)
     for old in figs.glob("*.png"):  # the previous report's: a metric may have gone
         old.unlink()
     parts = [f"<h1>Sweep {html.escape(out.name)}</h1>",
              f"<p>{len(rows)} of {len(runs)} runs done, "
-             f"{sum(r['status'] == 'failed' for r in rows)} failed.</p>"]
-    for key in keys:
+             f"{sum(r['status'] == 'failed' for r in rows)} failed. Each figure: the mean over "
+             "the seeds (line) and their spread, minimum to maximum (band).</p>"]
+    for group in _zipped(keys, ok):
+        key = group[0]
         xs_all = _axis(ok, key)
         numeric = all(isinstance(x, float) for x in xs_all)
-        others = [k for k in keys if k != key]
+        others = [k for g in _zipped(keys, ok) if g is not group for k in g[:1]]
+        unit = _si_unit(ok, key)
+        xlabel = " = ".join(group) + (f" [{unit}]" if unit and numeric else "")
         for m in metrics:
-            fig, ax = plt.subplots(figsize=(5.5, 3.4))
+            fig, ax = plt.subplots(figsize=(7.5, 3.4))
             groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
             for r in ok:
                 groups.setdefault(tuple(r.get(f"sweep.{o}") for o in others), []).append(r)
@@ -121,32 +170,37 @@ def write_report(out: Path, runs: list[Run], rows: list[dict[str, Any]]) -> None
                     lo.append(v.min() if v.size else np.nan)
                     hi.append(v.max() if v.size else np.nan)
                 xpos = order if numeric else list(range(len(order)))
-                name = ", ".join(f"{o}={lv}" for o, lv in zip(others, label, strict=True))
+                name = ", ".join(f"{o} = {lv}" for o, lv in zip(others, label, strict=True))
                 ax.plot(xpos, mean, marker="o", label=name or None)
                 ax.fill_between(xpos, lo, hi, alpha=0.2)
-                if not numeric:
+                if numeric:
+                    ax.set_xticks(order, [f"{x:.4g}" for x in order])
+                else:
                     ax.set_xticks(xpos, [str(x) for x in order], rotation=20)
-            ax.set_xlabel(key + (" [SI]" if numeric and any(
-                f"sweep.{key}.si" in r for r in ok) else ""))
-            ax.set_ylabel(m.removeprefix("headline."))
+            ax.set_xlabel(xlabel)
+            ax.set_ylabel(_metric_label(m))
+            ax.grid(alpha=0.3)
             if others:
-                ax.legend(fontsize=7)
+                ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                          borderaxespad=0.0)
             fig.tight_layout()
             name = f"{key}--{m.removeprefix('headline.')}.png".replace("/", "_")
             fig.savefig(figs / name, dpi=90)
             plt.close(fig)
-            parts.append(f'<img src="figures/{html.escape(name)}" alt="{html.escape(m)}">')
-    if unplotted:
-        parts.append("<p>Not computed in these runs (their windows lie outside the runs): "
-                     + ", ".join(html.escape(k) for k in unplotted) + ".</p>")
-    parts.append("<p>Every metric of every run is in <code>results.parquet</code>.</p>")
+            parts.append(f'<figure><img src="figures/{html.escape(name)}" '
+                         f'alt="{html.escape(m)}"><figcaption>{html.escape(m)} against '
+                         f'{html.escape(xlabel)}</figcaption></figure>')
+    parts.append("<p>Every metric of every run is in <code>results.parquet</code>; the figures "
+                 "show the headline metrics the runs computed.</p>")
     failed = [r for r in rows if r["status"] == "failed"]
     if failed:
         parts.append("<h2>Failed runs</h2><ul>" + "".join(
             f"<li>{html.escape(r['run'])}: {html.escape(r['error'])}</li>" for r in failed)
             + "</ul>")
-    (out / "report.html").write_text("<!doctype html><meta charset=utf-8><body>"
-                                     + "\n".join(parts) + "</body>", encoding="utf-8")
+    (out / "report.html").write_text(
+        f"<!doctype html><html lang='en'><head><meta charset='utf-8'><title>mmtele sweep "
+        f"{html.escape(out.name)}</title><style>{CSS}</style></head><body>"
+        + "\n".join(parts) + "</body></html>", encoding="utf-8")
 
 
 __all__ = ["collect", "write_report", "write_results", "write_table"]
