@@ -119,6 +119,15 @@ def _errors_figure(path: Path, cases: dict[str, Any]) -> None:
     plt.close(fig)
 
 
+def _section(rows: list[str], body: str) -> str:
+    """A section's table, or one line saying that this study did not run it (a quick study
+    runs neither the efficiency seeds nor the references): never an empty table."""
+    if rows:
+        return body
+    return ("<p class='note'>Not run in this study (a quick one runs two cases and two "
+            "estimators only; <code>mmtele study estimators</code> runs it).</p>")
+
+
 def _noise_figure(path: Path, cases: dict[str, Any]) -> None:
     levels = [("noise x0.5", 0.5), ("grip squeezed", 1.0), ("noise x2", 2.0), ("noise x4", 4.0)]
     methods = list(cases["grip squeezed"])
@@ -129,7 +138,15 @@ def _noise_figure(path: Path, cases: dict[str, Any]) -> None:
         F = [cases[c][meth]["flexible_model_error_pct"].get("slow", np.nan) for c, _ in levels]
         Fi = [cases[c][meth]["inertial_model_error_pct"].get("slow", np.nan) for c, _ in levels]
         for ax, v in zip(axes, (K, F, Fi), strict=True):
-            ax.loglog(k, np.clip(v, 1e-4, None), "o-", color=COLORS.get(meth, "k"), label=meth)
+            arr = np.asarray(v, dtype=float)
+            floor = arr <= 1e-4  # a zero on a log axis: drawn at the floor, hollow, and said
+            ax.loglog(k, np.clip(arr, 1e-4, None), "-", color=COLORS.get(meth, "k"), label=meth)
+            ax.loglog(np.asarray(k)[~floor], arr[~floor], "o", color=COLORS.get(meth, "k"))
+            if floor.any():
+                ax.loglog(np.asarray(k)[floor], np.full(int(floor.sum()), 1e-4), "o",
+                          mfc="none", color=COLORS.get(meth, "k"))
+                ax.text(0.02, 0.02, "hollow: 1e-4 % or less (0 on a log axis)",
+                        transform=ax.transAxes, fontsize=7, color="0.4")
     for ax, title in zip(axes, ("|K error| at the end [%]", "finger model force error, slow [%]",
                                 "wrist model force error, slow [%]"), strict=True):
         ax.set_xlabel("noise, times the default")
@@ -229,6 +246,29 @@ def write_study_report(out_dir: Path, results: dict[str, Any],
         from mmtele.studies.mujoco_cases import table_html
 
         mujoco = table_html(results["mujoco"])
+    eff_html = _section(eff_rows, f"""<p>{results['seeds']} seeds of the squeezed grip, without
+forgetting; the bound uses the true inputs and the sensors' white noise, so it is a lower bound
+for estimators that see filtered, noisy inputs.</p>
+<table><tr><th>method</th><th>parameter</th><th>mean</th><th>bias %</th><th>std</th>
+<th>CRLB std</th><th>efficiency</th></tr>
+{''.join(eff_rows)}
+</table>
+<p>{html.escape(results["efficiency"].get("bound_notes", {}).get("note", ""))}</p>""")
+    bound_html = _section(bound_rows, f"""<p>The wrist model force error in the slow band, and the
+errors the Cramer-Rao bound implies (<code>sqrt(2/pi) std(m) / m</code>) for an estimator that
+uses all the data to the end of the band, and for one that keeps only the last
+<code>1/(1 - lam)</code> samples (5 s):</p>
+<table><tr><th>case</th><th>method</th><th>model force error, slow %</th>
+<th>bound, all data %</th><th>bound, 5 s window %</th></tr>
+{''.join(bound_rows)}
+</table>""")
+    ref_html = _section(ref_rows, f"""<p>Largest relative difference of each implementation's final
+estimate from batch least squares (and its time) on the filtered data of one run of the squeezed
+grip.</p>
+<table><tr><th>regression</th><th>mmtele RLS</th><th>padasip FilterRLS</th>
+<th>statsmodels RecursiveLS</th></tr>
+{''.join(ref_rows)}
+</table>""")
     doc = f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>mmtele study: estimators</title>
 <style>{CSS}
@@ -260,30 +300,11 @@ their errors there say only where an estimator was left.</p>
 {''.join(rows)}
 </table>
 <h2>Efficiency against the Cramer-Rao bound</h2>
-<p>{results['seeds'] or "No (a quick study):"} seeds of the squeezed grip, without forgetting;
-the bound uses the true
-inputs and the sensors' white noise, so it is a lower bound for estimators that see filtered,
-noisy inputs.</p>
-<table><tr><th>method</th><th>parameter</th><th>mean</th><th>bias %</th><th>std</th>
-<th>CRLB std</th><th>efficiency</th></tr>
-{''.join(eff_rows)}
-</table>
-<p>{html.escape(results["efficiency"].get("bound_notes", {}).get("note", ""))}</p>
+{eff_html}
 <h2>The slow band against its bound</h2>
-<p>The wrist model force error in the slow band, and the errors the Cramer-Rao bound implies
-(<code>sqrt(2/pi) std(m) / m</code>) for an estimator that uses all the data to the end of the
-band, and for one that keeps only the last <code>1/(1 - lam)</code> samples (5 s):</p>
-<table><tr><th>case</th><th>method</th><th>model force error, slow %</th>
-<th>bound, all data %</th><th>bound, 5 s window %</th></tr>
-{''.join(bound_rows)}
-</table>
+{bound_html}
 <h2>Outside references on the same data</h2>
-<p>Largest relative difference of each implementation's final estimate from batch least squares
-(and its time) on the filtered data of one run of the squeezed grip.</p>
-<table><tr><th>regression</th><th>mmtele RLS</th><th>padasip FilterRLS</th>
-<th>statsmodels RecursiveLS</th></tr>
-{''.join(ref_rows)}
-</table>
+{ref_html}
 {mujoco}
 <h2>Figures</h2>
 {imgs}
