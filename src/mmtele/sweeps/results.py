@@ -111,6 +111,20 @@ def _zipped(keys: list[str], rows: list[dict[str, Any]]) -> list[list[str]]:
     return groups
 
 
+def _rounded(v: Any) -> str:
+    """A swept value as a reader wants it: a number to four significant digits, its unit kept
+    (``0.15000000000000002 s``: ``0.15 s``)."""
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    if isinstance(v, str):
+        head, _, unit = v.strip().partition(" ")
+        try:
+            return f"{float(head):.4g}" + (f" {unit}" if unit else "")
+        except ValueError:
+            return v
+    return str(v)
+
+
 def _metric_label(m: str) -> str:
     """A metric's axis label, with its unit by name."""
     name = m.removeprefix("headline.")
@@ -145,11 +159,12 @@ def write_report(out: Path, runs: list[Run], rows: list[dict[str, Any]]) -> None
              f"<p>{len(rows)} of {len(runs)} runs done, "
              f"{sum(r['status'] == 'failed' for r in rows)} failed. Each figure: the mean over "
              "the seeds (line) and their spread, minimum to maximum (band).</p>"]
-    for group in _zipped(keys, ok):
+    groups_of_keys = _zipped(keys, ok)
+    for gi, group in enumerate(groups_of_keys):
         key = group[0]
         xs_all = _axis(ok, key)
         numeric = all(isinstance(x, float) for x in xs_all)
-        others = [k for g in _zipped(keys, ok) if g is not group for k in g[:1]]
+        others = [g[0] for gj, g in enumerate(groups_of_keys) if gj != gi]
         unit = _si_unit(ok, key)
         xlabel = " = ".join(group) + (f" [{unit}]" if unit and numeric else "")
         for m in metrics:
@@ -170,22 +185,27 @@ def write_report(out: Path, runs: list[Run], rows: list[dict[str, Any]]) -> None
                     lo.append(v.min() if v.size else np.nan)
                     hi.append(v.max() if v.size else np.nan)
                 xpos = order if numeric else list(range(len(order)))
-                name = ", ".join(f"{o} = {lv}" for o, lv in zip(others, label, strict=True))
-                ax.plot(xpos, mean, marker="o", label=name or None)
-                ax.fill_between(xpos, lo, hi, alpha=0.2)
+                name = ", ".join(f"{o} = {_rounded(lv)}" for o, lv in zip(others, label,
+                                                                           strict=True))
+                if numeric:  # a line and a band along a numeric axis
+                    ax.plot(xpos, mean, marker="o", label=name or None)
+                    ax.fill_between(xpos, lo, hi, alpha=0.2)
+                else:  # categories: a point and its spread each, nothing drawn between
+                    m_arr, lo_arr, hi_arr = (np.asarray(a, dtype=float) for a in (mean, lo, hi))
+                    ax.errorbar(xpos, m_arr, yerr=[m_arr - lo_arr, hi_arr - m_arr], fmt="o",
+                                capsize=3, label=name or None)
                 if numeric:
                     ax.set_xticks(order, [f"{x:.4g}" for x in order])
                 else:
-                    ax.set_xticks(xpos, [str(x) for x in order], rotation=20)
+                    ax.set_xticks(xpos, [_rounded(x) for x in order], rotation=20)
             ax.set_xlabel(xlabel)
             ax.set_ylabel(_metric_label(m))
             ax.grid(alpha=0.3)
             if others:
                 ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0),
                           borderaxespad=0.0)
-            fig.tight_layout()
             name = f"{key}--{m.removeprefix('headline.')}.png".replace("/", "_")
-            fig.savefig(figs / name, dpi=90)
+            fig.savefig(figs / name, dpi=90, bbox_inches="tight")
             plt.close(fig)
             parts.append(f'<figure><img src="figures/{html.escape(name)}" '
                          f'alt="{html.escape(m)}"><figcaption>{html.escape(m)} against '
