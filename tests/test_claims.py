@@ -8,6 +8,7 @@ Cases (each a real simulated run, 12 s on mmtele's own plant, analysed as ``mmte
 - ``held_as_squeezed``: the grip is held, the report is written under a squeezing scenario;
 - ``no_bands``: one window ``all``, so the thesis's per-band figures do not apply;
 - ``no_truth``: the simulator's truth columns removed, as in a replay of a rig's recording;
+- ``no_operator``: the operator side's columns removed as well, as in a replay's record;
 - ``missed_reference``: a squeezed run whose final K and n are set far from their truth and n at
   its bound for the whole run, as on MuJoCo's flexcomp.
 
@@ -50,12 +51,15 @@ def _run(*overrides: str) -> tuple[Scenario, Any]:
     return sc, build(sc).run()
 
 
-def _metrics(sc: Scenario, r: Any, drop_truth: bool = False) -> dict[str, Any]:
+def _metrics(sc: Scenario, r: Any, drop_truth: bool = False,
+             drop_operator: bool = False) -> dict[str, Any]:
     rec, cols = r.record, r.columns
-    if drop_truth:
+    drop = (("_true",) if drop_truth else ()) + (("_render", "_rx", "_master", "_po")
+                                                  if drop_operator else ())
+    if drop:
         rec = rec.copy()
         for i, c in enumerate(cols):
-            if c.endswith("_true"):
+            if c.endswith(drop):
                 rec[:, i] = np.nan
     return compute_metrics(rec, cols, sc, r.counters)
 
@@ -73,6 +77,8 @@ def cases() -> dict[str, tuple[Scenario, dict[str, Any]]]:
         "held_as_squeezed": (sq_sc, _metrics(held_sc, held)),
         "no_bands": (nb_sc, _metrics(nb_sc, held)),
         "no_truth": (held_sc, _metrics(held_sc, held, drop_truth=True)),
+        # a replay: the robot side's columns only, as mmtele replay writes them
+        "no_operator": (held_sc, _metrics(held_sc, held, drop_truth=True, drop_operator=True)),
     }
     missed = _metrics(rob_sc, rob)
     f = missed["flexible"]
@@ -140,7 +146,7 @@ def _is_thesis(sc: Scenario, m: dict[str, Any]) -> bool:
 
 
 @pytest.mark.parametrize("case", ["squeezed_as_held", "held_as_squeezed", "no_bands", "no_truth",
-                                  "missed_reference"])
+                                  "no_operator", "missed_reference"])
 def test_no_generated_sentence_contradicts_its_metric(cases: dict, case: str) -> None:
     sc, m = cases[case]
     assert _check(sc, m) == []
@@ -201,3 +207,11 @@ def test_no_percentage_beyond_1000_without_a_marker(cases: dict) -> None:
 
     for name, (_, m) in cases.items():
         assert walk(m, name) == []
+
+
+def test_a_record_without_the_operator_side_says_nothing_of_what_was_felt(cases: dict) -> None:
+    sc, m = cases["no_operator"]
+    assert m["felt"] == {"operator_side_recorded": False}
+    assert "felt_nothing" not in {w["code"] for w in m["warnings"]}
+    text = _texts(sc, m)
+    assert "no operator side" in text and "felt no finger force" not in text

@@ -110,6 +110,9 @@ def beside_section(sc: Scenario, metrics: dict[str, Any]) -> str:
     prior = (f"from the thesis's own guess (mass {ie.inertial.m0:g} kg)"
              if ie.inertial.method == "thesis" else
              f"from its prior (mass {ie.inertial.m0:g} kg), not from the answer")
+    felt = metrics.get("felt") or {}
+    sent = (": the operator side rendered from the first set"
+            if felt.get("operator_side_recorded", True) else "")
     head = who(ie)
     head = f"{head[0].upper() + head[1:]} estimators beside {who(fe)}"
     return f"""<h2>{head}, on the same samples</h2>
@@ -117,9 +120,9 @@ def beside_section(sc: Scenario, metrics: dict[str, Any]) -> str:
 (<code>estimation.beside</code>): flexible <code>{html.escape(ie.flexible.method)}</code> and
 inertial <code>{html.escape(ie.inertial.method)}</code> beside
 <code>{html.escape(fe.flexible.method)}</code> and <code>{html.escape(fe.inertial.method)}</code>.
-Its parameters were recorded, not sent: the operator side rendered from the first set. The
-second set starts {prior}. Both are judged against {ref}: the filtered force each fits differs,
-as the robust methods take the object's shift out of the finger force.</p>
+Its parameters were recorded, not sent{sent}.
+The second set starts {prior}. Both are judged against {ref}: the filtered force each fits
+differs, as the robust methods take the object's shift out of the finger force.</p>
 <table><tr><th>quantity</th><th>{html.escape(fe.flexible.method)} /
 {html.escape(fe.inertial.method)}</th><th>{html.escape(ie.flexible.method)} /
 {html.escape(ie.inertial.method)}</th>{"<th>truth</th>" if truth else ""}</tr>

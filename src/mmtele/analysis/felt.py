@@ -28,6 +28,9 @@ parameters older than the link timeout (``stale_fraction``).
 
 ``noise_ceiling_pct`` per finger window: the most a perfect rendering can follow of the sensor's
 reading, ``1 - sigma^2 / var(F_meas)`` with ``sigma`` the finger sensor's declared noise.
+
+A record without the operator side's columns (a replay, a robot side's own record) gives
+``{"operator_side_recorded": false}`` and nothing else: what an operator felt is not known.
 """
 
 from __future__ import annotations
@@ -95,7 +98,14 @@ def _window(src: RecordSource, a: float, b: float, names: tuple[str, ...]) -> di
 def felt_metrics(src: RecordSource, sc: Scenario) -> dict[str, Any]:
     """The ``felt`` block of ``metrics.json`` (see the module's docstring)."""
     ms = sc.master
-    out: dict[str, Any] = {"finger": {}, "hand_x": {}}
+    rendered = False
+    for blk in src.blocks(("F_finger_render",)):
+        if np.isfinite(blk).any():
+            rendered = True
+            break
+    if not rendered:  # a replay, or a robot side's own record: no operator side ran
+        return {"operator_side_recorded": False}
+    out: dict[str, Any] = {"operator_side_recorded": True, "finger": {}, "hand_x": {}}
     ch = sc.channel
     max_lag = min(MAX_LAG_S, ch.forward.delay + ch.backward.delay + 0.2)
     shift = ms.render_shift and ms.operator == "position" and ms.architecture == "mmt"
@@ -136,7 +146,7 @@ def felt_metrics(src: RecordSource, sc: Scenario) -> dict[str, Any]:
         n += blk.shape[0]
         hold = blk[:, 0] > HELD_N
         held += int(hold.sum())
-        nothing = hold & ~(blk[:, 1] > ZERO_N)
+        nothing = hold & (blk[:, 1] <= ZERO_N)  # a tick without the side's record is not one
         zero += int(np.sum(nothing))
         if nothing.any():
             last_zero = float(blk[np.nonzero(nothing)[0][-1], 4])

@@ -160,6 +160,9 @@ def felt(metrics: dict[str, Any]) -> list[str]:
     fm = metrics.get("felt")
     if not fm:
         return []
+    if not fm.get("operator_side_recorded", True):
+        return ["This record has no operator side (a replay, or one side's own record): what an "
+                "operator felt is not known from it."]
     out = []
     c = BY_ID["felt_follows"]
     for w, r in (fm.get("finger") or {}).items():

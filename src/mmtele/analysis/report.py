@@ -473,6 +473,9 @@ def felt_section(sc: Scenario, metrics: dict[str, Any]) -> str:
     fm = metrics.get("felt")
     if not fm:
         return ""
+    if not fm.get("operator_side_recorded", True):
+        return ("<h2>What the operator felt</h2><p>" + html.escape(" ".join(prose.felt(metrics)))
+                + "</p>")
     rows = []
     for kind, sec in (("finger", fm.get("finger") or {}), ("hand (x)", fm.get("hand_x") or {})):
         for w, r in sec.items():
@@ -675,7 +678,7 @@ the force (above).</p>
 <title>mmtele report: {html.escape(title)}</title>
 <style>{CSS}</style></head><body>
 <h1>mmtele report: {html.escape(title)}</h1>
-<p>{html.escape(sc.description)}</p>
+<p class="note">The scenario, as written before the run: {html.escape(sc.description)}</p>
 <p>{_run_line(sc, metrics, speed)}</p>
 {warning}{warning_inc}
 {recording}
