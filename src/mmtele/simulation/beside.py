@@ -5,9 +5,9 @@ The robot side's estimators see nothing but its gated, filtered sensor samples
 second robot side fed the samples the run recorded (its ``*_meas`` columns, kept in float64)
 computes, tick for tick, what a second set of estimators running beside the first would have
 computed in the same run. Its parameters are recorded, never sent: the operator side renders
-from the first set alone. ``paper`` runs the thesis's estimators and, beside them, mmtele's
-robust pair (``estimation.beside``), so that one run's report sets them side by side on the same
-data.
+from the first set alone. ``paper`` runs mmtele's robust pair in front and, beside it, the
+thesis's estimators (``estimation.beside``), so that one run's report sets them side by side on
+the same data and reproduces the thesis's figures.
 
 The second set runs after the first, in the same child process (:mod:`mmtele.simprocess`),
 reading the run's time series back a row group at a time and writing ``beside.parquet``: the
