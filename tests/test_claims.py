@@ -33,6 +33,7 @@ from mmtele.analysis.report import _explanation
 from mmtele.analysis.summary import compute_metrics
 from mmtele.scenario import Scenario, load_scenario
 from mmtele.simulation import build
+from percentages import unmarked  # the suite's helper, as journals is for the live tests
 
 DATA = Path(__file__).resolve().parent / "data"
 
@@ -189,24 +190,9 @@ def test_the_thesis_figures_stay_off_runs_they_do_not_apply_to(cases: dict) -> N
 
 
 def test_no_percentage_beyond_1000_without_a_marker(cases: dict) -> None:
-    def walk(node: Any, path: str) -> list[str]:
-        bad = []
-        if isinstance(node, dict):
-            for k, v in node.items():
-                if k == "not_meaningful":
-                    continue
-                here = f"{path}.{k}"
-                if k.endswith("_pct") and isinstance(v, float) and abs(v) > 1000.0:
-                    bad.append(here)
-                elif k.endswith("_pct") and isinstance(v, dict):
-                    bad += [f"{here}.{s}" for s, x in v.items()
-                            if isinstance(x, float) and abs(x) > 1000.0]
-                else:
-                    bad += walk(v, here)
-        return bad
-
     for name, (_, m) in cases.items():
-        assert walk(m, name) == []
+        assert unmarked(m, name) == []
+
 
 
 def test_a_record_without_the_operator_side_says_nothing_of_what_was_felt(cases: dict) -> None:
