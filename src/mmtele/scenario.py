@@ -650,13 +650,21 @@ class Scenario(_Strict):
         return dict(named) if named else {"all": (0.0, self.duration)}
 
     def views(self, kind: Literal["inertial", "flexible"]) -> dict[str, tuple[float, float]]:
-        """The figures' magnified view [s] of each analysis window of a sub-model."""
+        """The figures' magnified view [s] of each analysis window of a sub-model: the one the
+        scenario names, else the window itself up to 20 s long, the middle 20 s of a longer one,
+        and for a run without windows (one window, the whole run, which its overview shows) the
+        middle quarter of the run, at most 20 s."""
         named = (self.analysis.inertial_views if kind == "inertial"
                  else self.analysis.flexible_views)
         out = {}
+        whole = not (self.analysis.inertial_windows if kind == "inertial"
+                     else self.analysis.flexible_windows)
         for w, (a, b) in self.windows(kind).items():
             if w in named:
                 out[w] = named[w]
+            elif whole:  # the whole run: its overview shows it; magnify its middle quarter
+                mid, half = 0.5 * (a + b), min(10.0, 0.125 * (b - a))
+                out[w] = (mid - half, mid + half)
             elif b - a <= 20.0:
                 out[w] = (a, b)
             else:
