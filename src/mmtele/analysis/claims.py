@@ -211,6 +211,9 @@ def _warn(code: str, message: str, metric: str, figure: Any) -> dict[str, Any]:
             "figure": figure if _finite(figure) or isinstance(figure, dict | list) else None}
 
 
+CLAMPED_SHARE = 0.01
+"""The share of the run with the finger force at the device's limit past which the run warns."""
+
 TARGET_PCT = {"K": 5.0, "B": 20.0, "n": 5.0}
 """How far [%] a final estimate may lie from its truth or reference before the run warns."""
 
@@ -280,6 +283,13 @@ def _operator_warnings(metrics: dict[str, Any]) -> list[dict[str, Any]]:
             out.append(_warn("params_refused", f"the operator side refused {n} of {delivered} "
                              f"parameter packets ({100 * share:.1f} %; {why})",
                              "counters.params_refused", refused))
+    clamped = (metrics.get("rendered") or {}).get("finger_clamped_fraction")
+    if _finite(clamped) and clamped > CLAMPED_SHARE and (metrics.get("felt") or {}).get(
+            "operator_side_recorded", True):
+        out.append(_warn("finger_clamped", f"the finger force the local model asked for was above "
+                         f"the device's limit for {100 * clamped:.1f} % of the run: the operator "
+                         "felt the limit there, not the object (master.grip_force_limit, "
+                         "master.grip_force_scale)", "rendered.finger_clamped_fraction", clamped))
     felt = metrics.get("felt", {})
     z = felt.get("finger_zero_fraction")
     if _finite(z) and z > BY_ID["felt_nothing"].yes:
