@@ -71,11 +71,25 @@ def keygen(path: Path, force: bool = False) -> Path:
     return path
 
 
+KEY_FILE_MAX = 4096
+"""The largest key file read [bytes]: a key is 64 hex digits and a newline."""
+
+
 def load_key(path: Path) -> bytes:
-    """The key in ``path``."""
+    """The key in ``path``: a regular file of at most :data:`KEY_FILE_MAX` bytes, checked
+    before a byte is read (``/dev/zero`` would be read until memory ran out, a FIFO would wait
+    for a writer for ever), opened without following it to a FIFO and read no further than
+    that."""
     try:
         st = path.stat()
-        text = path.read_text(encoding="ascii").strip()
+        if not stat.S_ISREG(st.st_mode):
+            raise KeyFileError(f"key file {str(path)!r} is not a regular file")
+        if st.st_size > KEY_FILE_MAX:
+            raise KeyFileError(f"key file {str(path)!r} is {st.st_size} bytes; a key file holds "
+                               f"{2 * KEY_BYTES} hex digits")
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+        with os.fdopen(fd, "rb") as f:
+            text = f.read(KEY_FILE_MAX + 1).decode("ascii").strip()
     except FileNotFoundError:
         raise KeyFileError(f"key file {str(path)!r} not found (make one with: mmtele keygen "
                            f"{path})") from None
