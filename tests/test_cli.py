@@ -162,3 +162,19 @@ def test_the_teleop_verdict_says_only_what_the_fade_did() -> None:
     assert "1 while the force was still zero" in idle and "fade tested" not in idle
     assert "link healthy" in _teleop_verdict(sides([])) and "not tested" in \
         _teleop_verdict(sides([]))
+
+
+def test_a_report_of_an_incomplete_folder_says_so_and_exits_non_zero(
+        run_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import shutil
+
+    cut = tmp_path / "cut"
+    shutil.copytree(run_dir, cut)
+    manifest = json.loads((cut / "manifest.json").read_text())
+    manifest["status"] = "incomplete"  # as a run killed after its simulation leaves it
+    (cut / "manifest.json").write_text(json.dumps(manifest))
+    assert main(["report", str(cut)]) == 1
+    assert "is incomplete" in capsys.readouterr().err
+    html = (cut / "report.html").read_text()
+    assert "Incomplete run" in html and html.index("Incomplete run") < html.index("<h2>")
+    assert main(["report", str(cut), "--incomplete-ok"]) == 0

@@ -94,9 +94,14 @@ def _cmd_report(args: argparse.Namespace) -> int:
     from mmtele.runs import regenerate
 
     metrics, path = regenerate(Path(args.run_dir))
+    inc = metrics.get("incomplete")
+    if inc:
+        print(f"mmtele report: the run in {args.run_dir} is incomplete ({inc['ticks']} of "
+              f"{inc['of']} ticks, manifest {inc.get('manifest')}); its report says so",
+              file=sys.stderr)
     print(_summary_table(metrics))
     print(f"report: {path}")
-    return 0
+    return 1 if inc and not args.incomplete_ok else 0
 
 
 def _cmd_scenarios(args: argparse.Namespace) -> int:
@@ -428,7 +433,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="replace the previous run in --out (only its own files)")
     rp.set_defaults(func=_cmd_replay)
     rep = sub.add_parser("report", help="regenerate the figures and report of a run folder")
-    rep.add_argument("run_dir")
+    rep.add_argument("run_dir", help="a run folder, as mmtele run, replay or teleop wrote it")
+    rep.add_argument("--incomplete-ok", action="store_true",
+                     help="exit 0 for an incomplete run too (its report still says so)")
     rep.set_defaults(func=_cmd_report)
     st = sub.add_parser("study", help="run a study and write its report")
     st.add_argument("study", choices=["estimators", "delay"])

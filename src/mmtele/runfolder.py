@@ -36,6 +36,13 @@ def _read(folder: Path) -> dict[str, Any] | None:
     return data if isinstance(data, dict) and data.get("producer") == "mmtele" else None
 
 
+def status(folder: Path) -> str | None:
+    """The run's status in ``folder``'s manifest (``complete``, ``incomplete``), or None for a
+    folder without an mmtele manifest."""
+    data = _read(Path(folder))
+    return None if data is None else str(data.get("status"))
+
+
 class RunFolder:
     """A claimed run folder: :meth:`add` each file as it is written, :meth:`finish` last."""
 

@@ -297,8 +297,11 @@ def regenerate(run_dir: Path) -> tuple[dict[str, Any], Path]:
     for key in ("replay", "live"):  # what the run knew besides its record
         if key in old:
             metrics[key] = old[key]
-    if src.n_rows < sc.n_ticks:
-        metrics["incomplete"] = {"ticks": int(src.n_rows), "of": sc.n_ticks}
+    from mmtele.runfolder import status
+
+    if src.n_rows < sc.n_ticks or status(run_dir) == "incomplete":
+        metrics["incomplete"] = {"ticks": int(src.n_rows), "of": sc.n_ticks,
+                                 "manifest": status(run_dir)}
     conclude(sc, metrics)
     write_metrics(run_dir / METRICS, metrics)
     path = write_report(run_dir, src, None, sc, metrics, bsrc)

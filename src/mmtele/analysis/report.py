@@ -668,9 +668,11 @@ the force (above).</p>
              if "live" in metrics else "analysed from the recording")
     inc = metrics.get("incomplete")
     if inc:
-        warning_inc = (f"<p style='color:#b00'><b>Incomplete run:</b> {inc['ticks']} of "
-                       f"{inc['of']} ticks were recorded; windows past the end show no figure."
-                       "</p>")
+        why = (f"{inc['ticks']} of {inc['of']} ticks were recorded; windows past the end show "
+               "no figure" if inc["ticks"] < inc["of"] else
+               "every tick was recorded, but the run folder's manifest says the run did not "
+               "finish (it was cut short after its simulation, or its analysis failed)")
+        warning_inc = (f"<div class='warnings'><p><b>Incomplete run:</b> {why}.</p></div>")
     else:
         warning_inc = ""
     doc = f"""<!doctype html>
@@ -680,7 +682,7 @@ the force (above).</p>
 <h1>mmtele report: {html.escape(title)}</h1>
 <p class="note">The scenario, as written before the run: {html.escape(sc.description)}</p>
 <p>{_run_line(sc, metrics, speed)}</p>
-{warning}{warning_inc}
+{warning_inc}{warning}
 {recording}
 {live_section(metrics)}
 {felt_section(sc, metrics)}
