@@ -283,9 +283,10 @@ def _operator_warnings(metrics: dict[str, Any]) -> list[dict[str, Any]]:
             out.append(_warn("params_refused", f"the operator side refused {n} of {delivered} "
                              f"parameter packets ({100 * share:.1f} %; {why})",
                              "counters.params_refused", refused))
-    clamped = (metrics.get("rendered") or {}).get("finger_clamped_fraction")
-    if _finite(clamped) and clamped > CLAMPED_SHARE and (metrics.get("felt") or {}).get(
-            "operator_side_recorded", True):
+    c_raw = (metrics.get("rendered") or {}).get("finger_clamped_fraction")
+    clamped = float(c_raw) if _finite(c_raw) else 0.0
+    if clamped > CLAMPED_SHARE and (metrics.get("felt") or {}).get("operator_side_recorded",
+                                                                    True):
         out.append(_warn("finger_clamped", f"the finger force the local model asked for was above "
                          f"the device's limit for {100 * clamped:.1f} % of the run: the operator "
                          "felt the limit there, not the object (master.grip_force_limit, "
