@@ -283,7 +283,7 @@ def _operator_warnings(metrics: dict[str, Any]) -> list[dict[str, Any]]:
             out.append(_warn("params_refused", f"the operator side refused {n} of {delivered} "
                              f"parameter packets ({100 * share:.1f} %; {why})",
                              "counters.params_refused", refused))
-    c_raw = (metrics.get("rendered") or {}).get("finger_clamped_fraction")
+    c_raw: Any = (metrics.get("rendered") or {}).get("finger_clamped_fraction")
     clamped = float(c_raw) if _finite(c_raw) else 0.0
     if clamped > CLAMPED_SHARE and (metrics.get("felt") or {}).get("operator_side_recorded",
                                                                     True):
