@@ -144,7 +144,7 @@ def held_grip_physics(metrics: dict[str, Any], method: str) -> list[str]:
         out.append("The finger force still varies (the object shifts between the fingers under "
                    "acceleration); a contact model of a constant penetration cannot produce that "
                    "variation, which is why it is not followed in "
-                   + ", ".join(_band(w) for w in lost) + ".")
+                   + " and ".join(_band(w) for w in lost) + ".")
     if method != "thesis":
         frac = (metrics.get("flexible", {}).get("identifiable_fraction") or {})
         if frac:
