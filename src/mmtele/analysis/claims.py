@@ -20,7 +20,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from mmtele.analysis.meaningful import guard, why_not
+from mmtele.analysis.meaningful import guard
 from mmtele.analysis.summary import THESIS
 from mmtele.scenario import Scenario
 
@@ -124,7 +124,8 @@ def judge(claim_id: str, value: Any, metric: str) -> Finding:
 
 
 def finding(metrics: dict[str, Any], claim_id: str, **where: str) -> Finding:
-    """The claim ``claim_id`` on this run's metric (``where`` fills the path's placeholders)."""
+    """The claim ``claim_id`` on this run's metric (``where`` names the path's section, window or
+    parameter)."""
     c = BY_ID[claim_id]
     path = c.metric.format(**where)
     value = _get(metrics, path)
@@ -338,5 +339,4 @@ def conclude(sc: Scenario, metrics: dict[str, Any]) -> dict[str, Any]:
 
 
 __all__ = ["BY_ID", "CLAIMS", "Claim", "Finding", "all_findings", "conclude", "declared_noise",
-           "finding", "is_thesis_experiment", "judge", "run_warnings", "thesis_set", "why_not",
-           "windows"]
+           "finding", "is_thesis_experiment", "judge", "run_warnings", "thesis_set", "windows"]
