@@ -44,7 +44,9 @@ def test_quick_is_a_smoke_run_that_says_what_it_left_out(tmp_path: Path, client:
                  "--scheduler", client.scheduler.address]) == 0
     r = json.loads((tmp_path / "study.json").read_text())
     assert set(r["cases"]) == {"grip held", "grip squeezed"} and r["efficiency"] == {}
-    assert "No (a quick study): seeds" in (tmp_path / "report.html").read_text()
+    page = (tmp_path / "report.html").read_text()
+    assert "Not run in this study (a quick one" in page  # no empty efficiency table
+    assert "<th>CRLB std</th>" not in page
 
 
 def test_too_few_seeds_give_no_efficiency(study: dict) -> None:
