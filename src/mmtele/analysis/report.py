@@ -66,6 +66,8 @@ def _fit_to_variation(ax: Any, t: NDArray[np.float64], *series: NDArray[np.float
     estimate's +-0.2 N; the share of the samples beyond the axis is written in the corner. Any
     further ``series`` (the truth, on MuJoCo the pad's unfiltered chatter) count for that share,
     not for the limits."""
+    if t.size == 0:  # a window past the end of an incomplete run
+        return
     late = t > t[0] + 1.0
     parts = []
     for v, (qlo, qhi) in zip(series[:2], ((5.0, 95.0), (0.5, 99.5)), strict=False):
