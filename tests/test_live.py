@@ -149,21 +149,28 @@ def test_the_operator_side_fades_when_the_robot_side_dies_and_resumes(tmp_path: 
     # same way, and counted)
     # the robot side's last journal row is when it died, by its own clock (the test's own view
     # of the kill lags on a loaded machine)
+    # (the journal is written in blocks, so the side died at or after its last row: the loss
+    # is the first one detected after that row and before the second robot side was heard)
     died = float(rows[-1, jcols.index("t")])
-    i = next(j for j, d in enumerate(loss["detected_s"]) if died < d < died + 1.5)
+    back = [r for r in loss["recovered_s"] if r > second_at - t0 - 0.5]  # the second one
+    assert back, loss
+    i = next((j for j, d in enumerate(loss["detected_s"]) if died - 0.1 < d < back[0]), None)
+    assert i is not None, (died, loss)
     # to zero within 100 ms of detection: 100 ticks of the side's clock (in wall time too, unless
     # this machine stalls during the fade; the report gives both)
     assert loss["fade_after_detection_ticks"][i] <= 100
     assert loss["fade_after_detection_ms"][i] is not None
-    back = [r for r in loss["recovered_s"] if r > second_at - t0 - 0.5]  # the second one
-    assert back
     rec, cols = read_timeseries(tmp_path / "m" / "master.parquet")
     t = rec[:, cols.index("t")]
     gain = rec[:, cols.index("fade_gain_render")]
     assert np.all(gain[(t > loss["faded_to_zero_s"][i] + 0.01) & (t < back[0])] == 0.0)
     assert np.any(gain[t > back[0] + 0.2] == 1.0)  # back to full force
     assert m["params_accepted"] > 0
-    assert np.max(np.abs(np.diff(rec[:, cols.index("F_finger_render")]))) < 0.2  # no jump
+    # no jump, however the machine stalled: the render's slew limit, per tick of the side's clock
+    # (the record keeps float32: a few ulps of the force beside the step)
+    sc = load_scenario("live")
+    step = np.abs(np.diff(rec[:, cols.index("F_finger_render")].astype(np.float64)))
+    assert step.max() <= sc.master.grip_force_rate_max * sc.dt + 1e-5, (step.max(), m["clock"])
     # it said so, and agreed a new session with the new robot side
     w = m["link"]["warnings"]
     assert any("nothing from the robot side" in x for x in w)

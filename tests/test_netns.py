@@ -113,10 +113,15 @@ def test_a_pulled_cable_blocks_the_link_not_the_operator_sides_clock(tmp_path: P
     # while the loop kept its clock: no tick later than a tenth of that send
     assert clock["lateness"]["max_us"] * 1e-6 < 0.1 * sender["longest_send_s"], why
     # and faded the force to zero within 100 of its ticks of finding the link lost
+    # (the loss the cut made is the longest: a short one, such as a late first packet, may
+    # come back before its fade ends and is counted apart)
     loss = m["link_loss"]
     assert loss["losses_detected"] >= 1, why
-    assert loss["fade_after_detection_ticks"][0] is not None, why
-    assert loss["fade_after_detection_ticks"][0] <= 100, why
+    lasted = [r - d for d, r in zip(loss["detected_s"], loss["recovered_s"], strict=False)]
+    cut = max(range(len(lasted)), key=lasted.__getitem__) if lasted else 0
+    assert not lasted or lasted[cut] > 0.5 * CUT, why
+    faded = loss["fade_after_detection_ticks"][cut]
+    assert faded is not None and faded <= 100, why
     print(f"longest send {sender['longest_send_s']:.1f} s, {sender['frames_lost_unsent']} "
           f"frames not sent; the loop's latest tick {clock['lateness']['max_us'] / 1e3:.1f} ms "
-          f"late; faded in {loss['fade_after_detection_ticks'][0]} ticks")
+          f"late; faded in {faded} ticks ({loss['losses_detected']} losses detected)")

@@ -123,3 +123,67 @@ def test_memory_does_not_grow_with_the_runs_length(tmp_path: Path) -> None:
     assert short.private <= 400.0 and long.private <= 400.0, (short, long)
     assert long.private <= 1.1 * short.private, (short, long)
     assert long.tree <= 1.1 * short.tree, (short, long)
+
+
+def test_force_with_a_bag_refuses_before_it_deletes_anything(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "r"
+    assert main(["run", SHORT, "--out", str(out), "--no-progress", "--no-report", "--bag",
+                 "--set", "duration=2 s"]) == 0
+    before = {p.relative_to(out): p.stat().st_size for p in out.rglob("*") if p.is_file()}
+    (out / "bag" / "notes.txt").write_text("the user's own")
+    capsys.readouterr()
+    assert main(["run", SHORT, "--out", str(out), "--no-progress", "--force", "--bag",
+                 "--set", "duration=2 s"]) == 2
+    err = capsys.readouterr().err
+    assert "notes.txt" in err and "nothing was deleted" in err and "Traceback" not in err
+    after = {p.relative_to(out): p.stat().st_size for p in out.rglob("*") if p.is_file()}
+    assert after == {**before, Path("bag/notes.txt"): len("the user's own")}
+    assert _manifest(out)["status"] == "complete"
+
+
+def _children_running(run_dir: Path) -> list[int]:
+    found = []
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit():
+            continue
+        try:
+            args = (proc / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if b"mmtele.simprocess" in args and str(run_dir).encode() in args:
+            found.append(int(proc.name))
+    return found
+
+
+@pytest.mark.skipif(not Path("/proc/self/cmdline").exists(), reason="reads /proc")
+def test_a_killed_run_takes_its_simulation_child_with_it(tmp_path: Path) -> None:
+    import os
+    import signal
+    import time
+
+    out = tmp_path / "k"
+    parent = subprocess.Popen([*EXE, "run", "paper", "--out", str(out), "--no-progress",
+                               "--set", "duration=120 s"], stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 120  # (the child loads the compiled loop first)
+        while not (out / "timeseries.parquet").exists() or not _children_running(out):
+            assert parent.poll() is None and time.monotonic() < deadline
+            time.sleep(0.2)
+        child = _children_running(out)
+        parent.send_signal(signal.SIGKILL)
+        parent.wait(timeout=10)
+        deadline = time.monotonic() + 30
+        while _children_running(out):  # bounded: the child sees its parent gone and stops
+            assert time.monotonic() < deadline, f"simulation child {child} outlived its parent"
+            time.sleep(0.1)
+    finally:
+        if parent.poll() is None:
+            parent.kill()
+        for pid in _children_running(out):
+            os.kill(pid, signal.SIGKILL)
+    assert _manifest(out)["status"] == "incomplete"
+    from mmtele.analysis.timeseries import read_timeseries
+
+    read_timeseries(out / "timeseries.parquet")  # what ran is readable (this raises if not)

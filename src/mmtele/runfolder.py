@@ -89,9 +89,11 @@ class RunFolder:
 
 
 def claim(path: Path, kind: str, scenario: str, seed: int | None,
-          force: bool = False) -> RunFolder:
+          force: bool = False, free: tuple[str, ...] = ()) -> RunFolder:
     """Claim ``path`` for a new run (creating it): refused if it holds files that are no mmtele
-    run's, or a previous run without ``force`` (:class:`~mmtele.errors.RunFolderError`)."""
+    run's, or a previous run without ``force`` (:class:`~mmtele.errors.RunFolderError`). Each
+    name in ``free`` (a folder the run will create, such as its bag) must be absent once the
+    previous run's files are gone; every refusal comes before anything is deleted."""
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise RunFolderError(f"{str(path)!r} is a file, not a folder")
@@ -109,12 +111,40 @@ def claim(path: Path, kind: str, scenario: str, seed: int | None,
                     f"{prev.get('scenario')!r}, seed {prev.get('seed')}, "
                     f"{prev.get('status')}); pass --force to replace it, or give --out "
                     "another folder")
+            for name in free:
+                _check_free(path, name, prev)
             _remove(path, prev)
     try:
         path.mkdir(parents=True, exist_ok=True)
         return RunFolder(path, kind, scenario, seed)
     except OSError as exc:
         raise RunFolderError(f"cannot create run folder {str(path)!r}: {exc.strerror}") from None
+
+
+def _own_bag_entry(entry: Path, bag: str) -> bool:
+    """Whether ``entry`` in a bag folder named ``bag`` is one a run's bag writer makes."""
+    return (entry.name in ("metadata.yaml", "metadata.yaml.tmp")
+            or (entry.name.startswith(f"{bag}_") and entry.name.endswith(".mcap"))
+            or entry.name.startswith(".segment-"))
+
+
+def _check_free(path: Path, name: str, prev: dict[str, Any]) -> None:
+    """Refuse if ``path/name`` would still exist after the previous run's files are removed."""
+    target = path / name
+    if not target.exists() and not target.is_symlink():
+        return
+    listed = prev.get("files")
+    if isinstance(listed, dict) and f"{name}/" in listed and target.is_dir() \
+            and not target.is_symlink():
+        left = sorted(e.name for e in target.iterdir() if not _own_bag_entry(e, name))
+        if not left:
+            return
+        shown = ", ".join(left[:4]) + (", ..." if len(left) > 4 else "")
+        raise RunFolderError(f"{str(target)!r} holds files that are not the previous run's "
+                             f"({shown}); nothing was deleted: move them, or give --out another "
+                             "folder")
+    raise RunFolderError(f"{str(target)!r} exists and is not the previous run's; nothing was "
+                         "deleted: move it, or give --out another folder")
 
 
 def _remove(path: Path, prev: dict[str, Any]) -> None:
@@ -128,8 +158,8 @@ def _remove(path: Path, prev: dict[str, Any]) -> None:
         if root not in f.parents:  # a manifest names only files inside its folder
             continue
         if str(name).endswith("/") and f.is_dir():  # a bag the run was writing: its own files
-            for pattern in (f"{f.name}_*.mcap", "metadata.yaml", "metadata.yaml.tmp"):
-                for g in f.glob(pattern):
+            for g in f.iterdir():
+                if _own_bag_entry(g, f.name) and (g.is_file() or g.is_symlink()):
                     g.unlink()
             dirs.add(f)
             continue

@@ -175,10 +175,8 @@ def execute(
     if view:
         check_viewable(sc)
     run_dir = Path(out_dir)
-    if bag:
-        pass  # the bag extra, named before the run starts
     check_disk(run_dir, sc, bag)
-    folder = claim(run_dir, "run", sc.name, sc.seed, force)
+    folder = claim(run_dir, "run", sc.name, sc.seed, force, free=("bag",) if bag else ())
     folder.add(SCENARIO, TIMESERIES, METRICS, *((BESIDE,) if sc.estimation.beside else ()))
     if bag:
         folder.add("bag/")

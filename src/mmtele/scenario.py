@@ -530,6 +530,11 @@ class MasterConfig(_Strict):
     hand_force_limit: Force = Field(12.0, gt=0.0, le=100.0)
     link_timeout: Time | None = Field(None, gt=0.0, le=60.0)
     fade_time: Time = Field(0.5, gt=0.0, le=10.0)
+    grip_force_rate_max: float = Field(
+        200.0, gt=0.0, le=1e5, description="[N/s] the most the device gripper force changes per "
+        "second (0.2 N per 1 ms tick), whatever the loop did before it: a stall, a late packet")
+    hand_force_rate_max: float = Field(
+        300.0, gt=0.0, le=1e5, description="[N/s] the same for each axis of the handle force")
     render_shift: bool = Field(
         True, description="render on the gripper the object's shift load -m_hat a_y / 2 "
         "(inertial model, handle acceleration) beside the contact model (operator: position)")
@@ -543,6 +548,19 @@ class MasterConfig(_Strict):
     dfr: DfrConfig = DfrConfig()
     wave: WaveConfig = WaveConfig()
     device: DeviceConfig = DeviceConfig()
+
+    @model_validator(mode="after")
+    def _the_fade_fits_the_slew_limit(self) -> MasterConfig:
+        # the fade's steepest slope is 15/8 of its mean (the quintic's at alpha 1/2): a slew limit
+        # below it would stretch the fade past fade_time, and the loss account would lie
+        for key, limit in (("grip", self.grip_force_limit), ("hand", self.hand_force_limit)):
+            need = 1.875 * limit / self.fade_time
+            if getattr(self, f"{key}_force_rate_max") < need:
+                raise ValueError(
+                    f"master.{key}_force_rate_max: a fade from {limit:g} N in "
+                    f"{self.fade_time * 1e3:g} ms moves up to {need:.0f} N/s; give at least that "
+                    "or a longer master.fade_time")
+        return self
 
     @model_validator(mode="after")
     def _baselines_need_a_hand(self) -> MasterConfig:

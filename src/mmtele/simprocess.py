@@ -40,11 +40,40 @@ _FULL = (errno.ENOSPC, errno.EFBIG, errno.EDQUOT)
 
 
 class _Pipe:
-    """The child's side: JSON lines on standard output."""
+    """The child's side: JSON lines on standard output. Once the parent is gone (a broken pipe)
+    there is nobody to tell: the lines go nowhere, and the run stops as on SIGTERM
+    (:func:`_watch_parent`)."""
+
+    gone = False
 
     def send(self, msg: tuple[Any, ...]) -> None:
-        sys.stdout.write(json.dumps(msg) + "\n")
-        sys.stdout.flush()
+        if self.gone:
+            return
+        try:
+            sys.stdout.write(json.dumps(msg) + "\n")
+            sys.stdout.flush()
+        except (BrokenPipeError, ValueError):  # ValueError: stdout already closed
+            self.gone = True
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())  # nor a complaint at exit
+
+
+def _watch_parent() -> None:
+    """End this child when its parent dies, however it died (``kill -9`` included): the parent
+    holds the write end of this process's standard input and never writes to it, so the read
+    returns only when the kernel closes it with the parent. Then the run stops as on SIGTERM:
+    the rows so far stay readable and the folder stays ``incomplete`` (only the parent marks it
+    complete). A pipe rather than Linux's ``PR_SET_PDEATHSIG``, which fires on the death of the
+    parent's thread, not process, and exists on Linux alone."""
+    def wait() -> None:
+        try:
+            while sys.stdin.buffer.read(4096):
+                pass
+        except (OSError, ValueError):
+            pass
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    threading.Thread(target=wait, name="parent-watch", daemon=True).start()
 
 
 def simulate_into(run_dir: str, bag: bool, conn: Any, view: bool = False) -> None:
@@ -184,8 +213,10 @@ def simulate(run_dir: Path, bag: bool, progress: Any = None,
     waits for what it kept, and raises :class:`Interrupted` with its last message."""
     cmd = [sys.executable, "-m", "mmtele.simprocess", str(run_dir), *(["--bag"] if bag else []),
            *(["--view"] if view else [])]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True)
-    assert proc.stdout is not None
+    # (its standard input is a pipe this process never writes to: the child watches it for
+    # this process's death, _watch_parent)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stdin=subprocess.PIPE, text=True)
+    assert proc.stdout is not None and proc.stdin is not None
     last: tuple[str, Any, Any] | None = None
 
     def read(lines: Any, report: bool) -> tuple[str, Any, Any] | None:
@@ -221,8 +252,10 @@ def simulate(run_dir: Path, bag: bool, progress: Any = None,
                 break
             except KeyboardInterrupt:
                 continue
+        proc.stdin.close()
         raise Interrupted(last) from None
     proc.wait()
+    proc.stdin.close()
     if last is None:
         return ("error", f"the simulation process died (exit code {proc.returncode}; out of "
                 "memory?)", False)
@@ -230,7 +263,12 @@ def simulate(run_dir: Path, bag: bool, progress: Any = None,
 
 
 def _main() -> None:
-    simulate_into(sys.argv[1], "--bag" in sys.argv[2:], _Pipe(), view="--view" in sys.argv[2:])
+    _watch_parent()
+    try:
+        simulate_into(sys.argv[1], "--bag" in sys.argv[2:], _Pipe(),
+                      view="--view" in sys.argv[2:])
+    except KeyboardInterrupt:  # stopped before the run began: nothing written to keep
+        sys.exit(130)
 
 
 class Interrupted(KeyboardInterrupt):

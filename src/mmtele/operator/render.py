@@ -59,6 +59,8 @@ class RenderParams(NamedTuple):
     g_y: float
     g_z: float
     shift: float = 0.0  # 1: render the object's shift load on the gripper, 0: the contact alone
+    grip_slew: float = math.inf  # the most the device gripper force moves in one tick [N]
+    hand_slew: float = math.inf  # the most each axis of the handle force moves in one tick [N]
 
 
 class Render(IntEnum):
@@ -137,3 +139,11 @@ def clamp_to_device(rp: RenderParams, out: NDArray[np.float64]) -> None:
         scale = rp.hand_force_limit / norm if norm > rp.hand_force_limit else 1.0
     for i in range(3):
         out[Render.F_HAND + i] = out[Render.F_HAND_RAW + i] * scale if scale > 0.0 else 0.0
+
+
+@njit(cache=True, inline="always")
+def slew(previous: float, target: float, step: float) -> float:
+    """``target`` [N], moved from ``previous`` [N] by at most ``step`` [N]: the rate limit on
+    what the device is told, whatever the loop before it did (a stall, a late packet, a model
+    switch)."""
+    return previous + min(max(target - previous, -step), step)

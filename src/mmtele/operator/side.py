@@ -20,7 +20,9 @@ A tick is::
 Rendering is open-loop from the device's acceleration (:func:`~mmtele.operator.render.render_step`)
 for a position source, passive through a proxy (:mod:`mmtele.operator.coupling`) when a hand
 closes the loop, or a classic architecture's operator end (:mod:`mmtele.baselines`). Then the
-device's limits (:func:`~mmtele.operator.render.clamp_to_device`), the link-loss fade and the
+device's limits (:func:`~mmtele.operator.render.clamp_to_device`), the link-loss fade, the slew
+limit (:func:`~mmtele.operator.render.slew`: the device's force moves at most
+``RenderParams.grip_slew`` / ``hand_slew`` [N] per tick, whatever came before it) and the
 passivity observers (:mod:`mmtele.operator.safety`).
 """
 
@@ -42,7 +44,7 @@ from mmtele.baselines.architectures import (
 )
 from mmtele.channel.packets import CommandPacket
 from mmtele.operator.coupling import CouplingParams, render_coupled
-from mmtele.operator.render import Render, RenderParams, clamp_to_device, render_step
+from mmtele.operator.render import Render, RenderParams, clamp_to_device, render_step, slew
 from mmtele.operator.safety import fade_step, po_step
 
 
@@ -70,6 +72,7 @@ class OperatorSide(NamedTuple):
     ds: NDArray[np.float64]  # the device's state this tick (DeviceState)
     rend: NDArray[np.float64]  # the rendered forces (Render)
     force: NDArray[np.float64]  # the command to the device (DeviceCommand)
+    slewed: NDArray[np.float64]  # (2,) ticks the slew limit held the finger, the handle back
 
 
 @njit(cache=True, inline="always")
@@ -104,11 +107,21 @@ def operator_step(os: OperatorSide, age: float) -> float:
         render_step(os.params, have, ds[DeviceState.W], ds[DeviceState.WDOT],
                     ds[DeviceState.A:DeviceState.A + 3], os.rp, rend)
     gain = fade_step(os.fade, age, cfg.link_timeout, cfg.fade_time, cfg.h)
-    rend[Render.F_FINGER] *= gain
+    # then the slew limit, from what the device was told last tick (os.force still holds it)
+    rp = os.rp
+    f = slew(os.force[DeviceCommand.F_FINGER], rend[Render.F_FINGER] * gain, rp.grip_slew)
+    if f != rend[Render.F_FINGER] * gain:
+        os.slewed[0] += 1.0
+    rend[Render.F_FINGER] = f
     f3 = os.force[DeviceCommand.F_HAND:DeviceCommand.F_HAND + 3]
+    held = False
     for i in range(3):
-        rend[Render.F_HAND + i] *= gain
+        target = rend[Render.F_HAND + i] * gain
+        rend[Render.F_HAND + i] = slew(f3[i], target, rp.hand_slew)
+        held = held or rend[Render.F_HAND + i] != target
         f3[i] = rend[Render.F_HAND + i]
+    if held:
+        os.slewed[1] += 1.0
     os.force[DeviceCommand.F_FINGER] = rend[Render.F_FINGER]
     po_step(os.po_energy, 0, f3, ds[DeviceState.V:DeviceState.V + 3], cfg.h)  # out of the handle
     # the finger force opens: +w

@@ -302,6 +302,8 @@ class OperatorSide(_Side):
             ev[:n_zero, EV_DETECTED_TICK], ev[:n_zero, EV_ZERO_TICK], strict=False)]
         return {"side": "operator", "session": self.session, "commands_sent": self.sent,
                 "params_accepted": self.rx.accepted, "params_rejected": self.rx.rejected,
+                "render_slewed": {"finger": int(self.side.slewed[0]),
+                                  "hand": int(self.side.slewed[1])},
                 "link_loss": {"detected_s": detected, "faded_to_zero_s": zero,
                               "recovered_s": [float(v) for v in ev[:n_rec, EV_RECOVERED]],
                               "fade_after_detection_ms": fades,

@@ -297,14 +297,15 @@ def build_operator_side(sc: Scenario) -> OperatorSide:
                         grip_force_limit=m.grip_force_limit,
                         hand_force_limit=m.hand_force_limit,
                         g_x=float(g[0]), g_y=float(g[1]), g_z=float(g[2]),
-                        shift=1.0 if m.render_shift else 0.0),
+                        shift=1.0 if m.render_shift else 0.0,
+                        grip_slew=m.grip_force_rate_max * h, hand_slew=m.hand_force_rate_max * h),
         cp=CouplingParams(k_c=hc.coupling_stiffness, b_c=hc.coupling_damping,
                           rate=hc.update_rate, unsure=hc.unsure_rate),
         ap=arch_params(sc), end=operator_end_init(),
         rendered=rendered_init(np.array(sc.robot.start_position)),
         fade=np.zeros(1), po_energy=np.zeros(2), params=np.zeros(ParamPacket.N_FIELDS),
         have=np.zeros(1, np.int64), ds=np.zeros(N_DSTATE), rend=np.zeros(int(Render.N_OUT)),
-        force=np.zeros(N_DCMD))
+        force=np.zeros(N_DCMD), slewed=np.zeros(2))
 
 
 def build_sim_device(sc: Scenario) -> SimDevice:
@@ -471,9 +472,15 @@ class Simulation:
             "link_backward": _link_counts(ch.bwd, ch.rx_par),
             "samples_rejected": samples_rejected(rs.gate),
             "update_energy_J": float(self.operator_side.rendered[Rendered.E_UPDATE]),
+            "render_slewed": slewed(self.operator_side),
             "sensor_saturated": {name: int(v) for name, v in
                                  zip(SENSOR_NAMES, self.robot.sensors.saturated, strict=True)},
         }
+
+
+def slewed(os: OperatorSide) -> dict[str, int]:
+    """Ticks in which the render's slew limit held the device's finger or handle force back."""
+    return {"finger": int(os.slewed[0]), "hand": int(os.slewed[1])}
 
 
 def samples_rejected(gate: Any) -> dict[str, Any]:
