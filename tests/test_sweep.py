@@ -100,6 +100,11 @@ def test_cases_and_parts_expand_with_their_own_bases_tasks_and_seeds() -> None:
     ("base: paper\ncases: {x: {set: {object.mas: 1}}}", "object.mas"),
     ("base: paper\nseeds: 0", "seeds"),
     ("base: paper\naxis: {}", "axis"),
+    ("base: paper\naxes: {object.mass: {from: 1 kg, to: 2 kg, num: 10000000}}",
+     "less than or equal to 100000"),
+    # refused from its lengths at once, not after validating ten million scenarios
+    ("base: paper\naxes: {object.mass: {from: 1 kg, to: 2 kg, num: 100000}}\nseeds: 100",
+     "10,000,000 runs is more than the 10,000"),
 ])
 def test_a_bad_spec_is_one_line_and_exit_code_2(tmp_path: Path, text: str, says: str,
                                                 capsys: pytest.CaptureFixture[str]) -> None:
@@ -197,3 +202,14 @@ def test_a_running_cluster_takes_the_sweep_by_its_address(tmp_path: Path) -> Non
                 p.wait(timeout=20)
             except subprocess.TimeoutExpired:
                 p.kill()
+
+
+def test_a_large_sweep_runs_when_it_says_so(tmp_path: Path) -> None:
+    from mmtele.sweeps.spec import count_runs
+
+    text = "base: paper\naxes: {object.mass: {from: 1 kg, to: 2 kg, num: 101}}\nseeds: 100"
+    assert count_runs(load_spec(_spec(tmp_path, text))) == 10_100
+    small = "base: paper\nset: {duration: 1 s}\naxes: {object.mass: [1 kg, 2 kg]}\nseeds: 2\n"
+    with pytest.raises(SweepError, match="--max-runs 4"):
+        expand(load_spec(_spec(tmp_path, small + "max_runs: 3")))
+    assert len(expand(load_spec(_spec(tmp_path, small + "max_runs: 4")))) == 4

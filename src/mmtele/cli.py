@@ -130,6 +130,10 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     spec = load_spec(Path(args.spec))
     if args.workers is not None and not 1 <= args.workers <= 1024:
         raise SweepError(f"--workers {args.workers}: give 1 to 1024")
+    if args.max_runs is not None:
+        if args.max_runs < 1:
+            raise SweepError(f"--max-runs {args.max_runs}: give a number of runs, at least 1")
+        spec = spec.model_copy(update={"max_runs": args.max_runs})
     n = len(expand(spec, f"sweep {spec.name}"))  # every run validated before any starts
     out = Path(args.out) if args.out else Path("runs") / f"sweep-{spec.name}"
     print(f"mmtele: sweep {spec.name}: {n} runs into {out}", file=sys.stderr, flush=True)
@@ -463,6 +467,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="what each run leaves besides its row: nothing, its metrics, its "
                     "whole folder (default none)")
     sw.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sw.add_argument("--max-runs", type=int, default=None, metavar="N", help="allow up to N "
+                    "runs (default: the spec's max_runs, 10000 unless it says more)")
     sw.set_defaults(func=_cmd_sweep)
     for which, alias, helptext in (
             ("robot", "slave", "run the robot side live (Zenoh; alias: slave)"),

@@ -39,11 +39,19 @@ import itertools
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    Tag,
+    ValidationError,
+    model_validator,
+)
 
 from mmtele.errors import MmteleError, ScenarioError
 from mmtele.units import _QUANTITY, UNITS
@@ -60,6 +68,20 @@ class Range(BaseModel):
     stop: float | str = Field(alias="to")
     num: int = Field(ge=1, le=100_000)
 
+
+def _axis_kind(value: Any) -> str:
+    return "range" if isinstance(value, dict | Range) else "list"
+
+
+Axis = Annotated[Annotated[list[Any], Tag("list")] | Annotated[Range, Tag("range")],
+                 Discriminator(_axis_kind)]
+"""An axis: a list of values, or a range (a mapping); an error names the kind it was written
+as, not the other."""
+
+MAX_RUNS = 10_000
+"""The most runs a spec makes unless it says more (``max_runs``, or ``mmtele sweep
+--max-runs``): counted from the lengths of its cases, axes and seeds before any run is
+validated, so a spec of a million runs is refused at once rather than validated for hours."""
 
 NAME = r"^[A-Za-z0-9_][A-Za-z0-9_. -]*$"
 RESERVED = ("case", "part", "seed")
@@ -104,8 +126,8 @@ class Part(BaseModel):
     name: str = Field(min_length=1, max_length=100, pattern=NAME)
     base: str | None = Field(None, min_length=1)
     set: dict[str, Any] = {}
-    axes: dict[str, list[Any] | Range] = {}
-    zip: list[dict[str, list[Any] | Range]] = []
+    axes: dict[str, Axis] = {}
+    zip: list[dict[str, Axis]] = []
     cases: dict[str, Case] = {}
     seeds: int | list[int] | None = None
     task: str | None = None
@@ -127,12 +149,13 @@ class SweepSpec(BaseModel):
     base: str | None = Field(None, min_length=1)
     description: str = ""
     set: dict[str, Any] = {}
-    axes: dict[str, list[Any] | Range] = {}
-    zip: list[dict[str, list[Any] | Range]] = []
+    axes: dict[str, Axis] = {}
+    zip: list[dict[str, Axis]] = []
     cases: dict[str, Case] = {}
     parts: list[Part] = []
     seeds: int | list[int] = Field(1)
     task: str = "metrics"
+    max_runs: int = Field(MAX_RUNS, ge=1, description="the most runs this spec may make")
 
     @model_validator(mode="after")
     def _valid(self) -> SweepSpec:
@@ -278,11 +301,36 @@ def engine_version(dist: str) -> str:
         return "absent"
 
 
+def _axis_length(axis: list[Any] | Range) -> int:
+    return axis.num if isinstance(axis, Range) else len(axis)
+
+
+def count_runs(spec: SweepSpec) -> int:
+    """How many runs ``spec`` makes, from its lengths alone (nothing validated): per part, its
+    cases times each axis times each zipped group times its seeds."""
+    total = 0
+    for part in [*spec.parts] or [spec]:
+        n = max(1, len(part.cases))
+        for axis in part.axes.values():
+            n *= _axis_length(axis)
+        for group in part.zip:
+            n *= max((_axis_length(a) for a in group.values()), default=1)
+        seeds = part.seeds if part.seeds is not None else spec.seeds
+        total += n * (seeds if isinstance(seeds, int) else len(seeds))
+    return total
+
+
 def expand(spec: SweepSpec, where: str = "sweep") -> list[Run]:
     """Every run of ``spec``, each scenario built and validated (raises :class:`SweepError` for
-    the first that is not)."""
+    the first that is not, and at once for a spec above its ``max_runs``)."""
     from mmtele import __version__
     from mmtele.scenario import load_scenario
+
+    n = count_runs(spec)
+    if n > spec.max_runs:
+        raise SweepError(f"{where}: {n:,} runs is more than the {spec.max_runs:,} a spec may "
+                         f"make unless it says so: set max_runs: {n} in the spec, or pass "
+                         f"--max-runs {n}")
 
     runs: list[Run] = []
     seen: dict[str, int] = {}
