@@ -40,17 +40,18 @@ class Bus:
 
 
 def _operator(bus: Bus, clock: Callable[[], float], take_over: bool = False,
-              ) -> tuple[OperatorSide, OperatorGuard]:
+              key: bytes | None = KEY) -> tuple[OperatorSide, OperatorGuard]:
     side = OperatorSide(SC, 200)
-    g = OperatorGuard(side, Tagger(KEY), bus.put("cmd"), SC.link_timeout, clock=clock,
+    g = OperatorGuard(side, Tagger(key), bus.put("cmd"), SC.link_timeout, clock=clock,
                       log=lambda _line: None, take_over=take_over)
     bus.listeners["params"].append(g.on_frame)
     return side, g
 
 
-def _robot(bus: Bus, clock: Callable[[], float]) -> tuple[RobotSide, RobotGuard]:
+def _robot(bus: Bus, clock: Callable[[], float],
+           key: bytes | None = KEY) -> tuple[RobotSide, RobotGuard]:
     side = RobotSide(SC, 200)
-    g = RobotGuard(side, Tagger(KEY), bus.put("params"), SC.link_timeout, clock=clock,
+    g = RobotGuard(side, Tagger(key), bus.put("params"), SC.link_timeout, clock=clock,
                    log=lambda _line: None)
     bus.listeners["cmd"].append(g.on_frame)
     return side, g
@@ -155,6 +156,9 @@ def test_one_operator_at_a_time_unless_silent_or_taking_over() -> None:
     bus.flush()
     assert g2.session == 0 and rg.session == first  # refused: the first drives
     assert rg.counts["second_operator_refused"] == 1 and g2.busy_said
+    # the refusal names who drives, and how to take over
+    assert g2.refused_by == og.op_id and f"{og.op_id:016x}" in g2.refusal()
+    assert "--take-over" in g2.refusal()
     assert not np.any(other.sess)
     # a recorded HELLO played back makes no session: the robot side answers, but no CONFIRM
     # can follow without the nonce it drew
@@ -168,3 +172,21 @@ def test_one_operator_at_a_time_unless_silent_or_taking_over() -> None:
     bus.flush()
     assert rg.session == g3.session != first and rg.counts["taken_over"] == 1
     assert any("took over" in w for w in rg.warnings)
+
+
+def test_without_a_key_a_take_over_is_refused() -> None:
+    # integrity tags only: any local process could ask, so the robot side does not honour it
+    bus = Bus()
+    now = [1000.0]
+    op, og = _operator(bus, lambda: now[0], key=None)
+    robot, rg = _robot(bus, lambda: now[0], key=None)
+    og.poll(now[0])
+    bus.flush()
+    _ticks(op, robot, bus, 0, 20, now[0], now[0])
+    first = rg.session
+    assert first != 0
+    _, g3 = _operator(bus, lambda: now[0], take_over=True, key=None)
+    g3.poll(now[0])
+    bus.flush()
+    assert rg.session == first and g3.session == 0 and "taken_over" not in rg.counts
+    assert rg.counts["second_operator_refused"] == 1 and g3.refused_by == og.op_id

@@ -187,7 +187,8 @@ def _net(args: argparse.Namespace) -> Any:
         raise MmteleError("TLS needs --tls-ca, the certificate authority the peers trust")
     return Net(args.prefix, tuple(args.listen), tuple(args.connect),
                Path(args.key_file) if args.key_file else None, tls,
-               bool(getattr(args, "take_over", False)), args.zenoh_transport == "lowlatency")
+               bool(getattr(args, "take_over", False)), args.zenoh_transport == "lowlatency",
+               no_key=args.no_key)
 
 
 def _cmd_side(args: argparse.Namespace) -> int:
@@ -251,8 +252,10 @@ def _cmd_keygen(args: argparse.Namespace) -> int:
 
 def _security_args(p: argparse.ArgumentParser, operator: bool = False) -> None:
     p.add_argument("--key-file", default=None, metavar="FILE",
-                   help="the link's key (mmtele keygen FILE): every frame is authenticated "
-                   "under it; without one, loopback endpoints only")
+                   help="the link's key (mmtele keygen FILE), for peers on other machines; "
+                   "without it, your own key in ~/.config/mmtele/link.key, loopback only")
+    p.add_argument("--no-key", action="store_true",
+                   help="no key: integrity tags only, loopback only, no --take-over")
     p.add_argument("--tls-ca", default=None, metavar="PEM",
                    help="Zenoh TLS for tls/ endpoints: the certificate authority to trust")
     p.add_argument("--tls-cert", default=None, metavar="PEM", help="this process's certificate")

@@ -17,9 +17,17 @@ keygen FILE`` writes one as hex, readable by its owner only, and ``--key-file FI
 each side and to the relay. A key file that is missing, readable by others, or not 64 hex digits
 is refused with :class:`KeyFileError` before anything starts.
 
-**Without a key** the frames carry a tag under a fixed, public key: it catches corruption as a
-checksum would and nothing more, since anyone can compute it. Such a side listens and connects on
-loopback only (:func:`deny_beyond_loopback`).
+**By default** a side with no ``--key-file`` uses its user's own key,
+``$XDG_CONFIG_HOME/mmtele/link.key`` (``~/.config/mmtele/link.key``), created on first use with
+mode 600 in a folder of mode 700 (:func:`user_key`): two sides run by one user agree, and no other
+user's process can tag a frame either will take. That key never leaves the machine, so such a side
+listens and connects on loopback only (:func:`deny_beyond_loopback`); two machines share a key
+made with ``mmtele keygen`` and given with ``--key-file``.
+
+**Without a key** (``--no-key``, said so in one line when the side starts) the frames carry a tag
+under a fixed, public key: it catches corruption as a checksum would and nothing more, since
+anyone can compute it. Such a side is loopback only, and ``--take-over`` is refused on it (the
+robot side honours a take-over only under a key).
 
 Why keyed BLAKE2b rather than HMAC-SHA256: both are in the standard library and both are sound
 MACs, but on this project's machines :func:`hmac.digest` costs 5 us a frame (OpenSSL sets up
@@ -107,6 +115,45 @@ def load_key(path: Path) -> bytes:
     return key
 
 
+USER_KEY = Path("mmtele") / "link.key"
+"""The per-user key, under the user's configuration folder (:func:`user_key_file`)."""
+
+
+def user_key_file() -> Path:
+    """``$XDG_CONFIG_HOME/mmtele/link.key``, or ``~/.config/mmtele/link.key`` when it is unset
+    (the XDG base directory rule)."""
+    base = os.environ.get("XDG_CONFIG_HOME") or ""
+    root = Path(base) if os.path.isabs(base) else Path.home() / ".config"
+    return root / USER_KEY
+
+
+def user_key() -> tuple[bytes, Path, bool]:
+    """The user's own key, its file, and whether it was created now. Created with
+    :func:`secrets.token_bytes` under a private name and linked into place, so that two sides
+    starting at once agree on one key (the second finds the first's and reads it)."""
+    path = user_key_file()
+    created = False
+    if not path.exists():
+        try:
+            path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
+            tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+            try:
+                with os.fdopen(fd, "w", encoding="ascii") as f:
+                    f.write(secrets.token_bytes(KEY_BYTES).hex() + "\n")
+                try:
+                    os.link(tmp, path)
+                    created = True
+                except FileExistsError:
+                    pass  # another side made it first: that one is the key
+            finally:
+                tmp.unlink(missing_ok=True)
+        except OSError as exc:
+            raise KeyFileError(f"cannot create your link key {str(path)!r}: {exc.strerror}; give "
+                               "one with --key-file FILE (mmtele keygen FILE)") from None
+    return load_key(path), path, created
+
+
 class Tagger:
     """Adds and checks the tags of one key (None: the public key, no authentication)."""
 
@@ -157,12 +204,14 @@ def is_loopback(endpoint: str) -> bool:
         return False  # a name: it may resolve anywhere
 
 
-def deny_beyond_loopback(listen: Sequence[str], connect: Sequence[str], keyed: bool) -> None:
-    """Without a key, refuse any endpoint beyond loopback, in one line."""
-    if keyed:
+def deny_beyond_loopback(listen: Sequence[str], connect: Sequence[str], shared: bool) -> None:
+    """Without a shared key (``--key-file``), refuse any endpoint beyond loopback, in one
+    line."""
+    if shared:
         return
     for e in (*listen, *connect):
         if not is_loopback(e):
-            raise ExposedError(f"{e} is beyond loopback and no key is set: anyone who can reach "
-                               "it could drive the robot; make one with 'mmtele keygen FILE' and "
-                               "give it to every process with --key-file FILE")
+            raise ExposedError(f"{e} is beyond loopback and no key is set with --key-file: a "
+                               "peer elsewhere needs a key both machines hold; make one with "
+                               "'mmtele keygen FILE' and give it to every process with "
+                               "--key-file FILE")

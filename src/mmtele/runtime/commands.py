@@ -21,7 +21,14 @@ import numpy as np
 
 from mmtele.errors import LogFileError, MmteleError
 from mmtele.extras import require_backend
-from mmtele.runtime.auth import Tagger, deny_beyond_loopback, keygen, load_key
+from mmtele.runtime.auth import (
+    ExposedError,
+    Tagger,
+    deny_beyond_loopback,
+    keygen,
+    load_key,
+    user_key,
+)
 from mmtele.runtime.transport import LOWLATENCY, TlsFiles
 
 DEFAULT_SCENARIO = "live"
@@ -70,14 +77,33 @@ class Net:
     tls: TlsFiles | None = None
     take_over: bool = False
     lowlatency: bool = LOWLATENCY  # Zenoh's low-latency transport (every peer must agree)
+    no_key: bool = False  # --no-key: integrity tags only, loopback only, no take-over
 
-    def tagger(self, listen: list[str], connect: list[str]) -> Tagger:
-        """The tagger of this key, once the endpoints are allowed (a key, or loopback only)."""
-        tagger = Tagger(None if self.key_file is None else load_key(self.key_file))
-        deny_beyond_loopback(listen, connect, tagger.keyed)
+    def tagger(self, listen: list[str], connect: list[str], who: str) -> Tagger:
+        """The tagger of this link's key, once the endpoints are allowed: ``--key-file``'s key
+        anywhere; the user's own key (:func:`~mmtele.runtime.auth.user_key`) or none
+        (``--no-key``) on loopback only. ``who`` names the process in the line that says which
+        key it uses."""
+        if self.key_file is not None and self.no_key:
+            raise MmteleError("--key-file and --no-key: give one of them")
+        deny_beyond_loopback(listen, connect, self.key_file is not None)
+        if self.no_key and self.take_over:
+            raise ExposedError("--take-over needs a key: without one any local process could "
+                               "take the robot the same way; drop --no-key")
+        if self.key_file is not None:
+            key: bytes | None = load_key(self.key_file)
+        elif self.no_key:
+            key = None
+            say(f"{who}: --no-key: the frames carry integrity tags only, and any local process "
+                "could send them; loopback only")
+        else:
+            key, path, created = user_key()
+            say(f"{who}: the link is authenticated under your own key {path}"
+                f"{' (created now)' if created else ''}; a side run by another user cannot "
+                "join it")
         if self.tls is not None:
             self.tls.check()
-        return tagger
+        return Tagger(key)
 
 
 NO_PEER = 3
@@ -105,7 +131,8 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
     if not listen and not connect:  # on one machine with no endpoints given: the robot side
         # listens, the operator side connects (scouting is off, so nothing else finds them)
         (listen if which == "slave" else connect).append(DEFAULT_ENDPOINT)
-    tagger = security.tagger(listen, connect)  # before anything starts: a key, or loopback
+    # before anything starts: which key, and the endpoints it allows
+    tagger = security.tagger(listen, connect, "robot side" if which == "slave" else "operator side")
     sc = load_scenario(scenario, overrides)
     require_backend(sc)
     n = int(round(duration / sc.dt))
@@ -182,8 +209,9 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
                   flush=True)
     if guard.sessions == 0:
         peer = "robot" if which == "master" else "operator"
-        print(f"mmtele {name}: no {peer} side was ever reached; see {out / (name + '.json')}",
-              file=sys.stderr, flush=True)
+        why = (guard.refusal() if isinstance(guard, OperatorGuard)
+               and guard.refused_by is not None else f"no {peer} side was ever reached")
+        print(f"mmtele {name}: {why}; see {out / (name + '.json')}", file=sys.stderr, flush=True)
         return NO_PEER
     return 0
 
@@ -211,7 +239,7 @@ def run_relay_process(net: Net, duration: float, link_spec: str, out: Path | Non
 
     pin_to(cpus)
     security, prefix, listen, connect = net, net.prefix, list(net.listen), list(net.connect)
-    tagger = security.tagger(listen, connect)
+    tagger = security.tagger(listen, connect, "relay")
     spec = set_override({}, f"link={link_spec}")["link"]
     try:
         lc = LinkConfig.model_validate(spec)

@@ -6,7 +6,7 @@ keys as the frames, through the relay if one runs::
     operator -> robot   HELLO    op_id, n_o, t1                 (t1: operator's clock)
     robot -> operator   WELCOME  op_id, n_o, n_r, t1, t2        (t2: robot's clock)
     operator -> robot   CONFIRM  op_id, n_o, n_r, t2, t3        (t3: operator's, on WELCOME)
-    robot -> operator   BUSY     op_id, n_o                     (a second operator refused)
+    robot -> operator   BUSY     op_id, n_o, n_r = its operator (a second operator refused)
 
 ``n_o`` and ``n_r`` are fresh 64-bit nonces (:func:`secrets.randbits`); the session is
 ``sid = SHA-256("mmtele session" | n_o | n_r)[:8]``, and every frame of the session carries it in
@@ -24,7 +24,8 @@ its offset, and refuses a frame stamped more than ``clock_tolerance + u`` ahead 
 **One operator.** The robot side answers a HELLO with WELCOME when it has no operator, when the
 HELLO is from its own operator (the same ``op_id``: one that lost the robot's frames and asks
 again), when its operator has been silent longer than the link timeout, or when the HELLO asks to
-take over (``--take-over``); else with BUSY. It adopts a session only on a CONFIRM that matches a
+take over (``--take-over``, honoured under a key only); else with BUSY, which names the operator
+that drives it. It adopts a session only on a CONFIRM that matches a
 WELCOME it sent; a take-over and a refusal are logged and counted.
 
 **The operator side** sends HELLO every ``RETRY`` seconds until a WELCOME answers it, and again
@@ -253,6 +254,7 @@ class OperatorGuard(Guard):
         self.confirm: Message | None = None  # repeated until the session's first frame
         self.last_hello = -float("inf")
         self.busy_said = False
+        self.refused_by: int | None = None  # the operator BUSY named
         self.silence_said = False
 
     def _hello(self, now: float) -> None:
@@ -282,10 +284,11 @@ class OperatorGuard(Guard):
             return
         if m.kind == BUSY:
             self.peer_seen = True
+            self.counts["refused_busy"] += 1
+            self.refused_by = m.n_r
             if not self.busy_said:
                 self.busy_said = True
-                self._warn("the robot side has another operator and refused this one; "
-                           "--take-over takes it")
+                self._warn(self.refusal())
             return
         if m.kind != WELCOME:
             self.counts["unexpected"] += 1
@@ -309,6 +312,12 @@ class OperatorGuard(Guard):
         super().on_session_frame()
         self.confirm = None
 
+    def refusal(self) -> str:
+        """What the robot side's BUSY said, and what to do about it."""
+        return (f"the robot side has another operator ({self.refused_by or 0:016x}) and refused "
+                f"this one ({self.op_id:016x}) {self.counts['refused_busy']} times; run with "
+                "--take-over to take the robot from it")
+
 
 @dataclass
 class _Pending:
@@ -331,8 +340,9 @@ class RobotGuard(Guard):
         self.silence_said = False
 
     def _free_for(self, op_id: int, take_over: bool, now: float) -> bool:
-        return (self.op_id is None or op_id == self.op_id or take_over
-                or self.silent() > self.timeout)
+        # a take-over only under a key: without one any local process could ask for it
+        return (self.op_id is None or op_id == self.op_id
+                or (take_over and self.tagger.keyed) or self.silent() > self.timeout)
 
     def poll(self, now: float) -> None:
         if not self.peer_seen and not self.silence_said and now - self.started > WARN_AFTER:
@@ -353,7 +363,7 @@ class RobotGuard(Guard):
                     self.busy_logged = now
                     self._warn(f"refused a second operator ({m.op_id:016x}): operator "
                                f"{self.op_id:016x} drives this robot side")
-                self._say(Message(BUSY, 0, m.op_id, m.n_o, 0, m.t1, now, 0.0))
+                self._say(Message(BUSY, 0, m.op_id, m.n_o, self.op_id or 0, m.t1, now, 0.0))
                 return
             n_r = secrets.randbits(64)
             self.pending[m.n_o] = _Pending(n_r, m.op_id, take_over, now)
