@@ -190,3 +190,61 @@ def test_without_a_key_a_take_over_is_refused() -> None:
     bus.flush()
     assert rg.session == first and g3.session == 0 and "taken_over" not in rg.counts
     assert rg.counts["second_operator_refused"] == 1 and g3.refused_by == og.op_id
+
+
+def test_a_flood_of_replayed_hellos_gets_no_welcome_and_costs_no_session() -> None:
+    from mmtele.runtime.handshake import WELCOME_GAP
+
+    bus = Bus()
+    now = [1000.0]
+    op, og = _operator(bus, lambda: now[0])
+    robot, rg = _robot(bus, lambda: now[0])
+    hellos = []
+    for i in range(3):  # three HELLOs before the robot side answers (its frames were lost)
+        now[0] += 0.1
+        og.last_hello = -float("inf")
+        og.poll(now[0])
+        hellos.append(bus.queue.pop()[1])
+    og.pending.clear()
+    og.poll(now[0] + 0.2)  # the one that is answered
+    bus.flush()
+    _ticks(op, robot, bus, 0, 20, now[0], now[0])
+    first, welcomes = rg.session, rg.counts["welcome_sent"]
+    assert first != 0 and og.session == first
+    accepted = robot.rx.accepted
+    for _ in range(2000):  # the captured HELLOs played back, each many times
+        for h in hellos:
+            rg.on_frame(time.perf_counter(), h)
+    bus.flush()
+    assert rg.counts["welcome_sent"] == welcomes  # not one WELCOME for a replayed HELLO
+    assert rg.counts["hello_replayed"] == 6000
+    _ticks(op, robot, bus, 20, 20, now[0], now[0])
+    assert rg.session == og.session == first and robot.rx.accepted == accepted + 20
+    # a fresh HELLO of a second operator is answered once (BUSY), and again only after the gap
+    _, g2 = _operator(bus, lambda: now[0])
+    g2.poll(now[0])
+    hello2 = bus.queue[-1][1]
+    bus.flush()
+    assert rg.counts["busy_sent"] == 1
+    for _ in range(100):
+        rg.on_frame(time.perf_counter(), hello2)
+    assert rg.counts["busy_sent"] == 1 and rg.counts["hello_replayed"] == 6100
+    now[0] += 1.5 * WELCOME_GAP
+    g2.last_hello = -float("inf")
+    g2.poll(now[0])
+    bus.flush()
+    assert rg.counts["busy_sent"] == 2
+
+
+def test_a_confirm_outside_its_cookie_is_refused_and_the_robot_keeps_no_pending_table() -> None:
+    from mmtele.runtime.handshake import COOKIE_LIFE
+
+    bus = Bus()
+    now = [1000.0]
+    op, og = _operator(bus, lambda: now[0])
+    robot, rg = _robot(bus, lambda: now[0])
+    og.poll(now[0])
+    bus.flush(1)  # the HELLO reaches the robot side, its WELCOME is queued
+    now[0] += COOKIE_LIFE + 0.5  # the WELCOME is answered too late
+    bus.flush()
+    assert rg.session == 0 and rg.counts["stale"] >= 1 and not hasattr(rg, "pending")

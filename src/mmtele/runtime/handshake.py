@@ -300,7 +300,8 @@ class OperatorGuard(Guard):
         # CONFIRM leaves before the side sends in the session: the tick's thread sends a frame
         # of it as soon as agree() returns, and the robot side counts a frame that comes before
         # its session as one of another (other_session)
-        self.confirm = Message(CONFIRM, 0, self.op_id, m.n_o, m.n_r, 0.0, m.t2, t3)
+        self.confirm = Message(CONFIRM, FLAG_TAKE_OVER if self.take_over else 0, self.op_id,
+                               m.n_o, m.n_r, 0.0, m.t2, t3)
         self._say(self.confirm)
         self.side.agree(sid, offset=(t1 + t3) / 2.0 - m.t2, uncertainty=(t3 - t1) / 2.0)
         self.session = sid
@@ -319,25 +320,61 @@ class OperatorGuard(Guard):
                 "--take-over to take the robot from it")
 
 
-@dataclass
-class _Pending:
-    n_r: int
-    op_id: int
-    take_over: bool
-    t2: float
+COOKIE_LIFE = 2.0
+"""How long a WELCOME's cookie stays good [s, the robot side's clock]: a CONFIRM must follow
+within it (an operator answers within a round trip)."""
+WELCOME_GAP = 0.5 * RETRY
+"""The least time between two WELCOMEs to one operator id [s]: an operator asks every ``RETRY``
+seconds, so a faster stream of its HELLOs is a replay."""
+MAX_OPERATORS = 4096
+"""Operator ids whose newest HELLO the robot side remembers (the oldest forgotten first)."""
 
 
 class RobotGuard(Guard):
-    """The robot side's end: one operator at a time."""
+    """The robot side's end: one operator at a time.
+
+    **HELLO floods.** A HELLO is answered at most once: per operator id the robot side keeps the
+    newest HELLO's ``t1`` (the operator's clock, which only grows) and answers only a later one,
+    and no sooner than :data:`WELCOME_GAP` after the last WELCOME to that id; a replayed or too
+    frequent HELLO is counted (``hello_replayed``, ``welcome_rate_limited``) and not answered. And
+    a WELCOME leaves no state behind to be flushed: its ``n_r`` is a cookie,
+    ``BLAKE2b-64(op_id | n_o | t2 | take_over; secret)`` under a secret drawn when the side starts
+    (DTLS's stateless HelloVerifyRequest, RFC 6347 section 4.2.1), recomputed when the CONFIRM
+    comes back within :data:`COOKIE_LIFE`. A CONFIRM is taken once (``confirm_reused``)."""
 
     role = "slave"
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self.op_id: int | None = None
-        self.pending: OrderedDict[int, _Pending] = OrderedDict()  # n_o -> what WELCOME said
+        self._cookie = hashlib.blake2b(key=secrets.token_bytes(32), digest_size=8,
+                                       person=b"mmtele cookie")
+        self.newest_hello: OrderedDict[int, tuple[float, float]] = OrderedDict()  # id: t1, sent
+        self.confirmed: OrderedDict[int, float] = OrderedDict()  # n_o -> t2, within the life
         self.busy_logged = -float("inf")
         self.silence_said = False
+
+    def cookie(self, op_id: int, n_o: int, t2: float, take_over: bool) -> int:
+        """The ``n_r`` a WELCOME carries for this HELLO at ``t2``."""
+        h = self._cookie.copy()
+        h.update(struct.pack("<QQd?", op_id, n_o, t2, take_over))
+        return int.from_bytes(h.digest(), "little")
+
+    def _fresh_hello(self, m: Message, now: float) -> bool:
+        """Whether to answer this HELLO: later than the newest from its operator, and not
+        sooner than the gap after the last answer; remembers it."""
+        seen = self.newest_hello.get(m.op_id)
+        if seen is not None and m.t1 <= seen[0]:
+            self.counts["hello_replayed"] += 1
+            return False
+        if seen is not None and now - seen[1] < WELCOME_GAP:
+            self.counts["welcome_rate_limited"] += 1
+            return False
+        self.newest_hello[m.op_id] = (m.t1, now)
+        self.newest_hello.move_to_end(m.op_id)
+        while len(self.newest_hello) > MAX_OPERATORS:
+            self.newest_hello.popitem(last=False)
+        return True
 
     def _free_for(self, op_id: int, take_over: bool, now: float) -> bool:
         # a take-over only under a key: without one any local process could ask for it
@@ -357,6 +394,8 @@ class RobotGuard(Guard):
         self.peer_seen = True
         take_over = bool(m.flags & FLAG_TAKE_OVER)
         if m.kind == HELLO:
+            if not self._fresh_hello(m, now):
+                return
             if not self._free_for(m.op_id, take_over, now):
                 self.counts["second_operator_refused"] += 1
                 if now - self.busy_logged > 1.0:
@@ -365,27 +404,33 @@ class RobotGuard(Guard):
                                f"{self.op_id:016x} drives this robot side")
                 self._say(Message(BUSY, 0, m.op_id, m.n_o, self.op_id or 0, m.t1, now, 0.0))
                 return
-            n_r = secrets.randbits(64)
-            self.pending[m.n_o] = _Pending(n_r, m.op_id, take_over, now)
-            while len(self.pending) > MAX_PENDING:
-                self.pending.popitem(last=False)
-            self._say(Message(WELCOME, 0, m.op_id, m.n_o, n_r, m.t1, now, 0.0))
+            n_r = self.cookie(m.op_id, m.n_o, now, take_over)
+            self._say(Message(WELCOME, m.flags & FLAG_TAKE_OVER, m.op_id, m.n_o, n_r, m.t1, now,
+                              0.0))
             return
         if m.kind != CONFIRM:
             self.counts["unexpected"] += 1
             return
-        p = self.pending.get(m.n_o)
-        if p is None or p.n_r != m.n_r or p.op_id != m.op_id or p.t2 != m.t2:
-            sid = session_id(m.n_o, m.n_r)
-            self.counts["confirm_repeated" if sid == self.session else "stale"] += 1
+        sid = session_id(m.n_o, m.n_r)
+        if sid == self.session:
+            self.counts["confirm_repeated"] += 1  # until the session's first frame arrives
             return
-        del self.pending[m.n_o]
-        if not self._free_for(m.op_id, p.take_over, now):  # another operator won meanwhile
+        if m.n_r != self.cookie(m.op_id, m.n_o, m.t2, take_over) or \
+                not 0.0 <= now - m.t2 <= COOKIE_LIFE:
+            self.counts["stale"] += 1  # not this side's WELCOME, or too old
+            return
+        if m.n_o in self.confirmed:
+            self.counts["confirm_reused"] += 1
+            return
+        self.confirmed[m.n_o] = m.t2
+        while self.confirmed and now - next(iter(self.confirmed.values())) > COOKIE_LIFE:
+            self.confirmed.popitem(last=False)  # past its life a cookie fails anyway
+        if not self._free_for(m.op_id, take_over, now):  # another operator won meanwhile
             self.counts["second_operator_refused"] += 1
             return
         before = self.op_id
         if before is not None and before != m.op_id:
-            how = "--take-over" if p.take_over else f"its operator silent {self.silent():.2f} s"
+            how = "--take-over" if take_over else f"its operator silent {self.silent():.2f} s"
             self.counts["taken_over"] += 1
             self._warn(f"operator {m.op_id:016x} took over from {before:016x} ({how})")
         sid = session_id(m.n_o, m.n_r)
