@@ -402,8 +402,10 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
                                           + tls[which] + cpu[which],
                                           stdout=logs[which],
                                           stderr=subprocess.STDOUT))
-        for p in procs[-2:]:
-            p.wait(timeout=duration + 120.0)
+        sides = dict(zip(("slave", "master"), procs[-2:], strict=True))
+        stalled = wait_by_progress(sides, {n: out / f"{n}.rows" for n in sides}, lead)
+        if stalled:
+            raise MmteleError("; ".join(stalled) + f" (logs in {str(out)!r})")
         if rtt is not None:
             procs[0].send_signal(signal.SIGTERM)
             procs[0].wait(timeout=30.0)
@@ -427,6 +429,52 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
         summary["veth_bytes"] = {role: hosts.link_bytes(role) for role in ("master", "slave")}
     folder.finish("complete")
     return summary
+
+
+STALL = 90.0
+"""How long a live side may run without its journal growing before a run ends it [s]: more
+than any pause a loaded machine gave a side in this project's runs (about 10 s), far less than
+a user would wait on a side that hangs."""
+
+
+def wait_by_progress(procs: dict[str, subprocess.Popen[bytes]], journals: dict[str, Path],
+                     lead: float, stall: float = STALL, poll: float = 0.5) -> list[str]:
+    """Wait for each process to end for as long as its journal grows: a side slower than real
+    time (the Franka stand-in's simulator runs at 0.25-0.4x) is waited on, however long it
+    takes. One whose journal has not grown for ``stall`` seconds (plus ``lead``, its start,
+    before its first row) is stopped with SIGTERM, which has it write what it holds; returns
+    one sentence for each stopped."""
+    t0 = time.monotonic()
+    size = dict.fromkeys(procs, -1)
+    changed = dict.fromkeys(procs, t0)
+    stopped: list[str] = []
+    ended: dict[str, float] = {}  # stopped, and when
+    while any(p.poll() is None for p in procs.values()):
+        now = time.monotonic()
+        for name, p in procs.items():
+            if p.poll() is not None:
+                continue
+            if name in ended:
+                if now - ended[name] > 30.0:  # it did not stop as asked either
+                    p.kill()
+                continue
+            try:
+                n = journals[name].stat().st_size
+            except OSError:
+                n = 0
+            if n != size[name]:
+                size[name], changed[name] = n, now
+            elif now - changed[name] > stall + (lead if n == 0 else 0.0):
+                p.send_signal(signal.SIGTERM)
+                ended[name] = now
+                what = "the robot side" if name == "slave" else "the operator side"
+                stopped.append(f"{what} made no progress for {now - changed[name]:.0f} s (its "
+                               f"journal {'never started' if n == 0 else 'stopped growing'}) "
+                               "and was stopped")
+        time.sleep(poll)
+    for p in procs.values():
+        p.wait()
+    return stopped
 
 
 def link_sequences(master_src: Any, slave_src: Any, n: int,
