@@ -177,3 +177,27 @@ def test_the_readmes_paper_figures_are_a_paper_runs(tmp_path: Path) -> None:
     k, n = _readme_row("final K, n")[2].split(",")
     assert _num(k) == float(f"{mb['flexible']['K_final']:.4g}")
     assert _num(n) == float(f"{mb['flexible']['n_final']:.4g}")
+
+
+def test_the_security_pages_figures_are_the_codes() -> None:
+    # each figure docs/security.md gives for a rule is the constant or default the code uses
+    from mmtele.runtime.commands import STALL
+    from mmtele.runtime.handshake import COOKIE_LIFE, RETRY, WELCOME_GAP
+    from mmtele.scenario import load_scenario
+
+    text = (README.parent / "docs" / "security.md").read_text(encoding="utf-8")
+    m = load_scenario("live").master
+    dt = load_scenario("live").dt
+    said = {
+        f"`master.grip_force_rate_max` ({m.grip_force_rate_max:g} N/s: "
+        f"{m.grip_force_rate_max * dt:g} N per 1 ms tick)",
+        f"`master.hand_force_rate_max` ({m.hand_force_rate_max:g} N/s: "
+        f"{m.hand_force_rate_max * dt:g} N per tick)",
+        f"at most one every {WELCOME_GAP * 1e3:g} ms (`WELCOME_GAP`; an operator asks every "
+        f"{RETRY * 1e3:g} ms)",
+        f"within {COOKIE_LIFE:g} s (`COOKIE_LIFE`)",
+        f"has not grown for {STALL:g} s",
+        "checks the device moved 0.2 N per tick",
+    }
+    for phrase in said:
+        assert phrase in " ".join(text.split()), phrase
