@@ -21,6 +21,10 @@ estimation:
   beside:
     flexible: {method: thesis}
     inertial: {method: thesis, m0: 305 g}
+safety:
+  # the thesis's operator is a script that squeezes on schedule and feels nothing: a fade changes
+  # nothing it does, so the grip follows it as in the thesis (the default, hold, is for a hand)
+  grip_on_fade: follow
 analysis:
   # the thesis's windows: inertial fast from its magnified plot (30-45 s), slow 60-140 s;
   # flexible fast 20-45 s, slow 60-100 s (its section 4.2)

@@ -14,6 +14,8 @@ operator:
     - {start: 2 s, duration: 36 s, frequency: 0.25 Hz, amplitude: 3 mm, ramp: 2 s}
 master:
   operator: hand
+safety:
+  grip_on_fade: hold  # a hand closes when the force it pushed against fades
 estimation:
   flexible: {method: gauss_newton}
   inertial: {method: mass_bias, m0: 500 g}  # the default prior, not the thesis's exact guess

@@ -21,9 +21,8 @@ from mmtele.runtime.auth import load_key, user_key, user_key_file
 EXE = [sys.executable, "-m", "mmtele.cli"]
 
 
-def test_the_users_key_is_made_once_private_and_shared_by_racing_sides(tmp_path: Path,
-                                                                       monkeypatch: pytest.MonkeyPatch,
-                                                                       ) -> None:
+def test_the_users_key_is_made_once_private_and_shared_by_racing_sides(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "cfg"))
     code = "from mmtele.runtime.auth import user_key; k, _, c = user_key(); print(k.hex(), c)"
     procs = [subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)

@@ -200,7 +200,7 @@ def test_a_flood_of_replayed_hellos_gets_no_welcome_and_costs_no_session() -> No
     op, og = _operator(bus, lambda: now[0])
     robot, rg = _robot(bus, lambda: now[0])
     hellos = []
-    for i in range(3):  # three HELLOs before the robot side answers (its frames were lost)
+    for _ in range(3):  # three HELLOs before the robot side answers (its frames were lost)
         now[0] += 0.1
         og.last_hello = -float("inf")
         og.poll(now[0])

@@ -586,7 +586,9 @@ class SafetyConfig(_Strict):
     ``acceleration_max``); without commands for the link timeout it brakes at
     ``stop_deceleration`` to a stop and holds there. Past ``finger_force_max`` (the gripper's
     grasp force) or ``wrist_force_max`` (the wrist sensor's norm) it stops in the same way, opens
-    to the width of its last safe force, and stays there (a reflex, latched for the run)."""
+    to the width of its last safe force, and stays there (a reflex, latched for the run). While
+    the operator side's force is faded, the grip closes no further than it held when the link
+    was healthy (``grip_on_fade``, :mod:`mmtele.robot.safety`)."""
 
     workspace_lo: tuple[Length, Length, Length] = (0.15, -0.5, 0.0)
     workspace_hi: tuple[Length, Length, Length] = (0.85, 0.5, 0.9)
@@ -602,6 +604,13 @@ class SafetyConfig(_Strict):
     stiffness_max: float = Field(1e8, gt=0.0, le=1e12, description="[N/m^n]")
     damping_max: float = Field(1e8, gt=0.0, le=1e12, description="[N s/m^(n+1)]")
     clock_tolerance: Time = Field(0.02, ge=0.0, le=10.0)
+    grip_on_fade: Literal["hold", "follow"] = Field(
+        "hold", description="hold: while the operator side's force is faded (the command's "
+        "gain below 1) or the operator is lost, the grip closes no further than the width it "
+        "held when the link was last healthy, less grip_margin; follow: as commanded (a "
+        "scripted operator, which does not react to the force)")
+    grip_margin: Length = Field(0.001, ge=0.0, le=0.05, description="[m] how far below the "
+                                "healthy width a grip may close while the force is faded")
 
     @model_validator(mode="after")
     def _box(self) -> SafetyConfig:

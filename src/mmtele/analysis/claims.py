@@ -284,6 +284,13 @@ def _operator_warnings(metrics: dict[str, Any]) -> list[dict[str, Any]]:
             out.append(_warn("params_refused", f"the operator side refused {n} of {delivered} "
                              f"parameter packets ({100 * share:.1f} %; {why})",
                              "counters.params_refused", refused))
+    held = (c.get("safety") or {}).get("grip_held_ticks")
+    if isinstance(held, int) and held > 0:
+        raised = c["safety"].get("grip_raised_max_mm", math.nan)
+        out.append(_warn("grip_held", f"the robot side held the grip open for {held} ticks "
+                         f"(up to {raised:.1f} mm wider than commanded) while the operator side's "
+                         "force was faded: it closes no further than it held on a healthy link "
+                         "(safety.grip_on_fade)", "counters.safety.grip_held_ticks", held))
     c_raw: Any = (metrics.get("rendered") or {}).get("finger_clamped_fraction")
     clamped = float(c_raw) if _finite(c_raw) else 0.0
     if clamped > CLAMPED_SHARE and (metrics.get("felt") or {}).get("operator_side_recorded",

@@ -55,7 +55,7 @@ def command_box(workspace_lo: tuple[float, float, float],
                 workspace_hi: tuple[float, float, float], speed_max: float,
                 width_max: float) -> FieldBox:
     """A command's box: position in the workspace [m], speed at most ``speed_max`` [m/s], width
-    in ``0..width_max`` [m]; every other field finite."""
+    in ``0..width_max`` [m], the fade gain in ``0..1``; every other field finite."""
     b = open_box()
     for i in range(3):
         b.lo[CommandPacket.P + i] = workspace_lo[i]
@@ -64,6 +64,7 @@ def command_box(workspace_lo: tuple[float, float, float],
         b.hi[CommandPacket.V + i] = speed_max
     b.lo[CommandPacket.W] = 0.0
     b.hi[CommandPacket.W] = width_max
+    b.lo[CommandPacket.GAIN], b.hi[CommandPacket.GAIN] = 0.0, 1.0
     return b._replace(speed=float(speed_max))
 
 

@@ -28,7 +28,8 @@ class CommandPacket(IntEnum):
     W = 8  # commanded gripper width [m]
     WDOT = 9  # its rate [m/s]
     WAVE = 10  # wave variables' forward waves u (handle x, y, z, gripper) [sqrt(W)], 4 entries
-    N_FIELDS = 14
+    GAIN = 14  # the operator side's fade gain as it sends [-]: 1 rendering in full, 0 faded
+    N_FIELDS = 15
 
 
 class ParamPacket(IntEnum):

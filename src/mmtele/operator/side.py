@@ -45,7 +45,7 @@ from mmtele.baselines.architectures import (
 from mmtele.channel.packets import CommandPacket
 from mmtele.operator.coupling import CouplingParams, render_coupled
 from mmtele.operator.render import Render, RenderParams, clamp_to_device, render_step, slew
-from mmtele.operator.safety import fade_step, po_step
+from mmtele.operator.safety import fade_step, po_step, smooth_gain
 
 
 class OperatorConfig(NamedTuple):
@@ -87,6 +87,7 @@ def command_packet(os: OperatorSide, seq: float, t: float, out: NDArray[np.float
         out[CommandPacket.V + i] = ds[DeviceState.V + i]
     out[CommandPacket.W] = ds[DeviceState.W]
     out[CommandPacket.WDOT] = ds[DeviceState.WDOT]
+    out[CommandPacket.GAIN] = smooth_gain(os.fade[0])  # what the operator feels of the model
     if os.cfg.arch != ARCH_MMT:
         master_command(os.cfg.arch, os.end, ds, os.ap, out)
 

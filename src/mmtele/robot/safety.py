@@ -20,6 +20,20 @@ It then stops as on operator loss and opens the gripper to ``SAFE_W``, the width
 grasp force was last within its limit, so no command can hold the object past the limit. A
 non-finite reading is not a reading: it neither trips nor clears anything (the input gate of
 :mod:`mmtele.robot.gate` counts it).
+
+**The grip while the operator feels nothing.** Each command carries the operator side's fade
+gain (``CommandPacket.GAIN``). While it is 1 and the operator is heard, the link is healthy and
+the commanded width is noted (``SAFE_W_HEALTHY``). While it is below 1 (the operator side's
+parameters are late or lost, so its hand feels less than the object, or nothing) or the operator
+is lost, the grip closes no further than that width less ``grip_margin``::
+
+    w = max(w_cmd, w_healthy - grip_margin)     while gain < 1 or lost
+
+A human hand closes when the force it pushed against vanishes; without this rule a flapping link
+lets each fade squeeze the object a little more, until the finger reflex trips. Once the
+operator feels the model in full again the grip follows it. The ticks the rule raised the width
+are counted (``SAFE_GRIP_HELD``), with the most it raised it (``SAFE_GRIP_RAISED`` [m]).
+``grip_rule`` 0 turns it off (a scripted operator, which does not react to the force).
 """
 
 from __future__ import annotations
@@ -41,7 +55,10 @@ SAFE_LIMITED = 4  # ticks on which the limiter changed the command
 SAFE_STOPPED = 5  # ticks spent stopping or stopped (operator lost or reflex)
 SAFE_REFLEX_T = 6  # when the reflex tripped [s, the robot side's clock]; NaN: never
 SAFE_SINCE = 7  # ticks since the held command was taken
-SAFE_N = 8
+SAFE_W_HEALTHY = 8  # the commanded width [m] when the link was last healthy; NaN: never yet
+SAFE_GRIP_HELD = 9  # ticks on which the grip rule raised the commanded width
+SAFE_GRIP_RAISED = 10  # the most it raised it [m]
+SAFE_N = 11
 
 REFLEX_NAMES = ("none", "finger_force", "wrist_force")
 
@@ -57,6 +74,8 @@ class ReflexParams(NamedTuple):
     wrist_max: float  # wrist force norm limit [N]
     width_max: float  # the gripper's opening [m]: where it opens to with no safe width known
     timeout: float  # without commands this long the operator counts as lost [s]
+    grip_margin: float = 1e-3  # how far below the healthy width a faded grip may close [m]
+    grip_rule: int = 1  # 1: hold the grip while the operator's force is faded; 0: follow
 
 
 def safety_state() -> NDArray[np.float64]:
@@ -65,7 +84,24 @@ def safety_state() -> NDArray[np.float64]:
     s[SAFE_HEARD] = -math.inf
     s[SAFE_W] = math.nan
     s[SAFE_REFLEX_T] = math.nan
+    s[SAFE_W_HEALTHY] = math.nan
     return s
+
+
+@njit(cache=True)
+def grip_guard(rp: ReflexParams, safe: NDArray[np.float64], w_cmd: float, gain: float) -> float:
+    """The width [m] to command for ``w_cmd`` [m] when the operator side renders at ``gain``:
+    noted while the link is healthy, held from closing further while it is not (see the
+    module's docstring)."""
+    if gain >= 1.0 and safe[SAFE_LOST] == 0.0:
+        safe[SAFE_W_HEALTHY] = w_cmd
+        return w_cmd
+    floor = safe[SAFE_W_HEALTHY] - rp.grip_margin
+    if rp.grip_rule == 0 or not math.isfinite(floor) or w_cmd >= floor:
+        return w_cmd
+    safe[SAFE_GRIP_HELD] += 1.0
+    safe[SAFE_GRIP_RAISED] = max(safe[SAFE_GRIP_RAISED], floor - w_cmd)
+    return floor
 
 
 @njit(cache=True)
@@ -97,3 +133,10 @@ def reflex_step(rp: ReflexParams, safe: NDArray[np.float64], meas: NDArray[np.fl
             safe[SAFE_W] = rp.width_max
         return True
     return False
+
+
+def grip_held(safe: NDArray[np.float64]) -> dict[str, float | int]:
+    """What the grip rule did, for a summary: the ticks it raised the width, and the most it
+    raised it [mm]."""
+    return {"grip_held_ticks": int(safe[SAFE_GRIP_HELD]),
+            "grip_raised_max_mm": float(1e3 * safe[SAFE_GRIP_RAISED])}

@@ -50,7 +50,7 @@ from mmtele.baselines.architectures import (
     slave_command,
     slave_packet,
 )
-from mmtele.channel.packets import ForcePacket, ParamPacket
+from mmtele.channel.packets import CommandPacket, ForcePacket, ParamPacket
 from mmtele.channel.policy import N_WATCHED, SendPolicy, SendState, param_send_due
 from mmtele.robot.controller import ControllerParams, controller_step
 from mmtele.robot.gate import InputGate
@@ -72,6 +72,7 @@ from mmtele.robot.safety import (
     SAFE_STOPPED,
     SAFE_W,
     ReflexParams,
+    grip_guard,
     operator_watch,
     reflex_step,
 )
@@ -153,6 +154,8 @@ def robot_control(c: RobotControl, meas: NDArray[np.float64]) -> None:
             safe[SAFE_LIMITED] += 1.0
         if safe[SAFE_REFLEX] != 0.0:
             w_cmd = safe[SAFE_W]  # open to the last safe grasp force
+        else:  # no closing further while the operator feels less than the object
+            w_cmd = grip_guard(c.rp, safe, w_cmd, c.held[CommandPacket.GAIN])
     controller_step(c.ctrl, p_cmd, v_cmd, w_cmd, meas, c.cmd)
 
 

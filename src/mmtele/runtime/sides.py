@@ -58,6 +58,7 @@ from mmtele.robot.safety import (
     SAFE_REFLEX,
     SAFE_REFLEX_T,
     SAFE_STOPPED,
+    grip_held,
 )
 from mmtele.robot.side import robot_control
 from mmtele.runtime import ticks
@@ -436,6 +437,7 @@ class RobotSide(_Side):
                            "operator_lost": bool(safe[SAFE_LOST]),
                            "ticks_limited": int(safe[SAFE_LIMITED]),
                            "ticks_stopping_or_stopped": int(safe[SAFE_STOPPED]),
+                           **grip_held(safe),
                            "reference_m": [float(v) for v in ref[:3]]},
                 "final": {"K": float(self.ro[RobotOut.K]), "B": float(self.ro[RobotOut.B]),
                           "n": float(self.ro[RobotOut.N_EXP]),

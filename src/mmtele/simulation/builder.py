@@ -82,7 +82,7 @@ from mmtele.robot.processing import (
     Filters,
     RobotSideConfig,
 )
-from mmtele.robot.safety import ReflexParams, safety_state
+from mmtele.robot.safety import ReflexParams, grip_held, safety_state
 from mmtele.robot.side import RobotControl, RobotSend, RobotSide
 from mmtele.scenario import LinkConfig, ScalarSensorConfig, Scenario, VectorSensorConfig
 from mmtele.signals.filters import design_lowpass
@@ -273,7 +273,9 @@ def build_robot_side(sc: Scenario) -> RobotSide:
                            ref=ref,
                            rp=ReflexParams(finger_max=sf.finger_force_max,
                                            wrist_max=sf.wrist_force_max,
-                                           width_max=sf.width_max, timeout=sc.link_timeout),
+                                           width_max=sf.width_max, timeout=sc.link_timeout,
+                                           grip_margin=sf.grip_margin,
+                                           grip_rule=1 if sf.grip_on_fade == "hold" else 0),
                            safe=safety_state())
     send = RobotSend(pol=SendPolicy(period=_packet_period(sc), deadband=ch.deadband or 0.0,
                                     keepalive=max(1, sc.ticks(ch.keepalive))),
@@ -473,6 +475,7 @@ class Simulation:
             "samples_rejected": samples_rejected(rs.gate),
             "update_energy_J": float(self.operator_side.rendered[Rendered.E_UPDATE]),
             "render_slewed": slewed(self.operator_side),
+            "safety": grip_held(rs.control.safe),
             "sensor_saturated": {name: int(v) for name, v in
                                  zip(SENSOR_NAMES, self.robot.sensors.saturated, strict=True)},
         }

@@ -309,7 +309,8 @@ def count_runs(spec: SweepSpec) -> int:
     """How many runs ``spec`` makes, from its lengths alone (nothing validated): per part, its
     cases times each axis times each zipped group times its seeds."""
     total = 0
-    for part in [*spec.parts] or [spec]:
+    parts: list[Part | SweepSpec] = [*spec.parts] or [spec]
+    for part in parts:
         n = max(1, len(part.cases))
         for axis in part.axes.values():
             n *= _axis_length(axis)
