@@ -21,7 +21,9 @@ as noisy as this machine (a few us between runs), so the work itself is also tim
 tight interleaved loops (the guard's check into the inbox against a bare push, and tagging) and
 summed per tick: the robot side checks a command every tick and tags a parameter frame every
 tenth; the operator side the reverse. The target is at most 10 us added per tick at the
-median.
+median. The two safety rules in the ticks, the operator side's slew limit on the device's forces
+and the robot side's grip rule on a faded link, are timed the same way, each against the same
+compiled loop without it.
 
     python benchmarks/live_auth.py [--ticks 20000] [--json FILE]
 """
@@ -115,6 +117,51 @@ def _check_cost(sc: Any, reps: int = 200_000) -> float:
     return (time.perf_counter_ns() - t) / reps
 
 
+def _safety_cost(sc: Any, reps: int = 200_000) -> dict[str, float]:
+    """The two per-tick safety rules, each in a compiled loop against the same loop without it
+    [ns]: the operator side's slew limit on the device's four forces, and the robot side's grip
+    rule on the commanded width (alternating a healthy and a faded command, so both branches
+    run)."""
+    from numba import njit
+
+    from mmtele.operator.render import slew
+    from mmtele.robot.safety import ReflexParams, grip_guard, safety_state
+
+    @njit(cache=False)
+    def slewed(reps: int, step: float, on: bool) -> float:
+        f = np.zeros(4)
+        acc = 0.0
+        for i in range(reps):
+            for j in range(4):
+                target = 0.3 * ((i + j) & 15)
+                f[j] = slew(f[j], target, step) if on else target
+            acc += f[0]
+        return acc
+
+    @njit(cache=False)
+    def gripped(reps: int, rp: Any, safe: np.ndarray, on: bool) -> float:
+        acc = 0.0
+        for i in range(reps):
+            w = 0.054 - 1e-4 * (i & 63)
+            acc += grip_guard(rp, safe, w, float(i & 1)) if on else w
+        return acc
+
+    rp = ReflexParams(finger_max=60.0, wrist_max=60.0, width_max=0.08, timeout=0.15)
+    out = {}
+    for name, run in (("slew", lambda on: slewed(reps, 0.2, on)),
+                      ("grip", lambda on: gripped(reps, rp, safety_state(), on))):
+        run(True), run(False)  # compiled first
+        times = []
+        for _ in range(5):
+            t = time.perf_counter_ns()
+            run(True)
+            t1 = time.perf_counter_ns()
+            run(False)
+            times.append(((t1 - t) - (time.perf_counter_ns() - t1)) / reps)
+        out[name] = float(np.median(times))
+    return out
+
+
 def _per_frame(sc: Any, reps: int = 20000, rounds: int = 7) -> dict[str, float]:
     """The link threads' work per frame [us], the median of ``rounds`` interleaved rounds: a
     command frame checked by the robot side's guard into its inbox against pushed there bare,
@@ -172,6 +219,10 @@ def main() -> None:
               f"added {o['added_p50_us']:+.2f} us per tick at the median (target <= 10)")
     out["field_check_ns"] = _check_cost(sc)
     print(f"the compiled field check on a command frame: {out['field_check_ns']:.0f} ns")
+    rules = _safety_cost(sc)
+    out["safety_rules_ns"] = rules
+    print(f"per tick, the operator side's slew limit on four forces: {rules['slew']:.0f} ns; the "
+          f"robot side's grip rule: {rules['grip']:.0f} ns (each against the same loop without it)")
     f = _per_frame(sc)
     per = 1.0 / max(1, int(round(1.0 / (sc.estimation.packet_rate * sc.dt))))  # params/tick
     check = out["field_check_ns"] * 1e-3

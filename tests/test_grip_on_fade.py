@@ -44,14 +44,14 @@ def test_a_faded_grip_closes_no_further_than_it_held(runs: dict[str, Any]) -> No
     healthy_w = float(np.median(c("w_grip_master")[before]))  # what the hand commanded
     # the hand closed once its force faded (its integral had pushed against the force), in both
     # runs: the rule acts on the robot side only
-    for rec in (c, f):
-        assert rec("w_grip_master")[faded].min() < healthy_w - 3 * sc.safety.grip_margin
+    for rec in (c, f):  # by more than 4 mm (docs/security.md says so)
+        assert rec("w_grip_master")[faded].min() < healthy_w - 4e-3
     # following it, the robot squeezed; holding, it stayed within the margin (and the servo's
     # own lag) of where it was
     w_hold, w_follow = c("w_true")[faded], f("w_true")[faded]
     assert w_hold.min() >= healthy_w - sc.safety.grip_margin - 2e-4
     assert w_follow.min() < w_hold.min() - 4e-4
-    assert c("F1_true")[faded].max() < f("F1_true")[faded].max()
+    assert 2.0 * c("F1_true")[faded].max() < f("F1_true")[faded].max()  # more than doubled
     held = counters["safety"]
     assert held["grip_held_ticks"] > 0 and held["grip_raised_max_mm"] > 0.5
     assert runs["follow"][2]["safety"]["grip_held_ticks"] == 0

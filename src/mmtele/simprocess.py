@@ -66,10 +66,12 @@ def _watch_parent() -> None:
     complete). A pipe rather than Linux's ``PR_SET_PDEATHSIG``, which fires on the death of the
     parent's thread, not process, and exists on Linux alone."""
     def wait() -> None:
+        # os.read on the descriptor, not sys.stdin: a daemon thread blocked inside a buffered
+        # reader holds its lock, and the interpreter's exit would abort on it
         try:
-            while sys.stdin.buffer.read(4096):
+            while os.read(0, 4096):
                 pass
-        except (OSError, ValueError):
+        except OSError:
             pass
         os.kill(os.getpid(), signal.SIGTERM)
 

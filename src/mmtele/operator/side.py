@@ -87,7 +87,8 @@ def command_packet(os: OperatorSide, seq: float, t: float, out: NDArray[np.float
         out[CommandPacket.V + i] = ds[DeviceState.V + i]
     out[CommandPacket.W] = ds[DeviceState.W]
     out[CommandPacket.WDOT] = ds[DeviceState.WDOT]
-    out[CommandPacket.GAIN] = smooth_gain(os.fade[0])  # what the operator feels of the model
+    # what the operator feels of the model (the quintic can round to one ulp above 1)
+    out[CommandPacket.GAIN] = min(1.0, smooth_gain(os.fade[0]))
     if os.cfg.arch != ARCH_MMT:
         master_command(os.cfg.arch, os.end, ds, os.ap, out)
 
@@ -108,17 +109,21 @@ def operator_step(os: OperatorSide, age: float) -> float:
         render_step(os.params, have, ds[DeviceState.W], ds[DeviceState.WDOT],
                     ds[DeviceState.A:DeviceState.A + 3], os.rp, rend)
     gain = fade_step(os.fade, age, cfg.link_timeout, cfg.fade_time, cfg.h)
-    # then the slew limit, from what the device was told last tick (os.force still holds it)
+    # then the slew limit, from what the device was told last tick (os.force still holds it);
+    # not on a classic architecture (simulation only), whose own passivity controller must
+    # have the last word on the force (TDPA's energy balance would not close otherwise)
     rp = os.rp
-    f = slew(os.force[DeviceCommand.F_FINGER], rend[Render.F_FINGER] * gain, rp.grip_slew)
-    if f != rend[Render.F_FINGER] * gain:
+    mmt = cfg.arch == ARCH_MMT
+    target = rend[Render.F_FINGER] * gain
+    f = slew(os.force[DeviceCommand.F_FINGER], target, rp.grip_slew) if mmt else target
+    if f != target:
         os.slewed[0] += 1.0
     rend[Render.F_FINGER] = f
     f3 = os.force[DeviceCommand.F_HAND:DeviceCommand.F_HAND + 3]
     held = False
     for i in range(3):
         target = rend[Render.F_HAND + i] * gain
-        rend[Render.F_HAND + i] = slew(f3[i], target, rp.hand_slew)
+        rend[Render.F_HAND + i] = slew(f3[i], target, rp.hand_slew) if mmt else target
         held = held or rend[Render.F_HAND + i] != target
         f3[i] = rend[Render.F_HAND + i]
     if held:

@@ -78,7 +78,7 @@ from mmtele.errors import PacketError
 
 __all__ = ["KIND_COMMAND", "KIND_FORCES", "KIND_PARAMS", "REASONS", "RX_ACCEPTED"]
 
-WIRE_VERSION = 3
+WIRE_VERSION = 4
 MAGIC = b"MM"
 FIELDS = {KIND_COMMAND: int(CommandPacket.N_FIELDS), KIND_PARAMS: int(ParamPacket.N_FIELDS),
           KIND_FORCES: int(ForcePacket.N_FIELDS)}
