@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import socket
 import stat
 import subprocess
@@ -57,10 +58,10 @@ def _port() -> int:
 
 
 def _side(which: str, out: Path, cfg: Path, net: list[str], start_at: float | None,
-          extra: list[str] | None = None) -> subprocess.Popen[str]:
+          extra: list[str] | None = None, duration: float = 12.0) -> subprocess.Popen[str]:
     at = [] if start_at is None else ["--start-at", repr(start_at)]
     return subprocess.Popen(
-        [*EXE, which, "--duration", "12", "--out", str(out), *at, *net, *(extra or []),
+        [*EXE, which, "--duration", str(duration), "--out", str(out), *at, *net, *(extra or []),
          *(["--no-report"] if which == "robot" else [])],
         env={**os.environ, "XDG_CONFIG_HOME": str(cfg)}, stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE, text=True)
@@ -69,20 +70,30 @@ def _side(which: str, out: Path, cfg: Path, net: list[str], start_at: float | No
 def test_another_users_process_cannot_take_the_robot(tmp_path: Path) -> None:
     pytest.importorskip("zenoh")
     from journals import wait_for_rows
+    from mmtele.runtime.sides import warm_up
+    from mmtele.scenario import load_scenario
+
+    warm_up(load_scenario("live"))  # compiled once, before three processes start at once
 
     where = f"tcp/127.0.0.1:{_port()}"
     ep, listen = ["--connect", where], ["--listen", where]
     mine, theirs = tmp_path / "mine", tmp_path / "theirs"
     t0 = time.time() + 8.0
-    robot = _side("robot", tmp_path / "s", mine, listen, t0)
-    operator = _side("operator", tmp_path / "m", mine, ep, t0)
+    # the robot side and its operator run until the test stops them: on a loaded machine the
+    # intruder may take many seconds to start, and it must find them still running
+    robot = _side("robot", tmp_path / "s", mine, listen, t0, duration=300.0)
+    operator = _side("operator", tmp_path / "m", mine, ep, t0, duration=300.0)
     intruder = None
     try:
         wait_for_rows(tmp_path / "m" / "master.rows", 2000)  # the operator drives
-        intruder = _side("operator", tmp_path / "x", theirs, ep, None, ["--take-over"])
+        intruder = _side("operator", tmp_path / "x", theirs, ep, None, ["--take-over"],
+                         duration=4.0)
         _, err = intruder.communicate(timeout=120)
         assert intruder.returncode == 3, err  # never got a session
-        assert robot.wait(timeout=60) == 0 and operator.wait(timeout=60) == 0
+        assert robot.poll() is None and operator.poll() is None  # both ran throughout
+        for p in (operator, robot):  # stopped as a user stops them: they write their files
+            p.send_signal(signal.SIGINT)
+        assert operator.wait(timeout=60) == 0 and robot.wait(timeout=60) == 0
     finally:
         for p in (robot, operator, intruder):
             if p is not None and p.poll() is None:
