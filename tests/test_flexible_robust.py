@@ -179,12 +179,36 @@ def test_the_width_online_stays_in_contact_and_flags_only_what_it_knows(guess: s
     assert not np.any(contact & (w0 <= r[:, Col.W_FILT]))  # never below the grip in contact
     assert np.all(r[contact, Col.X_FILT] > 0.0)  # every sample in the model's domain
     err = w0 - sc.object.width
-    assert abs(err[-1]) < 1e-4  # within 0.1 mm at the end
+    # the squeeze moves it toward the width; with n free down to 0.5 the three settle slowly
+    # along their ridge (at 30 s: 2.8 mm off from 52 mm, 0.57 mm from 61 mm; with n from 1,
+    # within 0.1 mm): docs/mujoco.md, "The width online"
+    assert abs(err[-1]) < abs(float(guess.split()[0]) * 1e-3 - sc.object.width)
     flags = r[:, Col.FLEX_FLAGS_HAT].astype(int)
     w0_flagged = (flags >> 3) & 1 == 1
     assert not np.any(w0_flagged & (np.abs(err) > 2.0 * sd))
     held = t < 5.0  # before the squeeze starts
     assert not np.any(held & ((flags & 0b1101) != 0))
+
+
+def test_the_width_stays_where_it_is_while_the_grip_is_held() -> None:
+    """A held grip determines one combination of K, n and w0, not the width: from a guess 1 mm
+    off the width stays exactly at its guess, unflagged, while K and n fit the force along the
+    ridge; the grip squeezed from 10 s, it moves."""
+    from mmtele.scenario import load_scenario
+    from mmtele.simulation import build
+    from mmtele.simulation.record import Col
+
+    sc = load_scenario("paper-squeeze", [
+        "duration=14", "estimation.beside=null", "estimation.flexible.method=gauss_newton",
+        "estimation.flexible.refine_width=true", "estimation.flexible.width=61 mm",
+        "operator.grip=[{start: 10 s, duration: 4 s, frequency: 0.25 Hz, amplitude: 3 mm, "
+        "ramp: 1 s}]"])
+    r = build(sc).run().record
+    t, w0 = r[:, Col.T], r[:, Col.W0_HAT]
+    held = t < 10.0
+    assert np.all(w0[held] == 0.061)
+    assert not np.any((r[held, Col.FLEX_FLAGS_HAT].astype(int) >> 3) & 1)
+    assert abs(w0[-1] - 0.061) > 1e-5  # squeezed, the data move it
 
 
 def _watch(theta_of_tick: list[tuple[float, float, float]], std: float) -> list[int]:

@@ -95,7 +95,14 @@ def test_their_conventions_map_onto_ours_and_the_phases_are_found(
     assert abs(ph["contact_s"] - truth["contact_s"]) < 0.02
     assert abs(ph["w0_m"] - W0) < 3e-4  # within 0.3 mm, from the data alone
     assert truth["lift_s"] < ph["liftoff_s"] < truth["lift_s"] + LIFT
-    assert r["start_s"] == ph["liftoff_s"]
+    # the flexible estimator starts at the onset, so that it sees the closing ramp; the
+    # inertial one at the lift-off, so that it never sees the support's reaction
+    assert r["start_s"] == ph["contact_s"] and r["inertial_start_s"] == ph["liftoff_s"]
+    series = pq.read_table(out / "timeseries.parquet", columns=["t", "x_filt", "m_x_hat"])
+    t_s, x_s, m_s = (series.column(c).to_numpy() for c in ("t", "x_filt", "m_x_hat"))
+    before_lift = t_s < ph["liftoff_s"] - ph["contact_s"]
+    assert np.nanmin(x_s[before_lift]) < 2e-4 < 2e-3 < np.nanmax(x_s[before_lift])  # the ramp
+    assert np.all(m_s[before_lift] == 0.5)  # the mass prior, held until the lift-off
     assert any("ignored the column 'label'" in n for n in r["notes"])
     assert any("onto the 1 ms tick grid" in n for n in r["notes"])
     assert "ignored the column 'label'" in captured.out

@@ -66,7 +66,10 @@ def test_unexcited_parameter_is_flagged_and_held() -> None:
     assert est.flags.tolist() == [1, 0]
     assert est.theta[0] == pytest.approx(3.0, rel=1e-2)
     assert est.theta[1] == 1.0  # held exactly at its value
-    assert est.variance[1] <= 1.0 + 1e-9  # bounded by the prior: no wind-up
+    # bounded by the prior, at the noise taken from the data: no wind-up
+    from mmtele.estimation.info_rls import ir_sigma2
+
+    assert est.variance[1] <= 1.0 * ir_sigma2(est.st, est.cfg) / est.cfg.sigma2 + 1e-9
 
 
 def test_projection_and_bad_samples() -> None:
@@ -152,3 +155,71 @@ def test_change_detection_waits_until_the_estimate_has_fitted_the_data() -> None
     assert peak > 100.0  # converging, the errors were far above the threshold
     assert resets_at and 3000 <= resets_at[0] < 3100 and resets_at[-1] < 3300, resets_at
     np.testing.assert_allclose(est.theta, [1.0, 2.0], atol=0.02)
+
+
+def _stationary_run(seed: int, declared: float, true_noise: float, n: int = 6000,
+                    reset_threshold: float = 100.0) -> InformationRLS:
+    rng = np.random.default_rng(seed)
+    est = InformationRLS([0.0, 0.0], P0=1e2, lam=0.9998, sigma=declared, tol=np.inf,
+                         reset_threshold=reset_threshold)
+    truth = np.array([5.0, -3.0])
+    for _ in range(n):
+        phi = np.array([1.0, rng.standard_normal()])
+        est.update(phi, float(phi @ truth) + true_noise * rng.standard_normal())
+    return est
+
+
+def test_the_noise_is_the_datas_and_the_declared_one_only_its_prior() -> None:
+    """Declared at 0.01 against a residual of 0.3 (a model that is not the object, in this
+    regression's terms), the estimator takes the 0.3 from the data: its change detector reads
+    no change in a stationary run, and its standard deviations cover its errors as they do when
+    the noise is declared right."""
+    from mmtele.estimation.info_rls import ir_sigma2
+
+    errs, stds, stds_right = [], [], []
+    for seed in range(12):
+        est = _stationary_run(seed, declared=0.01, true_noise=0.3)
+        assert est.resets == 0
+        assert np.sqrt(ir_sigma2(est.st, est.cfg)) == pytest.approx(0.3, rel=0.06)
+        errs.append(est.theta[0] - 5.0)
+        stds.append(np.sqrt(est.variance[0]))
+        stds_right.append(np.sqrt(_stationary_run(seed, 0.3, 0.3).variance[0]))
+    assert np.mean(stds) == pytest.approx(np.mean(stds_right), rel=0.05)
+    assert np.std(errs) < 1.5 * np.mean(stds)  # they cover the spread over seeds
+
+
+def test_a_storm_of_resets_disarms_the_detector_instead() -> None:
+    """An object that the model cannot follow (its truth jumps every 0.3 s): at most two resets
+    in any 10 s, the rest counted as storms, and the detector waits for a fit."""
+    from mmtele.estimation.info_rls import ALARM_STORMS, STORM_SAMPLES
+
+    rng = np.random.default_rng(5)
+    est = InformationRLS([0.0, 0.0], P0=1e2, lam=0.999, sigma=0.01, tol=np.inf,
+                         reset_threshold=100.0)
+    resets_at = []
+    for k in range(40_000):
+        truth = np.array([5.0, -3.0]) if (k // 300) % 2 == 0 else np.array([9.0, 2.0])
+        if k < 3000:
+            truth = np.array([5.0, -3.0])  # settled first, so the detector arms
+        phi = np.array([1.0, rng.standard_normal()])
+        before = est.resets
+        est.update(phi, float(phi @ truth) + 0.01 * rng.standard_normal())
+        if est.resets != before:
+            resets_at.append(k)
+    assert resets_at, "the first change must still be seen"
+    for i in range(len(resets_at) - 2):
+        assert resets_at[i + 2] - resets_at[i] >= STORM_SAMPLES, resets_at
+    assert est.st.alarm[ALARM_STORMS] >= 1
+
+
+def test_an_estimate_held_at_its_bound_is_never_flagged() -> None:
+    """The bound, not the data, decides a parameter pinned at it: however much information the
+    window holds, it is not reported identifiable."""
+    rng = np.random.default_rng(2)
+    est = InformationRLS([1.0, 0.0], P0=1e2, lam=1.0, sigma=0.01, tol=0.05,
+                         lo=[0.5, -10.0], hi=[2.5, 10.0])
+    for _ in range(2000):
+        phi = np.array([1.0, rng.standard_normal()])
+        est.update(phi, float(phi @ np.array([0.3, 1.0])) + 0.01 * rng.standard_normal())
+    assert est.theta[0] == pytest.approx(0.5)
+    assert est.flags.tolist() == [0, 1]

@@ -403,13 +403,17 @@ def replay_into(source: Path, out_dir: Path, scenario: str | None = None,
     y = apply_conventions(y, wrist_force, finger_side)
     phases = find_phases(y, sc.dt)
     k0 = int(round(phases.start_s / sc.dt))
+    k_inertial = int(round((phases.inertial_start_s - phases.start_s) / sc.dt))
     if k0:
-        notes.append(f"started at the lift-off, {phases.start_s:.3f} s into the recording "
-                     f"(contact at {phases.contact_s:.3f} s): the support phase before it is "
-                     "not fed to the estimators; times count from the lift-off")
+        notes.append(f"started at the contact onset, {phases.start_s:.3f} s into the "
+                     "recording: the flexible estimator sees the closing ramp; times count from "
+                     "the onset")
         y = y[k0:]
+    if k_inertial:
+        notes.append(f"the inertial estimator starts at the lift-off, {k_inertial * sc.dt:.3f} s "
+                     "after the onset: the support phase before it bears the object")
     if y.shape[0] < 2:
-        raise BagError(f"{str(source)!r} holds fewer than two ticks after its lift-off")
+        raise BagError(f"{str(source)!r} holds fewer than two ticks after its contact onset")
     for text in check_conventions(y, sc.dt):
         warnings.warn(text, stacklevel=2)
     own_clock = embedded is not None and scenario is None
@@ -424,7 +428,7 @@ def replay_into(source: Path, out_dir: Path, scenario: str | None = None,
         print(f"mmtele: read {y.shape[0]} ticks from {source}; now the estimators over every "
               "tick, then the analysis (a 150 s recording takes some 20 s here)",
               file=sys.stderr, flush=True)
-        rec = replay(y, sc, counters)
+        rec = replay(y, sc, counters, k_inertial)
         write_scenario(run_dir / SCENARIO, sc)
         _write_series(run_dir / TIMESERIES, rec)
         del rec
@@ -433,7 +437,7 @@ def replay_into(source: Path, out_dir: Path, scenario: str | None = None,
         if second_sc is not None:  # the estimators beside, over the same samples
             folder.add(BESIDE, BESIDE_FIGURE)
             folder.write()
-            _write_series(run_dir / BESIDE, replay(y, second_sc, second_counters))
+            _write_series(run_dir / BESIDE, replay(y, second_sc, second_counters, k_inertial))
         src = ParquetSource(run_dir / TIMESERIES)
         with warnings.catch_warnings():  # a recording has no truth: those metrics are NaN
             warnings.simplefilter("ignore", RuntimeWarning)
@@ -450,6 +454,7 @@ def replay_into(source: Path, out_dir: Path, scenario: str | None = None,
                                  "conventions": {"wrist_force": wrist_force,
                                                  "finger_side": finger_side},
                                  "phases": phases.as_dict(), "start_s": phases.start_s,
+                                 "inertial_start_s": phases.inertial_start_s,
                                  "own_clock": own_clock, "excitation": excitation,
                                  "notes": notes}
             conclude(sc, metrics)

@@ -312,7 +312,9 @@ class FlexibleEstimatorConfig(_RobustCoreConfig):
         "auto", description="remove the object's shift load -m a_y/2 from the finger force, "
         "with the inertial estimate (inertial) or the wrist sensor (wrist); auto: inertial for "
         "the robust methods, none for the thesis's")
-    n_range: tuple[float, float] = (1.0, 2.5)
+    n_range: tuple[float, float] = Field(
+        (0.5, 2.5), description="the exponent's physical range: wide enough for the soft "
+        "materials a gripper holds (a MuJoCo flexcomp's batch reference has n = 0.78-0.93)")
     step_max: float = Field(0.25, gt=0.0, description="trust region, scaled units per tick")
 
     @property

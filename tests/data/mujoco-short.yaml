@@ -12,10 +12,9 @@ operator:
   grip:
     - {start: 1 s, duration: 11 s, frequency: 0.25 Hz, amplitude: 3 mm, ramp: 1 s}
 estimation:
-  # the flexcomp departs from Hunt-Crossley by some 0.3 N RMS: with the sensor noise alone
-  # (0.02 N) the change detector, once armed, takes that for a new object (5 resets in this
-  # case, K 30 % off the reference)
-  flexible: {method: gauss_newton, n_range: [0.5, 2.5], noise: 0.3}
+  # the declared noise left at the sensor's, n_range at its default: the flexcomp departs from
+  # Hunt-Crossley by some 0.3 N RMS, and the estimator takes that residual from the data
+  flexible: {method: gauss_newton}
   inertial: {method: mass_bias, m0: 500 g}
   beside: null
 analysis:

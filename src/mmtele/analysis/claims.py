@@ -61,9 +61,11 @@ CLAIMS: tuple[Claim, ...] = (
     Claim("at_bound", "an estimate sits at its bound",
           "flexible.n_at_bound_fraction", 0.05, 0.01, "share of ticks"),
     Claim("noise_below_residual",
-          "the declared sensor noise is far below the model's residual (a change detector "
-          "built on it will fire)", "{section}.{window}.residual_rms_N", 5.0, 2.0,
-          "residual / declared noise"),
+          "the noise an estimator assumes (estimated from the data, else declared) is far "
+          "below the model's residual (a change detector built on it will fire)",
+          "{section}.{window}.residual_rms_N", 5.0, 2.0, "residual / noise assumed"),
+    Claim("reset_storm", "a change detector disarmed in a storm of resets",
+          "counters.{kind}_reset_storms", 1.0, 0.0, "storms"),
     Claim("params_refused", "the operator side refused parameter packets",
           "counters.params_refused", 0.01, 0.0, "share of packets delivered"),
 )
@@ -207,6 +209,20 @@ def declared_noise(sc: Scenario, kind: str) -> float:
     return cfg_i.noise if cfg_i.noise is not None else sc.sensors.wrist_wrench.noise[0]
 
 
+def reference_name(metrics: dict[str, Any]) -> str:
+    """What a final estimate is judged against: the truth, or for an object without
+    Hunt-Crossley parameters the batch reference fitted over the run's last window
+    (:func:`mmtele.analysis.reference_fit.fit_reference_track`)."""
+    r = metrics.get("reference")
+    if not r:
+        return "the truth"
+    track = r.get("track") or []
+    if not track:
+        return "the batch reference"
+    a, b = track[-1]["window"]
+    return f"the batch reference of the last {b - a:.0f} s"
+
+
 def _warn(code: str, message: str, metric: str, figure: Any) -> dict[str, Any]:
     return {"code": code, "message": message, "metric": metric,
             "figure": figure if _finite(figure) or isinstance(figure, dict | list) else None}
@@ -222,7 +238,7 @@ TARGET_PCT = {"K": 5.0, "B": 20.0, "n": 5.0}
 def _estimate_warnings(sc: Scenario, metrics: dict[str, Any]) -> list[dict[str, Any]]:
     out: list[dict[str, Any]] = []
     flex = metrics.get("flexible", {})
-    ref = "the batch reference" if "reference" in metrics else "the truth"
+    ref = reference_name(metrics)
     frac = flex.get("identifiable_fraction") or {}
     for p, limit in TARGET_PCT.items():
         e = flex.get(f"{p}_final_error_pct")
@@ -254,9 +270,13 @@ def _noise_warnings(sc: Scenario, metrics: dict[str, Any]) -> list[dict[str, Any
             ("inertial", "inertial.x", sc.estimation.inertial.method != "thesis")):
         if not robust:
             continue  # the thesis's RLS declares no noise and has no change detector
-        sigma = declared_noise(sc, kind)
+        counters = metrics.get("counters", {})
+        estimated = counters.get(f"{kind}_noise_estimated_N")
+        sigma = estimated if _finite(estimated) else declared_noise(sc, kind)
         if not sigma > 0.0:
             continue
+        which = ("estimated from the data at the end of the run" if _finite(estimated)
+                 else "declares")
         for w in windows(metrics, section):
             r = _get(metrics, f"{section}.{w}.residual_rms_N")
             f = judge("noise_below_residual", r / sigma if _finite(r) else None,
@@ -264,10 +284,17 @@ def _noise_warnings(sc: Scenario, metrics: dict[str, Any]) -> list[dict[str, Any
             if f.yes:
                 out.append(_warn("noise_below_residual", f"the {kind} model's residual in the "
                                  f"{w} window ({r:.3g} N RMS) is {r / sigma:.0f} times the noise "
-                                 f"its estimator declares ({sigma:.3g} N): its change detector "
-                                 "and its bounds assume the smaller; declare the noise "
-                                 f"(estimation.{kind}.noise)", f.metric, r))
+                                 f"its estimator {which} ({sigma:.3g} N): its change detector "
+                                 "and its standard deviations assume the smaller", f.metric, r))
                 break
+        storms = counters.get(f"{kind}_reset_storms")
+        if isinstance(storms, int) and storms > 0:
+            resets = counters.get(f"{kind}_resets")
+            out.append(_warn("reset_storm", f"the {kind} estimator's change detector disarmed "
+                             f"{storms} times in a storm of resets ({resets} resets in all): "
+                             "errors that large, that often, are the model's misfit, not "
+                             "changes of the object, and the detector waits for a fit",
+                             f"counters.{kind}_reset_storms", storms))
     return out
 
 

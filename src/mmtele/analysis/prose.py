@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from mmtele.analysis.claims import BY_ID, finding, windows
+from mmtele.analysis.claims import BY_ID, finding, reference_name, windows
 
 
 def _band(w: str) -> str:
@@ -70,7 +70,7 @@ def follows(metrics: dict[str, Any], section: str, label: str) -> list[str]:
 
 def parameters(metrics: dict[str, Any]) -> list[str]:
     """Whether the final K, B, n lie near their truth or reference, and converged."""
-    ref = "the batch reference" if "reference" in metrics else "the truth"
+    ref = reference_name(metrics)
     flex = metrics.get("flexible", {})
     frac = flex.get("identifiable_fraction") or {}
     out = []

@@ -23,6 +23,7 @@ it unchanged.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator
 from typing import Any
 
@@ -37,10 +38,16 @@ STRIDE = 10
 
 
 def fit_reference(src: RecordSource, w0: float, dt: float,
-                  window: tuple[float, float] | None = None) -> dict[str, Any]:
+                  window: tuple[float, float] | None = None,
+                  forgetting: float | None = None) -> dict[str, Any]:
     """The reference ``{K, B, n}``, their standard errors, the residual's RMS [N] and the share
     of the force's variation the fit follows, from the record's ``F1_true`` and ``w_true``
-    over the whole run, or over ``window`` [s] (a squeeze: where the data determine it)."""
+    over the whole run, or over ``window`` [s] (a squeeze: where the data determine it).
+
+    With ``forgetting`` (``lam`` per tick of ``dt``) each sample weighs ``lam^k``, ``k`` its
+    ticks before the window's end: the estimator's own exponential window, so that the fit is
+    the best any estimator with that memory can reach at that time, the yardstick for a contact
+    that changes during the run (the residual's figures stay unweighted)."""
     F_parts, w_parts = [], []
     r0, r1 = src.rows_between(*window) if window is not None else (0, src.n_rows)
     for blk in src.blocks(("F1_true", "w_true"), r0, r1):
@@ -58,22 +65,25 @@ def fit_reference(src: RecordSource, w0: float, dt: float,
     xdot = xdot_all[::STRIDE]
     F = F_all[::STRIDE]
     ok = np.isfinite(x) & np.isfinite(F) & np.isfinite(xdot) & (x > 1e-5) & (F > 0.1)
+    ticks_before_end = (F_all.size - 1 - np.arange(F_all.size)[::STRIDE])[ok]
     x, xdot, F = x[ok], xdot[ok], F[ok]
     if F.size < 10:
         return empty
+    sw = (np.sqrt(forgetting ** ticks_before_end) if forgetting is not None
+          else np.ones(F.size))  # the square roots of the weights
 
     def model(th: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.exp(th[0]) * x ** th[1] * (1.0 + th[2] * xdot)
 
     # a start from the log-linear fit of the static part, ln F = ln K + n ln x
     A = np.column_stack([np.ones(F.size), np.log(x)])
-    lnK, n0 = np.linalg.lstsq(A, np.log(F), rcond=None)[0]
-    res = least_squares(lambda th: model(th) - F, x0=[lnK, n0, 0.0], method="lm")
+    lnK, n0 = np.linalg.lstsq(A * sw[:, None], np.log(F) * sw, rcond=None)[0]
+    res = least_squares(lambda th: sw * (model(th) - F), x0=[lnK, n0, 0.0], method="lm")
     th = res.x
-    resid = res.fun
-    dof = max(1, F.size - 3)
+    resid = model(th) - F
+    dof = max(1.0, float(np.sum(sw**2) ** 2 / np.sum(sw**4)) - 3.0)  # the effective samples
     try:
-        cov = np.linalg.inv(res.jac.T @ res.jac) * float(resid @ resid) / dof
+        cov = np.linalg.inv(res.jac.T @ res.jac) * float(res.fun @ res.fun) / dof
         se = np.sqrt(np.maximum(np.diag(cov), 0.0))
     except np.linalg.LinAlgError:
         se = np.full(3, np.inf)
@@ -124,24 +134,70 @@ def fit_reference_with_width(src: RecordSource, w0_guess: float, dt: float,
             "w0_se": float(se[3]), "rms_N": float(np.sqrt(np.mean(res.fun ** 2)))}
 
 
-class WithReference(RecordSource):
-    """``src`` with its ``K_true``, ``B_true``, ``n_true`` columns read as the reference's
-    constants."""
+SPAN = 10.0
+"""The length [s] of each window of the reference's track (:func:`fit_reference_track`): twice
+the robust estimators' default memory (forgetting 0.9998 at 1 kHz, 5 s)."""
+WELL_FITTED = 0.05
+"""A window's fit is a reference only where its ``K`` is determined to this relative standard
+error: a held grip's window fits any point of the ridge ``ln K + n ln x``."""
 
-    def __init__(self, src: RecordSource, ref: dict[str, Any]) -> None:
+
+def fit_reference_track(src: RecordSource, w0: float, dt: float,
+                        span: float = SPAN) -> list[dict[str, Any]]:
+    """The reference fitted window by window, consecutive windows of ``span`` [s] ending at the
+    record's end (the first, if shorter than half a span, joins the next): a contact that
+    changes during the run (a flexcomp block creeping along the pads, its grasp shifting in a
+    carry) has one reference per window, not one over the run. Each entry is
+    :func:`fit_reference`'s with its ``window`` [s] and ``rows`` and whether it is
+    ``determined`` (:data:`WELL_FITTED`)."""
+    if src.n_rows == 0:
+        return []
+    t_first, t_last = float(src.load(["t"], 0, 1)[0, 0]), float(src.last(["t"])[0])
+    edges = [t_last + dt]
+    while edges[-1] - span > t_first + 0.5 * span:
+        edges.append(edges[-1] - span)
+    edges.append(t_first)
+    edges.reverse()
+    out = []
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        r = fit_reference(src, w0, dt, (a, b))
+        rel = r["K_se"] / r["K"] if np.isfinite(r["K"]) and r["K"] > 0 else math.inf
+        out.append({**r, "window": [a, b], "rows": list(src.rows_between(a, b)),
+                    "determined": bool(rel <= WELL_FITTED)})
+    return out
+
+
+class WithReference(RecordSource):
+    """``src`` with its ``K_true``, ``B_true``, ``n_true`` columns read as the reference: the
+    constants of ``ref``, or where a ``track`` is given, each row its own window's fit (NaN in a
+    window the fit does not determine, so that no metric judges an estimate against it)."""
+
+    def __init__(self, src: RecordSource, ref: dict[str, Any],
+                 track: list[dict[str, Any]] | None = None) -> None:
         self.src = src
         self.columns = src.columns
         self.n_rows = src.n_rows
         self.const = {f"{p}_true": float(ref[p]) for p in ("K", "B", "n")}
+        self.track = track or []
 
     def blocks(self, names: list[str] | tuple[str, ...], start: int = 0,
                stop: int | None = None) -> Iterator[NDArray[np.float64]]:
         names = list(names)
+        row = start
         for blk in self.src.blocks(names, start, stop):
+            rows = np.arange(row, row + blk.shape[0])
+            row += blk.shape[0]
             for i, n in enumerate(names):
-                if n in self.const:
-                    blk[:, i] = self.const[n]
+                if n not in self.const:
+                    continue
+                blk[:, i] = self.const[n]
+                for w in self.track:
+                    r0, r1 = w["rows"]
+                    inside = (rows >= r0) & (rows < r1)
+                    if inside.any():
+                        blk[inside, i] = w[n[:-5]] if w["determined"] else math.nan
             yield blk
 
 
-__all__ = ["STRIDE", "WithReference", "fit_reference"]
+__all__ = ["SPAN", "STRIDE", "WELL_FITTED", "WithReference", "fit_reference",
+           "fit_reference_track"]

@@ -397,7 +397,26 @@ def _reference_note(metrics: dict[str, Any]) -> str:
             f"(K = {r['K']:.4g} &plusmn; {r['K_se']:.2g}, B = {r['B']:.4g} &plusmn; "
             f"{r['B_se']:.2g}, n = {r['n']:.4g} &plusmn; {r['n_se']:.2g}; it follows "
             f"{_cell(r['explained_pct'], 1, ' %')} of the pad force's variation, RMS residual "
-            f"{r['rms_N']:.3f} N, from {r['samples']} samples).</p>")
+            f"{r['rms_N']:.3f} N, from {r['samples']} samples).{_drift(r)}</p>")
+
+
+def _drift(r: dict[str, Any]) -> str:
+    """The reference's own movement over the run, from its windows' fits."""
+    track = r.get("track") or []
+    n = r.get("windows_determined", 0)
+    if not track:
+        return ""
+    a, b = track[-1]["window"]
+    span = f"{b - a:.0f} s"
+    if n < 2:
+        return (f" Fitted window by window ({span} each), {n} of {len(track)} windows "
+                "determine K: the estimates are judged against the windows that do.")
+    return (f" Fitted window by window ({span} each), the contact's own K ranged "
+            f"{r['K_window_min']:.4g}-{r['K_window_max']:.4g} and n "
+            f"{r['n_window_min']:.3g}-{r['n_window_max']:.3g} over the {n} windows that "
+            f"determine them (of {len(track)}): the object's contact changed during the run, so "
+            "each tick's estimate is judged against its own window's fit and the final one "
+            "against the last window's.")
 
 
 def _kind(sc: Scenario, metrics: dict[str, Any]) -> str:

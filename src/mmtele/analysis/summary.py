@@ -7,6 +7,7 @@ white noise, and the simulator's truth are reported beside it.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -154,6 +155,18 @@ BOUND_TOL = 0.01
 """An estimate within this share of its range's width from a bound is at the bound."""
 
 
+def reference_drift(track: list[dict[str, Any]]) -> dict[str, Any]:
+    """How far the contact's own reference moved over the run: the range of ``K`` and ``n``
+    over the windows whose fit determines them, and how many there were."""
+    good = [w for w in track if w["determined"]]
+    if len(good) < 2:
+        return {"windows_determined": len(good), "K_window_min": math.nan,
+                "K_window_max": math.nan, "n_window_min": math.nan, "n_window_max": math.nan}
+    return {"windows_determined": len(good),
+            "K_window_min": min(w["K"] for w in good), "K_window_max": max(w["K"] for w in good),
+            "n_window_min": min(w["n"] for w in good), "n_window_max": max(w["n"] for w in good)}
+
+
 def _near_bound(v: NDArray[np.float64], bounds: tuple[float, float] | None) -> int:
     """Ticks at which ``v`` lies within :data:`BOUND_TOL` of the range's width of a bound."""
     if bounds is None:
@@ -197,11 +210,13 @@ def compute_metrics(
         raise LogFileError("the record has no rows to analyse")
     reference = None
     if sc.robot.backend == "mujoco":  # a flexcomp has no Hunt-Crossley truth: fit the reference
-        from mmtele.analysis.reference_fit import WithReference, fit_reference
+        from mmtele.analysis.reference_fit import WithReference, fit_reference, fit_reference_track
 
         reference = fit_reference(src, sc.object.width, sc.dt)
+        track = fit_reference_track(src, sc.object.width, sc.dt)
         if np.isfinite(reference["K"]):
-            src = WithReference(src, reference)
+            src = WithReference(src, reference, track)
+            reference["track"] = track
     band = sc.analysis.convergence_band
     starts = excitation or {k: first_excitation(sc, k) for k in ("motion", "grip")}
     t0 = starts["motion"]
@@ -419,7 +434,7 @@ def compute_metrics(
     }
     if reference is not None:
         out["reference"] = {"kind": "batch least-squares Hunt-Crossley fit over the run",
-                            **reference}
+                            **reference, **reference_drift(reference.get("track", []))}
     from mmtele.analysis.validation import validate
 
     out["validation"] = validate(src, sc)

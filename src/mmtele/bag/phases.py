@@ -12,8 +12,9 @@ read from the measurements themselves (the robot side's inputs on the tick grid,
   onset, and ``w0`` must come from the configuration.
 - **lift-off**: after the onset, the end effector has risen ``LIFT`` above its height at the
   onset. Before it the object rests on its support, and the wrist feels the support's reaction,
-  not ``m (a - g)``: the replay starts there, so the inertial model never learns from the
-  support phase.
+  not ``m (a - g)``: the inertial estimator starts there, so that it never learns from the
+  support phase, while the flexible one starts at the onset, so that it sees the closing ramp,
+  the only penetration a held grip's recording sweeps.
 - **first motion**: the end effector's speed first exceeds ``MOTION_SPEED`` (after the lift, if
   any, has come to rest): where mass convergence is measured from.
 
@@ -52,8 +53,15 @@ class Phases:
 
     @property
     def start_s(self) -> float:
-        """Where the estimators start: the lift-off if there is a support phase, else 0."""
-        return self.liftoff_s if self.liftoff_s is not None else 0.0
+        """Where the replay starts, and the flexible estimator with it: the contact onset if
+        the recording shows one, else 0."""
+        return self.contact_s if self.contact_s is not None else 0.0
+
+    @property
+    def inertial_start_s(self) -> float:
+        """Where the inertial estimator starts: the lift-off if there is a support phase, else
+        where the replay starts."""
+        return self.liftoff_s if self.liftoff_s is not None else self.start_s
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)

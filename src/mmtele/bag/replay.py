@@ -235,11 +235,13 @@ class Replayer:
     """The robot side of a scenario, fed a recording's inputs a block at a time: the same
     estimates, to the bit, as one call over the whole recording."""
 
-    def __init__(self, sc: Any) -> None:
+    def __init__(self, sc: Any, inertial_start: int = 0) -> None:
         from mmtele.simulation.builder import build_robot_side
 
         self.h = sc.dt
-        self.rs = build_robot_side(sc)
+        rs = build_robot_side(sc)
+        # the inertial estimator waits for the lift-off: before it the support bears the object
+        self.rs = rs._replace(cfg=rs.cfg._replace(inert_start=inertial_start))
         self.k = 0
 
     def feed(self, y: NDArray[np.float64], rec: NDArray[np.float64] | None = None
@@ -256,24 +258,19 @@ class Replayer:
         """What the robot side's input gate refused, by channel and kind, how many samples
         each estimator used and skipped, and how often each reset on a detected change (the
         counters a simulated run carries)."""
-        from mmtele.simulation.builder import samples_rejected
+        from mmtele.simulation.builder import estimator_counters, samples_rejected
 
-        est = self.rs.est
         return {"samples_rejected": samples_rejected(self.rs.gate),
-                "flexible_resets": int(est.flex_st1.counts[3]),
-                "inertial_resets": int(est.inert_st.counts[3]),
-                "flexible_used": int(est.flex_counts[0]),
-                "flexible_skipped": int(est.flex_counts[1]),
-                "inertial_used": [int(v) for v in est.inert_counts[:, 0]],
-                "inertial_skipped": [int(v) for v in est.inert_counts[:, 1]]}
+                **estimator_counters(self.rs)}
 
 
-def replay(y: NDArray[np.float64], sc: Any,
-           counters: dict[str, Any] | None = None) -> NDArray[np.float64]:
+def replay(y: NDArray[np.float64], sc: Any, counters: dict[str, Any] | None = None,
+           inertial_start: int = 0) -> NDArray[np.float64]:
     """Run the robot side of scenario ``sc`` over the inputs ``y``; returns the record
     ``(N, N_COLUMNS)`` (columns :data:`~mmtele.simulation.record.COLUMNS`). ``counters``, if
-    given, receives what the robot side's input gate refused, by channel and kind."""
-    r = Replayer(sc)
+    given, receives what the robot side's input gate refused, by channel and kind. The inertial
+    estimator folds in nothing before row ``inertial_start`` (a support phase)."""
+    r = Replayer(sc, inertial_start)
     rec = r.feed(y)
     if counters is not None:
         counters.update(r.counters())

@@ -122,8 +122,11 @@ def gn_width_floor(st: IRState, cfg: IRConfig, w: float, F: float) -> None:
 WW_X, WW_X2, WW_LNK, WW_N_EXP, WW_W0, WW_Z, WW_N, WW_NX, WW_LEV, WW_SIZE = range(10)
 Z_FIT = 2.0
 """With the width estimated, nothing is flagged identifiable while the window's mean of
-``(e / sigma)^2`` exceeds this: the standard deviations are the Cramer-Rao bound at the declared
-noise ``sigma``, which a fit whose errors are larger than that noise does not have. (On a MuJoCo
+``(e / sigma)^2`` exceeds this, ``sigma`` the declared noise: the standard deviations are the
+Cramer-Rao bound of a fit whose errors are the sensor's, which a fit whose high-leverage errors
+are larger than that does not have. (Judged at the noise estimated from the residual instead,
+:func:`mmtele.estimation.info_rls.ir_sigma2`, the test passes by construction: on a MuJoCo
+block a width 0.5 mm off was flagged for 2.5 s. On a MuJoCo
 block the width and ``n`` then settled together 1.7 mm and 35 % away from the batch optimum,
 with standard deviations of 10 um: a fit that was not the data's.) The mean is weighted by each
 sample's leverage, ``(x - mean x)^2``, the information it carries about the curve's shape, so
@@ -189,6 +192,45 @@ def gn_width_flags(ww: NDArray[np.float64], lam: float, x: float, z: float,
         if not _settled(ww, i, theta[j], std[j]):
             flags &= ~(1 << bit)
     return flags
+
+
+@njit(cache=True)
+def width_misfit(ww: NDArray[np.float64]) -> float:
+    """How much the width watch's leverage-weighted squared errors exceed the declared noise's:
+    ``max(1, sum(lev z) / sum(lev))`` (:data:`Z_FIT`). The width's Cramer-Rao standard deviation
+    assumes errors at the declared noise; where the high-leverage samples, those that carry the
+    width, are fitted this many times worse, the variance is that many times larger (the
+    sandwich form of the covariance, ``(J^T J)^-1 J^T diag(e^2) J (J^T J)^-1``, along the width's
+    direction). On a MuJoCo block the unscaled deviation read 0.05 mm with the width 0.46 mm
+    off."""
+    if not (ww[WW_LEV] > 0.0 and math.isfinite(ww[WW_Z])):
+        return 1.0
+    return max(1.0, ww[WW_Z] / ww[WW_LEV])
+
+
+@njit(cache=True)
+def gn_width_hold(st: IRState, ww: NDArray[np.float64]) -> None:
+    """Hold the estimated width where it is unless the penetration is excited: while the width
+    watch ``ww`` (:func:`gn_width_flags`, as of the last tick) has not yet filled
+    (:data:`WATCH_FILL`) or the penetration's recent spread is below :data:`EXCITE` of its mean,
+    ``w0``'s bounds in the projection close on its estimate, so that no step moves it; else its
+    upper bound opens (the lower is :func:`gn_width_floor`'s). A held grip determines one
+    combination of ``K``, ``n`` and ``w0``; an unmodelled force change under it (a flexcomp's
+    chatter, the block's creep) otherwise slides all three along it: from the right width the
+    estimate jumped to 74.8 mm within 50 ms of a MuJoCo block's contact, ``n`` at its bound. Call
+    it after :func:`gn_width_floor`. No-op with the width fixed."""
+    if st.theta_s.shape[0] != 4:
+        return
+    excited = False
+    if ww[WW_N] >= WATCH_FILL and ww[WW_NX] > 0.0:
+        mean = ww[WW_X] / ww[WW_NX]
+        spread = math.sqrt(max(ww[WW_X2] / ww[WW_NX] - mean * mean, 0.0))
+        excited = spread >= EXCITE * mean
+    if excited:
+        st.hi_s[3] = math.inf
+    else:
+        st.lo_s[3] = st.theta_s[3]
+        st.hi_s[3] = st.theta_s[3]
 
 
 WW_BETA = WW_W0
@@ -395,7 +437,7 @@ def flexible_states(
     n0: float,
     sigma: float,
     P0: float = 100.0,
-    n_range: tuple[float, float] = (1.0, 2.5),
+    n_range: tuple[float, float] = (0.5, 2.5),
     w0: float | None = None,
 ) -> tuple[IRState, IRState]:
     """Fresh states ``(stage 1, stage 2)`` of a robust flexible method (stage 2 is used by the

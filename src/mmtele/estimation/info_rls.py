@@ -51,12 +51,23 @@ Why this form:
   but no correction (Egardt 1979; Peterson & Narendra 1982), so noise alone does not move a
   converged estimate. (Leaving such samples out altogether would keep only the large errors and
   make the estimate noisier, not stiller.)
+- **Noise from the data.** The declared noise ``sigma`` is a prior, not a truth: the variance
+  every use of ``sigma^2`` reads (the covariance, the held directions, the dead zone, the change
+  detector) is the residual's, estimated online (:func:`ir_sigma2`) as the posterior mean of a
+  variance under a conjugate prior worth ``NOISE_PRIOR`` samples at ``sigma^2``, over the last
+  ``NOISE_SAMPLES``, each sample's squared error winsorised at ``NOISE_CLIP`` of the current
+  deviations so that an object change or a start far from the truth moves it at a bounded rate
+  (about 4 % a sample at the start, 0.2 % once the window is full) while the change detector
+  reads it. Against a model that is not the object (a MuJoCo flexcomp departs from
+  Hunt-Crossley by some 0.1-0.6 N RMS, against a pad sensor's 0.01 N) the residual's variance is
+  the noise the window's Cramer-Rao bound must assume; on mmtele's own simulator, whose contact
+  is the model, it is the sensor's and nothing moves.
 - **Change detection.** A 100-sample average of ``(e / sigma)^2`` above ``reset_threshold``
   means the errors are no longer noise: the object changed. The information is reset to the
   prior (covariance resetting; Astrom & Wittenmark 1995, sec. 11.5), and the estimate
   re-converges at the rate of fresh data instead of the forgetting's time constant.
-  The detector is **armed** only once the estimate has fitted the data: after at least
-  ``ARM_SAMPLES`` samples, with the average below ``ARM_FRACTION`` of the threshold. It starts
+  The detector is **armed** only once the estimate has fitted the data: after
+  ``ARM_SAMPLES`` samples in a row each below ``ARM_FRACTION`` of the threshold. It starts
   disarmed, so that the large errors of an estimate still converging from its initial guess are
   not read as a change: without the rule, a firm grip's first errors on a MuJoCo block fired the
   detector every few ticks, and each reset sent the estimate back to where it started (1472
@@ -65,11 +76,17 @@ Why this form:
   again while the errors stay large lets it follow the new object at the rate of fresh data
   (re-arming only on a fit made the study's stiffness step take 3.0 s to re-converge instead of
   under 2 s), while a reset every few samples of a large transient would never let the
-  information build up (an estimated width then ended 6 mm off).
+  information build up (an estimated width then ended 6 mm off). **Never into a storm:** a
+  third reset within ``STORM_SAMPLES`` (10 s) disarms the detector instead, counted as a storm
+  (``IRState.alarm[ALARM_STORMS]``), until the estimate has fitted again: resets that follow
+  each other that fast are the model's misfit, not the object's changes, and each one would
+  throw the window's information away (a double-stage estimator on a MuJoCo block reset every
+  0.5 s, its re-arming time, at the squeeze's start).
 - **Projection.** The estimate stays in the physical box ``[lo, hi]``: a parameter that a step
   would push through its bound is fixed there and the step is solved again for the others, the
   first pass of an active-set method. (Clipping alone would throw the fit away: under a held
-  grip from the thesis's guess, the step is mostly along ``n``, which hits ``n = 1`` first.)
+  grip from the thesis's guess, the step is mostly along ``n``, which hits ``n = 1`` first.) A
+  parameter at a bound is never flagged identifiable: the bound, not the data, decided it.
 
 The inner loops are hand-written for p <= 6 because numpy's per-call overhead (about 1 us per
 operation) would cost more than the arithmetic; the compiled update takes about 0.1 us.
@@ -92,15 +109,17 @@ MODE_GRADIENT = 1  # b holds this tick's Gauss-Newton gradient
 
 @njit(cache=True)
 def ir_forget(R: NDArray[np.float64], b: NDArray[np.float64], R0: NDArray[np.float64],
-              theta_s: NDArray[np.float64], lam: float) -> None:
-    """Stabilised forgetting, once per tick: ``R <- lam R + (1 - lam) R0`` and
-    ``b <- lam b + (1 - lam) R0 theta`` (the forgotten information centred on the estimate)."""
+              theta_s: NDArray[np.float64], lam: float, r0_scale: float = 1.0) -> None:
+    """Stabilised forgetting, once per tick: ``R <- lam R + (1 - lam) c R0`` and
+    ``b <- lam b + (1 - lam) c R0 theta`` (the forgotten information centred on the estimate),
+    with ``c = r0_scale`` the prior's information scaled to the noise in use (the prior variance
+    ``P0`` stays ``sigma^2 / R0`` at any ``sigma``)."""
     p = R.shape[0]
     for i in range(p):
         acc = 0.0
         for j in range(p):
-            R[i, j] = lam * R[i, j] + (1.0 - lam) * R0[i, j]
-            acc += R0[i, j] * theta_s[j]
+            R[i, j] = lam * R[i, j] + (1.0 - lam) * r0_scale * R0[i, j]
+            acc += r0_scale * R0[i, j] * theta_s[j]
         b[i] = lam * b[i] + (1.0 - lam) * acc
 
 
@@ -199,6 +218,7 @@ def ir_step(
     normal_equations: bool = True,
     step_max: float = math.inf,
     tol_step: float = -1.0,
+    sigma2_var: float = -1.0,
 ) -> bool:
     """Flag identifiability from ``sigma^2 R^-1``, step along the determined eigen-directions of
     ``R`` (toward the solution of ``R theta = b``, or by ``R^-1 b`` with ``b`` a gradient when
@@ -234,7 +254,7 @@ def ir_step(
         acc = 0.0
         for i in range(p):
             acc += V[j, i] * V[j, i] / w[i]
-        var_s[j] = sigma2 * acc  # C = sigma^2 V diag(1/w) V^T
+        var_s[j] = (sigma2 if sigma2_var < 0.0 else sigma2_var) * acc  # C = s^2 V diag(1/w) V^T
         ref = max(abs(theta_s[j]), 1.0)  # scaled: s_j is the parameter's natural size
         flags[j] = FLAG_IDENTIFIABLE if math.sqrt(var_s[j]) <= tol * ref else 0
     ts = tol if tol_step < 0.0 else tol_step
@@ -285,6 +305,8 @@ def ir_step(
     shrink = step_max / big if big > step_max else 1.0  # trust region
     for k in range(p):
         theta_s[k] = min(max(theta_s[k] + shrink * d[k], lo_s[k]), hi_s[k])  # projection
+        if theta_s[k] <= lo_s[k] or theta_s[k] >= hi_s[k]:
+            flags[k] = 0  # at its bound: the bound, not the data, holds it there
     return True
 
 class IRState(NamedTuple):
@@ -301,14 +323,30 @@ class IRState(NamedTuple):
     var_s: NDArray[np.float64]  # (p,) scaled marginal variances
     phi_s: NDArray[np.float64]  # (p,) scratch
     counts: NDArray[np.int64]  # [samples used, samples skipped, tick open, resets]
-    alarm: NDArray[np.float64]  # (3,) ALARM_*: the detector's average, armed, samples since
+    alarm: NDArray[np.float64]  # (N_ALARM,) ALARM_*: the detector's and the noise's state
     mode: NDArray[np.int64]  # (1,) MODE_LINEAR or MODE_GRADIENT
 
 
-ALARM_MEAN, ALARM_ARMED, ALARM_SINCE = 0, 1, 2
+(ALARM_MEAN, ALARM_ARMED, ALARM_SINCE, ALARM_E2, ALARM_W, ALARM_PREV, ALARM_STORMS,
+ ALARM_FIT) = range(8)
+N_ALARM = 8
 """In ``IRState.alarm``: the short average of ``(e / sigma)^2``; the detector's state (0.0 not
-yet armed, 1.0 armed, 2.0 re-converging after a reset); the samples since the start or the last
-reset."""
+yet armed, 1.0 armed, 2.0 re-converging after a reset, 3.0 disarmed by a storm); the samples
+since the start or the last reset; the noise's weighted sum of squared errors and its weight
+(:func:`ir_sigma2`); the samples since the reset before the last (the storm rule); the
+storms; the samples in a row whose ``(e / sigma)^2`` was below ``ARM_FRACTION`` of the
+threshold (the arming rule)."""
+NOISE_PRIOR = 200.0
+"""The declared noise's weight in the noise estimate [samples]: 0.2 s at 1 kHz."""
+NOISE_SAMPLES = 5000.0
+"""The noise estimate's memory [samples]: the default flexible forgetting's window, 5 s."""
+NOISE_CLIP = 3.0
+"""Each squared error enters the noise estimate at most ``NOISE_CLIP^2`` times the current
+variance; :data:`NOISE_CONSISTENCY` makes the winsorised mean unbiased for Gaussian errors."""
+NOISE_CONSISTENCY = 0.9707
+"""``E[min(z^2, 9)]`` for a standard normal ``z``."""
+STORM_SAMPLES = 10000.0
+"""The storm rule's memory [samples]: 10 s at 1 kHz. A third reset within it is a storm."""
 ARM_SAMPLES = 100
 """Samples after the start before the change detector may arm, and between two resets (the
 average's length)."""
@@ -316,8 +354,20 @@ REARM_SAMPLES = 500
 """After a reset the detector re-arms once the estimate has fitted again, or after this many
 samples if it has not (0.5 s at 1 kHz)."""
 ARM_FRACTION = 0.1
-"""The detector arms when the average falls below this fraction of ``reset_threshold`` (at the
-default 100: errors within about 3 sigma RMS), once the estimate has fitted the data."""
+"""The detector arms once ``ARM_SAMPLES`` samples in a row have had ``(e / sigma)^2`` below this
+fraction of ``reset_threshold`` (at the default 100: errors within about 3 sigma): the estimate
+has fitted the data. (An average would carry the first errors from the initial guess, some
+1e4 times the threshold, for most of a second.)"""
+
+
+HOLD_DECLARED, HOLD_DATA, HOLD_DATA_ARMED = 0, 1, 2
+"""The noise at which ``ir_step`` judges a direction determined (``IRConfig.hold``): the
+declared one, the data's (:func:`ir_sigma2`), or the data's once the change detector has armed
+(the estimate has fitted the data) and the declared before. The last is for an estimator whose
+information at its initial guess is small (Gauss-Newton in ``ln K``, whose Jacobian is the
+predicted force): held at the data's noise from the start, the guess's misfit, read as noise,
+held it at its guess; held at the declared noise after it has fitted, a MuJoCo block's
+unmodelled force under a held grip slid ``K`` and ``n`` along their ridge to ``n``'s bound."""
 
 
 class IRConfig(NamedTuple):
@@ -328,6 +378,7 @@ class IRConfig(NamedTuple):
     step_max: float = math.inf  # largest step per tick of any scaled parameter
     tol_step: float = 0.5  # directions known worse than this (scaled std) are held
     reset_threshold: float = math.inf  # mean normalised squared error that signals a change
+    hold: int = 0  # the noise directions are held at: HOLD_DECLARED, HOLD_DATA, HOLD_DATA_ARMED
 
 
 def ir_state(
@@ -349,7 +400,13 @@ def ir_state(
                    lo_s=np.asarray(lo, float) / s, hi_s=np.asarray(hi, float) / s,
                    flags=np.zeros(p, np.int64), var_s=np.full(p, np.inf), phi_s=np.zeros(p),
                    counts=np.zeros(4, np.int64), mode=np.array([mode], np.int64),
-                   alarm=np.zeros(3))
+                   alarm=_alarm0())
+
+
+def _alarm0() -> NDArray[np.float64]:
+    al = np.zeros(N_ALARM)
+    al[ALARM_PREV] = np.inf  # no reset yet
+    return al
 
 
 @njit(cache=True)
@@ -363,10 +420,39 @@ def ir_reset(st: IRState) -> None:
             st.R[i, j] = st.R0[i, j]
             acc += st.R0[i, j] * st.theta_s[j]
         st.b[i] = acc if st.mode[0] == MODE_LINEAR else 0.0
+    st.alarm[ALARM_PREV] = st.alarm[ALARM_SINCE] if st.counts[3] > 0 else math.inf
     st.alarm[ALARM_MEAN] = 0.0
     st.alarm[ALARM_SINCE] = 0.0
+    st.alarm[ALARM_FIT] = 0.0
     st.alarm[ALARM_ARMED] = 2.0  # re-converging: armed again once fitted, or after REARM_SAMPLES
     st.counts[3] += 1
+
+
+@njit(cache=True)
+def ir_sigma2(st: IRState, cfg: IRConfig) -> float:
+    """The residual's variance [unit of y ^2] estimated from the data: the declared
+    ``cfg.sigma2`` worth :data:`NOISE_PRIOR` samples, and the window's winsorised squared
+    errors."""
+    al = st.alarm
+    return (NOISE_PRIOR * cfg.sigma2 + al[ALARM_E2]) / (NOISE_PRIOR + al[ALARM_W])
+
+
+@njit(cache=True)
+def ir_hold_sigma2(st: IRState, cfg: IRConfig, s2: float) -> float:
+    """The noise variance at which directions are judged determined (:data:`HOLD_DATA_ARMED`),
+    given the data's ``s2``."""
+    if cfg.hold == HOLD_DATA or (cfg.hold == HOLD_DATA_ARMED and st.alarm[ALARM_ARMED] == 1.0):
+        return s2
+    return cfg.sigma2
+
+
+@njit(cache=True)
+def _noise_add(st: IRState, s2: float, e: float) -> None:
+    """Fold one a-priori error ``e`` into the noise estimate, given its current ``s2``."""
+    al = st.alarm
+    ln = 1.0 - 1.0 / NOISE_SAMPLES
+    al[ALARM_E2] = ln * al[ALARM_E2] + min(e * e, NOISE_CLIP * NOISE_CLIP * s2) / NOISE_CONSISTENCY
+    al[ALARM_W] = ln * al[ALARM_W] + 1.0
 
 
 @njit(cache=True)
@@ -381,22 +467,31 @@ def ir_add(st: IRState, cfg: IRConfig, e: float) -> None:
     """Add one sample whose scaled regressor is in ``st.phi_s`` and whose a-priori error at the
     current estimate is ``e`` (its pseudo-measurement is ``e + phi_s^T theta_s``)."""
     # change detection: a short average of (e / sigma)^2 far above 1 means the object changed,
-    # not the noise; the information is then reset to the prior so the estimate re-converges
-    z = e * e / cfg.sigma2
+    # not the noise; the information is then reset to the prior so the estimate re-converges.
+    # sigma^2 is the residual's, from the data (ir_sigma2), read before this sample enters it
+    s2 = ir_sigma2(st, cfg)
+    _noise_add(st, s2, e)
+    z = e * e / s2
     al = st.alarm
     al[ALARM_MEAN] = 0.99 * al[ALARM_MEAN] + 0.01 * min(z, 1e6)
     al[ALARM_SINCE] += 1.0
-    if al[ALARM_ARMED] != 1.0 and al[ALARM_SINCE] >= ARM_SAMPLES and \
-            al[ALARM_MEAN] < ARM_FRACTION * cfg.reset_threshold:
+    al[ALARM_PREV] += 1.0
+    al[ALARM_FIT] = al[ALARM_FIT] + 1.0 if z < ARM_FRACTION * cfg.reset_threshold else 0.0
+    if al[ALARM_ARMED] != 1.0 and al[ALARM_FIT] >= ARM_SAMPLES:
         al[ALARM_ARMED] = 1.0  # the estimate has fitted the data: a change can now be seen
+        al[ALARM_MEAN] = min(al[ALARM_MEAN], 1.0)  # the fit's, not the start's
     elif al[ALARM_ARMED] == 2.0 and al[ALARM_SINCE] >= REARM_SAMPLES:
         al[ALARM_ARMED] = 1.0  # a reset's re-convergence has had its time
     if al[ALARM_ARMED] == 1.0 and al[ALARM_MEAN] > cfg.reset_threshold:
-        ir_reset(st)
-    if abs(e) < cfg.dead_zone * math.sqrt(cfg.sigma2):
+        if al[ALARM_PREV] < STORM_SAMPLES:  # a third reset within 10 s of the one before last:
+            al[ALARM_ARMED] = 3.0  # the model's misfit; disarmed until the estimate fits again
+            al[ALARM_STORMS] += 1.0
+        else:
+            ir_reset(st)
+    if abs(e) < cfg.dead_zone * math.sqrt(s2):
         e = 0.0  # dead zone: the sample's information counts, its correction does not
     if st.counts[2] == 0:
-        ir_forget(st.R, st.b, st.R0, st.theta_s, cfg.lam)
+        ir_forget(st.R, st.b, st.R0, st.theta_s, cfg.lam, ir_hold_sigma2(st, cfg, s2) / cfg.sigma2)
         if st.mode[0] == MODE_GRADIENT:
             st.b[:] = 0.0  # the gradient starts afresh each tick
         st.counts[2] = 1
@@ -413,8 +508,9 @@ def ir_end(st: IRState, cfg: IRConfig) -> None:
     """End a tick: flag, step, project (nothing if no sample was added)."""
     if st.counts[2] == 0:
         return
-    ir_step(st.theta_s, st.R, st.b, cfg.sigma2, cfg.tol, st.lo_s, st.hi_s, st.flags, st.var_s,
-            st.mode[0] == MODE_LINEAR, cfg.step_max, cfg.tol_step)
+    s2 = ir_sigma2(st, cfg)
+    ir_step(st.theta_s, st.R, st.b, ir_hold_sigma2(st, cfg, s2), cfg.tol, st.lo_s, st.hi_s,
+            st.flags, st.var_s, st.mode[0] == MODE_LINEAR, cfg.step_max, cfg.tol_step, s2)
 
 
 @njit(cache=True)

@@ -46,12 +46,14 @@ from mmtele.estimation.flexible_robust import (
     gn_width,
     gn_width_flags,
     gn_width_floor,
+    gn_width_hold,
     gn_width_std,
     robust_flexible_confidence,
     robust_flexible_physical,
     robust_flexible_predict,
     robust_flexible_step,
     settled_flags,
+    width_misfit,
 )
 from mmtele.estimation.inertial import (
     INERT_THESIS,
@@ -150,6 +152,7 @@ class RobotSideConfig(NamedTuple):
     inert_cfg: IRConfig
     accel_gate: float  # mass_bias: accelerations below this are taken as zero [m/s^2]
     shift_compensation: int  # SHIFT_NONE, SHIFT_WRIST or SHIFT_INERTIAL
+    inert_start: int = 0  # ticks before which the inertial estimator predicts only (a support)
 
 
 @njit(cache=True)
@@ -219,6 +222,7 @@ def robot_side_tick(
     F1 = f_all[3] if matched else y_filt[S_F1]
     if fm == FLEX_GAUSS_NEWTON:  # an estimated width stays above the grip while in contact
         gn_width_floor(est.flex_st1, cfg.flex_cfg1, w_used, F1)
+        gn_width_hold(est.flex_st1, est.width_watch)  # and moves only while it is excited
     w0 = cfg.flex_w0 if fm != FLEX_GAUSS_NEWTON else gn_width(est.flex_st1, cfg.flex_w0)
     x_pen = 0.5 * (w0 - w_used)
     xdot_pen = -0.5 * d_filt[3]
@@ -262,6 +266,7 @@ def robot_side_tick(
             e = F1 - out[RobotOut.F1_HAT]  # the a-priori error, normalised by the noise
             flags = gn_width_flags(est.width_watch, cfg.flex_cfg1.lam, x_pen,
                                    e * e / cfg.flex_cfg1.sigma2, ww_theta, ww_std, flags)
+            std_w0 *= math.sqrt(width_misfit(est.width_watch))  # the misfit's, not the sensor's
         elif K > 0.0:  # the width known: each bit needs its estimate settled
             ww_theta = est.width_watch[WW_SIZE:WW_SIZE + 3]
             ww_std = est.width_watch[WW_SIZE + 3:WW_SIZE + 6]
@@ -275,8 +280,9 @@ def robot_side_tick(
     if cfg.inert_method == INERT_THESIS:
         for i in range(3):
             out[RobotOut.F_WRIST_HAT + i] = est.inert_m[i] * (a_f[i] - est.g_W[i])
-        thesis_inertial_step(est.inert_m, est.inert_P, est.inert_counts, a_f, f_filt,
-                             est.g_W, cfg.inert_lam)
+        if k >= cfg.inert_start:
+            thesis_inertial_step(est.inert_m, est.inert_P, est.inert_counts, a_f, f_filt,
+                                 est.g_W, cfg.inert_lam)
         for i in range(3):
             out[RobotOut.M + i] = est.inert_m[i]
             out[RobotOut.BIAS + i] = 0.0
@@ -285,7 +291,8 @@ def robot_side_tick(
     else:
         st = est.inert_st
         mass_bias_predict(st, a_f, est.g_W, out[RobotOut.F_WRIST_HAT:RobotOut.F_WRIST_HAT + 3])
-        used = mass_bias_step(st, cfg.inert_cfg, a_f, f_filt, est.g_W, cfg.accel_gate)
+        used = (mass_bias_step(st, cfg.inert_cfg, a_f, f_filt, est.g_W, cfg.accel_gate)
+                if k >= cfg.inert_start else 0)
         for i in range(3):
             est.inert_counts[i, 0 if i < used else 1] += 1
             out[RobotOut.M + i] = st.theta_s[0] * st.s[0]

@@ -58,6 +58,8 @@ from mmtele.channel.policy import N_WATCHED, SendPolicy, send_state
 from mmtele.channel.receiver import RxState, rx_counts, rx_state
 from mmtele.estimation.flexible import thesis_flexible_theta0
 from mmtele.estimation.flexible_robust import (
+    FLEX_DOUBLE_STAGE,
+    FLEX_GAUSS_NEWTON,
     FLEX_METHODS,
     FLEX_THESIS,
     WW_SIZE,
@@ -65,7 +67,14 @@ from mmtele.estimation.flexible_robust import (
     flexible_states,
 )
 from mmtele.estimation.inertial import INERT_METHODS, mass_bias_state
-from mmtele.estimation.info_rls import IRConfig
+from mmtele.estimation.info_rls import (
+    ALARM_STORMS,
+    HOLD_DATA,
+    HOLD_DATA_ARMED,
+    HOLD_DECLARED,
+    IRConfig,
+    ir_sigma2,
+)
 from mmtele.models.contact import CONTACT_MODELS
 from mmtele.models.inertial import GRAVITY_W
 from mmtele.operator.coupling import CouplingParams, Rendered, rendered_init
@@ -205,6 +214,28 @@ def build_sim_robot(sc: Scenario) -> SimRobot:
                     u=np.zeros(N_SENSOR))
 
 
+def estimator_counters(rs: RobotSide) -> dict[str, Any]:
+    """How many samples each estimator used and skipped, how often each reset on a detected
+    change and how often its detector disarmed in a storm of resets, and the residual's standard
+    deviation each estimated from the data at the end (:func:`mmtele.estimation.info_rls.ir_sigma2`;
+    [N]), beside the noise it declared."""
+    est, cfg = rs.est, rs.cfg
+    return {
+        "flexible_resets": int(est.flex_st1.counts[3]),
+        "inertial_resets": int(est.inert_st.counts[3]),
+        "flexible_reset_storms": int(est.flex_st1.alarm[ALARM_STORMS]),
+        "inertial_reset_storms": int(est.inert_st.alarm[ALARM_STORMS]),
+        "flexible_noise_estimated_N": math.sqrt(ir_sigma2(est.flex_st1, cfg.flex_cfg1)),
+        "flexible_noise_declared_N": math.sqrt(cfg.flex_cfg1.sigma2),
+        "inertial_noise_estimated_N": math.sqrt(ir_sigma2(est.inert_st, cfg.inert_cfg)),
+        "inertial_noise_declared_N": math.sqrt(cfg.inert_cfg.sigma2),
+        "flexible_used": int(est.flex_counts[0]),
+        "flexible_skipped": int(est.flex_counts[1]),
+        "inertial_used": [int(v) for v in est.inert_counts[:, 0]],
+        "inertial_skipped": [int(v) for v in est.inert_counts[:, 1]],
+    }
+
+
 def build_robot_side(sc: Scenario) -> RobotSide:
     """The robot side: its controller, input gate, filters, estimators and send policy."""
     h = sc.dt
@@ -238,19 +269,35 @@ def build_robot_side(sc: Scenario) -> RobotSide:
         width_watch=np.zeros(WW_SIZE + 6),
     )
 
-    def core(c: Any, lam: float, sigma: float, step_max: float,
-             detect: bool = True) -> IRConfig:
+    def core(c: Any, lam: float, sigma: float, step_max: float, detect: bool = True,
+             hold: int = HOLD_DECLARED) -> IRConfig:
         return IRConfig(lam=lam, sigma2=sigma * sigma, tol=c.tol, dead_zone=c.dead_zone,
                         step_max=step_max, tol_step=c.tol_step,
-                        reset_threshold=c.reset_threshold if detect else np.inf)
+                        reset_threshold=c.reset_threshold if detect else np.inf, hold=hold)
+    # Gauss-Newton holds its directions at the data's noise once it has fitted, at the declared
+    # before (info_rls.HOLD_DATA_ARMED): at the declared, a MuJoCo block's unmodelled force
+    # under a held grip slid K and n along their ridge to n's bound. With the width estimated
+    # it holds at the declared: a wrong width's misfit, read as noise, held the width (from
+    # 52 mm, 3 mm off after 25 s of squeezing on the native plant, against 0.1 mm). The double
+    # stage holds at the data's: its stages' information is large from the first samples, and
+    # at the declared noise its second stage slid along the ridge (K +127 % on a MuJoCo
+    # block). The inertial estimator and Kelvin-Voigt hold as they did: at the data's,
+    # mass_bias's bias prior of 0.1 N weakened and the mass left its 1 % band by 6 % in a
+    # MuJoCo carry.
+    flex_hold = {FLEX_DOUBLE_STAGE: HOLD_DATA,
+                 FLEX_GAUSS_NEWTON: HOLD_DECLARED if fe.refine_width else HOLD_DATA_ARMED}.get(
+        flex_method, HOLD_DECLARED)
     cfg = RobotSideConfig(
         h=h, flex_lam=fe.forgetting, flex_w0=w0, inert_lam=ie.forgetting,
         force_stages=sc.signals.force_stages, flex_method=flex_method,
         inert_method=INERT_METHODS[ie.method],
-        flex_cfg1=core(fe, fe.forgetting, sigma_f, fe.step_max),
+        flex_cfg1=core(fe, fe.forgetting, sigma_f, fe.step_max, hold=flex_hold),
         # stage 2 of double_stage regresses ln F, whose residual mixes noise and the model's
-        # curvature: stage 1, on F itself, does the change detection for both
-        flex_cfg2=core(fe, fe.forgetting, sigma_f / 10.0, fe.step_max, detect=False),
+        # curvature: stage 1, on F itself, does the change detection for both. Its declared
+        # noise, the relative force noise at 10 N, is a prior only: held at it, on a MuJoCo
+        # block, stage 2 slid along ln K + n ln x and ended K +127 % off
+        flex_cfg2=core(fe, fe.forgetting, sigma_f / 10.0, fe.step_max, detect=False,
+                       hold=flex_hold),
         inert_cfg=core(ie, ie.forgetting, sigma_i, np.inf),
         accel_gate=ie.accel_gate, shift_compensation=SHIFT_METHODS[fe.shift_compensation_used],
     )
@@ -455,16 +502,10 @@ class Simulation:
     def counters(self) -> dict[str, Any]:
         """Counts of what the blocks skipped, dropped or clipped."""
         rs, ch = self.robot_side, self.channel
-        est = rs.est
         return {
             "flexible_method": self.scenario.estimation.flexible.method,
             "inertial_method": self.scenario.estimation.inertial.method,
-            "flexible_resets": int(est.flex_st1.counts[3]),
-            "inertial_resets": int(est.inert_st.counts[3]),
-            "flexible_used": int(est.flex_counts[0]),
-            "flexible_skipped": int(est.flex_counts[1]),
-            "inertial_used": [int(v) for v in est.inert_counts[:, 0]],
-            "inertial_skipped": [int(v) for v in est.inert_counts[:, 1]],
+            **estimator_counters(rs),
             "commands_dropped": _refused(ch.rx_cmd),
             "params_dropped": _refused(ch.rx_par),
             "params_refused": refused_by_reason(ch.rx_par),

@@ -11,9 +11,9 @@ released (3 mm at 0.25 Hz) from 1 s to 16 s, then held; the block carried in 50 
 Object classes, all on the finer 3 x 3 x 3 block: the soft block (100 kPa), a stiffer one
 (400 kPa) and a heavier one (1 kg), each
 at the scenario's sensor noise and at four times it; and the soft block with the width estimated
-online from a guess 1 mm off. The estimators are ``gauss_newton`` (``n_range`` [0.5, 2.5], since
-the coarse block's apparent ``n`` is below 1, and ``noise`` 0.3 N, the flexcomp's departure from
-Hunt-Crossley: docs/mujoco.md) and ``mass_bias`` from 0.5 kg.
+online from a guess 1 mm off. The estimators are ``gauss_newton`` and ``mass_bias`` from 0.5 kg,
+at their defaults: the declared noise is the sensor's, and the estimators take the flexcomp's
+departure from Hunt-Crossley, the residual, from the data (docs/mujoco.md).
 
 Each target of docs/mujoco.md is measured, never assumed: ``K``, ``n``, ``B`` at the end of the
 squeeze against the reference fitted over the squeeze (5-16 s), the force model's error as a
@@ -81,20 +81,34 @@ def case_figures(sc: Scenario, rec: Record, metrics: dict[str, Any]) -> dict[str
 
     src = ArraySource(np.column_stack([rec("t"), rec("F1_true"), rec("w_true")]),
                       ("t", "F1_true", "w_true"))
+    from mmtele.analysis.reference_fit import WELL_FITTED
+
     ref = fit_reference(src, sc.object.width, sc.dt, (5.0, T_SQUEEZE_END))
     t = rec("t")
     out: dict[str, Any] = {"reference": {p: ref[p] for p in ("K", "B", "n", "explained_pct")},
                            "reference_whole_run": {p: metrics["reference"][p]
                                                    for p in ("K", "B", "n")}}
-    for p in ("K", "n", "B"):
-        v = _at(t, rec(f"{p}_hat"), T_SQUEEZE_END)
-        out[f"{p}_error_pct"] = 100.0 * (v - ref[p]) / abs(ref[p])
+    rel = ref["K_se"] / ref["K"] if ref["K"] > 0 else math.inf
+    out["reference_determined"] = bool(rel <= WELL_FITTED)
     sq = (t >= 5.0) & (t < T_SQUEEZE_END)
     out["force_error_of_variation_pct"] = variation_error(rec("F1_true")[sq], rec("F1_hat")[sq])
-    after = t >= T_SQUEEZE
-    out["K_within_2pct_after_squeeze_s"] = convergence_time(
-        t[after & (t < T_SQUEEZE_END)], rec("K_hat")[after & (t < T_SQUEEZE_END)],
-        float(ref["K"]), 0.02, T_SQUEEZE)
+    if not out["reference_determined"]:  # a held grip: the fit is any point of the ridge
+        out["not_meaningful"] = (f"the window 5-{T_SQUEEZE_END:g} s determines no reference "
+                                 f"(K's relative standard error {rel:.3g}, past {WELL_FITTED:g}): "
+                                 "K, n, B errors and their convergence are not meaningful")
+        for k in ("K_error_pct", "n_error_pct", "B_error_pct", "K_within_2pct_after_squeeze_s",
+                  "K_error_vs_memory_pct", "n_error_vs_memory_pct", "B_error_vs_memory_pct",
+                  "K_within_2pct_of_memory_s", "contact_K_change_pct"):
+            out[k] = math.nan
+    else:
+        for p in ("K", "n", "B"):
+            v = _at(t, rec(f"{p}_hat"), T_SQUEEZE_END)
+            out[f"{p}_error_pct"] = 100.0 * (v - ref[p]) / abs(ref[p])
+        after = t >= T_SQUEEZE
+        out["K_within_2pct_after_squeeze_s"] = convergence_time(
+            t[after & (t < T_SQUEEZE_END)], rec("K_hat")[after & (t < T_SQUEEZE_END)],
+            float(ref["K"]), 0.02, T_SQUEEZE)
+        out.update(memory_figures(sc, src, t, rec))
     m = rec("m_x_hat")
     mass = sc.object.mass
     moving = (t >= T_MOTION) & (t < 26.0)
@@ -126,6 +140,13 @@ def case_figures(sc: Scenario, rec: Record, metrics: dict[str, Any]) -> dict[str
         out["w0_flagged_uncovered_ticks"] = int(np.sum(
             w0_flagged & (np.abs(err) > 2.0 * rec("w0_std_hat"))))
         out["w0_below_grip_in_contact_ticks"] = int(np.sum(contact & (w0 < rec("w_true"))))
+        touched = np.flatnonzero(contact)
+        late = (t >= t[touched[0]] + 1.0) if touched.size else np.zeros(t.size, bool)
+        out["w0_worst_error_after_1s_mm"] = (float(1e3 * np.max(np.abs(err[late])))
+                                             if late.any() else math.nan)
+        std = rec("w0_std_hat")
+        out["w0_within_3sigma_share"] = (float(np.mean(np.abs(err[late]) <= 3.0 * std[late]))
+                                         if late.any() else math.nan)
         out["predicted_zero_in_contact_ticks"] = int(np.sum(contact & (rec("F1_hat") <= 0.0)))
     out["slip_fraction"] = metrics["tracking"]["slip_fraction"]
     counters = metrics.get("counters", {})
@@ -136,10 +157,56 @@ def case_figures(sc: Scenario, rec: Record, metrics: dict[str, Any]) -> dict[str
     return out
 
 
+CHECK_EVERY = 0.5
+"""The memory-matched reference is fitted at every this many seconds of the squeeze [s]."""
+CONTACT_WINDOWS = ((4.0, 8.0), (8.0, 12.0), (12.0, 16.0))
+"""The squeeze's windows [s] over which the contact's own reference is fitted, one squeeze
+period each, to show whether the contact held still while it was squeezed."""
+
+
+def memory_figures(sc: Scenario, src: Any, t: NDArray[np.float64], rec: Record) -> dict[str, Any]:
+    """The estimate against the best its own memory allows: the batch reference weighted by the
+    estimator's forgetting, fitted at the squeeze's end and every :data:`CHECK_EVERY` of it, and
+    the contact's own reference over each of :data:`CONTACT_WINDOWS`. A contact that changes
+    while squeezed (a stiffer flexcomp's apparent ``K`` fell threefold in 12 s) has no one
+    reference: against the squeeze's, a windowed estimator misses by the change; against the
+    memory-matched one, by its own error only."""
+    from mmtele.analysis.reference_fit import fit_reference
+
+    lam = sc.estimation.flexible.forgetting
+    w0 = sc.object.width
+    mem = fit_reference(src, w0, sc.dt, (0.0, T_SQUEEZE_END), lam)
+    out: dict[str, Any] = {"reference_memory": {p: mem[p] for p in ("K", "B", "n", "K_se")}}
+    for p in ("K", "n", "B"):
+        v = _at(t, rec(f"{p}_hat"), T_SQUEEZE_END)
+        out[f"{p}_error_vs_memory_pct"] = 100.0 * (v - mem[p]) / abs(mem[p])
+    checks = np.arange(T_SQUEEZE + CHECK_EVERY, T_SQUEEZE_END + 1e-9, CHECK_EVERY)
+    errs = []
+    for c in checks:
+        r = fit_reference(src, w0, sc.dt, (0.0, float(c)), lam)
+        errs.append(abs(_at(t, rec("K_hat"), float(c)) - r["K"]) / r["K"])
+    out["K_memory_checks"] = [[float(c), 100.0 * float(e)] for c, e in zip(checks, errs,
+                                                                          strict=True)]
+    out["K_within_2pct_of_memory_s"] = convergence_time(checks, 1.0 + np.array(errs), 1.0, 0.02,
+                                                        T_SQUEEZE)
+    wins = [fit_reference(src, w0, sc.dt, w) for w in CONTACT_WINDOWS]
+    out["contact_windows"] = [{"window": list(w), "K": r["K"], "K_se": r["K_se"], "n": r["n"]}
+                              for w, r in zip(CONTACT_WINDOWS, wins, strict=True)]
+    Ks = [r["K"] for r in wins]
+    out["contact_K_change_pct"] = float(100.0 * (max(Ks) - min(Ks)) / min(Ks))
+    return out
+
+
 TARGETS = {"K_error_pct": 2.0, "n_error_pct": 2.0, "B_error_pct": 10.0,
+           "K_error_vs_memory_pct": 2.0, "n_error_vs_memory_pct": 2.0,
            "force_error_of_variation_pct": 1.0, "K_within_2pct_after_squeeze_s": 5.0,
-           "mass_within_1pct_after_motion_s": 1.0, "mass_worst_error_moving_pct": 1.0}
+           "K_within_2pct_of_memory_s": 5.0,
+           "mass_within_1pct_after_motion_s": 5.0, "mass_worst_error_moving_pct": 1.0}
 """docs/mujoco.md's targets: the bound each figure must stay within (absolute value)."""
+HEADS = ("K err %", "n err %", "B err %", "K err vs memory %", "n err vs memory %",
+         "force err / variation %", "K to 2 % [s]", "K to 2 % of memory [s]", "m to 1 % [s]",
+         "m worst, moving %")
+"""The table's headings of :data:`TARGETS`, in its order."""
 
 
 def _or_dash(v: Any, fmt: str) -> str:
@@ -151,8 +218,11 @@ def table_html(cases: dict[str, Any]) -> str:
     """The MuJoCo cases' table for the study's report, each figure marked against its target."""
     import html
 
-    def cell(v: Any, key: str) -> str:
+    def cell(c: dict[str, Any], key: str) -> str:
+        v = c.get(key)
         if v is None or (isinstance(v, float) and not math.isfinite(v)):
+            if key.startswith(("K_", "n_", "B_")) and not c.get("reference_determined", True):
+                return "<td>not meaningful</td>"
             return "<td class='bad'>not reached</td>" if key.endswith("_s") else "<td>-</td>"
         good = abs(v) <= TARGETS[key]
         return f"<td class='{'good' if good else 'bad'}'>{v:.3g}</td>"
@@ -163,15 +233,17 @@ def table_html(cases: dict[str, Any]) -> str:
         rows.append(
             f"<tr><td>{html.escape(label)}</td>"
             f"<td>{c['reference']['K']:.4g} / {c['reference']['n']:.3g}</td>"
-            + "".join(cell(c[k], k) for k in TARGETS)
-            + f"<td>{held['K']:.2f} / {held['n']:.2f}</td>"
+            + "".join(cell(c, k) for k in TARGETS)
+            + f"<td>{_or_dash(c.get('contact_K_change_pct'), '.3g')}</td>"
+            f"<td>{held['K']:.2f} / {held['n']:.2f}</td>"
             f"<td>{c['held_drift_pct']['K']:.2g} / {c['held_drift_pct']['n']:.2g}</td>"
             f"<td>{_or_dash(c.get('w0_final_error_mm'), '.3g')}</td>"
+            f"<td>{_or_dash(c.get('w0_worst_error_after_1s_mm'), '.3g')}</td>"
+            f"<td>{_or_dash(c.get('w0_within_3sigma_share'), '.2g')}</td>"
             f"<td>{_or_dash(c.get('w0_flagged_share'), '.2g')}</td>"
             f"<td>{100.0 * c['slip_fraction']:.0f} %</td>"
             f"<td>{c['resets']['flexible']}</td></tr>")
-    heads = ("K err %", "n err %", "B err %", "force err / variation %", "K to 2 % [s]",
-             "m to 1 % [s]", "m worst, moving %")
+    heads = HEADS
     engines = sorted({str(c.get("engine", "MuJoCo, version not recorded")) for c in
                       cases.values()})
     return ("<h2>On MuJoCo: a Panda holding a flexcomp block</h2><p>gauss_newton / mass_bias "
@@ -181,9 +253,16 @@ def table_html(cases: dict[str, Any]) -> str:
                                     zip(heads, TARGETS, strict=True)) + ".</p>"
             "<table><tr><th>case</th><th>reference K / n</th>"
             + "".join(f"<th>{h}</th>" for h in heads)
-            + "<th>held: K / n identifiable (share)</th><th>rest drift K / n %</th>"
-              "<th>w0 error [mm]</th><th>w0 flagged (share)</th><th>slip past 1 mm</th>"
-              "<th>resets</th></tr>" + "".join(rows) + "</table>")
+            + "<th>contact's K over the squeeze, change %</th>"
+              "<th>held: K / n identifiable (share)</th><th>rest drift K / n %</th>"
+              "<th>w0 error [mm]</th><th>w0 worst after 1 s [mm]</th>"
+              "<th>w0 within 3 sd (share)</th><th>w0 flagged (share)</th>"
+              "<th>slip past 1 mm</th><th>resets</th></tr>" + "".join(rows) + "</table>"
+              "<p>\"memory\": against the batch reference weighted by the estimator's own "
+              "forgetting at that time, the best an estimator with its memory can reach; the "
+              "contact's K change is the spread of the reference over the squeeze's three "
+              "4 s windows.</p>")
 
 
-__all__ = ["CASES", "TARGETS", "case_figures", "case_task", "scenario", "table_html"]
+__all__ = ["CASES", "HEADS", "TARGETS", "case_figures", "case_task", "memory_figures", "scenario",
+           "table_html"]

@@ -77,7 +77,8 @@ parts:
       analysis.inertial_views: {}
       analysis.flexible_views: {}
       object.mujoco.count: 3
-      estimation.flexible: {method: gauss_newton, n_range: [0.5, 2.5], noise: 0.3}
+      # the declared noise left at the sensor's: the estimators take the residual's from the data
+      estimation.flexible: {method: gauss_newton}
       estimation.inertial: {method: mass_bias, m0: 0.5 kg}
     cases:
       soft: {}
@@ -102,3 +103,11 @@ parts:
           sensors.ee_twist.noise: [2.0e-3, 2.0e-3, 2.0e-3]
       soft, width online:
         set: {estimation.flexible.refine_width: true, estimation.flexible.width: 61 mm}
+      # the grip held all run, the width estimated from the block's own: it must stay there
+      soft, held, width online:
+        set: {operator.grip: [], estimation.flexible.refine_width: true}
+      stiffer, double_stage:
+        set: {object.mujoco.young: 4e5, estimation.flexible.method: double_stage}
+      # a Franka's external force estimate is about this noisy per axis
+      soft, wrist noise 0.1 N: {set: {sensors.wrist_wrench.noise: [0.1, 0.1, 0.1]}}
+      soft, wrist noise 0.5 N: {set: {sensors.wrist_wrench.noise: [0.5, 0.5, 0.5]}}
