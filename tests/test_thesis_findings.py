@@ -74,12 +74,15 @@ def test_rigid_object_fails_at_low_frequency_too(paper: dict) -> None:
 
 
 def test_only_the_right_contact_model_is_flagged_identifiable_while_squeezed() -> None:
-    # Gauss-Newton fits the simulator's Hunt-Crossley contact; Kelvin-Voigt cannot (its K ends
-    # 94 % off) and double stage is biased by the log (53 % off): the information rule alone
-    # flagged them identifiable 99 % and 90 % of the run, as their estimates moved with the
-    # squeeze's phase by far more than their standard deviations allow
-    frac = {m: _metrics("paper-squeeze", "duration=60", f"estimation.flexible.method={m}")
-            ["flexible"]["identifiable_fraction"] for m in ("gauss_newton", "kelvin_voigt",
-                                                           "double_stage")}
+    # Gauss-Newton fits the simulator's Hunt-Crossley contact, and so does the double stage
+    # since its second stage holds at the data's noise (it ended 53 % off in 60 s before);
+    # Kelvin-Voigt cannot (its K ends 94 % off): the information rule alone flagged it
+    # identifiable 99 % of the run. Its k moves +-2 % with the squeeze's phase and is within the
+    # 1 % settled floor of its average for some 40 % of the run (5 % before the noise came from
+    # the data): flagged far less than Gauss-Newton, not never (docs/estimation.md)
+    ms = {m: _metrics("paper-squeeze", "duration=60", f"estimation.flexible.method={m}")
+          ["flexible"] for m in ("gauss_newton", "kelvin_voigt", "double_stage")}
+    frac = {m: f["identifiable_fraction"] for m, f in ms.items()}
     assert frac["gauss_newton"]["K"] > 0.75 and frac["gauss_newton"]["n"] > 0.75  # from 0 s
-    assert frac["kelvin_voigt"]["K"] < 0.2 and frac["double_stage"]["K"] < 0.2
+    assert frac["kelvin_voigt"]["K"] < frac["gauss_newton"]["K"] - 0.3
+    assert abs(ms["double_stage"]["K_final_error_pct"]) < 1.0 and frac["double_stage"]["K"] > 0.5

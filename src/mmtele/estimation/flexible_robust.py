@@ -235,6 +235,14 @@ def gn_width_hold(st: IRState, ww: NDArray[np.float64]) -> None:
 
 WW_BETA = WW_W0
 """With the width known, the watch's slot for ``w0`` holds the damping ratio ``B/K`` [s/m]."""
+WW_RESETS = WW_Z
+"""With the width known, the watch's slot for the errors holds the resets it has seen."""
+WW_OFF = WW_LEV
+"""With the width known, the watch's slot for the leverages holds the ticks in a row in which the
+information alone did not determine ``K``."""
+OFF_SAMPLES = 500.0
+"""Ticks in a row without the information's ``K`` bit after which the average starts afresh
+(0.5 s at 1 kHz): a start from the initial guess, a held grip; not a flicker."""
 SETTLED_FLOOR = 0.01
 """With the width known, an estimate that stays within this fraction of its own average over the
 window has settled, however small its standard deviation: a parameter that moves by 1 % moves the
@@ -246,7 +254,7 @@ deviations, while its ``K`` ended within 0.003 % of the truth."""
 
 @njit(cache=True)
 def settled_flags(ww: NDArray[np.float64], lam: float, theta: NDArray[np.float64],
-                  std: NDArray[np.float64], flags: int) -> int:
+                  std: NDArray[np.float64], flags: int, resets: int = 0) -> int:
     """The identifiability bits ``flags`` of a robust estimate with the width known, after the
     watch ``ww`` has taken this tick's ``theta`` = ``[ln K, n, B/K]`` with its standard deviations
     ``std``: bits 0 (K), 1 (B) and 2 (n) each cleared until its estimate has settled within
@@ -256,9 +264,16 @@ def settled_flags(ww: NDArray[np.float64], lam: float, theta: NDArray[np.float64
     window remembers the squeeze, which is right while the data go on agreeing with it; a
     contact that changes under a held grip (a block creeping along the pads) then pulls the
     estimate along the ridge ``ln K + n ln x`` faster than its standard deviation allows, and
-    the bits say so."""
-    if not flags & 1:  # the information alone does not determine K: the average starts afresh
+    the bits say so. The average starts afresh when the estimator has reset (``resets``, its
+    count, has moved): the object changed; and while the information alone has not determined
+    ``K`` for :data:`OFF_SAMPLES` in a row. (It started afresh at every such tick; with the
+    standard deviations at the data's noise that flickers on a model that does not fit, and an
+    average half a second long let Kelvin-Voigt's ``K``, which moves with the squeeze's phase,
+    be flagged 40 % of the native squeeze instead of 5 %.)"""
+    ww[WW_OFF] = 0.0 if flags & 1 else ww[WW_OFF] + 1.0
+    if resets != ww[WW_RESETS] or ww[WW_OFF] > OFF_SAMPLES:  # the average starts afresh
         ww[WW_LNK] = ww[WW_N_EXP] = ww[WW_BETA] = ww[WW_N] = 0.0
+        ww[WW_RESETS] = resets
     if math.isfinite(theta[0]) and math.isfinite(theta[1]) and math.isfinite(theta[2]):
         ww[WW_LNK] = lam * ww[WW_LNK] + (1.0 - lam) * theta[0]
         ww[WW_N_EXP] = lam * ww[WW_N_EXP] + (1.0 - lam) * theta[1]

@@ -40,6 +40,7 @@ from mmtele.estimation.flexible import (
     thesis_flexible_step,
 )
 from mmtele.estimation.flexible_robust import (
+    FLEX_DOUBLE_STAGE,
     FLEX_GAUSS_NEWTON,
     FLEX_THESIS,
     WW_SIZE,
@@ -61,7 +62,7 @@ from mmtele.estimation.inertial import (
     mass_bias_step,
     thesis_inertial_step,
 )
-from mmtele.estimation.info_rls import IRConfig, IRState, ir_flag_mask, ir_std
+from mmtele.estimation.info_rls import IRConfig, IRState, ir_flag_mask, ir_sigma2, ir_std
 from mmtele.robot.gate import InputGate, gate_step
 from mmtele.signals.differentiate import diff_bank_step
 from mmtele.signals.filters import sos_bank_step
@@ -267,12 +268,23 @@ def robot_side_tick(
             flags = gn_width_flags(est.width_watch, cfg.flex_cfg1.lam, x_pen,
                                    e * e / cfg.flex_cfg1.sigma2, ww_theta, ww_std, flags)
             std_w0 *= math.sqrt(width_misfit(est.width_watch))  # the misfit's, not the sensor's
+            # with n free down to 0.5, a wrong width settles along the ridge with K and n within
+            # its own deviation (native, from 61 mm: 0.57 mm off, 0.07 mm deviation, after 25 s
+            # of squeezing): none of them is claimed while the width is estimated
+            flags = 0
         elif K > 0.0:  # the width known: each bit needs its estimate settled
             ww_theta = est.width_watch[WW_SIZE:WW_SIZE + 3]
             ww_std = est.width_watch[WW_SIZE + 3:WW_SIZE + 6]
             ww_theta[0], ww_theta[1], ww_theta[2] = math.log(K), n, B / K
-            ww_std[0], ww_std[1], ww_std[2] = std_K / K, std_n, std_B / K
-            flags = settled_flags(est.width_watch, cfg.flex_cfg1.lam, ww_theta, ww_std, flags)
+            # settled at the sensor's noise: a model that fits the object moves at the rate
+            # that noise moves it; one that does not (Kelvin-Voigt on a Hunt-Crossley contact)
+            # moves with the squeeze's phase, within the deviations its own misfit widens
+            r1 = math.sqrt(cfg.flex_cfg1.sigma2 / ir_sigma2(st1, cfg.flex_cfg1))
+            r2 = math.sqrt(cfg.flex_cfg2.sigma2 / ir_sigma2(st2, cfg.flex_cfg2)) \
+                if fm == FLEX_DOUBLE_STAGE else r1
+            ww_std[0], ww_std[1], ww_std[2] = r2 * std_K / K, r2 * std_n, r1 * std_B / K
+            flags = settled_flags(est.width_watch, cfg.flex_cfg1.lam, ww_theta, ww_std, flags,
+                                  int(st1.counts[3]))
         out[RobotOut.STD_W0] = std_w0
         out[RobotOut.FLEX_FLAGS] = flags
     # inertial: F = m (a - g) (+ b)
