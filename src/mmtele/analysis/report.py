@@ -392,10 +392,12 @@ def _reference_note(metrics: dict[str, Any]) -> str:
     r = metrics.get("reference")
     if not r:
         return ""
+    which = ("fitted window by window; a "
+             if r.get("track") else "a ")
     return (f"<p>The object is a MuJoCo flexcomp, which has no Hunt-Crossley parameters: the "
-            f"truth column is the run's reference, a {html.escape(str(r['kind']))} "
-            f"(K = {r['K']:.4g} &plusmn; {r['K_se']:.2g}, B = {r['B']:.4g} &plusmn; "
-            f"{r['B_se']:.2g}, n = {r['n']:.4g} &plusmn; {r['n_se']:.2g}; it follows "
+            f"truth column is the run's reference, {which}{html.escape(str(r['kind']))} "
+            f"gives K = {r['K']:.4g} &plusmn; {r['K_se']:.2g}, B = {r['B']:.4g} &plusmn; "
+            f"{r['B_se']:.2g}, n = {r['n']:.4g} &plusmn; {r['n_se']:.2g} (it follows "
             f"{_cell(r['explained_pct'], 1, ' %')} of the pad force's variation, RMS residual "
             f"{r['rms_N']:.3f} N, from {r['samples']} samples).{_drift(r)}</p>")
 
