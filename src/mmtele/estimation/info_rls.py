@@ -218,7 +218,6 @@ def ir_step(
     normal_equations: bool = True,
     step_max: float = math.inf,
     tol_step: float = -1.0,
-    sigma2_var: float = -1.0,
 ) -> bool:
     """Flag identifiability from ``sigma^2 R^-1``, step along the determined eigen-directions of
     ``R`` (toward the solution of ``R theta = b``, or by ``R^-1 b`` with ``b`` a gradient when
@@ -254,7 +253,7 @@ def ir_step(
         acc = 0.0
         for i in range(p):
             acc += V[j, i] * V[j, i] / w[i]
-        var_s[j] = (sigma2 if sigma2_var < 0.0 else sigma2_var) * acc  # C = s^2 V diag(1/w) V^T
+        var_s[j] = sigma2 * acc  # C = sigma^2 V diag(1/w) V^T
         ref = max(abs(theta_s[j]), 1.0)  # scaled: s_j is the parameter's natural size
         flags[j] = FLAG_IDENTIFIABLE if math.sqrt(var_s[j]) <= tol * ref else 0
     ts = tol if tol_step < 0.0 else tol_step
@@ -509,8 +508,18 @@ def ir_end(st: IRState, cfg: IRConfig) -> None:
     if st.counts[2] == 0:
         return
     s2 = ir_sigma2(st, cfg)
-    ir_step(st.theta_s, st.R, st.b, ir_hold_sigma2(st, cfg, s2), cfg.tol, st.lo_s, st.hi_s,
-            st.flags, st.var_s, st.mode[0] == MODE_LINEAR, cfg.step_max, cfg.tol_step, s2)
+    s2_hold = ir_hold_sigma2(st, cfg, s2)
+    before = st.theta_s.copy()
+    if not ir_step(st.theta_s, st.R, st.b, s2_hold, cfg.tol, st.lo_s, st.hi_s, st.flags,
+                   st.var_s, st.mode[0] == MODE_LINEAR, cfg.step_max, cfg.tol_step):
+        return
+    # the covariance at the data's noise, whatever noise held the directions; flags from it
+    for j in range(st.theta_s.shape[0]):
+        st.var_s[j] *= s2 / s2_hold
+        ref = max(abs(before[j]), 1.0)
+        at_bound = st.theta_s[j] <= st.lo_s[j] or st.theta_s[j] >= st.hi_s[j]
+        st.flags[j] = FLAG_IDENTIFIABLE if math.sqrt(st.var_s[j]) <= cfg.tol * ref and \
+            not at_bound else 0
 
 
 @njit(cache=True)
