@@ -3,7 +3,8 @@
 **Deny by default.** With no ``interface`` the participant speaks on loopback only (127.0.0.1,
 unicast discovery to itself, no multicast): nothing beyond this machine sees mmtele's topics or
 reaches its readers. ``interface: <address or name>`` joins that network with multicast
-discovery, as a ROS 2 node on it does.
+discovery, as a ROS 2 node on it does. Either way the domain's sockets are held to that one
+device (:mod:`mmtele.ros2.pinning`), as Cyclone DDS itself binds them to every address.
 
 **ROS 2's conventions**, which a node on any middleware (rmw_cyclonedds, rmw_fastrtps) expects:
 
@@ -17,8 +18,10 @@ discovery, as a ROS 2 node on it does.
 from __future__ import annotations
 
 import re
+import sys
 from typing import Any
 
+from mmtele.ros2.pinning import device_of, pin_new, udp_sockets
 from mmtele.ros2.types import Ros2Error
 
 _TOPIC = re.compile(r"^/?[A-Za-z][A-Za-z0-9_]*(/[A-Za-z][A-Za-z0-9_]*)*$")
@@ -49,6 +52,9 @@ def config_xml(interface: str | None) -> str:
 
 
 _DOMAINS: dict[int, tuple[Any, str | None]] = {}
+HELD: dict[int, dict[str, Any]] = {}
+"""Per domain: the device its sockets are held to, the ports held, and why not, if not
+(:mod:`mmtele.ros2.pinning`)."""
 
 
 def participant(domain_id: int = 0, interface: str | None = None) -> Any:
@@ -62,12 +68,24 @@ def participant(domain_id: int = 0, interface: str | None = None) -> Any:
     if not 0 <= domain_id <= 232:
         raise Ros2Error(f"ROS 2 domain {domain_id} is outside 0..232")
     have = _DOMAINS.get(domain_id)
-    if have is None:
-        _DOMAINS[domain_id] = (Domain(domain_id, config_xml(interface)), interface)
-    elif have[1] != interface:
+    if have is not None and have[1] != interface:
         raise Ros2Error(f"domain {domain_id} already runs on {have[1] or 'loopback'} in this "
                         f"process, not on {interface or 'loopback'}")
-    return DomainParticipant(domain_id)
+    if have is not None:
+        return DomainParticipant(domain_id)
+    try:
+        device = device_of(interface)
+    except OSError as exc:
+        raise Ros2Error(f"ros2.interface {interface!r}: {exc}") from None
+    before = udp_sockets()
+    _DOMAINS[domain_id] = (Domain(domain_id, config_xml(interface)), interface)
+    dp = DomainParticipant(domain_id)
+    ports, why = pin_new(before, device)
+    HELD[domain_id] = {"device": device, "ports": ports, "not_held": why}
+    if why is not None:
+        print(f"mmtele: ROS 2 domain {domain_id}: Cyclone DDS listens on every address here "
+              f"({why}); a firewall rule in docs/security.md closes it", file=sys.stderr)
+    return dp
 
 
 def default_qos() -> Any:
@@ -87,4 +105,4 @@ def sensor_qos() -> Any:
                Policy.Durability.Volatile)
 
 
-__all__ = ["config_xml", "dds_topic", "default_qos", "participant", "sensor_qos"]
+__all__ = ["HELD", "config_xml", "dds_topic", "default_qos", "participant", "sensor_qos"]
