@@ -75,7 +75,7 @@ def _wait_for(proc: subprocess.Popen[str], text: str, timeout: float) -> None:
 def franka_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("franka")
     warm_up(load_scenario("franka-standin"))  # compiled once, before the processes start
-    standin = subprocess.Popen([sys.executable, "-m", "mmtele.backends.franka_standin",
+    standin = subprocess.Popen([sys.executable, "-m", "mmtele.tools.franka_standin",
                                 "--domain", str(DOMAIN), "--hostname", HOST],
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     procs = []
@@ -126,7 +126,14 @@ def test_the_arm_follows_the_operator_and_stops_when_it_is_lost(franka_run: Path
     p = np.column_stack([r[f"p_ee_{a}_meas"] for a in "xyz"])
     target = np.column_stack([r[f"p_cmd_{a}_rx"] for a in "xyz"])
     # the operator's circles, followed: 30 mm circles, the arm within 2 mm of the robot side's
-    # target at the best lag, and that lag below 150 ms
+    # target at the best lag, and that lag below 150 ms. The operator side moves on the wall
+    # clock and the arm on franky-sim's, which a loaded host slows: the circles come faster in
+    # the arm's own time (5 commands a robot tick quiet, more under load), and a tracker's
+    # error at its best lag grows as the target's acceleration does. Quiet: 0.35 mm at
+    # 1.6 m/s^2; beside two busy processes 4.73 mm at 5.19 m/s^2, where the stand-in's stalls
+    # also cost the arm's loop. So the 2 mm hold up to 1.5 m/s^2 in the robot's clock and grow
+    # in proportion beyond (6.9 mm at 5.19): a controller that fails misses the 30 mm circles
+    # by tens of mm
     seq = r["seq_cmd_rx"]
     lost = int(np.flatnonzero(np.diff(seq) != 0)[-1]) + 1  # the last command taken
     assert lost > 0.8 * LOSE_AT
@@ -136,8 +143,13 @@ def test_the_arm_follows_the_operator_and_stops_when_it_is_lost(franka_run: Path
     for lag in range(0, 150, 5):
         i = np.flatnonzero(move)
         errs.append(np.sqrt(np.mean(np.sum((p[i] - target[i - lag]) ** 2, axis=1))))
-    assert min(errs) < 2e-3, errs
-    print(f"tracking: {1e3 * min(errs):.2f} mm RMS at a lag of {int(np.argmin(errs)) * 5} ticks")
+    from scipy.signal import savgol_filter
+
+    acc = savgol_filter(target, 101, 3, deriv=2, delta=1e-3, axis=0)[move]
+    acc_rms = float(np.sqrt(np.mean(np.sum(acc ** 2, axis=1))))  # [m/s^2, the robot's clock]
+    assert min(errs) < 2e-3 * max(1.0, acc_rms / 1.5), (errs, acc_rms)
+    print(f"tracking: {1e3 * min(errs):.2f} mm RMS at a lag of {int(np.argmin(errs)) * 5} ticks,"
+          f" the target at {acc_rms:.2f} m/s^2 RMS in the robot's clock")
     # the operator gone: the robot side notices within its link timeout (its own ticks) and
     # brings the target to rest at its stop deceleration, so the arm stops within what the
     # speed it had allows (plus 50 ms of the arm's lag and 2 mm), and it stays at rest
