@@ -22,9 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
+from mmtele.record import COLUMNS
 from mmtele.ros2.domain import participant
 from mmtele.ros2.publisher import RecordPublisher
-from mmtele.simulation.record import COLUMNS
 
 
 def main() -> int:

@@ -42,10 +42,10 @@ from mmtele.estimation.flexible_robust import (
 from mmtele.estimation.inertial import mass_bias_state, mass_bias_step, thesis_inertial_step
 from mmtele.estimation.info_rls import IRConfig
 from mmtele.estimation.rls import rls_update
+from mmtele.fastcall import Bound
 from mmtele.operator.render import Render, render_step
 from mmtele.operator.side import OperatorSide, operator_step
 from mmtele.robot.processing import N_OUT, robot_side_tick
-from mmtele.runtime.fastcall import Bound
 from mmtele.scenario import load_scenario
 from mmtele.signals.filters import sos_bank_step
 from mmtele.simulation import build
@@ -259,7 +259,7 @@ def bench_ticks(n: int) -> dict[str, float]:
     os.params[:] = params
     os.have[0] = 1
     os.fade[0] = 1.0
-    tick = Bound(hand_tick)  # resolved once, as a live side calls its tick (runtime/fastcall.py)
+    tick = Bound(hand_tick)  # resolved once, as a live side calls its tick (mmtele/fastcall.py)
     tick(0, os, dev)
 
     def operator_hand() -> None:

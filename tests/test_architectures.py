@@ -16,12 +16,11 @@ from mmtele.baselines.architectures import (
     ARCH_WAVE,
     ArchParams,
     OperatorEnd,
-    master_command,
-    master_render,
     operator_end_init,
 )
 from mmtele.channel.packets import CommandPacket, ParamPacket
 from mmtele.errors import ScenarioError
+from mmtele.operator.baselines import master_command, master_render
 from mmtele.operator.coupling import packet_trust
 from mmtele.operator.render import Render
 from mmtele.scenario import load_scenario

@@ -58,7 +58,7 @@ def _bag(meta: bytes | str) -> Callable[[Path], list[str]]:
 def _journal(header: bytes | str | None, rows: bytes | None = None) -> Callable[[Path],
                                                                                 list[str]]:
     def args(tmp: Path) -> list[str]:
-        from mmtele.simulation.record import COLUMNS
+        from mmtele.record import COLUMNS
 
         h = header if header is not None else json.dumps(
             {"format": "float64-le rows", "columns": list(COLUMNS)[:-1], "meta": {}})

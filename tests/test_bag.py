@@ -18,7 +18,7 @@ import pytest
 pytest.importorskip("rosbags")
 
 from mmtele.bag.messages import TOPICS, BagError, Layout, _example, typestore  # noqa: E402
-from mmtele.bag.replay import parse_topic_map  # noqa: E402
+from mmtele.bag.reader import parse_topic_map  # noqa: E402
 from mmtele.cli import main  # noqa: E402
 from mmtele.runs import execute, replay_into  # noqa: E402
 from mmtele.scenario import load_scenario  # noqa: E402

@@ -99,7 +99,7 @@ def test_an_installed_wheel_carries_the_scenarios(tmp_path: Path) -> None:
 
 def test_the_readmes_column_count_and_the_documented_topics_are_the_codes() -> None:
     from mmtele.bag.messages import TOPIC_BY_NAME
-    from mmtele.simulation.record import COLUMNS
+    from mmtele.record import COLUMNS
 
     claimed = re.search(r"\((\d+) columns", README.read_text(encoding="utf-8"))
     assert claimed is not None and int(claimed.group(1)) == len(COLUMNS)

@@ -166,9 +166,9 @@ def test_the_width_online_stays_in_contact_and_flags_only_what_it_knows(guess: s
     could never correct itself; it is raised to the grip while the finger force says contact.
     The width is never flagged identifiable with an error its standard deviation does not cover,
     nor are K and n while the grip is held (one combination of the three is known then)."""
+    from mmtele.record import Col
     from mmtele.scenario import load_scenario
     from mmtele.simulation import build
-    from mmtele.simulation.record import Col
 
     sc = load_scenario("paper-squeeze", [
         "duration=30", "estimation.beside=null", "estimation.flexible.method=gauss_newton",
@@ -194,9 +194,9 @@ def test_the_width_stays_where_it_is_while_the_grip_is_held() -> None:
     """A held grip determines one combination of K, n and w0, not the width: from a guess 1 mm
     off the width stays exactly at its guess, unflagged, while K and n fit the force along the
     ridge; the grip squeezed from 10 s, it moves."""
+    from mmtele.record import Col
     from mmtele.scenario import load_scenario
     from mmtele.simulation import build
-    from mmtele.simulation.record import Col
 
     sc = load_scenario("paper-squeeze", [
         "duration=14", "estimation.beside=null", "estimation.flexible.method=gauss_newton",

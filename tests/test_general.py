@@ -8,10 +8,10 @@ import pytest
 
 from mmtele.backends.seam import DeviceState
 from mmtele.backends.sim_robot import SimRobotBackend
+from mmtele.record import COLUMNS
 from mmtele.scenario import load_scenario
 from mmtele.simulation import build
 from mmtele.simulation.general import GeneralRun
-from mmtele.simulation.record import COLUMNS
 
 SHORT = ["duration=8", "analysis.inertial_windows={}", "analysis.flexible_windows={}",
          "operator.motion=[{start: 1, duration: 6, frequency: 0.5, amplitude: [0.05, 0.05]}]",

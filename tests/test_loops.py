@@ -10,11 +10,11 @@ from pathlib import Path
 import numpy as np
 
 from mmtele.analysis.timeseries import Journal, read_journal
+from mmtele.record import COLUMNS
 from mmtele.runtime.sides import OperatorSide, RobotSide, pair, run_side, warm_up
 from mmtele.runtime.transport import Inbox, Outbox, OutboxSender
 from mmtele.runtime.wire import FIELDS, KIND_COMMAND, encode
 from mmtele.scenario import load_scenario
-from mmtele.simulation.record import COLUMNS
 
 
 class MemoryLink:

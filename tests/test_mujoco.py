@@ -19,10 +19,10 @@ from mmtele.backends.mujoco_robot import MujocoRobot  # noqa: E402
 from mmtele.backends.mujoco_scene import ObjectSpec  # noqa: E402
 from mmtele.backends.seam import N_RCMD, N_RMEAS, RobotCommand, RobotMeasurement  # noqa: E402
 from mmtele.cli import main  # noqa: E402
+from mmtele.record import Col  # noqa: E402
 from mmtele.scenario import load_scenario  # noqa: E402
 from mmtele.simulation import build  # noqa: E402
 from mmtele.simulation.general import GeneralRun  # noqa: E402
-from mmtele.simulation.record import Col  # noqa: E402
 
 SHORT = str(Path(__file__).resolve().parent / "data" / "mujoco-short.yaml")
 
@@ -123,8 +123,8 @@ def test_the_live_robot_side_on_mujoco_is_the_in_process_one() -> None:
     """``mmtele robot --backend mujoco``: the live robot side ticked in lockstep with a live
     operator side records, to the bit, what the in-process run on the same MuJoCo robot records,
     and sends the same parameter packets."""
+    from mmtele.record import COLUMNS
     from mmtele.simulation.mujoco_run import MujocoSimulation
-    from mmtele.simulation.record import COLUMNS
     from test_sides import BACK, MOTION, NOT_COMPARED, _lockstep
 
     sc = load_scenario("live", ["duration=1.5", f"channel.backward.delay={BACK} ms",

@@ -176,9 +176,9 @@ def test_the_operator_side_ticks_on_the_device(sdk: tuple[Any, Any]) -> None:
     """The live operator side on the faked device: its record holds what the device read, the
     command frames carry it, and with no parameters yet it renders no force."""
     from mmtele.channel.packets import CommandPacket
+    from mmtele.record import Col
     from mmtele.runtime.sides import OperatorSide
     from mmtele.runtime.wire import decode
-    from mmtele.simulation.record import Col
 
     _dhd, fake = sdk
     sc = load_scenario("live", ["duration=1", "master.device.backend=omega",

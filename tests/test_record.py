@@ -1,6 +1,6 @@
 """The record's column enum and its list of names agree, and every column has a unit."""
 
-from mmtele.simulation.record import COLUMNS, N_COLUMNS, UNITS, Col
+from mmtele.record import COLUMNS, N_COLUMNS, UNITS, Col
 
 
 def test_col_enum_matches_the_column_names() -> None:

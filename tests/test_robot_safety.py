@@ -8,6 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from mmtele.record import COLUMNS
 from mmtele.robot.limiter import (
     REF_N,
     REF_P,
@@ -20,7 +21,6 @@ from mmtele.robot.limiter import (
 from mmtele.robot.safety import SAFE_REFLEX, SAFE_REFLEX_T, SAFE_STOPPED
 from mmtele.scenario import load_scenario
 from mmtele.simulation import build
-from mmtele.simulation.record import COLUMNS
 
 LP = LimiterParams(v_max=0.5, a_max=10.0, a_stop=3.0)
 H = 1e-3

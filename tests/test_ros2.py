@@ -102,9 +102,9 @@ def test_a_sides_record_goes_out_on_the_bags_topics() -> None:
     from cyclonedds.sub import DataReader
     from cyclonedds.topic import Topic
 
+    from mmtele.record import COLUMNS
     from mmtele.ros2.domain import default_qos
     from mmtele.ros2.publisher import RecordPublisher, side_topics
-    from mmtele.simulation.record import COLUMNS
 
     dp = participant(DOMAIN)
     topic = next(t for t in side_topics("robot") if t.name == "/force_sensor_ros/Force")

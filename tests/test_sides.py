@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 from mmtele.channel.packets import ParamPacket
+from mmtele.record import COLUMNS
 from mmtele.runtime.sides import OperatorSide, RobotSide, pair
 from mmtele.runtime.wire import decode
 from mmtele.scenario import load_scenario
 from mmtele.simulation import build
-from mmtele.simulation.record import COLUMNS
 
 BACK = 20  # the backward delay [ticks]: a parameter packet sent at tick k is used at k + BACK
 MOTION = ["operator.motion=[{start: 1, duration: 4, frequency: 0.5, amplitude: [0.05, 0.05]}]",

@@ -66,7 +66,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
-    from mmtele.bag.replay import parse_topic_map
+    from mmtele.bag.reader import parse_topic_map
     from mmtele.bag.table import parse_column_map
     from mmtele.runs import replay_into
 

@@ -34,9 +34,9 @@ from typing import Any
 
 from mmtele.errors import LogFileError, MmteleError, RunFolderError
 from mmtele.extras import require_backend
+from mmtele.record import COLUMNS
 from mmtele.runfolder import RunFolder, claim
 from mmtele.scenario import Scenario
-from mmtele.simulation.record import COLUMNS
 
 # what a run folder holds (mmtele.analysis.timeseries writes them; named here so the command
 # line's process imports neither pyarrow nor numba while a child process simulates)
@@ -44,7 +44,7 @@ TIMESERIES = "timeseries.parquet"
 SCENARIO = "scenario.yaml"
 METRICS = "metrics.json"
 
-BESIDE = "beside.parquet"  # mmtele.simulation.beside
+BESIDE = "beside.parquet"  # mmtele.replay.beside
 BESIDE_FIGURE = "beside.png"
 FRAMES = "mujoco_frames.png"  # mmtele.backends.mujoco_frames.FRAMES, the MuJoCo run's stills
 COLUMNS_T = tuple(COLUMNS)
@@ -117,7 +117,7 @@ def beside_metrics(sc: Scenario, run_dir: Path, n_rows: int,
                    counters: dict[str, Any] | None,
                    excitation: dict[str, float] | None = None
                    ) -> tuple[dict[str, Any] | None, Any]:
-    """The metrics of the estimators beside (:mod:`mmtele.simulation.beside`) and their record
+    """The metrics of the estimators beside (:mod:`mmtele.replay.beside`) and their record
     source; ``(None, None)`` if the run has none, or a record cut short (an interrupted run)."""
     from mmtele.analysis.source import ParquetSource
     from mmtele.analysis.summary import compute_metrics
@@ -356,8 +356,9 @@ def replay_into(source: Path, out_dir: Path, scenario: str | None = None,
     from mmtele.bag.conventions import apply_conventions, check_conventions
     from mmtele.bag.messages import BagError
     from mmtele.bag.phases import find_phases
-    from mmtele.bag.replay import measured_from_record, read_bag, replay, resample
+    from mmtele.bag.reader import read_bag, resample
     from mmtele.bag.table import read_table
+    from mmtele.replay.replayer import measured_from_record, replay
     from mmtele.scenario import load_scenario
 
     source = Path(source)

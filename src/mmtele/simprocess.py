@@ -10,7 +10,7 @@ for the metrics and the report. The child writes:
   TimeseriesWriter`), and the bag if asked;
 - on its standard output, one JSON line each: ``["compiling"]`` first if numba has yet to
   compile the loop, ``["progress", ticks]`` after each chunk, then
-  ``["beside"]`` when the estimators beside (:mod:`mmtele.simulation.beside`) start over the
+  ``["beside"]`` when the estimators beside (:mod:`mmtele.replay.beside`) start over the
   samples just written, ``["done", counters, wall_s]``, ``["interrupted", counters, ticks]``
   (SIGINT or SIGTERM: the rows so far are in the file, readable) or
   ``["error", message, disk_full]``.
@@ -84,8 +84,8 @@ def simulate_into(run_dir: str, bag: bool, conn: Any, view: bool = False) -> Non
     from mmtele.analysis.timeseries import SCENARIO, TIMESERIES, TimeseriesWriter, read_scenario
     from mmtele.errors import MmteleError
     from mmtele.heap import fix_mmap_threshold
+    from mmtele.record import COLUMNS
     from mmtele.simulation import build
-    from mmtele.simulation.record import COLUMNS
 
     fix_mmap_threshold()  # the record's pieces, mapped and unmapped, not holes in the heap
     main = threading.current_thread() is threading.main_thread()
@@ -136,7 +136,7 @@ def simulate_into(run_dir: str, bag: bool, conn: Any, view: bool = False) -> Non
         writer = None
         counters = dict(result.counters)
         if sc.estimation.beside is not None:
-            from mmtele.simulation.beside import run_beside
+            from mmtele.replay.beside import run_beside
 
             conn.send(("beside",))
             counters["beside"] = run_beside(folder, sc, TIMESERIES)

@@ -1,4 +1,4 @@
-"""The report's comparison of the estimators beside (:mod:`mmtele.simulation.beside`) with the
+"""The report's comparison of the estimators beside (:mod:`mmtele.replay.beside`) with the
 run's own: one figure, ``beside.png``, and one table, on the same samples.
 
 Both sets read the same sensor samples, so their figures differ by the estimator alone. The
@@ -18,15 +18,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from mmtele.analysis.console import beside_rows, figure
-from mmtele.analysis.report import (
-    C_EST,
-    C_TRUE,
-    DPI,
-    _overview,
-    _trace,
-    _zoom,
-    finish_grid,
-)
+from mmtele.analysis.plotting import C_EST, C_TRUE, DPI, finish_grid, overview, trace, zoom
 from mmtele.analysis.source import RecordSource
 from mmtele.scenario import Scenario
 
@@ -42,7 +34,7 @@ def beside_figure(path: Path, src: RecordSource, bsrc: RecordSource, sc: Scenari
     first_name = f"{sc.estimation.flexible.method} / {sc.estimation.inertial.method}"
     second_name = f"{second.estimation.flexible.method} / {second.estimation.inertial.method}"
     names = ("m_x_hat", "K_hat", "n_hat", "K_true")
-    a, b = _overview(src, names), _overview(bsrc, names[:3])
+    a, b = overview(src, names), overview(bsrc, names[:3])
     truth = bool(np.isfinite(a("K_true")).any())
     fig, axes = plt.subplots(2, 2, figsize=(11, 6.5), dpi=DPI)
     obj = sc.object
@@ -60,7 +52,7 @@ def beside_figure(path: Path, src: RecordSource, bsrc: RecordSource, sc: Scenari
             v = rec(name)
             if scale == "log":
                 v = np.where(v > 0, v, np.nan)
-            _trace(ax, rec("t"), v, rec.binned, lw=0.9, color=color, label=who, zorder=2)
+            trace(ax, rec("t"), v, rec.binned, lw=0.9, color=color, label=who, zorder=2)
             ax.plot([rec("t")[0]], [guess], marker="o", ms=5, mfc="none", color=color,
                     ls="none", zorder=5)
         if scale == "log":
@@ -76,7 +68,7 @@ def beside_figure(path: Path, src: RecordSource, bsrc: RecordSource, sc: Scenari
     window = "slow" if "slow" in views else list(views)[-1]
     # the wrist force's filter is the same for both sets: one measured curve
     cols = ("f_wrist_x_filt", "f_wrist_x_hat", "f_wrist_x_true")
-    za, zb = _zoom(src, views[window], cols), _zoom(bsrc, views[window], cols[1:2])
+    za, zb = zoom(src, views[window], cols), zoom(bsrc, views[window], cols[1:2])
     ax.plot(za("t"), za(cols[0]), color="#9ecae1", lw=0.8, label="measured (filtered)")
     if truth:
         ax.plot(za("t"), za(cols[2]), color=C_TRUE, lw=0.8, ls="--", label="true", zorder=4)

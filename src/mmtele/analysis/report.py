@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import html
 import math
-import warnings
 from pathlib import Path
 from typing import Any
 
@@ -33,29 +32,20 @@ from numpy.typing import NDArray  # noqa: E402
 from mmtele.analysis.checks_report import recording_section, validation_section  # noqa: E402
 from mmtele.analysis.live import live_section  # noqa: E402
 from mmtele.analysis.metrics import amplitude_spectrum  # noqa: E402
+from mmtele.analysis.plotting import (  # noqa: E402
+    C_EST,
+    C_MEAS,
+    C_TRUE,
+    DPI,
+    finish_grid,
+    overview,
+    trace,
+    zoom,
+)
 from mmtele.analysis.source import ArraySource, RecordSource  # noqa: E402
 from mmtele.analysis.style import CSS  # noqa: E402
 from mmtele.analysis.summary import Record  # noqa: E402
 from mmtele.scenario import Scenario  # noqa: E402
-
-DPI = 110
-C_MEAS = "#1f77b4"
-C_EST = "#d62728"
-C_TRUE = "#555555"
-
-
-def _trace(ax: Any, t: NDArray[np.float64], v: NDArray[np.float64], binned: bool,
-           **style: Any) -> None:
-    """One overview curve: sample by sample, or for a binned overview (:func:`_overview`) the
-    band between each stretch's minimum and maximum. Agg rasterises a band as one polygon; the
-    same extremes drawn as a line zig-zagging through them took memory that grew with the run
-    (27 MB for 150 s, 68 MB for 1200 s)."""
-    if not binned:
-        ax.plot(t, v, **style)
-        return
-    color, lw = style.pop("color", None), style.pop("lw", 0.8)
-    ax.fill_between(t[0::2], v[0::2], v[1::2], facecolor=color, edgecolor=color, linewidth=lw,
-                    **style)
 
 
 def _fit_to_variation(ax: Any, t: NDArray[np.float64], *series: NDArray[np.float64]) -> None:
@@ -101,8 +91,8 @@ def _force_figure(
     fig = plt.figure(figsize=(11, 6.2), dpi=DPI)
     grid = fig.add_gridspec(2, max(1, len(windows)), height_ratios=[1.1, 1.0])
     ax = fig.add_subplot(grid[0, :])
-    _trace(ax, t, meas, binned, color=C_MEAS, lw=0.8, label="measured (filtered)")
-    _trace(ax, t, est, binned, color=C_EST, lw=0.8, alpha=0.85, label="estimated")
+    trace(ax, t, meas, binned, color=C_MEAS, lw=0.8, label="measured (filtered)")
+    trace(ax, t, est, binned, color=C_EST, lw=0.8, alpha=0.85, label="estimated")
     _fit_to_variation(ax, t, meas, est)
     for name, (a, b) in windows.items():
         ax.axvspan(a, b, color="0.9", zorder=0)
@@ -160,7 +150,7 @@ def _parameters_figure(path: Path, c: Record, sc: Scenario,
     ax.axhline(obj.mass, color="0.55", ls="--", lw=0.8, label="truth", zorder=1)
     for axis, color, w in zip("xyz", ("#1f77b4", "#2ca02c", "#9467bd"), (0.8, 0.8, 1.4),
                               strict=True):
-        _trace(ax, t, c(f"m_{axis}_hat"), c.binned, lw=w, color=color, label=f"m ({axis})",
+        trace(ax, t, c(f"m_{axis}_hat"), c.binned, lw=w, color=color, label=f"m ({axis})",
                zorder=3 if axis == "z" else 2)
     ax.set_ylim(-0.5 * obj.mass, 2.5 * obj.mass)
     ax.set_ylabel("m [kg]")
@@ -186,23 +176,13 @@ def _parameters_figure(path: Path, c: Record, sc: Scenario,
             ax.yaxis.set_major_locator(FixedLocator(_symlog_ticks(v, lt)))
             ax.yaxis.set_minor_locator(NullLocator())
         ax.axhline(true_value, color="0.55", ls="--", lw=0.8, label="truth", zorder=1)
-        _trace(ax, t, v, c.binned, lw=0.8, color=C_EST, label="estimate", zorder=2)
+        trace(ax, t, v, c.binned, lw=0.8, color=C_EST, label="estimate", zorder=2)
         ax.set_ylabel(label)
         ax.set_title(f"flexible: {label.split()[0]}")
         ax.legend(fontsize=7)
     if obj.contact.model == "hunt_crossley":
         axes[1, 1].set_ylim(-3.0, 5.0)
     finish_grid(fig, axes, path)
-
-
-def finish_grid(fig: Any, axes: Any, path: Path) -> None:
-    """Label every panel's time axis, grid it, and write the figure to ``path``."""
-    for ax in axes.flat:
-        ax.set_xlabel("t [s]")
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
 
 
 def _spectra_figure(path: Path, src: RecordSource, dt: float) -> None:
@@ -250,14 +230,14 @@ def _spectra(src: RecordSource, meas: str, est: str, dt: float) -> tuple[
 def _rendered_figure(path: Path, c: Record, sc: Scenario) -> None:
     t = c("t")
     fig, axes = plt.subplots(2, 1, figsize=(11, 5.0), dpi=DPI, sharex=True)
-    _trace(axes[0], t, c("F_finger_raw"), c.binned, color="0.6", lw=0.7, label="local model")
-    _trace(axes[0], t, c("F_finger_render"), c.binned, color=C_EST, lw=0.9,
+    trace(axes[0], t, c("F_finger_raw"), c.binned, color="0.6", lw=0.7, label="local model")
+    trace(axes[0], t, c("F_finger_render"), c.binned, color=C_EST, lw=0.9,
            label="rendered (clamped)")
     axes[0].axhline(sc.master.grip_force_limit, color="k", ls=":", lw=0.8, label="device limit")
     axes[0].set_ylabel("gripper force [N]")
     axes[0].legend(fontsize=7, loc="upper right")
     for axis, color in zip("xyz", ("#1f77b4", "#2ca02c", "#9467bd"), strict=True):
-        _trace(axes[1], t, c(f"f_hand_{axis}_render"), c.binned, lw=0.8, color=color,
+        trace(axes[1], t, c(f"f_hand_{axis}_render"), c.binned, lw=0.8, color=color,
                label=f"hand {axis}")
     axes[1].set_ylabel("handle force [N]")
     axes[1].set_xlabel("t [s]")
@@ -270,52 +250,8 @@ def _rendered_figure(path: Path, c: Record, sc: Scenario) -> None:
     plt.close(fig)
 
 
-RAW_MAX = 20_000
-"""A run of up to this many ticks is drawn sample by sample in the overview panels; a longer one
-as the minimum and maximum of each of :data:`BINS` stretches (more than a figure's 1200 pixels
-show), read a block at a time. The magnified views are drawn sample by sample always."""
-
 SPECTRUM_MAX = 1 << 18
 """The longest stretch (262 s at 1 kHz) whose spectrum is one FFT."""
-
-BINS = 4000
-
-
-def _overview(src: RecordSource, names: tuple[str, ...]) -> Record:
-    """The columns ``names`` (and ``t``) over the whole run, for the overview panels; past
-    :data:`RAW_MAX` rows, each stretch's minimum and maximum in turn, with ``binned`` set."""
-    cols = ("t", *names)
-    if src.n_rows <= RAW_MAX:
-        d = src.load(cols)
-        return Record({n: d[:, i] for i, n in enumerate(cols)})
-    per = -(-src.n_rows // BINS)
-    lo: list[NDArray[np.float64]] = []
-    hi: list[NDArray[np.float64]] = []
-    carry: NDArray[np.float64] | None = None
-    for blk in src.blocks(cols):
-        if carry is not None:
-            blk = np.vstack([carry, blk])
-        n_full = blk.shape[0] // per * per
-        if n_full:
-            parts = blk[:n_full].reshape(-1, per, len(cols))
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)  # an all-NaN stretch
-                lo.append(np.nanmin(parts, axis=1))
-                hi.append(np.nanmax(parts, axis=1))
-        carry = blk[n_full:] if blk.shape[0] > n_full else None
-    if carry is not None and carry.shape[0]:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            lo.append(np.nanmin(carry, axis=0, keepdims=True))
-            hi.append(np.nanmax(carry, axis=0, keepdims=True))
-    low, high = np.concatenate(lo), np.concatenate(hi)
-    both = np.empty((2 * low.shape[0], len(cols)))
-    both[0::2], both[1::2] = low, high  # a line through each stretch's extremes
-    both[0::2, 0] = both[1::2, 0] = 0.5 * (low[:, 0] + high[:, 0])
-    out = Record({n: both[:, i] for i, n in enumerate(cols)})
-    out.binned = True
-    return out
-
 
 def write_figures(run_dir: Path, record: NDArray[np.float64] | RecordSource,
                   columns: tuple[str, ...] | None, sc: Scenario,
@@ -329,24 +265,24 @@ def write_figures(run_dir: Path, record: NDArray[np.float64] | RecordSource,
     for ax in "xyz":
         name = f"inertial_force_{ax}.png"
         cols = (f"f_wrist_{ax}_filt", f"f_wrist_{ax}_hat", f"f_wrist_{ax}_true")
-        c = _overview(src, cols[:2])
-        zoom = {w: _zoom(src, span, cols) for w, span in sc.views("inertial").items()}
+        c = overview(src, cols[:2])
+        zoomed = {w: zoom(src, span, cols) for w, span in sc.views("inertial").items()}
         _force_figure(run_dir / name, c("t"), c(cols[0]), c(cols[1]), sc.windows("inertial"),
                       sc.views("inertial"),
-                      f"inertial model: wrist force along {ax}", f"F_{ax} [N]", zoom, cols,
+                      f"inertial model: wrist force along {ax}", f"F_{ax} [N]", zoomed, cols,
                       c.binned)
         names.append(name)
     cols = ("F1_filt", "F1_hat", "F1_true")
-    c = _overview(src, cols[:2])
-    zoom = {w: _zoom(src, span, cols) for w, span in sc.views("flexible").items()}
+    c = overview(src, cols[:2])
+    zoomed = {w: zoom(src, span, cols) for w, span in sc.views("flexible").items()}
     _force_figure(run_dir / "flexible_force.png", c("t"), c(cols[0]), c(cols[1]),
                   sc.windows("flexible"), sc.views("flexible"), "flexible model: finger-1 force",
-                  "F1 [N]", zoom, cols, c.binned)
+                  "F1 [N]", zoomed, cols, c.binned)
     names.append("flexible_force.png")
-    _parameters_figure(run_dir / "parameters.png", _overview(
+    _parameters_figure(run_dir / "parameters.png", overview(
         src, ("m_x_hat", "m_y_hat", "m_z_hat", "K_hat", "B_hat", "n_hat")), sc, truth)
     _spectra_figure(run_dir / "spectra.png", src, sc.dt)
-    _rendered_figure(run_dir / "rendered.png", _overview(
+    _rendered_figure(run_dir / "rendered.png", overview(
         src, ("F_finger_raw", "F_finger_render", "f_hand_x_render", "f_hand_y_render",
               "f_hand_z_render")), sc)
     names += ["parameters.png", "spectra.png", "rendered.png"]
@@ -360,13 +296,6 @@ def write_figures(run_dir: Path, record: NDArray[np.float64] | RecordSource,
         beside_figure(run_dir / FIGURE, src, beside, sc)
         names.insert(0, FIGURE)
     return names
-
-
-def _zoom(src: RecordSource, view: tuple[float, float], cols: tuple[str, ...]) -> Record:
-    a, b = view
-    r0, r1 = src.rows_between(a, b)
-    d = src.load(("t", *cols), r0, r1)
-    return Record({n: d[:, i] for i, n in enumerate(("t", *cols))})
 
 
 def _fmt(v: Any, digits: int = 2, unit: str = "") -> str:

@@ -20,8 +20,8 @@ if TYPE_CHECKING:
     import pyarrow as pa
 
 from mmtele.errors import LogFileError, ScenarioError
+from mmtele.record import UNITS
 from mmtele.scenario import Scenario, scenario_from_dict
-from mmtele.simulation.record import UNITS
 
 TIMESERIES = "timeseries.parquet"
 SCENARIO = "scenario.yaml"

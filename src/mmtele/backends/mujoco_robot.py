@@ -62,7 +62,7 @@ from mmtele.backends.seam import S_F1, S_F_WRIST, S_P, S_V, S_W, RobotCommand, R
 from mmtele.backends.sensors import Sensors, sensor_bank_step
 from mmtele.errors import MissingExtraError
 from mmtele.models.inertial import GRAVITY_W
-from mmtele.simulation.record import Col
+from mmtele.record import Col
 
 STIFFNESS = (3000.0, 3000.0, 3000.0, 50.0, 50.0, 50.0)
 """Cartesian stiffness [N/m, N m/rad]: translation, rotation."""

@@ -7,12 +7,12 @@ reader opens the result. This recorder therefore splits the bag as ``ros2 bag re
 written by rosbags' own writer in a private folder, closed complete, moved into the bag, and
 ``metadata.yaml`` is rewritten (atomically, by rename) to list every closed file. A kill loses at
 most the file still open: one ``split`` period, a second by default (a file closed and moved
-before the metadata's rewrite is still in the folder, and :mod:`mmtele.bag.replay` reads it).
+before the metadata's rewrite is still in the folder, and :mod:`mmtele.bag.reader` reads it).
 Each file compresses its chunks with zstd (MCAP's own chunk compression, which every MCAP reader
 undoes): 72 MB for the 150 s paper run against 250 MB uncompressed. Of the 72 MB, 38 MB are
 MCAP's message indexes, 16 bytes per message that the format leaves uncompressed (16 topics at
 1 kHz); rosbags' reader needs them to find a topic's messages, so they stay. The bag's
-``custom_data`` carries the scenario that made it, so :mod:`mmtele.bag.replay` can rebuild the
+``custom_data`` carries the scenario that made it, so :mod:`mmtele.replay.replayer` can rebuild the
 robot side.
 """
 

@@ -58,27 +58,24 @@ side takes in from the object, would restore some of that force; it is not built
 
 Each end keeps its own state: the robot end's (:class:`RobotEnd`) lives in the robot side's bundle,
 the operator end's (:class:`OperatorEnd`) in the operator side's, and nothing but packets passes
-between them. The robot side (:mod:`mmtele.robot.side`) calls :func:`slave_command` for the
-robot's target and :func:`slave_packet` for the packet back; the operator side
-(:mod:`mmtele.operator.side`) calls :func:`master_command` to fill the command packet, and
-:func:`master_render` / :func:`master_account` for the rendered force and its port energies.
+between them. This module holds what both ends share (the architectures' ids, their parameters,
+each end's state); each end's steps live with its side. The robot side calls
+:func:`mmtele.robot.baselines.slave_command` for the robot's target and
+:func:`~mmtele.robot.baselines.slave_packet` for the packet back; the operator side calls
+:func:`mmtele.operator.baselines.master_command` to fill the command packet, and
+:func:`~mmtele.operator.baselines.master_render` / :func:`~mmtele.operator.baselines.master_account`
+for the rendered force and its port energies.
 Each is a few dozen floating-point operations per tick; they are hand-written because no library
 offers a streaming, allocation-free wave or TDPA port.
 """
 
 from __future__ import annotations
 
-import math
 from enum import IntEnum
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
-
-from mmtele.backends.seam import DeviceState
-from mmtele.channel.packets import CommandPacket, ForcePacket
-from mmtele.operator.render import Render
 
 ARCH_MMT = 0
 ARCH_DFR = 1
@@ -86,7 +83,7 @@ ARCH_WAVE = 2
 ARCH_TDPA = 3
 ARCHITECTURES = {"mmt": ARCH_MMT, "dfr": ARCH_DFR, "wave": ARCH_WAVE, "tdpa": ARCH_TDPA}
 
-_EPS_V = 1e-6  # below this flow [m/s] a port's controller does not act (alpha would blow up)
+EPS_V = 1e-6  # below this flow [m/s] a port's controller does not act (alpha would blow up)
 
 
 class ArchParams(NamedTuple):
@@ -149,167 +146,3 @@ def robot_end_init(p0: NDArray[np.float64], w0: float) -> NDArray[np.float64]:
 def operator_end_init() -> NDArray[np.float64]:
     """The operator end at rest."""
     return np.zeros(N_OPERATOR_END)
-
-
-@njit(cache=True)
-def master_command(arch: int, st: NDArray[np.float64], dev: NDArray[np.float64],
-                   ap: ArchParams, cmd: NDArray[np.float64]) -> None:
-    """Fill the architecture's fields of the command packet ``cmd`` (the pose and grip are
-    already in): for wave variables, the waves."""
-    if arch == ARCH_WAVE:
-        for i in range(4):
-            b = ap.wave_b_hand if i < 3 else ap.wave_b_grip
-            v = dev[DeviceState.V + i] if i < 3 else dev[DeviceState.WDOT]
-            cmd[CommandPacket.WAVE + i] = math.sqrt(2.0 * b) * v + st[OperatorEnd.W_M + i]
-
-
-@njit(cache=True)
-def slave_command(arch: int, st: NDArray[np.float64], held: NDArray[np.float64],
-                  ap: ArchParams, h: float, p_out: NDArray[np.float64],
-                  v_out: NDArray[np.float64]) -> float:
-    """The robot's command this tick from the newest command packet ``held``: the pose into
-    ``p_out``, ``v_out`` (3,), the width returned.
-
-    MMT, direct force reflection and TDPA follow the packet; wave variables integrate the
-    velocity the waves command."""
-    if arch == ARCH_WAVE:
-        for i in range(4):  # the arriving waves, low-passed (a passive filter: |H| <= 1)
-            st[RobotEnd.U_S + i] += ap.wave_alpha * (held[CommandPacket.WAVE + i]
-                                                 - st[RobotEnd.U_S + i])
-        for i in range(4):
-            b = ap.wave_b_hand if i < 3 else ap.wave_b_grip
-            scale = ap.hand_force_scale if i < 3 else ap.grip_force_scale
-            ub = math.sqrt(2.0 * b) * st[RobotEnd.U_S + i]
-            if i < 3:
-                # the effort is the tracking controller's force, kp (p_sd - p) + kd (v - v_meas)
-                # (a passive coupling to the arm), solved with v = (sqrt(2b) u - F_s) / b at once
-                v = (ub - (ap.kp * (st[RobotEnd.P_SD + i] - st[RobotEnd.P_MEAS + i])
-                           - ap.kd * st[RobotEnd.V_S + i]) / scale) / (b + ap.kd / scale)
-                st[RobotEnd.F_S + i] = (ub - b * v) * scale
-                st[RobotEnd.V_SD + i] = v
-                st[RobotEnd.P_SD + i] += h * v
-                p_out[i] = st[RobotEnd.P_SD + i]
-                v_out[i] = v
-            else:  # the measured finger force, with the damping that makes the port passive
-                v = (ub - st[RobotEnd.F_S + i] / scale) / (b + ap.wave_d_grip)
-                # the gripper is a velocity source, as the waves assume: its servo
-                # (dw/dt = k_w (w_cmd - w)) is commanded w_cmd = w + v / k_w from the measured
-                # width, so it moves at v with no lag and no command running away from it
-                st[RobotEnd.WDOT_SD] = v
-                if st[RobotEnd.W_MEAS] > 0.0:
-                    st[RobotEnd.W_SD] = st[RobotEnd.W_MEAS] + v / ap.grip_gain
-                else:
-                    st[RobotEnd.W_SD] += h * v
-        return st[RobotEnd.W_SD]
-    for i in range(3):
-        p_out[i] = held[CommandPacket.P + i]
-        v_out[i] = held[CommandPacket.V + i]
-    return held[CommandPacket.W]
-
-
-@njit(cache=True)
-def slave_packet(arch: int, st: NDArray[np.float64], f1: float, f_wrist: NDArray[np.float64],
-                 p_ee: NDArray[np.float64], v_ee: NDArray[np.float64], w: float, wdot: float,
-                 ap: ArchParams, pkt: NDArray[np.float64]) -> None:
-    """Keep the robot side's clean measured efforts ``f1``, ``f_wrist`` [N], pose ``p_ee``,
-    ``w`` [m] and flows ``v_ee``, ``wdot`` [m/s] for the next tick and fill the force packet
-    ``pkt`` (sequence number and stamp are the caller's): the measured forces and the waves."""
-    for i in range(3):
-        if arch != ARCH_WAVE:  # the wave slave's effort is its controller's (slave_command)
-            st[RobotEnd.F_S + i] = f_wrist[i]
-        st[RobotEnd.V_S + i] = v_ee[i]
-        st[RobotEnd.P_MEAS + i] = p_ee[i]
-    st[RobotEnd.F_S + 3] = -f1  # the robot pushes the object closed: -F1 along +w
-    st[RobotEnd.V_S + 3] = wdot
-    st[RobotEnd.W_MEAS] = w
-    pkt[ForcePacket.F_FINGER] = f1
-    for i in range(3):
-        pkt[ForcePacket.F_WRIST + i] = f_wrist[i]
-    if arch == ARCH_WAVE:
-        for i in range(4):
-            b = ap.wave_b_hand if i < 3 else ap.wave_b_grip
-            scale = ap.hand_force_scale if i < 3 else ap.grip_force_scale
-            F = st[RobotEnd.F_S + i] / scale
-            if i == 3:
-                F += ap.wave_d_grip * st[RobotEnd.WDOT_SD]
-            pkt[ForcePacket.WAVE + i] = math.sqrt(2.0 / b) * F - st[RobotEnd.U_S + i]
-
-
-@njit(cache=True)
-def master_render(arch: int, st: NDArray[np.float64], dev: NDArray[np.float64],
-                  rx: NDArray[np.float64], have: bool, ap: ArchParams, h: float,
-                  out: NDArray[np.float64]) -> None:
-    """The operator side's raw forces (``Render.F_FINGER_RAW``, ``Render.F_HAND_RAW``) from the
-    newest force packet ``rx``; the caller clamps them to the device."""
-    for i in range(out.shape[0]):
-        out[i] = 0.0
-    if not have:
-        return
-    if arch == ARCH_WAVE:
-        for i in range(4):
-            st[OperatorEnd.W_M + i] += ap.wave_alpha * (rx[ForcePacket.WAVE + i]
-                                                        - st[OperatorEnd.W_M + i])
-        for i in range(4):
-            b = ap.wave_b_hand if i < 3 else ap.wave_b_grip
-            v = dev[DeviceState.V + i] if i < 3 else dev[DeviceState.WDOT]
-            F_m = b * v + math.sqrt(2.0 * b) * st[OperatorEnd.W_M + i]
-            if i < 3:
-                out[Render.F_HAND_RAW + i] = -F_m
-            else:
-                out[Render.F_FINGER_RAW] = -F_m
-        return
-    # direct force reflection, the core of TDPA too: the measured forces, low-passed
-    a = ap.reflect_alpha
-    st[OperatorEnd.F_LP + 3] += a * (rx[ForcePacket.F_FINGER] / ap.grip_force_scale
-                                     - st[OperatorEnd.F_LP + 3])
-    out[Render.F_FINGER_RAW] = st[OperatorEnd.F_LP + 3]
-    for i in range(3):
-        st[OperatorEnd.F_LP + i] += a * (-rx[ForcePacket.F_WRIST + i] / ap.hand_force_scale
-                                  - st[OperatorEnd.F_LP + i])
-        out[Render.F_HAND_RAW + i] = st[OperatorEnd.F_LP + i]
-    if arch == ARCH_DFR:
-        out[Render.F_FINGER_RAW] -= ap.dfr_damping_grip * dev[DeviceState.WDOT]
-        for i in range(3):
-            out[Render.F_HAND_RAW + i] -= ap.dfr_damping_hand * dev[DeviceState.V + i]
-    elif arch == ARCH_TDPA:
-        for j in range(2):
-            n = 3 if j == 0 else 1
-            pw = 0.0  # power the operator puts in: -f . v
-            v2 = 0.0
-            for i in range(n):
-                f = out[Render.F_HAND_RAW + i] if j == 0 else out[Render.F_FINGER_RAW]
-                v = dev[DeviceState.V + i] if j == 0 else dev[DeviceState.WDOT]
-                pw -= f * v
-                v2 += v * v
-            e_out = st[OperatorEnd.E_OUT_M + j] + (-pw * h if pw < 0.0 else 0.0)
-            e_in = st[OperatorEnd.E_IN_M + j] + (pw * h if pw > 0.0 else 0.0)
-            W = e_in - e_out
-            if W < 0.0 and v2 > _EPS_V * _EPS_V:
-                alpha = -W / (h * v2)
-                for i in range(n):
-                    if j == 0:
-                        out[Render.F_HAND_RAW + i] -= alpha * dev[DeviceState.V + i]
-                    else:
-                        out[Render.F_FINGER_RAW] -= alpha * dev[DeviceState.WDOT]
-                st[OperatorEnd.E_PC_M + j] -= W
-
-
-@njit(cache=True)
-def _book(st: NDArray[np.float64], port: int, pw: float, h: float) -> None:
-    """One tick's power ``pw`` [W] the operator puts into ``port``, split into in and out."""
-    if pw > 0.0:
-        st[OperatorEnd.E_IN_M + port] += pw * h
-    else:
-        st[OperatorEnd.E_OUT_M + port] -= pw * h
-
-
-@njit(cache=True)
-def master_account(st: NDArray[np.float64], dev: NDArray[np.float64],
-                   f_hand: NDArray[np.float64], f_finger: float, h: float) -> None:
-    """Book the operator side's port energies with the forces actually rendered (after the
-    device's clamp and the fade)."""
-    pw = 0.0
-    for i in range(3):
-        pw -= f_hand[i] * dev[DeviceState.V + i]
-    _book(st, 0, pw, h)
-    _book(st, 1, -f_finger * dev[DeviceState.WDOT], h)

@@ -38,11 +38,9 @@ from mmtele.backends.seam import DeviceCommand, DeviceState
 from mmtele.baselines.architectures import (
     ARCH_MMT,
     ArchParams,
-    master_account,
-    master_command,
-    master_render,
 )
 from mmtele.channel.packets import CommandPacket
+from mmtele.operator.baselines import master_account, master_command, master_render
 from mmtele.operator.coupling import CouplingParams, render_coupled
 from mmtele.operator.render import Render, RenderParams, clamp_to_device, render_step, slew
 from mmtele.operator.safety import fade_step, po_step, smooth_gain

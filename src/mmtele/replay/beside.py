@@ -36,8 +36,8 @@ def run_beside(folder: Path, sc: Scenario, timeseries: str,
     if the scenario has none."""
     from mmtele.analysis.source import ParquetSource
     from mmtele.analysis.timeseries import TimeseriesWriter
-    from mmtele.bag.replay import Replayer, measured_from_record
-    from mmtele.simulation.record import COLUMNS
+    from mmtele.record import COLUMNS
+    from mmtele.replay.replayer import Replayer, measured_from_record
 
     second = sc.beside()
     if second is None:

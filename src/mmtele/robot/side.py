@@ -47,11 +47,10 @@ from mmtele.backends.seam import (
 from mmtele.baselines.architectures import (
     ARCH_MMT,
     ArchParams,
-    slave_command,
-    slave_packet,
 )
 from mmtele.channel.packets import CommandPacket, ForcePacket, ParamPacket
 from mmtele.channel.policy import N_WATCHED, SendPolicy, SendState, param_send_due
+from mmtele.robot.baselines import slave_command, slave_packet
 from mmtele.robot.controller import ControllerParams, controller_step
 from mmtele.robot.gate import InputGate
 from mmtele.robot.limiter import LimiterParams, limiter_follow, limiter_stop

@@ -120,21 +120,23 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
     the whole process, without ``io_cpus``); ``io_cpus``: those of its other threads (the
     link's). Returns 0, or ``NO_PEER`` if the peer never appeared."""
     from mmtele.analysis.timeseries import Journal, journal_to_parquet
+    from mmtele.record import COLUMNS
     from mmtele.runtime.handshake import OperatorGuard, RobotGuard
     from mmtele.runtime.sides import OperatorSide, RobotSide, run_side, warm_up
     from mmtele.runtime.transport import ZenohLink
     from mmtele.scenario import load_scenario
-    from mmtele.simulation.record import COLUMNS
 
     security, prefix, listen, connect = net, net.prefix, list(net.listen), list(net.connect)
     on_cpus = {"io": pin_to(io_cpus or cpus)}
     if not listen and not connect:  # on one machine with no endpoints given: the robot side
         # listens, the operator side connects (scouting is off, so nothing else finds them)
         (listen if which == "slave" else connect).append(DEFAULT_ENDPOINT)
-    # before anything starts: which key, and the endpoints it allows
-    tagger = security.tagger(listen, connect, "robot side" if which == "slave" else "operator side")
     sc = load_scenario(scenario, overrides)
     require_backend(sc)
+    if which == "slave":
+        refuse_object_changes(sc)
+    # before anything starts: which key, and the endpoints it allows
+    tagger = security.tagger(listen, connect, "robot side" if which == "slave" else "operator side")
     n = int(round(duration / sc.dt))
     warm_up(sc)  # load the compiled steps before the clock runs
     view = None
@@ -214,6 +216,17 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
         print(f"mmtele {name}: {why}; see {out / (name + '.json')}", file=sys.stderr, flush=True)
         return NO_PEER
     return 0
+
+
+def refuse_object_changes(sc: Any) -> None:
+    """A live robot side keeps the object it starts with: a scenario whose simulated object
+    changes during the run (``object.changes``) is refused in one line rather than run with its
+    first object only."""
+    if sc.object.changes:
+        at = ", ".join(f"{c.at:g} s" for c in sc.object.changes)
+        raise MmteleError(f"scenario {sc.name}: object.changes (at {at}) is simulation only; a "
+                          "live robot side keeps its first object. Run it with mmtele run, or "
+                          "drop the changes with --set 'object.changes=[]'")
 
 
 def say(msg: str) -> None:
@@ -319,6 +332,7 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
 
     sc = load_scenario(scenario, overrides)
     require_backend(sc)
+    refuse_object_changes(sc)
     if hosts is not None and rtt is None:
         raise MmteleError("the two-host run goes through the relay: give a round trip (--rtt)")
     folder = claim(out, "teleop", sc.name, sc.seed, force)  # one run's folder, or refused
@@ -520,9 +534,9 @@ def summarise(out: Path, scenario: str, overrides: list[str], rtt: float | None,
     from mmtele.analysis.source import ParquetSource
     from mmtele.analysis.summary import compute_metrics
     from mmtele.analysis.timeseries import TimeseriesWriter, write_metrics
+    from mmtele.record import COLUMNS
     from mmtele.scenario import load_scenario
     from mmtele.simulation import build
-    from mmtele.simulation.record import COLUMNS
 
     sides = {w: json.loads((out / f"{w}.json").read_text(encoding="utf-8"))
              for w in ("master", "slave")}

@@ -49,7 +49,9 @@ from mmtele.backends.seam import N_RMEAS, S_F1, S_F_WRIST, S_W, RobotMeasurement
 from mmtele.channel.checks import box_for
 from mmtele.channel.packets import ParamPacket
 from mmtele.channel.receiver import rx_expect
+from mmtele.fastcall import Bound
 from mmtele.operator.render import Render
+from mmtele.record import N_COLUMNS, Col
 from mmtele.robot.processing import RobotOut
 from mmtele.robot.safety import (
     REFLEX_NAMES,
@@ -63,7 +65,6 @@ from mmtele.robot.safety import (
 from mmtele.robot.side import robot_control
 from mmtele.runtime import ticks
 from mmtele.runtime.clock import C_T0, TickClock, host_pauses
-from mmtele.runtime.fastcall import Bound
 from mmtele.runtime.ticks import (
     EV_DETECTED,
     EV_DETECTED_TICK,
@@ -94,7 +95,6 @@ from mmtele.simulation.builder import (
     build_sim_robot,
     samples_rejected,
 )
-from mmtele.simulation.record import N_COLUMNS, Col
 from mmtele.simulation.tapes import PIECE, Tapes
 
 

@@ -45,6 +45,7 @@ from mmtele.channel.checks import FieldBox
 from mmtele.channel.packets import CommandPacket, ParamPacket
 from mmtele.channel.receiver import RX_OFFSET, packet_age
 from mmtele.operator.side import OperatorSide, command_packet, operator_step
+from mmtele.record import Col
 from mmtele.robot.side import (
     RobotSide,
     backward_packet,
@@ -64,7 +65,6 @@ from mmtele.runtime.clock import (
     store_release,
 )
 from mmtele.runtime.wire import KIND_COMMAND, KIND_PARAMS, RX_ACCEPTED, encode_into, rx_accept
-from mmtele.simulation.record import Col
 from mmtele.simulation.recorders import (
     record_command,
     record_device_state,

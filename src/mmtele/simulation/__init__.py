@@ -1,8 +1,9 @@
 """The simulation: the builder (:mod:`~mmtele.simulation.builder`), the loop as a wiring table
-(:mod:`~mmtele.simulation.loop`), and the record (:mod:`~mmtele.simulation.record`).
+(:mod:`~mmtele.simulation.loop`), and the recorders that fill the record
+(:mod:`~mmtele.simulation.recorders`; its column table is :mod:`mmtele.record`).
 
 ``build``, ``Simulation`` and ``RunResult`` are loaded on first use: the record's column table
-(:mod:`~mmtele.simulation.record`) is read by processes that never simulate (the analysis of
+is read by processes that never simulate (the analysis of
 ``mmtele run``, which waits while a child process simulates), and they need not load numba."""
 
 from typing import Any

@@ -80,6 +80,7 @@ from mmtele.models.inertial import GRAVITY_W
 from mmtele.operator.coupling import CouplingParams, Rendered, rendered_init
 from mmtele.operator.render import Render, RenderParams
 from mmtele.operator.side import OperatorConfig, OperatorSide
+from mmtele.record import COLUMNS, N_COLUMNS
 from mmtele.robot.controller import ControllerParams
 from mmtele.robot.gate import input_gate
 from mmtele.robot.limiter import REF_N, REF_P, LimiterParams
@@ -96,7 +97,6 @@ from mmtele.robot.side import RobotControl, RobotSend, RobotSide
 from mmtele.scenario import LinkConfig, ScalarSensorConfig, Scenario, VectorSensorConfig
 from mmtele.signals.filters import design_lowpass
 from mmtele.simulation.loop import SimChannel, run_ticks
-from mmtele.simulation.record import COLUMNS, N_COLUMNS
 from mmtele.simulation.tapes import PIECE, Tapes, ring_rows
 
 __all__ = ["SENSOR_NAMES", "RunResult", "Simulation", "build", "build_channel",

@@ -5,7 +5,7 @@ path runs the same steps, in the same order (the rows of :data:`~mmtele.simulati
 against any object that speaks the seam (:class:`~mmtele.backends.seam.RobotBackend`,
 :class:`~mmtele.backends.seam.DeviceBackend`): a MuJoCo model, a driver for a real arm or device,
 or the simulated backends themselves, with which it computes the fused loop's record to the bit
-(``tests/test_general.py``). Each step is called through :class:`~mmtele.runtime.fastcall.Bound`,
+(``tests/test_general.py``). Each step is called through :class:`~mmtele.fastcall.Bound`,
 so a tick costs one compiled call per row, not a type dispatch over the bundles.
 
 Columns: the robot side's and the operator side's as always; a simulated backend's truth through
@@ -35,12 +35,12 @@ from mmtele.backends.sim_robot import SimRobotBackend
 from mmtele.channel.network import link_send
 from mmtele.channel.packets import KIND_COMMAND, CommandPacket, ParamPacket
 from mmtele.channel.receiver import RX_ACCEPTED, packet_age
+from mmtele.fastcall import Bound
 from mmtele.operator.side import command_packet, operator_step
+from mmtele.record import Col
 from mmtele.robot.side import backward_packet, robot_control, robot_estimate, robot_listen
-from mmtele.runtime.fastcall import Bound
 from mmtele.simulation.builder import Simulation
 from mmtele.simulation.loop import receive
-from mmtele.simulation.record import Col
 from mmtele.simulation.recorders import (
     record_command,
     record_device_state,

@@ -35,9 +35,9 @@ from mmtele.channel.network import LinkParams, LinkState, link_pop, link_send
 from mmtele.channel.packets import KIND_COMMAND, CommandPacket, ParamPacket
 from mmtele.channel.receiver import RX_ACCEPTED, RxState, packet_age, rx_take
 from mmtele.operator.side import OperatorSide, command_packet, operator_step
+from mmtele.record import Col
 from mmtele.robot.processing import robot_side_tick
 from mmtele.robot.side import RobotSide, backward_packet, robot_control, robot_listen
-from mmtele.simulation.record import Col
 from mmtele.simulation.recorders import (
     record_operator_side,
     record_robot_side,

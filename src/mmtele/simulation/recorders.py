@@ -1,4 +1,4 @@
-"""What each block writes into a record row (the columns of :mod:`mmtele.simulation.record`).
+"""What each block writes into a record row (the columns of :mod:`mmtele.record`).
 
 One writer per block, so the simulation, a live side and an offline replay write the same
 columns from the same state: :func:`record_robot_side` (the robot side's processing),
@@ -23,8 +23,8 @@ from mmtele.baselines.architectures import OperatorEnd
 from mmtele.channel.packets import ParamPacket
 from mmtele.operator.render import Render
 from mmtele.operator.side import OperatorSide
+from mmtele.record import Col
 from mmtele.robot.processing import RobotOut
-from mmtele.simulation.record import Col
 
 
 @njit(cache=True)
@@ -32,7 +32,7 @@ def record_robot_side(rec: NDArray[np.float64], k: int, y_meas: NDArray[np.float
                       ro: NDArray[np.float64]) -> None:
     """Row ``k``'s robot-side columns: the sensor samples the robot side read (N_SENSOR,) and
     what its filters and estimators made of them (also what an offline replay writes,
-    :mod:`mmtele.bag.replay`)."""
+    :mod:`mmtele.replay.replayer`)."""
     for i in range(3):
         rec[k, Col.P_EE_X_MEAS + i] = y_meas[S_P + i]
         rec[k, Col.V_EE_X_MEAS + i] = y_meas[S_V + i]

@@ -201,7 +201,8 @@ def _efficiency(runs: list[tuple[Run, dict[str, Any]]]) -> dict[str, Any]:
                       / truth[p], "std": math.sqrt(var) if var == var else float("nan"),
                       "crlb_std": math.sqrt(crlb),
                       "efficiency": crlb / var if var > 0 and arr.size >= MIN_EFFICIENCY_SEEDS
-                      else float("nan"),
+                      else float("nan"), "seeds": int(arr.size),
+                      "min_seeds": MIN_EFFICIENCY_SEEDS,
                       # a variance from n seeds is known to about sqrt(2 / (n - 1))
                       "efficiency_rel_uncertainty": math.sqrt(2.0 / max(arr.size - 1, 1))}
         out[name] = res

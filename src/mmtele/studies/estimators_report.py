@@ -15,7 +15,6 @@ import numpy as np  # noqa: E402
 
 from mmtele.analysis.style import CSS  # noqa: E402
 from mmtele.studies import took  # noqa: E402
-from mmtele.studies.estimators import MIN_EFFICIENCY_SEEDS  # noqa: E402
 
 COLORS = {"thesis/thesis": "#7f7f7f", "gauss_newton/mass_bias": "#d62728",
           "double_stage/mass_bias": "#1f77b4", "kelvin_voigt/mass_bias": "#2ca02c"}
@@ -215,7 +214,7 @@ def write_study_report(out_dir: Path, results: dict[str, Any],
                     f"<b>{_fmt(e['efficiency'], 2)}</b> &plusmn; "
                     f"{_fmt(e['efficiency'] * e['efficiency_rel_uncertainty'], 2)}"
                     if math.isfinite(e["efficiency"]) else
-                    f"not estimated (fewer than {MIN_EFFICIENCY_SEEDS} seeds)")
+                    f"not estimated ({e['seeds']} seeds, fewer than {e['min_seeds']})")
                 + "</td></tr>")
     ref_rows = []
     def ref_cell(e: dict[str, Any], impl: str) -> str:

@@ -1,5 +1,5 @@
 """A stand-in for a Franka rig: franky-sim with a block between the fingers and a pad sensor on
-ROS 2 (the franka-sim extra). ``python -m mmtele.backends.franka_standin``.
+ROS 2 (the franka-sim extra). ``python -m mmtele.tools.franka_standin``.
 
 franky-sim (PyPI, Apache-2.0) serves the libfranka network protocol on loopback with MuJoCo
 inside, so ``mmtele robot --backend franka --robot-ip 127.0.0.1`` runs against it as against an
@@ -122,7 +122,7 @@ class _Sensors:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m mmtele.backends.franka_standin",
+    ap = argparse.ArgumentParser(prog="python -m mmtele.tools.franka_standin",
                                  description=__doc__.split("\n\n")[0])
     ap.add_argument("--mass", type=float, default=0.3, help="the block's mass [kg]")
     ap.add_argument("--width", type=float, default=0.05, help="its width between the "
