@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mmtele.backends.seam import DeviceState
+from mmtele.backends.seam import DeviceBackend, DeviceState
 from mmtele.backends.sim_robot import SimRobotBackend
 from mmtele.record import COLUMNS
 from mmtele.scenario import load_scenario
@@ -52,7 +52,7 @@ class LoggingRobot(SimRobotBackend):
         super().write(k, cmd, meas)
 
 
-class StillDevice:
+class StillDevice(DeviceBackend):
     """A device backend that is a plain object: a handle held still, gripper at 54 mm."""
 
     def __init__(self) -> None:

@@ -149,8 +149,8 @@ def test_view_is_refused_in_one_line_without_a_display_or_a_mujoco_robot(
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     for argv, says in (([SHORT], "--view needs a display"),
-                       (["paper"], "--view shows the MuJoCo robot; scenario paper runs "
-                        "robot.backend: sim")):
+                       (["paper"], "--view shows a robot on an engine that draws it (mujoco); "
+                        "scenario paper runs robot.backend: sim")):
         assert main(["run", *argv, "--view", "--out", str(tmp_path / "v")]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and says in err[0], err

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from mmtele.backends.registry import DEVICES, ROBOTS, device_kind, load, robot_kind
 from mmtele.errors import MissingExtraError
 
 
@@ -67,19 +68,17 @@ def require(extra: str, what: str) -> None:
 def require_backend(sc: Any) -> None:
     """Raise :class:`MissingExtraError` if the scenario ``sc``'s robot backend needs an extra
     that is missing (before anything is built or started)."""
-    if sc.robot.backend == "mujoco":
-        require("mujoco", f"scenario {sc.name} (robot.backend: mujoco)")
-    if sc.robot.backend == "franka":
-        require("franka", f"scenario {sc.name} (robot.backend: franka)")
+    robot, device = robot_kind(sc), device_kind(sc)
+    if robot.extra is not None:
+        require(robot.extra, f"scenario {sc.name} (robot.backend: {robot.name})")
     if sc.sensors.finger_force.source == "ros2":
         require("ros2", f"scenario {sc.name} (sensors.finger_force.source: ros2)")
     if sc.ros2.publish:
         require("ros2", f"scenario {sc.name} (ros2.publish)")
-    if sc.master.device.backend == "omega":
-        require("omega", f"scenario {sc.name} (master.device.backend: omega)")
-        from mmtele.backends.omega import load_dhd
-
-        load_dhd()  # the SDK's own library too, named in one line if missing
+    if device.extra is not None:
+        require(device.extra, f"scenario {sc.name} (master.device.backend: {device.name})")
+    if device.preflight is not None:
+        load(device.preflight)()  # a vendor's own library too, named in one line if missing
 
 
 def _is_bag(source: str) -> bool:
@@ -108,12 +107,12 @@ def needed(args: argparse.Namespace) -> list[tuple[str, str]]:
     if command == "study" and getattr(args, "mujoco", False):
         out.append(("mujoco", "study --mujoco"))
     sets = [str(a).replace(" ", "") for a in getattr(args, "set", None) or []]
-    if "master.device.backend=omega" in sets or getattr(args, "device", None) == "omega":
-        out.append(("omega", "the omega device"))
-    if "robot.backend=mujoco" in sets or getattr(args, "backend", None) == "mujoco":
-        out.append(("mujoco", "robot.backend=mujoco"))
-    if "robot.backend=franka" in sets or getattr(args, "backend", None) == "franka":
-        out.append(("franka", "robot.backend=franka"))
+    for key, option, kinds in (("master.device.backend", "device", DEVICES),
+                               ("robot.backend", "backend", ROBOTS)):
+        for kind in kinds.values():
+            if kind.extra is not None and (f"{key}={kind.name}" in sets
+                                           or getattr(args, option, None) == kind.name):
+                out.append((kind.extra, f"{key}={kind.name}"))
     if "ros2.publish=true" in sets or getattr(args, "ros2", False):
         out.append(("ros2", "--ros2"))
     return out

@@ -82,6 +82,7 @@ def simulate_into(run_dir: str, bag: bool, conn: Any, view: bool = False) -> Non
     """The child's work: simulate the scenario in ``run_dir`` into it, telling ``conn``; with
     ``view``, in MuJoCo's interactive viewer too (``robot.backend: mujoco``)."""
     from mmtele.analysis.timeseries import SCENARIO, TIMESERIES, TimeseriesWriter, read_scenario
+    from mmtele.backends.registry import load, robot_kind
     from mmtele.errors import MmteleError
     from mmtele.heap import fix_mmap_threshold
     from mmtele.record import COLUMNS
@@ -96,16 +97,14 @@ def simulate_into(run_dir: str, bag: bool, conn: Any, view: bool = False) -> Non
     sc = read_scenario(folder / SCENARIO)
     cols = tuple(COLUMNS)
     writer = None
-    if sc.robot.backend == "mujoco":
-        from mmtele.backends.mujoco_frames import choose_gl
-
-        if view:
-            os.environ.setdefault("MUJOCO_GL", "glfw")  # the viewer's, on the display
-        choose_gl()  # before mujoco is imported
-        from mmtele.simulation.mujoco_run import MujocoSimulation
-
+    kind = robot_kind(sc)
+    if kind.simulation is not None:  # an engine of its own
+        if kind.before_import is not None:
+            if view:
+                os.environ.setdefault("MUJOCO_GL", "glfw")  # the viewer's, on the display
+            load(kind.before_import)()  # its rendering backend, before the engine is imported
         conn.send(("preparing",))
-        sim: Any = MujocoSimulation(sc)
+        sim: Any = load(kind.simulation)(sc)
     else:
         sim = build(sc, keep=False)
     try:
@@ -126,10 +125,10 @@ def simulate_into(run_dir: str, bag: bool, conn: Any, view: bool = False) -> Non
                 recorder.write_rows(written[0], rows, cols)
             written[0] += rows.shape[0]
 
-        if sc.robot.backend == "sim" and not compiled_loop_cached():
+        if kind.compiled and not compiled_loop_cached():
             conn.send(("compiling",))
         extra: dict[str, Any] = ({"frames_into": folder, "view": view}
-                                 if sc.robot.backend == "mujoco" else {})
+                                 if kind.stills else {})
         result = sim.run(chunk_ticks=chunk, progress=lambda n: conn.send(("progress", n)),
                          sink=sink, **extra)
         writer.close()

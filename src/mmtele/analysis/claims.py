@@ -22,6 +22,7 @@ from typing import Any
 
 from mmtele.analysis.meaningful import guard
 from mmtele.analysis.summary import THESIS
+from mmtele.backends.registry import robot_kind
 from mmtele.scenario import Scenario
 
 
@@ -194,7 +195,7 @@ def is_thesis_experiment(sc: Scenario, metrics: dict[str, Any]) -> bool:
     plant with the truth, the thesis's fast and slow bands, the thesis's estimators in front or
     beside, no replay and no live run."""
     bands = {"fast", "slow"}
-    return (sc.robot.backend == "sim" and bool(metrics.get("has_truth", True))
+    return (robot_kind(sc).truth == "exact" and bool(metrics.get("has_truth", True))
             and thesis_set(metrics) is not None
             and "replay" not in metrics and "live" not in metrics
             and bands <= set(sc.windows("inertial")) and bands <= set(sc.windows("flexible")))

@@ -45,6 +45,7 @@ from mmtele.analysis.plotting import (  # noqa: E402
 from mmtele.analysis.source import ArraySource, RecordSource  # noqa: E402
 from mmtele.analysis.style import CSS  # noqa: E402
 from mmtele.analysis.summary import Record  # noqa: E402
+from mmtele.backends.registry import robot_kind  # noqa: E402
 from mmtele.scenario import Scenario  # noqa: E402
 
 
@@ -288,7 +289,7 @@ def write_figures(run_dir: Path, record: NDArray[np.float64] | RecordSource,
     names += ["parameters.png", "spectra.png", "rendered.png"]
     from mmtele.backends.mujoco_frames import FRAMES
 
-    if sc.robot.backend == "mujoco" and (run_dir / FRAMES).is_file():
+    if robot_kind(sc).stills and (run_dir / FRAMES).is_file():
         names.insert(0, FRAMES)  # the run's stills
     if beside is not None and sc.beside() is not None:
         from mmtele.analysis.beside_report import FIGURE, beside_figure
@@ -356,7 +357,7 @@ def _kind(sc: Scenario, metrics: dict[str, Any]) -> str:
         return "a replay of a recording"
     if "live" in metrics:
         return "a live run"
-    if sc.robot.backend != "sim":
+    if robot_kind(sc).truth != "exact":
         return f"a simulation on the {sc.robot.backend} backend"
     if not metrics.get("has_truth", True):
         return "a run without the simulator's truth"

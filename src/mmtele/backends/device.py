@@ -33,7 +33,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from mmtele.backends.seam import DeviceCommand, DeviceState
+from mmtele.backends.seam import DeviceBackend, DeviceCommand, DeviceState
 
 
 class HandParams(NamedTuple):
@@ -141,8 +141,8 @@ def sim_device_write(k: int, be: SimDevice, force: NDArray[np.float64]) -> None:
     ds[DeviceState.W] += h * ds[DeviceState.WDOT]
 
 
-class SimDeviceBackend:
-    """The simulated device behind the :class:`~mmtele.backends.seam.DeviceBackend` protocol,
+class SimDeviceBackend(DeviceBackend):
+    """The simulated device as a :class:`~mmtele.backends.seam.DeviceBackend`,
     for the general path."""
 
     def __init__(self, be: SimDevice) -> None:

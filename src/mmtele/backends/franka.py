@@ -40,8 +40,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mmtele.backends import franka_workers as fw
-from mmtele.backends.seam import S_F1, S_F_WRIST, S_P, S_V, S_W, RobotCommand, RobotMeasurement
-from mmtele.errors import MmteleError
+from mmtele.backends.seam import (
+    S_F1,
+    S_F_WRIST,
+    S_P,
+    S_V,
+    S_W,
+    BackendError,
+    RobotBackend,
+    RobotCommand,
+    RobotMeasurement,
+)
 
 _M_S = int(RobotMeasurement.SENSORS)
 WAIT = 0.05
@@ -49,13 +58,15 @@ WAIT = 0.05
 not waited for longer: the tick goes on with the newest)."""
 
 
-class FrankaError(MmteleError):
+class FrankaError(BackendError):
     """The Franka robot could not be reached, or stopped (a reflex)."""
 
 
-class FrankaRobot:
+class FrankaRobot(RobotBackend):
     """The arm and its gripper at ``cfg.ip`` (a :class:`~mmtele.scenario.FrankaConfig`), in the
     robot side's frame anchored at ``start_position`` [m]."""
+
+    takes_finger = True
 
     def __init__(self, cfg: Any, start_position: tuple[float, float, float], dt: float,
                  connect_timeout: float = 30.0) -> None:
@@ -79,7 +90,7 @@ class FrankaRobot:
         self.no_new_state = 0
         self.width_missing = 0
         self.said: list[str] = []
-        self.finger: Any = None  # a TopicSource, set by the robot side
+        self.finger: Any = None  # a TopicSource, set by the robot side (takes_finger)
         self._f = math.nan  # its sample this tick [N]
 
     # ------------------------------------------------------------------ lifecycle
@@ -207,3 +218,9 @@ class FrankaRobot:
 
 
 __all__ = ["FrankaError", "FrankaRobot"]
+
+
+def live_robot(sc: Any, robot: Any) -> FrankaRobot:
+    """The registry's builder (:mod:`mmtele.backends.registry`): the scenario's Franka robot,
+    started when the side runs (``robot``, the simulated bundle, is not used)."""
+    return FrankaRobot(sc.robot.franka, sc.robot.start_position, sc.dt)

@@ -58,7 +58,16 @@ from numba import njit
 from numpy.typing import NDArray
 
 from mmtele.backends.mujoco_scene import ARM_START, HOME, ObjectSpec, scene_xml
-from mmtele.backends.seam import S_F1, S_F_WRIST, S_P, S_V, S_W, RobotCommand, RobotMeasurement
+from mmtele.backends.seam import (
+    S_F1,
+    S_F_WRIST,
+    S_P,
+    S_V,
+    S_W,
+    RobotBackend,
+    RobotCommand,
+    RobotMeasurement,
+)
 from mmtele.backends.sensors import Sensors, sensor_bank_step
 from mmtele.errors import MissingExtraError
 from mmtele.models.inertial import GRAVITY_W
@@ -245,7 +254,7 @@ def _mujoco() -> Any:
     return mujoco
 
 
-class MujocoRobot:
+class MujocoRobot(RobotBackend):
     """The MuJoCo robot, a :class:`~mmtele.backends.seam.RobotBackend`. ``sensors``: the
     scenario's sensor bank (from the built simulation), ``dt``: the tick [s]."""
 
@@ -437,11 +446,6 @@ class MujocoRobot:
         sense_after_step(d.sensordata, d.geom_xmat, d.site_xmat, d.flexvert_xpos, d.qpos,
                          self._acc, self._idx, self._par, self._state, self._buf, self.u)
         self._have_truth = True
-
-    @property
-    def pad_forces(self) -> tuple[float, float]:
-        """Each finger pad's normal force [N] after the last step."""
-        return float(self._buf[B_F12]), float(self._buf[B_F12 + 1])
 
     @property
     def wrist_force(self) -> NDArray[np.float64]:

@@ -47,15 +47,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mmtele.backends.seam import DeviceCommand, DeviceState
-from mmtele.errors import MissingExtraError, MmteleError
+from mmtele.backends.seam import BackendError, DeviceBackend, DeviceCommand, DeviceState
+from mmtele.errors import MissingExtraError
 
 GRIPPER_DEVICES = ("OMEGA7_RIGHT", "OMEGA7_LEFT", "SIGMA7_RIGHT", "SIGMA7_LEFT",
                    "LAMBDA7_RIGHT", "LAMBDA7_LEFT")
 """Device types with an active gripper (``forcedimension_core.constants.DeviceType`` names)."""
 
 
-class DeviceError(MmteleError):
+class DeviceError(BackendError):
     """The haptic device could not be opened or driven."""
 
 
@@ -86,7 +86,7 @@ def yaw_matrix(yaw: float) -> NDArray[np.float64]:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-class OmegaDevice:
+class OmegaDevice(DeviceBackend):
     """A Force Dimension device with a gripper as a device backend. ``cfg``: the scenario's
     ``master.device``; ``origin``: the world point [m] its centre maps to; ``hand_limit``,
     ``grip_limit`` [N]; ``dt``: the tick [s]; ``dhd``: the bindings' ``dhd`` module (None: load
@@ -205,7 +205,7 @@ class OmegaDevice:
         elif err > 0:
             self.saturated += 1
 
-    def counters(self) -> dict[str, Any]:
+    def summary(self) -> dict[str, Any]:
         return {"device": self.kind, "bad_reads": self.bad_reads, "bad_writes": self.bad_writes,
                 "saturated_writes": self.saturated, "hand_limit_N": self.hand_limit,
                 "grip_limit_N": self.grip_limit}
@@ -246,3 +246,12 @@ def sdk_test_mode() -> None:
 
 __all__ = ["DeviceError", "GRIPPER_DEVICES", "OmegaDevice", "load_dhd", "omega_device",
            "sdk_test_mode", "yaw_matrix"]
+
+
+def live_device(sc: Any) -> OmegaDevice:
+    """The registry's builder (:mod:`mmtele.backends.registry`): the scenario's omega.7, its
+    origin at ``master.device.origin`` (the robot's start position if unset)."""
+    d = sc.master.device
+    origin = d.origin if d.origin is not None else sc.robot.start_position
+    return OmegaDevice(d, tuple(origin), sc.master.hand_force_limit, sc.master.grip_force_limit,
+                       sc.dt)

@@ -18,7 +18,9 @@ entries its hardware takes.
 **Device backend.** Each tick the operator side reads the device's state
 (:class:`DeviceState`) and writes the forces to render on it (:class:`DeviceCommand`).
 
-A backend in Python implements :class:`RobotBackend` or :class:`DeviceBackend`, and the general
+A backend in Python is a :class:`RobotBackend` or a :class:`DeviceBackend` (their lifecycle:
+``start``, ``read``, ``write``, ``stop``, and the error path, :class:`BackendError`), chosen by
+name in :mod:`mmtele.backends.registry`, and the general
 path of :mod:`mmtele.simulation.general` runs the two sides against it; the simulated backends
 also have compiled step functions, which the fused simulation loop calls directly.
 
@@ -27,11 +29,14 @@ All rows are float64 arrays in SI units, world frame ``W`` (z up).
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from enum import IntEnum
-from typing import Protocol
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+
+from mmtele.errors import MmteleError
 
 # the sensor channels, in bank order (entries SENSORS + S_* of a RobotMeasurement)
 S_F1 = 0  # finger-1 normal force [N]
@@ -98,24 +103,71 @@ N_DSTATE = int(DeviceState.N)
 N_DCMD = int(DeviceCommand.N)
 
 
-class RobotBackend(Protocol):
-    """A robot backend as the general path (:mod:`mmtele.simulation.general`) drives it; one
-    tick is ``read``, the robot side's command, ``write``."""
+class BackendError(MmteleError):
+    """A backend's fault, in one line (a robot that refused to start, a device that stopped
+    answering). A side meets it the same way for every backend: the side stops, the backend's
+    :meth:`~RobotBackend.stop` brings it to rest, and the command ends with that line."""
 
+
+class RobotBackend(ABC):
+    """A robot backend's lifecycle, as ros2_control's hardware interface has one: made from the
+    scenario (its registry row's ``live`` function, :mod:`mmtele.backends.registry`), then
+    :meth:`start` before the side's clock starts, :meth:`read` and :meth:`write` each tick, and
+    :meth:`stop` after the last one, also after an error. Each step raises
+    :class:`BackendError` for a fault. What a backend may add is declared here, with what it
+    does when it has nothing to add."""
+
+    takes_finger: bool = False
+    """True if the backend reads a finger-force source itself (``finger``, set before
+    :meth:`start`); otherwise the side puts the source's sample into the measurement."""
+    finger: Any = None
+
+    def start(self) -> None:  # noqa: B027 -- an optional step, a no-op unless a backend needs it
+        """Connect and bring the robot to where the run starts (no-op if nothing to do)."""
+
+    @abstractmethod
     def read(self, k: int, meas: NDArray[np.float64]) -> None:
         """The robot's state at the start of tick ``k`` into ``meas`` (entries ``STAMP`` to
         ``F_GRIP`` of a RobotMeasurement row)."""
 
+    @abstractmethod
     def write(self, k: int, cmd: NDArray[np.float64], meas: NDArray[np.float64]) -> None:
         """Apply the RobotCommand ``cmd`` for tick ``k``; the tick's sensor samples into
         ``meas`` (entries ``SENSORS`` on)."""
 
+    def stop(self) -> None:  # noqa: B027 -- an optional step, a no-op unless a backend needs it
+        """Bring the robot to rest and let it go (no-op if nothing to do); called once, also
+        after an error."""
 
-class DeviceBackend(Protocol):
-    """A device backend as the general path drives it: ``read``, the operator side, ``write``."""
+    def record_truth(self, rec: NDArray[np.float64], r: int) -> None:  # noqa: B027 -- an optional step, a no-op unless a backend needs it
+        """Write what the backend knows to be true into the record's row ``r`` (a simulated
+        engine's object); hardware knows nothing, and leaves the row's NaN."""
 
+    def summary(self) -> dict[str, Any]:
+        """The backend's own counters for the side's summary (empty if none)."""
+        return {}
+
+
+class DeviceBackend(ABC):
+    """A device backend's lifecycle: made from the scenario, :meth:`start` (forces on),
+    :meth:`read` and :meth:`write` each tick, :meth:`stop` (zero force, forces off), also after
+    an error; a fault is a :class:`BackendError`."""
+
+    def start(self) -> None:  # noqa: B027 -- an optional step, a no-op unless a backend needs it
+        """Open the device and turn its forces on (no-op if nothing to do)."""
+
+    @abstractmethod
     def read(self, k: int, state: NDArray[np.float64]) -> None:
         """The device's state at tick ``k`` into ``state`` (a DeviceState row)."""
 
+    @abstractmethod
     def write(self, k: int, force: NDArray[np.float64]) -> None:
         """Render the DeviceCommand ``force`` for tick ``k``."""
+
+    def stop(self) -> None:  # noqa: B027 -- an optional step, a no-op unless a backend needs it
+        """Zero the force and close the device (no-op if nothing to do); called once, also
+        after an error."""
+
+    def summary(self) -> dict[str, Any]:
+        """The backend's own counters for the side's summary (empty if none)."""
+        return {}

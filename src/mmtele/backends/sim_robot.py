@@ -22,7 +22,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from mmtele.backends.plant import PlantParams, Truth, X, plant_measure, plant_step
-from mmtele.backends.seam import S_F1, S_F_WRIST, S_P, S_V, S_W, RobotMeasurement
+from mmtele.backends.seam import S_F1, S_F_WRIST, S_P, S_V, S_W, RobotBackend, RobotMeasurement
 from mmtele.backends.sensors import Sensors, sensor_bank_step
 
 
@@ -62,9 +62,9 @@ def sim_robot_write(k: int, be: SimRobot, cmd: NDArray[np.float64],
                      meas[RobotMeasurement.SENSORS:RobotMeasurement.SENSORS + u.shape[0]])
 
 
-class SimRobotBackend:
-    """The simulated robot behind the :class:`~mmtele.backends.seam.RobotBackend` protocol,
-    for the general path."""
+class SimRobotBackend(RobotBackend):
+    """The simulated robot as a :class:`~mmtele.backends.seam.RobotBackend`, for the general
+    path."""
 
     def __init__(self, be: SimRobot) -> None:
         self.be = be

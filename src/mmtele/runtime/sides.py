@@ -45,6 +45,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from mmtele.backends.registry import (
+    SIMULATED_DEVICE,
+    SIMULATED_ROBOT,
+    device_kind,
+    load,
+    robot_kind,
+)
 from mmtele.backends.seam import N_RMEAS, S_F1, S_F_WRIST, S_W, RobotMeasurement
 from mmtele.channel.checks import box_for
 from mmtele.channel.packets import ParamPacket
@@ -233,13 +240,10 @@ class OperatorSide(_Side):
         self.device = build_sim_device(sc)
         self.tapes = Tapes(sc, device=self.device)
         self.ev = np.full((MAX_EVENTS, 5), np.nan)
-        if sc.master.device.backend == "omega":  # a Force Dimension device, through its SDK
-            from mmtele.backends.omega import OmegaDevice
-
-            d = sc.master.device
-            origin = d.origin if d.origin is not None else sc.robot.start_position
-            self.backend = OmegaDevice(d, tuple(origin), sc.master.hand_force_limit,
-                                       sc.master.grip_force_limit, sc.dt)
+        kind = device_kind(sc)
+        if not kind.compiled:  # a device outside compiled code (an omega.7, through its SDK)
+            assert kind.live is not None
+            self.backend = load(kind.live)(sc)
             self._render = Bound(ticks.operator_tick_render)
             self._finish = Bound(ticks.operator_tick_finish)
             self._push = Bound(ticks.outbox_push)
@@ -301,7 +305,9 @@ class OperatorSide(_Side):
                                                                      strict=False)]
         fade_ticks = [int(z) - int(d) if z >= 0 else None for d, z in zip(
             ev[:n_zero, EV_DETECTED_TICK], ev[:n_zero, EV_ZERO_TICK], strict=False)]
-        return {"side": "operator", "session": self.session, "commands_sent": self.sent,
+        extra = {} if self.backend is None else {"backend": self.backend.summary()}
+        return {**extra, "side": "operator", "session": self.session,
+                "commands_sent": self.sent,
                 "params_accepted": self.rx.accepted, "params_rejected": self.rx.rejected,
                 "render_slewed": {"finger": int(self.side.slewed[0]),
                                   "hand": int(self.side.slewed[1])},
@@ -330,15 +336,10 @@ class RobotSide(_Side):
         self.held = self.side.control.held
         self.ro = self.side.ro
         self.finger: Any = None  # a ROS 2 topic as the finger force (mmtele.ros2.source)
-        if sc.robot.backend != "sim":
-            if sc.robot.backend == "mujoco":
-                from mmtele.simulation.mujoco_run import grasped_robot
-
-                self.backend = grasped_robot(sc, self.robot.sensors)
-            else:  # a Franka robot, through libfranka: started when the side runs
-                from mmtele.backends.franka import FrankaRobot
-
-                self.backend = FrankaRobot(sc.robot.franka, sc.robot.start_position, sc.dt)
+        kind = robot_kind(sc)
+        if not kind.compiled:  # a robot outside compiled code: MuJoCo's, a Franka
+            assert kind.live is not None
+            self.backend = load(kind.live)(sc, self.robot)
             ff = sc.sensors.finger_force
             if ff.source == "ros2":
                 from mmtele.ros2.domain import participant
@@ -347,7 +348,7 @@ class RobotSide(_Side):
                 self.finger = TopicSource(participant(sc.ros2.domain_id, sc.ros2.interface),
                                           ff.topic, ff.msgtype, ff.field, ff.scale,
                                           ff.stale_after)
-                if hasattr(self.backend, "finger"):
+                if self.backend.takes_finger:
                     self.backend.finger = self.finger
             self._listen = Bound(ticks.robot_tick_listen)
             self._control = Bound(robot_control)
@@ -364,7 +365,7 @@ class RobotSide(_Side):
         be.read(k, meas)
         self._control(side.control, meas)
         be.write(k, side.control.cmd, meas)
-        if self.finger is not None and not hasattr(be, "finger"):  # one that does not take it
+        if self.finger is not None and not be.takes_finger:
             meas[int(RobotMeasurement.SENSORS) + S_F1] = self.finger.sample()
         n_out = int(self._finish(k, now, wall, wr, side, meas, rec))
         be.record_truth(rec, k % rec.shape[0])
@@ -373,15 +374,14 @@ class RobotSide(_Side):
     _started = False
 
     def prepare(self) -> None:
-        """Start a backend that must be started (a Franka robot: its processes up and
-        controlling, or a one-line error), before the side's clock starts."""
-        start = getattr(self.backend, "start", None)
-        if start is not None and not self._started:
-            start()
+        """Start the backend (a Franka robot: its processes up and controlling, or a one-line
+        :class:`~mmtele.backends.seam.BackendError`) before the side's clock starts."""
+        if self.backend is not None and not self._started:
+            self.backend.start()
             self._started = True
 
     def run(self, io: _LoopIO, clock: TickClock, n_ticks: int) -> int:
-        if not hasattr(self.backend, "start"):
+        if self.backend is None:
             return super().run(io, clock, n_ticks)
         self.prepare()
         try:
@@ -422,7 +422,7 @@ class RobotSide(_Side):
         safe = self.side.control.safe
         ref = self.side.control.ref
         extra: dict[str, Any] = {}
-        if hasattr(self.backend, "summary"):
+        if self.backend is not None:
             extra["backend"] = self.backend.summary()
         if self.finger is not None:
             extra["finger_force_topic"] = self.finger.summary()
@@ -497,21 +497,21 @@ def warm_up(sc: Scenario) -> None:
     side's clock never waits for the compiler. On the simulated robot, whatever the scenario's
     backend: the halves a MuJoCo robot side calls are loaded on it too."""
     sim = sc.model_copy(update={
-        "robot": sc.robot.model_copy(update={"backend": "sim"}),
+        "robot": sc.robot.model_copy(update={"backend": SIMULATED_ROBOT}),
         "master": sc.master.model_copy(update={
-            "device": sc.master.device.model_copy(update={"backend": "sim"})})})
+            "device": sc.master.device.model_copy(update={"backend": SIMULATED_DEVICE})})})
     op, robot = pair(OperatorSide(sim, 1), RobotSide(sim, 1))
     for side in (op, robot):
         side.tick(0, time.perf_counter(), [])
         run_side(side, None, 1)
     now = time.perf_counter()
-    if sc.robot.backend != "sim":
+    if not robot_kind(sc).compiled:
         wr = robot.wire
         ticks.robot_tick_listen(1, now, time.time(), wr, robot.side.control)
         robot_control(robot.side.control, robot.meas)
         ticks.robot_tick_finish(1, now, time.time(), wr, robot.side, robot.meas, robot.rec)
         ticks.outbox_push(wr, 0)
-    if sc.master.device.backend != "sim":
+    if not device_kind(sc).compiled:
         wr = op.wire
         age = ticks.operator_tick_render(1, now, time.time(), wr, op.side)
         ticks.operator_tick_finish(1, now, wr, op.ev, op.side, age, op.rec)

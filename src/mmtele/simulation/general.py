@@ -114,9 +114,7 @@ class GeneralRun:
             s["record_sim_robot"](rec, r, self.robot.be, ctl.cmd)
         else:
             s["record_command"](rec, r, ctl.cmd)
-            truth = getattr(self.robot, "record_truth", None)
-            if truth is not None:  # a backend that knows some truth (MuJoCo) writes it
-                truth(rec, r)
+            self.robot.record_truth(rec, r)  # what a backend knows (MuJoCo's object)
         s["record_operator_side"](rec, r, os, age, gain)
         if isinstance(self.device, SimDeviceBackend):
             s["record_sim_device"](rec, r, k, self.device.be)

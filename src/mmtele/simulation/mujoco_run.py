@@ -41,6 +41,12 @@ def grasped_robot(sc: Scenario, sensors: Any) -> Any:
     return robot
 
 
+def live_robot(sc: Scenario, robot: Any) -> Any:
+    """The registry's builder (:mod:`mmtele.backends.registry`): :func:`grasped_robot` with
+    the sensor bank of ``robot``, the scenario's simulated robot bundle."""
+    return grasped_robot(sc, robot.sensors)
+
+
 class MujocoSimulation:
     """A scenario's blocks with the MuJoCo robot; :meth:`run` as
     :meth:`mmtele.simulation.builder.Simulation.run` is called."""

@@ -53,6 +53,7 @@ from pydantic import (
     model_validator,
 )
 
+from mmtele.backends.registry import robot_kind
 from mmtele.errors import MmteleError, ScenarioError
 from mmtele.units import _QUANTITY, UNITS
 
@@ -360,8 +361,9 @@ def expand(spec: SweepSpec, where: str = "sweep") -> list[Run]:
                                      f"{exc}") from None
                 resolved = sc.model_dump(mode="json")
                 keyed = {"scenario": resolved, "task": task, "mmtele": __version__}
-                if sc.robot.backend == "mujoco":  # its figures change with the engine's version
-                    keyed["engine"] = engine_version("mujoco")
+                engine = robot_kind(sc).engine
+                if engine is not None:  # its figures change with the engine's version
+                    keyed["engine"] = engine_version(engine)
                 blob = json.dumps(keyed, sort_keys=True)
                 key = hashlib.sha256(blob.encode()).hexdigest()[:20]
                 if key in seen:
