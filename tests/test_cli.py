@@ -178,3 +178,26 @@ def test_a_report_of_an_incomplete_folder_says_so_and_exits_non_zero(
     html = (cut / "report.html").read_text()
     assert "Incomplete run" in html and html.index("Incomplete run") < html.index("<h2>")
     assert main(["report", str(cut), "--incomplete-ok"]) == 0
+
+
+def test_every_option_of_every_command_says_what_it_does() -> None:
+    import argparse
+
+    from mmtele.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions
+               if isinstance(a, argparse._SubParsersAction))
+    silent = [(name, a.dest) for name, sp in sub.choices.items() for a in sp._actions
+              if not a.help and not isinstance(a, argparse._HelpAction)]
+    assert silent == []
+
+
+def test_replays_of_two_runs_bags_do_not_meet_in_one_folder(tmp_path: Path) -> None:
+    from mmtele.runs import default_replay_folder
+
+    a, b = tmp_path / "run-a" / "bag", tmp_path / "run-b" / "bag"
+    assert default_replay_folder(a) == Path("runs/replay-run-a-bag")
+    assert default_replay_folder(b) != default_replay_folder(a)
+    assert default_replay_folder(tmp_path / "x" / "timeseries.parquet") == Path(
+        "runs/replay-x-timeseries")
+    assert default_replay_folder(tmp_path / "lab-2026.mcap") == Path("runs/replay-lab-2026.mcap")

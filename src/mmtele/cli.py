@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from mmtele import __version__
+from mmtele.backends.registry import DEVICES, ROBOTS
 from mmtele.errors import MmteleError
 
 
@@ -68,10 +69,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _cmd_replay(args: argparse.Namespace) -> int:
     from mmtele.bag.reader import parse_topic_map
     from mmtele.bag.table import parse_column_map
-    from mmtele.runs import replay_into
+    from mmtele.runs import default_replay_folder, replay_into
 
     src = Path(args.source)
-    out = Path(args.out) if args.out else Path("runs") / f"replay-{src.resolve().name}"
+    out = Path(args.out) if args.out else default_replay_folder(src)
     metrics, run_dir = replay_into(src, out, scenario=args.scenario, overrides=args.set,
                                    topic_map=parse_topic_map(args.topic),
                                    finger_axis=args.finger_axis, report=not args.no_report,
@@ -215,11 +216,10 @@ def _with_backend(args: argparse.Namespace) -> list[str]:
 
 
 def _backend_arg(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--backend", choices=["sim", "mujoco", "franka"], default=None,
-                   help="the robot: mmtele's simulated plant, a MuJoCo Panda holding a "
-                   "flexcomp block (the mujoco extra), or a Franka robot through libfranka "
-                   "(the franka extra, docs/hardware.md); default: the scenario's "
-                   "robot.backend")
+    p.add_argument("--backend", choices=list(ROBOTS), default=None,
+                   help="the robot: " + "; ".join(
+                       f"{k.name}, {k.says}" + (f" (the {k.extra} extra)" if k.extra else "")
+                       for k in ROBOTS.values()) + "; default: the scenario's robot.backend")
     p.add_argument("--robot-ip", default=None,
                    help="the Franka robot's address (robot.franka.ip)")
     p.add_argument("--ros2", action="store_true",
@@ -228,10 +228,11 @@ def _backend_arg(p: argparse.ArgumentParser) -> None:
 
 
 def _device_arg(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--device", choices=["sim", "omega"], default=None,
-                   help="the operator's device: the scripted hand on a simulated device, or a "
-                   "Force Dimension omega.7 (the omega extra and the SDK's library); default: "
-                   "the scenario's master.device.backend")
+    p.add_argument("--device", choices=list(DEVICES), default=None,
+                   help="the operator's device: " + "; ".join(
+                       f"{k.name}, {k.says}" + (f" (the {k.extra} extra)" if k.extra else "")
+                       for k in DEVICES.values()) + "; default: the scenario's "
+                   "master.device.backend")
 
 
 def _cmd_relay(args: argparse.Namespace) -> int:
@@ -359,7 +360,8 @@ def _seconds(text: str) -> float:
 
 def _side_args(p: argparse.ArgumentParser, default_out: str) -> None:
     p.add_argument("scenario", nargs="?", default="live", help="scenario (default: live)")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario key (repeatable)")
     p.add_argument("--duration", type=_seconds, default=20.0,
                    help="seconds to run (default 20)")
     p.add_argument("--prefix", default="mmtele", help="Zenoh key prefix (default mmtele)")
@@ -387,11 +389,8 @@ def _cpu_arg(p: argparse.ArgumentParser) -> None:
                    "a side's loop alone with --io-cpu")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="mmtele", description="Model-mediated teleoperation of a flexible object.")
-    parser.add_argument("--version", action="version", version=f"mmtele {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True)
+def _add_run(sub: Any) -> None:
+    """"mmtele run": a scenario into a run folder and its report."""
     run = sub.add_parser("run", help="run a scenario and write its report")
     run.add_argument("scenario", nargs="?", default="paper",
                      help="scenario name or YAML path (default: paper)")
@@ -413,6 +412,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="show the MuJoCo robot (robot.backend: mujoco) in MuJoCo's "
                      "interactive viewer as it runs, paced to real time (needs a display)")
     run.set_defaults(func=_cmd_run)
+
+
+def _add_replay(sub: Any) -> None:
+    """"mmtele replay": the estimators offline over a recording."""
     rp = sub.add_parser("replay", help="run the estimators offline over a recording")
     rp.add_argument("source", help="a ROS 2 bag folder, a run folder, a Parquet time series or a "
                     "live side's journal (.rows)")
@@ -434,18 +437,57 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--finger-side", choices=["plus-y", "minus-y"], default="plus-y",
                     help="the side of the closing axis y on which the finger-force sensor sits "
                     "(default plus-y; minus-y mirrors the recording's y axis)")
-    rp.add_argument("--out", help="run folder (default: runs/replay-<source name>)")
+    rp.add_argument("--out", help="run folder (default: runs/replay-<source name>, with the "
+                    "folder it lies in for a run's own bag or time series: "
+                    "runs/replay-<run>-bag)")
     rp.add_argument("--no-report", action="store_true", help="skip figures and HTML")
     rp.add_argument("--force", action="store_true",
                     help="replace the previous run in --out (only its own files)")
     rp.set_defaults(func=_cmd_replay)
+
+
+def _add_report(sub: Any) -> None:
+    """"mmtele report": a run folder's figures and report again."""
     rep = sub.add_parser("report", help="regenerate the figures and report of a run folder")
     rep.add_argument("run_dir", help="a run folder, as mmtele run, replay or teleop wrote it")
     rep.add_argument("--incomplete-ok", action="store_true",
                      help="exit 0 for an incomplete run too (its report still says so)")
     rep.set_defaults(func=_cmd_report)
+
+
+def _add_export(sub: Any) -> None:
+    """"mmtele export": a run's time series as CSV or MATLAB."""
+    ex = sub.add_parser("export", help="a run's time series as CSV or a MATLAB .mat file")
+    ex.add_argument("source", help="a run folder, or a Parquet time series")
+    ex.add_argument("--format", choices=["csv", "mat"], default="csv",
+                    help="csv (a header of column names, a line per tick, NaN empty; default) "
+                    "or mat (a variable per column and a struct of units, MATLAB's load)")
+    ex.add_argument("--out", help="the file to write (default: beside the time series, "
+                    "timeseries.csv or timeseries.mat)")
+    ex.add_argument("--columns", default=None, metavar="A,B,...",
+                    help="these columns only, with t (docs/columns.md lists them)")
+    ex.add_argument("--units", action="store_true",
+                    help="csv: a second header line with each column's unit")
+    ex.add_argument("--force", action="store_true", help="replace the file --out names")
+    ex.set_defaults(func=_cmd_export)
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from mmtele.analysis.export import export
+
+    cols = [c.strip() for c in args.columns.split(",") if c.strip()] if args.columns else None
+    out = export(Path(args.source), args.format, Path(args.out) if args.out else None, cols,
+                 args.units, args.force)
+    print(f"wrote {out}")
+    return 0
+
+
+def _add_study(sub: Any) -> None:
+    """"mmtele study": a shipped study and its report."""
     st = sub.add_parser("study", help="run a study and write its report")
-    st.add_argument("study", choices=["estimators", "delay"])
+    st.add_argument("study", choices=["estimators", "delay"],
+                    help="estimators (every estimator on every case) or delay (each "
+                    "architecture at each delay)")
     st.add_argument("--out", help="study folder (default: runs/study-<name>)")
     st.add_argument("--seeds", type=int, default=16, help="seeds for the efficiency runs")
     st.add_argument("--quiet", action="store_true", help="no progress lines")
@@ -459,6 +501,10 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--workers", type=int, default=None,
                     help="the local cluster's worker processes (default: one per core)")
     st.set_defaults(func=_cmd_study)
+
+
+def _add_sweep(sub: Any) -> None:
+    """"mmtele sweep": a sweep spec on Dask."""
     sw = sub.add_parser("sweep", help="run a sweep spec on Dask (the sweep extra)")
     sw.add_argument("spec", help="a sweep spec (YAML; docs/sweeps.md)")
     sw.add_argument("--out", help="the sweep's folder (default: runs/sweep-<name>)")
@@ -473,6 +519,10 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--max-runs", type=int, default=None, metavar="N", help="allow up to N "
                     "runs (default: the spec's max_runs, 10000 unless it says more)")
     sw.set_defaults(func=_cmd_sweep)
+
+
+def _add_sides(sub: Any) -> None:
+    """"mmtele robot" and "mmtele operator": one live side each."""
     for which, alias, helptext in (
             ("robot", "slave", "run the robot side live (Zenoh; alias: slave)"),
             ("operator", "master", "run the operator side live (Zenoh; alias: master)")):
@@ -486,32 +536,51 @@ def build_parser() -> argparse.ArgumentParser:
             _device_arg(sp)
         _security_args(sp, operator=which == "operator")
         sp.set_defaults(func=_cmd_side, side=alias)
+
+
+def _add_relay(sub: Any) -> None:
+    """"mmtele relay": the delay and loss emulator between the sides."""
     rl = sub.add_parser("relay", help="delay and loss emulator between the two sides")
-    rl.add_argument("--prefix", default="mmtele")
-    rl.add_argument("--listen", action="append", default=[], metavar="ENDPOINT")
-    rl.add_argument("--connect", action="append", default=[], metavar="ENDPOINT")
-    rl.add_argument("--duration", type=_seconds, default=3600.0)
+    rl.add_argument("--prefix", default="mmtele",
+                    help="the key expressions' prefix, as the sides' --prefix (default mmtele)")
+    rl.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
+                    help="a Zenoh endpoint to listen on, e.g. tcp/127.0.0.1:7447 (repeatable)")
+    rl.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
+                    help="a Zenoh endpoint to connect to (repeatable)")
+    rl.add_argument("--duration", type=_seconds, default=3600.0,
+                    help="how long to run, e.g. 60 s (default 3600 s)")
     rl.add_argument("--link", default="{delay: 50 ms}",
                     help="each direction's link, as a scenario's channel.forward (YAML)")
     rl.add_argument("--out", help="folder for relay.json")
     _cpu_arg(rl)
     _security_args(rl)
     rl.set_defaults(func=_cmd_relay)
+
+
+def _add_keygen(sub: Any) -> None:
+    """"mmtele keygen": a new key for the live link."""
     kg = sub.add_parser("keygen", help="write a new key for the live link")
     kg.add_argument("file", help="where to write it (mode 600)")
     kg.add_argument("--force", action="store_true", help="replace a key already there")
     kg.set_defaults(func=_cmd_keygen)
+
+
+def _add_teleop(sub: Any) -> None:
+    """"mmtele teleop": both sides and the relay on this machine."""
     tp = sub.add_parser("teleop", help="robot side, relay and operator side on this machine")
-    tp.add_argument("scenario", nargs="?", default="live")
-    tp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    tp.add_argument("--duration", type=_seconds, default=20.0)
+    tp.add_argument("scenario", nargs="?", default="live",
+                    help="scenario name or YAML path (default: live)")
+    tp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a scenario key in both sides (repeatable)")
+    tp.add_argument("--duration", type=_seconds, default=20.0,
+                    help="how long the sides run, e.g. 30 s (default 20 s)")
     _backend_arg(tp)
     _device_arg(tp)
     tp.add_argument("--rtt", default="100 ms", help="round trip through the relay; none: no relay")
     tp.add_argument("--out", help="run folder (default: a new runs/teleop-<date>-<time>)")
     tp.add_argument("--force", action="store_true",
                     help="replace the previous teleop run in --out (only its own files)")
-    tp.add_argument("--no-report", action="store_true")
+    tp.add_argument("--no-report", action="store_true", help="skip figures and HTML")
     tp.add_argument("--foxglove", type=int, default=None, metavar="PORT",
                     help="live view: the operator side on ws://127.0.0.1:PORT, the robot side "
                     "on PORT+1")
@@ -522,8 +591,30 @@ def build_parser() -> argparse.ArgumentParser:
                     help="let the processes run on any CPU (default, with two or more: the "
                     "robot side's loop alone on one, every other thread on another)")
     tp.set_defaults(func=_cmd_teleop)
+
+
+def _add_scenarios(sub: Any) -> None:
+    """"mmtele scenarios": the scenarios there are."""
     sc = sub.add_parser("scenarios", help="list the scenarios")
     sc.set_defaults(func=_cmd_scenarios)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="mmtele", description="Model-mediated teleoperation of a flexible object.")
+    parser.add_argument("--version", action="version", version=f"mmtele {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+    _add_run(sub)
+    _add_replay(sub)
+    _add_report(sub)
+    _add_export(sub)
+    _add_study(sub)
+    _add_sweep(sub)
+    _add_sides(sub)
+    _add_relay(sub)
+    _add_keygen(sub)
+    _add_teleop(sub)
+    _add_scenarios(sub)
     return parser
 
 

@@ -32,6 +32,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from mmtele.backends.registry import ROBOTS, robot_kind
 from mmtele.errors import LogFileError, MmteleError, RunFolderError
 from mmtele.extras import require_backend
 from mmtele.record import COLUMNS
@@ -140,9 +141,11 @@ def beside_metrics(sc: Scenario, run_dir: Path, n_rows: int,
 def check_viewable(sc: Scenario) -> None:
     """Raise :class:`MmteleError` before anything runs if ``--view`` cannot open MuJoCo's
     viewer: the scenario's robot is not MuJoCo's, or there is no display."""
-    if sc.robot.backend != "mujoco":
-        raise MmteleError(f"--view shows the MuJoCo robot; scenario {sc.name} runs "
-                          f"robot.backend: {sc.robot.backend} (add --set robot.backend=mujoco)")
+    if not robot_kind(sc).stills:
+        can = ", ".join(k.name for k in ROBOTS.values() if k.stills)
+        raise MmteleError(f"--view shows a robot on an engine that draws it ({can}); scenario "
+                          f"{sc.name} runs robot.backend: {sc.robot.backend} (add --set "
+                          "robot.backend=mujoco)")
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         raise MmteleError("--view needs a display (neither DISPLAY nor WAYLAND_DISPLAY is "
                           "set); without one the report's stills show the robot")
@@ -326,6 +329,65 @@ def _embedded_scenario(text: Any, source: Path, overrides: list[str] | None) -> 
     return scenario_from_dict(data, source=what)
 
 
+GENERIC_NAMES = frozenset({"bag", "timeseries", "slave", "master", "beside"})
+"""Names a run folder gives its own recordings: a replay of one is named after its run too."""
+
+
+def default_replay_folder(source: Path) -> Path:
+    """Where ``mmtele replay SOURCE`` writes without ``--out``: ``runs/replay-<name>``, where a
+    run's own bag or time series (``X/bag``, ``X/timeseries.parquet``) is named after its run,
+    ``X-bag``, so that replays of two runs' bags do not meet in one folder."""
+    p = Path(source).resolve()
+    stem = p.name.removesuffix(".parquet").removesuffix(".rows")
+    name = f"{p.parent.name}-{stem}" if stem in GENERIC_NAMES and p.parent.name else stem
+    return Path("runs") / f"replay-{name}"
+
+
+def _recording(source: Path) -> tuple[Path, str, Any]:
+    """What ``source`` is: ``(the file to read, its kind, the scenario it carries or None)``,
+    the kind one of ``bag``, ``parquet`` or ``journal``; a one-line :class:`BagError` for
+    anything else."""
+    from mmtele.analysis.source import JournalSource
+    from mmtele.bag.messages import BagError
+
+    if (source / "metadata.yaml").is_file():
+        return source, "bag", _read_bag_custom(source).get("mmtele_scenario")
+    if source.is_dir() and (source / TIMESERIES).is_file():
+        embedded = None
+        if (source / SCENARIO).is_file():
+            try:
+                embedded = (source / SCENARIO).read_text(encoding="utf-8")
+            except (OSError, UnicodeDecodeError) as exc:
+                raise LogFileError(f"scenario {str(source / SCENARIO)!r} is damaged: "
+                                   f"{exc}") from None
+        return source / TIMESERIES, "parquet", embedded
+    if source.suffix == ".parquet" and source.is_file():
+        return source, "parquet", None
+    if source.suffix == ".rows" and source.is_file():  # a live side's journal
+        return source, "journal", JournalSource(source).meta.get("mmtele_scenario")
+    raise BagError(f"{str(source)!r} is neither a ROS 2 bag folder (with metadata.yaml), a "
+                   "run folder, a Parquet time series nor a live side's journal (.rows)")
+
+
+def _measurements(source: Path, kind: str, dt: float, topic_map: dict[str, str] | None,
+                  finger_axis: str, column_map: dict[str, str] | None
+                  ) -> tuple[Any, list[str], list[str]]:
+    """The robot side's inputs from a recording of ``kind`` on the tick grid ``dt`` [s]:
+    ``(y, notes, files skipped)``."""
+    from mmtele.analysis.source import JournalSource
+    from mmtele.bag.reader import read_bag, resample
+    from mmtele.bag.table import read_table
+    from mmtele.replay.replayer import measured_from_record
+
+    if kind == "bag":
+        topics, _, skipped = read_bag(source, topic_map, finger_axis)
+        return resample(topics, dt), [], skipped
+    if kind == "parquet":
+        y, notes = read_table(source, dt, column_map)
+        return y, notes, []
+    return measured_from_record(JournalSource(source).load(_MEASURED), _MEASURED), [], []
+
+
 def replay_into(source: Path, out_dir: Path, scenario: str | None = None,
                 overrides: list[str] | None = None, topic_map: dict[str, str] | None = None,
                 finger_axis: str = "y", report: bool = True,
@@ -350,55 +412,24 @@ def replay_into(source: Path, out_dir: Path, scenario: str | None = None,
 
     from mmtele.analysis.claims import conclude
     from mmtele.analysis.limits import check_analysable
-    from mmtele.analysis.source import JournalSource, ParquetSource
+    from mmtele.analysis.source import ParquetSource
     from mmtele.analysis.summary import compute_metrics
     from mmtele.analysis.timeseries import write_metrics, write_scenario
     from mmtele.bag.conventions import apply_conventions, check_conventions
     from mmtele.bag.messages import BagError
     from mmtele.bag.phases import find_phases
-    from mmtele.bag.reader import read_bag, resample
-    from mmtele.bag.table import read_table
-    from mmtele.replay.replayer import measured_from_record, replay
+    from mmtele.replay.replayer import replay
     from mmtele.scenario import load_scenario
 
-    source = Path(source)
+    source, kind, embedded = _recording(Path(source))
     run_dir = Path(out_dir)
-    embedded: Any = None
-    skipped: list[str] = []
-    if (source / "metadata.yaml").is_file():
-        meta = _read_bag_custom(source)
-        embedded = meta.get("mmtele_scenario")
-        kind = "bag"
-    elif source.is_dir() and (source / TIMESERIES).is_file():
-        if (source / SCENARIO).is_file():
-            try:
-                embedded = (source / SCENARIO).read_text(encoding="utf-8")
-            except (OSError, UnicodeDecodeError) as exc:
-                raise LogFileError(f"scenario {str(source / SCENARIO)!r} is damaged: "
-                                   f"{exc}") from None
-        source, kind = source / TIMESERIES, "parquet"
-    elif source.suffix == ".parquet" and source.is_file():
-        kind = "parquet"
-    elif source.suffix == ".rows" and source.is_file():  # a live side's journal
-        kind = "journal"
-        embedded = JournalSource(source).meta.get("mmtele_scenario")
-    else:
-        raise BagError(f"{str(source)!r} is neither a ROS 2 bag folder (with metadata.yaml), a "
-                       "run folder, a Parquet time series nor a live side's journal (.rows)")
     if scenario is not None:
         sc = load_scenario(scenario, overrides)
     elif embedded is not None:
         sc = _embedded_scenario(embedded, source, overrides)
     else:
         sc = load_scenario("paper", overrides)
-    notes: list[str] = []
-    if kind == "bag":
-        topics, _, skipped = read_bag(source, topic_map, finger_axis)
-        y = resample(topics, sc.dt)
-    elif kind == "parquet":
-        y, notes = read_table(source, sc.dt, column_map)
-    else:
-        y = measured_from_record(JournalSource(source).load(_MEASURED), _MEASURED)
+    y, notes, skipped = _measurements(source, kind, sc.dt, topic_map, finger_axis, column_map)
     if y.shape[0] < 2:
         raise BagError(f"{str(source)!r} holds fewer than two ticks of measurements")
     y = apply_conventions(y, wrist_force, finger_side)

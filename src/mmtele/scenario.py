@@ -732,6 +732,16 @@ class Scenario(_Strict):
 
     @model_validator(mode="after")
     def _consistent(self) -> Scenario:
+        self._check_rates()
+        self._check_sources()
+        self._check_geometry()
+        self._check_timeline()
+        self._check_stable()
+        return self
+
+    def _check_rates(self) -> None:
+        """Every sensor's and the packets' rate divides the base rate; the cutoff is below
+        Nyquist."""
         rate = 1.0 / self.dt
         for key in ("finger_force", "grip_width", "ee_pose", "ee_twist", "wrist_wrench"):
             s = getattr(self.sensors, key)
@@ -746,6 +756,9 @@ class Scenario(_Strict):
         if not self.signals.cutoff < 0.5 * rate:
             raise ValueError(f"signals.cutoff: {self.signals.cutoff} Hz must be below Nyquist "
                              f"({0.5 * rate:g} Hz)")
+
+    def _check_sources(self) -> None:
+        """The finger force comes from where the robot backend can give it."""
         if self.sensors.finger_force.source == "ros2" and self.robot.backend == "sim":
             raise ValueError("sensors.finger_force.source: ros2 needs a robot backend that runs "
                              "outside compiled code (robot.backend: mujoco or franka)")
@@ -753,6 +766,10 @@ class Scenario(_Strict):
             raise ValueError("robot.backend: franka needs sensors.finger_force.source: ros2 "
                              "(a Franka Hand measures no finger force; a fingertip sensor's "
                              "topic gives it)")
+
+    def _check_geometry(self) -> None:
+        """The robot starts inside its workspace, and the grip holds the object without
+        opening past it or closing past zero."""
         sf = self.safety
         p0 = self.robot.start_position
         if not all(lo <= p <= hi for lo, p, hi in zip(sf.workspace_lo, p0, sf.workspace_hi,
@@ -773,6 +790,10 @@ class Scenario(_Strict):
             if hold - g.amplitude <= 0.0:
                 raise ValueError(f"operator.grip[{i}].amplitude: {g.amplitude} m closes the "
                                  f"gripper past zero width")
+
+    def _check_timeline(self) -> None:
+        """The operator's script, the analysis windows and views, and the object's changes
+        lie inside the run."""
         spans = [("motion", i, m.start, m.duration) for i, m in enumerate(self.operator.motion)]
         spans += [("grip", i, g.start, g.duration) for i, g in enumerate(self.operator.grip)]
         for label, i, start, duration in spans:
@@ -798,13 +819,15 @@ class Scenario(_Strict):
             if ch.at >= self.duration:
                 raise ValueError(f"object.changes[{i}].at: {ch.at} s is not inside the run "
                                  f"({self.duration} s)")
+
+    def _check_stable(self) -> None:
+        """The stiffest mode keeps the integrator stable."""
         omega = self.stiffest_mode()
         if omega * self.dt >= 1.0:
             raise ValueError(
                 f"object.contact: the stiffest mode, {omega:.0f} rad/s, breaks the integrator's "
                 f"stability margin at dt = {self.dt} s (need omega dt < 1, the bound is 2); "
                 f"lower K or dt")
-        return self
 
     def stiffest_mode(self) -> float:
         """Highest natural frequency [rad/s] of the plant at the held grip (linearised)."""

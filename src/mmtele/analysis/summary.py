@@ -25,6 +25,7 @@ from mmtele.analysis.metrics import (
     variation_explained,
 )
 from mmtele.analysis.source import ArraySource, RecordSource
+from mmtele.backends.registry import robot_kind
 from mmtele.errors import LogFileError
 from mmtele.models.contact import CONTACT_HUNT_CROSSLEY, CONTACT_KELVIN_VOIGT, contact_forces
 from mmtele.models.inertial import GRAVITY_W
@@ -192,48 +193,27 @@ def first_excitation(sc: Scenario, kind: str) -> float:
     return min((s.start for s in segs), default=0.0)
 
 
-def compute_metrics(
-    record: NDArray[np.float64] | RecordSource,
-    columns: tuple[str, ...] | None,
-    sc: Scenario,
-    counters: dict[str, Any] | None = None,
-    wall_s: float | None = None,
-    excitation: dict[str, float] | None = None,
-) -> dict[str, Any]:
-    """Every metric of the run, as a JSON-ready mapping. ``record``: the record in memory
-    (N, len(columns)), or a :class:`~mmtele.analysis.source.RecordSource` (a Parquet file)
-    that is read one analysis window, or one block, at a time. ``excitation``: where the
-    motion and the grip start [s] (``{"motion": .., "grip": ..}``), for a recording whose
-    phases were found in its data (:mod:`mmtele.bag.phases`); by default the scenario's."""
-    src = record if isinstance(record, RecordSource) else ArraySource(record, columns or ())
-    if src.n_rows == 0:
-        raise LogFileError("the record has no rows to analyse")
-    reference = None
-    if sc.robot.backend == "mujoco":  # a flexcomp has no Hunt-Crossley truth: fit the reference
-        from mmtele.analysis.reference_fit import WithReference, fit_reference, fit_reference_track
+def _with_reference(src: RecordSource, sc: Scenario) -> tuple[RecordSource, Any]:
+    """On an engine whose contact is not the estimators' model class (its registry row's
+    ``truth: fitted``), the record with its windowed reference as the truth columns, and the
+    whole run's fit; else the record as it is and None."""
+    if robot_kind(sc).truth != "fitted":
+        return src, None
+    from mmtele.analysis.reference_fit import WithReference, fit_reference, fit_reference_track
 
-        reference = fit_reference(src, sc.object.width, sc.dt)
-        track = fit_reference_track(src, sc.object.width, sc.dt)
-        if np.isfinite(reference["K"]):
-            src = WithReference(src, reference, track)
-            reference["track"] = track
-    band = sc.analysis.convergence_band
-    starts = excitation or {k: first_excitation(sc, k) for k in ("motion", "grip")}
-    t0 = starts["motion"]
-    obj = sc.object
-    truth = {"m": obj.mass}
+    reference = fit_reference(src, sc.object.width, sc.dt)
+    track = fit_reference_track(src, sc.object.width, sc.dt)
+    if np.isfinite(reference["K"]):
+        src = WithReference(src, reference, track)
+        reference["track"] = track
+    return src, reference
+
+
+def _inertial_metrics(src: RecordSource, sc: Scenario, mass: float, t0: float,
+                      last: dict[str, float]) -> dict[str, Any]:
+    """Per axis: each inertial window's force errors and mass error, and the mass's
+    convergence from ``t0`` [s] to the first window's end."""
     g = GRAVITY_W
-    model = (CONTACT_KELVIN_VOIGT if sc.estimation.flexible.method == "kelvin_voigt"
-             else CONTACT_HUNT_CROSSLEY)
-    final_names = ("t", "m_x_hat", "m_y_hat", "m_z_hat", "K_hat", "B_hat", "n_hat", "K_true",
-                   "B_true", "n_true", "E_hand_po", "E_finger_po")
-    last = dict(zip(final_names, src.last(final_names), strict=True))
-    # a recording without the simulator's truth columns has no truth of the mass either: the
-    # scenario's mass is then only the configuration's, not a measured fact
-    has_truth = bool(np.isfinite(last["K_true"]))
-    if not has_truth:
-        truth["m"] = float("nan")
-
     inertial: dict[str, Any] = {ax: {} for ax in "xyz"}
     for wname, (a, b) in sc.windows("inertial").items():
         c = _window(src, a, b, _WINDOW_INERTIAL)
@@ -248,15 +228,21 @@ def compute_metrics(
                                                                  f_model)
             res["rms_force_true_N"] = _rms(c(f"f_wrist_{ax}_true"))
             res["residual_rms_N"] = _rms_finite(c(f"f_wrist_{ax}_filt") - est)
-            res["mass_error_pct"] = parameter_error(c(f"m_{ax}_hat"), truth["m"])
+            res["mass_error_pct"] = parameter_error(c(f"m_{ax}_hat"), mass)
             inertial[ax][wname] = res
     first = min(sc.windows("inertial").values(), key=lambda w: w[0])
     cm = _window(src, t0, first[1], ("m_x_hat", "m_y_hat", "m_z_hat"))
     for ax in "xyz":
         inertial[ax]["mass_convergence_s"] = convergence_time(
-            cm("t"), cm(f"m_{ax}_hat"), truth["m"], band, t0)
+            cm("t"), cm(f"m_{ax}_hat"), mass, sc.analysis.convergence_band, t0)
         inertial[ax]["mass_final_kg"] = float(last[f"m_{ax}_hat"])
+    return inertial
 
+
+def _flexible_windows(src: RecordSource, sc: Scenario) -> dict[str, Any]:
+    """Each flexible window's force errors and its parameters' errors, drift and range."""
+    model = (CONTACT_KELVIN_VOIGT if sc.estimation.flexible.method == "kelvin_voigt"
+             else CONTACT_HUNT_CROSSLEY)
     flexible: dict[str, Any] = {}
     for wname, (a, b) in sc.windows("flexible").items():
         r0, r1 = src.rows_between(a, b)
@@ -280,127 +266,158 @@ def compute_metrics(
             res[f"{p}_drift_pct"] = drift(c(f"{p}_hat"))
             res[f"{p}_range"] = _range(c(f"{p}_hat"))
         flexible[wname] = res
+    return flexible
 
-    # the whole run, a block at a time
-    t0_flex = starts["grip"]
-    conv = {p: _Converge(float(last[f"{p}_true"]), band, t0_flex) for p in ("K", "B", "n")}
-    reconv: list[tuple[int, Any, dict[str, _Converge]]] = []
-    for i, ch in enumerate(sc.object.changes):
-        r_ch, _ = src.rows_between(ch.at, np.inf)
-        at = src.load(("K_true", "B_true", "n_true"), r_ch, r_ch + 1)
-        ref = dict(zip(("K", "B", "n"), at[0] if at.shape[0] else [np.nan] * 3, strict=True))
-        reconv.append((i, ch, {p: _Converge(float(ref[p]), band, ch.at) for p in ("K", "B", "n")
-                               if getattr(ch, p) is not None}))
-    names = ("t", "K_hat", "B_hat", "n_hat", "x_filt", "flex_flags_hat", "F_finger_render",
+
+def _finite_or_nan(v: float) -> float:
+    return v if np.isfinite(v) else float("nan")
+
+
+class _WholeRun:
+    """What the whole run gives, read a block at a time: the flexible parameters' convergence
+    (and reconvergence after each object change), the penetration, the flags, the rendered
+    forces and their steps, the parameters' age, the fade, the passivity observers' energy,
+    the tracking, the object's shift and slip."""
+
+    NAMES = ("t", "K_hat", "B_hat", "n_hat", "x_filt", "flex_flags_hat", "F_finger_render",
              "F_finger_raw", "f_hand_x_render", "f_hand_y_render", "f_hand_z_render",
              "param_age_rx", "fade_gain_render", "E_hand_po", "E_finger_po", "p_cmd_x_rx",
              "p_cmd_y_rx", "p_cmd_z_rx", "p_ee_x_true", "p_ee_y_true", "p_ee_z_true", "s_true",
              "slip_true")
-    at_ = {n: i for i, n in enumerate(names)}
-    pen = [np.inf, -np.inf]
-    flag_n, flag_bits, flags_ok, flags_any = 0, np.zeros(3), True, False
-    mx = {"finger": -np.inf, "hand": -np.inf, "po_hand": -np.inf, "po_finger": -np.inf,
-          "step_finger": 0.0, "step_hand": 0.0, "shift": -np.inf}
-    n_clamped = n_rows = n_slip = n_bound = 0
-    pen_samples: list[NDArray[np.float64]] = []
-    n_range = (None if sc.estimation.flexible.method == "thesis"
-               else sc.estimation.flexible.n_range)
-    age_sum, age_n, fade_min, track2 = 0.0, 0, np.inf, 0.0
-    prev_f: NDArray[np.float64] | None = None
-    for blk in src.blocks(names):
-        def col(name: str, b: NDArray[np.float64] = blk) -> NDArray[np.float64]:
-            return b[:, at_[name]]
 
+    def __init__(self, src: RecordSource, sc: Scenario, last: dict[str, float],
+                 t0_flex: float) -> None:
+        band = sc.analysis.convergence_band
+        self.sc = sc
+        self.conv = {p: _Converge(float(last[f"{p}_true"]), band, t0_flex) for p in ("K", "B", "n")}
+        self.reconv: list[tuple[int, Any, dict[str, _Converge]]] = []
+        for i, ch in enumerate(sc.object.changes):
+            r_ch, _ = src.rows_between(ch.at, np.inf)
+            at = src.load(("K_true", "B_true", "n_true"), r_ch, r_ch + 1)
+            ref = dict(zip(("K", "B", "n"), at[0] if at.shape[0] else [np.nan] * 3,
+                           strict=True))
+            self.reconv.append((i, ch, {p: _Converge(float(ref[p]), band, ch.at)
+                                        for p in ("K", "B", "n") if getattr(ch, p) is not None}))
+        self.at_ = {n: i for i, n in enumerate(self.NAMES)}
+        self.pen = [np.inf, -np.inf]
+        self.flag_n, self.flag_bits, self.flags_ok, self.flags_any = 0, np.zeros(3), True, False
+        self.mx = {"finger": -np.inf, "hand": -np.inf, "po_hand": -np.inf, "po_finger": -np.inf,
+                   "step_finger": 0.0, "step_hand": 0.0, "shift": -np.inf}
+        self.n_clamped = self.n_rows = self.n_slip = self.n_bound = 0
+        self.pen_samples: list[NDArray[np.float64]] = []
+        self.n_range = (None if sc.estimation.flexible.method == "thesis"
+                        else sc.estimation.flexible.n_range)
+        self.age_sum, self.age_n, self.fade_min, self.track2 = 0.0, 0, np.inf, 0.0
+        self.prev_f: NDArray[np.float64] | None = None
+        for blk in src.blocks(self.NAMES):
+            self._add(blk)
+
+    def _add(self, blk: NDArray[np.float64]) -> None:
+        def col(name: str) -> NDArray[np.float64]:
+            return blk[:, self.at_[name]]
+
+        mx = self.mx
         t = col("t")
         for p in ("K", "B", "n"):
-            conv[p].add(t, col(f"{p}_hat"))
-        for _, _, cs in reconv:
+            self.conv[p].add(t, col(f"{p}_hat"))
+        for _, _, cs in self.reconv:
             for p, cv in cs.items():
                 cv.add(t, col(f"{p}_hat"))
         x = col("x_filt")
-        n_bound += _near_bound(col("n_hat"), n_range)
+        self.n_bound += _near_bound(col("n_hat"), self.n_range)
         x = x[np.isfinite(x)]
         if x.size:
-            pen = [min(pen[0], float(x.min())), max(pen[1], float(x.max()))]
-            pen_samples.append(x[::PEN_DECIMATE])
+            self.pen = [min(self.pen[0], float(x.min())), max(self.pen[1], float(x.max()))]
+            self.pen_samples.append(x[::PEN_DECIMATE])
         fl = col("flex_flags_hat")
         fl = fl[np.isfinite(fl)]
         if fl.size:
-            flags_any = True
-            flags_ok = flags_ok and bool(np.all(fl >= 0))
+            self.flags_any = True
+            self.flags_ok = self.flags_ok and bool(np.all(fl >= 0))
             fi = fl.astype(int)
-            flag_bits += [np.sum((fi >> b) & 1) for b in range(3)]
-            flag_n += fi.size
+            self.flag_bits += [np.sum((fi >> b) & 1) for b in range(3)]
+            self.flag_n += fi.size
         f_r = np.column_stack([col(f"f_hand_{ax}_render") for ax in "xyz"])
         F_r = col("F_finger_render")
         mx["finger"] = max(mx["finger"], float(np.nanmax(F_r, initial=-np.inf)))
         mx["hand"] = max(mx["hand"], float(np.nanmax(np.linalg.norm(f_r, axis=1),
                                                      initial=-np.inf)))
-        n_clamped += int(np.sum(col("F_finger_raw") > sc.master.grip_force_limit))
+        self.n_clamped += int(np.sum(col("F_finger_raw") > self.sc.master.grip_force_limit))
         age = col("param_age_rx")
-        age_sum += float(np.nansum(age))
-        age_n += int(np.sum(~np.isnan(age)))
-        fade_min = min(fade_min, float(np.nanmin(col("fade_gain_render"), initial=np.inf)))
+        self.age_sum += float(np.nansum(age))
+        self.age_n += int(np.sum(~np.isnan(age)))
+        self.fade_min = min(self.fade_min, float(np.nanmin(col("fade_gain_render"),
+                                                           initial=np.inf)))
         mx["po_hand"] = max(mx["po_hand"], float(np.nanmax(col("E_hand_po"), initial=-np.inf)))
         mx["po_finger"] = max(mx["po_finger"], float(np.nanmax(col("E_finger_po"),
                                                                initial=-np.inf)))
         both = np.column_stack([F_r, f_r])  # the steps, across the blocks' seams
-        if prev_f is not None:
-            both = np.vstack([prev_f, both])
+        if self.prev_f is not None:
+            both = np.vstack([self.prev_f, both])
         d = np.diff(both, axis=0)
         mx["step_finger"] = max(mx["step_finger"], float(np.nanmax(np.abs(d[:, 0]),
                                                                    initial=0.0)))
         mx["step_hand"] = max(mx["step_hand"], float(np.nanmax(np.linalg.norm(d[:, 1:], axis=1),
                                                                initial=0.0)))
-        prev_f = both[-1:].copy()
-        track2 += float(np.sum(sum((col(f"p_cmd_{ax}_rx") - col(f"p_ee_{ax}_true")) ** 2
-                                   for ax in "xyz")))
+        self.prev_f = both[-1:].copy()
+        self.track2 += float(np.sum(sum((col(f"p_cmd_{ax}_rx") - col(f"p_ee_{ax}_true")) ** 2
+                                        for ax in "xyz")))
         mx["shift"] = max(mx["shift"], float(np.nanmax(np.abs(col("s_true")), initial=-np.inf)))
-        n_slip += int(np.sum(col("slip_true") > 0.5))
-        n_rows += t.size
+        self.n_slip += int(np.sum(col("slip_true") > 0.5))
+        self.n_rows += t.size
 
-    for p in ("K", "B", "n"):
-        flexible[f"{p}_convergence_s"] = conv[p].result()
-        flexible[f"{p}_final"] = float(last[f"{p}_hat"])
-    for i, ch, cs in reconv:
-        flexible[f"change_{i}"] = {"at_s": ch.at, **{f"{p}_reconvergence_s": cv.result()
-                                                      for p, cv in cs.items()}}
-    flexible["penetration_range_mm"] = ([1e3 * v for v in pen] if np.isfinite(pen[0])
-                                        else [float("nan"), float("nan")])
-    flexible["penetration_excitation_mm"] = _excitation_mm(pen_samples)
-    for p in ("K", "B", "n"):
-        tv = float(last[f"{p}_true"])
-        flexible[f"{p}_final_error_pct"] = (100.0 * (float(last[f"{p}_hat"]) - tv) / abs(tv)
-                                            if np.isfinite(tv) and tv != 0.0 else float("nan"))
-    if n_range is not None:
-        flexible["n_range"] = list(n_range)
-        flexible["n_at_bound_fraction"] = n_bound / n_rows
-    if flags_any and flags_ok:
-        flexible["identifiable_fraction"] = {p: float(flag_bits[b] / flag_n)
-                                             for b, p in enumerate(("K", "B", "n"))}
+    def flexible(self, flexible: dict[str, Any], last: dict[str, float]) -> None:
+        """The whole run's flexible metrics, into ``flexible``."""
+        for p in ("K", "B", "n"):
+            flexible[f"{p}_convergence_s"] = self.conv[p].result()
+            flexible[f"{p}_final"] = float(last[f"{p}_hat"])
+        for i, ch, cs in self.reconv:
+            flexible[f"change_{i}"] = {"at_s": ch.at, **{f"{p}_reconvergence_s": cv.result()
+                                                          for p, cv in cs.items()}}
+        flexible["penetration_range_mm"] = ([1e3 * v for v in self.pen]
+                                            if np.isfinite(self.pen[0])
+                                            else [float("nan"), float("nan")])
+        flexible["penetration_excitation_mm"] = _excitation_mm(self.pen_samples)
+        for p in ("K", "B", "n"):
+            tv = float(last[f"{p}_true"])
+            flexible[f"{p}_final_error_pct"] = (
+                100.0 * (float(last[f"{p}_hat"]) - tv) / abs(tv)
+                if np.isfinite(tv) and tv != 0.0 else float("nan"))
+        if self.n_range is not None:
+            flexible["n_range"] = list(self.n_range)
+            flexible["n_at_bound_fraction"] = self.n_bound / self.n_rows
+        if self.flags_any and self.flags_ok:
+            flexible["identifiable_fraction"] = {p: float(self.flag_bits[b] / self.flag_n)
+                                                 for b, p in enumerate(("K", "B", "n"))}
 
-    def finite_or_nan(v: float) -> float:
-        return v if np.isfinite(v) else float("nan")
+    def rendered(self, last: dict[str, float]) -> dict[str, Any]:
+        mx = self.mx
+        return {
+            "finger_max_N": _finite_or_nan(mx["finger"]),
+            "finger_clamped_fraction": self.n_clamped / self.n_rows,
+            "hand_max_N": _finite_or_nan(mx["hand"]),
+            "param_age_mean_s": self.age_sum / self.age_n if self.age_n else float("nan"),
+            "fade_min": _finite_or_nan(self.fade_min),
+            "po_hand_J": {"final": float(last["E_hand_po"]),
+                          "max": _finite_or_nan(mx["po_hand"])},
+            "po_finger_J": {"final": float(last["E_finger_po"]),
+                            "max": _finite_or_nan(mx["po_finger"])},
+            # the largest change of a rendered force from one tick to the next
+            "max_step_finger_N": mx["step_finger"],
+            "max_step_hand_N": mx["step_hand"],
+        }
 
-    rendered = {
-        "finger_max_N": finite_or_nan(mx["finger"]),
-        "finger_clamped_fraction": n_clamped / n_rows,
-        "hand_max_N": finite_or_nan(mx["hand"]),
-        "param_age_mean_s": age_sum / age_n if age_n else float("nan"),
-        "fade_min": finite_or_nan(fade_min),
-        "po_hand_J": {"final": float(last["E_hand_po"]), "max": finite_or_nan(mx["po_hand"])},
-        "po_finger_J": {"final": float(last["E_finger_po"]),
-                        "max": finite_or_nan(mx["po_finger"])},
-        # the largest change of a rendered force from one tick to the next
-        "max_step_finger_N": mx["step_finger"],
-        "max_step_hand_N": mx["step_hand"],
-    }
-    tracking = {
-        "ee_tracking_rms_mm": float(1e3 * np.sqrt(track2 / n_rows)),
-        "object_shift_max_mm": float(1e3 * finite_or_nan(mx["shift"])),
-        "slip_fraction": n_slip / n_rows,
-    }
-    headline = {
+    def tracking(self) -> dict[str, Any]:
+        return {
+            "ee_tracking_rms_mm": float(1e3 * np.sqrt(self.track2 / self.n_rows)),
+            "object_shift_max_mm": float(1e3 * _finite_or_nan(self.mx["shift"])),
+            "slip_fraction": self.n_slip / self.n_rows,
+        }
+
+
+def _headline(inertial: dict[str, Any], flexible: dict[str, Any]) -> dict[str, Any]:
+    """The figures the console and the report lead with."""
+    return {
         "inertial_error_fast_pct": inertial["x"].get("fast", {}).get(
             "mean_error_vs_measured_pct"),
         "inertial_error_slow_pct": inertial["x"].get("slow", {}).get(
@@ -413,8 +430,41 @@ def compute_metrics(
            for kind, res in (("inertial", inertial["x"]), ("flexible", flexible))
            for w in ("fast", "slow")},
     }
+
+
+FINAL_NAMES = ("t", "m_x_hat", "m_y_hat", "m_z_hat", "K_hat", "B_hat", "n_hat", "K_true",
+               "B_true", "n_true", "E_hand_po", "E_finger_po")
+
+
+def compute_metrics(
+    record: NDArray[np.float64] | RecordSource,
+    columns: tuple[str, ...] | None,
+    sc: Scenario,
+    counters: dict[str, Any] | None = None,
+    wall_s: float | None = None,
+    excitation: dict[str, float] | None = None,
+) -> dict[str, Any]:
+    """Every metric of the run, as a JSON-ready mapping. ``record``: the record in memory
+    (N, len(columns)), or a :class:`~mmtele.analysis.source.RecordSource` (a Parquet file)
+    that is read one analysis window, or one block, at a time. ``excitation``: where the
+    motion and the grip start [s] (``{"motion": .., "grip": ..}``), for a recording whose
+    phases were found in its data (:mod:`mmtele.bag.phases`); by default the scenario's."""
+    src = record if isinstance(record, RecordSource) else ArraySource(record, columns or ())
+    if src.n_rows == 0:
+        raise LogFileError("the record has no rows to analyse")
+    src, reference = _with_reference(src, sc)
+    starts = excitation or {k: first_excitation(sc, k) for k in ("motion", "grip")}
+    last = dict(zip(FINAL_NAMES, src.last(FINAL_NAMES), strict=True))
+    # a recording without the simulator's truth columns has no truth of the mass either: the
+    # scenario's mass is then only the configuration's, not a measured fact
+    has_truth = bool(np.isfinite(last["K_true"]))
+    mass = sc.object.mass if has_truth else float("nan")
+    inertial = _inertial_metrics(src, sc, mass, starts["motion"], last)
+    flexible = _flexible_windows(src, sc)
+    whole = _WholeRun(src, sc, last, starts["grip"])
+    whole.flexible(flexible, last)
     truth_final = {p: float(last[f"{p}_true"]) for p in ("K", "B", "n")}
-    truth_final = {"m_kg": obj.mass if has_truth else float("nan"), **truth_final}
+    truth_final = {"m_kg": sc.object.mass if has_truth else float("nan"), **truth_final}
     out: dict[str, Any] = {
         "scenario": sc.name,
         "seed": sc.seed,
@@ -425,12 +475,12 @@ def compute_metrics(
         # the truth at the end, beside the final estimates (NaN where a recording has none)
         "truth_final": {k: (v if np.isfinite(v) else float("nan"))
                         for k, v in truth_final.items()},
-        "headline": headline,
+        "headline": _headline(inertial, flexible),
         "thesis": THESIS,
         "inertial": inertial,
         "flexible": flexible,
-        "rendered": rendered,
-        "tracking": tracking,
+        "rendered": whole.rendered(last),
+        "tracking": whole.tracking(),
     }
     if reference is not None:
         out["reference"] = {"kind": "batch least-squares Hunt-Crossley fit over the run",

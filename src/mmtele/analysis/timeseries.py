@@ -184,14 +184,6 @@ class Journal:
         self.fh.close()
 
 
-def journal_meta(path: Path) -> dict[str, Any]:
-    """What a :class:`Journal`'s writer said of it (e.g. the scenario)."""
-    head = Path(path).with_name(Path(path).name + ".json")
-    info = _read_mapping(head, "journal header", json.loads, json.JSONDecodeError)
-    meta = info.get("meta")
-    return dict(meta) if isinstance(meta, dict) else {}
-
-
 def read_journal(path: Path) -> tuple[NDArray[np.float64], tuple[str, ...]]:
     """A :class:`Journal` back as ``(record, columns)``, whole (a long one a block at a time:
     :class:`~mmtele.analysis.source.JournalSource`)."""

@@ -24,15 +24,11 @@ The checks, on the inputs after the conventions are applied:
 
 from __future__ import annotations
 
-from typing import Literal
-
 import numpy as np
 from numpy.typing import NDArray
 
 from mmtele.backends.seam import S_F1, S_F_WRIST, S_P, S_V, S_W
 
-WristForce = Literal["object", "hand"]
-FingerSide = Literal["plus-y", "minus-y"]
 WRIST_FORCE: tuple[str, ...] = ("object", "hand")
 FINGER_SIDE: tuple[str, ...] = ("plus-y", "minus-y")
 

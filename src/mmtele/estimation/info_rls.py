@@ -205,7 +205,7 @@ def _subspace_step(g: NDArray[np.float64], w: NDArray[np.float64], V: NDArray[np
 
 
 @njit(cache=True)
-def ir_step(
+def ir_step(  # noqa: C901 -- the compiled core, one sample in one pass; not split yet
     theta_s: NDArray[np.float64],
     R: NDArray[np.float64],
     b: NDArray[np.float64],
@@ -520,12 +520,6 @@ def ir_end(st: IRState, cfg: IRConfig) -> None:
         at_bound = st.theta_s[j] <= st.lo_s[j] or st.theta_s[j] >= st.hi_s[j]
         st.flags[j] = FLAG_IDENTIFIABLE if math.sqrt(st.var_s[j]) <= cfg.tol * ref and \
             not at_bound else 0
-
-
-@njit(cache=True)
-def ir_theta(st: IRState, i: int) -> float:
-    """Parameter ``i`` in its own units."""
-    return st.theta_s[i] * st.s[i]
 
 
 @njit(cache=True)

@@ -166,7 +166,7 @@ def _start_at_rest(z: NDArray[np.float64], zi: NDArray[np.float64],
 
 
 @njit(cache=True)
-def robot_side_tick(
+def robot_side_tick(  # noqa: C901, PLR0915 -- the compiled tick; not split yet
     k: int,
     y_meas: NDArray[np.float64],
     cfg: RobotSideConfig,

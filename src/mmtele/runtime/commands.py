@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from mmtele.backends.registry import load, robot_kind
 from mmtele.errors import LogFileError, MmteleError
 from mmtele.extras import require_backend
 from mmtele.runtime.auth import (
@@ -316,6 +317,41 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
+def _network_plan(endpoint: str, out: Path, hosts: Any) -> tuple[
+        dict[str, list[str]], dict[str, list[str]], list[str], dict[str, list[str]]]:
+    """Each process's command prefix (its namespace, with ``hosts``), its TLS options, the
+    relay's listening endpoints and each side's connecting one: all on ``endpoint`` on this
+    machine, or, with ``hosts``, over the veth pairs with mutual TLS on certificates made for
+    the run in ``out/tls``."""
+    wrap: dict[str, list[str]] = {"slave": [], "master": [], "relay": []}
+    tls: dict[str, list[str]] = {"slave": [], "master": [], "relay": []}
+    if hosts is None:
+        return wrap, tls, ["--listen", endpoint], {"slave": ["--connect", endpoint],
+                                                   "master": ["--connect", endpoint]}
+    from mmtele.runtime.netns import certificates
+
+    certs = certificates(out / "tls", hosts)
+    for role in wrap:
+        wrap[role] = hosts.wrap(role)
+        cert, pem_key = certs[role]
+        tls[role] = ["--tls-ca", str(out / "tls" / "ca.pem"), "--tls-cert", str(cert),
+                     "--tls-key", str(pem_key), "--mtls"]
+    ep = {r: f"tls/{hosts.address[f'relay_{r}']}:7447" for r in ("master", "slave")}
+    return (wrap, tls, ["--listen", ep["master"], "--listen", ep["slave"]],
+            {r: ["--connect", ep[r]] for r in ("master", "slave")})
+
+
+def _cpu_plan(pin: bool) -> dict[str, list[str]]:
+    """Each process's CPU options: with ``pin`` and two CPUs or more, the robot side's loop
+    alone on the last and every other thread on the first."""
+    mine = sorted(os.sched_getaffinity(0))
+    if not pin or len(mine) < 2:
+        return {"slave": [], "master": [], "relay": []}
+    first, last = str(mine[0]), str(mine[-1])
+    return {"slave": ["--cpu", last, "--io-cpu", first], "master": ["--cpu", first],
+            "relay": ["--cpu", first]}
+
+
 def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | None,
            out: Path, report: bool = True, foxglove: int | None = None,
            pin: bool = True, force: bool = False, hosts: Any = None) -> dict[str, Any]:
@@ -350,27 +386,8 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
     port = _free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
     exe = [sys.executable, "-m", "mmtele.cli"]
-    wrap: dict[str, list[str]] = {"slave": [], "master": [], "relay": []}
-    tls: dict[str, list[str]] = {"slave": [], "master": [], "relay": []}
-    relay_listen = ["--listen", endpoint]
-    side_connect = {"slave": ["--connect", endpoint], "master": ["--connect", endpoint]}
-    if hosts is not None:
-        from mmtele.runtime.netns import certificates
-
-        certs = certificates(out / "tls", hosts)
-        for role in wrap:
-            wrap[role] = hosts.wrap(role)
-            cert, pem_key = certs[role]
-            tls[role] = ["--tls-ca", str(out / "tls" / "ca.pem"), "--tls-cert", str(cert),
-                         "--tls-key", str(pem_key), "--mtls"]
-        ep = {r: f"tls/{hosts.address[f'relay_{r}']}:7447" for r in ("master", "slave")}
-        relay_listen = ["--listen", ep["master"], "--listen", ep["slave"]]
-        side_connect = {r: ["--connect", ep[r]] for r in ("master", "slave")}
-    mine = sorted(os.sched_getaffinity(0))
-    first, last = str(mine[0]), str(mine[-1])
-    cpu = {"slave": ["--cpu", last, "--io-cpu", first], "master": ["--cpu", first],
-           "relay": ["--cpu", first]} if pin and len(mine) >= 2 else \
-        {"slave": [], "master": [], "relay": []}
+    wrap, tls, relay_listen, side_connect = _network_plan(endpoint, out, hosts)
+    cpu = _cpu_plan(pin)
     out.mkdir(parents=True, exist_ok=True)
     key = keygen(out / "link.key", force=True)  # this run's own key, for all three processes
     common = ["--duration", str(duration), "--out", str(out)] + sum(
@@ -560,10 +577,9 @@ def summarise(out: Path, scenario: str, overrides: list[str], rtt: float | None,
     # made longer than the scenario's own)
     sc = sc.model_copy(update={"duration": n * sc.dt})
     last: list[np.ndarray] = []
-    if sc.robot.backend == "mujoco":  # the same robot in one process
-        from mmtele.simulation.mujoco_run import MujocoSimulation
-
-        MujocoSimulation(sc).general.run_streaming(sink=lambda blk: last.append(blk[-1]))
+    kind = robot_kind(sc)
+    if kind.simulation is not None:  # the same robot in one process, on its own engine
+        load(kind.simulation)(sc).general.run_streaming(sink=lambda blk: last.append(blk[-1]))
     else:
         sim = build(sc, keep=False)
         while sim.k < n:
