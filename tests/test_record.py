@@ -29,3 +29,14 @@ def test_the_sequence_columns_show_the_links_delay() -> None:
     for t in range(60, 2000):
         newest = max(q for q, ts in sent_at.items() if ts <= t - 50)
         assert par_rx[t] == newest, t
+
+
+def test_the_column_dictionary_page_is_the_codes() -> None:
+    from pathlib import Path
+
+    from mmtele.record import _SPEC, COLUMNS, MEANING, dictionary_markdown
+
+    assert set(MEANING) == {name for name, _, _ in _SPEC}  # every column has its meaning
+    page = (Path(__file__).resolve().parents[1] / "docs" / "columns.md").read_text()
+    assert page.endswith(dictionary_markdown())
+    assert f"and {len(COLUMNS)} columns" in page

@@ -105,6 +105,96 @@ _SPEC: list[tuple[str, int, str]] = [
 COLUMNS, _UNITS = _expand(_SPEC)
 UNITS: dict[str, str] = dict(zip(COLUMNS, _UNITS, strict=True))
 
+MEANING: dict[str, str] = {
+    "t": "the tick's time from the run's start",
+    "p_cmd_tx": "the end-effector position the operator side commands, as sent",
+    "w_cmd_tx": "the gripper width the operator side commands, as sent",
+    "p_cmd_rx": "the target the robot side follows (after its reference limiter)",
+    "w_cmd_rx": "the gripper width the robot side follows",
+    "p_ee_true": "the end effector's true position (world frame)",
+    "v_ee_true": "its true velocity",
+    "a_ee_true": "its true acceleration",
+    "a_obj_true": "the object's true acceleration",
+    "w_true": "the gripper's true width",
+    "s_true": "the object's shift along the closing axis",
+    "x1_true": "finger 1's true penetration into the object",
+    "x2_true": "finger 2's true penetration",
+    "x1dot_true": "finger 1's penetration rate",
+    "F1_true": "finger 1's true normal force on the object",
+    "F2_true": "finger 2's true normal force",
+    "f_wrist_true": "the hand's true force on the object, m (a - g)",
+    "slip_true": "1 while the object slips across the closing axis, else 0",
+    "F1_meas": "finger 1's force as its sensor reads it",
+    "w_meas": "the gripper's width as measured",
+    "p_ee_meas": "the end-effector position as measured",
+    "v_ee_meas": "its velocity as measured",
+    "f_wrist_meas": "the wrist force as its sensor reads it (the force on the object)",
+    "F1_filt": "finger 1's force after the robot side's low-pass",
+    "w_filt": "the width after the low-pass",
+    "a_ee_filt": "the end-effector acceleration the robot side differentiates and filters",
+    "f_wrist_filt": "the wrist force after the low-pass",
+    "x_filt": "the penetration the flexible estimator uses, (w0 - w) / 2",
+    "xdot_filt": "its rate",
+    "K_true": "the object's stiffness (on another engine: its windowed reference fit)",
+    "B_true": "the object's damping",
+    "n_true": "the object's Hunt-Crossley exponent",
+    "K_hat": "the estimated stiffness",
+    "B_hat": "the estimated damping",
+    "n_hat": "the estimated exponent",
+    "F1_hat": "the flexible model's a-priori prediction of the finger force",
+    "m_hat": "the estimated mass, per axis",
+    "f_wrist_hat": "the inertial model's a-priori prediction of the wrist force",
+    "b_wrist_hat": "the estimated wrist-force bias",
+    "w0_hat": "the object width the flexible estimator uses",
+    "K_std_hat": "the stiffness's standard deviation, from the estimator's information",
+    "B_std_hat": "the damping's standard deviation",
+    "n_std_hat": "the exponent's standard deviation",
+    "m_std_hat": "the mass's standard deviation",
+    "flex_flags_hat": "bits set where K, B, n, w0 are identifiable (-1: not assessed)",
+    "inert_flags_hat": "bits set where m, b_x, b_y, b_z are identifiable",
+    "K_rx": "the stiffness the operator side renders with",
+    "B_rx": "the damping it renders with",
+    "n_rx": "the exponent it renders with",
+    "m_rx": "the mass it renders with, per axis",
+    "flex_flags_rx": "the flexible flags it received",
+    "inert_flags_rx": "the inertial flags it received",
+    "param_age_rx": "the age of the parameters the operator side renders with",
+    "F_finger_render": "the force rendered on the device's gripper",
+    "f_hand_render": "the force rendered on the device's handle",
+    "fade_gain_render": "the link-loss fade applied to both forces (1: none)",
+    "E_hand_po": "the passivity observer's energy out of the handle port",
+    "E_finger_po": "its energy out of the gripper port",
+    "F_finger_raw": "the gripper force before the device's clamp and slew limit",
+    "f_hand_raw": "the handle force before the clamp and slew limit",
+    "w_grip_master": "the device's grip, as a commanded width",
+    "a_hand_master": "the device handle's acceleration",
+    "p_hand_master": "the device handle's position",
+    "v_hand_master": "its velocity",
+    "wdot_grip_master": "the device grip's rate",
+    "E_pc_master": "the energy the operator side's passivity controller dissipated (TDPA)",
+    "seq_cmd_tx": "the command the operator side sent this tick (NaN: none)",
+    "seq_cmd_rx": "the command the robot side follows",
+    "seq_param_tx": "the parameter (or force) packet the robot side sent this tick",
+    "seq_param_rx": "the packet the operator side renders from",
+    "w0_std_hat": "the estimated width's standard deviation (NaN: the width is not estimated)",
+}
+"""What each row of the column table means: a name with three entries is one per axis,
+``_x``, ``_y``, ``_z`` (world frame)."""
+
+
+def dictionary_markdown() -> str:
+    """The column dictionary as a Markdown table: each column, its unit and its meaning
+    (``docs/columns.md`` holds it; ``tests/test_record.py`` checks that the two agree)."""
+    lines = ["| column | unit | meaning |", "|---|---|---|"]
+    for name, width, unit in _SPEC:
+        if width == 1:
+            shown = name
+        else:
+            base, _, role = name.rpartition("_")
+            shown = f"{base}_{{x,y,z}}_{role}"
+        lines.append(f"| `{shown}` | {unit} | {MEANING[name]} |")
+    return "\n".join(lines) + "\n"
+
 
 class Col(IntEnum):
     """Index of each column in the record array, e.g. ``Col.F1_TRUE``; the order of
