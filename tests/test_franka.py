@@ -31,7 +31,7 @@ HOST = "127.0.41.1"  # and a loopback address (franky-sim serves libfranka's fix
 MASS = 0.300  # the stand-in's block [kg]
 ROBOT_S = 300.0  # the robot side's longest run [s of the robot's clock]; stopped before
 LOSE_AT = 9000  # the robot side's ticks before the operator side may be killed
-CIRCLES_SEQ = 16000  # and the operator's command that must have come first: 4 s of circles
+CIRCLES_SEQ = 18000  # and the operator's command that must have come first: 6 s of circles
 AFTER = 3000  # the robot side's ticks after that, before it is stopped
 
 
@@ -129,11 +129,11 @@ def test_the_arm_follows_the_operator_and_stops_when_it_is_lost(franka_run: Path
     # target at the best lag, and that lag below 150 ms. The operator side moves on the wall
     # clock and the arm on franky-sim's, which a loaded host slows: the circles come faster in
     # the arm's own time (5 commands a robot tick quiet, more under load), and a tracker's
-    # error at its best lag grows as the target's acceleration does. Quiet: 0.35 mm at
-    # 1.6 m/s^2; beside two busy processes 4.73 mm at 5.19 m/s^2, where the stand-in's stalls
-    # also cost the arm's loop. So the 2 mm hold up to 1.5 m/s^2 in the robot's clock and grow
-    # in proportion beyond (6.9 mm at 5.19): a controller that fails misses the 30 mm circles
-    # by tens of mm
+    # error at its best lag grows as the target's acceleration does. The scenario's 0.1 Hz
+    # circles, quiet: 0.14 mm at 0.31 m/s^2. At 0.25 Hz beside two busy processes the target
+    # reached 5.19 m/s^2 and the arm 4.73 mm, where the stand-in's stalls also cost the arm's
+    # loop. So the 2 mm hold up to 1.5 m/s^2 in the robot's clock and grow in proportion
+    # beyond: a controller that fails misses the 30 mm circles by tens of mm
     seq = r["seq_cmd_rx"]
     lost = int(np.flatnonzero(np.diff(seq) != 0)[-1]) + 1  # the last command taken
     assert lost > 0.8 * LOSE_AT

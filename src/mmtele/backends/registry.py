@@ -28,8 +28,8 @@ Truth = Literal["exact", "fitted", "none"]
 
 
 @dataclass(frozen=True)
-class RobotKind:
-    """A robot backend: what ``robot.backend: <name>`` means."""
+class _Kind:
+    """What every backend's row says."""
 
     name: str
     says: str
@@ -38,10 +38,18 @@ class RobotKind:
     """The optional packages it needs (``pip install 'mmtele[extra]'``), or None."""
     compiled: bool = False
     """True: its read and write are compiled functions that the fused loop and the live ticks
-    call (mmtele's own plant). False: a Python object (``live``) between two compiled halves."""
+    call (mmtele's own plant, the simulated device). False: a Python object (``live``) between
+    two compiled halves."""
     live: str | None = None
-    """``module:function(sc, robot)`` that builds the live backend object, ``robot`` being the
-    scenario's simulated robot bundle (its sensor bank and tapes); None for a compiled one."""
+    """``module:function`` that builds the live backend object: a robot's from ``(sc, robot)``,
+    ``robot`` being the scenario's simulated robot bundle (its sensor bank and tapes), a
+    device's from ``(sc)``; None for a compiled one."""
+
+
+@dataclass(frozen=True)
+class RobotKind(_Kind):
+    """A robot backend: what ``robot.backend: <name>`` means."""
+
     simulation: str | None = None
     """``module:Class(sc)`` that runs the scenario in ``mmtele run`` when the fused loop does not
     (an engine of its own); None: the fused loop, or (``simulated`` False) no simulation."""
@@ -61,16 +69,9 @@ class RobotKind:
 
 
 @dataclass(frozen=True)
-class DeviceKind:
+class DeviceKind(_Kind):
     """A device backend: what ``master.device.backend: <name>`` means."""
 
-    name: str
-    says: str
-    extra: str | None = None
-    compiled: bool = False
-    """True: the simulated device's compiled read and write (with the scripted hand)."""
-    live: str | None = None
-    """``module:function(sc)`` that builds the live device object; None for a compiled one."""
     preflight: str | None = None
     """``module:function()`` that checks, before anything starts, what the extra alone does not
     (a vendor's own library), raising a one-line error."""
