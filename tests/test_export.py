@@ -35,7 +35,7 @@ def test_csv_reads_back_to_the_bit(run: tuple[Path, np.ndarray]) -> None:
     import pyarrow.csv as pc
 
     folder, data = run
-    out = export(folder, "csv", units=True)
+    out = export(folder, "csv")
     assert out == folder / "timeseries.csv"
     lines = out.read_text().splitlines()
     assert lines[0].split(",") == list(COLUMNS)
@@ -58,9 +58,31 @@ def test_mat_reads_back_to_the_bit_with_its_units(run: tuple[Path, np.ndarray]) 
     assert str(m["units"]["F1_meas"][0, 0][0]) == "N"
 
 
+def test_a_window_of_some_columns_as_parquet_keeps_their_types_and_units(
+        run: tuple[Path, np.ndarray]) -> None:
+    import pyarrow.parquet as pq
+
+    folder, data = run
+    out = export(folder, "parquet", columns=["F1_meas"], start=0.1, end=0.2)
+    table = pq.read_table(out)
+    assert table.column_names == ["t", "F1_meas"]
+    t = data[:, 0]
+    keep = (t >= 0.1) & (t < 0.2)
+    assert np.array_equal(table["t"].to_numpy(), t[keep])
+    assert np.array_equal(table["F1_meas"].to_numpy().astype(float),
+                          data[keep, COLUMNS.index("F1_meas")])
+    assert table.schema.field("F1_meas").metadata[b"unit"] == b"N"
+    src = pq.read_schema(folder / "timeseries.parquet").field("F1_meas").type
+    assert table.schema.field("F1_meas").type == src
+
+
 def test_bad_requests_are_refused_in_one_line_and_write_nothing(
         run: tuple[Path, np.ndarray]) -> None:
     folder, _ = run
+    with pytest.raises(LogFileError, match="not before"):
+        export(folder, "csv", start=0.2, end=0.1)
+    with pytest.raises(LogFileError, match="no tick"):
+        export(folder, "csv", start=5.0)
     with pytest.raises(LogFileError, match="no column K_hatt"):
         export(folder, "csv", columns=["K_hatt"])
     assert not (folder / "timeseries.csv").exists()

@@ -346,6 +346,17 @@ def _fresh_folder(parent: Path, stem: str) -> Path:
     return path
 
 
+def _instant(text: str) -> float:
+    """A time in a run on the command line [s]: finite, not negative."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+    if not (math.isfinite(v) and v >= 0.0):
+        raise argparse.ArgumentTypeError(f"{text} s: give a time of 0 s or later")
+    return v
+
+
 def _seconds(text: str) -> float:
     """A duration on the command line: finite, positive, at most a day."""
     try:
@@ -459,15 +470,20 @@ def _add_export(sub: Any) -> None:
     """"mmtele export": a run's time series as CSV or MATLAB."""
     ex = sub.add_parser("export", help="a run's time series as CSV or a MATLAB .mat file")
     ex.add_argument("source", help="a run folder, or a Parquet time series")
-    ex.add_argument("--format", choices=["csv", "mat"], default="csv",
-                    help="csv (a header of column names, a line per tick, NaN empty; default) "
-                    "or mat (a variable per column and a struct of units, MATLAB's load)")
+    ex.add_argument("--format", choices=["csv", "mat", "parquet"], default="csv",
+                    help="csv (a line of names, one of units, a line per tick, NaN empty; "
+                    "default), mat (a variable per column and a struct of units, MATLAB's "
+                    "load) or parquet (the columns and ticks asked for)")
     ex.add_argument("--out", help="the file to write (default: beside the time series, "
-                    "timeseries.csv or timeseries.mat)")
+                    "timeseries.csv, timeseries.mat or timeseries-export.parquet)")
     ex.add_argument("--columns", default=None, metavar="A,B,...",
                     help="these columns only, with t (docs/columns.md lists them)")
-    ex.add_argument("--units", action="store_true",
-                    help="csv: a second header line with each column's unit")
+    ex.add_argument("--start", type=_instant, default=None,
+                    help="keep the ticks from this time [s] (default: the run's first)")
+    ex.add_argument("--end", type=_instant, default=None,
+                    help="keep the ticks before this time [s] (default: to the end)")
+    ex.add_argument("--no-units", action="store_true",
+                    help="csv: no line of units under the names")
     ex.add_argument("--force", action="store_true", help="replace the file --out names")
     ex.set_defaults(func=_cmd_export)
 
@@ -477,7 +493,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
     cols = [c.strip() for c in args.columns.split(",") if c.strip()] if args.columns else None
     out = export(Path(args.source), args.format, Path(args.out) if args.out else None, cols,
-                 args.units, args.force)
+                 not args.no_units, args.force, args.start, args.end)
     print(f"wrote {out}")
     return 0
 
@@ -548,7 +564,7 @@ def _add_relay(sub: Any) -> None:
     rl.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
                     help="a Zenoh endpoint to connect to (repeatable)")
     rl.add_argument("--duration", type=_seconds, default=3600.0,
-                    help="how long to run, e.g. 60 s (default 3600 s)")
+                    help="how long to run [s] (default 3600)")
     rl.add_argument("--link", default="{delay: 50 ms}",
                     help="each direction's link, as a scenario's channel.forward (YAML)")
     rl.add_argument("--out", help="folder for relay.json")
@@ -573,7 +589,7 @@ def _add_teleop(sub: Any) -> None:
     tp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="override a scenario key in both sides (repeatable)")
     tp.add_argument("--duration", type=_seconds, default=20.0,
-                    help="how long the sides run, e.g. 30 s (default 20 s)")
+                    help="how long the sides run [s] (default 20)")
     _backend_arg(tp)
     _device_arg(tp)
     tp.add_argument("--rtt", default="100 ms", help="round trip through the relay; none: no relay")

@@ -182,17 +182,69 @@ MEANING: dict[str, str] = {
 ``_x``, ``_y``, ``_z`` (world frame)."""
 
 
+def side(name: str) -> str:
+    """Which part of the system writes a column of the table: ``simulator`` (its truth),
+    ``robot side``, ``operator side``, or ``both`` (the time)."""
+    if name == "t":
+        return "both"
+    role = name.rpartition("_")[2]
+    if role == "true":
+        return "simulator"
+    if role in ("meas", "filt", "hat") or name in ("p_cmd_rx", "w_cmd_rx", "seq_cmd_rx",
+                                                   "seq_param_tx"):
+        return "robot side"
+    return "operator side"
+
+
+KEYS: dict[str, str] = {
+    "t": "dt, duration",
+    "p_cmd_tx": "operator.motion", "w_cmd_tx": "operator.grip, operator.hold_width",
+    "p_cmd_rx": "channel.forward, safety", "w_cmd_rx": "channel.forward, safety",
+    "F1_meas": "sensors.finger_force", "w_meas": "sensors.grip_width",
+    "p_ee_meas": "sensors.ee_pose", "v_ee_meas": "sensors.ee_twist",
+    "f_wrist_meas": "sensors.wrist_wrench",
+    "K_true": "object.contact, object.changes", "B_true": "object.contact, object.changes",
+    "n_true": "object.contact, object.changes",
+    "m_hat": "estimation.inertial", "f_wrist_hat": "estimation.inertial",
+    "b_wrist_hat": "estimation.inertial", "m_std_hat": "estimation.inertial",
+    "inert_flags_hat": "estimation.inertial",
+    "param_age_rx": "channel.backward, estimation.packet_rate",
+    "F_finger_render": "master", "f_hand_render": "master", "fade_gain_render": "master",
+    "E_hand_po": "master", "E_finger_po": "master", "F_finger_raw": "master",
+    "f_hand_raw": "master", "E_pc_master": "master.architecture",
+    "w_grip_master": "master.device, master.hand", "a_hand_master": "master.device",
+    "p_hand_master": "master.device", "v_hand_master": "master.device",
+    "wdot_grip_master": "master.device",
+    "seq_cmd_tx": "channel.forward", "seq_cmd_rx": "channel.forward",
+    "seq_param_tx": "channel.backward, channel.deadband", "seq_param_rx": "channel.backward",
+}
+"""The scenario keys each column of the table depends on most directly; a column not named
+here takes its role's (:func:`keys`)."""
+
+
+def keys(name: str) -> str:
+    """The scenario keys column-table entry ``name`` depends on most directly."""
+    if name in KEYS:
+        return KEYS[name]
+    role = name.rpartition("_")[2]
+    return {"true": "object, robot", "filt": "signals", "hat": "estimation.flexible",
+            "rx": "channel.backward, channel.deadband"}[role]
+
+
 def dictionary_markdown() -> str:
-    """The column dictionary as a Markdown table: each column, its unit and its meaning
-    (``docs/columns.md`` holds it; ``tests/test_record.py`` checks that the two agree)."""
-    lines = ["| column | unit | meaning |", "|---|---|---|"]
+    """The column dictionary as a Markdown table: each column, its unit, the side that writes
+    it, its meaning and the scenario keys it depends on (``docs/columns.md`` holds it;
+    ``tests/test_record.py`` checks that the two agree)."""
+    lines = ["| column | unit | written by | meaning | scenario keys |",
+             "|---|---|---|---|---|"]
     for name, width, unit in _SPEC:
         if width == 1:
             shown = name
         else:
             base, _, role = name.rpartition("_")
             shown = f"{base}_{{x,y,z}}_{role}"
-        lines.append(f"| `{shown}` | {unit} | {MEANING[name]} |")
+        lines.append(f"| `{shown}` | {unit} | {side(name)} | {MEANING[name]} | "
+                     f"`{keys(name)}` |")
     return "\n".join(lines) + "\n"
 
 
