@@ -41,14 +41,14 @@ import numpy as np
 from mmtele.channel.checks import fields_ok, open_box
 from mmtele.runtime.auth import Tagger
 from mmtele.runtime.handshake import OperatorGuard, RobotGuard
-from mmtele.runtime.sides import OperatorSide, RobotSide, pair, warm_up
+from mmtele.runtime.sides import LiveOperatorSide, LiveRobotSide, pair, warm_up
 from mmtele.scenario import load_scenario
 
 SESSION = 0x5EED_0000_0000_0001
 
 
 def _run(sc: Any, n: int, secured: bool) -> dict[str, np.ndarray]:
-    op, robot = pair(OperatorSide(sc, n), RobotSide(sc, n), SESSION)
+    op, robot = pair(LiveOperatorSide(sc, n), LiveRobotSide(sc, n), SESSION)
     if not secured:
         for side in (op, robot):
             box = side.rx.box
@@ -166,7 +166,7 @@ def _per_frame(sc: Any, reps: int = 20000, rounds: int = 7) -> dict[str, float]:
     """The link threads' work per frame [us], the median of ``rounds`` interleaved rounds: a
     command frame checked by the robot side's guard into its inbox against pushed there bare,
     and a frame tagged against not."""
-    op, robot = pair(OperatorSide(sc, 2), RobotSide(sc, 2), SESSION)
+    op, robot = pair(LiveOperatorSide(sc, 2), LiveRobotSide(sc, 2), SESSION)
     tagger = Tagger(b"\x07" * 32)
     guard = RobotGuard(robot, tagger, lambda _b: None, sc.link_timeout)
     guard.session = SESSION

@@ -439,11 +439,11 @@ def main() -> int:
             certs = netns.certificates(Path(tmp), hosts)
             # the ping in the operator's namespace, the echo in the robot's: two veth pairs and
             # the relay's namespace's kernel between them
-            inner = [*hosts.wrap("master"), sys.executable, __file__, "--inner-two-hosts",
-                     str(args.n), str(args.rounds), hosts.address["slave"],
+            inner = [*hosts.wrap("operator"), sys.executable, __file__, "--inner-two-hosts",
+                     str(args.n), str(args.rounds), hosts.address["robot"],
                      str(Path(tmp) / "ca.pem"),
-                     *map(str, certs["master"]), *map(str, certs["slave"]),
-                     " ".join(hosts.wrap("slave"))]
+                     *map(str, certs["operator"]), *map(str, certs["robot"]),
+                     " ".join(hosts.wrap("robot"))]
             r = subprocess.run(inner, capture_output=True, text=True, timeout=600)
             if r.returncode != 0:
                 print(r.stderr, file=sys.stderr)

@@ -37,7 +37,7 @@ import numpy as np
 from numba import njit
 
 from mmtele.runtime.clock import TickClock, clock_begin, clock_end, clock_wait
-from mmtele.runtime.sides import OperatorSide, RobotSide, run_side, warm_up
+from mmtele.runtime.sides import LiveOperatorSide, LiveRobotSide, run_side, warm_up
 from mmtele.scenario import load_scenario
 
 
@@ -47,7 +47,7 @@ def pct(ns: np.ndarray) -> dict[str, float]:
             "max_us": float(us.max())}
 
 
-def python_loop(side: OperatorSide | RobotSide, n: int) -> np.ndarray:
+def python_loop(side: LiveOperatorSide | LiveRobotSide, n: int) -> np.ndarray:
     """The compiled tick called from a Python loop, on the same clock."""
     clock = TickClock(side.sc.dt, n)
     clock.start()
@@ -125,8 +125,8 @@ def mujoco_robot(seconds: float) -> dict[str, Any]:
     warm_up(sc)
     n = int(seconds / sc.dt)
     skip = n // 10
-    live = run_side(_agreed(RobotSide(sc, n)), None, n).cost_ns[skip:]
-    side = _agreed(RobotSide(sc, n))
+    live = run_side(_agreed(LiveRobotSide(sc, n)), None, n).cost_ns[skip:]
+    side = _agreed(LiveRobotSide(sc, n))
     cost = np.zeros(n, dtype=np.int64)
     for k in range(n):  # back to back
         c0 = time.thread_time_ns()
@@ -147,7 +147,7 @@ def main() -> None:
     n = int(args.seconds / sc.dt)
     skip = n // 10  # the first ticks, while the caches settle
     out: dict[str, Any] = {"ticks": n}
-    for name, kind in (("operator", OperatorSide), ("robot", RobotSide)):
+    for name, kind in (("operator", LiveOperatorSide), ("robot", LiveRobotSide)):
         compiled = run_side(_agreed(kind(sc, n)), None, n).cost_ns[skip:]
         python = python_loop(_agreed(kind(sc, n)), n)[skip:]
         c, p = pct(compiled), pct(python)

@@ -217,11 +217,11 @@ def bench_estimators(n: int) -> dict[str, dict[str, float]]:
 
 
 @njit(cache=True)
-def hand_tick(k: int, os: OperatorSide, dev: SimDevice) -> None:
+def hand_tick(k: int, op: OperatorSide, dev: SimDevice) -> None:
     """The operator side's tick with a hand (mmtele.simulation.loop), on its own."""
-    sim_device_read(k, dev, os.ds)
-    operator_step(os, 0.05)
-    sim_device_write(k, dev, os.force)
+    sim_device_read(k, dev, op.ds)
+    operator_step(op, 0.05)
+    sim_device_write(k, dev, op.force)
 
 
 def bench_ticks(n: int) -> dict[str, float]:
@@ -254,17 +254,17 @@ def bench_ticks(n: int) -> dict[str, float]:
     # the operator side in closed loop, as the loop runs it with a hand: rendered parameters
     # following the packet, the proxy behind its coupling, the fade, both passivity observers and
     # the device's step; one compiled call per tick, as in the real-time loop
-    hand = build(load_scenario("paper", ["master.operator=hand"]))
-    os, dev = hand.operator_side, hand.device
-    os.params[:] = params
-    os.have[0] = 1
-    os.fade[0] = 1.0
+    hand = build(load_scenario("paper", ["operator_side.operator=hand"]))
+    op, dev = hand.operator_side, hand.device
+    op.params[:] = params
+    op.have[0] = 1
+    op.fade[0] = 1.0
     tick = Bound(hand_tick)  # resolved once, as a live side calls its tick (mmtele/fastcall.py)
-    tick(0, os, dev)
+    tick(0, op, dev)
 
     def operator_hand() -> None:
         for k in range(n):
-            tick(k, os, dev)
+            tick(k, op, dev)
 
     sos = rs.filters.sos
     x = rng.standard_normal(n)

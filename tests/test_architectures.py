@@ -20,7 +20,7 @@ from mmtele.baselines.architectures import (
 )
 from mmtele.channel.packets import CommandPacket, ParamPacket
 from mmtele.errors import ScenarioError
-from mmtele.operator.baselines import master_command, master_render
+from mmtele.operator.baselines import operator_command, operator_render
 from mmtele.operator.coupling import packet_trust
 from mmtele.operator.render import Render
 from mmtele.scenario import load_scenario
@@ -69,8 +69,8 @@ def test_mmt_is_stable_and_transparent_with_loss_and_jitter(rtt: float) -> None:
 
 
 def test_the_baselines_need_a_hand_on_the_device() -> None:
-    with pytest.raises(ScenarioError, match="needs master.operator: hand"):
-        load_scenario("paper", ["master.architecture=dfr"])
+    with pytest.raises(ScenarioError, match="needs operator_side.operator: hand"):
+        load_scenario("paper", ["operator_side.architecture=dfr"])
 
 
 def test_the_wave_transform_keeps_the_power() -> None:
@@ -87,9 +87,9 @@ def test_the_wave_transform_keeps_the_power() -> None:
         rx = np.zeros(int(ParamPacket.N_FIELDS))
         rx[6:10] = rng.normal(size=4)  # the returning waves
         out = np.zeros(int(Render.N_OUT))
-        master_render(ARCH_WAVE, st, dev, rx, True, ap, 1e-3, out)
+        operator_render(ARCH_WAVE, st, dev, rx, True, ap, 1e-3, out)
         cmd = np.zeros(int(CommandPacket.N_FIELDS))
-        master_command(ARCH_WAVE, st, dev, ap, cmd)
+        operator_command(ARCH_WAVE, st, dev, ap, cmd)
         for i in range(4):
             u = cmd[CommandPacket.WAVE + i]
             w = st[OperatorEnd.W_M + i]

@@ -201,7 +201,7 @@ CASES: list[Case] = [
                                              str(tmp / "out")], "fast"),
     ("teleop --rtt negative", lambda tmp: ["teleop", "--rtt", "-5 ms", "--out",
                                            str(tmp / "out")], "--rtt"),
-    ("slave --duration NaN", lambda tmp: ["slave", "--duration", "nan"], "--duration"),
+    ("robot --duration NaN", lambda tmp: ["robot", "--duration", "nan"], "--duration"),
     ("run --record unknown", lambda tmp: ["run", "--record", "some"], "--record"),
 ]
 

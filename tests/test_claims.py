@@ -55,7 +55,7 @@ def _run(*overrides: str) -> tuple[Scenario, Any]:
 def _metrics(sc: Scenario, r: Any, drop_truth: bool = False,
              drop_operator: bool = False) -> dict[str, Any]:
     rec, cols = r.record, r.columns
-    drop = (("_true",) if drop_truth else ()) + (("_render", "_rx", "_master", "_po")
+    drop = (("_true",) if drop_truth else ()) + (("_render", "_rx", "_dev", "_po")
                                                   if drop_operator else ())
     if drop:
         rec = rec.copy()

@@ -115,7 +115,7 @@ def test_a_side_refuses_a_duration_it_cannot_run(duration: str) -> None:
     import subprocess
     import sys
 
-    r = subprocess.run([sys.executable, "-m", "mmtele.cli", "slave", "--duration", duration],
+    r = subprocess.run([sys.executable, "-m", "mmtele.cli", "robot", "--duration", duration],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "--duration" in r.stderr and "Traceback" not in r.stderr
 
@@ -123,7 +123,7 @@ def test_a_side_refuses_a_duration_it_cannot_run(duration: str) -> None:
 @pytest.mark.parametrize("argv, extra", [
     (["teleop", "--duration", "5"], "live"),
     (["robot", "--duration", "5"], "live"),
-    (["slave", "--duration", "5"], "live"),
+    (["robot", "--duration", "5"], "live"),
     (["operator", "--duration", "5"], "live"),
     (["relay", "--duration", "5"], "live"),
     (["run", "paper", "--bag"], "bag"),
@@ -149,7 +149,7 @@ def test_the_teleop_verdict_says_only_what_the_fade_did() -> None:
 
     def sides(fade: list[int | None]) -> dict:
         clock = {"missed_deadlines": 0, "ticks": 1000}
-        return {"sides": {"slave": {"clock": clock}, "master": {"clock": clock, "link_loss": {
+        return {"sides": {"robot": {"clock": clock}, "operator": {"clock": clock, "link_loss": {
             "losses_detected": len(fade), "fade_after_detection_ticks": fade}}}}
 
     back = _teleop_verdict(sides([None]))
@@ -201,3 +201,11 @@ def test_replays_of_two_runs_bags_do_not_meet_in_one_folder(tmp_path: Path) -> N
     assert default_replay_folder(tmp_path / "x" / "timeseries.parquet") == Path(
         "runs/replay-x-timeseries")
     assert default_replay_folder(tmp_path / "lab-2026.mcap") == Path("runs/replay-lab-2026.mcap")
+
+
+def test_the_old_side_commands_are_aliases_of_the_new() -> None:
+    from mmtele.cli import build_parser
+
+    for old, new in (("slave", "robot"), ("master", "operator")):
+        assert build_parser().parse_args([old]).side == new == build_parser().parse_args(
+            [new]).side

@@ -82,11 +82,11 @@ def test_a_socket_held_to_loopback_takes_nothing_from_another_host() -> None:
         try:
             assert rx.stdout is not None and rx.stdin is not None
             assert rx.stdout.readline().strip() == "ready"
-            to = hosts.address["relay_master"]
+            to = hosts.address["relay_operator"]
             send = (f"import socket; s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)\n"
                     f"for i in range(50):\n"
                     f"    s.sendto(b'x', ('{to}', 7498)); s.sendto(b'x', ('{to}', 7499))\n")
-            subprocess.run([*hosts.wrap("master"), sys.executable, "-c", send], check=True,
+            subprocess.run([*hosts.wrap("operator"), sys.executable, "-c", send], check=True,
                            timeout=30)
             # a datagram on a veth pair is in its receiver's queue once the sender returns
             # from sendto; the receiver reads its queue only after this line

@@ -85,7 +85,7 @@ def test_another_users_process_cannot_take_the_robot(tmp_path: Path) -> None:
     operator = _side("operator", tmp_path / "m", mine, ep, t0, duration=300.0)
     intruder = None
     try:
-        wait_for_rows(tmp_path / "m" / "master.rows", 2000)  # the operator drives
+        wait_for_rows(tmp_path / "m" / "operator.rows", 2000)  # the operator drives
         intruder = _side("operator", tmp_path / "x", theirs, ep, None, ["--take-over"],
                          duration=4.0)
         _, err = intruder.communicate(timeout=120)
@@ -98,9 +98,9 @@ def test_another_users_process_cannot_take_the_robot(tmp_path: Path) -> None:
         for p in (robot, operator, intruder):
             if p is not None and p.poll() is None:
                 p.kill()
-    s = json.loads((tmp_path / "s" / "slave.json").read_text())
-    m = json.loads((tmp_path / "m" / "master.json").read_text())
-    x = json.loads((tmp_path / "x" / "master.json").read_text())
+    s = json.loads((tmp_path / "s" / "robot.json").read_text())
+    m = json.loads((tmp_path / "m" / "operator.json").read_text())
+    x = json.loads((tmp_path / "x" / "operator.json").read_text())
     assert s["link"]["keyed"] and s["link"]["sessions_agreed"] == 1  # one operator, keyed
     assert "taken_over" not in s["link"]["handshake"]
     assert s["commands_rejected"]["bad_mac"] > 0  # the intruder's HELLOs, refused by their tag

@@ -124,7 +124,7 @@ def test_closed_loop_with_a_hand_is_passive_at_any_delay(delay: str) -> None:
     from mmtele.simulation import build
 
     sc = load_scenario("paper-squeeze", [
-        "duration=40", "master.operator=hand",
+        "duration=40", "operator_side.operator=hand",
         "operator.motion=[{start: 2, duration: 36, frequency: 0.5, amplitude: [0.05, 0.05], "
         "phase: [0, 1.5708]}]", "operator.grip=[{start: 2, duration: 36, frequency: 0.25, "
         "amplitude: 0.003}]", "analysis.inertial_windows={}", "analysis.flexible_windows={}",

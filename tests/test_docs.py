@@ -186,12 +186,12 @@ def test_the_security_pages_figures_are_the_codes() -> None:
     from mmtele.scenario import load_scenario
 
     text = (README.parent / "docs" / "security.md").read_text(encoding="utf-8")
-    m = load_scenario("live").master
+    m = load_scenario("live").operator_side
     dt = load_scenario("live").dt
     said = {
-        f"`master.grip_force_rate_max` ({m.grip_force_rate_max:g} N/s: "
+        f"`operator_side.grip_force_rate_max` ({m.grip_force_rate_max:g} N/s: "
         f"{m.grip_force_rate_max * dt:g} N per 1 ms tick)",
-        f"`master.hand_force_rate_max` ({m.hand_force_rate_max:g} N/s: "
+        f"`operator_side.hand_force_rate_max` ({m.hand_force_rate_max:g} N/s: "
         f"{m.hand_force_rate_max * dt:g} N per tick)",
         f"at most one every {WELCOME_GAP * 1e3:g} ms (`WELCOME_GAP`; an operator asks every "
         f"{RETRY * 1e3:g} ms)",

@@ -96,9 +96,9 @@ def franka_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
         # the wall clock: the operator is killed once the robot side has recorded LOSE_AT
         # ticks and taken the operator's command CIRCLES_SEQ, and the robot side is stopped
         # AFTER ticks later
-        at = _wait_for_rows(out / "slave.rows", LOSE_AT, robot, 400.0, CIRCLES_SEQ)
+        at = _wait_for_rows(out / "robot.rows", LOSE_AT, robot, 400.0, CIRCLES_SEQ)
         operator.kill()
-        _wait_for_rows(out / "slave.rows", at + AFTER, robot, 400.0)
+        _wait_for_rows(out / "robot.rows", at + AFTER, robot, 400.0)
         robot.send_signal(signal.SIGTERM)  # as a user's Ctrl-C: it stops and writes its files
         assert robot.wait(timeout=120) == 0, (out / "robot.log").read_text()
     finally:
@@ -113,7 +113,7 @@ def franka_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_the_arm_follows_the_operator_and_stops_when_it_is_lost(franka_run: Path) -> None:
-    s = json.loads((franka_run / "slave.json").read_text())
+    s = json.loads((franka_run / "robot.json").read_text())
     be = s["backend"]
     why = (be, s["clock"]["missed_deadlines"])
     # a tick per robot cycle: the side waited for each new state. A host that stalls the
@@ -122,7 +122,7 @@ def test_the_arm_follows_the_operator_and_stops_when_it_is_lost(franka_run: Path
     assert be["ticks_without_a_new_state"] <= 0.002 * s["clock"]["ticks"], why
     assert be["cycles_late"] < 0.01 * s["clock"]["ticks"], why
     assert be["arm"] == "stopped" and be["messages"] == []  # no reflex, no error
-    r = _record(franka_run / "slave.parquet")
+    r = _record(franka_run / "robot.parquet")
     p = np.column_stack([r[f"p_ee_{a}_meas"] for a in "xyz"])
     target = np.column_stack([r[f"p_cmd_{a}_rx"] for a in "xyz"])
     # the operator's circles, followed: 30 mm circles, the arm within 2 mm of the robot side's
@@ -169,9 +169,9 @@ def test_the_arm_follows_the_operator_and_stops_when_it_is_lost(franka_run: Path
 
 def test_the_gripper_grasps_and_the_estimators_run_on_the_robots_signals(
         franka_run: Path) -> None:
-    s = json.loads((franka_run / "slave.json").read_text())
+    s = json.loads((franka_run / "robot.json").read_text())
     be = s["backend"]
-    r = _record(franka_run / "slave.parquet")
+    r = _record(franka_run / "robot.parquet")
     w, f1 = r["w_meas"], r["F1_meas"]
     k = np.arange(len(w))  # the robot side's ticks: its clock, a robot cycle each
     # the fingers closed from 80 mm onto the 50 mm block and press it (the pad sensor's topic)
@@ -206,7 +206,7 @@ def test_the_gripper_grasps_and_the_estimators_run_on_the_robots_signals(
 
 def test_the_robot_side_reports_its_own_run(franka_run: Path) -> None:
     # its estimates against its own measurements, as for a rig's recording (no truth)
-    rep = franka_run / "slave-report"
+    rep = franka_run / "robot-report"
     assert (rep / "report.html").is_file() and (rep / "parameters.png").is_file()
     m = json.loads((rep / "metrics.json").read_text())
     assert m["inertial"]["x"]["mass_final_kg"] == pytest.approx(MASS, rel=0.1)

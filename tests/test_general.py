@@ -21,9 +21,10 @@ CASES = {
         "channel.forward.delay=20 ms", "channel.forward.jitter=5 ms",
         "channel.backward.delay=30 ms", "channel.backward.loss=0.2"]),
     "hand, Kelvin-Voigt, deadband": ("paper-squeeze", [
-        "master.operator=hand", "estimation.flexible.method=kelvin_voigt",
+        "operator_side.operator=hand", "estimation.flexible.method=kelvin_voigt",
         "channel.deadband=0.02"]),
-    "wave variables": ("paper-squeeze", ["master.operator=hand", "master.architecture=wave",
+    "wave variables": ("paper-squeeze", ["operator_side.operator=hand",
+                                         "operator_side.architecture=wave",
                                          "channel.backward.delay=10 ms"]),
 }
 
@@ -76,9 +77,9 @@ def test_any_backend_that_speaks_the_seam_runs() -> None:
     rec = GeneralRun(sim, robot, device).run()
     assert robot.reads == robot.writes == sc.n_ticks
     assert len(device.forces) == sc.n_ticks
-    c = {n: rec[:, COLUMNS.index(n)] for n in ("p_hand_x_master", "w_grip_master",
+    c = {n: rec[:, COLUMNS.index(n)] for n in ("p_hand_x_dev", "w_grip_dev",
                                                "F_finger_render", "p_cmd_x_rx")}
-    assert (c["p_hand_x_master"] == 0.45).all() and (c["w_grip_master"] == 0.054).all()
+    assert (c["p_hand_x_dev"] == 0.45).all() and (c["w_grip_dev"] == 0.054).all()
     assert (c["p_cmd_x_rx"][1:] == 0.45).all()  # the robot follows the still handle
     # the finger force felt on the device: the held grip, about 13 N per finger, scaled by 2
     assert np.array([f[3] for f in device.forces])[-1] == pytest.approx(

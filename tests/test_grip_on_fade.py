@@ -41,11 +41,11 @@ def test_a_faded_grip_closes_no_further_than_it_held(runs: dict[str, Any]) -> No
     t = c("t")
     before = (t > OUT[0] - 1.0) & (t < OUT[0])
     faded = (t > OUT[0] + 0.5) & (t < OUT[0] + OUT[1])
-    healthy_w = float(np.median(c("w_grip_master")[before]))  # what the hand commanded
+    healthy_w = float(np.median(c("w_grip_dev")[before]))  # what the hand commanded
     # the hand closed once its force faded (its integral had pushed against the force), in both
     # runs: the rule acts on the robot side only
     for rec in (c, f):  # by more than 4 mm (docs/security.md says so)
-        assert rec("w_grip_master")[faded].min() < healthy_w - 4e-3
+        assert rec("w_grip_dev")[faded].min() < healthy_w - 4e-3
     # following it, the robot squeezed; holding, it stayed within the margin (and the servo's
     # own lag) of where it was
     w_hold, w_follow = c("w_true")[faded], f("w_true")[faded]
@@ -60,13 +60,13 @@ def test_a_faded_grip_closes_no_further_than_it_held(runs: dict[str, Any]) -> No
 def test_once_the_force_is_back_the_grip_follows_again(runs: dict[str, Any]) -> None:
     sc, c, _ = runs["hold"]
     t = c("t")
-    late = t > OUT[0] + OUT[1] + sc.link_timeout + sc.master.fade_time + 1.0
+    late = t > OUT[0] + OUT[1] + sc.link_timeout + sc.operator_side.fade_time + 1.0
     assert np.all(c("fade_gain_render")[late] == 1.0)
     # the gripper is told the device's width as the hand held it, one forward delay (and the
     # tick the command waits to be taken) later
     lag = sc.ticks(sc.channel.forward.delay) + 1
     i = np.flatnonzero(late)
-    assert np.array_equal(c("w_cmd_rx")[i], c("w_grip_master")[i - lag])
+    assert np.array_equal(c("w_cmd_rx")[i], c("w_grip_dev")[i - lag])
 
 
 def test_the_run_says_it_held_the_grip(runs: dict[str, Any]) -> None:

@@ -11,7 +11,7 @@ import numpy as np
 
 from mmtele.runtime.auth import Tagger
 from mmtele.runtime.handshake import OperatorGuard, RobotGuard
-from mmtele.runtime.sides import OperatorSide, RobotSide
+from mmtele.runtime.sides import LiveOperatorSide, LiveRobotSide
 from mmtele.scenario import load_scenario
 
 SC = load_scenario("live")
@@ -40,8 +40,8 @@ class Bus:
 
 
 def _operator(bus: Bus, clock: Callable[[], float], take_over: bool = False,
-              key: bytes | None = KEY) -> tuple[OperatorSide, OperatorGuard]:
-    side = OperatorSide(SC, 200)
+              key: bytes | None = KEY) -> tuple[LiveOperatorSide, OperatorGuard]:
+    side = LiveOperatorSide(SC, 200)
     g = OperatorGuard(side, Tagger(key), bus.put("cmd"), SC.link_timeout, clock=clock,
                       log=lambda _line: None, take_over=take_over)
     bus.listeners["params"].append(g.on_frame)
@@ -49,15 +49,15 @@ def _operator(bus: Bus, clock: Callable[[], float], take_over: bool = False,
 
 
 def _robot(bus: Bus, clock: Callable[[], float],
-           key: bytes | None = KEY) -> tuple[RobotSide, RobotGuard]:
-    side = RobotSide(SC, 200)
+           key: bytes | None = KEY) -> tuple[LiveRobotSide, RobotGuard]:
+    side = LiveRobotSide(SC, 200)
     g = RobotGuard(side, Tagger(key), bus.put("params"), SC.link_timeout, clock=clock,
                    log=lambda _line: None)
     bus.listeners["cmd"].append(g.on_frame)
     return side, g
 
 
-def _ticks(op: OperatorSide, robot: RobotSide, bus: Bus, k0: int, n: int, wall_op: float,
+def _ticks(op: LiveOperatorSide, robot: LiveRobotSide, bus: Bus, k0: int, n: int, wall_op: float,
            wall_robot: float) -> None:
     """``n`` lockstep ticks; frames go out on the bus, tagged as the link's thread tags them."""
     t = Tagger(KEY)

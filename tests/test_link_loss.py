@@ -27,7 +27,7 @@ def test_forces_fade_to_zero_without_a_jump(outage) -> None:  # type: ignore[no-
     finger = c("F_finger_render")
     hand = np.linalg.norm(np.column_stack([c(f"f_hand_{ax}_render") for ax in "xyz"]), axis=1)
     lost_from = 20.0 + sc.channel.backward.delay  # the last packet before the outage arrives
-    faded_by = 20.0 + sc.link_timeout + sc.master.fade_time + 0.01
+    faded_by = 20.0 + sc.link_timeout + sc.operator_side.fade_time + 0.01
     assert finger[(t > 15) & (t < 20)].min() > 1.0  # rendering before the outage
     assert np.all(finger[(t > faded_by) & (t < 22.0)] == 0.0)
     assert np.all(hand[(t > faded_by) & (t < 22.0)] == 0.0)

@@ -42,13 +42,13 @@ def _side(which: str, out: Path, duration: float, start_at: float, net: list[str
           ) -> subprocess.Popen[bytes]:
     return subprocess.Popen(EXE + [which, "--duration", str(duration), "--out", str(out),
                                    "--start-at", repr(start_at), *net,
-                                   *(["--no-report"] if which == "slave" else [])],
+                                   *(["--no-report"] if which == "robot" else [])],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
 def test_two_processes_over_the_relay_estimate_as_one_process_does(tmp_path: Path) -> None:
     s = teleop("live", [], 10.0, 0.1, tmp_path, report=False)
-    slave, master = s["sides"]["slave"], s["sides"]["master"]
+    robot_p, op_p = s["sides"]["robot"], s["sides"]["operator"]
     from mmtele.analysis.timeseries import read_scenario
 
     # the folder carries a valid scenario as long as the run, so mmtele report can redraw it
@@ -56,21 +56,21 @@ def test_two_processes_over_the_relay_estimate_as_one_process_does(tmp_path: Pat
     # a command every tick once the handshake (through the relay's 100 ms) has agreed the
     # session: on a loaded machine a few hundred of the side's own ticks after the common start
     # (287 when two suites and a study shared the two cores)
-    ticks = master["clock"]["ticks"]
-    assert 0.9 * ticks <= master["commands_sent"] <= ticks
-    assert master["link"]["sessions_agreed"] >= 1
+    ticks = op_p["clock"]["ticks"]
+    assert 0.9 * ticks <= op_p["commands_sent"] <= ticks
+    assert op_p["link"]["sessions_agreed"] >= 1
     # the link carries the traffic both ways (how much of it arrives while the peer still runs
     # depends on this machine's stalls, so the bound is loose)
-    assert slave["commands_accepted"] >= 0.8 * master["commands_sent"]
-    assert master["params_accepted"] >= 0.8 * slave["params_sent"]
+    assert robot_p["commands_accepted"] >= 0.8 * op_p["commands_sent"]
+    assert op_p["params_accepted"] >= 0.8 * robot_p["params_sent"]
     # a frame of an earlier session is refused, and counted, only if the operator side had to
     # agree a new one (a stall long enough to look like a lost robot side); nothing else
-    rejected = dict(slave["commands_rejected"])
+    rejected = dict(robot_p["commands_rejected"])
     assert sum(v for k, v in rejected.items() if k != "other_session") == 0
-    assert rejected["other_session"] == 0 or master["link"]["sessions_agreed"] > 1
+    assert rejected["other_session"] == 0 or op_p["link"]["sessions_agreed"] > 1
     est = s["estimates"]
-    why = (est, master["link"], master["clock"]["missed_deadlines"],
-           slave["clock"]["missed_deadlines"])  # what a failure needs to be understood
+    why = (est, op_p["link"], op_p["clock"]["missed_deadlines"],
+           robot_p["clock"]["missed_deadlines"])  # what a failure needs to be understood
     assert abs(est["K"]["difference_pct"]) < 2.0 and abs(est["n"]["difference_pct"]) < 1.0, why
     assert abs(est["m_x"]["difference_pct"]) < 2.0
     # the bag holds one message per tick on every topic: on /omega_x/pose, stamped k h, the
@@ -93,17 +93,17 @@ def test_two_processes_over_the_relay_estimate_as_one_process_does(tmp_path: Pat
                                              for _, _, r in reader.messages(connections=[conn])])
     assert np.array_equal(seqs["/omega_x/command_seq"], np.arange(10000))  # every command
     sent_params = seqs["/omega_passive_node/param_seq"]
-    assert np.array_equal(sent_params[sent_params >= 0], np.arange(1, slave["params_sent"] + 1))
+    assert np.array_equal(sent_params[sent_params >= 0], np.arange(1, robot_p["params_sent"] + 1))
     for topic, sent in (("/omega_passive_node/command_seq", np.arange(10000)),
                         ("/omega_x/param_seq", sent_params[sent_params >= 0])):
         used = seqs[topic][seqs[topic] >= 0]
         assert np.all(np.diff(used) >= 0) and np.isin(used, sent).all(), topic  # newest only
     link = s["link"]
-    assert link["commands"]["used"] <= slave["commands_accepted"]
+    assert link["commands"]["used"] <= robot_p["commands_accepted"]
     assert link["commands"]["used_but_not_sent"] == link["parameters"]["used_but_not_sent"] == 0
     # the relay holds each frame 50 ms: a command is followed about 50 ms after it was sent
     assert 45.0 <= link["commands"]["sent_to_use_p50_ms"] <= 65.0
-    for side in (slave, master):  # reported, not asserted beyond being there
+    for side in (robot_p, op_p):  # reported, not asserted beyond being there
         assert side["clock"]["ticks"] == 10000 and side["clock"]["cpu_cost"]["p50_us"] > 0.0
 
 
@@ -113,37 +113,37 @@ def test_the_operator_side_fades_when_the_robot_side_dies_and_resumes(tmp_path: 
     t0 = time.time() + LEAD
     # the operator side runs until the test stops it: on a loaded machine the second robot side
     # may take many seconds to start, and it must find the operator side still running
-    master = _side("master", tmp_path / "m", 120.0, t0, ["--listen", ep])
-    first = _side("slave", tmp_path / "s1", 12.0, t0, ["--connect", ep])
+    op_p = _side("operator", tmp_path / "m", 120.0, t0, ["--listen", ep])
+    first = _side("robot", tmp_path / "s1", 12.0, t0, ["--connect", ep])
     try:
         # killed once it has run 3 s by its own clock (its journal says how far it is): on a
         # loaded machine that is later than 3 s of wall time, and the checks below follow it
-        wait_for_rows(tmp_path / "s1" / "slave.rows", 3000)
+        wait_for_rows(tmp_path / "s1" / "robot.rows", 3000)
         first.send_signal(signal.SIGKILL)
         first.wait(timeout=10)
         second_at = max(t0 + 7.0, time.time() + 1.5)
-        second = _side("slave", tmp_path / "s2", 4.0, second_at, ["--connect", ep])
+        second = _side("robot", tmp_path / "s2", 4.0, second_at, ["--connect", ep])
         assert second.wait(timeout=100) == 0
-        master.send_signal(signal.SIGTERM)  # a stopped side writes everything, as at its end
-        assert master.wait(timeout=40) == 0
+        op_p.send_signal(signal.SIGTERM)  # a stopped side writes everything, as at its end
+        assert op_p.wait(timeout=40) == 0
     finally:
-        for p in (master, first):
+        for p in (op_p, first):
             if p.poll() is None:
                 p.kill()
     # the robot side killed at 3 s left its journal: every tick up to its last block
     from mmtele.analysis.timeseries import read_journal
 
-    rows, jcols = read_journal(tmp_path / "s1" / "slave.rows")
-    assert rows.shape[0] >= 3000 and not (tmp_path / "s1" / "slave.parquet").exists()
+    rows, jcols = read_journal(tmp_path / "s1" / "robot.rows")
+    assert rows.shape[0] >= 3000 and not (tmp_path / "s1" / "robot.parquet").exists()
     assert np.isfinite(rows[:, jcols.index("K_hat")]).all()
     from mmtele.runs import replay_into  # and the estimators replay over it to the bit
 
-    replay_into(tmp_path / "s1" / "slave.rows", tmp_path / "replayed", report=False)
+    replay_into(tmp_path / "s1" / "robot.rows", tmp_path / "replayed", report=False)
     again, acols = read_timeseries(tmp_path / "replayed" / "timeseries.parquet")
     # (a run folder keeps estimates in float32: the journal's, rounded the same way)
     assert np.array_equal(again[:, acols.index("K_hat")],
                           rows[:, jcols.index("K_hat")].astype(np.float32))
-    m = json.loads((tmp_path / "m" / "master.json").read_text())
+    m = json.loads((tmp_path / "m" / "operator.json").read_text())
     loss = m["link_loss"]
     # the kill (a stall of this machine may add a brief loss of its own: each is handled the
     # same way, and counted)
@@ -162,7 +162,7 @@ def test_the_operator_side_fades_when_the_robot_side_dies_and_resumes(tmp_path: 
     # this machine stalls during the fade; the report gives both)
     assert loss["fade_after_detection_ticks"][i] <= 100
     assert loss["fade_after_detection_ms"][i] is not None
-    rec, cols = read_timeseries(tmp_path / "m" / "master.parquet")
+    rec, cols = read_timeseries(tmp_path / "m" / "operator.parquet")
     t = rec[:, cols.index("t")]
     gain = rec[:, cols.index("fade_gain_render")]
     assert np.all(gain[(t > loss["faded_to_zero_s"][i] + 0.01) & (t < back[0])] == 0.0)
@@ -172,7 +172,8 @@ def test_the_operator_side_fades_when_the_robot_side_dies_and_resumes(tmp_path: 
     # (the record keeps float32: a few ulps of the force beside the step)
     sc = load_scenario("live")
     step = np.abs(np.diff(rec[:, cols.index("F_finger_render")].astype(np.float64)))
-    assert step.max() <= sc.master.grip_force_rate_max * sc.dt + 1e-5, (step.max(), m["clock"])
+    assert step.max() <= sc.operator_side.grip_force_rate_max * sc.dt + 1e-5, \
+        (step.max(), m["clock"])
     # it said so, and agreed a new session with the new robot side
     w = m["link"]["warnings"]
     assert any("nothing from the robot side" in x for x in w)
@@ -183,23 +184,23 @@ def test_the_robot_side_stops_and_holds_when_the_operator_side_dies(tmp_path: Pa
     warm_up(load_scenario("live"))
     ep = f"tcp/127.0.0.1:{_port()}"
     t0 = time.time() + LEAD
-    slave = _side("slave", tmp_path / "s", 12.0, t0, ["--listen", ep])
-    master = _side("master", tmp_path / "m", 12.0, t0, ["--connect", ep])
+    robot_p = _side("robot", tmp_path / "s", 12.0, t0, ["--listen", ep])
+    op_p = _side("operator", tmp_path / "m", 12.0, t0, ["--connect", ep])
     try:
         # killed once it has driven 3 s by its own clock (its journal says how far it is): on a
         # loaded machine the sides may start late, and a kill timed by the wall clock could come
         # before the operator side ever drove
-        wait_for_rows(tmp_path / "m" / "master.rows", 3000)
-        master.send_signal(signal.SIGKILL)
-        master.wait(timeout=10)
-        assert slave.wait(timeout=40) == 0
+        wait_for_rows(tmp_path / "m" / "operator.rows", 3000)
+        op_p.send_signal(signal.SIGKILL)
+        op_p.wait(timeout=10)
+        assert robot_p.wait(timeout=40) == 0
     finally:
-        for p in (slave, master):
+        for p in (robot_p, op_p):
             if p.poll() is None:
                 p.kill()
-    s = json.loads((tmp_path / "s" / "slave.json").read_text())
+    s = json.loads((tmp_path / "s" / "robot.json").read_text())
     assert s["commands_accepted"] > 1000 and s["longest_hold_without_commands_s"] > 3.5
-    rec, cols = read_timeseries(tmp_path / "s" / "slave.parquet")
+    rec, cols = read_timeseries(tmp_path / "s" / "robot.parquet")
     sc = load_scenario("live")
     t = rec[:, cols.index("t")]
     seq = rec[:, cols.index("seq_cmd_rx")]

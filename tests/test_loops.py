@@ -11,7 +11,7 @@ import numpy as np
 
 from mmtele.analysis.timeseries import Journal, read_journal
 from mmtele.record import COLUMNS
-from mmtele.runtime.sides import OperatorSide, RobotSide, pair, run_side, warm_up
+from mmtele.runtime.sides import LiveOperatorSide, LiveRobotSide, pair, run_side, warm_up
 from mmtele.runtime.transport import Inbox, Outbox, OutboxSender
 from mmtele.runtime.wire import FIELDS, KIND_COMMAND, encode
 from mmtele.scenario import load_scenario
@@ -43,11 +43,11 @@ def test_both_compiled_loops_talk_and_refuse_bad_frames(tmp_path: Path) -> None:
     sc = load_scenario("live")
     warm_up(sc)  # compiled before the threads start, as a side does before its clock runs
     n = 2000
-    op, robot = pair(OperatorSide(sc, n), RobotSide(sc, n))
+    op, robot = pair(LiveOperatorSide(sc, n), LiveRobotSide(sc, n))
     long = encode(KIND_COMMAND, 1, np.zeros(FIELDS[KIND_COMMAND])) + bytes(400)  # over the ring's
     bad = [b"", b"MM\x01", bytes(130), long]  # truncated, truncated, magic, length
     op_link, robot_link = MemoryLink(robot.inbox, bad), MemoryLink(op.inbox)
-    journal = Journal(tmp_path / "slave.rows", tuple(COLUMNS))
+    journal = Journal(tmp_path / "robot.rows", tuple(COLUMNS))
     start = time.time() + 0.2
     clocks = {}
     threads = [threading.Thread(target=lambda: clocks.__setitem__(
@@ -74,14 +74,14 @@ def test_both_compiled_loops_talk_and_refuse_bad_frames(tmp_path: Path) -> None:
     assert op.rx.accepted > 0.9 * robot.seq
     # the robot side followed the operator and estimated; the journal holds every row
     assert np.isfinite(robot.rec[-1, COLUMNS.index("K_hat")])
-    rows, _ = read_journal(tmp_path / "slave.rows")
+    rows, _ = read_journal(tmp_path / "robot.rows")
     assert rows.shape[0] == n
     assert np.array_equal(rows, robot.rec, equal_nan=True)
 
 
 def test_an_inbox_overrun_is_counted_not_misread() -> None:
     sc = load_scenario("live")
-    op, robot = pair(OperatorSide(sc, 3), RobotSide(sc, 3))
+    op, robot = pair(LiveOperatorSide(sc, 3), LiveRobotSide(sc, 3))
     frames = [op.tick(k, 1.0 + 1e-3 * k, []) for k in range(3)]
     for _ in range(robot.inbox.data.shape[0] + 10):  # more than the ring holds, between ticks
         robot.inbox.push(2.0, frames[0])

@@ -32,23 +32,23 @@ def test_two_hosts_over_tls_through_the_relay_estimate_as_one_process_does(
     with netns.Hosts() as hosts:
         s = teleop("live", [], 10.0, 0.02, tmp_path, report=False, hosts=hosts)
         names = list(hosts.names.values())
-    slave, master = s["sides"]["slave"], s["sides"]["master"]
+    robot_p, op_p = s["sides"]["robot"], s["sides"]["operator"]
     # the session was agreed across the pairs, and traffic went both ways
-    assert master["link"]["sessions_agreed"] >= 1
-    ticks = master["clock"]["ticks"]
-    assert 0.9 * ticks <= master["commands_sent"] <= ticks
-    assert slave["commands_accepted"] >= 0.8 * master["commands_sent"]
-    assert master["params_accepted"] >= 0.8 * slave["params_sent"]
-    rejected = dict(slave["commands_rejected"])
+    assert op_p["link"]["sessions_agreed"] >= 1
+    ticks = op_p["clock"]["ticks"]
+    assert 0.9 * ticks <= op_p["commands_sent"] <= ticks
+    assert robot_p["commands_accepted"] >= 0.8 * op_p["commands_sent"]
+    assert op_p["params_accepted"] >= 0.8 * robot_p["params_sent"]
+    rejected = dict(robot_p["commands_rejected"])
     assert sum(v for k, v in rejected.items() if k != "other_session") == 0
     # through the relay, with the key: it refused nothing, since nothing else spoke
     relay = json.loads((tmp_path / "relay.json").read_text())
     assert relay["keyed"] and relay["forward"]["refused_unauthentic"] == 0
-    assert relay["forward"]["forwarded"] >= 0.8 * master["commands_sent"]
+    assert relay["forward"]["forwarded"] >= 0.8 * op_p["commands_sent"]
     # over the veth pairs, by the kernel's counters: at least a command frame per command
-    sent = s["veth_bytes"]["master"]["tx_bytes"]
-    assert sent >= 60 * master["commands_sent"], s["veth_bytes"]
-    assert s["veth_bytes"]["slave"]["tx_bytes"] >= 60 * slave["params_sent"]
+    sent = s["veth_bytes"]["operator"]["tx_bytes"]
+    assert sent >= 60 * op_p["commands_sent"], s["veth_bytes"]
+    assert s["veth_bytes"]["robot"]["tx_bytes"] >= 60 * robot_p["params_sent"]
     est = s["estimates"]
     assert abs(est["K"]["difference_pct"]) < 2.0 and abs(est["n"]["difference_pct"]) < 1.0, est
     assert abs(est["m_x"]["difference_pct"]) < 2.0, est
@@ -58,13 +58,13 @@ def test_two_hosts_over_tls_through_the_relay_estimate_as_one_process_does(
 
     left = subprocess.run(["ip", "netns", "list"], capture_output=True, text=True).stdout
     assert not any(n in left for n in names), left
-    for side in ("slave", "master"):
+    for side in ("robot", "operator"):
         c = s["sides"][side]["clock"]
         print(f"{side}: CPU per tick p50 {c['cpu_cost']['p50_us']:.0f} p99 "
               f"{c['cpu_cost']['p99_us']:.0f} us; late p99 {c['lateness']['p99_us']:.0f} us")
     link = s["link"]
     print(f"command sent to use p50 {link['commands']['sent_to_use_p50_ms']:.2f} ms (relay "
-          f"10 ms each way); bytes on the operator's pair {s['veth_bytes']['master']}")
+          f"10 ms each way); bytes on the operator's pair {s['veth_bytes']['operator']}")
 
 
 CUT = 12.0
@@ -97,13 +97,13 @@ def test_a_pulled_cable_blocks_the_link_not_the_operator_sides_clock(tmp_path: P
         t = threading.Thread(target=run)
         t.start()
         # pulled once the operator side has run 3 s by its own clock (its journal says so)
-        wait_for_rows(tmp_path / "master.rows", 3000)
-        hosts.cut("master")
+        wait_for_rows(tmp_path / "operator.rows", 3000)
+        hosts.cut("operator")
         time.sleep(CUT)
-        hosts.cut("master", up=True)
+        hosts.cut("operator", up=True)
         t.join(timeout=300)
     assert "error" not in done, done.get("error")
-    m = json.loads((tmp_path / "master.json").read_text())
+    m = json.loads((tmp_path / "operator.json").read_text())
     sender, clock = m["link"]["senders"][0], m["clock"]
     why = (sender, clock["lateness"], clock["restarts_after_stall"], m["link_loss"])
     # the link did block: one send waited seconds (the test proves nothing otherwise) ...

@@ -75,9 +75,10 @@ def sdk() -> tuple[Any, Any]:
 
 
 def _device(dhd: Any, **cfg: Any) -> OmegaDevice:
-    sc = load_scenario("live", [f"master.device.{k}={v}" for k, v in cfg.items()])
-    return OmegaDevice(sc.master.device, (0.45, 0.0, 0.35), sc.master.hand_force_limit,
-                       sc.master.grip_force_limit, sc.dt, dhd=dhd)
+    sc = load_scenario("live", [f"operator_side.device.{k}={v}" for k, v in cfg.items()])
+    side = sc.operator_side
+    return OmegaDevice(side.device, (0.45, 0.0, 0.35), side.hand_force_limit,
+                       side.grip_force_limit, sc.dt, dhd=dhd)
 
 
 def test_start_makes_the_device_safe_and_stop_releases_it(sdk: tuple[Any, Any]) -> None:
@@ -177,20 +178,20 @@ def test_the_operator_side_ticks_on_the_device(sdk: tuple[Any, Any]) -> None:
     command frames carry it, and with no parameters yet it renders no force."""
     from mmtele.channel.packets import CommandPacket
     from mmtele.record import Col
-    from mmtele.runtime.sides import OperatorSide
+    from mmtele.runtime.sides import LiveOperatorSide
     from mmtele.runtime.wire import decode
 
     _dhd, fake = sdk
-    sc = load_scenario("live", ["duration=1", "master.device.backend=omega",
+    sc = load_scenario("live", ["duration=1", "operator_side.device.backend=omega",
                                 "operator.motion=[]", "operator.grip=[]"])
-    op = OperatorSide(sc, 200)
+    op = LiveOperatorSide(sc, 200)
     op.agree(1)
     op.backend.start()
     frames = [op.tick(k, k * sc.dt, [], wall=k * sc.dt) for k in range(200)]
     op.backend.stop()
     rec = op.rows(0, 200)
-    np.testing.assert_allclose(rec[:, Col.P_HAND_X_MASTER], 0.45 - 0.01)
-    np.testing.assert_allclose(rec[:, Col.W_GRIP_MASTER], 2.0 * 0.02)
+    np.testing.assert_allclose(rec[:, Col.P_HAND_X_DEV], 0.45 - 0.01)
+    np.testing.assert_allclose(rec[:, Col.W_GRIP_DEV], 2.0 * 0.02)
     last = frames[-1]
     assert last is not None
     assert decode(last).row[CommandPacket.P + 1] == pytest.approx(-0.02)

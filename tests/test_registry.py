@@ -92,7 +92,7 @@ def playback_robot(sc: object, robot: object) -> Playback:
 @pytest.mark.filterwarnings("ignore:duration 2 s is shorter")
 def test_a_new_backend_takes_its_module_and_its_row(monkeypatch: pytest.MonkeyPatch) -> None:
     from mmtele.replay.replayer import replay
-    from mmtele.runtime.sides import RobotSide, record_rows, run_side, warm_up
+    from mmtele.runtime.sides import LiveRobotSide, record_rows, run_side, warm_up
     from mmtele.simulation import build
 
     sc = load_scenario("paper-squeeze", ["duration=2"])
@@ -104,7 +104,7 @@ def test_a_new_backend_takes_its_module_and_its_row(monkeypatch: pytest.MonkeyPa
     live = sc.model_copy(update={"robot": sc.robot.model_copy(update={"backend": "playback"})})
     assert robot_kind(live).name == "playback"
     warm_up(live)
-    side = RobotSide(live, sc.n_ticks)
+    side = LiveRobotSide(live, sc.n_ticks)
     run_side(side, None, sc.n_ticks)
     be = side.backend
     assert isinstance(be, Playback) and (be.started, be.stopped) == (1, 1)

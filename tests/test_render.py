@@ -82,11 +82,11 @@ def test_a_kelvin_voigt_run_renders_what_its_packets_say() -> None:
                                          "frequency: 0.25, amplitude: 0.003}]"])
     r = build(sc).run()
     K, B = r.col("K_rx"), r.col("B_rx")
-    x = 0.5 * (sc.object.width - r.col("w_grip_master"))
-    xdot = -0.5 * r.col("wdot_grip_master")
+    x = 0.5 * (sc.object.width - r.col("w_grip_dev"))
+    xdot = -0.5 * r.col("wdot_grip_dev")
     have = np.isfinite(K)
     assert have.mean() > 0.9
-    expected = np.maximum(K * x + B * xdot, 0.0) / sc.master.grip_force_scale
+    expected = np.maximum(K * x + B * xdot, 0.0) / sc.operator_side.grip_force_scale
     np.testing.assert_allclose(r.col("F_finger_raw")[have], expected[have], rtol=1e-12,
                                atol=1e-12)
     assert r.col("F_finger_raw")[have].max() > 1.0  # the squeeze was felt

@@ -28,12 +28,13 @@ def _side(journal: Path, every: float, rows: int, hang: bool) -> subprocess.Pope
 
 
 def test_a_slow_side_is_waited_on_and_a_stuck_one_is_stopped_and_said(tmp_path: Path) -> None:
-    slow = _side(tmp_path / "slave.rows", 0.3, 12, hang=False)  # 3.6 s: longer than the stall
-    stuck = _side(tmp_path / "master.rows", 0.1, 3, hang=True)  # then never again
-    said = wait_by_progress({"slave": slow, "master": stuck},
-                            {"slave": tmp_path / "slave.rows", "master": tmp_path / "master.rows"},
+    slow = _side(tmp_path / "robot.rows", 0.3, 12, hang=False)  # 3.6 s: longer than the stall
+    stuck = _side(tmp_path / "operator.rows", 0.1, 3, hang=True)  # then never again
+    said = wait_by_progress({"robot": slow, "operator": stuck},
+                            {"robot": tmp_path / "robot.rows",
+                             "operator": tmp_path / "operator.rows"},
                             lead=0.0, stall=1.5, poll=0.1)
-    assert slow.returncode == 0 and (tmp_path / "slave.rows").stat().st_size == 12 * 8
+    assert slow.returncode == 0 and (tmp_path / "robot.rows").stat().st_size == 12 * 8
     assert stuck.returncode != 0  # stopped
     assert len(said) == 1 and said[0].startswith("the operator side made no progress for")
     assert "stopped growing" in said[0]

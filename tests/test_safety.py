@@ -60,34 +60,34 @@ def test_a_stale_model_replaced_at_once_moves_the_device_by_at_most_the_slew_per
     from mmtele.simulation.builder import build_operator_side
 
     sc = load_scenario("paper")
-    os = build_operator_side(sc)
-    os.fade[0] = 1.0  # a healthy link, faded in
-    os.have[0] = 1
-    p = os.params
+    op = build_operator_side(sc)
+    op.fade[0] = 1.0  # a healthy link, faded in
+    op.have[0] = 1
+    p = op.params
     p[ParamPacket.K], p[ParamPacket.B], p[ParamPacket.N_EXP] = 2.0e3, 0.0, 1.0
     p[ParamPacket.W0] = 0.06
     p[ParamPacket.M:ParamPacket.M + 3] = 0.3
     p[ParamPacket.CONTACT] = CONTACT_HUNT_CROSSLEY
-    os.ds[DeviceState.W] = 0.055  # 2.5 mm into the object each side
+    op.ds[DeviceState.W] = 0.055  # 2.5 mm into the object each side
     forces = []
     for k in range(400):
         if k == 200:
             p[ParamPacket.K] = 2.0e4
-        operator_step(os, 0.01)
-        forces.append(os.force[DeviceCommand.F_FINGER])
+        operator_step(op, 0.01)
+        forces.append(op.force[DeviceCommand.F_FINGER])
     f = np.abs(np.array(forces))
-    step = sc.master.grip_force_rate_max * sc.dt
+    step = sc.operator_side.grip_force_rate_max * sc.dt
     assert np.max(np.abs(np.diff(f))) <= step + 1e-12
-    assert f[199] == pytest.approx(2.0e3 * 0.0025 / sc.master.grip_force_scale)  # settled
-    assert f[-1] == pytest.approx(min(2.0e4 * 0.0025 / sc.master.grip_force_scale,
-                                      sc.master.grip_force_limit))  # and gets there, in time
-    assert os.slewed[0] > 0  # and counts the ticks it held the force back
+    assert f[199] == pytest.approx(2.0e3 * 0.0025 / sc.operator_side.grip_force_scale)  # settled
+    assert f[-1] == pytest.approx(min(2.0e4 * 0.0025 / sc.operator_side.grip_force_scale,
+                                      sc.operator_side.grip_force_limit))  # and gets there, in time
+    assert op.slewed[0] > 0  # and counts the ticks it held the force back
 
 
 def test_a_slew_limit_that_would_stretch_the_fade_is_refused_in_one_line() -> None:
     from mmtele.scenario import ScenarioError, load_scenario
 
     with pytest.raises(ScenarioError) as err:
-        load_scenario("paper", ["master.fade_time=10 ms"])
+        load_scenario("paper", ["operator_side.fade_time=10 ms"])
     msg = str(err.value)
     assert "grip_force_rate_max" in msg and "1500 N/s" in msg and "\n" not in msg.strip()

@@ -137,3 +137,33 @@ def test_nan_and_infinity_are_refused_by_name(override: str) -> None:
     with pytest.raises(ScenarioError, match="finite number") as exc:
         load_scenario("paper", [override])
     assert key.split(".")[0] in str(exc.value)
+
+
+def test_the_old_master_key_loads_with_a_deprecation_and_not_beside_its_new_name(
+        tmp_path: Path) -> None:
+    with pytest.warns(FutureWarning, match="'master' is now 'operator_side'"):
+        sc = load_scenario("paper", ["master.grip_force_limit=6"])
+    assert sc.operator_side.grip_force_limit == 6.0
+    old = tmp_path / "old.yaml"
+    old.write_text("base: paper\nmaster: {architecture: wave, operator: hand}\n")
+    with pytest.warns(FutureWarning, match="key 'master' is now 'operator_side'"):
+        assert load_scenario(old).operator_side.architecture == "wave"
+    both = tmp_path / "both.yaml"
+    both.write_text("base: paper\nmaster: {fade_time: 1}\noperator_side: {fade_time: 2}\n")
+    with pytest.raises(ScenarioError, match="'master' is the old name of 'operator_side'"):
+        load_scenario(both)
+
+
+def test_an_older_runs_device_columns_are_read_under_their_new_names(tmp_path: Path) -> None:
+    import numpy as np
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from mmtele.analysis.source import ParquetSource
+
+    pq.write_table(pa.table({"t": [0.0, 0.001], "w_grip_master": [0.05, 0.04],
+                             "a_hand_y_master": [1.0, 2.0], "E_pc_master": [0.0, 0.1]}),
+                   tmp_path / "old.parquet")
+    src = ParquetSource(tmp_path / "old.parquet")
+    assert src.columns == ("t", "w_grip_dev", "a_hand_y_dev", "E_pc_render")
+    assert np.array_equal(src.load(("a_hand_y_dev", "w_grip_dev")), [[1.0, 0.05], [2.0, 0.04]])

@@ -45,7 +45,7 @@ def _side(which: str, out: Path, duration: float, net: list[str], key: Path,
     at = [] if start_at is None else ["--start-at", repr(start_at)]
     return subprocess.Popen(EXE + [which, "--duration", str(duration), "--out", str(out),
                                    "--key-file", str(key), *at, *net, *(extra or []),
-                                   *(["--no-report"] if which in ("slave", "robot") else [])],
+                                   *(["--no-report"] if which in ("robot", "robot") else [])],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
 
 
@@ -97,8 +97,8 @@ def test_forged_replayed_and_out_of_range_frames_are_refused(tmp_path: Path) -> 
     robot_ep, op_ep = f"tcp/127.0.0.1:{_port()}", f"tcp/127.0.0.1:{_port()}"
     t0 = time.time() + LEAD
     duration = 120.0  # an upper bound: the test stops both sides once every attack is made
-    slave = _side("slave", tmp_path / "s", duration, ["--listen", robot_ep], key_file, t0)
-    master = _side("master", tmp_path / "m", duration, ["--listen", op_ep, "--connect", robot_ep],
+    robot_p = _side("robot", tmp_path / "s", duration, ["--listen", robot_ep], key_file, t0)
+    op_p = _side("operator", tmp_path / "m", duration, ["--listen", op_ep, "--connect", robot_ep],
                    key_file, t0)
     second = None
     sniff = Sniffer()
@@ -115,7 +115,7 @@ def test_forged_replayed_and_out_of_range_frames_are_refused(tmp_path: Path) -> 
         assert len(sniff.frames["cmd"]) >= 100 and len(sniff.frames["params"]) >= 30, \
             "the forger hears both sides"
         # a second operator, while the first drives
-        second = _side("master", tmp_path / "m2", 2.0, ["--connect", robot_ep], key_file)
+        second = _side("operator", tmp_path / "m2", 2.0, ["--connect", robot_ep], key_file)
         sid, cmd_seq = sniff.newest("cmd")
         _, par_seq = sniff.newest("params")
         captured_cmd = sniff.frames["cmd"][-50:-50 + N]
@@ -155,20 +155,20 @@ def test_forged_replayed_and_out_of_range_frames_are_refused(tmp_path: Path) -> 
         # the second operator starts, asks, is refused and ends while the first drives (on a
         # loaded machine its start alone may take many seconds: wait for it, not for a time)
         assert second.wait(timeout=110) == 3  # never got a session: it says so and fails
-        assert slave.poll() is None and master.poll() is None
+        assert robot_p.poll() is None and op_p.poll() is None
         time.sleep(1.0)
-        for p in (master, slave):  # stopped as a user stops them: they write their files
+        for p in (op_p, robot_p):  # stopped as a user stops them: they write their files
             p.send_signal(signal.SIGINT)
-        assert master.wait(timeout=60) == 0
-        assert slave.wait(timeout=60) == 0
+        assert op_p.wait(timeout=60) == 0
+        assert robot_p.wait(timeout=60) == 0
     finally:
         forger.close()
-        for p in (slave, master, second):
+        for p in (robot_p, op_p, second):
             if p is not None and p.poll() is None:
                 p.kill()
-    s = json.loads((tmp_path / "s" / "slave.json").read_text())
-    m = json.loads((tmp_path / "m" / "master.json").read_text())
-    m2 = json.loads((tmp_path / "m2" / "master.json").read_text())
+    s = json.loads((tmp_path / "s" / "robot.json").read_text())
+    m = json.loads((tmp_path / "m" / "operator.json").read_text())
+    m2 = json.loads((tmp_path / "m2" / "operator.json").read_text())
     rej = s["commands_rejected"]
     assert rej["unauthenticated"] >= N and rej["bad_mac"] >= N
     assert rej["other_session"] >= N and rej["future"] >= 2 * N and rej["range"] >= 3 * N
@@ -183,7 +183,7 @@ def test_forged_replayed_and_out_of_range_frames_are_refused(tmp_path: Path) -> 
     assert s["session"] == m["session"] != 0 and s["link"]["sessions_agreed"] == 1
     assert "taken_over" not in s["link"]["handshake"]
     # the real operator kept control: the robot followed its commands, in order, to the end
-    rec, cols = read_timeseries(tmp_path / "s" / "slave.parquet")
+    rec, cols = read_timeseries(tmp_path / "s" / "robot.parquet")
     seq = rec[:, cols.index("seq_cmd_rx")]
     used = seq[np.isfinite(seq)]
     assert np.all(np.diff(used) >= 0) and used[-1] < ahead
@@ -201,8 +201,8 @@ def test_forged_replayed_and_out_of_range_frames_are_refused(tmp_path: Path) -> 
 
 
 def test_without_a_key_nothing_listens_beyond_loopback(tmp_path: Path) -> None:
-    for which, net in (("slave", ["--listen", "tcp/0.0.0.0:7447"]),
-                       ("master", ["--connect", "tcp/192.0.2.1:7447"]),
+    for which, net in (("robot", ["--listen", "tcp/0.0.0.0:7447"]),
+                       ("operator", ["--connect", "tcp/192.0.2.1:7447"]),
                        ("relay", ["--listen", "tcp/[::]:7447"])):
         r = subprocess.run(EXE + [which, *net, "--duration", "1", "--out", str(tmp_path)],
                            capture_output=True, text=True, timeout=60)
@@ -211,10 +211,10 @@ def test_without_a_key_nothing_listens_beyond_loopback(tmp_path: Path) -> None:
         assert len(lines) == 1 and "no key is set" in lines[0] and "Traceback" not in r.stderr
     key = keygen(tmp_path / "k")
     key.chmod(0o644)
-    r = subprocess.run(EXE + ["slave", "--key-file", str(key), "--duration", "1"],
+    r = subprocess.run(EXE + ["robot", "--key-file", str(key), "--duration", "1"],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "readable by others" in r.stderr
-    r = subprocess.run(EXE + ["slave", "--key-file", str(tmp_path / "none"), "--duration", "1"],
+    r = subprocess.run(EXE + ["robot", "--key-file", str(tmp_path / "none"), "--duration", "1"],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "not found" in r.stderr
 
@@ -267,11 +267,11 @@ def test_frames_cross_tls_and_mutual_tls_refuses_a_peer_without_a_certificate(
 
 def test_an_operator_side_with_no_robot_side_says_so_and_fails(tmp_path: Path) -> None:
     key = keygen(tmp_path / "link.key")
-    p = _side("master", tmp_path / "m", 2.0, ["--connect", f"tcp/127.0.0.1:{_port()}"], key)
+    p = _side("operator", tmp_path / "m", 2.0, ["--connect", f"tcp/127.0.0.1:{_port()}"], key)
     out, _ = p.communicate(timeout=90)
     assert p.returncode == 3
     text = out.decode()
     assert "no robot side answers" in text and "Traceback" not in text
-    m = json.loads((tmp_path / "m" / "master.json").read_text())
+    m = json.loads((tmp_path / "m" / "operator.json").read_text())
     assert m["link"]["sessions_agreed"] == 0 and m["params_accepted"] == 0
     assert any("no robot side answers" in w for w in m["link"]["warnings"])

@@ -12,7 +12,7 @@ import pytest
 
 from mmtele.channel.packets import ParamPacket
 from mmtele.record import COLUMNS
-from mmtele.runtime.sides import OperatorSide, RobotSide, pair
+from mmtele.runtime.sides import LiveOperatorSide, LiveRobotSide, pair
 from mmtele.runtime.wire import decode
 from mmtele.scenario import load_scenario
 from mmtele.simulation import build
@@ -21,8 +21,8 @@ BACK = 20  # the backward delay [ticks]: a parameter packet sent at tick k is us
 MOTION = ["operator.motion=[{start: 1, duration: 4, frequency: 0.5, amplitude: [0.05, 0.05]}]",
           "operator.grip=[{start: 1, duration: 4, frequency: 0.25, amplitude: 0.003}]"]
 CASES = {
-    "position source": ["master.operator=position"],
-    "hand, Kelvin-Voigt, deadband": ["master.operator=hand",
+    "position source": ["operator_side.operator=position"],
+    "hand, Kelvin-Voigt, deadband": ["operator_side.operator=hand",
                                      "estimation.flexible.method=kelvin_voigt",
                                      "channel.deadband=0.02", "channel.keepalive=200 ms"],
 }
@@ -35,7 +35,7 @@ def _lockstep(sc):  # type: ignore[no-untyped-def]
     reach the robot side in their own tick, parameter frames the operator side BACK ticks
     later, as the simulated channel delivers them."""
     n, h = sc.n_ticks, sc.dt
-    op, robot = pair(OperatorSide(sc, n), RobotSide(sc, n))
+    op, robot = pair(LiveOperatorSide(sc, n), LiveRobotSide(sc, n))
     in_flight: deque[tuple[int, bytes]] = deque()
     sent = []
     for k in range(n):
@@ -79,7 +79,7 @@ def test_the_operator_side_live_is_the_simulated_operator_side(case) -> None:  #
     _, op, _, _, sim = case
     cols = _written(op.rec)
     assert {"F_finger_render", "f_hand_x_render", "param_age_rx", "K_rx", "fade_gain_render",
-            "E_hand_po", "p_hand_x_master", "w_grip_master"} <= set(cols)
+            "E_hand_po", "p_hand_x_dev", "w_grip_dev"} <= set(cols)
     for name in cols:
         i = COLUMNS.index(name)
         assert np.array_equal(op.rec[:, i], sim[:, i], equal_nan=True), name
@@ -128,10 +128,10 @@ def test_each_live_side_builds_only_its_own_blocks(monkeypatch: pytest.MonkeyPat
     with monkeypatch.context() as m:
         for name in ("build", "build_robot_side", "build_sim_robot", "build_channel"):
             m.setattr("mmtele.runtime.sides." + name, refuse(name), raising=False)
-        op = OperatorSide(sc, 1)
+        op = LiveOperatorSide(sc, 1)
     with monkeypatch.context() as m:
         for name in ("build", "build_operator_side", "build_sim_device", "build_channel"):
             m.setattr("mmtele.runtime.sides." + name, refuse(name), raising=False)
-        robot = RobotSide(sc, 1)
+        robot = LiveRobotSide(sc, 1)
     robot.side.est.g_W[:] = 0.0  # the robot side's estimator state is not what the operator uses
     assert (op.side.rp.g_x, op.side.rp.g_y, op.side.rp.g_z) == tuple(builder.GRAVITY_W)

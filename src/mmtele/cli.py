@@ -202,12 +202,12 @@ def _cmd_side(args: argparse.Namespace) -> int:
 
 def _with_backend(args: argparse.Namespace) -> list[str]:
     """The command's ``--set`` overrides, with ``--backend`` as ``robot.backend`` and
-    ``--device`` as ``master.device.backend``."""
+    ``--device`` as ``operator_side.device.backend``."""
     out = list(args.set)
     if getattr(args, "backend", None):
         out.append(f"robot.backend={args.backend}")
     if getattr(args, "device", None):
-        out.append(f"master.device.backend={args.device}")
+        out.append(f"operator_side.device.backend={args.device}")
     if getattr(args, "robot_ip", None):
         out.append(f"robot.franka.ip={args.robot_ip}")
     if getattr(args, "ros2", False):
@@ -232,7 +232,7 @@ def _device_arg(p: argparse.ArgumentParser) -> None:
                    help="the operator's device: " + "; ".join(
                        f"{k.name}, {k.says}" + (f" (the {k.extra} extra)" if k.extra else "")
                        for k in DEVICES.values()) + "; default: the scenario's "
-                   "master.device.backend")
+                   "operator_side.device.backend")
 
 
 def _cmd_relay(args: argparse.Namespace) -> int:
@@ -294,16 +294,16 @@ def _cmd_teleop(args: argparse.Namespace) -> int:
             s = teleop(args.scenario, _with_backend(args), args.duration, rtt, out.resolve(),
                        report=not args.no_report, pin=not args.no_pin, force=args.force,
                        hosts=hosts)
-        print(f"two hosts: the operator side at {hosts.address['master']}, the relay at "
-              f"{hosts.address['relay_master']} and {hosts.address['relay_slave']}, the robot "
-              f"side at {hosts.address['slave']}, with mutual TLS; the operator's link carried "
-              f"{s['veth_bytes']['master']['tx_bytes']} bytes out and "
-              f"{s['veth_bytes']['master']['rx_bytes']} in")
+        print(f"two hosts: the operator side at {hosts.address['operator']}, the relay at "
+              f"{hosts.address['relay_operator']} and {hosts.address['relay_robot']}, the robot "
+              f"side at {hosts.address['robot']}, with mutual TLS; the operator's link carried "
+              f"{s['veth_bytes']['operator']['tx_bytes']} bytes out and "
+              f"{s['veth_bytes']['operator']['rx_bytes']} in")
     else:
         s = teleop(args.scenario, _with_backend(args), args.duration, rtt, out,
                    report=not args.no_report, foxglove=args.foxglove, pin=not args.no_pin,
                    force=args.force)
-    for side in ("slave", "master"):
+    for side in ("robot", "operator"):
         d = s["sides"][side]
         c = d["clock"]
         print(f"{side:7s} {c['ticks']} ticks: CPU per tick p50 {c['cpu_cost']['p50_us']:.0f} "
@@ -547,11 +547,11 @@ def _add_sides(sub: Any) -> None:
         if which == "robot":
             _backend_arg(sp)
             sp.add_argument("--no-report", action="store_true",
-                            help="no report of the robot side's own record (OUT/slave-report/)")
+                            help="no report of the robot side's own record (OUT/robot-report/)")
         else:
             _device_arg(sp)
         _security_args(sp, operator=which == "operator")
-        sp.set_defaults(func=_cmd_side, side=alias)
+        sp.set_defaults(func=_cmd_side, side=which)
 
 
 def _add_relay(sub: Any) -> None:

@@ -42,7 +42,8 @@ EXTRAS = {e.name: e for e in (
     Extra("sweep", "distributed", "dask[distributed]"),
 )}
 
-LIVE_COMMANDS = frozenset({"robot", "slave", "operator", "master", "relay", "teleop"})
+LIVE_COMMANDS = frozenset({"robot", "operator", "relay", "teleop",
+                           "slave", "master"})  # the CLI's aliases of the first two
 """The commands that speak the live link (Zenoh)."""
 
 
@@ -76,7 +77,7 @@ def require_backend(sc: Any) -> None:
     if sc.ros2.publish:
         require("ros2", f"scenario {sc.name} (ros2.publish)")
     if device.extra is not None:
-        require(device.extra, f"scenario {sc.name} (master.device.backend: {device.name})")
+        require(device.extra, f"scenario {sc.name} (operator_side.device.backend: {device.name})")
     if device.preflight is not None:
         load(device.preflight)()  # a vendor's own library too, named in one line if missing
 
@@ -107,7 +108,7 @@ def needed(args: argparse.Namespace) -> list[tuple[str, str]]:
     if command == "study" and getattr(args, "mujoco", False):
         out.append(("mujoco", "study --mujoco"))
     sets = [str(a).replace(" ", "") for a in getattr(args, "set", None) or []]
-    for key, option, kinds in (("master.device.backend", "device", DEVICES),
+    for key, option, kinds in (("operator_side.device.backend", "device", DEVICES),
                                ("robot.backend", "backend", ROBOTS)):
         for kind in kinds.values():
             if kind.extra is not None and (f"{key}={kind.name}" in sets

@@ -2,7 +2,9 @@
 
 One row per tick. Names follow the physics and end with their role: ``_true`` (simulator truth),
 ``_meas`` (sensor output), ``_filt`` (after the robot side's filters), ``_hat`` (estimates and
-predictions), ``_rx`` (what the operator side has received), ``_render`` (forces on the device).
+predictions), ``_rx`` (what the operator side has received), ``_render`` (forces on the device),
+``_dev`` (the haptic device's own state). Columns renamed since an earlier release are in
+:data:`RENAMED`; the readers give an older run's columns their new names.
 Units are SI; the table in :data:`UNITS` gives each column's.
 """
 
@@ -26,6 +28,13 @@ def _expand(spec: list[tuple[str, int, str]]) -> tuple[list[str], list[str]]:
                 units.append(unit)
     return names, units
 
+
+#: an older release's column name -> its name now (the master/slave rename: ``_master`` was no role)
+RENAMED: dict[str, str] = {
+    **{f"{b}_master": f"{b}_dev" for b in ("w_grip", "wdot_grip", *(f"{q}_hand_{ax}" for q in "apv"
+                                                                   for ax in _AXES))},
+    "E_pc_master": "E_pc_render",
+}
 
 _SPEC: list[tuple[str, int, str]] = [
     ("t", 1, "s"),
@@ -88,12 +97,12 @@ _SPEC: list[tuple[str, int, str]] = [
     ("E_finger_po", 1, "J"),  # and out of the gripper port
     ("F_finger_raw", 1, "N"),  # before the device clamp
     ("f_hand_raw", 3, "N"),
-    ("w_grip_master", 1, "m"),  # the device grip, as a commanded width
-    ("a_hand_master", 3, "m/s^2"),  # the device handle acceleration
-    ("p_hand_master", 3, "m"),  # the device handle position
-    ("v_hand_master", 3, "m/s"),
-    ("wdot_grip_master", 1, "m/s"),  # the device grip's rate
-    ("E_pc_master", 1, "J"),  # energy the operator side's passivity controller dissipated (TDPA)
+    ("w_grip_dev", 1, "m"),  # the device grip, as a commanded width
+    ("a_hand_dev", 3, "m/s^2"),  # the device handle acceleration
+    ("p_hand_dev", 3, "m"),  # the device handle position
+    ("v_hand_dev", 3, "m/s"),
+    ("wdot_grip_dev", 1, "m/s"),  # the device grip's rate
+    ("E_pc_render", 1, "J"),  # energy the operator side's passivity controller dissipated (TDPA)
     # the link's sequence numbers (NaN: none)
     ("seq_cmd_tx", 1, "-"),  # the command the operator side sent this tick
     ("seq_cmd_rx", 1, "-"),  # the command the robot side follows
@@ -166,12 +175,12 @@ MEANING: dict[str, str] = {
     "E_finger_po": "its energy out of the gripper port",
     "F_finger_raw": "the gripper force before the device's clamp and slew limit",
     "f_hand_raw": "the handle force before the clamp and slew limit",
-    "w_grip_master": "the device's grip, as a commanded width",
-    "a_hand_master": "the device handle's acceleration",
-    "p_hand_master": "the device handle's position",
-    "v_hand_master": "its velocity",
-    "wdot_grip_master": "the device grip's rate",
-    "E_pc_master": "the energy the operator side's passivity controller dissipated (TDPA)",
+    "w_grip_dev": "the device's grip, as a commanded width",
+    "a_hand_dev": "the device handle's acceleration",
+    "p_hand_dev": "the device handle's position",
+    "v_hand_dev": "its velocity",
+    "wdot_grip_dev": "the device grip's rate",
+    "E_pc_render": "the energy the operator side's passivity controller dissipated (TDPA)",
     "seq_cmd_tx": "the command the operator side sent this tick (NaN: none)",
     "seq_cmd_rx": "the command the robot side follows",
     "seq_param_tx": "the parameter (or force) packet the robot side sent this tick",
@@ -209,12 +218,13 @@ KEYS: dict[str, str] = {
     "b_wrist_hat": "estimation.inertial", "m_std_hat": "estimation.inertial",
     "inert_flags_hat": "estimation.inertial",
     "param_age_rx": "channel.backward, estimation.packet_rate",
-    "F_finger_render": "master", "f_hand_render": "master", "fade_gain_render": "master",
-    "E_hand_po": "master", "E_finger_po": "master", "F_finger_raw": "master",
-    "f_hand_raw": "master", "E_pc_master": "master.architecture",
-    "w_grip_master": "master.device, master.hand", "a_hand_master": "master.device",
-    "p_hand_master": "master.device", "v_hand_master": "master.device",
-    "wdot_grip_master": "master.device",
+    "F_finger_render": "operator_side", "f_hand_render": "operator_side",
+    "fade_gain_render": "operator_side", "E_hand_po": "operator_side",
+    "E_finger_po": "operator_side", "F_finger_raw": "operator_side",
+    "f_hand_raw": "operator_side", "E_pc_render": "operator_side.architecture",
+    "w_grip_dev": "operator_side.device, operator_side.hand", "a_hand_dev": "operator_side.device",
+    "p_hand_dev": "operator_side.device", "v_hand_dev": "operator_side.device",
+    "wdot_grip_dev": "operator_side.device",
     "seq_cmd_tx": "channel.forward", "seq_cmd_rx": "channel.forward",
     "seq_param_tx": "channel.backward, channel.deadband", "seq_param_rx": "channel.backward",
 }
@@ -348,18 +358,18 @@ class Col(IntEnum):
     F_HAND_X_RAW = 93
     F_HAND_Y_RAW = 94
     F_HAND_Z_RAW = 95
-    W_GRIP_MASTER = 96
-    A_HAND_X_MASTER = 97
-    A_HAND_Y_MASTER = 98
-    A_HAND_Z_MASTER = 99
-    P_HAND_X_MASTER = 100
-    P_HAND_Y_MASTER = 101
-    P_HAND_Z_MASTER = 102
-    V_HAND_X_MASTER = 103
-    V_HAND_Y_MASTER = 104
-    V_HAND_Z_MASTER = 105
-    WDOT_GRIP_MASTER = 106
-    E_PC_MASTER = 107
+    W_GRIP_DEV = 96
+    A_HAND_X_DEV = 97
+    A_HAND_Y_DEV = 98
+    A_HAND_Z_DEV = 99
+    P_HAND_X_DEV = 100
+    P_HAND_Y_DEV = 101
+    P_HAND_Z_DEV = 102
+    V_HAND_X_DEV = 103
+    V_HAND_Y_DEV = 104
+    V_HAND_Z_DEV = 105
+    WDOT_GRIP_DEV = 106
+    E_PC_RENDER = 107
     SEQ_CMD_TX = 108
     SEQ_CMD_RX = 109
     SEQ_PARAM_TX = 110

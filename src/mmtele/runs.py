@@ -329,7 +329,7 @@ def _embedded_scenario(text: Any, source: Path, overrides: list[str] | None) -> 
     return scenario_from_dict(data, source=what)
 
 
-GENERIC_NAMES = frozenset({"bag", "timeseries", "slave", "master", "beside"})
+GENERIC_NAMES = frozenset({"bag", "timeseries", "robot", "operator", "beside"})
 """Names a run folder gives its own recordings: a replay of one is named after its run too."""
 
 

@@ -447,7 +447,7 @@ class GripSegmentConfig(_Strict):
     ramp: Time = Field(1.0, ge=0.0)
 
 
-class OperatorConfig(_Strict):
+class OperatorScriptConfig(_Strict):
     """The scripted operator: motion segments and the grip."""
 
     motion: list[MotionSegmentConfig] = []
@@ -519,7 +519,7 @@ class DeviceConfig(_Strict):
     accel_cutoff: Frequency = Field(30.0, gt=0.0, le=500.0)
 
 
-class MasterConfig(_Strict):
+class OperatorSideConfig(_Strict):
     """omega.7-like device limits, the force scales between robot and device, and the link-loss
     fade: when the newest parameters are older than ``link_timeout`` the forces fade out over
     ``fade_time``, and back in when parameters arrive again. ``link_timeout`` None: the backward
@@ -552,23 +552,23 @@ class MasterConfig(_Strict):
     device: DeviceConfig = DeviceConfig()
 
     @model_validator(mode="after")
-    def _the_fade_fits_the_slew_limit(self) -> MasterConfig:
+    def _the_fade_fits_the_slew_limit(self) -> OperatorSideConfig:
         # the fade's steepest slope is 15/8 of its mean (the quintic's at alpha 1/2): a slew limit
         # below it would stretch the fade past fade_time, and the loss account would lie
         for key, limit in (("grip", self.grip_force_limit), ("hand", self.hand_force_limit)):
             need = 1.875 * limit / self.fade_time
             if getattr(self, f"{key}_force_rate_max") < need:
                 raise ValueError(
-                    f"master.{key}_force_rate_max: a fade from {limit:g} N in "
+                    f"operator_side.{key}_force_rate_max: a fade from {limit:g} N in "
                     f"{self.fade_time * 1e3:g} ms moves up to {need:.0f} N/s; give at least that "
-                    "or a longer master.fade_time")
+                    "or a longer operator_side.fade_time")
         return self
 
     @model_validator(mode="after")
-    def _baselines_need_a_hand(self) -> MasterConfig:
+    def _baselines_need_a_hand(self) -> OperatorSideConfig:
         if self.architecture != "mmt" and self.operator != "hand":
-            raise ValueError(f"master.architecture: {self.architecture} closes the force loop "
-                             "through the operator; it needs master.operator: hand")
+            raise ValueError(f"operator_side.architecture: {self.architecture} closes the force "
+                             "loop through the operator; it needs operator_side.operator: hand")
         return self
 
 
@@ -666,8 +666,8 @@ class Scenario(_Strict):
     signals: SignalsConfig = SignalsConfig()
     estimation: EstimationConfig = EstimationConfig()
     channel: ChannelConfig = ChannelConfig()
-    operator: OperatorConfig = OperatorConfig()
-    master: MasterConfig = MasterConfig()
+    operator: OperatorScriptConfig = OperatorScriptConfig()
+    operator_side: OperatorSideConfig = OperatorSideConfig()
     safety: SafetyConfig = SafetyConfig()
     analysis: AnalysisConfig = AnalysisConfig()
     ros2: Ros2Config = Ros2Config()
@@ -704,11 +704,12 @@ class Scenario(_Strict):
     @property
     def link_timeout(self) -> float:
         """Age [s] of the newest parameters beyond which the operator side fades out."""
-        if self.master.link_timeout is not None:
-            return self.master.link_timeout
+        if self.operator_side.link_timeout is not None:
+            return self.operator_side.link_timeout
         b = self.channel.backward
-        gap = 1.0 / self.estimation.packet_rate if self.master.architecture == "mmt" else self.dt
-        if self.channel.deadband is not None and self.master.architecture == "mmt":
+        mmt = self.operator_side.architecture == "mmt"
+        gap = 1.0 / self.estimation.packet_rate if mmt else self.dt
+        if self.channel.deadband is not None and mmt:
             gap = max(gap, self.channel.keepalive)
         return b.delay + b.vary + 3.0 * b.jitter + gap + 0.1
 
@@ -949,10 +950,31 @@ def parse_yaml(text: str, what: str) -> Any:
         raise ScenarioError(f"{what} nests deeper than the YAML parser can follow") from None
 
 
+#: scenario keys of an earlier release -> their names now (the master/slave rename). A file, a
+#: mapping or an override that uses an old key still loads, with a one-line FutureWarning.
+KEY_ALIASES: dict[str, str] = {"master": "operator_side"}
+
+
+def unalias(data: dict[str, Any], source: str) -> dict[str, Any]:
+    """``data`` with every top-level key of :data:`KEY_ALIASES` under its new name."""
+    import warnings
+
+    for old, new in KEY_ALIASES.items():
+        if old not in data:
+            continue
+        if new in data:
+            raise ScenarioError(f"scenario {source}: '{old}' is the old name of '{new}'; "
+                                "give one of them")
+        warnings.warn(f"scenario {source}: key '{old}' is now '{new}' (the old name is "
+                      "accepted for now)", FutureWarning, stacklevel=3)
+        data = {(new if k == old else k): v for k, v in data.items()}
+    return data
+
+
 def _resolve(path: Path, depth: int = 0) -> dict[str, Any]:
     if depth > 8:
         raise ScenarioError(f"scenario {str(path)!r}: 'base' chain is too deep (a cycle?)")
-    data = _read_yaml(path)
+    data = unalias(_read_yaml(path), repr(str(path)))
     base = data.pop("base", None)
     if base is None:
         return data
@@ -996,6 +1018,8 @@ def _format_errors(source: str, exc: ValidationError) -> str:
 
 def scenario_from_dict(data: dict[str, Any], source: str = "<dict>") -> Scenario:
     """Validate a mapping into a :class:`Scenario`, raising :class:`ScenarioError`."""
+    if isinstance(data, dict):
+        data = unalias(data, source)
     try:
         return Scenario.model_validate(data)
     except ValidationError as exc:
@@ -1013,6 +1037,12 @@ def set_override(data: dict[str, Any], assignment: str) -> dict[str, Any]:
     key, raw = assignment.split("=", 1)
     value = parse_yaml(raw, f"override {assignment[:60]!r}: value")
     parts = key.strip().split(".")
+    if parts[0] in KEY_ALIASES:
+        import warnings
+
+        warnings.warn(f"override {key.strip()!r}: '{parts[0]}' is now "
+                      f"'{KEY_ALIASES[parts[0]]}'", FutureWarning, stacklevel=3)
+        parts[0] = KEY_ALIASES[parts[0]]
     out = _merge(data, {})
     if parts[0] == "analysis" and len(parts) == 2 and parts[1].endswith("_windows"):
         out = _drop_stale_views(out, {"analysis": {parts[1]: value}})

@@ -325,8 +325,9 @@ def _operator_warnings(metrics: dict[str, Any]) -> list[dict[str, Any]]:
                                                                     True):
         out.append(_warn("finger_clamped", f"the finger force the local model asked for was above "
                          f"the device's limit for {100 * clamped:.1f} % of the run: the operator "
-                         "felt the limit there, not the object (master.grip_force_limit, "
-                         "master.grip_force_scale)", "rendered.finger_clamped_fraction", clamped))
+                         "felt the limit there, not the object (operator_side.grip_force_limit, "
+                         "operator_side.grip_force_scale)", "rendered.finger_clamped_fraction",
+                         clamped))
     felt = metrics.get("felt", {})
     z = felt.get("finger_zero_fraction")
     if _finite(z) and z > BY_ID["felt_nothing"].yes:

@@ -1,7 +1,7 @@
 """A run's time series for a lab's own tools: CSV, a MATLAB ``.mat`` file, or Parquet.
 
 ``mmtele export RUN_DIR --format csv|mat|parquet`` reads the run folder's ``timeseries.parquet``
-(or a live side's ``slave.parquet`` / ``master.parquet``, or any Parquet time series) a row
+(or a live side's ``robot.parquet`` / ``operator.parquet``, or any Parquet time series) a row
 group at a time and writes:
 
 - **CSV**: a header line of column names and one of their units (``--no-units``: names only),
@@ -40,11 +40,11 @@ FORMATS = ("csv", "mat", "parquet")
 def _source(path: Path) -> ParquetSource:
     path = Path(path)
     if path.is_dir():
-        for name in ("timeseries.parquet", "slave.parquet", "master.parquet"):
+        for name in ("timeseries.parquet", "robot.parquet", "operator.parquet"):
             if (path / name).is_file():
                 return ParquetSource(path / name)
         raise LogFileError(f"{str(path)!r} holds no time series (timeseries.parquet, "
-                           "slave.parquet or master.parquet)")
+                           "robot.parquet or operator.parquet)")
     return ParquetSource(path)
 
 

@@ -15,7 +15,7 @@ operator side renders from its own device state, so its force leads the robot's 
 about the forward delay; ``lag`` [s] is the shift in ``[-max_lag, max_lag]`` that follows most,
 reported beside the figure at zero lag.
 
-With the shift load rendered (``master.render_shift``, :func:`mmtele.operator.render.
+With the shift load rendered (``operator_side.render_shift``, :func:`mmtele.operator.render.
 shift_load`), ``contact_only_followed_at_lag_pct`` is the same share for the contact model alone:
 the rendered force less the recorded ``fade * (-m_y_rx a_y / 2)`` where a force was rendered
 (the device's clamp, which would cut both, is not undone).
@@ -97,7 +97,7 @@ def _window(src: RecordSource, a: float, b: float, names: tuple[str, ...]) -> di
 
 def felt_metrics(src: RecordSource, sc: Scenario) -> dict[str, Any]:
     """The ``felt`` block of ``metrics.json`` (see the module's docstring)."""
-    ms = sc.master
+    ms = sc.operator_side
     rendered = False
     for blk in src.blocks(("F_finger_render",)):
         if np.isfinite(blk).any():
@@ -111,7 +111,7 @@ def felt_metrics(src: RecordSource, sc: Scenario) -> dict[str, Any]:
     shift = ms.render_shift and ms.operator == "position" and ms.architecture == "mmt"
     out["shift_rendered"] = bool(shift)
     for w, (a, b) in sc.windows("flexible").items():
-        c = _window(src, a, b, ("F1_meas", "F_finger_render", "m_y_rx", "a_hand_y_master",
+        c = _window(src, a, b, ("F1_meas", "F_finger_render", "m_y_rx", "a_hand_y_dev",
                                 "fade_gain_render", "F1_true"))
         felt = ms.grip_force_scale * c["F_finger_render"]
         lag, best = best_lag(c["F1_meas"], felt, sc.dt, max_lag)
@@ -127,7 +127,7 @@ def felt_metrics(src: RecordSource, sc: Scenario) -> dict[str, Any]:
             out["finger"][w]["followed_vs_true_at_lag_pct"] = best_lag(c["F1_true"], felt, sc.dt,
                                                                        max_lag)[1]
         if shift:  # the contact model alone: the rendered force less its shift load
-            load = -0.5 * c["m_y_rx"] * c["a_hand_y_master"]  # render.shift_load
+            load = -0.5 * c["m_y_rx"] * c["a_hand_y_dev"]  # render.shift_load
             contact = felt - np.where(felt > 0.0, c["fade_gain_render"] * load, 0.0)
             _, alone = best_lag(c["F1_meas"], contact, sc.dt, max_lag)
             out["finger"][w]["contact_only_followed_at_lag_pct"] = alone

@@ -7,15 +7,15 @@ from __future__ import annotations
 import html
 from typing import Any
 
-SIDES = (("slave", "robot side"), ("master", "operator side"))
+SIDES = (("robot", "robot side"), ("operator", "operator side"))
 """The sides' keys in a live run's summary, and their names."""
 
 
 def verdict(s: dict[str, Any]) -> str:
     """One line: ticks within their period, the link's health, and whether a fade was seen."""
-    clocks = {k: s["sides"][k]["clock"] for k in ("slave", "master")}
+    clocks = {k: s["sides"][k]["clock"] for k in ("robot", "operator")}
     missed = {k: c["missed_deadlines"] / max(c["ticks"], 1) for k, c in clocks.items()}
-    loss = s["sides"]["master"].get("link_loss", {})
+    loss = s["sides"]["operator"].get("link_loss", {})
     losses = int(loss.get("losses_detected", 0))
     ticks = ("ticks within their period" if max(missed.values()) < 0.01 else
              "ticks late: " + ", ".join(f"{k} missed {100 * v:.1f} %" for k, v in missed.items()))
@@ -63,7 +63,7 @@ def live_section(metrics: dict[str, Any]) -> str:
                     f"<td>{v.get('used')}</td><td>"
                     + (f"{p50:.1f} / {p99:.1f}" if p50 is not None and p99 is not None else "-")
                     + "</td></tr>")
-    loss = (s["sides"].get("master") or {}).get("link_loss") or {}
+    loss = (s["sides"].get("operator") or {}).get("link_loss") or {}
     return f"""<h2>The live run's own health</h2>
 <p><b>{html.escape(verdict(s))}</b></p>
 <table><tr><th>side</th><th>ticks</th><th>missed deadlines</th><th>lateness p50 / p99 / max

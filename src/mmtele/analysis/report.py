@@ -234,7 +234,8 @@ def _rendered_figure(path: Path, c: Record, sc: Scenario) -> None:
     trace(axes[0], t, c("F_finger_raw"), c.binned, color="0.6", lw=0.7, label="local model")
     trace(axes[0], t, c("F_finger_render"), c.binned, color=C_EST, lw=0.9,
            label="rendered (clamped)")
-    axes[0].axhline(sc.master.grip_force_limit, color="k", ls=":", lw=0.8, label="device limit")
+    axes[0].axhline(sc.operator_side.grip_force_limit, color="k", ls=":", lw=0.8,
+                    label="device limit")
     axes[0].set_ylabel("gripper force [N]")
     axes[0].legend(fontsize=7, loc="upper right")
     for axis, color in zip("xyz", ("#1f77b4", "#2ca02c", "#9467bd"), strict=True):
@@ -456,7 +457,7 @@ measured (the finger-force sensor's reading, the filtered wrist force), per wind
 the measured variation followed at zero lag and at the lead that follows most (the operator side
 renders from its own device state, ahead of the robot by about the forward delay), the same
 against the simulator's true force where the run has it, and, where the shift load is rendered
-(<code>master.render_shift</code>: the inertial model's <code>-m a_y / 2</code> from the
+(<code>operator_side.render_shift</code>: the inertial model's <code>-m a_y / 2</code> from the
 handle's acceleration, on top of the contact model), the contact model's share alone.</p>
 <table><tr><th>force</th><th>window</th><th>followed, zero lag</th><th>followed, best lead</th>
 <th>vs true, best lead</th><th>contact model alone</th>

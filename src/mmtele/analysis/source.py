@@ -21,6 +21,7 @@ import pyarrow.parquet as pq
 from numpy.typing import NDArray
 
 from mmtele.errors import LogFileError
+from mmtele.record import RENAMED
 
 BLOCK = 10_000
 """Rows an in-memory source hands out at a time (a Parquet source: one row group)."""
@@ -130,7 +131,8 @@ class ParquetSource(RecordSource):
                     or pa.types.is_boolean(f.type)):
                 raise LogFileError(f"time series {str(self.path)!r}: column {f.name!r} holds "
                                    f"{f.type}, not numbers")
-        self.columns = tuple(schema.names)
+        self.columns = tuple(RENAMED.get(c, c) for c in schema.names)  # an older run's names
+        self._stored = dict(zip(self.columns, schema.names, strict=True))
         if "t" not in self.columns:
             raise LogFileError(f"time series {str(self.path)!r} has no 't' column")
         meta = self.file.metadata
@@ -151,7 +153,8 @@ class ParquetSource(RecordSource):
             if a >= stop:
                 break
             try:
-                table = self.file.read_row_group(g, columns=list(names), use_threads=False)
+                table = self.file.read_row_group(g, columns=[self._stored[n] for n in names],
+                                                 use_threads=False)
             except (pa.ArrowException, OSError) as exc:
                 raise LogFileError(f"time series {str(self.path)!r} is damaged in rows "
                                    f"{a}-{b}: {exc}") from None
@@ -184,7 +187,7 @@ class JournalSource(RecordSource):
         if not isinstance(cols, list) or not cols or not all(isinstance(c, str) for c in cols) \
                 or "t" not in cols:
             raise LogFileError(f"journal header {str(head)!r} names no columns")
-        self.columns = tuple(cols)
+        self.columns = tuple(RENAMED.get(str(c), str(c)) for c in cols)  # an older run's names
         self.meta = info.get("meta") if isinstance(info.get("meta"), dict) else {}
         if not self.path.is_file():
             raise LogFileError(f"journal {str(self.path)!r} does not exist")

@@ -342,7 +342,7 @@ class _WholeRun:
         mx["finger"] = max(mx["finger"], float(np.nanmax(F_r, initial=-np.inf)))
         mx["hand"] = max(mx["hand"], float(np.nanmax(np.linalg.norm(f_r, axis=1),
                                                      initial=-np.inf)))
-        self.n_clamped += int(np.sum(col("F_finger_raw") > self.sc.master.grip_force_limit))
+        self.n_clamped += int(np.sum(col("F_finger_raw") > self.sc.operator_side.grip_force_limit))
         age = col("param_age_rx")
         self.age_sum += float(np.nansum(age))
         self.age_n += int(np.sum(~np.isnan(age)))
@@ -489,11 +489,11 @@ def compute_metrics(
 
     out["validation"] = validate(src, sc)
     out["felt"] = felt_metrics(src, sc)
-    if sc.master.operator == "hand":
+    if sc.operator_side.operator == "hand":
         from mmtele.analysis.teleop import teleop_metrics
 
         t_end = float(last["t"])
-        out["teleoperation"] = {"architecture": sc.master.architecture,
+        out["teleoperation"] = {"architecture": sc.operator_side.architecture,
                                 **teleop_metrics(src, None, sc, min(10.0, 0.25 * t_end))}
     if counters is not None:
         out["counters"] = counters

@@ -48,23 +48,23 @@ def environment_forces(record: NDArray[np.float64], columns: tuple[str, ...],
     def c(name: str) -> NDArray[np.float64]:
         return _col(record, columns, name)
 
-    m = sc.master
-    x_d = 0.5 * (sc.object.width - c("w_grip_master"))
-    xdot_d = -0.5 * c("wdot_grip_master")
+    m = sc.operator_side
+    x_d = 0.5 * (sc.object.width - c("w_grip_dev"))
+    xdot_d = -0.5 * c("wdot_grip_dev")
     F = contact_forces(CONTACT_MODELS[sc.object.contact.model], x_d, xdot_d, c("K_true"),
                        c("B_true"), c("n_true"))
     F_env = np.clip(F / m.grip_force_scale, 0.0, m.grip_force_limit)
-    a = np.column_stack([c(f"a_hand_{ax}_master") for ax in "xyz"])
+    a = np.column_stack([c(f"a_hand_{ax}_dev") for ax in "xyz"])
     f_env = -sc.object.mass * (a - GRAVITY_W) / m.hand_force_scale
     norm = np.linalg.norm(f_env, axis=1)
     scale = np.where(norm > m.hand_force_limit, m.hand_force_limit / np.maximum(norm, 1e-12), 1.0)
     return F_env, f_env * scale[:, None]
 
 
-_ENV = ("w_grip_master", "wdot_grip_master", "K_true", "B_true", "n_true",
-        "a_hand_x_master", "a_hand_y_master", "a_hand_z_master")
+_ENV = ("w_grip_dev", "wdot_grip_dev", "K_true", "B_true", "n_true",
+        "a_hand_x_dev", "a_hand_y_dev", "a_hand_z_dev")
 _NAMES = ("t", *_ENV, "F_finger_render", "f_hand_x_render", "f_hand_y_render",
-          "f_hand_z_render", "E_hand_po", "E_finger_po", "E_pc_master", "p_cmd_x_rx",
+          "f_hand_z_render", "E_hand_po", "E_finger_po", "E_pc_render", "p_cmd_x_rx",
           "p_cmd_y_rx", "p_cmd_z_rx", "p_ee_x_true", "p_ee_y_true", "p_ee_z_true", "slip_true")
 
 
@@ -120,7 +120,7 @@ def teleop_metrics(record: Any, columns: tuple[str, ...] | None, sc: Scenario,
         step_hand = max(step_hand, float(np.nanmax(np.linalg.norm(np.diff(f_all, axis=0),
                                                                  axis=1), initial=0.0)))
         prev = (float(F_r[-1]), f_r[-1:].copy())
-        pc_final = float(c("E_pc_master")[-1])
+        pc_final = float(c("E_pc_render")[-1])
         sums["track2"] += float(np.sum(sum((c(f"p_cmd_{ax}_rx") - c(f"p_ee_{ax}_true")) ** 2
                                            for ax in "xyz")))
         n_slip += int(np.sum(c("slip_true") > 0.5))

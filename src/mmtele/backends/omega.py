@@ -25,9 +25,9 @@ counted (:attr:`OmegaDevice.bad_reads`).
 **Writing** (:meth:`OmegaDevice.write`): the handle force rotated into the device frame,
 ``f_dev = R^T f_W``, its magnitude clamped to the hand limit, the gripper force clamped to the
 grip limit, non-finite values replaced by zero, then ``dhdSetForceAndGripperForce``. The
-limits are the scenario's (``master.hand_force_limit``, ``master.grip_force_limit``), lowered to
-the device's own maxima; the SDK's own saturation is set to the same hand limit
-(``dhdSetMaxForce``), so a force above it is clamped twice.
+limits are the scenario's (``operator_side.hand_force_limit``,
+``operator_side.grip_force_limit``), lowered to the device's own maxima; the SDK's own
+saturation is set to the same hand limit (``dhdSetMaxForce``), so a force above it is clamped twice.
 
 **Start and stop** (:meth:`OmegaDevice.start`, :meth:`OmegaDevice.stop`, or ``with``): open the
 first device, refuse one without a gripper, turn gravity compensation on, set the force limit,
@@ -88,7 +88,7 @@ def yaw_matrix(yaw: float) -> NDArray[np.float64]:
 
 class OmegaDevice(DeviceBackend):
     """A Force Dimension device with a gripper as a device backend. ``cfg``: the scenario's
-    ``master.device``; ``origin``: the world point [m] its centre maps to; ``hand_limit``,
+    ``operator_side.device``; ``origin``: the world point [m] its centre maps to; ``hand_limit``,
     ``grip_limit`` [N]; ``dt``: the tick [s]; ``dhd``: the bindings' ``dhd`` module (None: load
     it)."""
 
@@ -228,7 +228,7 @@ class _Out:
 def omega_device(sc: Any) -> Iterator[OmegaDevice]:
     """The scenario's omega device, started, and stopped when the block ends (also on an
     error)."""
-    m = sc.master
+    m = sc.operator_side
     origin = m.device.origin if m.device.origin is not None else sc.robot.start_position
     dev = OmegaDevice(m.device, tuple(origin), m.hand_force_limit, m.grip_force_limit, sc.dt)
     dev.start()
@@ -250,8 +250,8 @@ __all__ = ["DeviceError", "GRIPPER_DEVICES", "OmegaDevice", "load_dhd", "omega_d
 
 def live_device(sc: Any) -> OmegaDevice:
     """The registry's builder (:mod:`mmtele.backends.registry`): the scenario's omega.7, its
-    origin at ``master.device.origin`` (the robot's start position if unset)."""
-    d = sc.master.device
+    origin at ``operator_side.device.origin`` (the robot's start position if unset)."""
+    d = sc.operator_side.device
     origin = d.origin if d.origin is not None else sc.robot.start_position
-    return OmegaDevice(d, tuple(origin), sc.master.hand_force_limit, sc.master.grip_force_limit,
-                       sc.dt)
+    side = sc.operator_side
+    return OmegaDevice(d, tuple(origin), side.hand_force_limit, side.grip_force_limit, sc.dt)

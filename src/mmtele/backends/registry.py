@@ -2,7 +2,7 @@
 
 As ros2_control's hardware interface chooses a component by name from one plugin registry (and
 its mock hardware is one more plugin), a scenario names its robot backend (``robot.backend``)
-and its device backend (``master.device.backend``), and everything mmtele does with a backend
+and its device backend (``operator_side.device.backend``), and everything mmtele does with a backend
 asks this table: which extra it needs, whether the compiled loop runs it or a Python object does,
 what the record's truth columns mean, which engine's version keys a sweep's figures. Nothing
 outside this module and the scenario's schema compares a backend's name.
@@ -70,7 +70,7 @@ class RobotKind(_Kind):
 
 @dataclass(frozen=True)
 class DeviceKind(_Kind):
-    """A device backend: what ``master.device.backend: <name>`` means."""
+    """A device backend: what ``operator_side.device.backend: <name>`` means."""
 
     preflight: str | None = None
     """``module:function()`` that checks, before anything starts, what the extra alone does not
@@ -113,10 +113,10 @@ def robot_kind(sc: Any) -> RobotKind:
 def device_kind(sc: Any) -> DeviceKind:
     """The device backend of scenario ``sc``."""
     try:
-        return DEVICES[sc.master.device.backend]
+        return DEVICES[sc.operator_side.device.backend]
     except KeyError:
-        raise ScenarioError(f"master.device.backend {sc.master.device.backend!r} is none of "
-                            f"{', '.join(DEVICES)}") from None
+        raise ScenarioError(f"operator_side.device.backend {sc.operator_side.device.backend!r} "
+                            f"is none of {', '.join(DEVICES)}") from None
 
 
 def load(ref: str) -> Any:

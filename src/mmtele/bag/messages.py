@@ -49,11 +49,11 @@ INT64 = "std_msgs/msg/Int64"  # a header-less integer message: the column's valu
 TOPICS: tuple[Topic, ...] = (
     # the device (the thesis's /omega_x node)
     Topic("/omega_x/pose", "geometry_msgs/msg/PoseStamped", "omega_base",
-          ("p_hand_x_master", "p_hand_y_master", "p_hand_z_master", *_Q_ID)),
+          ("p_hand_x_dev", "p_hand_y_dev", "p_hand_z_dev", *_Q_ID)),
     Topic("/omega_x/twist", "geometry_msgs/msg/TwistStamped", "omega_base",
-          ("v_hand_x_master", "v_hand_y_master", "v_hand_z_master", None, None, None)),
+          ("v_hand_x_dev", "v_hand_y_dev", "v_hand_z_dev", None, None, None)),
     Topic("/omega_x/gripper", "sensor_msgs/msg/JointState", "omega_base",
-          ("w_grip_master", "wdot_grip_master"), joints=("gripper_width",)),
+          ("w_grip_dev", "wdot_grip_dev"), joints=("gripper_width",)),
     Topic("/omega_x/wrench", "geometry_msgs/msg/WrenchStamped", "omega_base",
           ("f_hand_x_render", "f_hand_y_render", "f_hand_z_render", None, None, None)),
     Topic("/omega_x/gripper_wrench", "geometry_msgs/msg/WrenchStamped", "omega_gripper",

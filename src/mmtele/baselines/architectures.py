@@ -16,7 +16,7 @@ So ``F v`` is the power flowing toward the object at either end.
 **Direct force reflection** (position-force; Lawrence 1993's two-channel position-force
 architecture): the robot tracks the delayed device pose; the measured forces come back and are
 rendered as they are, scaled to the device, with a damping injection ``b_d`` at the device
-(``master.dfr``). Any delay in the loop turns the reflected stiffness into an active element
+(``operator_side.dfr``). Any delay in the loop turns the reflected stiffness into an active element
 (Colgate & Schenkel 1997: a sampled stiffness ``k`` needs damping ``b > k T / 2`` with ``T`` the
 loop's delay), so the damping is designed for the loop at zero network delay and the architecture
 turns unstable once the round trip grows: the delay study names where.
@@ -31,19 +31,19 @@ robot side, given ``u_s``, commands ``v_s = (sqrt(2b) u_s - F_s) / b`` and retur
 ``w_s = sqrt(2/b) F_s - u_s``. With a constant delay ``T`` the channel stores
 ``(1/2) int_{t-T}^t (u_m^2 + w_s^2)`` and is passive at any delay, if both ends are. Three details
 make the ends so in discrete time: each end low-passes the waves it receives (first order,
-``master.wave.filter``; its gain is at most 1, so it stays passive, and it stops the wave bouncing
-between the ends at the Nyquist rate); the handle's effort is the robot's own tracking
+``operator_side.wave.filter``; its gain is at most 1, so it stays passive, and it stops the wave
+bouncing between the ends at the Nyquist rate); the handle's effort is the robot's own tracking
 controller's force, ``kp (p_s - p) + kd (v_s - v)``, solved with ``v_s`` at once (a spring-damper to
 a passive arm), not the wrist sensor seen through its latency; the gripper is commanded as a
 velocity source (``w_cmd = w + v_s / k_w`` through its servo), with the measured finger force as
-its effort plus a damping ``d`` (``master.wave.grip_damping``): the measured force arrives a few
-milliseconds late, and a stiffness ``k`` seen through a lag ``T`` has the impedance
+its effort plus a damping ``d`` (``operator_side.wave.grip_damping``): the measured force
+arrives a few milliseconds late, and a stiffness ``k`` seen through a lag ``T`` has the impedance
 ``k e^{-sT} / s``, whose real part ``-k sin(wT) / w`` reaches ``-k T``; ``d >= k T`` (about 5 N s/m
 for the 1.6 kN/m grip at the device and 3 ms) makes the port passive. A lost packet holds the last
 wave. The impedances are
-``master.wave.{hand,grip}_impedance``; a gripper impedance above the device's ``m / h`` (20 N s/m)
-cannot be rendered. The price is the robot's own inertia and damping in what the operator feels,
-and position drift between the two ends.
+``operator_side.wave.{hand,grip}_impedance``; a gripper impedance above the device's ``m / h``
+(20 N s/m) cannot be rendered. The price is the robot's own inertia and damping in what the
+operator feels, and position drift between the two ends.
 
 **Time-domain passivity approach** (Hannaford & Ryu 2002; Ryu, Kwon & Hannaford 2004). Direct
 force reflection, with the same low-pass but without the damping injection, and a passivity
@@ -60,11 +60,11 @@ Each end keeps its own state: the robot end's (:class:`RobotEnd`) lives in the r
 the operator end's (:class:`OperatorEnd`) in the operator side's, and nothing but packets passes
 between them. This module holds what both ends share (the architectures' ids, their parameters,
 each end's state); each end's steps live with its side. The robot side calls
-:func:`mmtele.robot.baselines.slave_command` for the robot's target and
-:func:`~mmtele.robot.baselines.slave_packet` for the packet back; the operator side calls
-:func:`mmtele.operator.baselines.master_command` to fill the command packet, and
-:func:`~mmtele.operator.baselines.master_render` / :func:`~mmtele.operator.baselines.master_account`
-for the rendered force and its port energies.
+:func:`mmtele.robot.baselines.robot_command` for the robot's target and
+:func:`~mmtele.robot.baselines.robot_packet` for the packet back; the operator side calls
+:func:`mmtele.operator.baselines.operator_command` to fill the command packet, and
+:func:`~mmtele.operator.baselines.operator_render` /
+:func:`~mmtele.operator.baselines.operator_account` for the rendered force and its port energies.
 Each is a few dozen floating-point operations per tick; they are hand-written because no library
 offers a streaming, allocation-free wave or TDPA port.
 """
@@ -97,7 +97,7 @@ class ArchParams(NamedTuple):
     grip_gain: float  # the gripper servo's gain [1/s], to command it a velocity
     wave_alpha: float  # smoothing factor of the arriving waves' first-order low-pass
     kp: float  # the robot's tracking stiffness [N/m] and damping [N s/m]: its controller's
-    kd: float  # force is the wave slave's effort
+    kd: float  # force is the wave robot side's effort
     wave_d_grip: float  # damping added to the gripper's effort at the robot side [N s/m]
     grip_force_scale: float  # robot N per device N (as RenderParams)
     hand_force_scale: float

@@ -24,7 +24,7 @@ from mmtele.operator.render import Render
 
 
 @njit(cache=True)
-def master_command(arch: int, st: NDArray[np.float64], dev: NDArray[np.float64],
+def operator_command(arch: int, st: NDArray[np.float64], dev: NDArray[np.float64],
                    ap: ArchParams, cmd: NDArray[np.float64]) -> None:
     """Fill the architecture's fields of the command packet ``cmd`` (the pose and grip are
     already in): for wave variables, the waves."""
@@ -36,7 +36,7 @@ def master_command(arch: int, st: NDArray[np.float64], dev: NDArray[np.float64],
 
 
 @njit(cache=True)
-def master_render(arch: int, st: NDArray[np.float64], dev: NDArray[np.float64],
+def operator_render(arch: int, st: NDArray[np.float64], dev: NDArray[np.float64],
                   rx: NDArray[np.float64], have: bool, ap: ArchParams, h: float,
                   out: NDArray[np.float64]) -> None:
     """The operator side's raw forces (``Render.F_FINGER_RAW``, ``Render.F_HAND_RAW``) from the
@@ -104,7 +104,7 @@ def _book(st: NDArray[np.float64], port: int, pw: float, h: float) -> None:
 
 
 @njit(cache=True)
-def master_account(st: NDArray[np.float64], dev: NDArray[np.float64],
+def operator_account(st: NDArray[np.float64], dev: NDArray[np.float64],
                    f_hand: NDArray[np.float64], f_finger: float, h: float) -> None:
     """Book the operator side's port energies with the forces actually rendered (after the
     device's clamp and the fade)."""
@@ -115,4 +115,4 @@ def master_account(st: NDArray[np.float64], dev: NDArray[np.float64],
     _book(st, 1, -f_finger * dev[DeviceState.WDOT], h)
 
 
-__all__ = ["master_account", "master_command", "master_render"]
+__all__ = ["operator_account", "operator_command", "operator_render"]

@@ -10,8 +10,9 @@ From the latest parameter packet and the device's own state (never the delayed m
       F_grip = K_hat x_m^n_hat + B_hat x_m^n_hat xdot_m     (Hunt-Crossley)
       F_grip = K_hat x_m + B_hat xdot_m                      (Kelvin-Voigt)
 
-  With ``shift`` on (``master.render_shift``), and only while the contact pushes, the object's
-  shift load on finger 1 from the inertial model and the handle's own acceleration is added::
+  With ``shift`` on (``operator_side.render_shift``), and only while the contact pushes, the
+  object's shift load on finger 1 from the inertial model and the handle's own acceleration is
+  added::
 
       F_grip += -m_hat_y a_m_y / 2                          (the two sub-models together)
 

@@ -13,9 +13,9 @@ Ports (per tick ``k``):
 A tick is::
 
     <device backend fills ds>
-    command_packet(os, seq, t, out)     the command that goes out now
-    operator_step(os, age)              render, fade on link loss, observe energy -> os.force
-    <device backend renders os.force>
+    command_packet(op, seq, t, out)     the command that goes out now
+    operator_step(op, age)              render, fade on link loss, observe energy -> op.force
+    <device backend renders op.force>
 
 Rendering is open-loop from the device's acceleration (:func:`~mmtele.operator.render.render_step`)
 for a position source, passive through a proxy (:mod:`mmtele.operator.coupling`) when a hand
@@ -40,13 +40,13 @@ from mmtele.baselines.architectures import (
     ArchParams,
 )
 from mmtele.channel.packets import CommandPacket
-from mmtele.operator.baselines import master_account, master_command, master_render
+from mmtele.operator.baselines import operator_account, operator_command, operator_render
 from mmtele.operator.coupling import CouplingParams, render_coupled
 from mmtele.operator.render import Render, RenderParams, clamp_to_device, render_step, slew
 from mmtele.operator.safety import fade_step, po_step, smooth_gain
 
 
-class OperatorConfig(NamedTuple):
+class OperatorTickConfig(NamedTuple):
     h: float  # step [s]
     link_timeout: float  # parameters older than this fade the forces out [s]
     fade_time: float  # how long the fade takes [s]
@@ -57,7 +57,7 @@ class OperatorConfig(NamedTuple):
 class OperatorSide(NamedTuple):
     """Everything the operator side holds."""
 
-    cfg: OperatorConfig
+    cfg: OperatorTickConfig
     rp: RenderParams  # the device's scaling and limits, and the local models' gravity
     cp: CouplingParams
     ap: ArchParams
@@ -74,10 +74,10 @@ class OperatorSide(NamedTuple):
 
 
 @njit(cache=True, inline="always")
-def command_packet(os: OperatorSide, seq: float, t: float, out: NDArray[np.float64]) -> None:
+def command_packet(op: OperatorSide, seq: float, t: float, out: NDArray[np.float64]) -> None:
     """The command ``seq`` stamped ``t`` [s]: the device's pose and grip, and what the
     architecture adds."""
-    ds = os.ds
+    ds = op.ds
     out[CommandPacket.SEQ] = seq
     out[CommandPacket.STAMP] = t
     for i in range(3):
@@ -86,38 +86,38 @@ def command_packet(os: OperatorSide, seq: float, t: float, out: NDArray[np.float
     out[CommandPacket.W] = ds[DeviceState.W]
     out[CommandPacket.WDOT] = ds[DeviceState.WDOT]
     # what the operator feels of the model (the quintic can round to one ulp above 1)
-    out[CommandPacket.GAIN] = min(1.0, smooth_gain(os.fade[0]))
-    if os.cfg.arch != ARCH_MMT:
-        master_command(os.cfg.arch, os.end, ds, os.ap, out)
+    out[CommandPacket.GAIN] = min(1.0, smooth_gain(op.fade[0]))
+    if op.cfg.arch != ARCH_MMT:
+        operator_command(op.cfg.arch, op.end, ds, op.ap, out)
 
 
 @njit(cache=True, inline="always")
-def operator_step(os: OperatorSide, age: float) -> float:
+def operator_step(op: OperatorSide, age: float) -> float:
     """Render from the newest packet (``age`` [s] old; inf: none yet), fade on link loss,
-    observe both ports' energy; the forces for the device go to ``os.force``. Returns the fade
+    observe both ports' energy; the forces for the device go to ``op.force``. Returns the fade
     gain."""
-    cfg, ds, rend = os.cfg, os.ds, os.rend
-    have = os.have[0] == 1
+    cfg, ds, rend = op.cfg, op.ds, op.rend
+    have = op.have[0] == 1
     if cfg.arch != ARCH_MMT:
-        master_render(cfg.arch, os.end, ds, os.params, have, os.ap, cfg.h, rend)
-        clamp_to_device(os.rp, rend)
+        operator_render(cfg.arch, op.end, ds, op.params, have, op.ap, cfg.h, rend)
+        clamp_to_device(op.rp, rend)
     elif cfg.coupled:
-        render_coupled(os.rendered, ds, os.params, have, os.cp, os.rp, cfg.h, rend)
+        render_coupled(op.rendered, ds, op.params, have, op.cp, op.rp, cfg.h, rend)
     else:
-        render_step(os.params, have, ds[DeviceState.W], ds[DeviceState.WDOT],
-                    ds[DeviceState.A:DeviceState.A + 3], os.rp, rend)
-    gain = fade_step(os.fade, age, cfg.link_timeout, cfg.fade_time, cfg.h)
-    # then the slew limit, from what the device was told last tick (os.force still holds it);
+        render_step(op.params, have, ds[DeviceState.W], ds[DeviceState.WDOT],
+                    ds[DeviceState.A:DeviceState.A + 3], op.rp, rend)
+    gain = fade_step(op.fade, age, cfg.link_timeout, cfg.fade_time, cfg.h)
+    # then the slew limit, from what the device was told last tick (op.force still holds it);
     # not on a classic architecture (simulation only), whose own passivity controller must
     # have the last word on the force (TDPA's energy balance would not close otherwise)
-    rp = os.rp
+    rp = op.rp
     mmt = cfg.arch == ARCH_MMT
     target = rend[Render.F_FINGER] * gain
-    f = slew(os.force[DeviceCommand.F_FINGER], target, rp.grip_slew) if mmt else target
+    f = slew(op.force[DeviceCommand.F_FINGER], target, rp.grip_slew) if mmt else target
     if f != target:
-        os.slewed[0] += 1.0
+        op.slewed[0] += 1.0
     rend[Render.F_FINGER] = f
-    f3 = os.force[DeviceCommand.F_HAND:DeviceCommand.F_HAND + 3]
+    f3 = op.force[DeviceCommand.F_HAND:DeviceCommand.F_HAND + 3]
     held = False
     for i in range(3):
         target = rend[Render.F_HAND + i] * gain
@@ -125,12 +125,12 @@ def operator_step(os: OperatorSide, age: float) -> float:
         held = held or rend[Render.F_HAND + i] != target
         f3[i] = rend[Render.F_HAND + i]
     if held:
-        os.slewed[1] += 1.0
-    os.force[DeviceCommand.F_FINGER] = rend[Render.F_FINGER]
-    po_step(os.po_energy, 0, f3, ds[DeviceState.V:DeviceState.V + 3], cfg.h)  # out of the handle
+        op.slewed[1] += 1.0
+    op.force[DeviceCommand.F_FINGER] = rend[Render.F_FINGER]
+    po_step(op.po_energy, 0, f3, ds[DeviceState.V:DeviceState.V + 3], cfg.h)  # out of the handle
     # the finger force opens: +w
-    po_step(os.po_energy, 1, os.force[DeviceCommand.F_FINGER:DeviceCommand.F_FINGER + 1],
+    po_step(op.po_energy, 1, op.force[DeviceCommand.F_FINGER:DeviceCommand.F_FINGER + 1],
             ds[DeviceState.WDOT:DeviceState.WDOT + 1], cfg.h)
     if cfg.arch != ARCH_MMT:
-        master_account(os.end, ds, f3, rend[Render.F_FINGER], cfg.h)
+        operator_account(op.end, ds, f3, rend[Render.F_FINGER], cfg.h)
     return gain

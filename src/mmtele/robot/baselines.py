@@ -18,7 +18,7 @@ from mmtele.channel.packets import CommandPacket, ForcePacket
 
 
 @njit(cache=True)
-def slave_command(arch: int, st: NDArray[np.float64], held: NDArray[np.float64],
+def robot_command(arch: int, st: NDArray[np.float64], held: NDArray[np.float64],
                   ap: ArchParams, h: float, p_out: NDArray[np.float64],
                   v_out: NDArray[np.float64]) -> float:
     """The robot's command this tick from the newest command packet ``held``: the pose into
@@ -62,14 +62,14 @@ def slave_command(arch: int, st: NDArray[np.float64], held: NDArray[np.float64],
 
 
 @njit(cache=True)
-def slave_packet(arch: int, st: NDArray[np.float64], f1: float, f_wrist: NDArray[np.float64],
+def robot_packet(arch: int, st: NDArray[np.float64], f1: float, f_wrist: NDArray[np.float64],
                  p_ee: NDArray[np.float64], v_ee: NDArray[np.float64], w: float, wdot: float,
                  ap: ArchParams, pkt: NDArray[np.float64]) -> None:
     """Keep the robot side's clean measured efforts ``f1``, ``f_wrist`` [N], pose ``p_ee``,
     ``w`` [m] and flows ``v_ee``, ``wdot`` [m/s] for the next tick and fill the force packet
     ``pkt`` (sequence number and stamp are the caller's): the measured forces and the waves."""
     for i in range(3):
-        if arch != ARCH_WAVE:  # the wave slave's effort is its controller's (slave_command)
+        if arch != ARCH_WAVE:  # the wave robot side's effort is its controller's (robot_command)
             st[RobotEnd.F_S + i] = f_wrist[i]
         st[RobotEnd.V_S + i] = v_ee[i]
         st[RobotEnd.P_MEAS + i] = p_ee[i]
@@ -89,4 +89,4 @@ def slave_packet(arch: int, st: NDArray[np.float64], f1: float, f_wrist: NDArray
             pkt[ForcePacket.WAVE + i] = math.sqrt(2.0 / b) * F - st[RobotEnd.U_S + i]
 
 
-__all__ = ["slave_command", "slave_packet"]
+__all__ = ["robot_command", "robot_packet"]

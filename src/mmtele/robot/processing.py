@@ -140,7 +140,7 @@ class Estimators(NamedTuple):
     width_watch: NDArray[np.float64]  # (WW_SIZE + 6,): the window, then scratch for its flags
 
 
-class RobotSideConfig(NamedTuple):
+class RobotTickConfig(NamedTuple):
     h: float  # step [s]
     flex_lam: float  # forgetting factor of the thesis flexible estimator
     flex_w0: float  # object width the flexible estimator assumes [m]
@@ -169,7 +169,7 @@ def _start_at_rest(z: NDArray[np.float64], zi: NDArray[np.float64],
 def robot_side_tick(  # noqa: C901, PLR0915 -- the compiled tick; not split yet
     k: int,
     y_meas: NDArray[np.float64],
-    cfg: RobotSideConfig,
+    cfg: RobotTickConfig,
     gate: InputGate,
     filters: Filters,
     est: Estimators,

@@ -50,7 +50,7 @@ from mmtele.baselines.architectures import (
 )
 from mmtele.channel.packets import CommandPacket, ForcePacket, ParamPacket
 from mmtele.channel.policy import N_WATCHED, SendPolicy, SendState, param_send_due
-from mmtele.robot.baselines import slave_command, slave_packet
+from mmtele.robot.baselines import robot_command, robot_packet
 from mmtele.robot.controller import ControllerParams, controller_step
 from mmtele.robot.gate import InputGate
 from mmtele.robot.limiter import LimiterParams, limiter_follow, limiter_stop
@@ -59,7 +59,7 @@ from mmtele.robot.processing import (
     Estimators,
     Filters,
     RobotOut,
-    RobotSideConfig,
+    RobotTickConfig,
     robot_side_tick,
 )
 from mmtele.robot.safety import (
@@ -114,7 +114,7 @@ class RobotSide(NamedTuple):
     the estimators' fifty arrays each time."""
 
     control: RobotControl
-    cfg: RobotSideConfig  # the processing's configuration (filters, estimators)
+    cfg: RobotTickConfig  # the processing's configuration (filters, estimators)
     gate: InputGate
     filters: Filters
     est: Estimators
@@ -142,7 +142,7 @@ def robot_control(c: RobotControl, meas: NDArray[np.float64]) -> None:
     servo."""
     p_cmd = c.target[0:3]
     v_cmd = c.target[3:6]
-    w_cmd = slave_command(c.arch, c.end, c.held, c.ap, c.h, p_cmd, v_cmd)
+    w_cmd = robot_command(c.arch, c.end, c.held, c.ap, c.h, p_cmd, v_cmd)
     if c.arch == ARCH_MMT:  # the classic baselines, simulation only, follow their own targets
         safe = c.safe
         reflex = reflex_step(c.rp, safe, meas, meas[RobotMeasurement.STAMP])
@@ -223,7 +223,7 @@ def force_packet(c: RobotControl, ro: NDArray[np.float64], work: NDArray[np.floa
         vm[i] = _finite(w[W_CLEAN + S_V + i], 0.0)
     out[ForcePacket.SEQ] = seq
     out[ForcePacket.STAMP] = t
-    slave_packet(c.arch, c.end, _finite(w[W_CLEAN + S_F1], 0.0), fw, pm, vm,
+    robot_packet(c.arch, c.end, _finite(w[W_CLEAN + S_F1], 0.0), fw, pm, vm,
                  _finite(w[W_CLEAN + S_W], 0.0),
                  _finite(-2.0 * ro[RobotOut.XDOT_PEN], 0.0),  # the width's filtered rate
                  c.ap, out)

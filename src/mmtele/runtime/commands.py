@@ -1,4 +1,4 @@
-"""``mmtele slave``, ``mmtele master``, ``mmtele relay`` and ``mmtele teleop``: the live runtime's
+"""``mmtele robot``, ``mmtele operator``, ``mmtele relay`` and ``mmtele teleop``: the live runtime's
 shell (processes, signals, files). The blocks they run are in :mod:`mmtele.runtime.sides`."""
 
 from __future__ import annotations
@@ -117,13 +117,13 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
                      io_cpus: list[int] | None = None, report: bool = True) -> int:
     """One side until ``duration`` [s] has run or a signal stops it, on the link ``net``;
     writes ``out/<side>.*``, and for the robot side with ``report`` its own report in
-    ``out/slave-report/`` (:func:`robot_report`). ``cpus``: the CPUs of the side's loop (of
+    ``out/robot-report/`` (:func:`robot_report`). ``cpus``: the CPUs of the side's loop (of
     the whole process, without ``io_cpus``); ``io_cpus``: those of its other threads (the
     link's). Returns 0, or ``NO_PEER`` if the peer never appeared."""
     from mmtele.analysis.timeseries import Journal, journal_to_parquet
     from mmtele.record import COLUMNS
     from mmtele.runtime.handshake import OperatorGuard, RobotGuard
-    from mmtele.runtime.sides import OperatorSide, RobotSide, run_side, warm_up
+    from mmtele.runtime.sides import LiveOperatorSide, LiveRobotSide, run_side, warm_up
     from mmtele.runtime.transport import ZenohLink
     from mmtele.scenario import load_scenario
 
@@ -131,13 +131,13 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
     on_cpus = {"io": pin_to(io_cpus or cpus)}
     if not listen and not connect:  # on one machine with no endpoints given: the robot side
         # listens, the operator side connects (scouting is off, so nothing else finds them)
-        (listen if which == "slave" else connect).append(DEFAULT_ENDPOINT)
+        (listen if which == "robot" else connect).append(DEFAULT_ENDPOINT)
     sc = load_scenario(scenario, overrides)
     require_backend(sc)
-    if which == "slave":
+    if which == "robot":
         refuse_object_changes(sc)
     # before anything starts: which key, and the endpoints it allows
-    tagger = security.tagger(listen, connect, "robot side" if which == "slave" else "operator side")
+    tagger = security.tagger(listen, connect, "robot side" if which == "robot" else "operator side")
     n = int(round(duration / sc.dt))
     warm_up(sc)  # load the compiled steps before the clock runs
     view = None
@@ -145,30 +145,30 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
         from mmtele.runtime.liveview import OPERATOR_SCHEMA, ROBOT_SCHEMA, LiveView
 
         view = (LiveView("/mmtele/operator", OPERATOR_SCHEMA, foxglove, tick=sc.dt)
-                if which == "master" else
+                if which == "operator" else
                 LiveView("/mmtele/robot", ROBOT_SCHEMA, foxglove, tick=sc.dt))
         print(f"live view: ws://127.0.0.1:{view.port}", flush=True)
-    side = (OperatorSide if which == "master" else RobotSide)(sc, n, view)
+    side = (LiveOperatorSide if which == "operator" else LiveRobotSide)(sc, n, view)
     if sc.ros2.publish:  # the record on the bag's topics, for RViz, PlotJuggler and Foxglove
         from mmtele.ros2.domain import participant
         from mmtele.ros2.publisher import RecordPublisher
 
         side.ros2 = RecordPublisher(participant(sc.ros2.domain_id, sc.ros2.interface),
-                                    "operator" if which == "master" else "robot",
+                                    "operator" if which == "operator" else "robot",
                                     tuple(COLUMNS), sc.ros2.rate, sc.dt)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise LogFileError(f"cannot create {str(out)!r}: {exc.strerror}") from None
     stop = _stop_flag()
-    name = "master" if which == "master" else "slave"
+    name = which
     import yaml
 
     journal = Journal(out / f"{name}.rows", tuple(COLUMNS),  # readable if the process is killed
                       {"mmtele_scenario": yaml.safe_dump(sc.model_dump(mode="json"),
                                                          sort_keys=False)})
     guard = (OperatorGuard(side, tagger, lambda _b: None, sc.link_timeout,
-                           take_over=security.take_over) if which == "master" else
+                           take_over=security.take_over) if which == "operator" else
              RobotGuard(side, tagger, lambda _b: None, sc.link_timeout))
     link = ZenohLink(prefix, send=[side.send], receive=[side.receive], listen=listen,
                      connect=connect, sinks={side.receive: guard.on_frame}, tls=security.tls,
@@ -203,7 +203,7 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
                                        "scenario": sc.name, "prefix": prefix,
                                        "listen": listen, "connect": connect,
                                        "started_unix_s": clock.started_unix})
-    if report and which == "slave" and guard.sessions and clock.n >= 2:
+    if report and which == "robot" and guard.sessions and clock.n >= 2:
         try:
             robot_report(out / ROBOT_REPORT, out / f"{name}.parquet", scenario, overrides,
                          clock.n * sc.dt)
@@ -211,7 +211,7 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
             print(f"mmtele {name}: no report: {' '.join(str(exc).split())}", file=sys.stderr,
                   flush=True)
     if guard.sessions == 0:
-        peer = "robot" if which == "master" else "operator"
+        peer = "robot" if which == "operator" else "operator"
         why = (guard.refusal() if isinstance(guard, OperatorGuard)
                and guard.refused_by is not None else f"no {peer} side was ever reached")
         print(f"mmtele {name}: {why}; see {out / (name + '.json')}", file=sys.stderr, flush=True)
@@ -286,7 +286,7 @@ def cut_scenario(scenario: str, overrides: list[str], ran_s: float) -> Any:
         return load_scenario(scenario, [*overrides, f"duration={ran_s}"])
 
 
-ROBOT_REPORT = "slave-report"
+ROBOT_REPORT = "robot-report"
 """The robot side's own report, beside its record (``mmtele robot``; not under ``teleop``,
 whose report has both sides)."""
 
@@ -323,11 +323,11 @@ def _network_plan(endpoint: str, out: Path, hosts: Any) -> tuple[
     relay's listening endpoints and each side's connecting one: all on ``endpoint`` on this
     machine, or, with ``hosts``, over the veth pairs with mutual TLS on certificates made for
     the run in ``out/tls``."""
-    wrap: dict[str, list[str]] = {"slave": [], "master": [], "relay": []}
-    tls: dict[str, list[str]] = {"slave": [], "master": [], "relay": []}
+    wrap: dict[str, list[str]] = {"robot": [], "operator": [], "relay": []}
+    tls: dict[str, list[str]] = {"robot": [], "operator": [], "relay": []}
     if hosts is None:
-        return wrap, tls, ["--listen", endpoint], {"slave": ["--connect", endpoint],
-                                                   "master": ["--connect", endpoint]}
+        return wrap, tls, ["--listen", endpoint], {"robot": ["--connect", endpoint],
+                                                   "operator": ["--connect", endpoint]}
     from mmtele.runtime.netns import certificates
 
     certs = certificates(out / "tls", hosts)
@@ -336,9 +336,9 @@ def _network_plan(endpoint: str, out: Path, hosts: Any) -> tuple[
         cert, pem_key = certs[role]
         tls[role] = ["--tls-ca", str(out / "tls" / "ca.pem"), "--tls-cert", str(cert),
                      "--tls-key", str(pem_key), "--mtls"]
-    ep = {r: f"tls/{hosts.address[f'relay_{r}']}:7447" for r in ("master", "slave")}
-    return (wrap, tls, ["--listen", ep["master"], "--listen", ep["slave"]],
-            {r: ["--connect", ep[r]] for r in ("master", "slave")})
+    ep = {r: f"tls/{hosts.address[f'relay_{r}']}:7447" for r in ("operator", "robot")}
+    return (wrap, tls, ["--listen", ep["operator"], "--listen", ep["robot"]],
+            {r: ["--connect", ep[r]] for r in ("operator", "robot")})
 
 
 def _cpu_plan(pin: bool) -> dict[str, list[str]]:
@@ -346,9 +346,9 @@ def _cpu_plan(pin: bool) -> dict[str, list[str]]:
     alone on the last and every other thread on the first."""
     mine = sorted(os.sched_getaffinity(0))
     if not pin or len(mine) < 2:
-        return {"slave": [], "master": [], "relay": []}
+        return {"robot": [], "operator": [], "relay": []}
     first, last = str(mine[0]), str(mine[-1])
-    return {"slave": ["--cpu", last, "--io-cpu", first], "master": ["--cpu", first],
+    return {"robot": ["--cpu", last, "--io-cpu", first], "operator": ["--cpu", first],
             "relay": ["--cpu", first]}
 
 
@@ -374,8 +374,8 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
     folder = claim(out, "teleop", sc.name, sc.seed, force)  # one run's folder, or refused
     if hosts is not None:
         folder.add("tls/")
-    folder.add("link.key", "relay.log", "relay.json", "slave.log", "master.log", "bag/",
-               *(f"{w}.{ext}" for w in ("slave", "master") for ext in
+    folder.add("link.key", "relay.log", "relay.json", "robot.log", "operator.log", "bag/",
+               *(f"{w}.{ext}" for w in ("robot", "operator") for ext in
                  ("rows", "rows.json", "parquet", "json")),
                "timeseries.parquet", "scenario.yaml", "metrics.json", "report.html",
                "inertial_force_x.png",
@@ -404,9 +404,9 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
                 str(duration + 30.0), "--link", link, "--out", str(out), "--key-file", str(key),
                 *tls["relay"], *cpu["relay"]], stdout=logs["relay"], stderr=subprocess.STDOUT))
             prefixes = ("mmtele/robot", "mmtele/op")
-            slave_net, conn = side_connect["slave"], side_connect["master"]
+            robot_net, conn = side_connect["robot"], side_connect["operator"]
         else:
-            slave_net = ["--listen", endpoint]
+            robot_net = ["--listen", endpoint]
             conn = ["--connect", endpoint]
             prefixes = ("mmtele", "mmtele")
         # both clocks start together, after their warm-up: a side takes 6-8 s to import, load
@@ -420,20 +420,20 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
             f"{lead:g} s and "
             f"run {duration:g} s; the "
             f"comparison and the report follow (logs in {out})")
-        for which, prefix, net in (("slave", prefixes[0], slave_net),
-                                   ("master", prefixes[1], conn)):
+        for which, prefix, net in (("robot", prefixes[0], robot_net),
+                                   ("operator", prefixes[1], conn)):
             if foxglove is not None:  # the operator side on the port given, the robot side next
-                net = [*net, "--foxglove", str(foxglove + (1 if which == "slave" else 0))]
+                net = [*net, "--foxglove", str(foxglove + (1 if which == "robot" else 0))]
             logs[which] = (out / f"{which}.log").open("wb")
             procs.append(subprocess.Popen(wrap[which] + exe
                                           + [which, scenario, "--prefix", prefix] + net
                                           + common + ["--start-at", repr(start_at),
                                                       "--key-file", str(key)]
-                                          + (["--no-report"] if which == "slave" else [])
+                                          + (["--no-report"] if which == "robot" else [])
                                           + tls[which] + cpu[which],
                                           stdout=logs[which],
                                           stderr=subprocess.STDOUT))
-        sides = dict(zip(("slave", "master"), procs[-2:], strict=True))
+        sides = dict(zip(("robot", "operator"), procs[-2:], strict=True))
         stalled = wait_by_progress(sides, {n: out / f"{n}.rows" for n in sides}, lead)
         if stalled:
             raise MmteleError("; ".join(stalled) + f" (logs in {str(out)!r})")
@@ -446,7 +446,7 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
                 p.kill()
         for f in logs.values():
             f.close()
-    names = (["relay"] if rtt is not None else []) + ["slave", "master"]
+    names = (["relay"] if rtt is not None else []) + ["robot", "operator"]
     say("the sides are done: comparing with an in-process run and writing the report")
     failed = [(name, p.returncode) for name, p in zip(names, procs, strict=False)
               if p.returncode not in (0, -signal.SIGTERM)]
@@ -457,7 +457,7 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
         raise MmteleError(f"{said} (logs in {str(out)!r})")
     summary = summarise(out, scenario, overrides, rtt, report)
     if hosts is not None:  # the kernel's counters: the traffic crossed the pairs
-        summary["veth_bytes"] = {role: hosts.link_bytes(role) for role in ("master", "slave")}
+        summary["veth_bytes"] = {role: hosts.link_bytes(role) for role in ("operator", "robot")}
     folder.finish("complete")
     return summary
 
@@ -498,7 +498,7 @@ def wait_by_progress(procs: dict[str, subprocess.Popen[bytes]], journals: dict[s
             elif now - changed[name] > stall + (lead if n == 0 else 0.0):
                 p.send_signal(signal.SIGTERM)
                 ended[name] = now
-                what = "the robot side" if name == "slave" else "the operator side"
+                what = "the robot side" if name == "robot" else "the operator side"
                 stopped.append(f"{what} made no progress for {now - changed[name]:.0f} s (its "
                                f"journal {'never started' if n == 0 else 'stopped growing'}) "
                                "and was stopped")
@@ -508,18 +508,18 @@ def wait_by_progress(procs: dict[str, subprocess.Popen[bytes]], journals: dict[s
     return stopped
 
 
-def link_sequences(master_src: Any, slave_src: Any, n: int,
+def link_sequences(op_src: Any, robot_src: Any, n: int,
                    skew: float = 0.0) -> dict[str, Any]:
     """What the link did, from both sides' records: packets sent, packets used on the other side
     (followed, rendered from), and how long each took from being sent to its first use [ms], by
     the two sides' own clocks (``t`` from each side's start; ``skew`` [s] is how much later the
     operator side started). Ticks would not do: a side whose clock starts afresh after a stall
-    drops ticks, and its tick count falls behind the other's. ``master_src`` and
-    ``slave_src`` are the two records (:class:`~mmtele.analysis.source.RecordSource`, the first
+    drops ticks, and its tick count falls behind the other's. ``op_src`` and
+    ``robot_src`` are the two records (:class:`~mmtele.analysis.source.RecordSource`, the first
     ``n`` rows of each)."""
     names = ("t", "seq_cmd_tx", "seq_cmd_rx", "seq_param_tx", "seq_param_rx")
     c = {name: i for i, name in enumerate(names)}
-    master, slave = master_src.load(names, 0, n), slave_src.load(names, 0, n)
+    op, robot = op_src.load(names, 0, n), robot_src.load(names, 0, n)
 
     def used(tx_rec: np.ndarray, tx: str, rx_rec: np.ndarray, rx: str,
              offset: float) -> dict[str, Any]:
@@ -540,8 +540,8 @@ def link_sequences(master_src: Any, slave_src: Any, n: int,
                 "sent_to_use_p50_ms": float(np.median(a)) if a.size else None,
                 "sent_to_use_p99_ms": float(np.percentile(a, 99)) if a.size else None}
 
-    return {"commands": used(master, "seq_cmd_tx", slave, "seq_cmd_rx", skew),
-            "parameters": used(slave, "seq_param_tx", master, "seq_param_rx", -skew)}
+    return {"commands": used(op, "seq_cmd_tx", robot, "seq_cmd_rx", skew),
+            "parameters": used(robot, "seq_param_tx", op, "seq_param_rx", -skew)}
 
 
 def summarise(out: Path, scenario: str, overrides: list[str], rtt: float | None,
@@ -556,13 +556,13 @@ def summarise(out: Path, scenario: str, overrides: list[str], rtt: float | None,
     from mmtele.simulation import build
 
     sides = {w: json.loads((out / f"{w}.json").read_text(encoding="utf-8"))
-             for w in ("master", "slave")}
-    slave_src, master_src = ParquetSource(out / "slave.parquet"), ParquetSource(
-        out / "master.parquet")
-    n = min(slave_src.n_rows, master_src.n_rows)
+             for w in ("operator", "robot")}
+    robot_src, op_src = ParquetSource(out / "robot.parquet"), ParquetSource(
+        out / "operator.parquet")
+    n = min(robot_src.n_rows, op_src.n_rows)
     cols = tuple(COLUMNS)
     merged_w = TimeseriesWriter(out / "timeseries.parquet", cols)
-    for s_blk, m_blk in zip(slave_src.blocks(cols, 0, n), master_src.blocks(cols, 0, n),
+    for s_blk, m_blk in zip(robot_src.blocks(cols, 0, n), op_src.blocks(cols, 0, n),
                             strict=True):
         blk = s_blk.copy()  # the operator side's columns beside the robot side's
         fill = np.isnan(blk).all(axis=0) & ~np.isnan(m_blk).all(axis=0)
@@ -606,10 +606,10 @@ def summarise(out: Path, scenario: str, overrides: list[str], rtt: float | None,
         v["difference_pct"] = 100.0 * (live - ref) / abs(ref)
         v["difference_in_std"] = (live - ref) / sd if sd is not None and math.isfinite(sd) \
             and sd > 0.0 else None
-    start_skew = sides["master"]["started_unix_s"] - sides["slave"]["started_unix_s"]
+    start_skew = sides["operator"]["started_unix_s"] - sides["robot"]["started_unix_s"]
     summary = {"duration_s": n * 1e-3, "rtt_s": rtt, "sides": sides,
                "start_skew_s": start_skew, "estimates": estimates,
-               "link": link_sequences(master_src, slave_src, n, start_skew)}
+               "link": link_sequences(op_src, robot_src, n, start_skew)}
     import importlib.util
 
     if importlib.util.find_spec("rosbags") is not None:  # the bag extra
@@ -623,12 +623,12 @@ def summarise(out: Path, scenario: str, overrides: list[str], rtt: float | None,
             bag.write_rows(row, blk, cols)
             row += blk.shape[0]
         summary["bag"] = {"path": str(out / "bag"), "messages_per_topic": bag.topic_counts,
-                          "commands_sent": sides["master"]["commands_sent"],
-                          "param_packets_sent": sides["slave"]["params_sent"]}
+                          "commands_sent": sides["operator"]["commands_sent"],
+                          "param_packets_sent": sides["robot"]["params_sent"]}
     if (out / "relay.json").is_file():
         summary["relay"] = json.loads((out / "relay.json").read_text(encoding="utf-8"))
     metrics = compute_metrics(merged, cols, sc, {
-        "samples_rejected": sides["slave"].get("samples_rejected")})
+        "samples_rejected": sides["robot"].get("samples_rejected")})
     metrics["live"] = summary
     from mmtele.analysis.claims import conclude
     from mmtele.analysis.timeseries import write_scenario

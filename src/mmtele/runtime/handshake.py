@@ -244,7 +244,7 @@ class OperatorGuard(Guard):
     """The operator side's end: asks for a session, measures its clock offset, asks again when
     the robot side goes silent."""
 
-    role = "master"
+    role = "operator"
 
     def __init__(self, *args: Any, take_over: bool = False, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
@@ -342,7 +342,7 @@ class RobotGuard(Guard):
     (DTLS's stateless HelloVerifyRequest, RFC 6347 section 4.2.1), recomputed when the CONFIRM
     comes back within :data:`COOKIE_LIFE`. A CONFIRM is taken once (``confirm_reused``)."""
 
-    role = "slave"
+    role = "robot"
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)

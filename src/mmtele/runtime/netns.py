@@ -27,7 +27,7 @@ from types import TracebackType
 
 from mmtele.errors import MmteleError
 
-ROLES = ("master", "relay", "slave")
+ROLES = ("operator", "relay", "robot")
 SUBNET = "10.231"
 """The pairs' addresses: ``10.231.1.0/30`` (operator to relay), ``10.231.2.0/30`` (relay to
 robot). A machine whose own networks use 10.231/16 can pick another with ``subnet``."""
@@ -63,7 +63,7 @@ def available() -> str | None:
 class Hosts:
     """Three namespaces joined by two veth pairs (see the module's docstring); a context
     manager. ``address[role]`` is each host's address on its pair (the relay's two under
-    ``relay_master`` and ``relay_slave``); :meth:`wrap` is the prefix that runs a command in a
+    ``relay_operator`` and ``relay_robot``); :meth:`wrap` is the prefix that runs a command in a
     role's namespace."""
 
     tag: str = field(default_factory=lambda: str(os.getpid()))
@@ -77,8 +77,8 @@ class Hosts:
 
     def __post_init__(self) -> None:
         self.names = {r: f"mmtele-{r}-{self.tag}" for r in ROLES}
-        self.address = {"master": f"{self.subnet}.1.2", "relay_master": f"{self.subnet}.1.1",
-                        "relay_slave": f"{self.subnet}.2.1", "slave": f"{self.subnet}.2.2"}
+        self.address = {"operator": f"{self.subnet}.1.2", "relay_operator": f"{self.subnet}.1.1",
+                        "relay_robot": f"{self.subnet}.2.1", "robot": f"{self.subnet}.2.2"}
         self._made: list[str] = []
 
     def wrap(self, role: str) -> list[str]:
@@ -93,8 +93,8 @@ class Hosts:
                 _ip("netns", "add", self.names[role])
                 self._made.append(self.names[role])
                 _ip("-n", self.names[role], "link", "set", "lo", "up")
-            for i, (side, here) in enumerate((("master", "relay_master"),
-                                              ("slave", "relay_slave")), start=1):
+            for i, (side, here) in enumerate((("operator", "relay_operator"),
+                                              ("robot", "relay_robot")), start=1):
                 a, b = f"mmt{i}s{self.tag}"[:15], f"mmt{i}r{self.tag}"[:15]
                 _ip("link", "add", a, "type", "veth", "peer", "name", b)
                 _ip("link", "set", a, "netns", self.names[side])
@@ -128,16 +128,16 @@ class Hosts:
         self._made.clear()
 
     def cut(self, role: str, up: bool = False) -> None:
-        """Pull a side's cable (``master`` or ``slave``) at the relay's end: that pair's veth
+        """Pull a side's cable (``operator`` or ``robot``) at the relay's end: that pair's veth
         end in the relay's namespace goes down, and whatever either end sends over it is lost,
         as when a cable or a switch port fails. ``up``: plug it back in."""
-        dev = f"mmt{1 if role == 'master' else 2}r{self.tag}"[:15]
+        dev = f"mmt{1 if role == 'operator' else 2}r{self.tag}"[:15]
         _ip("-n", self.names["relay"], "link", "set", dev, "up" if up else "down")
 
     def link_bytes(self, role: str) -> dict[str, int]:
-        """Bytes received and sent on a side's veth end (``master`` or ``slave``), from the
+        """Bytes received and sent on a side's veth end (``operator`` or ``robot``), from the
         kernel's counters: evidence that the traffic crossed the pair."""
-        dev = f"mmt{1 if role == 'master' else 2}s{self.tag}"[:15]
+        dev = f"mmt{1 if role == 'operator' else 2}s{self.tag}"[:15]
         out = {}
         for what in ("rx_bytes", "tx_bytes"):
             r = subprocess.run([*self.wrap(role), "cat", f"/sys/class/net/{dev}/statistics/"
@@ -163,8 +163,8 @@ def certificates(folder: Path, hosts: Hosts) -> dict[str, tuple[Path, Path]]:
     ec = ["-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:P-256", "-nodes"]
     run("req", "-x509", *ec, "-days", "2", "-subj", "/CN=mmtele two-host CA", "-keyout",
         "ca.key", "-out", "ca.pem")
-    ips = {"master": [hosts.address["master"]], "slave": [hosts.address["slave"]],
-           "relay": [hosts.address["relay_master"], hosts.address["relay_slave"]]}
+    ips = {"operator": [hosts.address["operator"]], "robot": [hosts.address["robot"]],
+           "relay": [hosts.address["relay_operator"], hosts.address["relay_robot"]]}
     out = {}
     for role in ROLES:
         run("req", *ec, "-subj", f"/CN={role}", "-keyout", f"{role}.key", "-out", f"{role}.csr")

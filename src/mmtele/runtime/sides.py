@@ -18,7 +18,7 @@ backend's own ``read`` and ``write`` (the seam of :mod:`mmtele.backends.seam`), 
 Python on the same clock: the robot side on the MuJoCo Panda (``robot.backend: mujoco``:
 :func:`~mmtele.runtime.ticks.robot_tick_listen`, :func:`~mmtele.runtime.ticks.robot_tick_finish`),
 whose step is a call into MuJoCo's library, which compiled code cannot make; the operator side on
-a Force Dimension device (``master.device.backend: omega``:
+a Force Dimension device (``operator_side.device.backend: omega``:
 :func:`~mmtele.runtime.ticks.operator_tick_render`,
 :func:`~mmtele.runtime.ticks.operator_tick_finish`), which is driven through its SDK. MuJoCo's
 physics advances one tick per tick run, so a tick that misses its deadline delays the physics
@@ -114,7 +114,7 @@ class _Side(ABC):
     tapes: Tapes
 
     def __init__(self, sc: Scenario, n_ticks: int, receive_kind: int, view: Any) -> None:
-        if sc.master.architecture != "mmt":
+        if sc.operator_side.architecture != "mmt":
             raise ValueError("the live runtime runs model-mediated teleoperation only")
         self.sc = sc
         self.n = n_ticks
@@ -227,7 +227,7 @@ class _Side(ABC):
         return self.rec[idx]
 
 
-class OperatorSide(_Side):
+class LiveOperatorSide(_Side):
     """The device, its local models and the rendering; sends commands, receives parameters."""
 
     send, receive = "cmd", "params"
@@ -318,7 +318,7 @@ class OperatorSide(_Side):
                               "losses_detected": int(st[ST_N_DETECTED])}}
 
 
-class RobotSide(_Side):
+class LiveRobotSide(_Side):
     """The robot, its sensors, filters and estimators; receives commands, sends parameters.
     With ``robot.backend: mujoco`` the robot is the MuJoCo Panda (:attr:`backend`), grasped and
     lifted when the side is built; the simulated robot's sensor bank and tapes serve it."""
@@ -484,7 +484,8 @@ class _LoopIO:
             self.done = end
 
 
-def pair(op: OperatorSide, robot: RobotSide, session: int = 1) -> tuple[OperatorSide, RobotSide]:
+def pair(op: LiveOperatorSide, robot: LiveRobotSide,
+         session: int = 1) -> tuple[LiveOperatorSide, LiveRobotSide]:
     """Two sides in one process that agree ``session`` without a handshake (same clock: no
     offset), for lockstep runs, tests and benchmarks."""
     op.agree(session)
@@ -498,9 +499,9 @@ def warm_up(sc: Scenario) -> None:
     backend: the halves a MuJoCo robot side calls are loaded on it too."""
     sim = sc.model_copy(update={
         "robot": sc.robot.model_copy(update={"backend": SIMULATED_ROBOT}),
-        "master": sc.master.model_copy(update={
-            "device": sc.master.device.model_copy(update={"backend": SIMULATED_DEVICE})})})
-    op, robot = pair(OperatorSide(sim, 1), RobotSide(sim, 1))
+        "operator_side": sc.operator_side.model_copy(update={
+            "device": sc.operator_side.device.model_copy(update={"backend": SIMULATED_DEVICE})})})
+    op, robot = pair(LiveOperatorSide(sim, 1), LiveRobotSide(sim, 1))
     for side in (op, robot):
         side.tick(0, time.perf_counter(), [])
         run_side(side, None, 1)
@@ -518,7 +519,7 @@ def warm_up(sc: Scenario) -> None:
         ticks.outbox_push(wr, 0)
 
 
-def run_side(side: OperatorSide | RobotSide, link: Any, n_ticks: int,
+def run_side(side: LiveOperatorSide | LiveRobotSide, link: Any, n_ticks: int,
              stop: Any = None, start_at: float | None = None, journal: Any = None,
              loop_cpus: list[int] | None = None, send: Any = None) -> TickClock:
     """Run ``side`` for ``n_ticks`` at the scenario's rate over ``link`` (a ZenohLink, or any
@@ -540,7 +541,7 @@ def run_side(side: OperatorSide | RobotSide, link: Any, n_ticks: int,
     if start_at is not None and start_at - time.time() > 1.2:  # while waiting for the start:
         clock.pauses = host_pauses(1.0)  # how much of the loop's CPU the machine takes
     io = _LoopIO(side, clock, stop, journal)
-    if isinstance(side, RobotSide):
+    if isinstance(side, LiveRobotSide):
         side.prepare()  # a robot that takes seconds to start, before the clock runs
     clock.start(start_at)
     cpu0 = time.thread_time()
@@ -549,7 +550,7 @@ def run_side(side: OperatorSide | RobotSide, link: Any, n_ticks: int,
     return clock
 
 
-def record_rows(side: OperatorSide | RobotSide, ticks: int) -> NDArray[np.float64]:
+def record_rows(side: LiveOperatorSide | LiveRobotSide, ticks: int) -> NDArray[np.float64]:
     """The rows the side recorded, if its ring still holds them all (a run of up to
     ``LIVE_RING`` ticks; a longer one is in its journal)."""
     return side.rows(0, min(ticks, side.n))

@@ -209,41 +209,41 @@ def _watch(k: int, t: float, lost: bool, gain: float, st: F, ev: F) -> None:
 
 
 @njit(cache=True)
-def operator_tick_render(k: int, now: float, wall: float, wr: Wire, os: OperatorSide) -> float:
-    """The first half of an operator tick, once the device has been read into ``os.ds``: the
+def operator_tick_render(k: int, now: float, wall: float, wr: Wire, op: OperatorSide) -> float:
+    """The first half of an operator tick, once the device has been read into ``op.ds``: the
     command packet, the parameter frames that arrived, the rendering and the fade on link
-    loss (the forces for the device in ``os.force``); returns the newest parameters' age [s]
+    loss (the forces for the device in ``op.force``); returns the newest parameters' age [s]
     (inf: none yet), the fade gain in ``wr.st[ST_GAIN]``."""
     st = wr.st
-    command_packet(os, k, wall, wr.tx)
-    if _take(k, now, wall, wr, os.params):
-        os.have[0] = 1
+    command_packet(op, k, wall, wr.tx)
+    if _take(k, now, wall, wr, op.params):
+        op.have[0] = 1
         st[ST_HAVE] = 1.0
-    have = os.have[0] == 1
-    age = packet_age(wall, os.params[ParamPacket.STAMP] + wr.rx_f[RX_OFFSET]) if have \
+    have = op.have[0] == 1
+    age = packet_age(wall, op.params[ParamPacket.STAMP] + wr.rx_f[RX_OFFSET]) if have \
         else math.inf
-    st[ST_GAIN] = operator_step(os, age)
+    st[ST_GAIN] = operator_step(op, age)
     return age
 
 
 @njit(cache=True)
-def operator_tick_finish(k: int, now: float, wr: Wire, ev: F, os: OperatorSide, age: float,
+def operator_tick_finish(k: int, now: float, wr: Wire, ev: F, op: OperatorSide, age: float,
                          rec: F) -> int:
     """The second half, once the device has been written: the link-loss account, row ``k`` of
     the record (the operator side's columns, the device's state as read), and the command frame
     encoded into ``wr.out``; returns its length (0: no session yet)."""
     st = wr.st
     gain = st[ST_GAIN]
-    have = os.have[0] == 1
+    have = op.have[0] == 1
     t = now - st[ST_T_START]
     _watch(k, t, have and age > wr.link_timeout, gain, st, ev)
     r = k % rec.shape[0]  # the record is a ring the journal drains
     rec[r, :] = math.nan  # a column the tick leaves unwritten reads NaN
     rec[r, Col.T] = t  # when the tick ran, from the side's start
-    record_operator_side(rec, r, os, age, gain)
-    record_device_state(rec, r, os.ds)
+    record_operator_side(rec, r, op, age, gain)
+    record_device_state(rec, r, op.ds)
     record_sequences(rec, r, wr.tx[CommandPacket.SEQ], math.nan, math.nan,
-                     os.params[ParamPacket.SEQ] if have else math.nan)
+                     op.params[ParamPacket.SEQ] if have else math.nan)
     if wr.sess[0] == 0:  # no session yet: nothing the robot side would take
         return 0
     st[ST_SENT] += 1.0
@@ -251,17 +251,17 @@ def operator_tick_finish(k: int, now: float, wr: Wire, ev: F, os: OperatorSide, 
 
 
 @njit(cache=True)
-def operator_tick(k: int, now: float, wall: float, wr: Wire, ev: F, os: OperatorSide,
+def operator_tick(k: int, now: float, wall: float, wr: Wire, ev: F, op: OperatorSide,
                   dev: SimDevice, rec: F) -> int:
     """One tick of the operator side on the simulated device at local time ``now`` [s,
     perf_counter] and wall time ``wall`` [s]: read the device, :func:`operator_tick_render`,
     move the device, :func:`operator_tick_finish`, and the simulated device's truth into the
     record; returns the command frame's length. A device outside compiled code (an omega.7)
     runs the same two halves around its own read and write."""
-    sim_device_read(k, dev, os.ds)
-    age = operator_tick_render(k, now, wall, wr, os)
-    sim_device_write(k, dev, os.force)
-    n_out = operator_tick_finish(k, now, wr, ev, os, age, rec)
+    sim_device_read(k, dev, op.ds)
+    age = operator_tick_render(k, now, wall, wr, op)
+    sim_device_write(k, dev, op.force)
+    n_out = operator_tick_finish(k, now, wr, ev, op, age, rec)
     record_sim_device(rec, k % rec.shape[0], k, dev)
     return n_out
 
@@ -362,7 +362,7 @@ def _io_end(slot: int) -> None:
 # would be shorter, but numba does not reuse its cache for a function passed as an argument:
 # every process would compile it afresh (measured: 9 s before a side can start, against 2.4 s).
 @njit(cache=True, nogil=True)
-def operator_run(slot: int, n_ticks: int, c: Clock, wr: Wire, ev: F, os: OperatorSide,
+def operator_run(slot: int, n_ticks: int, c: Clock, wr: Wire, ev: F, op: OperatorSide,
                  dev: SimDevice, rec: F) -> int:
     """The operator side's loop on the clock ``c``: ``n_ticks`` ticks, or until the loop
     object says stop; returns the ticks run. The GIL is released except in the I/O calls."""
@@ -377,7 +377,7 @@ def operator_run(slot: int, n_ticks: int, c: Clock, wr: Wire, ev: F, os: Operato
         now = clock_wait(c.clk, c.lateness, c.ts)
         clock_begin(c.clk, c.ts)
         wall = now_ns(CLOCK_REALTIME, c.ts)
-        n_out = operator_tick(k, now * 1e-9, wall * 1e-9, wr, ev, os, dev, rec)
+        n_out = operator_tick(k, now * 1e-9, wall * 1e-9, wr, ev, op, dev, rec)
         if n_out > 0:
             outbox_push(wr, n_out)
         clock_end(c.clk, c.cost, c.ts)

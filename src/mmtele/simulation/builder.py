@@ -79,7 +79,7 @@ from mmtele.models.contact import CONTACT_MODELS
 from mmtele.models.inertial import GRAVITY_W
 from mmtele.operator.coupling import CouplingParams, Rendered, rendered_init
 from mmtele.operator.render import Render, RenderParams
-from mmtele.operator.side import OperatorConfig, OperatorSide
+from mmtele.operator.side import OperatorSide, OperatorTickConfig
 from mmtele.record import COLUMNS, N_COLUMNS
 from mmtele.robot.controller import ControllerParams
 from mmtele.robot.gate import input_gate
@@ -90,7 +90,7 @@ from mmtele.robot.processing import (
     SHIFT_METHODS,
     Estimators,
     Filters,
-    RobotSideConfig,
+    RobotTickConfig,
 )
 from mmtele.robot.safety import ReflexParams, grip_held, safety_state
 from mmtele.robot.side import RobotControl, RobotSend, RobotSide
@@ -181,7 +181,7 @@ def script_of(sc: Scenario) -> Script:
 
 def arch_params(sc: Scenario) -> ArchParams:
     """The classic architectures' design constants (both ends use them)."""
-    m, h = sc.master, sc.dt
+    m, h = sc.operator_side, sc.dt
     return ArchParams(dfr_damping_hand=m.dfr.damping_hand, dfr_damping_grip=m.dfr.damping_grip,
                       wave_b_hand=m.wave.hand_impedance, wave_b_grip=m.wave.grip_impedance,
                       reflect_alpha=_first_order_alpha(m.dfr.force_cutoff, h),
@@ -287,7 +287,7 @@ def build_robot_side(sc: Scenario) -> RobotSide:
     flex_hold = {FLEX_DOUBLE_STAGE: HOLD_DATA,
                  FLEX_GAUSS_NEWTON: HOLD_DECLARED if fe.refine_width else HOLD_DATA_ARMED}.get(
         flex_method, HOLD_DECLARED)
-    cfg = RobotSideConfig(
+    cfg = RobotTickConfig(
         h=h, flex_lam=fe.forgetting, flex_w0=w0, inert_lam=ie.forgetting,
         force_stages=sc.signals.force_stages, flex_method=flex_method,
         inert_method=INERT_METHODS[ie.method],
@@ -307,7 +307,7 @@ def build_robot_side(sc: Scenario) -> RobotSide:
     held[CommandPacket.P:CommandPacket.P + 3] = sc.robot.start_position
     held[CommandPacket.W] = sc.operator.hold_width
     p0 = np.array(sc.robot.start_position)
-    arch = ARCHITECTURES[sc.master.architecture]
+    arch = ARCHITECTURES[sc.operator_side.architecture]
     sf = sc.safety
     ref = np.zeros(REF_N)
     ref[REF_P:REF_P + 3] = p0
@@ -334,11 +334,11 @@ def build_robot_side(sc: Scenario) -> RobotSide:
 
 def build_operator_side(sc: Scenario) -> OperatorSide:
     """The operator side: rendering, the device's limits, the fade and the energy observers."""
-    m, h = sc.master, sc.dt
+    m, h = sc.operator_side, sc.dt
     hc = m.hand
     g = GRAVITY_W
     return OperatorSide(
-        cfg=OperatorConfig(h=h, link_timeout=sc.link_timeout, fade_time=m.fade_time,
+        cfg=OperatorTickConfig(h=h, link_timeout=sc.link_timeout, fade_time=m.fade_time,
                            coupled=1 if m.operator == "hand" else 0,
                            arch=ARCHITECTURES[m.architecture]),
         rp=RenderParams(grip_force_scale=m.grip_force_scale,
@@ -359,20 +359,20 @@ def build_operator_side(sc: Scenario) -> OperatorSide:
 
 def build_sim_device(sc: Scenario) -> SimDevice:
     """The simulated device backend: the scripted operator, as a position source or a hand."""
-    hc = sc.master.hand
+    hc = sc.operator_side.hand
     return SimDevice(
         state=device_state_init(np.array(sc.robot.start_position), sc.operator.hold_width),
         hand=np.zeros(int(Hand.N)),
         hp=HandParams(handle_mass=hc.handle_mass, K_h=hc.stiffness, B_h=hc.damping,
                       grip_mass=hc.grip_mass, K_g=hc.grip_stiffness, B_g=hc.grip_damping,
                       I_h=hc.correction, I_g=hc.grip_correction),
-        script=script_of(sc), hand_mode=1 if sc.master.operator == "hand" else 0, h=sc.dt)
+        script=script_of(sc), hand_mode=1 if sc.operator_side.operator == "hand" else 0, h=sc.dt)
 
 
 def build_channel(sc: Scenario) -> SimChannel:
     """The simulated channel, both directions, with their receivers."""
     n = sc.n_ticks
-    arch = ARCHITECTURES[sc.master.architecture]
+    arch = ARCHITECTURES[sc.operator_side.architecture]
     period = _packet_period(sc)
     period_back = period if arch == ARCH_MMT else 1  # the baselines send forces every tick
     ch = sc.channel
@@ -522,9 +522,9 @@ class Simulation:
         }
 
 
-def slewed(os: OperatorSide) -> dict[str, int]:
+def slewed(op: OperatorSide) -> dict[str, int]:
     """Ticks in which the render's slew limit held the device's finger or handle force back."""
-    return {"finger": int(os.slewed[0]), "hand": int(os.slewed[1])}
+    return {"finger": int(op.slewed[0]), "hand": int(op.slewed[1])}
 
 
 def samples_rejected(gate: Any) -> dict[str, Any]:

@@ -79,17 +79,17 @@ class GeneralRun:
     def tick(self) -> None:
         """Tick ``self.k``, then advance it."""
         s, sim, k = self._steps, self.sim, self.k
-        rs, os, ch = sim.robot_side, sim.operator_side, sim.channel
+        rs, op, ch = sim.robot_side, sim.operator_side, sim.channel
         meas, rec = self.meas, sim.record
         ctl, snd = rs.control, rs.send
-        t = k * os.cfg.h
+        t = k * op.cfg.h
         if k >= self._filled:  # the tapes, a piece ahead
             self._filled = min(k + PIECE, sim.n_ticks)
             sim.tapes.fill(k, self._filled)
         if isinstance(self.robot, SimRobotBackend) and sim.apply_changes(k):
             self.robot.be = sim.robot  # the object's step change, as the fused loop has it
-        self.device.read(k, os.ds)
-        s["command_packet"](os, k, t, ch.cmd_tx)
+        self.device.read(k, op.ds)
+        s["command_packet"](op, k, t, ch.cmd_tx)
         s["link_send"](k, ch.cmd_tx, ch.fwd_p, ch.fwd)
         taken = s["receive"](k, t, ch.fwd, ch.rx_cmd, KIND_COMMAND, ch.cmd_rx, ctl.held)
         s["robot_listen"](ctl, taken, t)
@@ -100,12 +100,12 @@ class GeneralRun:
         sent = s["backward_packet"](k, snd, ctl, rs.ro, rs.filters.work, t, ch.par_tx)
         if sent:
             s["link_send"](k, ch.par_tx, ch.bwd_p, ch.bwd)
-        if s["receive"](k, t, ch.bwd, ch.rx_par, ch.kind_back, ch.par_rx, os.params):
-            os.have[0] = 1
-        have = os.have[0] == 1
-        age = s["packet_age"](t, os.params[ParamPacket.STAMP]) if have else math.inf
-        gain = s["operator_step"](os, age)
-        self.device.write(k, os.force)
+        if s["receive"](k, t, ch.bwd, ch.rx_par, ch.kind_back, ch.par_rx, op.params):
+            op.have[0] = 1
+        have = op.have[0] == 1
+        age = s["packet_age"](t, op.params[ParamPacket.STAMP]) if have else math.inf
+        gain = s["operator_step"](op, age)
+        self.device.write(k, op.force)
 
         r = k - sim.row0  # the record's row: the tick, or its place in a streamed piece
         rec[r, Col.T] = t
@@ -115,16 +115,16 @@ class GeneralRun:
         else:
             s["record_command"](rec, r, ctl.cmd)
             self.robot.record_truth(rec, r)  # what a backend knows (MuJoCo's object)
-        s["record_operator_side"](rec, r, os, age, gain)
+        s["record_operator_side"](rec, r, op, age, gain)
         if isinstance(self.device, SimDeviceBackend):
             s["record_sim_device"](rec, r, k, self.device.be)
         else:
-            s["record_device_state"](rec, r, os.ds)
+            s["record_device_state"](rec, r, op.ds)
         s["record_sequences"](rec, r, ch.cmd_tx[CommandPacket.SEQ],
                               ctl.held[CommandPacket.SEQ] if ch.rx_cmd.i[RX_ACCEPTED] > 0
                               else math.nan,
                               ch.par_tx[ParamPacket.SEQ] if sent else math.nan,
-                              os.params[ParamPacket.SEQ] if have else math.nan)
+                              op.params[ParamPacket.SEQ] if have else math.nan)
         if self.after_tick is not None:
             self.after_tick(k)
         self.k = k + 1

@@ -100,12 +100,12 @@ def receive(k: int, t: float, link: LinkState, rx: RxState, kind: int,
 
 
 @njit(cache=True)
-def run_ticks(k0: int, k1: int, rs: RobotSide, robot: SimRobot, os: OperatorSide,
+def run_ticks(k0: int, k1: int, rs: RobotSide, robot: SimRobot, op: OperatorSide,
               dev: SimDevice, ch: SimChannel, meas: NDArray[np.float64],
               rec: NDArray[np.float64], row0: int) -> None:
     """Run ticks ``k0`` to ``k1 - 1``, writing tick ``k``'s record into row ``k - row0`` of
     ``rec``; ``meas`` is the robot backend's measurement row."""
-    h = os.cfg.h
+    h = op.cfg.h
     # the robot side's processing state, taken out of its bundle once per call: numba copies and
     # reference-counts every array of a nested bundle each time it is taken apart, and the
     # estimators' state has some fifty (measured: 0.8 us a tick, a quarter of the processing)
@@ -114,8 +114,8 @@ def run_ticks(k0: int, k1: int, rs: RobotSide, robot: SimRobot, os: OperatorSide
     work = filters.work
     for k in range(k0, k1):
         t = k * h
-        sim_device_read(k, dev, os.ds)
-        command_packet(os, k, t, ch.cmd_tx)
+        sim_device_read(k, dev, op.ds)
+        command_packet(op, k, t, ch.cmd_tx)
         link_send(k, ch.cmd_tx, ch.fwd_p, ch.fwd)
         taken = receive(k, t, ch.fwd, ch.rx_cmd, KIND_COMMAND, ch.cmd_rx, ctl.held)
         robot_listen(ctl, taken, t)
@@ -126,19 +126,19 @@ def run_ticks(k0: int, k1: int, rs: RobotSide, robot: SimRobot, os: OperatorSide
         sent = backward_packet(k, snd, ctl, ro, work, t, ch.par_tx)
         if sent:
             link_send(k, ch.par_tx, ch.bwd_p, ch.bwd)
-        if receive(k, t, ch.bwd, ch.rx_par, ch.kind_back, ch.par_rx, os.params):
-            os.have[0] = 1
-        age = packet_age(t, os.params[ParamPacket.STAMP]) if os.have[0] == 1 else np.inf
-        gain = operator_step(os, age)
-        sim_device_write(k, dev, os.force)
+        if receive(k, t, ch.bwd, ch.rx_par, ch.kind_back, ch.par_rx, op.params):
+            op.have[0] = 1
+        age = packet_age(t, op.params[ParamPacket.STAMP]) if op.have[0] == 1 else np.inf
+        gain = operator_step(op, age)
+        sim_device_write(k, dev, op.force)
 
         r = k - row0
         rec[r, Col.T] = t
         record_robot_side(rec, r, meas[_SENSORS:_SENSORS_END], ro)
         record_sim_robot(rec, r, robot, ctl.cmd)
-        record_operator_side(rec, r, os, age, gain)
+        record_operator_side(rec, r, op, age, gain)
         record_sim_device(rec, r, k, dev)
         record_sequences(rec, r, ch.cmd_tx[CommandPacket.SEQ],
                          ctl.held[CommandPacket.SEQ] if ch.rx_cmd.i[RX_ACCEPTED] > 0 else np.nan,
                          ch.par_tx[ParamPacket.SEQ] if sent else np.nan,
-                         os.params[ParamPacket.SEQ] if os.have[0] == 1 else np.nan)
+                         op.params[ParamPacket.SEQ] if op.have[0] == 1 else np.nan)

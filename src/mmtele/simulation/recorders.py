@@ -75,11 +75,11 @@ def record_device_state(rec: NDArray[np.float64], k: int, ds: NDArray[np.float64
     """Row ``k``'s device state as the operator side read it (DeviceState), for any device
     backend."""
     for i in range(3):
-        rec[k, Col.P_HAND_X_MASTER + i] = ds[DeviceState.P + i]
-        rec[k, Col.V_HAND_X_MASTER + i] = ds[DeviceState.V + i]
-        rec[k, Col.A_HAND_X_MASTER + i] = ds[DeviceState.A + i]
-    rec[k, Col.W_GRIP_MASTER] = ds[DeviceState.W]
-    rec[k, Col.WDOT_GRIP_MASTER] = ds[DeviceState.WDOT]
+        rec[k, Col.P_HAND_X_DEV + i] = ds[DeviceState.P + i]
+        rec[k, Col.V_HAND_X_DEV + i] = ds[DeviceState.V + i]
+        rec[k, Col.A_HAND_X_DEV + i] = ds[DeviceState.A + i]
+    rec[k, Col.W_GRIP_DEV] = ds[DeviceState.W]
+    rec[k, Col.WDOT_GRIP_DEV] = ds[DeviceState.WDOT]
 
 
 @njit(cache=True)
@@ -124,12 +124,12 @@ def record_sequences(rec: NDArray[np.float64], k: int, cmd_tx: float, cmd_rx: fl
 
 
 @njit(cache=True)
-def record_operator_side(rec: NDArray[np.float64], k: int, os: OperatorSide, age: float,
+def record_operator_side(rec: NDArray[np.float64], k: int, op: OperatorSide, age: float,
                          gain: float) -> None:
     """Row ``k``'s operator-side columns: what arrived (``age`` [s] old), what it rendered with
     the fade's ``gain``, the ports' energies."""
-    params, rend, nan = os.params, os.rend, np.nan
-    have = os.have[0] == 1
+    params, rend, nan = op.params, op.rend, np.nan
+    have = op.have[0] == 1
     for i in range(3):
         rec[k, Col.M_X_RX + i] = params[ParamPacket.M + i] if have else nan
         rec[k, Col.F_HAND_X_RENDER + i] = rend[Render.F_HAND + i]
@@ -142,10 +142,10 @@ def record_operator_side(rec: NDArray[np.float64], k: int, os: OperatorSide, age
     rec[k, Col.INERT_FLAGS_RX] = params[ParamPacket.FLAGS_INERT] if have else nan
     rec[k, Col.F_FINGER_RENDER] = rend[Render.F_FINGER]
     rec[k, Col.FADE_GAIN_RENDER] = gain
-    rec[k, Col.E_HAND_PO] = os.po_energy[0]
-    rec[k, Col.E_FINGER_PO] = os.po_energy[1]
+    rec[k, Col.E_HAND_PO] = op.po_energy[0]
+    rec[k, Col.E_FINGER_PO] = op.po_energy[1]
     rec[k, Col.F_FINGER_RAW] = rend[Render.F_FINGER_RAW]
-    rec[k, Col.E_PC_MASTER] = os.end[OperatorEnd.E_PC_M] + os.end[OperatorEnd.E_PC_M + 1]
+    rec[k, Col.E_PC_RENDER] = op.end[OperatorEnd.E_PC_M] + op.end[OperatorEnd.E_PC_M + 1]
 
 
 @njit(cache=True)
@@ -156,10 +156,10 @@ def record_sim_device(rec: NDArray[np.float64], k: int, tick: int, dev: SimDevic
     j = script_row(sp, tick)
     for i in range(3):
         rec[k, Col.P_CMD_X_TX + i] = sp.p[j, i]
-        rec[k, Col.A_HAND_X_MASTER + i] = ds[DeviceState.A + i]
-        rec[k, Col.P_HAND_X_MASTER + i] = ds[DeviceState.P + i]
-        rec[k, Col.V_HAND_X_MASTER + i] = ds[DeviceState.V + i]
+        rec[k, Col.A_HAND_X_DEV + i] = ds[DeviceState.A + i]
+        rec[k, Col.P_HAND_X_DEV + i] = ds[DeviceState.P + i]
+        rec[k, Col.V_HAND_X_DEV + i] = ds[DeviceState.V + i]
     rec[k, Col.W_CMD_TX] = sp.w[j]
-    rec[k, Col.W_GRIP_MASTER] = ds[DeviceState.W]
-    rec[k, Col.WDOT_GRIP_MASTER] = ds[DeviceState.WDOT]
+    rec[k, Col.W_GRIP_DEV] = ds[DeviceState.W]
+    rec[k, Col.WDOT_GRIP_DEV] = ds[DeviceState.WDOT]
 

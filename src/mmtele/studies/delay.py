@@ -43,7 +43,7 @@ def case_task(sc: Scenario, values: dict[str, Any]) -> dict[str, Any]:
     """The ``delay.case`` task: one run's teleoperation metrics and link counters."""
     r = build(sc).run()
     m = teleop_metrics(r.record, r.columns, sc, T_FROM)
-    m["update_energy_J"] = r.counters["update_energy_J"] if sc.master.architecture == "mmt" \
+    m["update_energy_J"] = r.counters["update_energy_J"] if sc.operator_side.architecture == "mmt" \
         else None
     m["commands_dropped"] = r.counters["commands_dropped"]
     m["wall_s"] = r.wall_s
@@ -56,7 +56,7 @@ def run_case(arch: str, rtt_ms: float, loss: float, jitter_fraction: float,
     """One run of the study, here; its teleoperation metrics and link counters."""
     one_way = 0.5 * rtt_ms
     link = (f"{{delay: {one_way} ms, jitter: {jitter_fraction * one_way} ms, loss: {loss}}}")
-    sc = load_scenario("teleop", [f"master.architecture={arch}", f"channel.forward={link}",
+    sc = load_scenario("teleop", [f"operator_side.architecture={arch}", f"channel.forward={link}",
                                   f"channel.backward={link}", *(extra or [])])
     return case_task(sc, {})
 
@@ -99,7 +99,7 @@ def run_study(out_dir: Path, progress: Callable[[str], None] | None = None, repo
     conditions: dict[str, dict[str, float]] = {}
     rtts: set[float] = set()
     for run, m in done:
-        cond, arch = run.values["part"], run.values["master.architecture"]
+        cond, arch = run.values["part"], run.values["operator_side.architecture"]
         sc = run.scenario["channel"]["forward"]
         conditions.setdefault(cond, {"loss": sc["loss"], "jitter_fraction": 0.0})
         if sc["delay"] > 0:

@@ -9,7 +9,7 @@ seeds: [1]
 parts:
   - name: clean
     axes:
-      master.architecture: [mmt, dfr, wave, tdpa]
+      operator_side.architecture: [mmt, dfr, wave, tdpa]
     zip:
       # round trips 0, 10, 50, 100, 200, 500, 1000 and 2000 ms
       - channel.forward.delay: [0 ms, 5 ms, 25 ms, 50 ms, 100 ms, 250 ms, 500 ms, 1000 ms]
@@ -17,7 +17,7 @@ parts:
   - name: impaired
     set: {channel.forward.loss: 0.05, channel.backward.loss: 0.05}
     axes:
-      master.architecture: [mmt, dfr, wave, tdpa]
+      operator_side.architecture: [mmt, dfr, wave, tdpa]
     zip:
       - channel.forward.delay: [0 ms, 5 ms, 25 ms, 50 ms, 100 ms, 250 ms, 500 ms, 1000 ms]
         channel.backward.delay: [0 ms, 5 ms, 25 ms, 50 ms, 100 ms, 250 ms, 500 ms, 1000 ms]
