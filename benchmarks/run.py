@@ -28,8 +28,7 @@ import numpy as np
 from numba import njit
 from scipy import signal
 
-from mmtele.backends.device import SimDevice, sim_device_read, sim_device_write
-from mmtele.backends.seam import N_SENSOR
+from mmtele.backends.sim_device import SimDevice, sim_device_read, sim_device_write
 from mmtele.channel.packets import ParamPacket
 from mmtele.estimation.flexible import thesis_flexible_step, thesis_flexible_theta0
 from mmtele.estimation.flexible_robust import (
@@ -47,6 +46,7 @@ from mmtele.operator.render import Render, render_step
 from mmtele.operator.side import OperatorSide, operator_step
 from mmtele.robot.processing import N_OUT, robot_side_tick
 from mmtele.scenario import load_scenario
+from mmtele.seam import N_SENSOR
 from mmtele.signals.filters import sos_bank_step
 from mmtele.simulation import build
 

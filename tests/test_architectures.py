@@ -10,8 +10,7 @@ import numpy as np
 import pytest
 
 from mmtele.analysis.teleop import E_BOUND
-from mmtele.backends.device import device_state_init
-from mmtele.backends.seam import DeviceState
+from mmtele.backends.sim_device import device_state_init
 from mmtele.baselines.architectures import (
     ARCH_WAVE,
     ArchParams,
@@ -24,6 +23,7 @@ from mmtele.operator.baselines import operator_command, operator_render
 from mmtele.operator.coupling import packet_trust
 from mmtele.operator.render import Render
 from mmtele.scenario import load_scenario
+from mmtele.seam import DeviceState
 from mmtele.studies.delay import run_case
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mmtele.backends.device import (
+from mmtele.backends.sim_device import (
     Hand,
     HandParams,
     Script,
@@ -14,7 +14,6 @@ from mmtele.backends.device import (
     device_state_init,
     sim_device_write,
 )
-from mmtele.backends.seam import DeviceState
 from mmtele.channel.packets import ParamPacket
 from mmtele.operator.coupling import (
     CouplingParams,
@@ -25,6 +24,7 @@ from mmtele.operator.coupling import (
     rendered_params_step,
 )
 from mmtele.operator.render import RenderParams
+from mmtele.seam import DeviceState
 
 HP = HandParams(handle_mass=0.3, K_h=400.0, B_h=5.0, grip_mass=0.02, K_g=300.0, B_g=2.0,
                 I_h=2000.0, I_g=5000.0)

@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mmtele.backends.seam import DeviceBackend, DeviceState
 from mmtele.backends.sim_robot import SimRobotBackend
 from mmtele.record import COLUMNS
 from mmtele.scenario import load_scenario
+from mmtele.seam import DeviceBackend, DeviceState
 from mmtele.simulation import build
 from mmtele.simulation.general import GeneralRun
 

@@ -116,7 +116,7 @@ def test_inertial_model_holds_the_weight_at_rest() -> None:
 
 
 def test_operator_script_derivatives_are_consistent_and_smooth() -> None:
-    from mmtele.backends.script import GripSegment, MotionSegment, script_operator
+    from mmtele.physics.script import GripSegment, MotionSegment, script_operator
 
     h = 1e-3
     tr = script_operator(10.0, h, np.array([0.4, 0.0, 0.3]),

@@ -17,10 +17,10 @@ pytest.importorskip("gymnasium_robotics")
 
 from mmtele.backends.mujoco_robot import MujocoRobot  # noqa: E402
 from mmtele.backends.mujoco_scene import ObjectSpec  # noqa: E402
-from mmtele.backends.seam import N_RCMD, N_RMEAS, RobotCommand, RobotMeasurement  # noqa: E402
 from mmtele.cli import main  # noqa: E402
 from mmtele.record import Col  # noqa: E402
 from mmtele.scenario import load_scenario  # noqa: E402
+from mmtele.seam import N_RCMD, N_RMEAS, RobotCommand, RobotMeasurement  # noqa: E402
 from mmtele.simulation import build  # noqa: E402
 from mmtele.simulation.general import GeneralRun  # noqa: E402
 

@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from mmtele.backends.omega import DeviceError, OmegaDevice, load_dhd, sdk_test_mode
-from mmtele.backends.seam import N_DCMD, N_DSTATE, DeviceCommand, DeviceState
 from mmtele.errors import MissingExtraError
 from mmtele.scenario import load_scenario
+from mmtele.seam import N_DCMD, N_DSTATE, DeviceCommand, DeviceState
 
 OMEGA7_RIGHT, OMEGA3 = 35, 33
 

@@ -15,9 +15,9 @@ import pytest
 
 from mmtele.backends import registry
 from mmtele.backends.registry import DEVICES, ROBOTS, RobotKind, robot_kind
-from mmtele.backends.seam import N_SENSOR, RobotBackend, RobotMeasurement
 from mmtele.record import COLUMNS
 from mmtele.scenario import DeviceConfig, RobotConfig, load_scenario
+from mmtele.seam import N_SENSOR, RobotBackend, RobotMeasurement
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "mmtele"
 

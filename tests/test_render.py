@@ -7,12 +7,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mmtele.backends.seam import DeviceState
 from mmtele.channel.packets import ParamPacket
 from mmtele.models.contact import CONTACT_HUNT_CROSSLEY, CONTACT_KELVIN_VOIGT
 from mmtele.operator.coupling import CouplingParams, Rendered, render_coupled, rendered_init
 from mmtele.operator.render import Render, RenderParams, render_step
 from mmtele.scenario import load_scenario
+from mmtele.seam import DeviceState
 from mmtele.simulation import build
 
 RP = RenderParams(grip_force_scale=2.0, hand_force_scale=1.0, grip_force_limit=8.0,

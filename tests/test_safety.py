@@ -52,11 +52,11 @@ def test_fade_out_and_in_is_smooth_and_complete() -> None:
 def test_a_stale_model_replaced_at_once_moves_the_device_by_at_most_the_slew_per_tick() -> None:
     # a loop that stalled and then takes a packet ten times stiffer: the open-loop render would
     # step the gripper force by newtons; the device is told at most the slew limit per tick
-    from mmtele.backends.seam import DeviceCommand, DeviceState
     from mmtele.channel.packets import ParamPacket
     from mmtele.models.contact import CONTACT_HUNT_CROSSLEY
     from mmtele.operator.side import operator_step
     from mmtele.scenario import load_scenario
+    from mmtele.seam import DeviceCommand, DeviceState
     from mmtele.simulation.builder import build_operator_side
 
     sc = load_scenario("paper")

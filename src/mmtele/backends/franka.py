@@ -1,6 +1,6 @@
 """A Franka robot as a robot backend, through pylibfranka (the franka extra).
 
-:class:`FrankaRobot` speaks the seam's rows (:mod:`mmtele.backends.seam`) and nothing else: it
+:class:`FrankaRobot` speaks the seam's rows (:mod:`mmtele.seam`) and nothing else: it
 reads the arm's and the gripper's newest state from their processes
 (:mod:`mmtele.backends.franka_workers`) and writes them the command. What it measures, each
 tick:
@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mmtele.backends import franka_workers as fw
-from mmtele.backends.seam import (
+from mmtele.seam import (
     S_F1,
     S_F_WRIST,
     S_P,

@@ -1,7 +1,7 @@
 """The MuJoCo robot backend: the scene of :mod:`mmtele.backends.mujoco_scene` behind the seam.
 
-It speaks only :class:`~mmtele.backends.seam.RobotMeasurement` and
-:class:`~mmtele.backends.seam.RobotCommand`, as the simulated robot does, so the same robot side
+It speaks only :class:`~mmtele.seam.RobotMeasurement` and
+:class:`~mmtele.seam.RobotCommand`, as the simulated robot does, so the same robot side
 runs against either (:mod:`mmtele.simulation.general`). Inside, it runs what a Panda user runs at
 1 kHz:
 
@@ -30,7 +30,7 @@ MuJoCo clamps to the limit.
   normals;
 
 each then through the scenario's sensor bank (noise, bias, latency, resolution, range:
-:mod:`mmtele.backends.sensors`), exactly as the native simulator's are.
+:mod:`mmtele.physics.sensors`), exactly as the native simulator's are.
 
 **Before the run.** The object starts on its support, the gripper open. :meth:`MujocoRobot.
 prepare` closes the gripper on it, lifts it by :data:`LIFT` and lets it settle, as a rig's
@@ -58,7 +58,11 @@ from numba import njit
 from numpy.typing import NDArray
 
 from mmtele.backends.mujoco_scene import ARM_START, HOME, ObjectSpec, scene_xml
-from mmtele.backends.seam import (
+from mmtele.errors import MissingExtraError
+from mmtele.models.inertial import GRAVITY_W
+from mmtele.physics.sensors import Sensors, sensor_bank_step
+from mmtele.record import Col
+from mmtele.seam import (
     S_F1,
     S_F_WRIST,
     S_P,
@@ -68,10 +72,6 @@ from mmtele.backends.seam import (
     RobotCommand,
     RobotMeasurement,
 )
-from mmtele.backends.sensors import Sensors, sensor_bank_step
-from mmtele.errors import MissingExtraError
-from mmtele.models.inertial import GRAVITY_W
-from mmtele.record import Col
 
 STIFFNESS = (3000.0, 3000.0, 3000.0, 50.0, 50.0, 50.0)
 """Cartesian stiffness [N/m, N m/rad]: translation, rotation."""
@@ -255,7 +255,7 @@ def _mujoco() -> Any:
 
 
 class MujocoRobot(RobotBackend):
-    """The MuJoCo robot, a :class:`~mmtele.backends.seam.RobotBackend`. ``sensors``: the
+    """The MuJoCo robot, a :class:`~mmtele.seam.RobotBackend`. ``sensors``: the
     scenario's sensor bank (from the built simulation), ``dt``: the tick [s]."""
 
     def __init__(self, obj: ObjectSpec, sensors: Sensors, dt: float,

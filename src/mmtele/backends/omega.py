@@ -1,6 +1,6 @@
 """A Force Dimension omega.7 (or sigma.7, lambda.7) as the operator's device, through the SDK.
 
-A :class:`~mmtele.backends.seam.DeviceBackend` on ``forcedimension-core``, the Python bindings of
+A :class:`~mmtele.seam.DeviceBackend` on ``forcedimension-core``, the Python bindings of
 the Force Dimension SDK (``pip install 'mmtele[omega]'``; LGPL-3.0, loaded only when this backend
 is used). The bindings load the SDK's own library (``libdrd``), which is proprietary and comes
 with the device: :func:`load_dhd` names what is missing in one line, before anything starts.
@@ -47,8 +47,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mmtele.backends.seam import BackendError, DeviceBackend, DeviceCommand, DeviceState
 from mmtele.errors import MissingExtraError
+from mmtele.seam import BackendError, DeviceBackend, DeviceCommand, DeviceState
 
 GRIPPER_DEVICES = ("OMEGA7_RIGHT", "OMEGA7_LEFT", "SIGMA7_RIGHT", "SIGMA7_LEFT",
                    "LAMBDA7_RIGHT", "LAMBDA7_LEFT")

@@ -10,7 +10,7 @@ outside this module and the scenario's schema compares a backend's name.
 Each class is named as ``"module:attribute"`` and imported only when a side builds it (as
 pluginlib names a plugin's class), so that reading this table loads no optional package and no
 layer above the backends. A class there follows the lifecycle of
-:class:`~mmtele.backends.seam.RobotBackend` or :class:`~mmtele.backends.seam.DeviceBackend`.
+:class:`~mmtele.seam.RobotBackend` or :class:`~mmtele.seam.DeviceBackend`.
 
 Adding a backend takes three files: its module, its row here, and its name in the scenario's
 schema (``tests/test_registry.py`` checks that the two lists agree).

@@ -1,15 +1,15 @@
 """The simulated robot as a backend: the plant and its sensors behind the seam's two calls.
 
-A tick of a robot backend, as the robot side sees it (:mod:`mmtele.backends.seam`):
+A tick of a robot backend, as the robot side sees it (:mod:`mmtele.seam`):
 
 1. :func:`sim_robot_read` puts the robot's own state (pose, velocity, width, grasp force) into
    the measurement row;
 2. the robot side computes a command from it;
-3. :func:`sim_robot_write` takes the command, steps the plant (:mod:`mmtele.backends.plant`) and
-   samples the sensors (:mod:`mmtele.backends.sensors`) into the measurement's sensor entries.
+3. :func:`sim_robot_write` takes the command, steps the plant (:mod:`mmtele.physics.plant`) and
+   samples the sensors (:mod:`mmtele.physics.sensors`) into the measurement's sensor entries.
 
 Nothing here controls, filters or estimates. The true signals of the step (``truth``, layout
-:class:`~mmtele.backends.plant.Truth`, and ``u``, what the sensors read) stay in the bundle for the
+:class:`~mmtele.physics.plant.Truth`, and ``u``, what the sensors read) stay in the bundle for the
 simulation's record: a real backend has no truth to give.
 """
 
@@ -21,9 +21,9 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from mmtele.backends.plant import PlantParams, Truth, X, plant_measure, plant_step
-from mmtele.backends.seam import S_F1, S_F_WRIST, S_P, S_V, S_W, RobotBackend, RobotMeasurement
-from mmtele.backends.sensors import Sensors, sensor_bank_step
+from mmtele.physics.plant import PlantParams, Truth, X, plant_measure, plant_step
+from mmtele.physics.sensors import Sensors, sensor_bank_step
+from mmtele.seam import S_F1, S_F_WRIST, S_P, S_V, S_W, RobotBackend, RobotMeasurement
 
 
 class SimRobot(NamedTuple):
@@ -63,7 +63,7 @@ def sim_robot_write(k: int, be: SimRobot, cmd: NDArray[np.float64],
 
 
 class SimRobotBackend(RobotBackend):
-    """The simulated robot as a :class:`~mmtele.backends.seam.RobotBackend`, for the general
+    """The simulated robot as a :class:`~mmtele.seam.RobotBackend`, for the general
     path."""
 
     def __init__(self, be: SimRobot) -> None:

@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from mmtele.backends.seam import S_F1, S_F_WRIST, S_P, S_V, S_W
+from mmtele.seam import S_F1, S_F_WRIST, S_P, S_V, S_W
 
 WRIST_FORCE: tuple[str, ...] = ("object", "hand")
 FINGER_SIDE: tuple[str, ...] = ("plus-y", "minus-y")

@@ -2,7 +2,7 @@
 
 A recording from a rig has no scenario clock: where the grasp, the lift and the motion begin is
 read from the measurements themselves (the robot side's inputs on the tick grid,
-:data:`~mmtele.backends.seam.N_SENSOR` channels):
+:data:`~mmtele.seam.N_SENSOR` channels):
 
 - **contact onset**: the finger force rises out of its noise floor (the first 200 ms, which must
   be free of contact) by ``max(CONTACT_FORCE, 8 sigma)``; the onset is the last tick before that
@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mmtele.backends.seam import S_F1, S_P, S_V, S_W
+from mmtele.seam import S_F1, S_P, S_V, S_W
 
 FLOOR_S = 0.2
 """Length [s] of the stretch at the start that sets the finger force's noise floor."""

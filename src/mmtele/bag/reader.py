@@ -20,8 +20,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mmtele.backends.seam import N_SENSOR, S_F1, S_F_WRIST, S_P, S_V, S_W
 from mmtele.bag.messages import TOPIC_BY_NAME, BagError, Layout, generic_values, typestore
+from mmtele.seam import N_SENSOR, S_F1, S_F_WRIST, S_P, S_V, S_W
 
 # the robot side's inputs: (our topic, field index in the Topic's columns, sensor channel)
 INPUTS: tuple[tuple[str, int, int], ...] = (

@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from mmtele.backends.seam import N_SENSOR, S_F1, S_F_WRIST, S_P, S_V, S_W
 from mmtele.bag.messages import BagError
+from mmtele.seam import N_SENSOR, S_F1, S_F_WRIST, S_P, S_V, S_W
 
 MEASURED: tuple[str, ...] = ("F1_meas", "w_meas", *(f"{q}_{ax}_meas" for q in (
     "p_ee", "v_ee", "f_wrist") for ax in "xyz"))

@@ -1,7 +1,7 @@
 """The classic bilateral architectures, as baselines for model-mediated teleoperation (MMT).
 
 All three close the force loop across the network, on the same simulator, operator (a hand on the
-device, :mod:`mmtele.backends.device`) and channel as MMT; only what crosses the channel and
+device, :mod:`mmtele.backends.sim_device`) and channel as MMT; only what crosses the channel and
 how the operator side turns it into force differ. Four power ports, each one degree of freedom
 group: the handle (3 axes) and the gripper (its width ``w``) at each end. Sign conventions, the
 same at both ends: the flow ``v`` is the motion toward the robot (the handle's velocity; the

@@ -204,8 +204,69 @@ def _subspace_step(g: NDArray[np.float64], w: NDArray[np.float64], V: NDArray[np
             d[k] += V[k, i] * proj
 
 
+@njit(cache=True, inline="always")
+def _marginals(V: NDArray[np.float64], w: NDArray[np.float64], p: int, sigma2: float, tol: float,
+               theta_s: NDArray[np.float64], var_s: NDArray[np.float64],
+               flags: NDArray[np.int64]) -> None:
+    """The scaled marginal variances ``sigma^2 (R^-1)_jj`` from ``R = V diag(w) V^T``, and each
+    parameter's identifiability flag."""
+    for j in range(p):
+        acc = 0.0
+        for i in range(p):
+            acc += V[j, i] * V[j, i] / w[i]
+        var_s[j] = sigma2 * acc  # C = sigma^2 V diag(1/w) V^T
+        ref = max(abs(theta_s[j]), 1.0)  # scaled: s_j is the parameter's natural size
+        flags[j] = FLAG_IDENTIFIABLE if math.sqrt(var_s[j]) <= tol * ref else 0
+
+
+@njit(cache=True, inline="always")
+def _active_set(theta_s: NDArray[np.float64], R: NDArray[np.float64], g: NDArray[np.float64],
+                lo_s: NDArray[np.float64], hi_s: NDArray[np.float64], p: int, sigma2: float,
+                ts: float, d: NDArray[np.float64]) -> None:
+    """A parameter that the step ``d`` pushes through a bound is fixed there, and the step is
+    solved again for the others (one pass), so that the fit is not lost to the clamp."""
+    free = np.ones(MAX_P, dtype=np.bool_)
+    clamped = False
+    for k in range(p):
+        v = theta_s[k] + d[k]
+        if v < lo_s[k] or v > hi_s[k]:
+            free[k] = False
+            clamped = True
+    if not clamped:
+        return
+    gc = np.empty(MAX_P)
+    for i in range(p):
+        gc[i] = g[i]
+    for k in range(p):
+        if not free[k]:
+            dk = min(max(theta_s[k] + d[k], lo_s[k]), hi_s[k]) - theta_s[k]
+            d[k] = dk
+            for i in range(p):
+                gc[i] -= R[i, k] * dk  # move the clamped part to the right-hand side
+    m = 0
+    idx = np.empty(MAX_P, dtype=np.int64)
+    for k in range(p):
+        if free[k]:
+            idx[m] = k
+            m += 1
+    if m > 0:
+        Rs = np.empty((m, m))
+        gs = np.empty(MAX_P)
+        for a in range(m):
+            gs[a] = gc[idx[a]]
+            for c in range(m):
+                Rs[a, c] = R[idx[a], idx[c]]
+        ws = np.empty(MAX_P)
+        Vs = np.empty((MAX_P, MAX_P))
+        ir_eigen(Rs, ws, Vs)
+        ds = np.zeros(MAX_P)
+        _subspace_step(gs, ws, Vs, m, sigma2, ts, ds)
+        for a in range(m):
+            d[idx[a]] = ds[a]
+
+
 @njit(cache=True)
-def ir_step(  # noqa: C901 -- the compiled core, one sample in one pass; not split yet
+def ir_step(
     theta_s: NDArray[np.float64],
     R: NDArray[np.float64],
     b: NDArray[np.float64],
@@ -249,55 +310,11 @@ def ir_step(  # noqa: C901 -- the compiled core, one sample in one pass; not spl
             for j in range(p):
                 acc -= R[i, j] * theta_s[j]
         g[i] = acc  # g = b - R theta: every correction not yet applied (or the gradient)
-    for j in range(p):
-        acc = 0.0
-        for i in range(p):
-            acc += V[j, i] * V[j, i] / w[i]
-        var_s[j] = sigma2 * acc  # C = sigma^2 V diag(1/w) V^T
-        ref = max(abs(theta_s[j]), 1.0)  # scaled: s_j is the parameter's natural size
-        flags[j] = FLAG_IDENTIFIABLE if math.sqrt(var_s[j]) <= tol * ref else 0
+    _marginals(V, w, p, sigma2, tol, theta_s, var_s, flags)
     ts = tol if tol_step < 0.0 else tol_step
     d = np.zeros(MAX_P)
-    free = np.ones(MAX_P, dtype=np.bool_)
     _subspace_step(g, w, V, p, sigma2, ts, d)
-    # active set: a parameter that the step pushes through a bound is fixed there, and the
-    # step is solved again for the others (one pass), so the fit is not lost to the clamp
-    clamped = False
-    for k in range(p):
-        v = theta_s[k] + d[k]
-        if v < lo_s[k] or v > hi_s[k]:
-            free[k] = False
-            clamped = True
-    if clamped:
-        gc = np.empty(MAX_P)
-        for i in range(p):
-            gc[i] = g[i]
-        for k in range(p):
-            if not free[k]:
-                dk = min(max(theta_s[k] + d[k], lo_s[k]), hi_s[k]) - theta_s[k]
-                d[k] = dk
-                for i in range(p):
-                    gc[i] -= R[i, k] * dk  # move the clamped part to the right-hand side
-        m = 0
-        idx = np.empty(MAX_P, dtype=np.int64)
-        for k in range(p):
-            if free[k]:
-                idx[m] = k
-                m += 1
-        if m > 0:
-            Rs = np.empty((m, m))
-            gs = np.empty(MAX_P)
-            for a in range(m):
-                gs[a] = gc[idx[a]]
-                for c in range(m):
-                    Rs[a, c] = R[idx[a], idx[c]]
-            ws = np.empty(MAX_P)
-            Vs = np.empty((MAX_P, MAX_P))
-            ir_eigen(Rs, ws, Vs)
-            ds = np.zeros(MAX_P)
-            _subspace_step(gs, ws, Vs, m, sigma2, ts, ds)
-            for a in range(m):
-                d[idx[a]] = ds[a]
+    _active_set(theta_s, R, g, lo_s, hi_s, p, sigma2, ts, d)
     big = 0.0
     for k in range(p):
         big = max(big, abs(d[k]))

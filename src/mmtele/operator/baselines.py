@@ -10,7 +10,6 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from mmtele.backends.seam import DeviceState
 from mmtele.baselines.architectures import (
     ARCH_DFR,
     ARCH_TDPA,
@@ -21,6 +20,7 @@ from mmtele.baselines.architectures import (
 )
 from mmtele.channel.packets import CommandPacket, ForcePacket
 from mmtele.operator.render import Render
+from mmtele.seam import DeviceState
 
 
 @njit(cache=True)

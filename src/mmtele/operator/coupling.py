@@ -24,7 +24,7 @@ out of contact, and otherwise waits until it is, so a switch never changes the s
 a sub-model the robot side does not vouch for (:func:`packet_trust`) is followed at ``unsure``
 times the rate, so a poorly determined estimate does not modulate the rendered force as it moves.
 
-Inputs: the device's state (:class:`~mmtele.backends.seam.DeviceState`), the newest parameter
+Inputs: the device's state (:class:`~mmtele.seam.DeviceState`), the newest parameter
 packet; state: :class:`Rendered`; output: the raw forces of :class:`~mmtele.operator.render.Render`.
 """
 
@@ -37,10 +37,10 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from mmtele.backends.seam import DeviceState
 from mmtele.channel.packets import ParamPacket
 from mmtele.models.contact import contact_force, contact_model_of, contact_potential
 from mmtele.operator.render import Render, RenderParams, clamp_to_device
+from mmtele.seam import DeviceState
 
 
 class CouplingParams(NamedTuple):

@@ -118,7 +118,7 @@ def shift_load(m_y: float, a_y: float) -> float:
     along the closing axis ``m_y`` [kg] and the handle's acceleration along it ``a_y``
     [m/s^2]. Finger 1 sits on +y; under an acceleration along y the object presses on the
     finger behind it, so that ``F1 - F2 = -m a_y`` (the plant's coupling of the two sub-models,
-    :mod:`mmtele.backends.plant`) and finger 1 carries half of it. NaN-free: 0 for a mass or
+    :mod:`mmtele.physics.plant`) and finger 1 carries half of it. NaN-free: 0 for a mass or
     acceleration that is not finite."""
     f = -0.5 * m_y * a_y  # F1 - F_grip = -m a_y / 2
     return f if math.isfinite(f) else 0.0

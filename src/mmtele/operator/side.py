@@ -2,10 +2,10 @@
 
 Ports (per tick ``k``):
 
-- in from the device backend: a :class:`~mmtele.backends.seam.DeviceState` row (``ds``);
+- in from the device backend: a :class:`~mmtele.seam.DeviceState` row (``ds``);
 - in from the channel: the newest packet taken (``params``: a parameter packet under MMT, a force
   packet under a classic architecture) and its age (:func:`mmtele.channel.receiver.packet_age`);
-- out to the device backend: a :class:`~mmtele.backends.seam.DeviceCommand` row (``force``);
+- out to the device backend: a :class:`~mmtele.seam.DeviceCommand` row (``force``);
 - out to the channel: a command packet (:func:`command_packet`), the device's pose and grip;
 - out to the record: the rendered forces ``rend`` (:class:`~mmtele.operator.render.Render`), the
   fade gain, the ports' energies.
@@ -34,7 +34,6 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from mmtele.backends.seam import DeviceCommand, DeviceState
 from mmtele.baselines.architectures import (
     ARCH_MMT,
     ArchParams,
@@ -44,6 +43,7 @@ from mmtele.operator.baselines import operator_account, operator_command, operat
 from mmtele.operator.coupling import CouplingParams, render_coupled
 from mmtele.operator.render import Render, RenderParams, clamp_to_device, render_step, slew
 from mmtele.operator.safety import fade_step, po_step, smooth_gain
+from mmtele.seam import DeviceCommand, DeviceState
 
 
 class OperatorTickConfig(NamedTuple):

@@ -16,11 +16,11 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from mmtele.backends.seam import N_SENSOR, S_F1, S_F_WRIST, S_P, S_V, S_W
 from mmtele.bag.messages import BagError
 from mmtele.record import N_COLUMNS, Col
 from mmtele.robot.processing import robot_side_tick
 from mmtele.robot.side import RobotSide
+from mmtele.seam import N_SENSOR, S_F1, S_F_WRIST, S_P, S_V, S_W
 from mmtele.simulation.recorders import record_robot_side
 
 

@@ -2,8 +2,8 @@
 
 Inputs: the target the robot side follows (position ``p_cmd_W`` [m] and velocity ``v_cmd_W``
 [m/s], shape (3,); width ``w_cmd`` [m]) and the robot's own state from the backend's
-:class:`~mmtele.backends.seam.RobotMeasurement` (end-effector position and velocity, gripper
-width, grasp force). Output: a :class:`~mmtele.backends.seam.RobotCommand` row with the target and
+:class:`~mmtele.seam.RobotMeasurement` (end-effector position and velocity, gripper
+width, grasp force). Output: a :class:`~mmtele.seam.RobotCommand` row with the target and
 the actuation.
 
 **Cartesian impedance** (Hogan 1985), a spring-damper from the target to the end effector, passive
@@ -31,7 +31,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from mmtele.backends.seam import RobotCommand, RobotMeasurement
+from mmtele.seam import RobotCommand, RobotMeasurement
 
 
 class ControllerParams(NamedTuple):

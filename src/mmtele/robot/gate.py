@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from mmtele.backends.seam import N_SENSOR
+from mmtele.seam import N_SENSOR
 
 REJECT_NAN, REJECT_INF, REJECT_RANGE = 0, 1, 2  # the kinds of bad sample a gate counts
 N_REJECT = 3

@@ -33,7 +33,6 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from mmtele.backends.seam import N_SENSOR, S_F1, S_F_WRIST, S_V, S_W
 from mmtele.estimation.flexible import (
     flexible_theta_to_physical,
     thesis_flexible_predict,
@@ -64,6 +63,7 @@ from mmtele.estimation.inertial import (
 )
 from mmtele.estimation.info_rls import IRConfig, IRState, ir_flag_mask, ir_sigma2, ir_std
 from mmtele.robot.gate import InputGate, gate_step
+from mmtele.seam import N_SENSOR, S_F1, S_F_WRIST, S_V, S_W
 from mmtele.signals.differentiate import diff_bank_step
 from mmtele.signals.filters import sos_bank_step
 
@@ -165,35 +165,18 @@ def _start_at_rest(z: NDArray[np.float64], zi: NDArray[np.float64],
             z[ch, s, 1] = zi[s, 1] * x[ch]
 
 
-@njit(cache=True)
-def robot_side_tick(  # noqa: C901, PLR0915 -- the compiled tick; not split yet
-    k: int,
-    y_meas: NDArray[np.float64],
-    cfg: RobotTickConfig,
-    gate: InputGate,
-    filters: Filters,
-    est: Estimators,
-    out: NDArray[np.float64],
-) -> None:
-    """Gate and filter this tick's measurements and fold them into both estimators."""
+@njit(cache=True, inline="always")
+def _filter_step(filters: Filters, cfg: RobotTickConfig, clean: NDArray[np.float64],
+                 first: bool) -> None:
+    """The gated samples through the low-pass bank, the differentiators and (two stages) the
+    force's second stage, into the filters' work rows."""
     w = filters.work
-    clean = w[_W_CLEAN:_W_CLEAN + N_SENSOR]
-    have_all = gate_step(gate, y_meas, clean)
-    first = False
-    if gate.started[0] == 0:
-        if not have_all:
-            for i in range(out.shape[0]):
-                out[i] = np.nan
-            return
-        gate.started[0] = 1
-        first = True
     y_filt = w[_W_FILT:_W_FILT + N_SENSOR]
     d_in = w[_W_DIN:_W_DIN + 4]
     d_out = w[_W_DOUT:_W_DOUT + 4]
     d_filt = w[_W_DFILT:_W_DFILT + 4]
     f_in = w[_W_FIN:_W_FIN + 5]
     f_all = w[_W_FFILT:_W_FFILT + 5]
-    f_filt = f_all[0:3]
     if first:
         _start_at_rest(filters.z_meas, filters.zi, clean)
     sos_bank_step(filters.sos, filters.z_meas, clean, y_filt)
@@ -214,7 +197,14 @@ def robot_side_tick(  # noqa: C901, PLR0915 -- the compiled tick; not split yet
     else:
         f_all[:] = f_in
 
-    # flexible: penetration from the width, x = (w0 - w) / 2
+
+@njit(cache=True, inline="always")
+def _penetration(cfg: RobotTickConfig, est: Estimators, y_filt: NDArray[np.float64],
+                 f_all: NDArray[np.float64],
+                 d_filt: NDArray[np.float64]) -> tuple[float, float, float, float, float]:
+    """The flexible estimator's inputs: the width and finger force it uses, the object width
+    w0, the penetration x = (w0 - w) / 2 and its rate; the finger force without the object's
+    shift load."""
     fm = cfg.flex_method
     # the robust methods take force and width through the same two stages as the width rate,
     # so that all three regressors carry the same lag; the thesis's method takes one stage
@@ -230,65 +220,81 @@ def robot_side_tick(  # noqa: C901, PLR0915 -- the compiled tick; not split yet
     # the object's shift under acceleration along the closing axis (y) loads finger 1 by
     # (F1 - F2)/2 = -m a_y/2 beyond the grip; remove it so the contact model sees the grip alone
     if cfg.shift_compensation == SHIFT_WRIST:
-        F1 += 0.5 * f_filt[1]  # F2 - F1 = f_wrist_y, measured
+        F1 += 0.5 * f_all[1]  # F2 - F1 = f_wrist_y, measured
     elif cfg.shift_compensation == SHIFT_INERTIAL:
         m_now = est.inert_st.theta_s[0] * est.inert_st.s[0] if cfg.inert_method != INERT_THESIS \
             else est.inert_m[1]
         F1 += 0.5 * m_now * d_filt[1]  # F2 - F1 = m a_y, modelled
-    if fm == FLEX_THESIS:
-        out[RobotOut.F1_HAT] = thesis_flexible_predict(est.flex_theta, x_pen, xdot_pen)
-        thesis_flexible_step(est.flex_theta, est.flex_P, est.flex_phi, est.flex_counts,
-                             x_pen, xdot_pen, F1, cfg.flex_lam)
-        K, B, n = flexible_theta_to_physical(est.flex_theta)
-        out[RobotOut.STD_K] = np.nan
-        out[RobotOut.STD_B] = np.nan
-        out[RobotOut.STD_N] = np.nan
-        out[RobotOut.STD_W0] = np.nan
-        out[RobotOut.FLEX_FLAGS] = -1
+    return w_used, F1, w0, x_pen, xdot_pen
+
+
+@njit(cache=True, inline="always")
+def _thesis_flexible(cfg: RobotTickConfig, est: Estimators, x_pen: float, xdot_pen: float,
+                     F1: float, out: NDArray[np.float64]) -> tuple[float, float, float]:
+    """The thesis's flexible RLS: predict, step, and its K, B, n (no deviations, no flags)."""
+    out[RobotOut.F1_HAT] = thesis_flexible_predict(est.flex_theta, x_pen, xdot_pen)
+    thesis_flexible_step(est.flex_theta, est.flex_P, est.flex_phi, est.flex_counts,
+                         x_pen, xdot_pen, F1, cfg.flex_lam)
+    K, B, n = flexible_theta_to_physical(est.flex_theta)
+    out[RobotOut.STD_K] = np.nan
+    out[RobotOut.STD_B] = np.nan
+    out[RobotOut.STD_N] = np.nan
+    out[RobotOut.STD_W0] = np.nan
+    out[RobotOut.FLEX_FLAGS] = -1
+    return K, B, n
+
+
+@njit(cache=True, inline="always")
+def _robust_flexible(cfg: RobotTickConfig, est: Estimators, x_pen: float, xdot_pen: float,
+                     F1: float, w0: float, out: NDArray[np.float64]) -> tuple[float, float, float]:
+    """A robust flexible method: predict, step, its K, B, n, their deviations and flags."""
+    fm = cfg.flex_method
+    st1 = est.flex_st1
+    st2 = est.flex_st2
+    out[RobotOut.F1_HAT] = robust_flexible_predict(fm, st1, st2, x_pen, xdot_pen)
+    if robust_flexible_step(fm, st1, st2, cfg.flex_cfg1, cfg.flex_cfg2, x_pen, xdot_pen, F1):
+        est.flex_counts[0] += 1
     else:
-        st1 = est.flex_st1
-        st2 = est.flex_st2
-        out[RobotOut.F1_HAT] = robust_flexible_predict(fm, st1, st2, x_pen, xdot_pen)
-        if robust_flexible_step(fm, st1, st2, cfg.flex_cfg1, cfg.flex_cfg2, x_pen, xdot_pen, F1):
-            est.flex_counts[0] += 1
-        else:
-            est.flex_counts[1] += 1
-        K, B, n = robust_flexible_physical(fm, st1, st2)
-        std_K, std_B, std_n, flags = robust_flexible_confidence(fm, st1, st2, K)
-        out[RobotOut.STD_K] = std_K
-        out[RobotOut.STD_B] = std_B
-        out[RobotOut.STD_N] = std_n
-        std_w0 = gn_width_std(st1) if fm == FLEX_GAUSS_NEWTON else np.nan
-        if math.isfinite(std_w0):  # the width estimated: its flags need excitation, settling
-            ww_theta = est.width_watch[WW_SIZE:WW_SIZE + 3]
-            ww_std = est.width_watch[WW_SIZE + 3:WW_SIZE + 6]
-            ww_theta[0], ww_theta[1], ww_theta[2] = math.log(K), n, w0
-            ww_std[0], ww_std[1], ww_std[2] = std_K / K, std_n, std_w0
-            e = F1 - out[RobotOut.F1_HAT]  # the a-priori error, normalised by the noise
-            flags = gn_width_flags(est.width_watch, cfg.flex_cfg1.lam, x_pen,
-                                   e * e / cfg.flex_cfg1.sigma2, ww_theta, ww_std, flags)
-            std_w0 *= math.sqrt(width_misfit(est.width_watch))  # the misfit's, not the sensor's
-            # with n free down to 0.5, a wrong width settles along the ridge with K and n within
-            # its own deviation (native, from 61 mm: 0.57 mm off, 0.07 mm deviation, after 25 s
-            # of squeezing): none of them is claimed while the width is estimated
-            flags = 0
-        elif K > 0.0:  # the width known: each bit needs its estimate settled
-            ww_theta = est.width_watch[WW_SIZE:WW_SIZE + 3]
-            ww_std = est.width_watch[WW_SIZE + 3:WW_SIZE + 6]
-            ww_theta[0], ww_theta[1], ww_theta[2] = math.log(K), n, B / K
-            # settled at the sensor's noise: a model that fits the object moves at the rate
-            # that noise moves it; one that does not (Kelvin-Voigt on a Hunt-Crossley contact)
-            # moves with the squeeze's phase, within the deviations its own misfit widens
-            r1 = math.sqrt(cfg.flex_cfg1.sigma2 / ir_sigma2(st1, cfg.flex_cfg1))
-            r2 = math.sqrt(cfg.flex_cfg2.sigma2 / ir_sigma2(st2, cfg.flex_cfg2)) \
-                if fm == FLEX_DOUBLE_STAGE else r1
-            ww_std[0], ww_std[1], ww_std[2] = r2 * std_K / K, r2 * std_n, r1 * std_B / K
-            flags = settled_flags(est.width_watch, cfg.flex_cfg1.lam, ww_theta, ww_std, flags,
-                                  int(st1.counts[3]))
-        out[RobotOut.STD_W0] = std_w0
-        out[RobotOut.FLEX_FLAGS] = flags
-    # inertial: F = m (a - g) (+ b)
-    a_f = d_filt[0:3]
+        est.flex_counts[1] += 1
+    K, B, n = robust_flexible_physical(fm, st1, st2)
+    std_K, std_B, std_n, flags = robust_flexible_confidence(fm, st1, st2, K)
+    out[RobotOut.STD_K] = std_K
+    out[RobotOut.STD_B] = std_B
+    out[RobotOut.STD_N] = std_n
+    std_w0 = gn_width_std(st1) if fm == FLEX_GAUSS_NEWTON else np.nan
+    ww_theta = est.width_watch[WW_SIZE:WW_SIZE + 3]
+    ww_std = est.width_watch[WW_SIZE + 3:WW_SIZE + 6]
+    if math.isfinite(std_w0):  # the width estimated: its flags need excitation, settling
+        ww_theta[0], ww_theta[1], ww_theta[2] = math.log(K), n, w0
+        ww_std[0], ww_std[1], ww_std[2] = std_K / K, std_n, std_w0
+        e = F1 - out[RobotOut.F1_HAT]  # the a-priori error, normalised by the noise
+        flags = gn_width_flags(est.width_watch, cfg.flex_cfg1.lam, x_pen,
+                               e * e / cfg.flex_cfg1.sigma2, ww_theta, ww_std, flags)
+        std_w0 *= math.sqrt(width_misfit(est.width_watch))  # the misfit's, not the sensor's
+        # with n free down to 0.5, a wrong width settles along the ridge with K and n within
+        # its own deviation (native, from 61 mm: 0.57 mm off, 0.07 mm deviation, after 25 s
+        # of squeezing): none of them is claimed while the width is estimated
+        flags = 0
+    elif K > 0.0:  # the width known: each bit needs its estimate settled
+        ww_theta[0], ww_theta[1], ww_theta[2] = math.log(K), n, B / K
+        # settled at the sensor's noise: a model that fits the object moves at the rate
+        # that noise moves it; one that does not (Kelvin-Voigt on a Hunt-Crossley contact)
+        # moves with the squeeze's phase, within the deviations its own misfit widens
+        r1 = math.sqrt(cfg.flex_cfg1.sigma2 / ir_sigma2(st1, cfg.flex_cfg1))
+        r2 = math.sqrt(cfg.flex_cfg2.sigma2 / ir_sigma2(st2, cfg.flex_cfg2)) \
+            if fm == FLEX_DOUBLE_STAGE else r1
+        ww_std[0], ww_std[1], ww_std[2] = r2 * std_K / K, r2 * std_n, r1 * std_B / K
+        flags = settled_flags(est.width_watch, cfg.flex_cfg1.lam, ww_theta, ww_std, flags,
+                              int(st1.counts[3]))
+    out[RobotOut.STD_W0] = std_w0
+    out[RobotOut.FLEX_FLAGS] = flags
+    return K, B, n
+
+
+@njit(cache=True, inline="always")
+def _inertial(k: int, cfg: RobotTickConfig, est: Estimators, a_f: NDArray[np.float64],
+              f_filt: NDArray[np.float64], out: NDArray[np.float64]) -> None:
+    """The inertial estimator, F = m (a - g) (+ b): predict, step, the mass, bias and flags."""
     if cfg.inert_method == INERT_THESIS:
         for i in range(3):
             out[RobotOut.F_WRIST_HAT + i] = est.inert_m[i] * (a_f[i] - est.g_W[i])
@@ -300,18 +306,53 @@ def robot_side_tick(  # noqa: C901, PLR0915 -- the compiled tick; not split yet
             out[RobotOut.BIAS + i] = 0.0
         out[RobotOut.STD_M] = np.nan
         out[RobotOut.INERT_FLAGS] = -1
+        return
+    st = est.inert_st
+    mass_bias_predict(st, a_f, est.g_W, out[RobotOut.F_WRIST_HAT:RobotOut.F_WRIST_HAT + 3])
+    used = (mass_bias_step(st, cfg.inert_cfg, a_f, f_filt, est.g_W, cfg.accel_gate)
+            if k >= cfg.inert_start else 0)
+    for i in range(3):
+        est.inert_counts[i, 0 if i < used else 1] += 1
+        out[RobotOut.M + i] = st.theta_s[0] * st.s[0]
+        out[RobotOut.BIAS + i] = st.theta_s[1 + i] * st.s[1 + i] if st.s.shape[0] == 4 \
+            else 0.0
+    out[RobotOut.STD_M] = ir_std(st, 0)
+    out[RobotOut.INERT_FLAGS] = ir_flag_mask(st)
+
+
+@njit(cache=True)
+def robot_side_tick(
+    k: int,
+    y_meas: NDArray[np.float64],
+    cfg: RobotTickConfig,
+    gate: InputGate,
+    filters: Filters,
+    est: Estimators,
+    out: NDArray[np.float64],
+) -> None:
+    """Gate and filter this tick's measurements and fold them into both estimators."""
+    w = filters.work
+    clean = w[_W_CLEAN:_W_CLEAN + N_SENSOR]
+    have_all = gate_step(gate, y_meas, clean)
+    first = False
+    if gate.started[0] == 0:
+        if not have_all:
+            for i in range(out.shape[0]):
+                out[i] = np.nan
+            return
+        gate.started[0] = 1
+        first = True
+    _filter_step(filters, cfg, clean, first)
+    y_filt = w[_W_FILT:_W_FILT + N_SENSOR]
+    d_filt = w[_W_DFILT:_W_DFILT + 4]
+    f_filt = w[_W_FFILT:_W_FFILT + 3]
+    w_used, F1, w0, x_pen, xdot_pen = _penetration(cfg, est, y_filt,
+                                                   w[_W_FFILT:_W_FFILT + 5], d_filt)
+    if cfg.flex_method == FLEX_THESIS:
+        K, B, n = _thesis_flexible(cfg, est, x_pen, xdot_pen, F1, out)
     else:
-        st = est.inert_st
-        mass_bias_predict(st, a_f, est.g_W, out[RobotOut.F_WRIST_HAT:RobotOut.F_WRIST_HAT + 3])
-        used = (mass_bias_step(st, cfg.inert_cfg, a_f, f_filt, est.g_W, cfg.accel_gate)
-                if k >= cfg.inert_start else 0)
-        for i in range(3):
-            est.inert_counts[i, 0 if i < used else 1] += 1
-            out[RobotOut.M + i] = st.theta_s[0] * st.s[0]
-            out[RobotOut.BIAS + i] = st.theta_s[1 + i] * st.s[1 + i] if st.s.shape[0] == 4 \
-                else 0.0
-        out[RobotOut.STD_M] = ir_std(st, 0)
-        out[RobotOut.INERT_FLAGS] = ir_flag_mask(st)
+        K, B, n = _robust_flexible(cfg, est, x_pen, xdot_pen, F1, w0, out)
+    _inertial(k, cfg, est, d_filt[0:3], f_filt, out)
     out[RobotOut.W0] = w0
 
     out[RobotOut.F1_FILT] = F1

@@ -45,7 +45,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from mmtele.backends.seam import S_F_WRIST, RobotMeasurement
+from mmtele.seam import S_F_WRIST, RobotMeasurement
 
 SAFE_HEARD = 0  # when the last command was taken [s]; -inf: never
 SAFE_LOST = 1  # 1 while the operator counts as lost

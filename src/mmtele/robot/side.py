@@ -4,9 +4,9 @@ Ports (per tick ``k``):
 
 - in from the channel: the newest command packet taken (``held``, a
   :class:`~mmtele.channel.packets.CommandPacket` row);
-- in from the backend: a :class:`~mmtele.backends.seam.RobotMeasurement` row, the robot's state
+- in from the backend: a :class:`~mmtele.seam.RobotMeasurement` row, the robot's state
   first and the tick's sensor samples after the command;
-- out to the backend: a :class:`~mmtele.backends.seam.RobotCommand` row (``cmd``);
+- out to the backend: a :class:`~mmtele.seam.RobotCommand` row (``cmd``);
 - out to the channel: a parameter packet (:func:`param_packet`) when the send policy says so
   (:mod:`mmtele.channel.policy`), or, under a classic architecture, a force packet every tick
   (:func:`force_packet`);
@@ -34,16 +34,6 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from mmtele.backends.seam import (
-    N_SENSOR,
-    S_F1,
-    S_F_WRIST,
-    S_P,
-    S_V,
-    S_W,
-    RobotCommand,
-    RobotMeasurement,
-)
 from mmtele.baselines.architectures import (
     ARCH_MMT,
     ArchParams,
@@ -74,6 +64,16 @@ from mmtele.robot.safety import (
     grip_guard,
     operator_watch,
     reflex_step,
+)
+from mmtele.seam import (
+    N_SENSOR,
+    S_F1,
+    S_F_WRIST,
+    S_P,
+    S_V,
+    S_W,
+    RobotCommand,
+    RobotMeasurement,
 )
 
 

@@ -4,7 +4,6 @@ shell (processes, signals, files). The blocks they run are in :mod:`mmtele.runti
 from __future__ import annotations
 
 import json
-import math
 import os
 import resource
 import signal
@@ -508,77 +507,15 @@ def wait_by_progress(procs: dict[str, subprocess.Popen[bytes]], journals: dict[s
     return stopped
 
 
-def link_sequences(op_src: Any, robot_src: Any, n: int,
-                   skew: float = 0.0) -> dict[str, Any]:
-    """What the link did, from both sides' records: packets sent, packets used on the other side
-    (followed, rendered from), and how long each took from being sent to its first use [ms], by
-    the two sides' own clocks (``t`` from each side's start; ``skew`` [s] is how much later the
-    operator side started). Ticks would not do: a side whose clock starts afresh after a stall
-    drops ticks, and its tick count falls behind the other's. ``op_src`` and
-    ``robot_src`` are the two records (:class:`~mmtele.analysis.source.RecordSource`, the first
-    ``n`` rows of each)."""
-    names = ("t", "seq_cmd_tx", "seq_cmd_rx", "seq_param_tx", "seq_param_rx")
-    c = {name: i for i, name in enumerate(names)}
-    op, robot = op_src.load(names, 0, n), robot_src.load(names, 0, n)
-
-    def used(tx_rec: np.ndarray, tx: str, rx_rec: np.ndarray, rx: str,
-             offset: float) -> dict[str, Any]:
-        sent = tx_rec[:, c[tx]]
-        ok = np.isfinite(sent)
-        order = np.argsort(sent[ok], kind="stable")
-        s_seq = sent[ok][order].astype(np.int64)  # each number sent, in order, and when
-        s_t = (tx_rec[ok, c["t"]] + offset)[order]
-        got = rx_rec[:, c[rx]]
-        first = np.isfinite(got) & np.concatenate(([True], got[1:] != got[:-1]))
-        q = got[first].astype(np.int64)
-        pos = np.searchsorted(s_seq, q, side="right") - 1  # the last sending of each
-        known = (pos >= 0) & (s_seq[np.maximum(pos, 0)] == q) if s_seq.size else \
-            np.zeros(q.size, bool)
-        a = 1e3 * (rx_rec[first, c["t"]][known] - s_t[pos[known]])
-        return {"sent": int(ok.sum()), "used": int(first.sum()),
-                "used_but_not_sent": int(first.sum()) - int(known.sum()),
-                "sent_to_use_p50_ms": float(np.median(a)) if a.size else None,
-                "sent_to_use_p99_ms": float(np.percentile(a, 99)) if a.size else None}
-
-    return {"commands": used(op, "seq_cmd_tx", robot, "seq_cmd_rx", skew),
-            "parameters": used(robot, "seq_param_tx", op, "seq_param_rx", -skew)}
-
-
-def summarise(out: Path, scenario: str, overrides: list[str], rtt: float | None,
-              report: bool) -> dict[str, Any]:
-    """The teleop run folder's summary: both sides' timing and packets, and the live estimates
-    against an in-process simulation of the same scenario and link."""
-    from mmtele.analysis.source import ParquetSource
-    from mmtele.analysis.summary import compute_metrics
-    from mmtele.analysis.timeseries import TimeseriesWriter, write_metrics
+def _in_process_last(sc: Any, n: int) -> np.ndarray:
+    """The last record row of ``sc`` run in one process for ``n`` ticks, on the robot's own
+    engine (NaN if it made none)."""
     from mmtele.record import COLUMNS
-    from mmtele.scenario import load_scenario
     from mmtele.simulation import build
 
-    sides = {w: json.loads((out / f"{w}.json").read_text(encoding="utf-8"))
-             for w in ("operator", "robot")}
-    robot_src, op_src = ParquetSource(out / "robot.parquet"), ParquetSource(
-        out / "operator.parquet")
-    n = min(robot_src.n_rows, op_src.n_rows)
-    cols = tuple(COLUMNS)
-    merged_w = TimeseriesWriter(out / "timeseries.parquet", cols)
-    for s_blk, m_blk in zip(robot_src.blocks(cols, 0, n), op_src.blocks(cols, 0, n),
-                            strict=True):
-        blk = s_blk.copy()  # the operator side's columns beside the robot side's
-        fill = np.isnan(blk).all(axis=0) & ~np.isnan(m_blk).all(axis=0)
-        blk[:, fill] = m_blk[:, fill]
-        merged_w.append(blk)
-    merged_w.close()
-    merged = ParquetSource(out / "timeseries.parquet")
-    one_way = f"{(rtt or 0.0) / 2.0} s"
-    sc = load_scenario(scenario, [*overrides, f"channel.forward.delay={one_way}",
-                                  f"channel.backward.delay={one_way}"])
-    # the same scenario in one process, as far as the live run went (which --duration may have
-    # made longer than the scenario's own)
-    sc = sc.model_copy(update={"duration": n * sc.dt})
     last: list[np.ndarray] = []
     kind = robot_kind(sc)
-    if kind.simulation is not None:  # the same robot in one process, on its own engine
+    if kind.simulation is not None:
         load(kind.simulation)(sc).general.run_streaming(sink=lambda blk: last.append(blk[-1]))
     else:
         sim = build(sc, keep=False)
@@ -588,42 +525,53 @@ def summarise(out: Path, scenario: str, overrides: list[str], rtt: float | None,
                 break
             if sim.k >= n:
                 last.append(sim.rows(k0, sim.k)[-1])
-    idx = {c: i for i, c in enumerate(COLUMNS)}
-    live_last = merged.last(cols)
-    sim_last = last[-1] if last else np.full(len(cols), np.nan)
+    return last[-1] if last else np.full(len(COLUMNS), np.nan)
 
-    def final(row: np.ndarray, name: str) -> float:
-        return float(row[idx[name]])
 
-    estimates: dict[str, dict[str, float | None]] = {p: {"live": final(live_last, f"{p}_hat"),
-                      "in_process": final(sim_last, f"{p}_hat"),
-                      # the in-process estimator's own standard deviation (its window's
-                      # Cramer-Rao bound): how far two runs on other noise may differ
-                      "std": final(sim_last, f"{std}_std_hat")}
-                 for p, std in (("K", "K"), ("B", "B"), ("n", "n"), ("m_x", "m"))}
-    for v in estimates.values():
-        live, ref, sd = float(v["live"] or 0.0), float(v["in_process"] or 0.0), v["std"]
-        v["difference_pct"] = 100.0 * (live - ref) / abs(ref)
-        v["difference_in_std"] = (live - ref) / sd if sd is not None and math.isfinite(sd) \
-            and sd > 0.0 else None
+def _bag_of(out: Path, merged: Any, sc: Any) -> dict[str, Any] | None:
+    """The merged record as a ROS 2 bag in ``out/bag`` (None without the bag extra)."""
+    import importlib.util
+
+    if importlib.util.find_spec("rosbags") is None:
+        return None
+    from mmtele.bag.writer import BagRecorder
+
+    bag = BagRecorder(out / "bag", sc.dt, custom_data={"mmtele_live": "teleop"})
+    # tick k's messages are stamped k h: on /omega_x/pose that is command number k
+    row = 0
+    for blk in merged.blocks(merged.columns):
+        bag.write_rows(row, blk, merged.columns)
+        row += blk.shape[0]
+    return {"path": str(out / "bag"), "messages_per_topic": bag.topic_counts}
+
+
+def summarise(out: Path, scenario: str, overrides: list[str], rtt: float | None,
+              report: bool) -> dict[str, Any]:
+    """The teleop run folder's summary: both sides' timing and packets, and the live estimates
+    against an in-process simulation of the same scenario and link."""
+    from mmtele.analysis.live import compare_estimates, link_sequences, merge_sides
+    from mmtele.analysis.summary import compute_metrics
+    from mmtele.analysis.timeseries import write_metrics
+    from mmtele.record import COLUMNS
+    from mmtele.scenario import load_scenario
+
+    cols = tuple(COLUMNS)
+    sides, robot_src, op_src, merged, n = merge_sides(out)
+    one_way = f"{(rtt or 0.0) / 2.0} s"
+    sc = load_scenario(scenario, [*overrides, f"channel.forward.delay={one_way}",
+                                  f"channel.backward.delay={one_way}"])
+    # the same scenario in one process, as far as the live run went (which --duration may have
+    # made longer than the scenario's own)
+    sc = sc.model_copy(update={"duration": n * sc.dt})
+    last = _in_process_last(sc, n)
+    estimates = compare_estimates(merged.last(cols), last)
     start_skew = sides["operator"]["started_unix_s"] - sides["robot"]["started_unix_s"]
     summary = {"duration_s": n * 1e-3, "rtt_s": rtt, "sides": sides,
                "start_skew_s": start_skew, "estimates": estimates,
                "link": link_sequences(op_src, robot_src, n, start_skew)}
-    import importlib.util
-
-    if importlib.util.find_spec("rosbags") is not None:  # the bag extra
-
-        from mmtele.bag.writer import BagRecorder
-
-        bag = BagRecorder(out / "bag", sc.dt, custom_data={"mmtele_live": "teleop"})
-        # tick k's messages are stamped k h: on /omega_x/pose that is command number k
-        row = 0
-        for blk in merged.blocks(cols):
-            bag.write_rows(row, blk, cols)
-            row += blk.shape[0]
-        summary["bag"] = {"path": str(out / "bag"), "messages_per_topic": bag.topic_counts,
-                          "commands_sent": sides["operator"]["commands_sent"],
+    bag = _bag_of(out, merged, sc)
+    if bag is not None:
+        summary["bag"] = {**bag, "commands_sent": sides["operator"]["commands_sent"],
                           "param_packets_sent": sides["robot"]["params_sent"]}
     if (out / "relay.json").is_file():
         summary["relay"] = json.loads((out / "relay.json").read_text(encoding="utf-8"))

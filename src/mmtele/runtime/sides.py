@@ -14,7 +14,7 @@ A side's tick is :func:`~mmtele.runtime.ticks.operator_tick` or
 compiled loop, which leaves compiled code between ticks only for the I/O of :class:`_LoopIO`.
 
 A side on a backend that is not compiled runs the same tick in two compiled halves around the
-backend's own ``read`` and ``write`` (the seam of :mod:`mmtele.backends.seam`), in a loop in
+backend's own ``read`` and ``write`` (the seam of :mod:`mmtele.seam`), in a loop in
 Python on the same clock: the robot side on the MuJoCo Panda (``robot.backend: mujoco``:
 :func:`~mmtele.runtime.ticks.robot_tick_listen`, :func:`~mmtele.runtime.ticks.robot_tick_finish`),
 whose step is a call into MuJoCo's library, which compiled code cannot make; the operator side on
@@ -52,7 +52,6 @@ from mmtele.backends.registry import (
     load,
     robot_kind,
 )
-from mmtele.backends.seam import N_RMEAS, S_F1, S_F_WRIST, S_W, RobotMeasurement
 from mmtele.channel.checks import box_for
 from mmtele.channel.packets import ParamPacket
 from mmtele.channel.receiver import rx_expect
@@ -95,6 +94,7 @@ from mmtele.runtime.ticks import (
 from mmtele.runtime.transport import Inbox, Outbox
 from mmtele.runtime.wire import KIND_COMMAND, KIND_PARAMS, MAX_FIELDS, MAX_FRAME, Receiver
 from mmtele.scenario import Scenario
+from mmtele.seam import N_RMEAS, S_F1, S_F_WRIST, S_W, RobotMeasurement
 from mmtele.simulation.builder import (
     build_operator_side,
     build_robot_side,
@@ -375,7 +375,7 @@ class LiveRobotSide(_Side):
 
     def prepare(self) -> None:
         """Start the backend (a Franka robot: its processes up and controlling, or a one-line
-        :class:`~mmtele.backends.seam.BackendError`) before the side's clock starts."""
+        :class:`~mmtele.seam.BackendError`) before the side's clock starts."""
         if self.backend is not None and not self._started:
             self.backend.start()
             self._started = True

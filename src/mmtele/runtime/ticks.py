@@ -38,8 +38,7 @@ from numba import njit, objmode
 from numba.core.errors import NumbaWarning
 from numpy.typing import NDArray
 
-from mmtele.backends.device import SimDevice, sim_device_read, sim_device_write
-from mmtele.backends.seam import N_SENSOR, RobotMeasurement
+from mmtele.backends.sim_device import SimDevice, sim_device_read, sim_device_write
 from mmtele.backends.sim_robot import SimRobot, sim_robot_read, sim_robot_write
 from mmtele.channel.checks import FieldBox
 from mmtele.channel.packets import CommandPacket, ParamPacket
@@ -65,6 +64,7 @@ from mmtele.runtime.clock import (
     store_release,
 )
 from mmtele.runtime.wire import KIND_COMMAND, KIND_PARAMS, RX_ACCEPTED, encode_into, rx_accept
+from mmtele.seam import N_SENSOR, RobotMeasurement
 from mmtele.simulation.recorders import (
     record_command,
     record_device_state,

@@ -20,23 +20,13 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import signal
 
-from mmtele.backends.device import (
+from mmtele.backends.sim_device import (
     Hand,
     HandParams,
     Script,
     SimDevice,
     device_state_init,
 )
-from mmtele.backends.plant import N_TRUTH, PlantParams, plant_init
-from mmtele.backends.seam import (
-    N_DCMD,
-    N_DSTATE,
-    N_RCMD,
-    N_RMEAS,
-    N_SENSOR,
-    SENSOR_NAMES,
-)
-from mmtele.backends.sensors import Sensors
 from mmtele.backends.sim_robot import SimRobot
 from mmtele.baselines.architectures import (
     ARCH_MMT,
@@ -80,6 +70,8 @@ from mmtele.models.inertial import GRAVITY_W
 from mmtele.operator.coupling import CouplingParams, Rendered, rendered_init
 from mmtele.operator.render import Render, RenderParams
 from mmtele.operator.side import OperatorSide, OperatorTickConfig
+from mmtele.physics.plant import N_TRUTH, PlantParams, plant_init
+from mmtele.physics.sensors import Sensors
 from mmtele.record import COLUMNS, N_COLUMNS
 from mmtele.robot.controller import ControllerParams
 from mmtele.robot.gate import input_gate
@@ -95,6 +87,14 @@ from mmtele.robot.processing import (
 from mmtele.robot.safety import ReflexParams, grip_held, safety_state
 from mmtele.robot.side import RobotControl, RobotSend, RobotSide
 from mmtele.scenario import LinkConfig, ScalarSensorConfig, Scenario, VectorSensorConfig
+from mmtele.seam import (
+    N_DCMD,
+    N_DSTATE,
+    N_RCMD,
+    N_RMEAS,
+    N_SENSOR,
+    SENSOR_NAMES,
+)
 from mmtele.signals.filters import design_lowpass
 from mmtele.simulation.loop import SimChannel, run_ticks
 from mmtele.simulation.tapes import PIECE, Tapes, ring_rows

@@ -2,8 +2,8 @@
 
 The fused loop of :mod:`mmtele.simulation.loop` is compiled against the simulated backends. This
 path runs the same steps, in the same order (the rows of :data:`~mmtele.simulation.loop.WIRING`),
-against any object that speaks the seam (:class:`~mmtele.backends.seam.RobotBackend`,
-:class:`~mmtele.backends.seam.DeviceBackend`): a MuJoCo model, a driver for a real arm or device,
+against any object that speaks the seam (:class:`~mmtele.seam.RobotBackend`,
+:class:`~mmtele.seam.DeviceBackend`): a MuJoCo model, a driver for a real arm or device,
 or the simulated backends themselves, with which it computes the fused loop's record to the bit
 (``tests/test_general.py``). Each step is called through :class:`~mmtele.fastcall.Bound`,
 so a tick costs one compiled call per row, not a type dispatch over the bundles.
@@ -23,14 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mmtele.backends.device import SimDeviceBackend
-from mmtele.backends.seam import (
-    N_RMEAS,
-    N_SENSOR,
-    DeviceBackend,
-    RobotBackend,
-    RobotMeasurement,
-)
+from mmtele.backends.sim_device import SimDeviceBackend
 from mmtele.backends.sim_robot import SimRobotBackend
 from mmtele.channel.network import link_send
 from mmtele.channel.packets import KIND_COMMAND, CommandPacket, ParamPacket
@@ -39,6 +32,13 @@ from mmtele.fastcall import Bound
 from mmtele.operator.side import command_packet, operator_step
 from mmtele.record import Col
 from mmtele.robot.side import backward_packet, robot_control, robot_estimate, robot_listen
+from mmtele.seam import (
+    N_RMEAS,
+    N_SENSOR,
+    DeviceBackend,
+    RobotBackend,
+    RobotMeasurement,
+)
 from mmtele.simulation.builder import Simulation
 from mmtele.simulation.loop import receive
 from mmtele.simulation.recorders import (

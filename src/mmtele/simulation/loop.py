@@ -28,8 +28,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from mmtele.backends.device import SimDevice, sim_device_read, sim_device_write
-from mmtele.backends.seam import N_SENSOR, RobotMeasurement
+from mmtele.backends.sim_device import SimDevice, sim_device_read, sim_device_write
 from mmtele.backends.sim_robot import SimRobot, sim_robot_read, sim_robot_write
 from mmtele.channel.network import LinkParams, LinkState, link_pop, link_send
 from mmtele.channel.packets import KIND_COMMAND, CommandPacket, ParamPacket
@@ -38,6 +37,7 @@ from mmtele.operator.side import OperatorSide, command_packet, operator_step
 from mmtele.record import Col
 from mmtele.robot.processing import robot_side_tick
 from mmtele.robot.side import RobotSide, backward_packet, robot_control, robot_listen
+from mmtele.seam import N_SENSOR, RobotMeasurement
 from mmtele.simulation.recorders import (
     record_operator_side,
     record_robot_side,

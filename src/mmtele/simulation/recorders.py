@@ -15,16 +15,16 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from mmtele.backends.device import SimDevice, script_row
-from mmtele.backends.plant import Truth
-from mmtele.backends.seam import S_F1, S_F_WRIST, S_P, S_V, S_W, DeviceState, RobotCommand
+from mmtele.backends.sim_device import SimDevice, script_row
 from mmtele.backends.sim_robot import SimRobot
 from mmtele.baselines.architectures import OperatorEnd
 from mmtele.channel.packets import ParamPacket
 from mmtele.operator.render import Render
 from mmtele.operator.side import OperatorSide
+from mmtele.physics.plant import Truth
 from mmtele.record import Col
 from mmtele.robot.processing import RobotOut
+from mmtele.seam import S_F1, S_F_WRIST, S_P, S_V, S_W, DeviceState, RobotCommand
 
 
 @njit(cache=True)

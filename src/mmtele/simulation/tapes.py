@@ -19,12 +19,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from mmtele.backends.device import Script, SimDevice
-from mmtele.backends.script import GripSegment, MotionSegment, script_operator
-from mmtele.backends.seam import N_SENSOR
+from mmtele.backends.sim_device import Script, SimDevice
 from mmtele.backends.sim_robot import SimRobot
 from mmtele.channel.network import N_DRAW, Draw, LinkStat, LinkState
+from mmtele.physics.script import GripSegment, MotionSegment, script_operator
 from mmtele.scenario import Scenario
+from mmtele.seam import N_SENSOR
 
 RING = 1 << 14
 """Rows of a tape (16 s at 1 kHz): 2.3 MB for the script, the sensors' and both links' draws."""

@@ -1,10 +1,10 @@
 """The seam where hardware plugs in: what a backend measures and what it is commanded.
 
 A backend speaks only these four layouts, like Drake's hardware simulator, which speaks the
-hardware's own messages: no controller, estimator or renderer lives in it. The simulated plant
-(:mod:`mmtele.backends.plant`) and the simulated hand on a device
-(:mod:`mmtele.backends.device`) are backends; a MuJoCo model, a Franka arm or an omega.7 is another
-implementation of the same four rows.
+hardware's own messages: no controller, estimator or renderer lives in it. The simulated robot
+(:mod:`mmtele.backends.sim_robot`, over :mod:`mmtele.physics.plant`) and the simulated hand on a
+device (:mod:`mmtele.backends.sim_device`) are backends; a MuJoCo model, a Franka arm or an
+omega.7 is another implementation of the same four rows.
 
 **Robot backend.** Each tick the robot side reads the robot's state (:class:`RobotMeasurement`,
 entries ``STAMP`` to ``F_GRIP``), writes a :class:`RobotCommand`, and then reads the sensor samples

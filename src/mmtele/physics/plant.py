@@ -3,7 +3,7 @@ holding an object.
 
 World frame ``W``, z up, gravity ``g_W``. The gripper's closing axis is the world y axis; the
 gripper does not rotate. This is hardware, not control: it takes the robot side's actuation from
-a :class:`~mmtele.backends.seam.RobotCommand` (the Cartesian force ``f_ctrl_W`` of its impedance
+a :class:`~mmtele.seam.RobotCommand` (the Cartesian force ``f_ctrl_W`` of its impedance
 controller and the width rate of its gripper servo, :mod:`mmtele.robot.controller`) and moves.
 Bodies and state (the layout is :class:`X`):
 
@@ -55,8 +55,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from mmtele.backends.seam import RobotCommand, RobotMeasurement
 from mmtele.models.contact import contact_force, contact_potential
+from mmtele.seam import RobotCommand, RobotMeasurement
 
 
 class X(IntEnum):
@@ -173,6 +173,31 @@ def plant_init(
     return x
 
 
+@njit(cache=True, inline="always")
+def _friction(x: NDArray[np.float64], p: PlantParams, F1: float,
+              F2: float) -> tuple[float, float, float]:
+    """The friction carry across the closing axis (x and z) [N], a spring and damper to an
+    anchor that slides once the carry would pass mu (F1 + F2); and whether it slipped (0 or 1)."""
+    dx = x[X.P_O] - x[X.P_EE] - x[X.ANCHOR_X]
+    dz = x[X.P_O + 2] - x[X.P_EE + 2] - x[X.ANCHOR_Z]
+    dxdot = x[X.V_O] - x[X.V_EE]
+    dzdot = x[X.V_O + 2] - x[X.V_EE + 2]
+    ftx = -p.k_t * dx - p.c_t * dxdot
+    ftz = -p.k_t * dz - p.c_t * dzdot
+    f_lim = p.mu * (F1 + F2)
+    ft = math.sqrt(ftx * ftx + ftz * ftz)
+    slip = 0.0
+    if ft > f_lim:
+        slip = 1.0
+        scale = f_lim / ft if ft > 0.0 else 0.0
+        ftx *= scale
+        ftz *= scale
+        # the anchor slides so that the spring carries exactly the friction limit
+        x[X.ANCHOR_X] = x[X.P_O] - x[X.P_EE] + (ftx + p.c_t * dxdot) / p.k_t
+        x[X.ANCHOR_Z] = x[X.P_O + 2] - x[X.P_EE + 2] + (ftz + p.c_t * dzdot) / p.k_t
+    return ftx, ftz, slip
+
+
 @njit(cache=True)
 def plant_step(
     x: NDArray[np.float64],
@@ -192,23 +217,7 @@ def plant_step(
     s, x1, x2, x1dot, F1, F2 = _fingers(x, p)
 
     # --- friction carry across the closing axis (x and z), slip above mu (F1 + F2)
-    dx = x[X.P_O] - x[X.P_EE] - x[X.ANCHOR_X]
-    dz = x[X.P_O + 2] - x[X.P_EE + 2] - x[X.ANCHOR_Z]
-    dxdot = x[X.V_O] - x[X.V_EE]
-    dzdot = x[X.V_O + 2] - x[X.V_EE + 2]
-    ftx = -p.k_t * dx - p.c_t * dxdot
-    ftz = -p.k_t * dz - p.c_t * dzdot
-    f_lim = p.mu * (F1 + F2)
-    ft = math.sqrt(ftx * ftx + ftz * ftz)
-    slip = 0.0
-    if ft > f_lim:
-        slip = 1.0
-        scale = f_lim / ft if ft > 0.0 else 0.0
-        ftx *= scale
-        ftz *= scale
-        # the anchor slides so that the spring carries exactly the friction limit
-        x[X.ANCHOR_X] = x[X.P_O] - x[X.P_EE] + (ftx + p.c_t * dxdot) / p.k_t
-        x[X.ANCHOR_Z] = x[X.P_O + 2] - x[X.P_EE + 2] + (ftz + p.c_t * dzdot) / p.k_t
+    ftx, ftz, slip = _friction(x, p, F1, F2)
 
     # --- forces and accelerations
     g0 = p.g_x

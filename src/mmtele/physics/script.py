@@ -1,5 +1,5 @@
 """The simulated operator's intent: sinusoid segments of the handle in the horizontal plane, and a
-grip, which the simulated device backend follows (:mod:`mmtele.backends.device`).
+grip, which the simulated device backend follows (:mod:`mmtele.backends.sim_device`).
 
 The operator is a position source here: the handle's position ``p_m_W`` [m], velocity and
 acceleration follow the script exactly, in the robot's workspace coordinates (the device-to-robot

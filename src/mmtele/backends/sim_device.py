@@ -1,12 +1,12 @@
 """The simulated haptic device as a backend: a scripted operator, as a position source or as a
 hand holding the device.
 
-The backend speaks the seam's device rows (:mod:`mmtele.backends.seam`): each tick the operator
-side reads a :class:`~mmtele.backends.seam.DeviceState` with :func:`sim_device_read` and writes
+The backend speaks the seam's device rows (:mod:`mmtele.seam`): each tick the operator
+side reads a :class:`~mmtele.seam.DeviceState` with :func:`sim_device_read` and writes
 the forces to render with :func:`sim_device_write`. Nothing here renders.
 
 **Position source** (``hand_mode = 0``, the thesis's setting). The device follows the script
-(:mod:`mmtele.backends.script`) exactly; the forces written are felt by nobody.
+(:mod:`mmtele.physics.script`) exactly; the forces written are felt by nobody.
 
 **Hand** (``hand_mode = 1``). The operator's hand is an impedance that pulls the device's handle
 toward the intended motion ``p_i`` (the script) and feels the rendered force ``f_r`` (Hogan 1985;
@@ -33,7 +33,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from mmtele.backends.seam import DeviceBackend, DeviceCommand, DeviceState
+from mmtele.seam import DeviceBackend, DeviceCommand, DeviceState
 
 
 class HandParams(NamedTuple):
@@ -142,7 +142,7 @@ def sim_device_write(k: int, be: SimDevice, force: NDArray[np.float64]) -> None:
 
 
 class SimDeviceBackend(DeviceBackend):
-    """The simulated device as a :class:`~mmtele.backends.seam.DeviceBackend`,
+    """The simulated device as a :class:`~mmtele.seam.DeviceBackend`,
     for the general path."""
 
     def __init__(self, be: SimDevice) -> None:
