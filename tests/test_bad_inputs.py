@@ -227,5 +227,46 @@ def test_a_bad_input_gets_one_line_and_exit_2(label: str, make: Callable[[Path],
             "--out holding a previous run"), label
 
 
-def test_there_are_at_least_forty() -> None:
-    assert len(CASES) >= 40
+def _error_classes() -> dict[str, type]:
+    """Every error class the package defines, by name, found in its source and imported."""
+    import importlib
+    import re
+
+    import mmtele
+    from mmtele.errors import MmteleError
+
+    src = Path(mmtele.__file__).parent
+    found: dict[str, type] = {}
+    for f in sorted(src.rglob("*.py")):
+        names = re.findall(r"^class (\w+Error)\(", f.read_text(encoding="utf-8"), flags=re.M)
+        if not names:
+            continue
+        module = ".".join(("mmtele", *f.relative_to(src).with_suffix("").parts))
+        mod = importlib.import_module(module)
+        for name in names:
+            cls = getattr(mod, name)
+            assert issubclass(cls, MmteleError), f"{module}.{name} is no MmteleError"
+            found[name] = cls
+    return found
+
+
+def test_every_error_the_package_defines_reaches_the_user_as_one_line(
+        monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    import mmtele.cli
+
+    classes = _error_classes()
+    assert {"ScenarioError", "LogFileError", "BagError", "RunFolderError", "BackendError",
+            "PacketError", "MissingExtraError", "KeyFileError"} <= set(classes)
+    for name, cls in classes.items():
+        def fail(_args: object, cls: type = cls) -> int:
+            if name == "WireError":  # a frame's: the receiver's reason, then what it saw
+                raise cls("a message", "over\n   two lines")
+            raise cls("a message over\n   two lines")
+
+        monkeypatch.setattr(mmtele.cli, "_cmd_scenarios", fail)
+        code = main(["scenarios"])
+        err = capsys.readouterr().err
+        assert code == 2, (name, err)
+        said = err.splitlines()
+        assert said in (["mmtele: error: a message over two lines"],
+                        ["mmtele: error: a message: over two lines"]), (name, err)

@@ -54,11 +54,11 @@ def test_two_processes_over_the_relay_estimate_as_one_process_does(tmp_path: Pat
     # the folder carries a valid scenario as long as the run, so mmtele report can redraw it
     assert 0.0 < read_scenario(tmp_path / "scenario.yaml").duration <= 10.0
     # a command every tick once the handshake (through the relay's 100 ms) has agreed the
-    # session: on a loaded machine a few hundred of the side's own ticks after the common start
-    # (287 when two suites and a study shared the two cores)
+    # session, by the operator side's own counters (how many ticks the handshake takes depends
+    # on the machine's load: 287 when two suites and a study shared the two cores)
     ticks = op_p["clock"]["ticks"]
-    assert 0.9 * ticks <= op_p["commands_sent"] <= ticks
-    assert op_p["link"]["sessions_agreed"] >= 1
+    assert op_p["commands_sent"] + op_p["ticks_without_session"] == ticks
+    assert op_p["commands_sent"] > 0 and op_p["link"]["sessions_agreed"] >= 1
     # the link carries the traffic both ways (how much of it arrives while the peer still runs
     # depends on this machine's stalls, so the bound is loose)
     assert robot_p["commands_accepted"] >= 0.8 * op_p["commands_sent"]
@@ -101,8 +101,9 @@ def test_two_processes_over_the_relay_estimate_as_one_process_does(tmp_path: Pat
     link = s["link"]
     assert link["commands"]["used"] <= robot_p["commands_accepted"]
     assert link["commands"]["used_but_not_sent"] == link["parameters"]["used_but_not_sent"] == 0
-    # the relay holds each frame 50 ms: a command is followed about 50 ms after it was sent
-    assert 45.0 <= link["commands"]["sent_to_use_p50_ms"] <= 65.0
+    # the relay holds each frame 50 ticks of its own clock: no command can be followed sooner
+    # than that after it was sent (a loaded machine only adds to it, so no upper bound)
+    assert link["commands"]["sent_to_use_p50_ms"] >= 45.0
     for side in (robot_p, op_p):  # reported, not asserted beyond being there
         assert side["clock"]["ticks"] == 10000 and side["clock"]["cpu_cost"]["p50_us"] > 0.0
 

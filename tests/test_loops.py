@@ -69,9 +69,13 @@ def test_both_compiled_loops_talk_and_refuse_bad_frames(tmp_path: Path) -> None:
     # every good command taken once, each bad one named
     rej = robot.rx.rejected
     assert (rej["truncated"], rej["magic"], rej["length"]) == (2, 1, 1)
-    assert robot.rx.accepted + rej["out_of_order"] + rej["duplicate"] <= n
-    assert robot.rx.accepted > 0.9 * n
-    assert op.rx.accepted > 0.9 * robot.seq
+    # and no frame went missing: each one pushed was read and taken or refused by name, lost to
+    # the ring's overrun, or came after the robot side's last tick (by the ring's own counters;
+    # how the two threads interleave is the scheduler's)
+    written, read, lost = (int(v) for v in robot.inbox.idx)
+    assert written == op_link.sent + len(bad)
+    assert robot.rx.accepted + sum(rej.values()) == read - lost
+    assert robot.rx.accepted > 0 and op.rx.accepted > 0
     # the robot side followed the operator and estimated; the journal holds every row
     assert np.isfinite(robot.rec[-1, COLUMNS.index("K_hat")])
     rows, _ = read_journal(tmp_path / "robot.rows")

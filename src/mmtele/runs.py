@@ -388,6 +388,67 @@ def _measurements(source: Path, kind: str, dt: float, topic_map: dict[str, str] 
     return measured_from_record(JournalSource(source).load(_MEASURED), _MEASURED), [], []
 
 
+def _from_onset(y: Any, dt: float, notes: list[str], source: Path) -> tuple[Any, Any, int]:
+    """The measurements ``y`` from the recording's contact onset, its phases
+    (:func:`mmtele.bag.phases.find_phases`) and the tick from the onset at which the inertial
+    estimator starts (the lift-off); what it did goes to ``notes``, and what the data say
+    against mmtele's conventions is warned."""
+    from mmtele.bag.conventions import check_conventions
+    from mmtele.bag.messages import BagError
+    from mmtele.bag.phases import find_phases
+
+    phases = find_phases(y, dt)
+    k0 = int(round(phases.start_s / dt))
+    k_inertial = int(round((phases.inertial_start_s - phases.start_s) / dt))
+    if k0:
+        notes.append(f"started at the contact onset, {phases.start_s:.3f} s into the "
+                     "recording: the flexible estimator sees the closing ramp; times count from "
+                     "the onset")
+        y = y[k0:]
+    if k_inertial:
+        notes.append(f"the inertial estimator starts at the lift-off, {k_inertial * dt:.3f} s "
+                     "after the onset: the support phase before it bears the object")
+    if y.shape[0] < 2:
+        raise BagError(f"{str(source)!r} holds fewer than two ticks after its contact onset")
+    for text in check_conventions(y, dt):
+        warnings.warn(text, stacklevel=3)
+    return y, phases, k_inertial
+
+
+def _phase_notes(phases: Any) -> dict[str, Any]:
+    """The phases found in a recording, for its metrics."""
+    return {"phases": phases.as_dict(), "start_s": phases.start_s,
+            "inertial_start_s": phases.inertial_start_s}
+
+
+def _replay_scenario(scenario: str | None, embedded: Any, source: Path,
+                     overrides: list[str] | None) -> Scenario:
+    """The replay's scenario: ``scenario`` if given, else the one the recording carries, else
+    ``paper``; ``overrides`` on top."""
+    from mmtele.scenario import load_scenario
+
+    if scenario is not None:
+        return load_scenario(scenario, overrides)
+    if embedded is not None:
+        return _embedded_scenario(embedded, source, overrides)
+    return load_scenario("paper", overrides)
+
+
+def _replay_beside(y: Any, sc: Scenario, k_inertial: int, folder: Any,
+                   run_dir: Path) -> dict[str, Any]:
+    """The estimators beside (``estimation.beside``), over the same samples, into the run
+    folder; their counters (empty without them)."""
+    from mmtele.replay.replayer import replay
+
+    second_sc = sc.beside()
+    second_counters: dict[str, Any] = {}
+    if second_sc is not None:
+        folder.add(BESIDE, BESIDE_FIGURE)
+        folder.write()
+        _write_series(run_dir / BESIDE, replay(y, second_sc, second_counters, k_inertial))
+    return second_counters
+
+
 def replay_into(source: Path, out_dir: Path, scenario: str | None = None,
                 overrides: list[str] | None = None, topic_map: dict[str, str] | None = None,
                 finger_axis: str = "y", report: bool = True,
@@ -415,39 +476,18 @@ def replay_into(source: Path, out_dir: Path, scenario: str | None = None,
     from mmtele.analysis.source import ParquetSource
     from mmtele.analysis.summary import compute_metrics
     from mmtele.analysis.timeseries import write_metrics, write_scenario
-    from mmtele.bag.conventions import apply_conventions, check_conventions
+    from mmtele.bag.conventions import apply_conventions
     from mmtele.bag.messages import BagError
-    from mmtele.bag.phases import find_phases
     from mmtele.replay.replayer import replay
-    from mmtele.scenario import load_scenario
 
     source, kind, embedded = _recording(Path(source))
     run_dir = Path(out_dir)
-    if scenario is not None:
-        sc = load_scenario(scenario, overrides)
-    elif embedded is not None:
-        sc = _embedded_scenario(embedded, source, overrides)
-    else:
-        sc = load_scenario("paper", overrides)
+    sc = _replay_scenario(scenario, embedded, source, overrides)
     y, notes, skipped = _measurements(source, kind, sc.dt, topic_map, finger_axis, column_map)
     if y.shape[0] < 2:
         raise BagError(f"{str(source)!r} holds fewer than two ticks of measurements")
     y = apply_conventions(y, wrist_force, finger_side)
-    phases = find_phases(y, sc.dt)
-    k0 = int(round(phases.start_s / sc.dt))
-    k_inertial = int(round((phases.inertial_start_s - phases.start_s) / sc.dt))
-    if k0:
-        notes.append(f"started at the contact onset, {phases.start_s:.3f} s into the "
-                     "recording: the flexible estimator sees the closing ramp; times count from "
-                     "the onset")
-        y = y[k0:]
-    if k_inertial:
-        notes.append(f"the inertial estimator starts at the lift-off, {k_inertial * sc.dt:.3f} s "
-                     "after the onset: the support phase before it bears the object")
-    if y.shape[0] < 2:
-        raise BagError(f"{str(source)!r} holds fewer than two ticks after its contact onset")
-    for text in check_conventions(y, sc.dt):
-        warnings.warn(text, stacklevel=2)
+    y, phases, k_inertial = _from_onset(y, sc.dt, notes, source)
     own_clock = embedded is not None and scenario is None
     sc, more = _fit_to_recording(sc, phases, y.shape[0], own_clock, overrides or [])
     notes += more
@@ -464,12 +504,7 @@ def replay_into(source: Path, out_dir: Path, scenario: str | None = None,
         write_scenario(run_dir / SCENARIO, sc)
         _write_series(run_dir / TIMESERIES, rec)
         del rec
-        second_sc = sc.beside()
-        second_counters: dict[str, Any] = {}
-        if second_sc is not None:  # the estimators beside, over the same samples
-            folder.add(BESIDE, BESIDE_FIGURE)
-            folder.write()
-            _write_series(run_dir / BESIDE, replay(y, second_sc, second_counters, k_inertial))
+        second_counters = _replay_beside(y, sc, k_inertial, folder, run_dir)
         src = ParquetSource(run_dir / TIMESERIES)
         with warnings.catch_warnings():  # a recording has no truth: those metrics are NaN
             warnings.simplefilter("ignore", RuntimeWarning)
@@ -479,16 +514,14 @@ def replay_into(source: Path, out_dir: Path, scenario: str | None = None,
                                           excitation)
             if second is not None:
                 metrics["beside"] = second
-            bad = counters["samples_rejected"]["total"]
             metrics["replay"] = {"source": str(source), "kind": kind, "ticks": int(y.shape[0]),
                                  "missing_samples": int(np.isnan(y).sum()),
-                                 "rejected_samples": bad, "skipped_files": skipped,
+                                 "rejected_samples": counters["samples_rejected"]["total"],
+                                 "skipped_files": skipped,
                                  "conventions": {"wrist_force": wrist_force,
                                                  "finger_side": finger_side},
-                                 "phases": phases.as_dict(), "start_s": phases.start_s,
-                                 "inertial_start_s": phases.inertial_start_s,
-                                 "own_clock": own_clock, "excitation": excitation,
-                                 "notes": notes}
+                                 **_phase_notes(phases), "own_clock": own_clock,
+                                 "excitation": excitation, "notes": notes}
             conclude(sc, metrics)
             write_metrics(run_dir / METRICS, metrics)
             if report:

@@ -556,8 +556,8 @@ def _variation_paragraph(metrics: dict[str, Any]) -> str:
             + "".join(rows) + "</table>")
 
 
-def write_html(run_dir: Path, sc: Scenario, metrics: dict[str, Any], figures: list[str]) -> Path:
-    """Write ``report.html`` with the summary table beside the thesis's figures."""
+def _thesis_and_parameter_rows(sc: Scenario, metrics: dict[str, Any]) -> tuple[str, str]:
+    """The rows of the thesis-figures table and of the flexible-parameters table."""
     from mmtele.analysis.console import thesis_rows
 
     flex = metrics["flexible"]
@@ -567,9 +567,7 @@ def write_html(run_dir: Path, sc: Scenario, metrics: dict[str, Any], figures: li
         f"<td>{_fmt(ours, 2, unit)}</td>"
         + (f"<td>{_fmt(tr, 2, unit) if tr is not None else ''}</td>" if truth else "")
         + "</tr>" for name, th, ours, tr, unit in thesis_rows(metrics))
-    true_head = "<th>vs true</th>" if truth else ""
-    where = ("in front" if metrics.get("thesis_set") == "front" else
-             "beside mmtele's, over the same samples (recorded, not sent)")
+
     def span(w: str, p: str) -> str:
         r = flex.get(w, {}).get(f"{p}_range")
         return "" if r is None else f"{r[0]:.3g} to {r[1]:.3g}"
@@ -581,12 +579,15 @@ def write_html(run_dir: Path, sc: Scenario, metrics: dict[str, Any], figures: li
         + "".join(f"<td>{span(w, p)}</td>" for w in sc.windows("flexible"))
         + "</tr>"
         for p, tv in ((p, metrics.get("truth_final", {}).get(p)) for p in ("K", "B", "n")))
-    drift_heads = "".join(f"<th>range, {html.escape(w)}"
-                          f"{' band' if w in ('fast', 'slow') else ''}</th>"
-                          for w in sc.windows("flexible"))
-    imgs = "\n".join(f'<figure><img src="{f}" alt="{f}"><figcaption>{f}</figcaption></figure>'
-                     for f in figures)
-    variation = _variation_paragraph(metrics)
+    return table, params
+
+
+def _thesis_section(metrics: dict[str, Any], sc: Scenario, table: str) -> str:
+    """The section against the thesis's published figures, or why they do not apply."""
+    truth = bool(metrics.get("has_truth", True))
+    true_head = "<th>vs true</th>" if truth else ""
+    where = ("in front" if metrics.get("thesis_set") == "front" else
+             "beside mmtele's, over the same samples (recorded, not sent)")
     if "thesis" in metrics:
         thesis_section = f"""<h2>Against the thesis, by its own measure</h2>
 <p>Mean tracking error, <code>mean|F_ref - F_est| / RMS(F_ref)</code>, over the scenario's
@@ -605,6 +606,31 @@ the force (above).</p>
                           "its fast and slow bands; this one: " + html.escape(_kind(sc, metrics))
                           + "), so the thesis's published figures do not apply to it and are "
                           "not shown.</p>")
+    return thesis_section
+
+
+def _incomplete_warning(metrics: dict[str, Any]) -> str:
+    """A warning box for a run whose record or folder is incomplete; empty otherwise."""
+    inc = metrics.get("incomplete")
+    if inc:
+        why = (f"{inc['ticks']} of {inc['of']} ticks were recorded; windows past the end show "
+               "no figure" if inc["ticks"] < inc["of"] else
+               "every tick was recorded, but the run folder's manifest says the run did not "
+               "finish (it was cut short after its simulation, or its analysis failed)")
+        return f"<div class='warnings'><p><b>Incomplete run:</b> {why}.</p></div>"
+    return ""
+
+
+def write_html(run_dir: Path, sc: Scenario, metrics: dict[str, Any], figures: list[str]) -> Path:
+    """Write ``report.html`` with the summary table beside the thesis's figures."""
+    table, params = _thesis_and_parameter_rows(sc, metrics)
+    drift_heads = "".join(f"<th>range, {html.escape(w)}"
+                          f"{' band' if w in ('fast', 'slow') else ''}</th>"
+                          for w in sc.windows("flexible"))
+    imgs = "\n".join(f'<figure><img src="{f}" alt="{f}"><figcaption>{f}</figcaption></figure>'
+                     for f in figures)
+    variation = _variation_paragraph(metrics)
+    thesis_section = _thesis_section(metrics, sc, table)
     beside = ""
     if "beside" in metrics and sc.beside() is not None:
         from mmtele.analysis.beside_report import beside_section
@@ -620,15 +646,7 @@ the force (above).</p>
     rtf = metrics.get("real_time_factor")
     speed = (f"{rtf:.0f}&times; real time" if rtf else "recorded live by the two sides"
              if "live" in metrics else "analysed from the recording")
-    inc = metrics.get("incomplete")
-    if inc:
-        why = (f"{inc['ticks']} of {inc['of']} ticks were recorded; windows past the end show "
-               "no figure" if inc["ticks"] < inc["of"] else
-               "every tick was recorded, but the run folder's manifest says the run did not "
-               "finish (it was cut short after its simulation, or its analysis failed)")
-        warning_inc = (f"<div class='warnings'><p><b>Incomplete run:</b> {why}.</p></div>")
-    else:
-        warning_inc = ""
+    warning_inc = _incomplete_warning(metrics)
     doc = f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8">
 <title>mmtele report: {html.escape(title)}</title>

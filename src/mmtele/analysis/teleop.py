@@ -68,6 +68,39 @@ _NAMES = ("t", *_ENV, "F_finger_render", "f_hand_x_render", "f_hand_y_render",
           "p_cmd_y_rx", "p_cmd_z_rx", "p_ee_x_true", "p_ee_y_true", "p_ee_z_true", "slip_true")
 
 
+def _teleop_summary(sums: dict[str, float], n_win: int, n_all: int, n_slip: int, finite: bool,
+                    ports: dict[str, dict[str, float]],
+                    steps: tuple[float, float, float]) -> dict[str, Any]:
+    """The teleoperation metrics from the sums over the record: the rendered forces' RMS error
+    against the environment's in percent of its RMS (NaN where nothing was rendered or a value
+    was not finite), the ports' energies, the largest force steps and the robot's tracking."""
+    step_grip, step_hand, pc_final = steps
+
+    def rel(e2: float, r2: float) -> float:
+        if n_win == 0 or r2 == 0.0 or not finite:
+            return float("nan")
+        return 100.0 * float(np.sqrt(e2 / n_win)) / float(np.sqrt(r2 / n_win))
+
+    po = {port: {"max_J": st["max"], "final_J": st["final"],
+                 "growth_second_half_J": st["half_max"] - st["half_first"]}
+          for port, st in ports.items()}
+    stable = all(p["max_J"] <= E_BOUND for p in po.values())
+    return {
+        "grip_error_pct": rel(sums["grip_e2"], sums["grip_r2"]),
+        "hand_error_pct": rel(sums["hand_e2"], sums["hand_r2"]),
+        "grip_rms_env_N": float(np.sqrt(sums["grip_r2"] / n_win)) if n_win else float("nan"),
+        "hand_rms_env_N": float(np.sqrt(sums["hand_r2"] / n_win)) if n_win else float("nan"),
+        "po": po,
+        "stable": bool(stable),
+        "energy_bound_J": E_BOUND,
+        "max_step_grip_N": step_grip,
+        "max_step_hand_N": step_hand,
+        "pc_dissipated_J": pc_final,
+        "robot_tracking_rms_mm": float(1e3 * np.sqrt(sums["track2"] / n_all)),
+        "slip_fraction": n_slip / n_all,
+    }
+
+
 def teleop_metrics(record: Any, columns: tuple[str, ...] | None, sc: Scenario,
                    t_from: float = 0.0) -> dict[str, Any]:
     """Transparency from ``t_from`` [s] on, stability and force jumps over the whole run.
@@ -126,26 +159,5 @@ def teleop_metrics(record: Any, columns: tuple[str, ...] | None, sc: Scenario,
         n_slip += int(np.sum(c("slip_true") > 0.5))
         n_all += t.size
 
-    def rel(e2: float, r2: float) -> float:
-        if n_win == 0 or r2 == 0.0 or not finite:
-            return float("nan")
-        return 100.0 * float(np.sqrt(e2 / n_win)) / float(np.sqrt(r2 / n_win))
-
-    po = {port: {"max_J": st["max"], "final_J": st["final"],
-                 "growth_second_half_J": st["half_max"] - st["half_first"]}
-          for port, st in ports.items()}
-    stable = all(p["max_J"] <= E_BOUND for p in po.values())
-    return {
-        "grip_error_pct": rel(sums["grip_e2"], sums["grip_r2"]),
-        "hand_error_pct": rel(sums["hand_e2"], sums["hand_r2"]),
-        "grip_rms_env_N": float(np.sqrt(sums["grip_r2"] / n_win)) if n_win else float("nan"),
-        "hand_rms_env_N": float(np.sqrt(sums["hand_r2"] / n_win)) if n_win else float("nan"),
-        "po": po,
-        "stable": bool(stable),
-        "energy_bound_J": E_BOUND,
-        "max_step_grip_N": step_grip,
-        "max_step_hand_N": step_hand,
-        "pc_dissipated_J": pc_final,
-        "robot_tracking_rms_mm": float(1e3 * np.sqrt(sums["track2"] / n_all)),
-        "slip_fraction": n_slip / n_all,
-    }
+    return _teleop_summary(sums, n_win, n_all, n_slip, finite, ports,
+                           (step_grip, step_hand, pc_final))

@@ -96,25 +96,9 @@ _LINKS = (  # name, pos, orientation attribute, joint range, damping, mass (the 
 )
 
 
-def scene_xml(obj: ObjectSpec, dt: float, object_at: tuple[float, float, float] | None = None,
-              support: bool = True) -> str:
-    """The scene's MJCF. ``object_at``: the block's centre [m, world] (default: between the
-    fingers at ``HOME``); ``support``: a table under it."""
-    meshes = franka_assets()
-    cx, cy, cz = object_at if object_at is not None else HOME
-    n = max(2, int(obj.count))
-    r = 0.001  # the vertices' radius: the grid's outer faces lie r beyond its outer vertices
-    sx, sy, sz = ((obj.depth - 2 * r) / (n - 1), (obj.width - 2 * r) / (n - 1),
-                  (obj.height - 2 * r) / (n - 1))
-    assets = "\n".join(
-        f'    <mesh name="{m}_viz" file="{meshes / "visual" / (m + ".stl")}"/>'
-        for m in ("link0", "link1", "link2", "link3", "link4", "link5", "link6", "link7", "hand",
-                  "finger"))
-    chain = ""
-    for name, pos, orient, (lo, hi), damp, mass in _LINKS:
-        chain += (f'<body name="{name}" pos="{pos}" {orient}>'
-                  f'<joint name="{name}_joint" range="{lo} {hi}" damping="{damp}" armature="0.1"/>'
-                  f'<geom class="viz" mesh="{name}_viz" mass="{mass}"/>')
+def _hand_xml(obj: ObjectSpec) -> str:
+    """The Franka Hand's MJCF: its flange and end-effector sites, and two fingers on slides,
+    each with a pad of the object's friction."""
     px, py, pz = PAD_HALF
     pad = (f'<geom name="{{}}" type="box" size="{px} {py} {pz}" pos="0 {{}} 0.058" '
            f'friction="{obj.friction} 0.02 0.0001" rgba="0.25 0.25 0.25 1"/>')
@@ -135,6 +119,29 @@ def scene_xml(obj: ObjectSpec, dt: float, object_at: tuple[float, float, float] 
     {pad.format("pad_1", -py)}
   </body>
 </body>"""
+    return hand
+
+
+def scene_xml(obj: ObjectSpec, dt: float, object_at: tuple[float, float, float] | None = None,
+              support: bool = True) -> str:
+    """The scene's MJCF. ``object_at``: the block's centre [m, world] (default: between the
+    fingers at ``HOME``); ``support``: a table under it."""
+    meshes = franka_assets()
+    cx, cy, cz = object_at if object_at is not None else HOME
+    n = max(2, int(obj.count))
+    r = 0.001  # the vertices' radius: the grid's outer faces lie r beyond its outer vertices
+    sx, sy, sz = ((obj.depth - 2 * r) / (n - 1), (obj.width - 2 * r) / (n - 1),
+                  (obj.height - 2 * r) / (n - 1))
+    assets = "\n".join(
+        f'    <mesh name="{m}_viz" file="{meshes / "visual" / (m + ".stl")}"/>'
+        for m in ("link0", "link1", "link2", "link3", "link4", "link5", "link6", "link7", "hand",
+                  "finger"))
+    chain = ""
+    for name, pos, orient, (lo, hi), damp, mass in _LINKS:
+        chain += (f'<body name="{name}" pos="{pos}" {orient}>'
+                  f'<joint name="{name}_joint" range="{lo} {hi}" damping="{damp}" armature="0.1"/>'
+                  f'<geom class="viz" mesh="{name}_viz" mass="{mass}"/>')
+    hand = _hand_xml(obj)
     closing = "</body>" * len(_LINKS)
     table = (f'<geom name="support" type="box" size="0.15 0.15 0.02" '
              f'pos="{cx} {cy} {cz - 0.5 * obj.height - 0.02}" rgba="0.6 0.5 0.4 1"/>'

@@ -110,6 +110,52 @@ NO_PEER = 3
 """A side's exit status when its peer never appeared (no session was agreed)."""
 
 
+def _side_of(which: str, sc: Any, n: int, foxglove: int | None) -> tuple[Any, Any]:
+    """The live side (``robot`` or ``operator``) for ``n`` ticks of ``sc``, with its Foxglove
+    view on port ``foxglove`` (None: none) and, with ``ros2.publish``, its record on the bag's
+    topics (for RViz, PlotJuggler and Foxglove)."""
+    from mmtele.record import COLUMNS
+    from mmtele.runtime.sides import LiveOperatorSide, LiveRobotSide
+
+    view = None
+    if foxglove is not None:
+        from mmtele.runtime.liveview import OPERATOR_SCHEMA, ROBOT_SCHEMA, LiveView
+
+        view = (LiveView("/mmtele/operator", OPERATOR_SCHEMA, foxglove, tick=sc.dt)
+                if which == "operator" else
+                LiveView("/mmtele/robot", ROBOT_SCHEMA, foxglove, tick=sc.dt))
+        print(f"live view: ws://127.0.0.1:{view.port}", flush=True)
+    side = (LiveOperatorSide if which == "operator" else LiveRobotSide)(sc, n, view)
+    if sc.ros2.publish:
+        from mmtele.ros2.domain import participant
+        from mmtele.ros2.publisher import RecordPublisher
+
+        side.ros2 = RecordPublisher(participant(sc.ros2.domain_id, sc.ros2.interface),
+                                    which, tuple(COLUMNS), sc.ros2.rate, sc.dt)
+    return side, view
+
+
+def _process_summary(clock: Any, cpu0: float, on_cpus: dict[str, list[int]]) -> dict[str, Any]:
+    """What the side's process spent: its clock's figures, every thread's CPU time per tick
+    [us] over the whole run (the loop, Zenoh's, the sender), its peak resident memory [MB],
+    its CPUs, and when it started."""
+    return {"clock": clock.stats(),
+            "process_cpu_per_tick_us": (time.process_time() - cpu0) / max(clock.n, 1) * 1e6,
+            "peak_rss_MB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+            "cpus": on_cpus, "host_pauses_before_start": clock.pauses,
+            "started_unix_s": clock.started_unix}
+
+
+def _robot_side_report(out: Path, scenario: str, overrides: list[str], ran_s: float) -> None:
+    """The robot side's own report of its record; the run is on disk whatever happens here, so a
+    failure only says why there is no report."""
+    try:
+        robot_report(out / ROBOT_REPORT, out / "robot.parquet", scenario, overrides, ran_s)
+    except (MmteleError, OSError) as exc:
+        print(f"mmtele robot: no report: {' '.join(str(exc).split())}", file=sys.stderr,
+              flush=True)
+
+
 def run_side_process(which: str, scenario: str, overrides: list[str], duration: float,
                      net: Net, out: Path, start_at: float | None = None,
                      foxglove: int | None = None, cpus: list[int] | None = None,
@@ -122,7 +168,7 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
     from mmtele.analysis.timeseries import Journal, journal_to_parquet
     from mmtele.record import COLUMNS
     from mmtele.runtime.handshake import OperatorGuard, RobotGuard
-    from mmtele.runtime.sides import LiveOperatorSide, LiveRobotSide, run_side, warm_up
+    from mmtele.runtime.sides import run_side, warm_up
     from mmtele.runtime.transport import ZenohLink
     from mmtele.scenario import load_scenario
 
@@ -139,22 +185,7 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
     tagger = security.tagger(listen, connect, "robot side" if which == "robot" else "operator side")
     n = int(round(duration / sc.dt))
     warm_up(sc)  # load the compiled steps before the clock runs
-    view = None
-    if foxglove is not None:
-        from mmtele.runtime.liveview import OPERATOR_SCHEMA, ROBOT_SCHEMA, LiveView
-
-        view = (LiveView("/mmtele/operator", OPERATOR_SCHEMA, foxglove, tick=sc.dt)
-                if which == "operator" else
-                LiveView("/mmtele/robot", ROBOT_SCHEMA, foxglove, tick=sc.dt))
-        print(f"live view: ws://127.0.0.1:{view.port}", flush=True)
-    side = (LiveOperatorSide if which == "operator" else LiveRobotSide)(sc, n, view)
-    if sc.ros2.publish:  # the record on the bag's topics, for RViz, PlotJuggler and Foxglove
-        from mmtele.ros2.domain import participant
-        from mmtele.ros2.publisher import RecordPublisher
-
-        side.ros2 = RecordPublisher(participant(sc.ros2.domain_id, sc.ros2.interface),
-                                    "operator" if which == "operator" else "robot",
-                                    tuple(COLUMNS), sc.ros2.rate, sc.dt)
+    side, view = _side_of(which, sc, n, foxglove)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -188,27 +219,13 @@ def run_side_process(which: str, scenario: str, overrides: list[str], duration: 
         if view is not None:
             view.close()
     journal_to_parquet(out / f"{name}.rows", out / f"{name}.parquet")
-    # every thread of the process (the loop, Zenoh's, the sender), per tick, for the whole run
-    process_cpu = (time.process_time() - cpu0) / max(clock.n, 1) * 1e6
     _write_json(out / f"{name}.json", {**side.summary(),
                                        "link": {**guard.summary(), **link.summary()},
-                                       "clock": clock.stats(),
-                                       "process_cpu_per_tick_us": process_cpu,
-                                       # this process's peak resident memory [MB]
-                                       "peak_rss_MB": resource.getrusage(
-                                           resource.RUSAGE_SELF).ru_maxrss / 1024.0,
-                                       "cpus": on_cpus,
-                                       "host_pauses_before_start": clock.pauses,
+                                       **_process_summary(clock, cpu0, on_cpus),
                                        "scenario": sc.name, "prefix": prefix,
-                                       "listen": listen, "connect": connect,
-                                       "started_unix_s": clock.started_unix})
+                                       "listen": listen, "connect": connect})
     if report and which == "robot" and guard.sessions and clock.n >= 2:
-        try:
-            robot_report(out / ROBOT_REPORT, out / f"{name}.parquet", scenario, overrides,
-                         clock.n * sc.dt)
-        except (MmteleError, OSError) as exc:  # the run is on disk: say why it has no report
-            print(f"mmtele {name}: no report: {' '.join(str(exc).split())}", file=sys.stderr,
-                  flush=True)
+        _robot_side_report(out, scenario, overrides, clock.n * sc.dt)
     if guard.sessions == 0:
         peer = "robot" if which == "operator" else "operator"
         why = (guard.refusal() if isinstance(guard, OperatorGuard)
@@ -351,6 +368,50 @@ def _cpu_plan(pin: bool) -> dict[str, list[str]]:
             "relay": ["--cpu", first]}
 
 
+def _claim_folder(out: Path, sc: Any, force: bool, two_hosts: bool) -> Any:
+    """The teleop run's folder (:func:`mmtele.runfolder.claim`: one run's, or refused), with
+    every file the run may write in its manifest."""
+    from mmtele.runfolder import claim
+
+    folder = claim(out, "teleop", sc.name, sc.seed, force)
+    if two_hosts:
+        folder.add("tls/")
+    folder.add("link.key", "relay.log", "relay.json", "robot.log", "operator.log", "bag/",
+               *(f"{w}.{ext}" for w in ("robot", "operator") for ext in
+                 ("rows", "rows.json", "parquet", "json")),
+               "timeseries.parquet", "scenario.yaml", "metrics.json", "report.html",
+               "inertial_force_x.png",
+               "inertial_force_y.png", "inertial_force_z.png", "flexible_force.png",
+               "parameters.png", "spectra.png", "rendered.png")
+    folder.write()
+    return folder
+
+
+def _refuse_a_failed_process(names: list[str], procs: list[subprocess.Popen[bytes]],
+                             folder: Any, out: Path) -> None:
+    """Each process that exited neither cleanly nor on the relay's SIGTERM, in one error with
+    the last line of its log; the folder marked incomplete first."""
+    failed = [(name, p.returncode) for name, p in zip(names, procs, strict=False)
+              if p.returncode not in (0, -signal.SIGTERM)]
+    if failed:
+        folder.finish("incomplete")
+        said = "; ".join(f"{name} exited {code}: {_last_line(out / f'{name}.log')}"
+                         for name, code in failed)
+        raise MmteleError(f"{said} (logs in {str(out)!r})")
+
+
+def _side_links(relayed: bool, endpoint: str,
+                side_connect: dict[str, list[str]]) -> dict[str, tuple[str, list[str]]]:
+    """Each side's key prefix and its link's options: through the relay, each connects to it
+    under a prefix of its own; without it, the robot side listens and the operator side
+    connects on ``endpoint``."""
+    if relayed:
+        return {"robot": ("mmtele/robot", side_connect["robot"]),
+                "operator": ("mmtele/op", side_connect["operator"])}
+    return {"robot": ("mmtele", ["--listen", endpoint]),
+            "operator": ("mmtele", ["--connect", endpoint])}
+
+
 def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | None,
            out: Path, report: bool = True, foxglove: int | None = None,
            pin: bool = True, force: bool = False, hosts: Any = None) -> dict[str, Any]:
@@ -361,7 +422,6 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
     (:class:`~mmtele.runtime.netns.Hosts`, entered) each process runs in its own network
     namespace and they talk through the relay over the veth pairs, with mutual TLS on
     certificates made for the run (``tls/`` in the folder) besides the key."""
-    from mmtele.runfolder import claim
     from mmtele.runtime.sides import warm_up
     from mmtele.scenario import load_scenario
 
@@ -370,17 +430,7 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
     refuse_object_changes(sc)
     if hosts is not None and rtt is None:
         raise MmteleError("the two-host run goes through the relay: give a round trip (--rtt)")
-    folder = claim(out, "teleop", sc.name, sc.seed, force)  # one run's folder, or refused
-    if hosts is not None:
-        folder.add("tls/")
-    folder.add("link.key", "relay.log", "relay.json", "robot.log", "operator.log", "bag/",
-               *(f"{w}.{ext}" for w in ("robot", "operator") for ext in
-                 ("rows", "rows.json", "parquet", "json")),
-               "timeseries.parquet", "scenario.yaml", "metrics.json", "report.html",
-               "inertial_force_x.png",
-               "inertial_force_y.png", "inertial_force_z.png", "flexible_force.png",
-               "parameters.png", "spectra.png", "rendered.png")
-    folder.write()
+    folder = _claim_folder(out, sc, force, hosts is not None)
     warm_up(sc)  # compile once here, not in each process
     port = _free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
@@ -392,22 +442,15 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
     common = ["--duration", str(duration), "--out", str(out)] + sum(
         (["--set", o] for o in overrides), [])
     procs: list[subprocess.Popen[bytes]] = []
-    out.mkdir(parents=True, exist_ok=True)
     logs = {}
     try:
         if rtt is not None:
             logs["relay"] = (out / "relay.log").open("wb")
-            link = f"{{delay: {rtt / 2.0} s}}"
-            procs.append(subprocess.Popen(wrap["relay"] + exe + [
-                "relay", "--prefix", "mmtele", *relay_listen, "--duration",
-                str(duration + 30.0), "--link", link, "--out", str(out), "--key-file", str(key),
-                *tls["relay"], *cpu["relay"]], stdout=logs["relay"], stderr=subprocess.STDOUT))
-            prefixes = ("mmtele/robot", "mmtele/op")
-            robot_net, conn = side_connect["robot"], side_connect["operator"]
-        else:
-            robot_net = ["--listen", endpoint]
-            conn = ["--connect", endpoint]
-            prefixes = ("mmtele", "mmtele")
+            args = ["relay", "--prefix", "mmtele", *relay_listen, "--duration",
+                    str(duration + 30.0), "--link", f"{{delay: {rtt / 2.0} s}}", "--out",
+                    str(out), "--key-file", str(key), *tls["relay"], *cpu["relay"]]
+            procs.append(subprocess.Popen(wrap["relay"] + exe + args, stdout=logs["relay"],
+                                          stderr=subprocess.STDOUT))
         # both clocks start together, after their warm-up: a side takes 6-8 s to import, load
         # its compiled code and open its link when three processes start at once on two cores,
         # and about 2 s more in a namespace of its own over TLS (measured by the time its first
@@ -416,21 +459,16 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
         start_at = time.time() + lead
         relay = f"the relay ({1e3 * rtt:g} ms round trip), " if rtt else ""
         say(f"started the robot side, {relay}the operator side: their clocks start in "
-            f"{lead:g} s and "
-            f"run {duration:g} s; the "
-            f"comparison and the report follow (logs in {out})")
-        for which, prefix, net in (("robot", prefixes[0], robot_net),
-                                   ("operator", prefixes[1], conn)):
+            f"{lead:g} s and run {duration:g} s; the comparison and the report follow (logs "
+            f"in {out})")
+        for which, (prefix, net) in _side_links(rtt is not None, endpoint, side_connect).items():
             if foxglove is not None:  # the operator side on the port given, the robot side next
                 net = [*net, "--foxglove", str(foxglove + (1 if which == "robot" else 0))]
             logs[which] = (out / f"{which}.log").open("wb")
-            procs.append(subprocess.Popen(wrap[which] + exe
-                                          + [which, scenario, "--prefix", prefix] + net
-                                          + common + ["--start-at", repr(start_at),
-                                                      "--key-file", str(key)]
-                                          + (["--no-report"] if which == "robot" else [])
-                                          + tls[which] + cpu[which],
-                                          stdout=logs[which],
+            args = [which, scenario, "--prefix", prefix, *net, *common, "--start-at",
+                    repr(start_at), "--key-file", str(key),
+                    *(["--no-report"] if which == "robot" else []), *tls[which], *cpu[which]]
+            procs.append(subprocess.Popen(wrap[which] + exe + args, stdout=logs[which],
                                           stderr=subprocess.STDOUT))
         sides = dict(zip(("robot", "operator"), procs[-2:], strict=True))
         stalled = wait_by_progress(sides, {n: out / f"{n}.rows" for n in sides}, lead)
@@ -447,13 +485,7 @@ def teleop(scenario: str, overrides: list[str], duration: float, rtt: float | No
             f.close()
     names = (["relay"] if rtt is not None else []) + ["robot", "operator"]
     say("the sides are done: comparing with an in-process run and writing the report")
-    failed = [(name, p.returncode) for name, p in zip(names, procs, strict=False)
-              if p.returncode not in (0, -signal.SIGTERM)]
-    if failed:
-        folder.finish("incomplete")
-        said = "; ".join(f"{name} exited {code}: {_last_line(out / f'{name}.log')}"
-                         for name, code in failed)
-        raise MmteleError(f"{said} (logs in {str(out)!r})")
+    _refuse_a_failed_process(names, procs, folder, out)
     summary = summarise(out, scenario, overrides, rtt, report)
     if hosts is not None:  # the kernel's counters: the traffic crossed the pairs
         summary["veth_bytes"] = {role: hosts.link_bytes(role) for role in ("operator", "robot")}

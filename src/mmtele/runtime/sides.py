@@ -85,6 +85,7 @@ from mmtele.runtime.ticks import (
     ST_N_DETECTED,
     ST_N_RECOVERED,
     ST_N_ZERO,
+    ST_NO_SESSION,
     ST_SENT,
     ST_T_START,
     Clock,
@@ -308,6 +309,7 @@ class LiveOperatorSide(_Side):
         extra = {} if self.backend is None else {"backend": self.backend.summary()}
         return {**extra, "side": "operator", "session": self.session,
                 "commands_sent": self.sent,
+                "ticks_without_session": int(self.st[ST_NO_SESSION]),
                 "params_accepted": self.rx.accepted, "params_rejected": self.rx.rejected,
                 "render_slewed": {"finger": int(self.side.slewed[0]),
                                   "hand": int(self.side.slewed[1])},

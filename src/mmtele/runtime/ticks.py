@@ -92,7 +92,8 @@ ST_N_DETECTED = 7  # operator: link losses detected
 ST_N_ZERO = 8  # operator: of those, faded to zero (or back before zero)
 ST_N_RECOVERED = 9  # operator: link recoveries
 ST_GAIN = 10  # operator: the fade gain of the last tick
-ST_SIZE = 11
+ST_NO_SESSION = 11  # operator: ticks run before a session was agreed (no command sent)
+ST_SIZE = 12
 
 # operator: one row per link loss: detected [s], force zero [s] (NaN: back first), recovered [s],
 # detected [tick], force zero [tick] (-1: back first)
@@ -245,6 +246,7 @@ def operator_tick_finish(k: int, now: float, wr: Wire, ev: F, op: OperatorSide, 
     record_sequences(rec, r, wr.tx[CommandPacket.SEQ], math.nan, math.nan,
                      op.params[ParamPacket.SEQ] if have else math.nan)
     if wr.sess[0] == 0:  # no session yet: nothing the robot side would take
+        st[ST_NO_SESSION] += 1.0
         return 0
     st[ST_SENT] += 1.0
     return encode_into(KIND_COMMAND, wr.sess[0], wr.tx, wr.out)

@@ -236,6 +236,34 @@ def estimator_counters(rs: RobotSide) -> dict[str, Any]:
     }
 
 
+def _robot_control(sc: Scenario) -> RobotControl:
+    """The robot side's control: its controller, the architecture's robot end, the held
+    command, the reference limiter and the reflexes."""
+    h = sc.dt
+    held = np.zeros(CommandPacket.N_FIELDS)
+    held[CommandPacket.SEQ] = -1
+    held[CommandPacket.P:CommandPacket.P + 3] = sc.robot.start_position
+    held[CommandPacket.W] = sc.operator.hold_width
+    p0 = np.array(sc.robot.start_position)
+    arch = ARCHITECTURES[sc.operator_side.architecture]
+    sf = sc.safety
+    ref = np.zeros(REF_N)
+    ref[REF_P:REF_P + 3] = p0
+    return RobotControl(ctrl=controller_params(sc), arch=arch, ap=arch_params(sc),
+                           end=robot_end_init(p0, sc.operator.hold_width), h=h, held=held,
+                           target=np.zeros(6), cmd=np.zeros(N_RCMD),
+                           lim=LimiterParams(v_max=sf.speed_max, a_max=sf.acceleration_max,
+                                             a_stop=sf.stop_deceleration,
+                                             omega=2.0 * math.pi * sf.limiter_bandwidth),
+                           ref=ref,
+                           rp=ReflexParams(finger_max=sf.finger_force_max,
+                                           wrist_max=sf.wrist_force_max,
+                                           width_max=sf.width_max, timeout=sc.link_timeout,
+                                           grip_margin=sf.grip_margin,
+                                           grip_rule=1 if sf.grip_on_fade == "hold" else 0),
+                           safe=safety_state())
+
+
 def build_robot_side(sc: Scenario) -> RobotSide:
     """The robot side: its controller, input gate, filters, estimators and send policy."""
     h = sc.dt
@@ -302,28 +330,7 @@ def build_robot_side(sc: Scenario) -> RobotSide:
         accel_gate=ie.accel_gate, shift_compensation=SHIFT_METHODS[fe.shift_compensation_used],
     )
     ch = sc.channel
-    held = np.zeros(CommandPacket.N_FIELDS)
-    held[CommandPacket.SEQ] = -1
-    held[CommandPacket.P:CommandPacket.P + 3] = sc.robot.start_position
-    held[CommandPacket.W] = sc.operator.hold_width
-    p0 = np.array(sc.robot.start_position)
-    arch = ARCHITECTURES[sc.operator_side.architecture]
-    sf = sc.safety
-    ref = np.zeros(REF_N)
-    ref[REF_P:REF_P + 3] = p0
-    control = RobotControl(ctrl=controller_params(sc), arch=arch, ap=arch_params(sc),
-                           end=robot_end_init(p0, sc.operator.hold_width), h=h, held=held,
-                           target=np.zeros(6), cmd=np.zeros(N_RCMD),
-                           lim=LimiterParams(v_max=sf.speed_max, a_max=sf.acceleration_max,
-                                             a_stop=sf.stop_deceleration,
-                                             omega=2.0 * math.pi * sf.limiter_bandwidth),
-                           ref=ref,
-                           rp=ReflexParams(finger_max=sf.finger_force_max,
-                                           wrist_max=sf.wrist_force_max,
-                                           width_max=sf.width_max, timeout=sc.link_timeout,
-                                           grip_margin=sf.grip_margin,
-                                           grip_rule=1 if sf.grip_on_fade == "hold" else 0),
-                           safe=safety_state())
+    control = _robot_control(sc)
     send = RobotSend(pol=SendPolicy(period=_packet_period(sc), deadband=ch.deadband or 0.0,
                                     keepalive=max(1, sc.ticks(ch.keepalive))),
                      tx=send_state(), watched=np.zeros(N_WATCHED),

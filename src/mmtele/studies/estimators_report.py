@@ -157,10 +157,9 @@ def _noise_figure(path: Path, cases: dict[str, Any]) -> None:
     plt.close(fig)
 
 
-def write_study_report(out_dir: Path, results: dict[str, Any],
-                       traces: dict[str, dict[str, Any]]) -> Path:
-    """Figures and ``report.html`` of the study."""
-    cases = results["cases"]
+def _study_figures(out_dir: Path, cases: dict[str, Any],
+                   traces: dict[str, dict[str, Any]]) -> list[str]:
+    """The study's figures, drawn for the cases it ran; their file names."""
     truth = {"n": 1.5, "m": 0.305}
     figs = []
     if "grip squeezed" in traces:
@@ -180,7 +179,11 @@ def write_study_report(out_dir: Path, results: dict[str, Any],
     if all(c in cases for c in ("noise x0.5", "noise x2", "noise x4")):
         _noise_figure(out_dir / "noise_sweep.png", cases)
         figs.append("noise_sweep.png")
+    return figs
 
+
+def _case_rows(cases: dict[str, Any]) -> list[str]:
+    """The cases table: one row per case and method."""
     rows = []
     for label, methods in cases.items():
         for name, v in methods.items():
@@ -202,8 +205,13 @@ def write_study_report(out_dir: Path, results: dict[str, Any],
                 f"<td>{_fmt(il.get('fast'))} / {_fmt(il.get('slow'))}</td>"
                 f"<td>{_fmt(im.get('fast'))} / {_fmt(im.get('slow'))}</td>"
                 f"<td>{_fmt(v['mass_convergence_1pct_s'], 2)}</td></tr>")
+    return rows
+
+
+def _efficiency_rows(efficiency: dict[str, Any]) -> list[str]:
+    """Each method's spread against the Cramer-Rao bound."""
     eff_rows = []
-    for name, res in results["efficiency"].items():
+    for name, res in efficiency.items():
         if name == "bound_notes":
             continue
         for p, e in res.items():
@@ -216,17 +224,28 @@ def write_study_report(out_dir: Path, results: dict[str, Any],
                     if math.isfinite(e["efficiency"]) else
                     f"not estimated ({e['seeds']} seeds, fewer than {e['min_seeds']})")
                 + "</td></tr>")
+    return eff_rows
+
+
+def _reference_rows(references: dict[str, Any]) -> list[str]:
+    """Each outside implementation's distance from batch least squares."""
     ref_rows = []
+
     def ref_cell(e: dict[str, Any], impl: str) -> str:
         diff = _fmt(e.get(f"{impl}_max_rel_diff"), 2)
         secs = e.get(f"{impl}_s")
         return f"<td>{diff}{'' if secs is None else f' ({secs:.2f} s)'}</td>"
 
-    for name, e in results["references"].items():
+    for name, e in references.items():
         ref_rows.append(f"<tr><td>{html.escape(name)}</td>"
                         + "".join(ref_cell(e, impl) for impl in ("mmtele", "padasip",
                                                                  "statsmodels"))
                         + "</tr>")
+    return ref_rows
+
+
+def _bound_rows(cases: dict[str, Any]) -> list[str]:
+    """The slow band's wrist model error against its bounds."""
     bound_rows = []
     for c, ms in cases.items():
         for m, v in ms.items():
@@ -237,14 +256,12 @@ def write_study_report(out_dir: Path, results: dict[str, Any],
                 f"<td>{_fmt(v['inertial_model_error_pct'].get('slow'), 3)}</td>"
                 f"<td>{_fmt(v.get('inertial_model_error_bound_all_data_slow_pct'), 3)}</td>"
                 f"<td>{_fmt(v.get('inertial_model_error_bound_slow_pct'), 3)}</td></tr>")
-    imgs = "\n".join(f'<figure><img src="{f}" alt="{f}"><figcaption>{f}</figcaption></figure>'
-                     for f in figs)
-    th = results["thesis"]
-    mujoco = ""
-    if results.get("mujoco"):
-        from mmtele.studies.mujoco_cases import table_html
+    return bound_rows
 
-        mujoco = table_html(results["mujoco"])
+
+def _tables(results: dict[str, Any], eff_rows: list[str], bound_rows: list[str],
+            ref_rows: list[str]) -> tuple[str, str, str]:
+    """The efficiency, bound and reference sections, each with its note and table."""
     eff_html = _section(eff_rows, f"""<p>{results['seeds']} seeds of the squeezed grip, without
 forgetting; the bound uses the true inputs and the sensors' white noise, so it is a lower bound
 for estimators that see filtered, noisy inputs.</p>
@@ -268,6 +285,28 @@ grip.</p>
 <th>statsmodels RecursiveLS</th></tr>
 {''.join(ref_rows)}
 </table>""")
+    return eff_html, bound_html, ref_html
+
+
+def write_study_report(out_dir: Path, results: dict[str, Any],
+                       traces: dict[str, dict[str, Any]]) -> Path:
+    """Figures and ``report.html`` of the study."""
+    cases = results["cases"]
+    figs = _study_figures(out_dir, cases, traces)
+
+    rows = _case_rows(cases)
+    eff_rows = _efficiency_rows(results["efficiency"])
+    ref_rows = _reference_rows(results["references"])
+    bound_rows = _bound_rows(cases)
+    imgs = "\n".join(f'<figure><img src="{f}" alt="{f}"><figcaption>{f}</figcaption></figure>'
+                     for f in figs)
+    th = results["thesis"]
+    mujoco = ""
+    if results.get("mujoco"):
+        from mmtele.studies.mujoco_cases import table_html
+
+        mujoco = table_html(results["mujoco"])
+    eff_html, bound_html, ref_html = _tables(results, eff_rows, bound_rows, ref_rows)
     doc = f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>mmtele study: estimators</title>
 <style>{CSS}

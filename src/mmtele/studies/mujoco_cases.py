@@ -73,6 +73,39 @@ def _at(t: NDArray[np.float64], v: NDArray[np.float64], when: float) -> float:
     return float(v[max(i, 0)])
 
 
+def _width_figures(sc: Scenario, src: Any, rec: Record, ref: dict[str, Any],
+                   flags: NDArray[np.float64]) -> dict[str, Any]:
+    """With the width estimated: the reference with the width free, the estimate's final
+    error and deviation, and how honestly its deviation covers its error after the first
+    second of contact."""
+    out_w: dict[str, Any] = {}
+    t = rec("t")
+    from mmtele.analysis.reference_fit import fit_reference_with_width
+
+    free = fit_reference_with_width(src, sc.object.width, sc.dt, (5.0, T_SQUEEZE_END))
+    out_w["reference_w0_free"] = {p: free[p] for p in ("w0", "w0_se", "K", "n", "rms_N")}
+    out_w["reference_rms_N"] = ref["rms_N"]
+    w0 = rec("w0_hat")
+    err = w0 - sc.object.width
+    contact = rec("F1_true") > 0.5
+    out_w["w0_final_error_mm"] = float(1e3 * err[-1])
+    out_w["w0_final_std_mm"] = float(1e3 * rec("w0_std_hat")[-1])
+    w0_flagged = (np.nan_to_num(flags, nan=0.0).astype(int) >> 3) & 1 == 1
+    out_w["w0_flagged_share"] = float(np.mean(w0_flagged))
+    out_w["w0_flagged_uncovered_ticks"] = int(np.sum(
+        w0_flagged & (np.abs(err) > 2.0 * rec("w0_std_hat"))))
+    out_w["w0_below_grip_in_contact_ticks"] = int(np.sum(contact & (w0 < rec("w_true"))))
+    touched = np.flatnonzero(contact)
+    late = (t >= t[touched[0]] + 1.0) if touched.size else np.zeros(t.size, bool)
+    out_w["w0_worst_error_after_1s_mm"] = (float(1e3 * np.max(np.abs(err[late])))
+                                           if late.any() else math.nan)
+    std = rec("w0_std_hat")
+    out_w["w0_within_3sigma_share"] = (float(np.mean(np.abs(err[late]) <= 3.0 * std[late]))
+                                       if late.any() else math.nan)
+    out_w["predicted_zero_in_contact_ticks"] = int(np.sum(contact & (rec("F1_hat") <= 0.0)))
+    return out_w
+
+
 def case_figures(sc: Scenario, rec: Record, metrics: dict[str, Any]) -> dict[str, Any]:
     """One case's targets, measured; ``K``, ``B``, ``n`` against the reference fitted over the
     squeeze (the held grip after it determines none of them)."""
@@ -125,29 +158,7 @@ def case_figures(sc: Scenario, rec: Record, metrics: dict[str, Any]) -> dict[str
                                       / abs(np.median(rec(f"{p}_hat")[rest])))
                              for p in ("K", "B", "n")}
     if sc.estimation.flexible.refine_width:
-        from mmtele.analysis.reference_fit import fit_reference_with_width
-
-        free = fit_reference_with_width(src, sc.object.width, sc.dt, (5.0, T_SQUEEZE_END))
-        out["reference_w0_free"] = {p: free[p] for p in ("w0", "w0_se", "K", "n", "rms_N")}
-        out["reference_rms_N"] = ref["rms_N"]
-        w0 = rec("w0_hat")
-        err = w0 - sc.object.width
-        contact = rec("F1_true") > 0.5
-        out["w0_final_error_mm"] = float(1e3 * err[-1])
-        out["w0_final_std_mm"] = float(1e3 * rec("w0_std_hat")[-1])
-        w0_flagged = (np.nan_to_num(flags, nan=0.0).astype(int) >> 3) & 1 == 1
-        out["w0_flagged_share"] = float(np.mean(w0_flagged))
-        out["w0_flagged_uncovered_ticks"] = int(np.sum(
-            w0_flagged & (np.abs(err) > 2.0 * rec("w0_std_hat"))))
-        out["w0_below_grip_in_contact_ticks"] = int(np.sum(contact & (w0 < rec("w_true"))))
-        touched = np.flatnonzero(contact)
-        late = (t >= t[touched[0]] + 1.0) if touched.size else np.zeros(t.size, bool)
-        out["w0_worst_error_after_1s_mm"] = (float(1e3 * np.max(np.abs(err[late])))
-                                             if late.any() else math.nan)
-        std = rec("w0_std_hat")
-        out["w0_within_3sigma_share"] = (float(np.mean(np.abs(err[late]) <= 3.0 * std[late]))
-                                         if late.any() else math.nan)
-        out["predicted_zero_in_contact_ticks"] = int(np.sum(contact & (rec("F1_hat") <= 0.0)))
+        out.update(_width_figures(sc, src, rec, ref, flags))
     out["slip_fraction"] = metrics["tracking"]["slip_fraction"]
     counters = metrics.get("counters", {})
     out["lift_slide_mm"] = counters.get("lift_slide_mm")

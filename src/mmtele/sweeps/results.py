@@ -134,6 +134,37 @@ def _metric_label(m: str) -> str:
     return name.replace("_", " ")
 
 
+def _draw_group(ax: Any, g: list[dict[str, Any]], key: str, m: str, numeric: bool,
+                others: list[str], label: tuple[Any, ...]) -> None:
+    """One line of a sweep's figure: metric ``m`` over the runs ``g`` (one value of the other
+    keys, ``label``) along ``key``, the mean over seeds and its spread, minimum to maximum."""
+    xs = _axis(g, key)
+    order = sorted(set(xs), key=lambda v: (si_value(v) or 0.0) if not numeric
+                   else v)
+    mean, lo, hi = [], [], []
+    for x in order:
+        v = np.array([r[m] for r, xx in zip(g, xs, strict=True) if xx == x],
+                     dtype=float)
+        v = v[np.isfinite(v)]
+        mean.append(v.mean() if v.size else np.nan)
+        lo.append(v.min() if v.size else np.nan)
+        hi.append(v.max() if v.size else np.nan)
+    xpos = order if numeric else list(range(len(order)))
+    name = ", ".join(f"{o} = {_rounded(lv)}" for o, lv in zip(others, label,
+                                                               strict=True))
+    if numeric:  # a line and a band along a numeric axis
+        ax.plot(xpos, mean, marker="o", label=name or None)
+        ax.fill_between(xpos, lo, hi, alpha=0.2)
+    else:  # categories: a point and its spread each, nothing drawn between
+        m_arr, lo_arr, hi_arr = (np.asarray(a, dtype=float) for a in (mean, lo, hi))
+        ax.errorbar(xpos, m_arr, yerr=[m_arr - lo_arr, hi_arr - m_arr], fmt="o",
+                    capsize=3, label=name or None)
+    if numeric:
+        ax.set_xticks(order, [f"{x:.4g}" for x in order])
+    else:
+        ax.set_xticks(xpos, [_rounded(x) for x in order], rotation=20)
+
+
 def write_report(out: Path, runs: list[Run], rows: list[dict[str, Any]]) -> None:
     """``report.html``: per group of swept keys (zipped keys as one axis) and metric, the mean
     over seeds and the spread, one line per value of the other keys; in the style sheet of every
@@ -173,31 +204,7 @@ def write_report(out: Path, runs: list[Run], rows: list[dict[str, Any]]) -> None
             for r in ok:
                 groups.setdefault(tuple(r.get(f"sweep.{o}") for o in others), []).append(r)
             for label, g in groups.items():
-                xs = _axis(g, key)
-                order = sorted(set(xs), key=lambda v: (si_value(v) or 0.0) if not numeric
-                               else v)
-                mean, lo, hi = [], [], []
-                for x in order:
-                    v = np.array([r[m] for r, xx in zip(g, xs, strict=True) if xx == x],
-                                 dtype=float)
-                    v = v[np.isfinite(v)]
-                    mean.append(v.mean() if v.size else np.nan)
-                    lo.append(v.min() if v.size else np.nan)
-                    hi.append(v.max() if v.size else np.nan)
-                xpos = order if numeric else list(range(len(order)))
-                name = ", ".join(f"{o} = {_rounded(lv)}" for o, lv in zip(others, label,
-                                                                           strict=True))
-                if numeric:  # a line and a band along a numeric axis
-                    ax.plot(xpos, mean, marker="o", label=name or None)
-                    ax.fill_between(xpos, lo, hi, alpha=0.2)
-                else:  # categories: a point and its spread each, nothing drawn between
-                    m_arr, lo_arr, hi_arr = (np.asarray(a, dtype=float) for a in (mean, lo, hi))
-                    ax.errorbar(xpos, m_arr, yerr=[m_arr - lo_arr, hi_arr - m_arr], fmt="o",
-                                capsize=3, label=name or None)
-                if numeric:
-                    ax.set_xticks(order, [f"{x:.4g}" for x in order])
-                else:
-                    ax.set_xticks(xpos, [_rounded(x) for x in order], rotation=20)
+                _draw_group(ax, g, key, m, numeric, others, label)
             ax.set_xlabel(xlabel)
             ax.set_ylabel(_metric_label(m))
             ax.grid(alpha=0.3)
