@@ -258,7 +258,7 @@ def test_every_error_the_package_defines_reaches_the_user_as_one_line(
     assert {"ScenarioError", "LogFileError", "BagError", "RunFolderError", "BackendError",
             "PacketError", "MissingExtraError", "KeyFileError"} <= set(classes)
     for name, cls in classes.items():
-        def fail(_args: object, cls: type = cls) -> int:
+        def fail(_args: object, cls: type = cls, name: str = name) -> int:
             if name == "WireError":  # a frame's: the receiver's reason, then what it saw
                 raise cls("a message", "over\n   two lines")
             raise cls("a message over\n   two lines")

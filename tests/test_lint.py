@@ -64,3 +64,22 @@ def test_the_architecture_page_gives_the_contracts_layers() -> None:
     got = [sorted(re.findall(r"`([a-z_0-9]+)`", mods)) for _, mods in rows]
     assert [int(n) for n, _ in rows] == list(range(len(layers), 0, -1))
     assert got == want
+
+
+def test_master_and_slave_are_only_the_old_names_aliases() -> None:
+    """The rename to robot/operator is whole: the old words appear only where an old name is
+    still accepted (the scenario keys', the columns' and the CLI's alias tables)."""
+    import re
+
+    allowed = {"scenario/loading.py", "record.py", "cli.py", "extras.py"}
+    found = []
+    for path in sorted((REPO / "src" / "mmtele").rglob("*")):
+        if path.suffix not in (".py", ".yaml") or "__pycache__" in path.parts:
+            continue
+        rel = path.relative_to(REPO / "src" / "mmtele").as_posix()
+        for i, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
+            if re.search(r"master|slave", line, flags=re.I) and (
+                    rel not in allowed or not re.search(r"alias|rename|_master\b", line,
+                                                        flags=re.I)):
+                found.append(f"{rel}:{i}: {line.strip()}")
+    assert found == []

@@ -1,8 +1,9 @@
 """The backend registry is the one place a backend's name means something: its names are the
 scenario schema's, nothing else in the package compares a backend's name, and a new backend
 needs only its own module and its row (here a recorded-data robot backend, defined in this file
-and registered for the test, plays a run's measurements back through the live robot side, which
-estimates from them what an offline replay of the same samples does)."""
+and registered for the test like the shipped ``playback`` one, plays a run's measurements back
+through the live robot side, which estimates from them what an offline replay of the same
+samples does)."""
 
 from __future__ import annotations
 
@@ -40,7 +41,7 @@ def test_nothing_else_compares_a_backends_name() -> None:
     literal = re.compile(rf"""(==|!=)\s*["']({names})["']|["']({names})["']\s*(==|!=)""")
     found = []
     for path in SRC.rglob("*.py"):
-        if path.name in ("registry.py", "scenario.py"):
+        if path.relative_to(SRC).as_posix() in ("backends/registry.py", "scenario/schema.py"):
             continue
         for i, line in enumerate(path.read_text().splitlines(), start=1):
             if attribute.search(line) or ("backend" in line and literal.search(line)):
@@ -97,12 +98,12 @@ def test_a_new_backend_takes_its_module_and_its_row(monkeypatch: pytest.MonkeyPa
 
     sc = load_scenario("paper-squeeze", ["duration=2"])
     RECORDED["run"] = build(sc).run().record
-    monkeypatch.setitem(ROBOTS, "playback", RobotKind(
-        "playback", "a recorded run's measurements", live=f"{__name__}:playback_robot",
+    monkeypatch.setitem(ROBOTS, "recorded", RobotKind(
+        "recorded", "a recorded run's measurements", live=f"{__name__}:playback_robot",
         simulated=False))
     # the schema's third file is not edited here: the scenario is copied past its validation
-    live = sc.model_copy(update={"robot": sc.robot.model_copy(update={"backend": "playback"})})
-    assert robot_kind(live).name == "playback"
+    live = sc.model_copy(update={"robot": sc.robot.model_copy(update={"backend": "recorded"})})
+    assert robot_kind(live).name == "recorded"
     warm_up(live)
     side = LiveRobotSide(live, sc.n_ticks)
     run_side(side, None, sc.n_ticks)

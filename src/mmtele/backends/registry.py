@@ -66,6 +66,10 @@ class RobotKind(_Kind):
     (``--view``)."""
     before_import: str | None = None
     """``module:function()`` to call before the engine is imported (its rendering backend)."""
+    reference: str | None = None
+    """``module:function(sc, n)``: the last record row a live run of ``n`` ticks on this robot is
+    judged against, where that is not a simulation of it (a recording's offline replay); None:
+    the simulation (``simulated``), or no reference (hardware)."""
 
 
 @dataclass(frozen=True)
@@ -87,6 +91,9 @@ ROBOTS: dict[str, RobotKind] = {k.name: k for k in (
               before_import="mmtele.backends.mujoco_frames:choose_gl"),
     RobotKind("franka", "a Franka robot through libfranka (or its stand-in, franky-sim)",
               extra="franka", live="mmtele.backends.franka:live_robot", simulated=False),
+    RobotKind("playback", "a recorded run's measurements, played back tick by tick "
+              "(robot.playback.file)", live="mmtele.backends.playback:live_robot",
+              simulated=False, reference="mmtele.replay.replayer:offline_last"),
 )}
 
 DEVICES: dict[str, DeviceKind] = {k.name: k for k in (

@@ -9,37 +9,18 @@ there. A bag recorded by this project replays to the bit (``tests/test_bag.py``)
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from mmtele.bag.messages import BagError
+from mmtele.backends.playback import measured_from_record
 from mmtele.record import N_COLUMNS, Col
 from mmtele.robot.processing import robot_side_tick
 from mmtele.robot.side import RobotSide
-from mmtele.seam import N_SENSOR, S_F1, S_F_WRIST, S_P, S_V, S_W
 from mmtele.simulation.recorders import record_robot_side
-
-
-def measured_from_record(record: NDArray[np.float64], columns: Sequence[str]
-                         ) -> NDArray[np.float64]:
-    """The robot side's inputs from a run's time series (its ``*_meas`` columns)."""
-    index = {c: i for i, c in enumerate(columns)}
-    names = {S_F1: "F1_meas", S_W: "w_meas"}
-    for i, ax in enumerate("xyz"):
-        names[S_P + i] = f"p_ee_{ax}_meas"
-        names[S_V + i] = f"v_ee_{ax}_meas"
-        names[S_F_WRIST + i] = f"f_wrist_{ax}_meas"
-    missing = [n for n in names.values() if n not in index]
-    if missing:
-        raise BagError(f"time series lacks the measured columns {', '.join(missing)}")
-    y = np.empty((record.shape[0], N_SENSOR))
-    for ch, name in names.items():
-        y[:, ch] = record[:, index[name]]
-    return y
 
 
 @njit(cache=True)
@@ -100,4 +81,14 @@ def replay(y: NDArray[np.float64], sc: Any, counters: dict[str, Any] | None = No
     return rec
 
 
-__all__ = ["Replayer", "measured_from_record", "replay", "replay_ticks"]
+def offline_last(sc: Any, n: int) -> NDArray[np.float64]:
+    """The reference a live run on a recording (``robot.backend: playback``) is judged against:
+    the last record row of this replay of the recording's first ``n`` ticks, under the same
+    scenario (the registry's ``reference``)."""
+    from mmtele.backends.playback import read_recording
+
+    _, y = read_recording(Path(sc.robot.playback.file), sc.dt)
+    return replay(y[:n], sc)[-1]
+
+
+__all__ = ["Replayer", "measured_from_record", "offline_last", "replay", "replay_ticks"]

@@ -539,14 +539,19 @@ def wait_by_progress(procs: dict[str, subprocess.Popen[bytes]], journals: dict[s
     return stopped
 
 
-def _in_process_last(sc: Any, n: int) -> np.ndarray:
+def _in_process_last(sc: Any, n: int) -> np.ndarray | None:
     """The last record row of ``sc`` run in one process for ``n`` ticks, on the robot's own
-    engine (NaN if it made none)."""
+    engine (NaN if it made none); for a robot that is not simulated, its registry's reference
+    (a recording's offline replay), or None (hardware: nothing to compare with)."""
     from mmtele.record import COLUMNS
     from mmtele.simulation import build
 
     last: list[np.ndarray] = []
     kind = robot_kind(sc)
+    if kind.reference is not None:
+        return np.asarray(load(kind.reference)(sc, n))
+    if not kind.simulated:
+        return None
     if kind.simulation is not None:
         load(kind.simulation)(sc).general.run_streaming(sink=lambda blk: last.append(blk[-1]))
     else:
@@ -596,7 +601,7 @@ def summarise(out: Path, scenario: str, overrides: list[str], rtt: float | None,
     # made longer than the scenario's own)
     sc = sc.model_copy(update={"duration": n * sc.dt})
     last = _in_process_last(sc, n)
-    estimates = compare_estimates(merged.last(cols), last)
+    estimates = {} if last is None else compare_estimates(merged.last(cols), last)
     start_skew = sides["operator"]["started_unix_s"] - sides["robot"]["started_unix_s"]
     summary = {"duration_s": n * 1e-3, "rtt_s": rtt, "sides": sides,
                "start_skew_s": start_skew, "estimates": estimates,

@@ -5,6 +5,7 @@ them), :mod:`~mmtele.scenario.loading` reads files, merges bases, applies overri
 keys' aliases, and :mod:`~mmtele.scenario.physics` what a scenario implies about the plant. The
 names below are the package's whole public face."""
 
+from mmtele.errors import ScenarioError
 from mmtele.scenario.loading import (
     KEY_ALIASES,
     MAX_YAML_DEPTH,
@@ -42,6 +43,7 @@ from mmtele.scenario.schema import (
     OperatorScriptConfig,
     OperatorSideConfig,
     OutageConfig,
+    PlaybackConfig,
     RobotConfig,
     Ros2Config,
     SafetyConfig,
@@ -80,9 +82,11 @@ __all__ = [
     "OperatorScriptConfig",
     "OperatorSideConfig",
     "OutageConfig",
+    "PlaybackConfig",
     "RobotConfig",
     "Ros2Config",
     "SafetyConfig",
+    "ScenarioError",
     "ScalarSensorConfig",
     "Scenario",
     "SensorsConfig",

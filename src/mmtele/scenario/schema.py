@@ -132,6 +132,15 @@ class FrankaConfig(_Strict):
         return self
 
 
+class PlaybackConfig(_Strict):
+    """``robot.backend: playback`` (:mod:`mmtele.backends.playback`): the recording whose
+    measurements the live robot side takes tick by tick, a Parquet time series (a run folder's
+    ``timeseries.parquet``, a live robot side's ``robot.parquet``) or a run folder."""
+
+    file: str | None = Field(None, min_length=1, max_length=4096,
+                             description="the recording to play back")
+
+
 class RobotConfig(_Strict):
     """A Cartesian end effector under a passive PD tracking controller. 3 kg of apparent mass and
     1500 N/m are typical of a Franka Panda in Cartesian impedance control; ``kd`` defaults to
@@ -142,11 +151,13 @@ class RobotConfig(_Strict):
     kd: float | None = Field(None, ge=0.0, le=1e5, description="[N s/m]; None: critical")
     start_position: tuple[Length, Length, Length] = (0.45, 0.0, 0.35)
     gripper: GripperConfig = GripperConfig()
-    backend: Literal["sim", "mujoco", "franka"] = Field(
+    backend: Literal["sim", "mujoco", "franka", "playback"] = Field(
         "sim", description="the robot the robot side runs against: mmtele's simulated plant "
         "(sim), a Franka Panda with its hand and a flexcomp object in MuJoCo (mujoco, the "
-        "mujoco extra), or a Franka robot through libfranka (franka, the franka extra)")
+        "mujoco extra), a Franka robot through libfranka (franka, the franka extra), or a "
+        "recording played back (playback, robot.playback.file)")
     franka: FrankaConfig = FrankaConfig()
+    playback: PlaybackConfig = PlaybackConfig()
 
     @property
     def kd_value(self) -> float:
