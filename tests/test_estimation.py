@@ -7,11 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from mmtele.estimation import (
-    RecursiveLeastSquares,
-    ThesisFlexibleEstimator,
-    ThesisInertialEstimator,
-)
+from blocks import ThesisFlexibleEstimator, ThesisInertialEstimator
+from mmtele.estimation import RecursiveLeastSquares
 
 
 def test_rls_without_forgetting_equals_batch_least_squares() -> None:

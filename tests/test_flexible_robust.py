@@ -8,18 +8,17 @@ import math
 import numpy as np
 import pytest
 
+from blocks import onset_step, width_from_onset
 from mmtele.estimation.flexible_robust import (
     FLEX_DOUBLE_STAGE,
     FLEX_GAUSS_NEWTON,
     FLEX_KELVIN_VOIGT,
     WW_SIZE,
     flexible_states,
-    onset_step,
     robust_flexible_physical,
     robust_flexible_predict,
     robust_flexible_step,
     settled_flags,
-    width_from_onset,
 )
 from mmtele.estimation.info_rls import IRConfig
 from mmtele.models import hc_force, kv_force

@@ -6,7 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mmtele.estimation.info_rls import InformationRLS, ir_accumulate, ir_forget, ir_step
+from blocks import InformationRLS
+from mmtele.estimation.info_rls import ir_accumulate, ir_forget, ir_step
 
 
 def test_equals_batch_least_squares_without_forgetting() -> None:

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 from scipy import signal
 
+from blocks import Differentiator, LowPass
 from mmtele.errors import ScenarioError
-from mmtele.signals import Differentiator, LowPass, design_lowpass, sos_bank_init, sos_bank_step
+from mmtele.signals import design_lowpass, sos_bank_init, sos_bank_step
 
 
 @pytest.mark.parametrize("order", [1, 2, 3, 4, 7])

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from blocks import SensorBank
 from mmtele.physics.plant import Truth, X, plant_energy, plant_init, plant_measure, plant_step
-from mmtele.physics.sensors import SensorBank
 from mmtele.robot.controller import controller_step
 from mmtele.scenario import scenario_from_dict
 from mmtele.seam import N_RCMD, N_RMEAS

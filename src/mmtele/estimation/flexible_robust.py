@@ -477,25 +477,5 @@ def flexible_states(
     return st1, st2
 
 
-def width_from_onset(w_at_onset: float, F_threshold: float, K: float, n: float) -> float:
-    """Undeformed width [m] from the grip width at contact onset.
-
-    At the first tick where the finger force crosses ``F_threshold`` the penetration is
-    ``x_th = (F_th / K)^(1/n)``, so ``w0 = w + 2 x_th`` (each finger penetrates ``x_th``).
-    """
-    if not (K > 0.0 and n > 0.0 and F_threshold >= 0.0):
-        raise ValueError("need K > 0, n > 0 and F_threshold >= 0")
-    return w_at_onset + 2.0 * (F_threshold / K) ** (1.0 / n)
 
 
-@njit(cache=True)
-def onset_step(state: np.ndarray, w: float, F: float, F_threshold: float) -> bool:
-    """Watch for contact onset: ``state = [onset_seen, w_at_onset]``. Returns True on the tick
-    the finger force first rises through ``F_threshold`` while the gripper closes."""
-    if state[0] > 0.5 or not (math.isfinite(w) and math.isfinite(F)):
-        return False
-    if F >= F_threshold:
-        state[0] = 1.0
-        state[1] = w
-        return True
-    return False

@@ -31,7 +31,6 @@ from mmtele.estimation.info_rls import (
     ir_state,
 )
 from mmtele.estimation.rls import rls_scalar_update
-from mmtele.models.inertial import GRAVITY_W
 
 THESIS_M0 = 0.305
 
@@ -60,41 +59,6 @@ def thesis_inertial_step(
         counts[j, 0] += 1
 
 
-class ThesisInertialEstimator:
-    """Object form of :func:`thesis_inertial_step`.
-
-    Ports: inputs acceleration ``a_W`` [m/s^2] and wrist force ``F_W`` [N], shape (3,); output
-    the per-axis mass estimate ``m_hat`` [kg], shape (3,).
-    """
-
-    def __init__(
-        self,
-        m0: float = THESIS_M0,
-        P0: float = 1.0,
-        lam: float = 0.9998,
-        g_W: NDArray[np.float64] | None = None,
-    ) -> None:
-        self.m_hat = np.full(3, float(m0))
-        self.P = np.full(3, float(P0))
-        self.lam = lam
-        self.g_W = GRAVITY_W.copy() if g_W is None else np.asarray(g_W, float)
-        self.counts = np.zeros((3, 2), dtype=np.int64)
-
-    def update(self, a_W: NDArray[np.float64], F_W: NDArray[np.float64]) -> None:
-        """Fold in one sample of acceleration and force."""
-        thesis_inertial_step(
-            self.m_hat,
-            self.P,
-            self.counts,
-            np.asarray(a_W, dtype=np.float64),
-            np.asarray(F_W, dtype=np.float64),
-            self.g_W,
-            self.lam,
-        )
-
-    def predict(self, a_W: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Force [N], shape (3,), the current per-axis masses predict."""
-        return np.asarray(self.m_hat * (np.asarray(a_W, dtype=float) - self.g_W))
 
 
 INERT_THESIS = 0

@@ -18,7 +18,6 @@ finger-1 normal force, gripper width, end-effector position and velocity, wrist 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
@@ -73,43 +72,3 @@ def sensor_bank_step(k: int, u: NDArray[np.float64], s: Sensors, noise: NDArray[
         y[c] = held[c]
 
 
-@dataclass
-class SensorBank:
-    """Arrays describing a bank of sensor channels, and their run-time state.
-
-    Ports: input the true signals, shape (n_ch,); output the measured signals, shape (n_ch,), in
-    the same units.
-    """
-
-    names: tuple[str, ...]
-    decim: NDArray[np.int64]
-    latency: NDArray[np.int64]
-    sigma: NDArray[np.float64]
-    bias: NDArray[np.float64]
-    resolution: NDArray[np.float64]
-    lo: NDArray[np.float64]
-    hi: NDArray[np.float64]
-
-    def __post_init__(self) -> None:
-        n = len(self.names)
-        self.state = Sensors(
-            hist=np.zeros((int(self.latency.max()) + 1, n)), decim=self.decim,
-            latency=self.latency, sigma=self.sigma, bias=self.bias, resolution=self.resolution,
-            lo=self.lo, hi=self.hi, noise=np.zeros((1, n)), held=np.zeros(n),
-            saturated=np.zeros(n, dtype=np.int64))
-
-    @property
-    def saturated(self) -> NDArray[np.int64]:
-        return self.state.saturated
-
-    @property
-    def n_channels(self) -> int:
-        return len(self.names)
-
-    def step(
-        self, k: int, u: NDArray[np.float64], noise: NDArray[np.float64]
-    ) -> NDArray[np.float64]:
-        """Measure the true signals ``u`` at tick ``k`` with this tick's unit draws ``noise``."""
-        y = np.empty(self.n_channels)
-        sensor_bank_step(k, np.asarray(u, float), self.state, np.asarray(noise, float), y)
-        return y

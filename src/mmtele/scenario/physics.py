@@ -1,17 +1,15 @@
 """What a scenario implies about the simulated plant, beyond its keys: its stiffest mode (which
 bounds the integrator's time step). The formulas live here, apart from the schema that checks
-them."""
+them; ``sc`` is a :class:`~mmtele.scenario.schema.Scenario` (not imported: the schema calls
+this)."""
 
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    from mmtele.scenario.schema import Scenario
+from typing import Any
 
 
-def stiffest_mode(sc: Scenario) -> float:
+def stiffest_mode(sc: Any) -> float:
     """Highest natural frequency [rad/s] of the plant at the held grip (linearised)."""
     obj = sc.object
     x = 0.5 * (obj.width - sc.operator.hold_width)

@@ -26,26 +26,3 @@ def diff_bank_step(
         x_prev[c] = x[c]
 
 
-class Differentiator:
-    """Backward-difference differentiator for per-sample use from Python.
-
-    Ports: input ``x`` shape (n_channels,) [u]; output ``dx/dt`` shape (n_channels,) [u/s].
-    The first sample yields zero (the state starts on it).
-    """
-
-    def __init__(self, h: float, n_channels: int = 1) -> None:
-        if h <= 0.0:
-            raise ValueError(f"step h must be > 0 s, got {h}")
-        self.h = h
-        self.x_prev = np.zeros(n_channels)
-        self._y = np.zeros(n_channels)
-        self._started = False
-
-    def step(self, x: NDArray[np.float64] | float) -> NDArray[np.float64]:
-        """Differentiate one sample; returns a new array of shape (n_channels,)."""
-        xv = np.broadcast_to(np.asarray(x, dtype=np.float64), self._y.shape).copy()
-        if not self._started:
-            self.x_prev[:] = xv
-            self._started = True
-        diff_bank_step(self.x_prev, xv, self.h, self._y)
-        return self._y.copy()

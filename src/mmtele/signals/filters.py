@@ -78,27 +78,3 @@ def sos_bank_step(
         y[c] = v
 
 
-class LowPass:
-    """A low-pass filter bank for per-sample use from Python.
-
-    Ports: input ``x`` shape (n_channels,) in any unit; output the filtered ``y`` in the same unit.
-    """
-
-    def __init__(
-        self, cutoff_hz: float, rate_hz: float, order: int = 2, n_channels: int = 1
-    ) -> None:
-        self.sos = design_lowpass(cutoff_hz, rate_hz, order)
-        self.z = np.zeros((n_channels, self.sos.shape[0], 2))
-        self._y = np.zeros(n_channels)
-        self._started = False
-
-    def reset(self, x0: NDArray[np.float64] | float) -> None:
-        """Put the filter at rest on the input ``x0``."""
-        self.z = sos_bank_init(self.sos, np.broadcast_to(x0, self._y.shape).copy())
-        self._started = True
-
-    def step(self, x: NDArray[np.float64] | float) -> NDArray[np.float64]:
-        """Filter one sample; returns a new array of shape (n_channels,)."""
-        xv = np.broadcast_to(np.asarray(x, dtype=np.float64), self._y.shape).copy()
-        sos_bank_step(self.sos, self.z, xv, self._y)
-        return self._y.copy()
