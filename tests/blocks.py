@@ -5,6 +5,7 @@ hand. The package runs the steps themselves inside its compiled loops."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -19,9 +20,10 @@ from mmtele.estimation.flexible import (
     thesis_flexible_step,
     thesis_flexible_theta0,
 )
-from mmtele.estimation.inertial import GRAVITY_W, THESIS_M0, thesis_inertial_step
+from mmtele.estimation.inertial import THESIS_M0, thesis_inertial_step
 from mmtele.estimation.info_rls import MAX_P, IRConfig, ir_add, ir_begin, ir_end, ir_state
-from mmtele.physics.sensors import Sensors, dataclass, sensor_bank_step
+from mmtele.models.inertial import GRAVITY_W
+from mmtele.physics.sensors import Sensors, sensor_bank_step
 from mmtele.signals.differentiate import diff_bank_step
 from mmtele.signals.filters import design_lowpass, sos_bank_init, sos_bank_step
 
