@@ -44,7 +44,6 @@ def _side(path: Path, extra: list[str] | None = None) -> tuple[Any, Any]:
 def test_a_recording_through_the_live_robot_side_estimates_as_a_replay_does(
         recording: tuple[Path, np.ndarray]) -> None:
     from mmtele.backends.playback import PlaybackRobot
-
     from mmtele.replay.replayer import measured_from_record, replay
     from mmtele.runtime.sides import record_rows, run_side
 
