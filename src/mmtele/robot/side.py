@@ -16,13 +16,16 @@ Ports (per tick ``k``):
 A tick is::
 
     robot_listen(rs.control, taken, now)  whether a command came, and whether the operator is lost
+    <backend reads the robot's state into meas>
     robot_control(rs.control, meas)   target from the held command, then the controller -> cmd
     <backend applies the command, samples its sensors into meas>
-    robot_estimate(k, rs, meas)       gate, filters, both estimators -> rs.ro
-    backward_packet(k, rs.send, ...)  a packet back, if one is due
+    robot_side_finish(k, y, ...)      gate, filters, both estimators -> rs.ro; a packet back,
+                                      if one is due
 
-The simulation (:mod:`mmtele.simulation.loop`), a live robot side (:mod:`mmtele.runtime.ticks`)
-and any other backend call these two in this order.
+The simulation's fused loop (:mod:`mmtele.simulation.loop`), the general path
+(:mod:`mmtele.simulation.general`) and a live robot side (:mod:`mmtele.runtime.ticks`) call these
+three in this order around their backend's read and write, and record the tick with
+:func:`mmtele.simulation.recorders.record_robot_tick`.
 """
 
 from __future__ import annotations
@@ -66,7 +69,6 @@ from mmtele.robot.safety import (
     reflex_step,
 )
 from mmtele.seam import (
-    N_SENSOR,
     S_F1,
     S_F_WRIST,
     S_P,
@@ -158,13 +160,18 @@ def robot_control(c: RobotControl, meas: NDArray[np.float64]) -> None:
     controller_step(c.ctrl, p_cmd, v_cmd, w_cmd, meas, c.cmd)
 
 
-@njit(cache=True)
-def robot_estimate(k: int, rs: RobotSide, meas: NDArray[np.float64]) -> None:
-    """Gate, filter and estimate from the tick's sensor samples in ``meas`` (for calls from
-    Python and the live tick; the fused loop calls
-    :func:`~mmtele.robot.processing.robot_side_tick` on the unpacked parts)."""
-    robot_side_tick(k, meas[RobotMeasurement.SENSORS:RobotMeasurement.SENSORS + N_SENSOR],
-                    rs.cfg, rs.gate, rs.filters, rs.est, rs.ro)
+@njit(cache=True, inline="always")
+def robot_side_finish(k: int, y: NDArray[np.float64], ctl: RobotControl, snd: RobotSend,
+                      cfg: RobotTickConfig, gate: InputGate, filters: Filters, est: Estimators,
+                      ro: NDArray[np.float64], t: float, tx: NDArray[np.float64],
+                      may_send: bool) -> bool:
+    """The robot side's tick once its backend has been read and commanded, ``y`` the tick's
+    sensor samples: gate, filter and estimate (into ``ro``), then the packet back into ``tx``
+    stamped ``t`` when one is due and ``may_send`` (a live side: once a session is agreed).
+    Returns whether one went out. The fused loop, the general path and the live tick all end
+    a robot tick here, on the side's parts (unpacked once by the fused loop)."""
+    robot_side_tick(k, y, cfg, gate, filters, est, ro)
+    return may_send and backward_packet(k, snd, ctl, ro, filters.work, t, tx)
 
 
 @njit(cache=True, inline="always")
@@ -247,5 +254,5 @@ def backward_packet(k: int, snd: RobotSend, c: RobotControl, ro: NDArray[np.floa
 
 
 __all__ = ["N_WATCHED", "RobotControl", "RobotSend", "RobotSide", "backward_packet",
-           "force_packet", "param_due", "param_packet", "robot_control", "robot_estimate",
-           "robot_listen"]
+           "force_packet", "param_due", "param_packet", "robot_control",
+           "robot_listen", "robot_side_finish"]

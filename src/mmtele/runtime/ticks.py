@@ -45,13 +45,7 @@ from mmtele.channel.packets import CommandPacket, ParamPacket
 from mmtele.channel.receiver import RX_OFFSET, packet_age
 from mmtele.operator.side import OperatorSide, command_packet, operator_step
 from mmtele.record import Col
-from mmtele.robot.side import (
-    RobotSide,
-    backward_packet,
-    robot_control,
-    robot_estimate,
-    robot_listen,
-)
+from mmtele.robot.side import RobotSide, robot_control, robot_listen, robot_side_finish
 from mmtele.runtime.clock import (
     C_T0,
     CLOCK_REALTIME,
@@ -66,11 +60,9 @@ from mmtele.runtime.clock import (
 from mmtele.runtime.wire import KIND_COMMAND, KIND_PARAMS, RX_ACCEPTED, encode_into, rx_accept
 from mmtele.seam import N_SENSOR, RobotMeasurement
 from mmtele.simulation.recorders import (
-    record_command,
     record_device_state,
-    record_operator_side,
-    record_robot_side,
-    record_sequences,
+    record_operator_tick,
+    record_robot_tick,
     record_sim_device,
     record_sim_robot,
 )
@@ -241,10 +233,9 @@ def operator_tick_finish(k: int, now: float, wr: Wire, ev: F, op: OperatorSide, 
     r = k % rec.shape[0]  # the record is a ring the journal drains
     rec[r, :] = math.nan  # a column the tick leaves unwritten reads NaN
     rec[r, Col.T] = t  # when the tick ran, from the side's start
-    record_operator_side(rec, r, op, age, gain)
+    record_operator_tick(rec, r, op, age, gain, wr.tx[CommandPacket.SEQ],
+                         op.params[ParamPacket.SEQ] if have else math.nan)
     record_device_state(rec, r, op.ds)
-    record_sequences(rec, r, wr.tx[CommandPacket.SEQ], math.nan, math.nan,
-                     op.params[ParamPacket.SEQ] if have else math.nan)
     if wr.sess[0] == 0:  # no session yet: nothing the robot side would take
         st[ST_NO_SESSION] += 1.0
         return 0
@@ -297,20 +288,17 @@ def robot_tick_finish(k: int, now: float, wall: float, wr: Wire, rs: RobotSide, 
     is agreed; returns its length (0: none)."""
     st = wr.st
     ctl = rs.control
-    robot_estimate(k, rs, meas)
     # no session yet: nothing is sent, and the send policy waits (the first packet is number 1)
-    send = wr.sess[0] != 0 and backward_packet(k, rs.send, ctl, rs.ro, rs.filters.work, wall,
-                                               wr.tx)
+    send = robot_side_finish(k, meas[_SENSORS:_SENSORS_END], ctl, rs.send, rs.cfg, rs.gate,
+                             rs.filters, rs.est, rs.ro, wall, wr.tx, wr.sess[0] != 0)
     if send:
         st[ST_SENT] += 1.0
     r = k % rec.shape[0]  # the record is a ring the journal drains
     rec[r, :] = math.nan  # a column the tick leaves unwritten reads NaN
     rec[r, Col.T] = now - st[ST_T_START]  # when the tick ran, from the side's start
-    record_robot_side(rec, r, meas[_SENSORS:_SENSORS_END], rs.ro)
-    record_command(rec, r, ctl.cmd)
-    record_sequences(rec, r, math.nan,
-                     ctl.held[CommandPacket.SEQ] if wr.rx_i[RX_ACCEPTED] > 0 else math.nan,
-                     wr.tx[ParamPacket.SEQ] if send else math.nan, math.nan)
+    record_robot_tick(rec, r, meas[_SENSORS:_SENSORS_END], rs.ro, ctl.cmd,
+                      ctl.held[CommandPacket.SEQ] if wr.rx_i[RX_ACCEPTED] > 0 else math.nan,
+                      wr.tx[ParamPacket.SEQ] if send else math.nan)
     return encode_into(KIND_PARAMS, wr.sess[0], wr.tx, wr.out) if send else 0
 
 
@@ -327,7 +315,7 @@ def robot_tick(k: int, now: float, wall: float, wr: Wire, rs: RobotSide, robot: 
     robot_control(rs.control, meas)
     sim_robot_write(k, robot, rs.control.cmd, meas)
     n_out = robot_tick_finish(k, now, wall, wr, rs, meas, rec)
-    record_sim_robot(rec, k % rec.shape[0], robot, rs.control.cmd)
+    record_sim_robot(rec, k % rec.shape[0], robot)
     return n_out
 
 

@@ -31,7 +31,7 @@ from mmtele.channel.receiver import RX_ACCEPTED, packet_age
 from mmtele.fastcall import Bound
 from mmtele.operator.side import command_packet, operator_step
 from mmtele.record import Col
-from mmtele.robot.side import backward_packet, robot_control, robot_estimate, robot_listen
+from mmtele.robot.side import robot_control, robot_listen, robot_side_finish
 from mmtele.seam import (
     N_RMEAS,
     N_SENSOR,
@@ -42,11 +42,9 @@ from mmtele.seam import (
 from mmtele.simulation.builder import Simulation
 from mmtele.simulation.loop import receive
 from mmtele.simulation.recorders import (
-    record_command,
     record_device_state,
-    record_operator_side,
-    record_robot_side,
-    record_sequences,
+    record_operator_tick,
+    record_robot_tick,
     record_sim_device,
     record_sim_robot,
 )
@@ -69,11 +67,9 @@ class GeneralRun:
         self._filled = 0
         self.after_tick: Callable[[int], None] | None = None  # e.g. a backend's pictures
         steps: tuple[Any, ...] = (
-            command_packet, link_send, receive, robot_listen, robot_control, robot_estimate,
-            backward_packet,
-            packet_age, operator_step, record_robot_side, record_operator_side,
-            record_sequences, record_sim_robot, record_sim_device, record_command,
-            record_device_state)
+            command_packet, link_send, receive, robot_listen, robot_control, robot_side_finish,
+            packet_age, operator_step, record_robot_tick, record_operator_tick,
+            record_sim_robot, record_sim_device, record_device_state)
         self._steps = {f.py_func.__name__: Bound(f) for f in steps}
 
     def tick(self) -> None:
@@ -96,8 +92,8 @@ class GeneralRun:
         self.robot.read(k, meas)
         s["robot_control"](ctl, meas)
         self.robot.write(k, ctl.cmd, meas)
-        s["robot_estimate"](k, rs, meas)
-        sent = s["backward_packet"](k, snd, ctl, rs.ro, rs.filters.work, t, ch.par_tx)
+        sent = s["robot_side_finish"](k, meas[_S:_S + N_SENSOR], ctl, snd, rs.cfg, rs.gate,
+                                      rs.filters, rs.est, rs.ro, t, ch.par_tx, True)
         if sent:
             s["link_send"](k, ch.par_tx, ch.bwd_p, ch.bwd)
         if s["receive"](k, t, ch.bwd, ch.rx_par, ch.kind_back, ch.par_rx, op.params):
@@ -109,22 +105,19 @@ class GeneralRun:
 
         r = k - sim.row0  # the record's row: the tick, or its place in a streamed piece
         rec[r, Col.T] = t
-        s["record_robot_side"](rec, r, meas[_S:_S + N_SENSOR], rs.ro)
+        s["record_robot_tick"](rec, r, meas[_S:_S + N_SENSOR], rs.ro, ctl.cmd,
+                               ctl.held[CommandPacket.SEQ] if ch.rx_cmd.i[RX_ACCEPTED] > 0
+                               else math.nan, ch.par_tx[ParamPacket.SEQ] if sent else math.nan)
         if isinstance(self.robot, SimRobotBackend):
-            s["record_sim_robot"](rec, r, self.robot.be, ctl.cmd)
+            s["record_sim_robot"](rec, r, self.robot.be)
         else:
-            s["record_command"](rec, r, ctl.cmd)
             self.robot.record_truth(rec, r)  # what a backend knows (MuJoCo's object)
-        s["record_operator_side"](rec, r, op, age, gain)
+        s["record_operator_tick"](rec, r, op, age, gain, ch.cmd_tx[CommandPacket.SEQ],
+                                  op.params[ParamPacket.SEQ] if have else math.nan)
         if isinstance(self.device, SimDeviceBackend):
             s["record_sim_device"](rec, r, k, self.device.be)
         else:
             s["record_device_state"](rec, r, op.ds)
-        s["record_sequences"](rec, r, ch.cmd_tx[CommandPacket.SEQ],
-                              ctl.held[CommandPacket.SEQ] if ch.rx_cmd.i[RX_ACCEPTED] > 0
-                              else math.nan,
-                              ch.par_tx[ParamPacket.SEQ] if sent else math.nan,
-                              op.params[ParamPacket.SEQ] if have else math.nan)
         if self.after_tick is not None:
             self.after_tick(k)
         self.k = k + 1

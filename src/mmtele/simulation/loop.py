@@ -3,9 +3,13 @@
 :data:`WIRING` is the loop's wiring table (python-control's ``interconnect`` lists its connections
 the same way): one row per call of a tick, in signal order, naming the block, its step function,
 and the ports it reads and writes. :func:`run_ticks` is that table written out, one call per row
-(``tests/test_wiring.py`` checks that its calls are the table's, in the table's order). The robot
-side's processing is called as :func:`~mmtele.robot.processing.robot_side_tick` on its bundle's
-parts, unpacked once per call: it is what :func:`~mmtele.robot.side.robot_estimate` calls. Each
+(``tests/test_wiring.py`` checks that its calls are the table's, in the table's order). Each
+side's tick is the same few steps on every path: the robot side's listen, control and finish
+(:func:`~mmtele.robot.side.robot_side_finish`, on its bundle's parts, unpacked once per call)
+around its backend's read and write, the operator side's command packet and step around its
+device's, and one writer per side (:func:`~mmtele.simulation.recorders.record_robot_tick`,
+:func:`~mmtele.simulation.recorders.record_operator_tick`); the general path and the live tick
+call the same ones. Each
 block is a bundle of parameters and state (:class:`~mmtele.robot.side.RobotSide`,
 :class:`~mmtele.operator.side.OperatorSide`, the two simulated backends, :class:`SimChannel`), so
 the loop takes a handful of bundles, not their arrays. It takes the robot side's bundle apart once
@@ -35,13 +39,11 @@ from mmtele.channel.packets import KIND_COMMAND, CommandPacket, ParamPacket
 from mmtele.channel.receiver import RX_ACCEPTED, RxState, packet_age, rx_take
 from mmtele.operator.side import OperatorSide, command_packet, operator_step
 from mmtele.record import Col
-from mmtele.robot.processing import robot_side_tick
-from mmtele.robot.side import RobotSide, backward_packet, robot_control, robot_listen
+from mmtele.robot.side import RobotSide, robot_control, robot_listen, robot_side_finish
 from mmtele.seam import N_SENSOR, RobotMeasurement
 from mmtele.simulation.recorders import (
-    record_operator_side,
-    record_robot_side,
-    record_sequences,
+    record_operator_tick,
+    record_robot_tick,
     record_sim_device,
     record_sim_robot,
 )
@@ -56,8 +58,7 @@ WIRING: tuple[tuple[str, str, str, str], ...] = (
     ("robot", "sim_robot_read", "plant state", "meas[state]"),
     ("robot side", "robot_control", "robot.held, meas[state]", "robot.cmd"),
     ("robot", "sim_robot_write", "robot.cmd", "plant state, meas[sensors]"),
-    ("robot side", "robot_side_tick", "meas[sensors]", "robot.ro"),
-    ("robot side", "backward_packet", "robot.ro", "channel.par_tx"),
+    ("robot side", "robot_side_finish", "meas[sensors]", "robot.ro, channel.par_tx"),
     ("channel backward", "link_send", "channel.par_tx", "channel.bwd"),
     ("channel backward", "receive", "channel.bwd", "operator.params"),
     ("channel backward", "packet_age", "operator.params", "age"),
@@ -111,7 +112,6 @@ def run_ticks(k0: int, k1: int, rs: RobotSide, robot: SimRobot, op: OperatorSide
     # estimators' state has some fifty (measured: 0.8 us a tick, a quarter of the processing)
     ctl, snd, cfg, gate, filters, est, ro = (rs.control, rs.send, rs.cfg, rs.gate, rs.filters,
                                              rs.est, rs.ro)
-    work = filters.work
     for k in range(k0, k1):
         t = k * h
         sim_device_read(k, dev, op.ds)
@@ -122,8 +122,8 @@ def run_ticks(k0: int, k1: int, rs: RobotSide, robot: SimRobot, op: OperatorSide
         sim_robot_read(k, robot, meas)
         robot_control(ctl, meas)
         sim_robot_write(k, robot, ctl.cmd, meas)
-        robot_side_tick(k, meas[_SENSORS:_SENSORS_END], cfg, gate, filters, est, ro)
-        sent = backward_packet(k, snd, ctl, ro, work, t, ch.par_tx)
+        sent = robot_side_finish(k, meas[_SENSORS:_SENSORS_END], ctl, snd, cfg, gate, filters,
+                                 est, ro, t, ch.par_tx, True)
         if sent:
             link_send(k, ch.par_tx, ch.bwd_p, ch.bwd)
         if receive(k, t, ch.bwd, ch.rx_par, ch.kind_back, ch.par_rx, op.params):
@@ -134,11 +134,10 @@ def run_ticks(k0: int, k1: int, rs: RobotSide, robot: SimRobot, op: OperatorSide
 
         r = k - row0
         rec[r, Col.T] = t
-        record_robot_side(rec, r, meas[_SENSORS:_SENSORS_END], ro)
-        record_sim_robot(rec, r, robot, ctl.cmd)
-        record_operator_side(rec, r, op, age, gain)
+        record_robot_tick(rec, r, meas[_SENSORS:_SENSORS_END], ro, ctl.cmd,
+                          ctl.held[CommandPacket.SEQ] if ch.rx_cmd.i[RX_ACCEPTED] > 0
+                          else np.nan, ch.par_tx[ParamPacket.SEQ] if sent else np.nan)
+        record_sim_robot(rec, r, robot)
+        record_operator_tick(rec, r, op, age, gain, ch.cmd_tx[CommandPacket.SEQ],
+                             op.params[ParamPacket.SEQ] if op.have[0] == 1 else np.nan)
         record_sim_device(rec, r, k, dev)
-        record_sequences(rec, r, ch.cmd_tx[CommandPacket.SEQ],
-                         ctl.held[CommandPacket.SEQ] if ch.rx_cmd.i[RX_ACCEPTED] > 0 else np.nan,
-                         ch.par_tx[ParamPacket.SEQ] if sent else np.nan,
-                         op.params[ParamPacket.SEQ] if op.have[0] == 1 else np.nan)

@@ -2,9 +2,11 @@
 
 One writer per block, so the simulation, a live side and an offline replay write the same
 columns from the same state: :func:`record_robot_side` (the robot side's processing),
-:func:`record_sim_robot` (the simulated robot's truth and the command it followed),
-:func:`record_operator_side` (what arrived and what was rendered), :func:`record_sim_device` (the
-operator's intent and the device), :func:`record_sequences` (the link's sequence numbers).
+:func:`record_sim_robot` (the simulated robot's truth), :func:`record_operator_side` (what
+arrived and what was rendered), :func:`record_sim_device` (the operator's intent and the
+device), :func:`record_sequences` (the link's sequence numbers). Every path records a side's
+tick through one writer, :func:`record_robot_tick` or :func:`record_operator_tick`, and its
+backend's truth beside it.
 """
 
 from __future__ import annotations
@@ -83,9 +85,8 @@ def record_device_state(rec: NDArray[np.float64], k: int, ds: NDArray[np.float64
 
 
 @njit(cache=True)
-def record_sim_robot(rec: NDArray[np.float64], k: int, be: SimRobot,
-                     cmd: NDArray[np.float64]) -> None:
-    """Row ``k``'s simulator truth and the target the robot followed (``cmd``, RobotCommand)."""
+def record_sim_robot(rec: NDArray[np.float64], k: int, be: SimRobot) -> None:
+    """Row ``k``'s simulator truth."""
     u, truth, pp = be.u, be.truth, be.pp
     rec[k, Col.W_TRUE] = u[S_W]
     for i in range(3):
@@ -94,7 +95,6 @@ def record_sim_robot(rec: NDArray[np.float64], k: int, be: SimRobot,
         rec[k, Col.A_EE_X_TRUE + i] = truth[Truth.A_EE + i]
         rec[k, Col.A_OBJ_X_TRUE + i] = truth[Truth.A_O + i]
         rec[k, Col.F_WRIST_X_TRUE + i] = truth[Truth.F_WRIST + i]
-    record_command(rec, k, cmd)
     rec[k, Col.S_TRUE] = truth[Truth.S]
     rec[k, Col.X1_TRUE] = truth[Truth.X1]
     rec[k, Col.X2_TRUE] = truth[Truth.X2]
@@ -163,3 +163,28 @@ def record_sim_device(rec: NDArray[np.float64], k: int, tick: int, dev: SimDevic
     rec[k, Col.W_GRIP_DEV] = ds[DeviceState.W]
     rec[k, Col.WDOT_GRIP_DEV] = ds[DeviceState.WDOT]
 
+
+# The two tick writers are inlined into their callers (numba's IR inlining), so that the fused
+# loop writes its row as it did when it called the block writers one by one. Measured on paper,
+# best of seven alternating runs: called, the fused loop ran 14 % slower than with the block
+# writers; inlined, 7 % (run to run the figures vary by 15 % on a shared machine).
+@njit(cache=True, inline="always")
+def record_robot_tick(rec: NDArray[np.float64], k: int, y: NDArray[np.float64],
+                      ro: NDArray[np.float64], cmd: NDArray[np.float64], cmd_rx: float,
+                      param_tx: float) -> None:
+    """Row ``k``'s robot side, as every path records it: its processing of the samples ``y``
+    (``ro``), the target it followed (``cmd``), the command it follows and the packet it sent
+    by number (NaN: none)."""
+    record_robot_side(rec, k, y, ro)
+    record_command(rec, k, cmd)
+    record_sequences(rec, k, math.nan, cmd_rx, param_tx, math.nan)
+
+
+@njit(cache=True, inline="always")
+def record_operator_tick(rec: NDArray[np.float64], k: int, op: OperatorSide, age: float,
+                         gain: float, cmd_tx: float, param_rx: float) -> None:
+    """Row ``k``'s operator side, as every path records it: what arrived and what it rendered
+    (:func:`record_operator_side`), the command it sent and the packet it renders from by number
+    (NaN: none)."""
+    record_operator_side(rec, k, op, age, gain)
+    record_sequences(rec, k, cmd_tx, math.nan, math.nan, param_rx)
