@@ -16,11 +16,11 @@ $(BIN)/python:
 # the package with every extra that is a plain pip package, so that every command the README
 # lists works after make run (pip install mmtele alone does the main job, mmtele run)
 $(VENV)/.base: pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[live,bag,view,mujoco,omega,franka,franka-sim,ros2,sweep]'
+	$(BIN)/python -m pip install --quiet -e '.[live,bag,view,mujoco,omega,franka,franka-sim,ros2,sweep,pandas]'
 	touch $@
 
 $(VENV)/.dev: pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[live,bag,view,mujoco,omega,franka,franka-sim,ros2,sweep,dev]'
+	$(BIN)/python -m pip install --quiet -e '.[live,bag,view,mujoco,omega,franka,franka-sim,ros2,sweep,pandas,dev]'
 	touch $(VENV)/.base $@
 
 run: $(VENV)/.base

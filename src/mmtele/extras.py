@@ -3,10 +3,9 @@
 A command whose extra is missing fails at once with :class:`~mmtele.errors.MissingExtraError`,
 naming the extra and how to install it, never in an import error once the run has started.
 ``make run`` installs every extra here that is a plain pip package
-(``.[live,bag,view,mujoco,omega,franka,franka-sim,ros2]``), so every command the README lists
-works after it (the omega
-device also needs the SDK's own library, which comes with the device); ``pip install mmtele``
-alone does the main job (``mmtele run``)."""
+(``.[live,bag,view,mujoco,omega,franka,franka-sim,ros2,sweep,pandas]``), so every command the
+README lists works after it (the omega device also needs the SDK's own library, which comes with
+the device); ``pip install mmtele`` alone does the main job (``mmtele run``)."""
 
 from __future__ import annotations
 
@@ -40,6 +39,7 @@ EXTRAS = {e.name: e for e in (
     Extra("ros2", "cyclonedds", "cyclonedds, rosbags"),
     Extra("franka-sim", "franky_sim", "franky-sim"),
     Extra("sweep", "distributed", "dask[distributed]"),
+    Extra("pandas", "pandas", "pandas"),
 )}
 
 LIVE_COMMANDS = frozenset({"robot", "operator", "relay", "teleop",

@@ -36,6 +36,12 @@ def _read(folder: Path) -> dict[str, Any] | None:
     return data if isinstance(data, dict) and data.get("producer") == "mmtele" else None
 
 
+def manifest(folder: Path) -> dict[str, Any] | None:
+    """``folder``'s manifest (what it holds, whose it is), or None for a folder mmtele did not
+    write (no manifest, or a damaged one)."""
+    return _read(Path(folder))
+
+
 def status(folder: Path) -> str | None:
     """The run's status in ``folder``'s manifest (``complete``, ``incomplete``), or None for a
     folder without an mmtele manifest."""

@@ -37,7 +37,7 @@ from mmtele.record import UNITS
 FORMATS = ("csv", "mat", "parquet")
 
 
-def _source(path: Path) -> ParquetSource:
+def series_source(path: Path) -> ParquetSource:
     path = Path(path)
     if path.is_dir():
         for name in ("timeseries.parquet", "robot.parquet", "operator.parquet"):
@@ -48,7 +48,7 @@ def _source(path: Path) -> ParquetSource:
     return ParquetSource(path)
 
 
-def _columns(src: ParquetSource, wanted: list[str] | None) -> tuple[str, ...]:
+def pick_columns(src: ParquetSource, wanted: list[str] | None) -> tuple[str, ...]:
     if not wanted:
         return src.columns
     unknown = [c for c in wanted if c not in src.columns]
@@ -62,7 +62,7 @@ def _field(v: float) -> str:
     return "" if math.isnan(v) else repr(float(v))
 
 
-def _rows(src: ParquetSource, start: float | None, end: float | None) -> tuple[int, int]:
+def rows_in(src: ParquetSource, start: float | None, end: float | None) -> tuple[int, int]:
     """The rows of the ticks from ``start`` to ``end`` [s] (the whole run if neither)."""
     for name, v in (("--start", start), ("--end", end)):
         if v is not None and not math.isfinite(v):
@@ -86,9 +86,9 @@ def export(source: Path, fmt: str, out: Path | None = None,
     None) over the ticks from ``start`` to ``end`` [s]; returns the file written."""
     if fmt not in FORMATS:
         raise LogFileError(f"--format {fmt!r}: one of {', '.join(FORMATS)}")
-    src = _source(source)
-    names = _columns(src, columns)
-    r0, r1 = _rows(src, start, end)
+    src = series_source(source)
+    names = pick_columns(src, columns)
+    r0, r1 = rows_in(src, start, end)
     if out is None:
         out = (src.path.with_name(src.path.stem + "-export.parquet") if fmt == "parquet"
                else src.path.with_suffix(f".{fmt}"))
@@ -125,4 +125,4 @@ def export(source: Path, fmt: str, out: Path | None = None,
     return out
 
 
-__all__ = ["FORMATS", "export"]
+__all__ = ["FORMATS", "export", "pick_columns", "rows_in", "series_source"]
