@@ -48,6 +48,26 @@ def test_the_set_beside_equals_the_same_set_in_front(tmp_path: Path) -> None:
     assert {"beside.parquet", "beside.png"} <= set(manifest["files"])
 
 
+def test_the_file_beside_holds_only_what_its_set_computed(tmp_path: Path) -> None:
+    """The samples the set beside was fed and the truth are the run's: not written twice, and
+    read back through the run's own time series, to the bit."""
+    from mmtele.analysis.source import OverlaySource, ParquetSource
+    from mmtele.replay.beside import BORROWED
+
+    out = tmp_path / "b"
+    assert main(["run", SHORT, "--out", str(out), "--no-progress", "--no-report"]) == 0
+    own = ParquetSource(out / "beside.parquet")
+    run = ParquetSource(out / "timeseries.parquet")
+    assert not set(BORROWED) & set(own.columns)
+    assert {"F1_meas", "s_true", "K_hat"} <= set(BORROWED) | set(own.columns)
+    both = OverlaySource(own, run, BORROWED)
+    names = ["K_hat", "F1_meas", "p_ee_z_meas", "s_true", "t"]
+    got = both.load(names, 1234, 5678)
+    assert np.array_equal(got[:, 0], own.load(["K_hat"], 1234, 5678)[:, 0], equal_nan=True)
+    assert np.array_equal(got[:, 1:4], run.load(names[1:4], 1234, 5678), equal_nan=True)
+    assert np.array_equal(got[:, 4], run.load(["t"], 1234, 5678)[:, 0])
+
+
 def test_a_summary_record_keeps_neither_time_series(tmp_path: Path) -> None:
     out = tmp_path / "s"
     assert main(["run", SHORT, "--out", str(out), "--no-progress", "--no-report",

@@ -120,16 +120,18 @@ def beside_metrics(sc: Scenario, run_dir: Path, n_rows: int,
                    ) -> tuple[dict[str, Any] | None, Any]:
     """The metrics of the estimators beside (:mod:`mmtele.replay.beside`) and their record
     source; ``(None, None)`` if the run has none, or a record cut short (an interrupted run)."""
-    from mmtele.analysis.source import ParquetSource
+    from mmtele.analysis.source import OverlaySource, ParquetSource
     from mmtele.analysis.summary import compute_metrics
+    from mmtele.replay.beside import BORROWED
 
     second = sc.beside()
     path = run_dir / BESIDE
     if second is None or not path.is_file():
         return None, None
-    src = ParquetSource(path)
-    if src.n_rows != n_rows:
+    own = ParquetSource(path)
+    if own.n_rows != n_rows:
         return None, None
+    src = OverlaySource(own, ParquetSource(run_dir / TIMESERIES), BORROWED)
     m = compute_metrics(src, None, second, None, excitation=excitation)
     out = {k: m[k] for k in ("estimators", "has_truth", "truth_final", "headline", "inertial",
                              "flexible", "validation")}
@@ -438,6 +440,7 @@ def _replay_beside(y: Any, sc: Scenario, k_inertial: int, folder: Any,
                    run_dir: Path) -> dict[str, Any]:
     """The estimators beside (``estimation.beside``), over the same samples, into the run
     folder; their counters (empty without them)."""
+    from mmtele.replay.beside import BORROWED
     from mmtele.replay.replayer import replay
 
     second_sc = sc.beside()
@@ -445,7 +448,8 @@ def _replay_beside(y: Any, sc: Scenario, k_inertial: int, folder: Any,
     if second_sc is not None:
         folder.add(BESIDE, BESIDE_FIGURE)
         folder.write()
-        _write_series(run_dir / BESIDE, replay(y, second_sc, second_counters, k_inertial))
+        _write_series(run_dir / BESIDE, replay(y, second_sc, second_counters, k_inertial),
+                      tuple(c for c in COLUMNS_T if c not in BORROWED))
     return second_counters
 
 
@@ -590,13 +594,14 @@ def _excitation(phases: Any, own_clock: bool) -> dict[str, float] | None:
     return {"motion": motion, "grip": contact}
 
 
-def _write_series(path: Path, rec: Any) -> None:
-    """A record in memory to a Parquet time series."""
+def _write_series(path: Path, rec: Any, columns: tuple[str, ...] = COLUMNS_T) -> None:
+    """A record in memory (every column) to a Parquet time series of ``columns``."""
     from mmtele.analysis.timeseries import TimeseriesWriter
 
-    writer = TimeseriesWriter(path, COLUMNS_T)
+    keep = [COLUMNS_T.index(c) for c in columns]
+    writer = TimeseriesWriter(path, columns)
     for i in range(0, rec.shape[0], 10_000):
-        writer.append(rec[i:i + 10_000])
+        writer.append(rec[i:i + 10_000][:, keep])
     writer.close()
 
 

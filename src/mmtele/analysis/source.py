@@ -224,3 +224,39 @@ class JournalSource(RecordSource):
         idx = [self._at[n] if n in self._at else self.index(n) for n in names]
         for a in range(start, stop, BLOCK):
             yield self._read(a, min(a + BLOCK, stop))[:, idx].astype(np.float64)
+
+
+class OverlaySource(RecordSource):
+    """A record stored in two files: ``own``'s columns, and ``borrowed`` ones read from
+    ``under``, a record of the same rows. The estimators beside a run
+    (:mod:`mmtele.replay.beside`) write only what they computed; the samples they were fed and
+    the simulator's truth are the run's own, in its ``timeseries.parquet``, and are read from
+    there rather than written twice. A column ``own`` holds is read from ``own`` (a folder of
+    an older version holds them all)."""
+
+    def __init__(self, own: RecordSource, under: RecordSource,
+                 borrowed: tuple[str, ...]) -> None:
+        if under.n_rows != own.n_rows:
+            raise LogFileError(f"{own.n_rows} rows beside a record of {under.n_rows}: they do "
+                               "not belong together")
+        self.own, self.under = own, under
+        self.borrowed = frozenset(c for c in borrowed if c not in own.columns
+                                  and c in under.columns)
+        self.columns = (*own.columns, *(c for c in borrowed if c in self.borrowed))
+        self.n_rows = own.n_rows
+
+    def blocks(self, names: list[str] | tuple[str, ...], start: int = 0,
+               stop: int | None = None) -> Iterator[NDArray[np.float64]]:
+        for n in names:
+            self.index(n)
+        mine = [n for n in names if n not in self.borrowed]
+        theirs = [n for n in names if n in self.borrowed]
+        row = start
+        for blk in self.own.blocks(mine or ["t"], start, stop):
+            low = (self.under.load(theirs, row, row + blk.shape[0]) if theirs
+                   else np.empty((blk.shape[0], 0)))
+            out = np.empty((blk.shape[0], len(names)))
+            for j, n in enumerate(names):
+                out[:, j] = low[:, theirs.index(n)] if n in self.borrowed else blk[:, mine.index(n)]
+            row += blk.shape[0]
+            yield out

@@ -11,8 +11,11 @@ the same data and reproduces the thesis's figures.
 
 The second set runs after the first, in the same child process (:mod:`mmtele.simprocess`),
 reading the run's time series back a row group at a time and writing ``beside.parquet``: the
-time, the simulator's truth and the second robot side's columns; every other column (the
-operator side's, which this set never fed) is NaN. Memory holds one row group.
+time and what the second robot side computed, its filters' and estimators' columns. The samples
+it was fed and the simulator's truth (:data:`BORROWED`) are the run's, and are read from the
+run's ``timeseries.parquet`` (:class:`~mmtele.analysis.source.OverlaySource`) rather than
+written twice: ``paper``'s beside file is 6 MB instead of 18. The operator side's columns, which
+this set never fed, are NaN. Memory holds one row group.
 """
 
 from __future__ import annotations
@@ -23,10 +26,15 @@ from typing import Any
 
 import numpy as np
 
+from mmtele.record import COLUMNS
 from mmtele.scenario import Scenario
 
 BESIDE = "beside.parquet"
-"""The second set's time series in a run folder (columns as ``timeseries.parquet``)."""
+"""The second set's time series in a run folder (the columns of ``timeseries.parquet`` but
+:data:`BORROWED`)."""
+BORROWED = tuple(c for c in COLUMNS if c.endswith(("_meas", "_true")))
+"""The columns the set beside shares with its run: the samples it was fed (``*_meas``) and the
+simulator's truth (``*_true``)."""
 
 
 def run_beside(folder: Path, sc: Scenario, timeseries: str,
@@ -36,7 +44,6 @@ def run_beside(folder: Path, sc: Scenario, timeseries: str,
     if the scenario has none."""
     from mmtele.analysis.source import ParquetSource
     from mmtele.analysis.timeseries import TimeseriesWriter
-    from mmtele.record import COLUMNS
     from mmtele.replay.replayer import Replayer, measured_from_record
 
     second = sc.beside()
@@ -45,17 +52,16 @@ def run_beside(folder: Path, sc: Scenario, timeseries: str,
     cols = tuple(COLUMNS)
     src = ParquetSource(folder / timeseries)
     measured = tuple(c for c in cols if c.endswith("_meas"))
-    kept = ("t", *(c for c in cols if c.endswith("_true")))
-    at = {c: i for i, c in enumerate(cols)}
+    own = tuple(c for c in cols if c not in BORROWED)
+    mine = [cols.index(c) for c in own]
     replayer = Replayer(second)
-    writer = TimeseriesWriter(folder / BESIDE, cols)
+    writer = TimeseriesWriter(folder / BESIDE, own)
     try:
-        for blk_meas, blk_kept in zip(src.blocks(measured), src.blocks(kept), strict=True):
+        for blk_meas, blk_t in zip(src.blocks(measured), src.blocks(["t"]), strict=True):
             rows = np.full((blk_meas.shape[0], len(cols)), np.nan)
-            for i, c in enumerate(kept):
-                rows[:, at[c]] = blk_kept[:, i]
+            rows[:, cols.index("t")] = blk_t[:, 0]
             replayer.feed(measured_from_record(blk_meas, measured), rows)
-            writer.append(rows)
+            writer.append(rows[:, mine])
             if progress is not None:
                 progress(replayer.k)
         writer.close()
@@ -65,4 +71,4 @@ def run_beside(folder: Path, sc: Scenario, timeseries: str,
     return replayer.counters()
 
 
-__all__ = ["BESIDE", "run_beside"]
+__all__ = ["BESIDE", "BORROWED", "run_beside"]

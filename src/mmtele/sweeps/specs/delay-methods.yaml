@@ -1,5 +1,5 @@
-# A sweep spec (mmtele sweep examples/sweep-delay.yaml; docs/sweeps.md): the teleop scenario
-# at five round trips, two flexible estimators, three seeds, each run 20 s.
+# A sweep spec shipped with mmtele (mmtele sweep delay-methods; docs/sweeps.md): the teleop
+# scenario at five round trips, two flexible estimators, three seeds, each run 20 s.
 name: delay-methods
 base: teleop
 set: {duration: 20 s}

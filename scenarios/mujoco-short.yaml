@@ -1,7 +1,10 @@
-# A 12 s MuJoCo case for the default suite (every other key at its default, the paper block's):
-# the coarse object (2x2x2 vertices), squeezed from 1 s, carried in circles from 6 s, with
-# mmtele's estimators.
+# A 12 s MuJoCo case (every other key at its default, the paper block's): the coarse object
+# (2x2x2 vertices), squeezed from 1 s, carried in circles from 6 s, with mmtele's estimators.
+# The default suite runs it; mmtele run mujoco-short --view shows it.
 name: mujoco-short
+description: >
+  12 s on the MuJoCo Panda: the coarse flexcomp block squeezed from 1 s, carried in circles
+  from 6 s (needs the mujoco extra).
 duration: 12 s
 robot: {backend: mujoco}
 object:
