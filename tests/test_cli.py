@@ -129,7 +129,7 @@ def test_a_side_refuses_a_duration_it_cannot_run(duration: str) -> None:
     (["run", "paper", "--bag"], "bag"),
     (["run", "paper-squeeze", "--set", "robot.backend=mujoco"], "mujoco"),
     (["study", "estimators", "--mujoco", "--quick"], "mujoco"),
-    (["run", str(Path(__file__).resolve().parent / "data" / "mujoco-short.yaml")], "mujoco"),
+    (["run", "mujoco-short"], "mujoco"),
 ])
 def test_a_missing_extra_is_named_before_the_command_starts(
         argv: list[str], extra: str, monkeypatch: pytest.MonkeyPatch,

@@ -70,7 +70,9 @@ def test_make_run_installs_every_extra_the_readme_names() -> None:
 
 def test_an_installed_wheel_carries_the_scenarios(tmp_path: Path) -> None:
     """``pip wheel .``, unpacked away from the clone: from another directory, ``paper`` is
-    found among the wheel's own files, and the studies' specs are in it."""
+    found among the wheel's own files, and the studies' and the sweeps' specs are in it, so
+    every file the README's commands name (``mujoco-short``, ``delay-methods``) comes with an
+    install."""
     import subprocess
     import sys
     import zipfile
@@ -83,18 +85,35 @@ def test_an_installed_wheel_carries_the_scenarios(tmp_path: Path) -> None:
     with zipfile.ZipFile(wheel) as z:
         shipped = {n for n in z.namelist() if n.startswith("mmtele/scenarios/")}
         specs = {n for n in z.namelist() if n.startswith("mmtele/studies/specs/")}
+        sweeps = {n for n in z.namelist() if n.startswith("mmtele/sweeps/specs/")}
         z.extractall(tmp_path / "site")
     assert {f"mmtele/scenarios/{p.name}" for p in (root / "scenarios").glob("*.yaml")} == shipped
     assert specs == {"mmtele/studies/specs/estimators.yaml", "mmtele/studies/specs/delay.yaml"}
+    assert sweeps == {"mmtele/sweeps/specs/delay-methods.yaml"}
+    assert "mmtele/scenarios/mujoco-short.yaml" in shipped
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     code = ("import mmtele.scenario as s; p = s.find_scenario('paper'); "
-            "print(p); print(s.load_scenario('paper').name)")
+            "print(p); print(s.load_scenario('paper').name); "
+            "import mmtele.sweeps.spec as w; print(w.load_spec(w.find_spec('delay-methods')).name)")
     r = subprocess.run([sys.executable, "-c", code], cwd=elsewhere, capture_output=True,
                        text=True, env={"PYTHONPATH": str(tmp_path / "site"), "PATH": ""})
     assert r.returncode == 0, r.stderr
-    found, name = r.stdout.split()
+    found, name, sweep = r.stdout.split()
     assert Path(found).is_relative_to(tmp_path / "site") and name == "paper"
+    assert sweep == "delay-methods"
+
+
+def test_a_sweep_spec_is_a_file_or_a_shipped_name(tmp_path: Path) -> None:
+    import pytest
+
+    from mmtele.sweeps.spec import SweepError, find_spec, load_spec
+
+    assert load_spec(find_spec("delay-methods")).name == "delay-methods"
+    own = tmp_path / "mine.yaml"
+    assert find_spec(str(own)) == own  # a path stays a path, even one not yet written
+    with pytest.raises(SweepError, match=r"no sweep spec 'nosuch'.*delay-methods"):
+        find_spec("nosuch")
 
 
 def test_the_readmes_column_count_and_the_documented_topics_are_the_codes() -> None:

@@ -24,7 +24,7 @@ from mmtele.seam import N_RCMD, N_RMEAS, RobotCommand, RobotMeasurement  # noqa:
 from mmtele.simulation import build  # noqa: E402
 from mmtele.simulation.general import GeneralRun  # noqa: E402
 
-SHORT = str(Path(__file__).resolve().parent / "data" / "mujoco-short.yaml")
+SHORT = "mujoco-short"
 
 
 @pytest.fixture(scope="module")

@@ -126,9 +126,9 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from mmtele.sweeps.runner import run_sweep
-    from mmtele.sweeps.spec import SweepError, expand, load_spec
+    from mmtele.sweeps.spec import SweepError, expand, find_spec, load_spec
 
-    spec = load_spec(Path(args.spec))
+    spec = load_spec(find_spec(args.spec))
     if args.workers is not None and not 1 <= args.workers <= 1024:
         raise SweepError(f"--workers {args.workers}: give 1 to 1024")
     if args.max_runs is not None:
@@ -522,7 +522,8 @@ def _add_study(sub: Any) -> None:
 def _add_sweep(sub: Any) -> None:
     """"mmtele sweep": a sweep spec on Dask."""
     sw = sub.add_parser("sweep", help="run a sweep spec on Dask (the sweep extra)")
-    sw.add_argument("spec", help="a sweep spec (YAML; docs/sweeps.md)")
+    sw.add_argument("spec", help="a sweep spec (YAML; docs/sweeps.md), or the name of a shipped "
+                    "one (delay-methods)")
     sw.add_argument("--out", help="the sweep's folder (default: runs/sweep-<name>)")
     sw.add_argument("--scheduler", metavar="ADDRESS", default=None,
                     help="a running Dask scheduler (tcp://host:8786); default: a local cluster")

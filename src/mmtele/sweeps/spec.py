@@ -245,6 +245,27 @@ def _override(key: str, value: Any) -> str:
     return f"{key}={text}"
 
 
+def shipped_specs() -> dict[str, Path]:
+    """The sweep specs that come with mmtele (``mmtele/sweeps/specs/``), by name."""
+    from importlib import resources
+
+    root = Path(str(resources.files("mmtele.sweeps").joinpath("specs")))
+    return {p.stem: p for p in sorted(root.glob("*.yaml"))}
+
+
+def find_spec(given: str) -> Path:
+    """A spec file: ``given`` if it is a file, else the shipped spec of that name (so
+    ``mmtele sweep delay-methods`` works from any directory, after ``pip install``)."""
+    path = Path(given)
+    if path.is_file() or path.suffix or len(path.parts) > 1:
+        return path
+    shipped = shipped_specs()
+    if given in shipped:
+        return shipped[given]
+    raise SweepError(f"no sweep spec {given!r}: give a YAML file, or one of the shipped "
+                     f"specs ({', '.join(shipped) or 'none found'})")
+
+
 def load_spec(path: Path) -> SweepSpec:
     """Read and validate a spec file (raises :class:`SweepError` in one line)."""
     try:
@@ -375,4 +396,4 @@ def expand(spec: SweepSpec, where: str = "sweep") -> list[Run]:
 
 
 __all__ = ["Case", "Part", "Run", "SweepError", "SweepSpec", "axis_values", "engine_version",
-           "expand", "load_spec", "spec_from_dict"]
+           "expand", "find_spec", "load_spec", "shipped_specs", "spec_from_dict"]
