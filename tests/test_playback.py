@@ -90,3 +90,14 @@ def test_a_recording_not_named_or_of_another_tick_is_refused(
         _side(tmp_path / "timeseries.parquet")
     with pytest.raises(LogFileError, match="does not exist"):
         _side(tmp_path / "none" / "x")
+
+
+def test_the_reports_run_line_names_what_stood_in_the_robots_place() -> None:
+    from mmtele.analysis.report import _run_line
+    from mmtele.scenario import load_scenario
+
+    played = load_scenario("live", ["robot.backend=playback",
+                                    "robot.playback.file=runs/<mine>"])
+    line = _run_line(played, {}, "5 x real time")
+    assert "robot backend playback playing back runs/&lt;mine&gt;;" in line
+    assert "robot backend" not in _run_line(load_scenario("live"), {}, "5 x real time")
