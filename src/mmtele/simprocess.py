@@ -161,9 +161,10 @@ COMPILING = ("compiling the simulation's loops (numba): once per install or code
              "two minutes on a 2-core machine; later runs load them from the cache in a second "
              "or two")
 """What the first run says while it waits. The fused loop's compile from an empty cache took
-104-109 s on the 2-core development machine (numba's own compile events: 57 s of them in LLVM,
-60 s inside the robot side's processing, which holds every estimator because the method is
-chosen at run time) and 1.5-2.5 min on a fresh clone under load."""
+104-109 s on the 2-core development machine and 1.5-2.5 min on a fresh clone under load;
+``python benchmarks/compile_profile.py`` shows where (numba's own compile events: 57 s of it in
+LLVM, 60 s inside the robot side's processing, which holds every estimator because the method is
+chosen at run time)."""
 
 
 PREPARING = ("MuJoCo: the arm grasps the object from its support and lifts it (3.5 s of "

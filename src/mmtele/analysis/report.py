@@ -16,6 +16,7 @@ Figures (each named as in the report):
 
 from __future__ import annotations
 
+import functools
 import html
 import math
 from pathlib import Path
@@ -370,11 +371,11 @@ def _run_line(sc: Scenario, metrics: dict[str, Any], speed: str) -> str:
     if "replay" in metrics:
         return (f"{sc.duration:g} s of recording on the robot side's {1e3 * sc.dt:g} ms tick; "
                 f"{speed}.")
-    robot = ""
-    if sc.robot.backend != "sim":  # what stood in the robot's place
-        played = sc.robot.playback.file if sc.robot.backend == "playback" else None
-        robot = (f", robot backend {sc.robot.backend}"
-                 + (f" playing back {html.escape(played)}" if played else ""))
+    robot, kind = "", robot_kind(sc)
+    if not kind.compiled:  # what stood in the simulated robot's place
+        played = functools.reduce(getattr, kind.played.split("."), sc) if kind.played else None
+        robot = (f", robot backend {kind.name}"
+                 + (f" playing back {html.escape(str(played))}" if played else ""))
     return (f"Seed {sc.seed}, {sc.duration:g} s at {1.0 / sc.dt:g} Hz, one-way delays "
             f"{1e3 * sc.channel.forward.delay:g} ms / {1e3 * sc.channel.backward.delay:g} ms"
             f"{robot}; {speed}.")

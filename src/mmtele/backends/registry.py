@@ -70,6 +70,9 @@ class RobotKind(_Kind):
     """``module:function(sc, n)``: the last record row a live run of ``n`` ticks on this robot is
     judged against, where that is not a simulation of it (a recording's offline replay); None:
     the simulation (``simulated``), or no reference (hardware)."""
+    played: str | None = None
+    """The scenario key (dotted) naming the recording it plays, which a report names beside
+    the backend; None: it plays none."""
 
 
 @dataclass(frozen=True)
@@ -93,7 +96,8 @@ ROBOTS: dict[str, RobotKind] = {k.name: k for k in (
               extra="franka", live="mmtele.backends.franka:live_robot", simulated=False),
     RobotKind("playback", "a recorded run's measurements, played back tick by tick "
               "(robot.playback.file)", live="mmtele.backends.playback:live_robot",
-              simulated=False, reference="mmtele.replay.replayer:offline_last"),
+              simulated=False, reference="mmtele.replay.replayer:offline_last",
+              played="robot.playback.file"),
 )}
 
 DEVICES: dict[str, DeviceKind] = {k.name: k for k in (
