@@ -11,9 +11,9 @@
     again = api.replay(run.path)                      # the estimators over the run's record
     old = api.open_run("runs/paper")                  # any run folder mmtele wrote
 
-The three functions do what the commands ``mmtele run``, ``mmtele replay`` and (for a folder
-already written) ``mmtele report`` read, with the same files, checks and one-line errors: what a
-user can get wrong raises :class:`~mmtele.errors.MmteleError` (a :class:`ScenarioError`, a
+:func:`run` and :func:`replay` do what ``mmtele run`` and ``mmtele replay`` do, with the same
+files, checks and one-line errors; :func:`open_run` reads a folder already written (as
+``mmtele report`` does, without recomputing anything). What a user can get wrong raises :class:`~mmtele.errors.MmteleError` (a :class:`ScenarioError`, a
 :class:`LogFileError`, a :class:`MissingExtraError`), never a traceback from deep inside. A
 column's name, unit and meaning are ``docs/columns.md``'s (:data:`Run.units`).
 """

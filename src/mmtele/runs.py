@@ -598,10 +598,11 @@ def _write_series(path: Path, rec: Any, columns: tuple[str, ...] = COLUMNS_T) ->
     """A record in memory (every column) to a Parquet time series of ``columns``."""
     from mmtele.analysis.timeseries import TimeseriesWriter
 
-    keep = [COLUMNS_T.index(c) for c in columns]
+    keep = None if columns == COLUMNS_T else [COLUMNS_T.index(c) for c in columns]
     writer = TimeseriesWriter(path, columns)
     for i in range(0, rec.shape[0], 10_000):
-        writer.append(rec[i:i + 10_000][:, keep])
+        block = rec[i:i + 10_000]
+        writer.append(block if keep is None else block[:, keep])  # a copy only for a subset
     writer.close()
 
 
