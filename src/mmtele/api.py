@@ -13,9 +13,10 @@
 
 :func:`run` and :func:`replay` do what ``mmtele run`` and ``mmtele replay`` do, with the same
 files, checks and one-line errors; :func:`open_run` reads a folder already written (as
-``mmtele report`` does, without recomputing anything). What a user can get wrong raises :class:`~mmtele.errors.MmteleError` (a :class:`ScenarioError`, a
-:class:`LogFileError`, a :class:`MissingExtraError`), never a traceback from deep inside. A
-column's name, unit and meaning are ``docs/columns.md``'s (:data:`Run.units`).
+``mmtele report`` does, without recomputing anything). What a user can get wrong raises
+:class:`~mmtele.errors.MmteleError` (a :class:`ScenarioError`, a :class:`LogFileError`, a
+:class:`MissingExtraError`), never a traceback from deep inside. A column's name, unit and
+meaning are ``docs/columns.md``'s (:data:`Run.units`).
 """
 
 from __future__ import annotations
