@@ -109,6 +109,15 @@ _SPEC: list[tuple[str, int, str]] = [
     ("seq_param_tx", 1, "-"),  # the parameter (or force) packet the robot side sent this tick
     ("seq_param_rx", 1, "-"),  # the packet the operator side renders from
     ("w0_std_hat", 1, "m"),  # the estimated width's standard deviation (NaN: width not estimated)
+    ("F1_relax_true", 1, "N"),  # finger 1's relaxing branches' force (0: the object does not relax)
+    ("k_relax_hat", 1, "N/m"),  # the relaxing branch's estimated stiffness (NaN: no branch)
+    ("tau_relax_hat", 1, "s"),  # and time constant
+    ("k_relax_std_hat", 1, "N/m"),
+    ("tau_relax_std_hat", 1, "s"),
+    ("model_hat", 1, "-"),  # the contact model the flexible parameters belong to
+    ("evidence_hc_hat", 1, "-"),  # select: each class's share of the last stretch it predicted
+    ("evidence_kv_hat", 1, "-"),
+    ("evidence_relax_hat", 1, "-"),
 ]
 
 COLUMNS, _UNITS = _expand(_SPEC)
@@ -186,6 +195,18 @@ MEANING: dict[str, str] = {
     "seq_param_tx": "the parameter (or force) packet the robot side sent this tick",
     "seq_param_rx": "the packet the operator side renders from",
     "w0_std_hat": "the estimated width's standard deviation (NaN: the width is not estimated)",
+    "F1_relax_true": "the part of F1_true its relaxing branches carry (0: the object does not "
+                     "relax)",
+    "k_relax_hat": "the estimated relaxing branch's stiffness (NaN: the model has no branch)",
+    "tau_relax_hat": "the estimated relaxing branch's time constant",
+    "k_relax_std_hat": "its stiffness's standard deviation",
+    "tau_relax_std_hat": "its time constant's standard deviation",
+    "model_hat": "the contact model of the flexible parameters: 0 Hunt-Crossley, 1 Kelvin-Voigt, "
+                 "2 relaxing",
+    "evidence_hc_hat": "select: the share of the last 1 s stretch's finger-force variation "
+                       "Hunt-Crossley predicted with its parameters frozen at the stretch's start",
+    "evidence_kv_hat": "select: the same for Kelvin-Voigt",
+    "evidence_relax_hat": "select: the same for the relaxing contact",
 }
 """What each row of the column table means: a name with three entries is one per axis,
 ``_x``, ``_y``, ``_z`` (world frame)."""
@@ -213,7 +234,7 @@ KEYS: dict[str, str] = {
     "p_ee_meas": "sensors.ee_pose", "v_ee_meas": "sensors.ee_twist",
     "f_wrist_meas": "sensors.wrist_wrench",
     "K_true": "object.contact, object.changes", "B_true": "object.contact, object.changes",
-    "n_true": "object.contact, object.changes",
+    "n_true": "object.contact, object.changes", "F1_relax_true": "object.contact.relax",
     "m_hat": "estimation.inertial", "f_wrist_hat": "estimation.inertial",
     "b_wrist_hat": "estimation.inertial", "m_std_hat": "estimation.inertial",
     "inert_flags_hat": "estimation.inertial",
@@ -375,5 +396,14 @@ class Col(IntEnum):
     SEQ_PARAM_TX = 110
     SEQ_PARAM_RX = 111
     W0_STD_HAT = 112
+    F1_RELAX_TRUE = 113
+    K_RELAX_HAT = 114
+    TAU_RELAX_HAT = 115
+    K_RELAX_STD_HAT = 116
+    TAU_RELAX_STD_HAT = 117
+    MODEL_HAT = 118
+    EVIDENCE_HC_HAT = 119
+    EVIDENCE_KV_HAT = 120
+    EVIDENCE_RELAX_HAT = 121
 
 N_COLUMNS = len(COLUMNS)

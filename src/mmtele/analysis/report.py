@@ -33,6 +33,7 @@ from numpy.typing import NDArray  # noqa: E402
 from mmtele.analysis.checks_report import recording_section, validation_section  # noqa: E402
 from mmtele.analysis.live import live_section  # noqa: E402
 from mmtele.analysis.metrics import amplitude_spectrum  # noqa: E402
+from mmtele.analysis.model_report import model_section  # noqa: E402
 from mmtele.analysis.plotting import (  # noqa: E402
     C_EST,
     C_MEAS,
@@ -293,6 +294,11 @@ def write_figures(run_dir: Path, record: NDArray[np.float64] | RecordSource,
 
     if robot_kind(sc).stills and (run_dir / FRAMES).is_file():
         names.insert(0, FRAMES)  # the run's stills
+    from mmtele.analysis.model_report import FIGURE as MODEL_FIGURE
+    from mmtele.analysis.model_report import model_figure
+
+    if model_figure(run_dir / MODEL_FIGURE, src, max(sc.sensors.finger_force.noise, 1e-6)):
+        names.insert(0, MODEL_FIGURE)
     if beside is not None and sc.beside() is not None:
         from mmtele.analysis.beside_report import FIGURE, beside_figure
 
@@ -668,6 +674,7 @@ def write_html(run_dir: Path, sc: Scenario, metrics: dict[str, Any], figures: li
 {variation}
 {beside}
 {validation_section(metrics)}
+{model_section(metrics)}
 {thesis_section}
 <h2>Flexible parameters</h2>
 {_reference_note(metrics)}

@@ -488,6 +488,9 @@ def compute_metrics(
     from mmtele.analysis.validation import validate
 
     out["validation"] = validate(src, sc)
+    from mmtele.analysis.model_choice import model_metrics
+
+    out.update(model_metrics(src, sc, max(sc.sensors.finger_force.noise, 1e-6)))
     out["felt"] = felt_metrics(src, sc)
     if sc.operator_side.operator == "hand":
         from mmtele.analysis.teleop import teleop_metrics

@@ -41,7 +41,8 @@ def phase_ticks(sc: Any) -> list[tuple[int, str]]:
     for kind, segs in (("motion", sc.operator.motion), ("grip", sc.operator.grip)):
         for s in segs:
             mid = min(s.start + 0.5 * s.duration, sc.duration)
-            out.append((sc.ticks(mid), f"{kind} {s.frequency:g} Hz, t = {mid:g} s"))
+            what = f"{s.frequency:g} Hz" if s.frequency is not None else "held squeeze"
+            out.append((sc.ticks(mid), f"{kind} {what}, t = {mid:g} s"))
     out.append((sc.n_ticks - 1, f"end, t = {sc.duration:g} s"))
     unique: dict[int, str] = {}
     for k, label in sorted(out):

@@ -60,21 +60,34 @@ from mmtele.estimation.info_rls import (
     ir_state,
     ir_std,
 )
-from mmtele.models.contact import CONTACT_HUNT_CROSSLEY, CONTACT_KELVIN_VOIGT, contact_force
+from mmtele.models.contact import (
+    CONTACT_HUNT_CROSSLEY,
+    CONTACT_KELVIN_VOIGT,
+    CONTACT_RELAXING,
+    contact_force,
+)
 
 FLEX_THESIS = 0
 FLEX_DOUBLE_STAGE = 1
 FLEX_GAUSS_NEWTON = 2
 FLEX_KELVIN_VOIGT = 3
+FLEX_RELAXING = 4
+"""Hunt-Crossley with one relaxing branch (:mod:`mmtele.estimation.relaxing`)."""
+FLEX_SELECT = 5
+"""Hunt-Crossley, Kelvin-Voigt and the relaxing contact side by side, the one in use chosen by
+its out-of-sample predictions (:mod:`mmtele.estimation.selection`)."""
 FLEX_METHODS = {"thesis": FLEX_THESIS, "double_stage": FLEX_DOUBLE_STAGE,
-                "gauss_newton": FLEX_GAUSS_NEWTON, "kelvin_voigt": FLEX_KELVIN_VOIGT}
+                "gauss_newton": FLEX_GAUSS_NEWTON, "kelvin_voigt": FLEX_KELVIN_VOIGT,
+                "relaxing": FLEX_RELAXING, "select": FLEX_SELECT}
 
 
 @njit(cache=True)
 def flexible_contact_model(method: int) -> int:
     """The contact model (:mod:`mmtele.models.contact`) a flexible method estimates: Kelvin-Voigt
-    for ``kelvin_voigt``, Hunt-Crossley for the others."""
-    return CONTACT_KELVIN_VOIGT if method == FLEX_KELVIN_VOIGT else CONTACT_HUNT_CROSSLEY
+    for ``kelvin_voigt``, the relaxing contact for ``relaxing``, Hunt-Crossley for the others."""
+    if method == FLEX_KELVIN_VOIGT:
+        return CONTACT_KELVIN_VOIGT
+    return CONTACT_RELAXING if method == FLEX_RELAXING else CONTACT_HUNT_CROSSLEY
 
 
 @njit(cache=True)

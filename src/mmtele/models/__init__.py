@@ -4,6 +4,7 @@ from mmtele.models.contact import (
     CONTACT_HUNT_CROSSLEY,
     CONTACT_KELVIN_VOIGT,
     CONTACT_MODELS,
+    CONTACT_RELAXING,
     contact_force,
     contact_forces,
     contact_jacobians,
@@ -19,6 +20,7 @@ from mmtele.models.inertial import GRAVITY_W, inertial_force, inertial_jacobian
 __all__ = [
     "CONTACT_HUNT_CROSSLEY",
     "CONTACT_KELVIN_VOIGT",
+    "CONTACT_RELAXING",
     "CONTACT_MODELS",
     "GRAVITY_W",
     "contact_force",

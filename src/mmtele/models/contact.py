@@ -36,6 +36,9 @@ from numpy.typing import NDArray
 
 CONTACT_HUNT_CROSSLEY = 0
 CONTACT_KELVIN_VOIGT = 1
+CONTACT_RELAXING = 2
+"""Hunt-Crossley with a relaxing branch (:mod:`mmtele.models.relaxing`): here, as a model
+without its branch's state, its elastic branch alone (the force it relaxes toward)."""
 CONTACT_MODELS = {"hunt_crossley": CONTACT_HUNT_CROSSLEY, "kelvin_voigt": CONTACT_KELVIN_VOIGT}
 """The scenario's names of the contact models, and the number each carries in packets."""
 
@@ -94,9 +97,11 @@ def contact_potential(model: int, x: float, K: float, n: float) -> float:
 
 @njit(cache=True)
 def contact_model_of(code: float) -> int:
-    """The contact model a packet's float field names; anything but Kelvin-Voigt's number
-    (NaN included) reads as Hunt-Crossley, the default."""
-    return CONTACT_KELVIN_VOIGT if code == CONTACT_KELVIN_VOIGT else CONTACT_HUNT_CROSSLEY
+    """The contact model a packet's float field names; anything but Kelvin-Voigt's or the
+    relaxing contact's number (NaN included) reads as Hunt-Crossley, the default."""
+    if code == CONTACT_KELVIN_VOIGT:
+        return CONTACT_KELVIN_VOIGT
+    return CONTACT_RELAXING if code == CONTACT_RELAXING else CONTACT_HUNT_CROSSLEY
 
 
 def contact_forces(model: int, x: NDArray[np.float64], xdot: NDArray[np.float64],

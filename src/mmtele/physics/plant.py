@@ -22,7 +22,9 @@ Bodies and state (the layout is :class:`X`):
 
   Finger 1 sits on the +y side and pushes the object toward -y with ``F1``; finger 2 pushes toward
   +y with ``F2``; each is a contact of :mod:`mmtele.models.contact` (Hunt-Crossley or
-  Kelvin-Voigt) that never pulls. Across the
+  Kelvin-Voigt) that never pulls, optionally with up to two relaxing (Maxwell) branches per
+  finger in parallel (:mod:`mmtele.models.relaxing`), whose forces are state (``Q1``, ``Q2``)
+  advanced exactly over each step. Across the
   closing axis (x and z) the object is carried by friction, modelled as a stiff, damped spring
   from an anchor that slides when the tangential load exceeds ``mu (F1 + F2)`` (slip).
   With ``shift_free = 0`` (the rigid control experiment) the object is locked to the gripper along
@@ -56,6 +58,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from mmtele.models.contact import contact_force, contact_potential
+from mmtele.models.relaxing import branch_potential, branch_step, relaxing_force
 from mmtele.seam import RobotCommand, RobotMeasurement
 
 
@@ -70,7 +73,9 @@ class X(IntEnum):
     WDOT = 13  # gripper width rate [m/s]
     ANCHOR_X = 14  # friction anchor, object-minus-gripper offset along x [m]
     ANCHOR_Z = 15  # friction anchor, object-minus-gripper offset along z [m]
-    N_STATE = 16
+    Q1 = 16  # finger 1's relaxing branches' forces [N], MAX_BRANCHES entries
+    Q2 = 18  # finger 2's [N], MAX_BRANCHES entries
+    N_STATE = 20
 
 
 class Truth(IntEnum):
@@ -87,7 +92,8 @@ class Truth(IntEnum):
     A_O = 12  # object acceleration [m/s^2], 3 entries
     SLIP = 15  # 1 while the object slips across the closing axis, else 0
     F_CTRL = 16  # tracking controller force [N], 3 entries
-    N_TRUTH = 19
+    F1_RELAX = 19  # finger 1's relaxing branches' summed force [N] (0 without branches)
+    N_TRUTH = 20
 
 
 N_TRUTH = int(Truth.N_TRUTH)
@@ -110,18 +116,38 @@ class PlantParams(NamedTuple):
     g_x: float  # gravity [m/s^2]
     g_y: float
     g_z: float
+    k_r1: float = 0.0  # relaxing branch 1's stiffness [N/m] (0: no branch)
+    tau_r1: float = 1.0  # its time constant [s]
+    k_r2: float = 0.0  # branch 2's [N/m]
+    tau_r2: float = 1.0  # [s]
 
 
 @njit(cache=True)
-def _contact(p: PlantParams, x: float, xdot: float) -> float:
+def _relaxes(p: PlantParams) -> bool:
+    """Whether the object has relaxing branches."""
+    return p.k_r1 > 0.0 or p.k_r2 > 0.0
+
+
+@njit(cache=True)
+def _contact(p: PlantParams, x: float, xdot: float, q_sum: float) -> float:
+    if _relaxes(p):
+        return relaxing_force(p.contact, x, xdot, p.K, p.B, p.n, q_sum)
     return contact_force(p.contact, x, xdot, p.K, p.B, p.n)
 
 
-@njit(cache=True)
-def _fingers(x: NDArray[np.float64],
-             p: PlantParams) -> tuple[float, float, float, float, float, float]:
-    """The contact along the closing axis at state ``x``: the shift ``s``, both penetrations,
-    finger 1's penetration rate, and both finger forces."""
+@njit(cache=True, inline="always")
+def _branches_step(x: NDArray[np.float64], p: PlantParams, at: int, pen: float,
+                   pen_dot: float, h: float) -> None:
+    """One finger's relaxing branches (state entries ``at``, ``at + 1``) over the step ``h``."""
+    x[at] = branch_step(x[at], pen, pen_dot, p.k_r1, p.tau_r1, h)
+    x[at + 1] = branch_step(x[at + 1], pen, pen_dot, p.k_r2, p.tau_r2, h)
+
+
+@njit(cache=True, inline="always")
+def _penetrations(x: NDArray[np.float64],
+                  p: PlantParams) -> tuple[float, float, float, float, float]:
+    """The shift ``s`` along the closing axis at state ``x``, both penetrations and their
+    rates."""
     if p.shift_free > 0.5:
         s = x[X.P_O + 1] - x[X.P_EE + 1]
         sdot = x[X.V_O + 1] - x[X.V_EE + 1]
@@ -131,9 +157,18 @@ def _fingers(x: NDArray[np.float64],
     half = 0.5 * (p.w0 - x[X.W])
     x1 = half + s  # x1 = (w0 - w)/2 + s
     x2 = half - s  # x2 = (w0 - w)/2 - s
-    x1dot = -0.5 * x[X.WDOT] + sdot
-    x2dot = -0.5 * x[X.WDOT] - sdot
-    return s, x1, x2, x1dot, _contact(p, x1, x1dot), _contact(p, x2, x2dot)
+    return s, x1, x2, -0.5 * x[X.WDOT] + sdot, -0.5 * x[X.WDOT] - sdot
+
+
+@njit(cache=True)
+def _fingers(x: NDArray[np.float64],
+             p: PlantParams) -> tuple[float, float, float, float, float, float]:
+    """The contact along the closing axis at state ``x``: the shift ``s``, both penetrations,
+    finger 1's penetration rate, and both finger forces."""
+    s, x1, x2, x1dot, x2dot = _penetrations(x, p)
+    F1 = _contact(p, x1, x1dot, x[X.Q1] + x[X.Q1 + 1])
+    F2 = _contact(p, x2, x2dot, x[X.Q2] + x[X.Q2 + 1])
+    return s, x1, x2, x1dot, F1, F2
 
 
 @njit(cache=True)
@@ -262,6 +297,7 @@ def plant_step(
     truth[Truth.F_CTRL] = fc0
     truth[Truth.F_CTRL + 1] = fc1
     truth[Truth.F_CTRL + 2] = fc2
+    truth[Truth.F1_RELAX] = x[X.Q1] + x[X.Q1 + 1]
 
     # --- semi-implicit Euler: velocities first, then positions with the new velocities
     x[X.V_EE] += h * ae0
@@ -278,13 +314,24 @@ def plant_step(
     x[X.WDOT] = cmd[RobotCommand.WDOT]
     x[X.W] = w + h * cmd[RobotCommand.WDOT]
 
+    # --- the relaxing branches, exact over the step, driven by the penetration rates the
+    # positions just moved with: a branch's spring then stretches exactly as its finger
+    # presses (a stiff branch, tau -> inf, holds q = k x), as the semi-implicit step needs;
+    # driven by the step's starting rates, the spring ran ahead of the positions and the
+    # oscillation of the object between the fingers gained energy every cycle
+    if _relaxes(p):
+        _, x1n, x2n, x1dotn, x2dotn = _penetrations(x, p)
+        _branches_step(x, p, X.Q1, x1n, x1dotn, h)
+        _branches_step(x, p, X.Q2, x2n, x2dotn, h)
+
 
 @njit(cache=True)
 def plant_energy(x: NDArray[np.float64], p_cmd_W: NDArray[np.float64], kp: float,
                  p: PlantParams) -> float:
     """Mechanical energy [J] of the plant under an impedance controller of stiffness ``kp``
     [N/m] holding the fixed target ``p_cmd_W``: kinetic energy of both bodies, the controller's
-    spring, both contacts, the friction spring, and the object's gravity potential.
+    spring, both contacts (their relaxing branches' springs too), the friction spring, and the
+    object's gravity potential.
 
     The end effector's own weight is compensated, so it has no gravity term. With every damping
     term off and the gripper held, :func:`plant_step` under that controller keeps this within
@@ -302,6 +349,8 @@ def plant_energy(x: NDArray[np.float64], p_cmd_W: NDArray[np.float64], kp: float
     half = 0.5 * (p.w0 - x[X.W])
     e += (contact_potential(p.contact, half + s, p.K, p.n)
           + contact_potential(p.contact, half - s, p.K, p.n))
+    e += branch_potential(x[X.Q1], p.k_r1) + branch_potential(x[X.Q1 + 1], p.k_r2)  # q^2/2k
+    e += branch_potential(x[X.Q2], p.k_r1) + branch_potential(x[X.Q2 + 1], p.k_r2)
     dx = x[X.P_O] - x[X.P_EE] - x[X.ANCHOR_X]
     dz = x[X.P_O + 2] - x[X.P_EE + 2] - x[X.ANCHOR_Z]
     e += 0.5 * p.k_t * (dx * dx + dz * dz)

@@ -10,7 +10,8 @@ position scale is applied before). Each motion segment adds::
 with an envelope ``e`` that ramps in and out over ``ramp_s`` with zero slope and curvature at
 its ends, so that acceleration never steps. The grip is a commanded gripper width: held at
 ``hold_width`` [m], plus squeeze segments ``-A e(t - t0) sin(2 pi f (t - t0))`` that squeeze and
-release the object around the held width. Velocity and acceleration are the analytic derivatives.
+release the object around the held width, or hold segments ``-A e(t - t0)`` that squeeze once
+(over the ramp), hold and release. Velocity and acceleration are the analytic derivatives.
 """
 
 from __future__ import annotations
@@ -35,13 +36,15 @@ class MotionSegment:
 
 @dataclass(frozen=True)
 class GripSegment:
-    """A squeeze-and-release sinusoid of the gripper width around the held width."""
+    """A squeeze-and-release sinusoid of the gripper width around the held width, or (with
+    ``hold``) one squeeze by the amplitude, held to the segment's end and released."""
 
     start_s: float
     duration_s: float
-    frequency_hz: float
+    frequency_hz: float  # unused by a hold
     amplitude_m: float  # width amplitude [m]
     ramp_s: float = 1.0
+    hold: bool = False
 
 
 @dataclass(frozen=True)
@@ -126,9 +129,13 @@ def script_operator(
     w = np.full(n, float(hold_width_m))
     wdot = np.zeros(n)
     for g in grip:
-        y, dy, _ = _sine_segment(
-            t, g.start_s, g.duration_s, g.frequency_hz, g.amplitude_m, 0.0, g.ramp_s
-        )
+        if g.hold:
+            e, de, _ = _envelope(t - g.start_s, g.duration_s, g.ramp_s)
+            y, dy = g.amplitude_m * e, g.amplitude_m * de  # A e(t - t0): squeezed, held, released
+        else:
+            y, dy, _ = _sine_segment(
+                t, g.start_s, g.duration_s, g.frequency_hz, g.amplitude_m, 0.0, g.ramp_s
+            )
         w -= y
         wdot -= dy
     return OperatorTrajectory(t=t, p=p, v=v, a=a, w=w, wdot=wdot)

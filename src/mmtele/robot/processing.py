@@ -41,8 +41,12 @@ from mmtele.estimation.flexible import (
 from mmtele.estimation.flexible_robust import (
     FLEX_DOUBLE_STAGE,
     FLEX_GAUSS_NEWTON,
+    FLEX_KELVIN_VOIGT,
+    FLEX_RELAXING,
+    FLEX_SELECT,
     FLEX_THESIS,
     WW_SIZE,
+    flexible_contact_model,
     gn_width,
     gn_width_flags,
     gn_width_floor,
@@ -62,6 +66,21 @@ from mmtele.estimation.inertial import (
     thesis_inertial_step,
 )
 from mmtele.estimation.info_rls import IRConfig, IRState, ir_flag_mask, ir_sigma2, ir_std
+from mmtele.estimation.relaxing import (
+    RelaxBank,
+    relax_confidence,
+    relax_frozen_predict,
+    relax_physical,
+    relax_predict,
+    relax_step,
+)
+from mmtele.estimation.selection import select_add, select_chosen, select_evidence
+from mmtele.models.contact import (
+    CONTACT_HUNT_CROSSLEY,
+    CONTACT_KELVIN_VOIGT,
+    CONTACT_RELAXING,
+    contact_force,
+)
 from mmtele.robot.gate import InputGate, gate_step
 from mmtele.seam import N_SENSOR, S_F1, S_F_WRIST, S_V, S_W
 from mmtele.signals.differentiate import diff_bank_step
@@ -88,11 +107,17 @@ class RobotOut(IntEnum):
     STD_B = 22
     STD_N = 23
     STD_M = 24
-    FLEX_FLAGS = 25  # bit set per identifiable parameter: K, B, n, w0 (-1: not assessed)
+    FLEX_FLAGS = 25  # identifiable bits: K, B, n, w0, (relaxing) k_r, tau_r (-1: not assessed)
     INERT_FLAGS = 26  # m, b_x, b_y, b_z (-1: not assessed)
     BIAS = 27  # estimated wrist-force bias [N], 3 entries
     STD_W0 = 30  # the estimated width's standard deviation [m] (NaN: the width is fixed)
-    N_OUT = 31
+    K_R = 31  # the relaxing branch's stiffness [N/m] (NaN: the model has none)
+    TAU_R = 32  # its time constant [s]
+    STD_K_R = 33  # their standard deviations [N/m], [s]
+    STD_TAU_R = 34
+    MODEL = 35  # the contact model the flexible parameters belong to (mmtele.models.contact)
+    EVIDENCE = 36  # select: each class's share of the last stretch it predicted, frozen (3)
+    N_OUT = 39
 
 
 N_OUT = int(RobotOut.N_OUT)
@@ -138,6 +163,16 @@ class Estimators(NamedTuple):
     flex_st2: IRState  # robust flexible, stage 2 of double_stage
     inert_st: IRState  # robust inertial: [m(, b_x, b_y, b_z)]
     width_watch: NDArray[np.float64]  # (WW_SIZE + 6,): the window, then scratch for its flags
+    flex_bank: RelaxBank  # relaxing: one member per time constant of relax_taus
+    relax_br: NDArray[np.float64]  # relaxing: the members' memories and the estimate (M_SIZE,)
+    relax_taus: NDArray[np.float64]  # relaxing: the members' time constants [s]
+    flex_kv: IRState  # select: Kelvin-Voigt [k, b]
+    kv_watch: NDArray[np.float64]  # select: Kelvin-Voigt's settling watch (like width_watch)
+    select: NDArray[np.float64]  # select: the evidence and the choice (selection.select_state)
+    select_rows: NDArray[np.float64]  # select: each class's outputs this tick (3, N_ROW)
+    select_frozen: NDArray[np.float64]  # select: each class's K, B, n, k_r, tau_r frozen (3, 5)
+    select_fhat: NDArray[np.float64]  # select: scratch, the frozen predictions (3,)
+    select_counts: NDArray[np.int64]  # select: scratch, the other classes' sample counts (2,)
 
 
 class RobotTickConfig(NamedTuple):
@@ -146,7 +181,8 @@ class RobotTickConfig(NamedTuple):
     flex_w0: float  # object width the flexible estimator assumes [m]
     inert_lam: float  # forgetting factor of the thesis inertial estimator
     force_stages: int  # low-pass stages on the wrist force (1 or 2)
-    flex_method: int  # FLEX_THESIS, FLEX_GAUSS_NEWTON, FLEX_DOUBLE_STAGE, FLEX_KELVIN_VOIGT
+    flex_method: int  # FLEX_THESIS, FLEX_GAUSS_NEWTON, FLEX_DOUBLE_STAGE, FLEX_KELVIN_VOIGT,
+    # FLEX_RELAXING
     inert_method: int  # INERT_THESIS or INERT_MASS_BIAS
     flex_cfg1: IRConfig
     flex_cfg2: IRConfig
@@ -154,6 +190,9 @@ class RobotTickConfig(NamedTuple):
     accel_gate: float  # mass_bias: accelerations below this are taken as zero [m/s^2]
     shift_compensation: int  # SHIFT_NONE, SHIFT_WRIST or SHIFT_INERTIAL
     inert_start: int = 0  # ticks before which the inertial estimator predicts only (a support)
+    # the relaxing bank's members' core: flex_cfg1 with the forgetting per update (one tick in
+    # relaxing.BANK_EVERY)
+    relax_cfg: IRConfig = IRConfig(lam=1.0, sigma2=1.0, tol=0.05, dead_zone=0.0)
 
 
 @njit(cache=True)
@@ -245,32 +284,32 @@ def _thesis_flexible(cfg: RobotTickConfig, est: Estimators, x_pen: float, xdot_p
 
 
 @njit(cache=True, inline="always")
-def _robust_flexible(cfg: RobotTickConfig, est: Estimators, x_pen: float, xdot_pen: float,
-                     F1: float, w0: float, out: NDArray[np.float64]) -> tuple[float, float, float]:
-    """A robust flexible method: predict, step, its K, B, n, their deviations and flags."""
-    fm = cfg.flex_method
-    st1 = est.flex_st1
-    st2 = est.flex_st2
+def _robust_flexible(cfg: RobotTickConfig, fm: int, st1: IRState, st2: IRState,
+                     ww: NDArray[np.float64], counts: NDArray[np.int64], x_pen: float,
+                     xdot_pen: float, F1: float, w0: float,
+                     out: NDArray[np.float64]) -> tuple[float, float, float]:
+    """A robust flexible method ``fm`` on its states ``st1``, ``st2`` and settling watch ``ww``:
+    predict, step (counted in ``counts``), its K, B, n, their deviations and flags."""
     out[RobotOut.F1_HAT] = robust_flexible_predict(fm, st1, st2, x_pen, xdot_pen)
     if robust_flexible_step(fm, st1, st2, cfg.flex_cfg1, cfg.flex_cfg2, x_pen, xdot_pen, F1):
-        est.flex_counts[0] += 1
+        counts[0] += 1
     else:
-        est.flex_counts[1] += 1
+        counts[1] += 1
     K, B, n = robust_flexible_physical(fm, st1, st2)
     std_K, std_B, std_n, flags = robust_flexible_confidence(fm, st1, st2, K)
     out[RobotOut.STD_K] = std_K
     out[RobotOut.STD_B] = std_B
     out[RobotOut.STD_N] = std_n
     std_w0 = gn_width_std(st1) if fm == FLEX_GAUSS_NEWTON else np.nan
-    ww_theta = est.width_watch[WW_SIZE:WW_SIZE + 3]
-    ww_std = est.width_watch[WW_SIZE + 3:WW_SIZE + 6]
+    ww_theta = ww[WW_SIZE:WW_SIZE + 3]
+    ww_std = ww[WW_SIZE + 3:WW_SIZE + 6]
     if math.isfinite(std_w0):  # the width estimated: its flags need excitation, settling
         ww_theta[0], ww_theta[1], ww_theta[2] = math.log(K), n, w0
         ww_std[0], ww_std[1], ww_std[2] = std_K / K, std_n, std_w0
         e = F1 - out[RobotOut.F1_HAT]  # the a-priori error, normalised by the noise
-        flags = gn_width_flags(est.width_watch, cfg.flex_cfg1.lam, x_pen,
+        flags = gn_width_flags(ww, cfg.flex_cfg1.lam, x_pen,
                                e * e / cfg.flex_cfg1.sigma2, ww_theta, ww_std, flags)
-        std_w0 *= math.sqrt(width_misfit(est.width_watch))  # the misfit's, not the sensor's
+        std_w0 *= math.sqrt(width_misfit(ww))  # the misfit's, not the sensor's
         # with n free down to 0.5, a wrong width settles along the ridge with K and n within
         # its own deviation (native, from 61 mm: 0.57 mm off, 0.07 mm deviation, after 25 s
         # of squeezing): none of them is claimed while the width is estimated
@@ -284,11 +323,112 @@ def _robust_flexible(cfg: RobotTickConfig, est: Estimators, x_pen: float, xdot_p
         r2 = math.sqrt(cfg.flex_cfg2.sigma2 / ir_sigma2(st2, cfg.flex_cfg2)) \
             if fm == FLEX_DOUBLE_STAGE else r1
         ww_std[0], ww_std[1], ww_std[2] = r2 * std_K / K, r2 * std_n, r1 * std_B / K
-        flags = settled_flags(est.width_watch, cfg.flex_cfg1.lam, ww_theta, ww_std, flags,
+        flags = settled_flags(ww, cfg.flex_cfg1.lam, ww_theta, ww_std, flags,
                               int(st1.counts[3]))
     out[RobotOut.STD_W0] = std_w0
     out[RobotOut.FLEX_FLAGS] = flags
     return K, B, n
+
+
+@njit(cache=True, inline="always")
+def _relaxing_flexible(cfg: RobotTickConfig, est: Estimators, counts: NDArray[np.int64],
+                       x_pen: float, xdot_pen: float, F1: float,
+                       out: NDArray[np.float64]) -> tuple[float, float, float]:
+    """The relaxing contact's bank: predict, step (which advances the branches' memories), its
+    K, B, n, the branch's k_r and tau_r, their deviations and flags (bits 0 K, 1 B, 2 n, 4 k_r,
+    5 tau_r)."""
+    bank, br, taus = est.flex_bank, est.relax_br, est.relax_taus
+    out[RobotOut.F1_HAT] = relax_predict(bank, br, x_pen, xdot_pen)
+    if relax_step(bank, cfg.relax_cfg, br, taus, x_pen, xdot_pen, F1, cfg.h):
+        counts[0] += 1
+    else:
+        counts[1] += 1
+    K, B, n, k_r, tau_r = relax_physical(br)
+    std_K, std_B, std_n, std_k, std_tau, flags = relax_confidence(bank, cfg.relax_cfg, br,
+                                                                  taus.shape[0])
+    out[RobotOut.STD_K] = std_K
+    out[RobotOut.STD_B] = std_B
+    out[RobotOut.STD_N] = std_n
+    out[RobotOut.STD_W0] = np.nan
+    out[RobotOut.K_R] = k_r
+    out[RobotOut.TAU_R] = tau_r
+    out[RobotOut.STD_K_R] = std_k
+    out[RobotOut.STD_TAU_R] = std_tau
+    out[RobotOut.FLEX_FLAGS] = flags
+    return K, B, n
+
+
+_ROW = tuple(int(f) for f in (RobotOut.F1_HAT, RobotOut.STD_K, RobotOut.STD_B, RobotOut.STD_N,
+                              RobotOut.FLEX_FLAGS, RobotOut.STD_W0, RobotOut.K_R, RobotOut.TAU_R,
+                              RobotOut.STD_K_R, RobotOut.STD_TAU_R))
+"""The outputs select keeps per class (Estimators.select_rows), then K, B, n."""
+N_ROW = len(_ROW) + 3
+
+
+@njit(cache=True, inline="always")
+def _keep_row(out: NDArray[np.float64], row: NDArray[np.float64], K: float, B: float,
+              n: float) -> None:
+    for i in range(len(_ROW)):
+        row[i] = out[_ROW[i]]
+    row[N_ROW - 3], row[N_ROW - 2], row[N_ROW - 1] = K, B, n
+
+
+@njit(cache=True, inline="always")
+def _frozen_predict(est: Estimators, x: float, xdot: float, f_hat: NDArray[np.float64]) -> None:
+    """Each class's force [N] at ``(x, xdot)`` with its parameters frozen at the stretch's start
+    (``est.select_frozen``: per class K, B, n, k_r, tau_r)."""
+    fz = est.select_frozen
+    f_hat[CONTACT_HUNT_CROSSLEY] = contact_force(CONTACT_HUNT_CROSSLEY, x, xdot, fz[0, 0],
+                                                 fz[0, 1], fz[0, 2])
+    f_hat[CONTACT_KELVIN_VOIGT] = contact_force(CONTACT_KELVIN_VOIGT, x, xdot, fz[1, 0],
+                                                fz[1, 1], 1.0)
+    f_hat[CONTACT_RELAXING] = relax_frozen_predict(est.relax_br, est.relax_taus, fz[2, 0],
+                                                   fz[2, 1], fz[2, 2], fz[2, 3], fz[2, 4], x,
+                                                   xdot)
+
+
+@njit(cache=True, inline="always")
+def _select_flexible(cfg: RobotTickConfig, est: Estimators, x_pen: float, xdot_pen: float,
+                     F1: float, w0: float, out: NDArray[np.float64]) -> tuple[float, float, float]:
+    """The contact model chosen by evidence (:mod:`mmtele.estimation.selection`): Hunt-Crossley
+    (Gauss-Newton), Kelvin-Voigt and the relaxing bank over the same sample, each class's
+    frozen prediction scored, and the chosen class's outputs; each class's last share of a
+    stretch predicted into ``out[EVIDENCE:]``."""
+    rows, scratch = est.select_rows, est.select_counts
+    K, B, n = _robust_flexible(cfg, FLEX_GAUSS_NEWTON, est.flex_st1, est.flex_st2,
+                               est.width_watch, est.flex_counts, x_pen, xdot_pen, F1, w0, out)
+    _keep_row(out, rows[CONTACT_HUNT_CROSSLEY], K, B, n)
+    out[RobotOut.K_R] = np.nan  # Hunt-Crossley and Kelvin-Voigt have no branch
+    out[RobotOut.TAU_R] = np.nan
+    out[RobotOut.STD_K_R] = np.nan
+    out[RobotOut.STD_TAU_R] = np.nan
+    rows[CONTACT_HUNT_CROSSLEY, 6:10] = np.nan
+    K, B, n = _robust_flexible(cfg, FLEX_KELVIN_VOIGT, est.flex_kv, est.flex_st2, est.kv_watch,
+                               scratch, x_pen, xdot_pen, F1, w0, out)
+    _keep_row(out, rows[CONTACT_KELVIN_VOIGT], K, B, n)
+    rows[CONTACT_KELVIN_VOIGT, 6:10] = np.nan
+    K, B, n = _relaxing_flexible(cfg, est, scratch, x_pen, xdot_pen, F1, out)
+    _keep_row(out, rows[CONTACT_RELAXING], K, B, n)
+    f_hat = est.select_fhat
+    sel = est.select
+    fresh = not math.isfinite(est.select_frozen[0, 0])
+    if not fresh and math.isfinite(x_pen) and x_pen > 0.0:
+        _frozen_predict(est, x_pen, xdot_pen, f_hat)
+        fresh = select_add(sel, F1, f_hat, ir_sigma2(est.flex_st1, cfg.flex_cfg1))
+    if fresh:  # a stretch starts: every class's parameters frozen as they are now
+        for c in range(3):
+            r = rows[c]
+            fz = est.select_frozen[c]
+            fz[0], fz[1], fz[2] = r[N_ROW - 3], r[N_ROW - 2], r[N_ROW - 1]
+            fz[3], fz[4] = r[6], r[7]  # k_r, tau_r (NaN but for the relaxing class)
+    c = select_chosen(sel)
+    r = rows[c]
+    for i in range(len(_ROW)):
+        out[_ROW[i]] = r[i]
+    for i in range(3):
+        out[RobotOut.EVIDENCE + i] = select_evidence(sel, i)
+    out[RobotOut.MODEL] = c
+    return r[N_ROW - 3], r[N_ROW - 2], r[N_ROW - 1]
 
 
 @njit(cache=True, inline="always")
@@ -348,10 +488,23 @@ def robot_side_tick(
     f_filt = w[_W_FFILT:_W_FFILT + 3]
     w_used, F1, w0, x_pen, xdot_pen = _penetration(cfg, est, y_filt,
                                                    w[_W_FFILT:_W_FFILT + 5], d_filt)
-    if cfg.flex_method == FLEX_THESIS:
+    fm = cfg.flex_method
+    out[RobotOut.K_R] = np.nan
+    out[RobotOut.TAU_R] = np.nan
+    out[RobotOut.STD_K_R] = np.nan
+    out[RobotOut.STD_TAU_R] = np.nan
+    for i in range(3):
+        out[RobotOut.EVIDENCE + i] = np.nan
+    out[RobotOut.MODEL] = flexible_contact_model(fm)
+    if fm == FLEX_THESIS:
         K, B, n = _thesis_flexible(cfg, est, x_pen, xdot_pen, F1, out)
+    elif fm == FLEX_RELAXING:
+        K, B, n = _relaxing_flexible(cfg, est, est.flex_counts, x_pen, xdot_pen, F1, out)
+    elif fm == FLEX_SELECT:
+        K, B, n = _select_flexible(cfg, est, x_pen, xdot_pen, F1, w0, out)
     else:
-        K, B, n = _robust_flexible(cfg, est, x_pen, xdot_pen, F1, w0, out)
+        K, B, n = _robust_flexible(cfg, fm, est.flex_st1, est.flex_st2, est.width_watch,
+                                   est.flex_counts, x_pen, xdot_pen, F1, w0, out)
     _inertial(k, cfg, est, d_filt[0:3], f_filt, out)
     out[RobotOut.W0] = w0
 

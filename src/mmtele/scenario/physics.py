@@ -20,6 +20,7 @@ def stiffest_mode(sc: Any) -> float:
     for ch in obj.changes:
         K, n = ch.K or c.K, ch.n or c.n
         k_contact = max(k_contact, K if c.model == "kelvin_voigt" else n * K * x ** (n - 1.0))
+    k_contact += sum(b.k for b in c.relax)  # a relaxing branch adds its spring at once
     m = obj.mass
     M = sc.robot.ee_mass
     mu_red = m * M / (m + M)

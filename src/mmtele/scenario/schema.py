@@ -34,14 +34,26 @@ class _Strict(BaseModel):
 
 
 # --------------------------------------------------------------------------- object
+class RelaxBranch(_Strict):
+    """One relaxing (Maxwell) branch of the contact, in parallel with its elastic branch
+    (:mod:`mmtele.models.relaxing`): a spring of stiffness ``k`` [N/m] in series with a dashpot,
+    relaxing with time constant ``tau`` [s]. A step squeeze ``dx`` adds ``k dx`` to the force,
+    which decays as ``exp(-t / tau)``. Soft materials relax over 0.2-10 s."""
+
+    k: Stiffness = Field(gt=0.0, le=1e7)
+    tau: Time = Field(ge=0.05, le=100.0)
+
+
 class ContactConfig(_Strict):
     """The finger-object contact. Hunt-Crossley: ``K`` [N/m^n], ``B`` [N s/m^(n+1)], ``n``;
-    Kelvin-Voigt: ``K`` [N/m] and ``B`` [N s/m], ``n`` unused."""
+    Kelvin-Voigt: ``K`` [N/m] and ``B`` [N s/m], ``n`` unused. ``relax``: up to two relaxing
+    branches in parallel (none: the object does not relax)."""
 
     model: Literal["hunt_crossley", "kelvin_voigt"] = "hunt_crossley"
     K: float = Field(8.0e4, gt=0.0, le=1e10)
     B: float = Field(2.4e4, ge=0.0, le=1e10)
     n: float = Field(1.5, ge=1.0, le=3.0)
+    relax: list[RelaxBranch] = Field([], max_length=2)
 
 
 class FrictionConfig(_Strict):
@@ -300,10 +312,15 @@ class _RobustCoreConfig(_Strict):
 class FlexibleEstimatorConfig(_RobustCoreConfig):
     """The flexible estimator: the thesis's log-linear single-stage RLS (``thesis``), recursive
     Gauss-Newton on the force (``gauss_newton``), the double-stage method (``double_stage``) or
-    a Kelvin-Voigt RLS (``kelvin_voigt``); its initial guess (the thesis's by default), and for
-    the robust methods the physical range of ``n``, the trust region and width refinement."""
+    a Kelvin-Voigt RLS (``kelvin_voigt``), or a bank of Gauss-Newton estimators of Hunt-Crossley
+    with one relaxing branch (``relaxing``, mmtele.estimation.relaxing), or the last three side
+    by side with the one in use chosen online by its out-of-sample predictions (``select``,
+    mmtele.estimation.selection); its initial guess (the
+    thesis's by default), and for the robust methods the physical range of ``n``, the trust
+    region and width refinement."""
 
-    method: Literal["thesis", "gauss_newton", "double_stage", "kelvin_voigt"] = "thesis"
+    method: Literal["thesis", "gauss_newton", "double_stage", "kelvin_voigt", "relaxing",
+                    "select"] = "thesis"
     K0: float = Field(50.0, gt=0.0)
     B0: float = Field(5.0, ge=0.0)
     n0: float = Field(1.3, gt=0.0, le=5.0)
@@ -444,11 +461,24 @@ class MotionSegmentConfig(_Strict):
 
 
 class GripSegmentConfig(_Strict):
+    """A grip segment: ``sine`` squeezes and releases at ``frequency`` around the held width;
+    ``hold`` squeezes by ``amplitude`` over ``ramp``, holds it to the segment's end and releases
+    over ``ramp`` (a step held, for an object that relaxes)."""
+
     start: Time = Field(ge=0.0)
     duration: Time = Field(gt=0.0)
-    frequency: Frequency = Field(gt=0.0, le=20.0)
+    shape: Literal["sine", "hold"] = "sine"
+    frequency: Frequency | None = Field(None, gt=0.0, le=20.0, description="sine only")
     amplitude: Length = Field(gt=0.0, le=0.05, description="width amplitude [m]")
     ramp: Time = Field(1.0, ge=0.0)
+
+    @model_validator(mode="after")
+    def _frequency(self) -> GripSegmentConfig:
+        if self.shape == "sine" and self.frequency is None:
+            raise ValueError("a sine grip segment needs a frequency")
+        if self.shape == "hold" and self.frequency is not None:
+            raise ValueError("a hold grip segment has no frequency (it squeezes once)")
+        return self
 
 
 class OperatorScriptConfig(_Strict):

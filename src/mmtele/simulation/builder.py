@@ -50,7 +50,10 @@ from mmtele.estimation.flexible import thesis_flexible_theta0
 from mmtele.estimation.flexible_robust import (
     FLEX_DOUBLE_STAGE,
     FLEX_GAUSS_NEWTON,
+    FLEX_KELVIN_VOIGT,
     FLEX_METHODS,
+    FLEX_RELAXING,
+    FLEX_SELECT,
     FLEX_THESIS,
     WW_SIZE,
     flexible_contact_model,
@@ -65,7 +68,15 @@ from mmtele.estimation.info_rls import (
     IRConfig,
     ir_sigma2,
 )
-from mmtele.models.contact import CONTACT_MODELS
+from mmtele.estimation.relaxing import BANK_EVERY, TAU_BANK, member, relax_bank, relax_memory
+from mmtele.estimation.relaxing import M_BEST as RELAX_BEST
+from mmtele.estimation.selection import SEL_CHOSEN, select_state
+from mmtele.models.contact import (
+    CONTACT_HUNT_CROSSLEY,
+    CONTACT_KELVIN_VOIGT,
+    CONTACT_MODELS,
+    CONTACT_RELAXING,
+)
 from mmtele.models.inertial import GRAVITY_W
 from mmtele.operator.coupling import CouplingParams, Rendered, rendered_init
 from mmtele.operator.render import Render, RenderParams
@@ -78,6 +89,7 @@ from mmtele.robot.gate import input_gate
 from mmtele.robot.limiter import REF_N, REF_P, LimiterParams
 from mmtele.robot.processing import (
     N_OUT,
+    N_ROW,
     N_WORK,
     SHIFT_METHODS,
     Estimators,
@@ -86,7 +98,13 @@ from mmtele.robot.processing import (
 )
 from mmtele.robot.safety import ReflexParams, grip_held, safety_state
 from mmtele.robot.side import RobotControl, RobotSend, RobotSide
-from mmtele.scenario import LinkConfig, ScalarSensorConfig, Scenario, VectorSensorConfig
+from mmtele.scenario import (
+    ContactConfig,
+    LinkConfig,
+    ScalarSensorConfig,
+    Scenario,
+    VectorSensorConfig,
+)
 from mmtele.seam import (
     N_DCMD,
     N_DSTATE,
@@ -139,7 +157,19 @@ def plant_params(sc: Scenario) -> PlantParams:
         shift_free=1.0 if obj.shift else 0.0,
         mu=obj.friction.mu, k_t=obj.friction.stiffness, c_t=obj.friction.damping,
         g_x=float(g[0]), g_y=float(g[1]), g_z=float(g[2]),
+        **_relax_params(c),
     )
+
+
+def _relax_params(c: ContactConfig) -> dict[str, float]:
+    """The plant's relaxing-branch parameters: each branch's stiffness [N/m] and time
+    constant [s]; an absent branch has ``k = 0``."""
+    out = {}
+    for i in range(2):
+        b = c.relax[i] if i < len(c.relax) else None
+        out[f"k_r{i + 1}"] = b.k if b else 0.0
+        out[f"tau_r{i + 1}"] = b.tau if b else 1.0
+    return out
 
 
 def controller_params(sc: Scenario) -> ControllerParams:
@@ -220,12 +250,18 @@ def estimator_counters(rs: RobotSide) -> dict[str, Any]:
     deviation each estimated from the data at the end (:func:`mmtele.estimation.info_rls.ir_sigma2`;
     [N]), beside the noise it declared."""
     est, cfg = rs.est, rs.cfg
-    return {
-        "flexible_resets": int(est.flex_st1.counts[3]),
+    # the relaxing bank's counters are its best member's, the one whose predictions it uses;
+    # select's, the chosen class's
+    chosen = (int(est.select[SEL_CHOSEN]) if cfg.flex_method == FLEX_SELECT
+              else CONTACT_RELAXING if cfg.flex_method == FLEX_RELAXING else -1)
+    flex = (member(est.flex_bank, int(est.relax_br[RELAX_BEST])) if chosen == CONTACT_RELAXING
+            else est.flex_kv if chosen == CONTACT_KELVIN_VOIGT else est.flex_st1)
+    out = {
+        "flexible_resets": int(flex.counts[3]),
         "inertial_resets": int(est.inert_st.counts[3]),
-        "flexible_reset_storms": int(est.flex_st1.alarm[ALARM_STORMS]),
+        "flexible_reset_storms": int(flex.alarm[ALARM_STORMS]),
         "inertial_reset_storms": int(est.inert_st.alarm[ALARM_STORMS]),
-        "flexible_noise_estimated_N": math.sqrt(ir_sigma2(est.flex_st1, cfg.flex_cfg1)),
+        "flexible_noise_estimated_N": math.sqrt(ir_sigma2(flex, cfg.flex_cfg1)),
         "flexible_noise_declared_N": math.sqrt(cfg.flex_cfg1.sigma2),
         "inertial_noise_estimated_N": math.sqrt(ir_sigma2(est.inert_st, cfg.inert_cfg)),
         "inertial_noise_declared_N": math.sqrt(cfg.inert_cfg.sigma2),
@@ -234,6 +270,9 @@ def estimator_counters(rs: RobotSide) -> dict[str, Any]:
         "inertial_used": [int(v) for v in est.inert_counts[:, 0]],
         "inertial_skipped": [int(v) for v in est.inert_counts[:, 1]],
     }
+    if cfg.flex_method in (FLEX_RELAXING, FLEX_SELECT):
+        out["relaxing_resets_per_member"] = [int(v) for v in est.flex_bank.counts[:, 3]]
+    return out
 
 
 def _robot_control(sc: Scenario) -> RobotControl:
@@ -282,10 +321,10 @@ def build_robot_side(sc: Scenario) -> RobotSide:
     sigma_f = fe.noise if fe.noise is not None else max(sc.sensors.finger_force.noise, 1e-6)
     sigma_i = ie.noise if ie.noise is not None else max(max(sc.sensors.wrist_wrench.noise),
                                                         1e-6)
+    n0 = min(max(fe.n0, fe.n_range[0]), fe.n_range[1])
     st1, st2 = flexible_states(
         flex_method if flex_method != FLEX_THESIS else FLEX_METHODS["gauss_newton"],
-        fe.K0, fe.B0, min(max(fe.n0, fe.n_range[0]), fe.n_range[1]), sigma_f, fe.P0,
-        fe.n_range, w0 if fe.refine_width else None)
+        fe.K0, fe.B0, n0, sigma_f, fe.P0, fe.n_range, w0 if fe.refine_width else None)
     est = Estimators(
         flex_theta=thesis_flexible_theta0(fe.K0, fe.B0, fe.n0),
         flex_P=fe.P0 * np.eye(3), flex_phi=np.zeros(3),
@@ -295,6 +334,13 @@ def build_robot_side(sc: Scenario) -> RobotSide:
         flex_st1=st1, flex_st2=st2,
         inert_st=mass_bias_state(ie.m0, sigma_i, ie.P0, ie.bias, ie.m_max),
         width_watch=np.zeros(WW_SIZE + 6),
+        flex_bank=relax_bank(fe.K0, fe.B0, n0, sigma_f, fe.P0, fe.n_range),
+        relax_br=relax_memory(fe.K0, fe.B0, n0), relax_taus=TAU_BANK.copy(),
+        flex_kv=flexible_states(FLEX_KELVIN_VOIGT, fe.K0, fe.B0, n0, sigma_f, fe.P0)[0],
+        kv_watch=np.zeros(WW_SIZE + 6),
+        select=select_state(3, CONTACT_HUNT_CROSSLEY), select_rows=np.zeros((3, N_ROW)),
+        select_frozen=np.full((3, 5), np.nan), select_fhat=np.zeros(3),
+        select_counts=np.zeros(2, dtype=np.int64),
     )
 
     def core(c: Any, lam: float, sigma: float, step_max: float, detect: bool = True,
@@ -312,7 +358,8 @@ def build_robot_side(sc: Scenario) -> RobotSide:
     # block). The inertial estimator and Kelvin-Voigt hold as they did: at the data's,
     # mass_bias's bias prior of 0.1 N weakened and the mass left its 1 % band by 6 % in a
     # MuJoCo carry.
-    flex_hold = {FLEX_DOUBLE_STAGE: HOLD_DATA,
+    flex_hold = {FLEX_DOUBLE_STAGE: HOLD_DATA, FLEX_RELAXING: HOLD_DATA_ARMED,
+                 FLEX_SELECT: HOLD_DATA_ARMED,
                  FLEX_GAUSS_NEWTON: HOLD_DECLARED if fe.refine_width else HOLD_DATA_ARMED}.get(
         flex_method, HOLD_DECLARED)
     cfg = RobotTickConfig(
@@ -328,6 +375,7 @@ def build_robot_side(sc: Scenario) -> RobotSide:
                        hold=flex_hold),
         inert_cfg=core(ie, ie.forgetting, sigma_i, np.inf),
         accel_gate=ie.accel_gate, shift_compensation=SHIFT_METHODS[fe.shift_compensation_used],
+        relax_cfg=core(fe, fe.forgetting ** BANK_EVERY, sigma_f, fe.step_max, hold=flex_hold),
     )
     ch = sc.channel
     control = _robot_control(sc)

@@ -62,6 +62,14 @@ def record_robot_side(rec: NDArray[np.float64], k: int, y_meas: NDArray[np.float
     rec[k, Col.M_STD_HAT] = ro[RobotOut.STD_M]
     rec[k, Col.FLEX_FLAGS_HAT] = ro[RobotOut.FLEX_FLAGS]
     rec[k, Col.INERT_FLAGS_HAT] = ro[RobotOut.INERT_FLAGS]
+    rec[k, Col.K_RELAX_HAT] = ro[RobotOut.K_R]
+    rec[k, Col.TAU_RELAX_HAT] = ro[RobotOut.TAU_R]
+    rec[k, Col.K_RELAX_STD_HAT] = ro[RobotOut.STD_K_R]
+    rec[k, Col.TAU_RELAX_STD_HAT] = ro[RobotOut.STD_TAU_R]
+    rec[k, Col.MODEL_HAT] = ro[RobotOut.MODEL]
+    rec[k, Col.EVIDENCE_HC_HAT] = ro[RobotOut.EVIDENCE]
+    rec[k, Col.EVIDENCE_KV_HAT] = ro[RobotOut.EVIDENCE + 1]
+    rec[k, Col.EVIDENCE_RELAX_HAT] = ro[RobotOut.EVIDENCE + 2]
 
 
 @njit(cache=True)
@@ -102,6 +110,7 @@ def record_sim_robot(rec: NDArray[np.float64], k: int, be: SimRobot) -> None:
     rec[k, Col.F1_TRUE] = truth[Truth.F1]
     rec[k, Col.F2_TRUE] = truth[Truth.F2]
     rec[k, Col.SLIP_TRUE] = truth[Truth.SLIP]
+    rec[k, Col.F1_RELAX_TRUE] = truth[Truth.F1_RELAX]
     rec[k, Col.K_TRUE] = pp.K
     rec[k, Col.B_TRUE] = pp.B
     rec[k, Col.N_TRUE] = pp.n

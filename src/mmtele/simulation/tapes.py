@@ -49,8 +49,8 @@ class _ScriptTape:
                      [MotionSegment(m.start, m.duration, m.frequency, m.amplitude, m.phase,
                                     m.ramp) for m in op.motion],
                      op.hold_width,
-                     [GripSegment(g.start, g.duration, g.frequency, g.amplitude, g.ramp)
-                      for g in op.grip])
+                     [GripSegment(g.start, g.duration, g.frequency or 0.0, g.amplitude,
+                                  g.ramp, g.shape == "hold") for g in op.grip])
         self.done = 0  # samples written
 
     def fill(self, k_end: int) -> None:

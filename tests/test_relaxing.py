@@ -1,0 +1,311 @@
+"""Objects that relax: the Maxwell branch against its closed form, the plant's energy with it, the
+relaxing estimator's bank on records with a known branch, and the choice of the contact class by
+evidence."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mmtele.errors import ScenarioError
+from mmtele.estimation.info_rls import HOLD_DATA_ARMED, IRConfig
+from mmtele.estimation.relaxing import (
+    BANK_EVERY,
+    N_BANK,
+    TAU_BANK,
+    relax_bank,
+    relax_confidence,
+    relax_fit,
+    relax_memory,
+    relax_physical,
+)
+from mmtele.estimation.selection import (
+    STREAK,
+    STRETCH,
+    WARMUP,
+    select_add,
+    select_chosen,
+    select_state,
+)
+from mmtele.models.relaxing import branch_step, relaxing_force
+from mmtele.physics.plant import (
+    N_TRUTH,
+    PlantParams,
+    Truth,
+    X,
+    plant_energy,
+    plant_init,
+    plant_step,
+)
+from mmtele.scenario import load_scenario, scenario_from_dict
+from mmtele.seam import N_RCMD, RobotCommand
+
+H = 1e-3
+K, B, N = 8.0e4, 2.4e4, 1.5
+
+
+def test_a_held_step_relaxes_as_its_closed_form() -> None:
+    """A step of penetration held: q(t) = q0 exp(-t / tau), and q0 = k tau (1 - a) xdot for the
+    tick that made the step (the exact update with the rate held)."""
+    k, tau, dx = 3000.0, 2.0, 1e-3
+    q = branch_step(0.0, 0.003, dx / H, k, tau, H)  # one tick of rate dx / h
+    a = math.exp(-H / tau)
+    assert q == pytest.approx(k * tau * (1.0 - a) * dx / H, rel=1e-14)
+    assert q == pytest.approx(k * dx, rel=H / tau)  # k dx, less the step's own relaxation
+    q0 = q
+    for _ in range(2000):
+        q = branch_step(q, 0.003, 0.0, k, tau, H)
+    assert q == pytest.approx(q0 * math.exp(-2000 * H / tau), rel=1e-12)
+    # out of contact the branch recovers, undriven, at the same rate
+    assert branch_step(q, -1e-4, -0.1, k, tau, H) == pytest.approx(q * a, rel=1e-14)
+
+
+def test_the_relaxing_contact_never_pulls() -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(2000):
+        x, xdot, q = rng.normal(0.002, 0.003), rng.normal(0.0, 0.05), rng.normal(0.0, 10.0)
+        f = relaxing_force(0, x, xdot, K, B, N, q)
+        assert f >= 0.0
+        if x <= 0.0:
+            assert f == 0.0
+
+
+def _plant(k_r: float, tau: float, damping: float = 0.0, shift: float = 1.0) -> PlantParams:
+    return PlantParams(ee_mass=2.0, obj_mass=0.305, w0=0.06, contact=0, K=K, B=damping, n=N,
+                       shift_free=shift, mu=0.8, k_t=2e4, c_t=0.0, g_x=0.0, g_y=0.0, g_z=0.0,
+                       k_r1=k_r, tau_r1=tau)
+
+
+def test_the_plant_with_a_relaxing_branch_only_loses_energy() -> None:
+    """The object knocked along the closing axis between held fingers, every damping off but the
+    branch's dashpot: the plant's energy (with the branch's springs) falls and never rises by
+    more than the integrator's O(h) ripple; without the branch it is kept. (Driven by the
+    step's starting rates instead of the rates the positions moved with, the branch's spring ran
+    ahead of the positions and this knock's energy grew a million times in two seconds.)"""
+    cmd = np.zeros(N_RCMD)
+    tr = np.zeros(N_TRUTH)
+    drops = {}
+    for k_r in (0.0, 3000.0):
+        p = _plant(k_r, 0.5)
+        x = plant_init(p, np.zeros(3), 0.054, 3000.0)
+        x[X.V_O + 1] = 0.05  # a knock along the closing axis
+        p_cmd = x[X.P_EE:X.P_EE + 3].copy()
+        e = [plant_energy(x, p_cmd, 3000.0, p)]
+        for _ in range(3000):
+            f_ctrl = 3000.0 * (p_cmd - x[X.P_EE:X.P_EE + 3])
+            cmd[RobotCommand.F_CTRL:RobotCommand.F_CTRL + 3] = f_ctrl
+            plant_step(x, cmd, p, H, tr)
+            e.append(plant_energy(x, p_cmd, 3000.0, p))
+        e_arr = np.array(e)
+        ripple = 0.02 * e_arr[0]
+        assert np.all(np.diff(np.maximum.accumulate(e_arr)) <= ripple)
+        assert e_arr.max() <= e_arr[0] + ripple
+        drops[k_r] = e_arr[0] - e_arr[-200:].mean()
+    assert drops[3000.0] > 0.3 * (drops[3000.0] + abs(drops[0.0]))  # the dashpot dissipated
+    assert abs(drops[0.0]) < 0.02 * e_arr[0]
+
+
+def _hold_and_release(tau: float, k_r: float, n: int = 70000,
+                      seed: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The relax-hold protocol on the contact alone: 3 mm held, 1.5 mm more over 0.3 s at 10 s
+    and at 40 s, each held 20 s; force noise 0.01 N."""
+    t = np.arange(n) * H
+
+    def env(tt: np.ndarray) -> np.ndarray:
+        e = np.zeros_like(tt)
+        inside = (tt >= 0.0) & (tt <= 20.0)
+        e[inside] = 1.0
+        for r in (tt, 20.0 - tt):
+            m = inside & (r < 0.3)
+            u = r[m] / 0.3
+            e[m] = u**3 * (10.0 - 15.0 * u + 6.0 * u * u)
+        return e
+
+    x = 0.003 + 0.0015 * (env(t - 10.0) + env(t - 40.0))
+    xd = np.gradient(x, H)
+    q, F = 0.0, np.zeros(n)
+    for i in range(n):
+        F[i] = relaxing_force(0, x[i], xd[i], K, B, N, q)
+        q = branch_step(q, x[i], xd[i], k_r, tau, H)
+    return x, xd, F + 0.01 * np.random.default_rng(seed).standard_normal(n)
+
+
+def _fit(x: np.ndarray, xd: np.ndarray, F: np.ndarray, lam: float = 0.99995):  # type: ignore[no-untyped-def]
+    bank = relax_bank(50.0, 5.0, 1.3, 0.01)  # the thesis's guess, as the scenarios start
+    br = relax_memory(50.0, 5.0, 1.3)
+    cfg = IRConfig(lam=lam**BANK_EVERY, sigma2=1e-4, tol=0.05, dead_zone=0.0, step_max=0.25,
+                   tol_step=0.5, reset_threshold=100.0, hold=HOLD_DATA_ARMED)
+    relax_fit(bank, cfg, br, TAU_BANK, x, xd, F, H)
+    return relax_physical(br), relax_confidence(bank, cfg, br, N_BANK)
+
+
+@pytest.mark.parametrize("tau", [0.5, 2.0, 6.0])
+def test_the_bank_finds_a_branch_from_the_thesis_guess(tau: float) -> None:
+    """Branches of 0.5, 2 and 6 s, none on a member (the bank is 0.2 x 2^(m/2) s): K, n and k_r
+    within 2 %, tau within 5 %, each flagged only inside its deviation's reach; B, which the
+    ramps barely excite, is not claimed unless it is right."""
+    est, conf = _fit(*_hold_and_release(tau, 3000.0))
+    K_h, B_h, n_h, k_h, tau_h = est
+    sK, sB, sn, sk, stau, flags = conf
+    assert K_h == pytest.approx(K, rel=0.02)
+    assert n_h == pytest.approx(N, rel=0.005)
+    assert k_h == pytest.approx(3000.0, rel=0.02)
+    assert tau_h == pytest.approx(tau, rel=0.05)
+    for bit, est, truth, sd in ((0, K_h, K, sK), (1, B_h, B, sB), (2, n_h, N, sn),
+                                (4, k_h, 3000.0, sk), (5, tau_h, tau, stau)):
+        if flags >> bit & 1:
+            assert abs(est - truth) <= 0.05 * truth, (bit, est, truth, sd)
+    assert flags >> 4 & 1 and flags >> 5 & 1  # the branch itself is identified
+
+
+def test_the_bank_claims_no_branch_on_an_object_that_does_not_relax() -> None:
+    (K_h, _, n_h, k_h, _), (_, _, _, sk, _, flags) = _fit(*_hold_and_release(2.0, 0.0))
+    assert K_h == pytest.approx(K, rel=0.01)
+    assert n_h == pytest.approx(N, rel=0.005)
+    assert abs(k_h) < 5.0  # N/m, against the 3000 of a relaxing block
+    assert not flags >> 5 & 1  # no time constant claimed for a branch that is not there
+
+
+def test_the_choice_follows_the_evidence_with_hysteresis() -> None:
+    """Warm-up stretches do not count; a tie keeps the incumbent; one stretch in which the
+    incumbent fails badly does not flip the choice; a challenger whose errors are half the
+    incumbent's, stretch after stretch, wins after STREAK of them."""
+    sel = select_state(3, 0)
+    F = 10.0
+    preds = np.array([F, F, F])
+
+    def stretch(errors: tuple[float, float, float]) -> None:
+        for _ in range(STRETCH):
+            select_add(sel, F, preds + np.array(errors), 1e-4)
+
+    for _ in range(WARMUP):  # the warm-up: class 1 far better, and it does not count
+        stretch((1.0, 0.0, 1.0))
+    assert select_chosen(sel) == 0
+    for _ in range(20):  # a tie, everything predicting to the noise: the incumbent holds
+        stretch((0.0, 0.0, 0.0))
+    assert select_chosen(sel) == 0
+    stretch((3.0, 0.0, 3.0))  # one stretch in which the incumbent is far off
+    for _ in range(10):
+        stretch((0.0, 0.0, 0.0))
+    assert select_chosen(sel) == 0
+    switched_after = None
+    for k in range(1, 2 * STREAK + 2):  # class 2 predicts with half the error of the others
+        stretch((0.1, 0.1, 0.05))
+        if select_chosen(sel) == 2:
+            switched_after = k
+            break
+    assert switched_after is not None and switched_after >= STREAK
+
+
+def test_relaxing_keys_are_checked() -> None:
+    base = {"name": "x", "duration": 10.0}
+    for relax, what in (([{"k": -1.0, "tau": 1.0}], "relax.0.k"),
+                        ([{"k": 1000.0, "tau": 0.01}], "relax.0.tau"),
+                        ([{"k": 1.0, "tau": 1.0}] * 3, "relax"),
+                        ([{"k": 1.0, "tau": 1.0, "c": 2.0}], "relax.0.c")):
+        with pytest.raises(ScenarioError, match=what.replace(".", r"\.")):
+            scenario_from_dict({**base, "object": {"contact": {"relax": relax}}})
+    grip = {"start": 1.0, "duration": 4.0, "amplitude": 0.003}
+    with pytest.raises(ScenarioError, match="needs a frequency"):
+        scenario_from_dict({**base, "operator": {"grip": [grip]}})
+    with pytest.raises(ScenarioError, match="has no frequency"):
+        scenario_from_dict({**base, "operator": {"grip": [{**grip, "shape": "hold",
+                                                           "frequency": 1.0}]}})
+
+
+def test_the_shipped_relaxing_scenarios_load() -> None:
+    for name in ("paper-relax", "relax-hold"):
+        sc = load_scenario(name)
+        assert [(b.k, b.tau) for b in sc.object.contact.relax] == [(3000.0, 2.0)]
+        assert sc.estimation.flexible.method == "select"
+    assert load_scenario("relax-hold").operator.grip[0].shape == "hold"
+
+
+def test_the_plant_reports_the_branch_force() -> None:
+    p = _plant(3000.0, 2.0, damping=B, shift=0.0)
+    x = plant_init(p, np.zeros(3), 0.054, 3000.0)
+    cmd = np.zeros(N_RCMD)
+    tr = np.zeros(N_TRUTH)
+    cmd[RobotCommand.WDOT] = -0.1  # close 1 mm in 10 ms
+    for _ in range(10):
+        plant_step(x, cmd, p, H, tr)
+    cmd[RobotCommand.WDOT] = 0.0
+    plant_step(x, cmd, p, H, tr)
+    assert tr[Truth.F1_RELAX] == pytest.approx(x[X.Q1] / math.exp(-H / 2.0), rel=1e-9)
+    assert tr[Truth.F1_RELAX] > 0.9 * 3000.0 * 0.5e-3
+
+
+def _doc_row(command: str) -> list[str]:
+    page = (Path(__file__).resolve().parents[1] / "docs" / "estimation.md").read_text()
+    for line in page.splitlines():
+        if line.startswith(f"| `{command}` |"):
+            return [c.strip() for c in line.strip("|").split("|")]
+    raise AssertionError(f"docs/estimation.md has no row for {command}")
+
+
+def _pct(v: float, digits: int = 1) -> str:
+    return f"{100.0 * v:.{digits}f} %".replace("-", "\u2212")
+
+
+def check_doc_row(command: str, scenario: str, overrides: list[str], tmp: Path) -> None:
+    """The row of docs/estimation.md's relaxing table for ``command`` is its run's."""
+    from mmtele import api
+
+    m = api.run(scenario, overrides, tmp / scenario).metrics
+    cells = _doc_row(command)
+    mc = m["model_choice"]
+    final = mc["final"]
+    name = {"relaxing": "relaxing", "hunt_crossley": "Hunt\u2013Crossley"}[final]
+    said = f"{name} {_pct(mc['chosen_share'][final])}"
+    if mc["switches"]:
+        said += f", from {mc['switches'][-1]['t_s']:.1f} s"
+    assert cells[1] == said
+    ev = mc["evidence"]
+    assert cells[2] == " / ".join(_pct(ev[c]["median"]) for c in
+                                  (final, "hunt_crossley", "kelvin_voigt"))
+    relax = m.get("relaxation")
+    if relax and final == "relaxing":
+        assert cells[3] == f"{relax['k_final']:.0f} N/m ({relax['k_error_pct']:+.2f} %)".replace(
+            "-", "\u2212")
+        assert cells[4] == f"{relax['tau_final_s']:.3f} s ({relax['tau_error_pct']:+.2f} %)"
+        flagged = [f"`{p}`" for p, key in (("k_r", "k"), ("tau_r", "tau"))
+                   if relax[f"{key}_identifiable_share"] >= 0.5]
+        assert cells[5] == ", ".join(flagged)
+
+
+def test_the_hold_and_release_row_is_its_runs(tmp_path: Path) -> None:
+    """`mmtele run relax-hold`: the relaxing class chosen, predicting the next second to
+    98 % and more, and the branch within 1 %."""
+    check_doc_row("mmtele run relax-hold", "relax-hold", [], tmp_path)
+
+
+@pytest.mark.long
+@pytest.mark.parametrize("command,scenario,overrides", [
+    ("mmtele run paper-relax", "paper-relax", []),
+    ("mmtele run paper-squeeze --set estimation.flexible.method=select", "paper-squeeze",
+     ["estimation.flexible.method=select"]),
+])
+def test_the_squeezed_rows_are_their_runs(command: str, scenario: str, overrides: list[str],
+                                          tmp_path: Path) -> None:
+    check_doc_row(command, scenario, overrides, tmp_path)
+
+
+def test_select_on_a_hunt_crossley_object_is_gauss_newton_to_the_bit() -> None:
+    """Where Hunt-Crossley stays in use, select sends what gauss_newton sends: the estimates,
+    their deviations and flags, the predictions and what the operator rendered are the same to
+    the bit."""
+    from mmtele.simulation import build
+
+    cols = ("K_hat", "B_hat", "n_hat", "F1_hat", "K_std_hat", "flex_flags_hat", "K_rx",
+            "F_finger_render", "f_hand_x_render")
+    out = {}
+    for method in ("gauss_newton", "select"):
+        sc = load_scenario("paper-squeeze", ["duration=25", f"estimation.flexible.method={method}"])
+        r = build(sc).run()
+        at = [r.columns.index(c) for c in cols + ("model_hat",)]
+        out[method] = r.record[:, at]
+    assert np.all(out["select"][:, -1] == 0.0)  # Hunt-Crossley throughout
+    assert np.array_equal(out["select"][:, :-1], out["gauss_newton"][:, :-1], equal_nan=True)
