@@ -245,11 +245,12 @@ def bench_ticks(n: int) -> dict[str, float]:
     rend = np.zeros(int(Render.N_OUT))
     a_m = np.array([0.1, -0.2, 0.0])
     rp = sim.operator_side.rp
-    render_step(params, True, 0.054, 0.0, a_m, rp, rend)
+    u = np.zeros(13)  # a relaxing branch's strains (models.relaxing.N_GRID)
+    render_step(params, True, 0.054, 0.0, a_m, rp, rend, u)
 
     def operator() -> None:
         for _ in range(n):
-            render_step(params, True, 0.054, 0.0, a_m, rp, rend)
+            render_step(params, True, 0.054, 0.0, a_m, rp, rend, u)
 
     # the operator side in closed loop, as the loop runs it with a hand: rendered parameters
     # following the packet, the proxy behind its coupling, the fade, both passivity observers and

@@ -24,9 +24,15 @@ estimation:
   # for every class alike
   flexible: {method: select, forgetting: 0.99995}
   inertial: {method: mass_bias}
+operator_side:
+  # the squeezed force (up to 28 N on the robot's finger) within the device's 8 N: the operator
+  # feels the relaxation, not the device's limit
+  grip_force_scale: 4.0
 safety:
   # a script squeezes on schedule and feels nothing: a fade changes nothing it does
   grip_on_fade: follow
 analysis:
-  flexible_windows: {squeezed: [12 s, 30 s], released: [32 s, 40 s]}
+  # the first squeeze (in which the class in use changes), the release, and the second
+  # squeeze, after the choice has settled
+  flexible_windows: {squeezed: [12 s, 30 s], released: [32 s, 40 s], squeezed_again: [42 s, 60 s]}
   flexible_views: {squeezed: [9 s, 35 s]}

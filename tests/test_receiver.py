@@ -72,7 +72,7 @@ floats = st.floats(allow_nan=True, allow_infinity=True, width=64)
        session=st.one_of(st.just(SESSION), st.integers(0, 2**64 - 1)),
        kind=st.sampled_from([KIND_COMMAND, KIND_PARAMS]),
        seq=st.integers(0, 2**53), age=st.one_of(st.floats(-1e13, 1e13), st.just(0.001)),
-       fields=st.lists(floats, min_size=16, max_size=16),
+       fields=st.lists(floats, min_size=max(FIELDS.values()), max_size=max(FIELDS.values())),
        near=st.booleans(), cut=st.integers(0, 200), flip=st.integers(0, 300))
 def test_a_frame_is_taken_only_when_authentic_fresh_and_in_range(
         key: bytes, session: int, kind: int, seq: int, age: float, fields: list[float],

@@ -30,7 +30,7 @@ from mmtele.estimation.selection import (
     select_chosen,
     select_state,
 )
-from mmtele.models.relaxing import branch_step, relaxing_force
+from mmtele.models.relaxing import N_GRID, TAU_GRID, branch_step, relaxing_force, strain_at
 from mmtele.physics.plant import (
     N_TRUTH,
     PlantParams,
@@ -309,3 +309,126 @@ def test_select_on_a_hunt_crossley_object_is_gauss_newton_to_the_bit() -> None:
         out[method] = r.record[:, at]
     assert np.all(out["select"][:, -1] == 0.0)  # Hunt-Crossley throughout
     assert np.array_equal(out["select"][:, :-1], out["gauss_newton"][:, :-1], equal_nan=True)
+
+
+def test_the_operator_side_renders_the_relaxation_from_its_own_penetration() -> None:
+    """A relaxing packet, and the device's grip closed by 3 mm in 30 ms and held: the rendered
+    finger force jumps by about k_r dx and relaxes toward the elastic branch's with tau_r,
+    computed from the device's own penetration (no delayed measurement enters)."""
+    from mmtele.channel.packets import ParamPacket
+    from mmtele.models.contact import CONTACT_RELAXING
+    from mmtele.operator.render import Render, RenderParams, render_step
+
+    rp = RenderParams(grip_force_scale=1.0, hand_force_scale=1.0, grip_force_limit=1e3,
+                      hand_force_limit=1e3, g_x=0.0, g_y=0.0, g_z=-9.81, h=H)
+    p = np.zeros(int(ParamPacket.N_FIELDS))
+    p[[ParamPacket.K, ParamPacket.B, ParamPacket.N_EXP, ParamPacket.W0]] = K, 0.0, N, 0.06
+    p[ParamPacket.CONTACT] = CONTACT_RELAXING
+    p[ParamPacket.K_R], p[ParamPacket.TAU_R] = 3000.0, 2.0
+    out, u = np.zeros(int(Render.N_OUT)), np.zeros(N_GRID)
+    F = []
+    for k in range(6030):
+        w = 0.054 - 0.003 * min(k, 30) / 30
+        render_step(p, True, w, -0.1 if k < 30 else 0.0, np.zeros(3), rp, out, u)
+        F.append(out[Render.F_FINGER_RAW])
+    f_e = K * 0.0045**N  # the elastic branch at the held 4.5 mm
+    excess = np.array(F[31:]) - f_e
+    assert excess[0] == pytest.approx(3000.0 * 0.0015, rel=0.02)  # k_r dx, less 30 ms of decay
+    # tau_r = 2 s lies between the grid's 1.6 and 2.26 s: the strain read there is the two
+    # strains' interpolation, e^-1 to 0.1 % at one time constant, 0.4 % of the jump at three
+    assert excess[2000] / excess[0] == pytest.approx(math.exp(-1.0), rel=1e-3)
+    last = excess.size - 1
+    assert abs(excess[last] / excess[0] - math.exp(-last * H / 2.0)) < 0.005
+    # the same packet without its branch renders the elastic branch alone
+    p[ParamPacket.K_R] = np.nan
+    render_step(p, True, 0.051, 0.0, np.zeros(3), rp, out, u)
+    assert out[Render.F_FINGER_RAW] == pytest.approx(f_e, rel=1e-12)
+
+
+def test_a_hand_feels_the_branch_through_the_proxy_and_its_updates_are_counted() -> None:
+    """The hand's renderer: the branch's force k_r u beside the elastic branch, u following the
+    local penetration; a change of k_r in contact moves the rendered k_r at the bounded rate and
+    its energy, k_r u^2 / 2, is counted in the update energy."""
+    from mmtele.channel.packets import ParamPacket
+    from mmtele.models.contact import CONTACT_RELAXING
+    from mmtele.operator.coupling import (
+        CouplingParams,
+        Rendered,
+        render_coupled,
+        rendered_init,
+    )
+    from mmtele.operator.render import Render, RenderParams
+    from mmtele.seam import DeviceState
+
+    rp = RenderParams(grip_force_scale=1.0, hand_force_scale=1.0, grip_force_limit=1e3,
+                      hand_force_limit=1e3, g_x=0.0, g_y=0.0, g_z=-9.81, h=H)
+    cp = CouplingParams(k_c=300.0, b_c=19.0, rate=2.0, unsure=0.2)
+    p = np.zeros(int(ParamPacket.N_FIELDS))
+    p[[ParamPacket.K, ParamPacket.B, ParamPacket.N_EXP, ParamPacket.W0]] = K, 0.0, N, 0.06
+    p[ParamPacket.M:ParamPacket.M + 3] = 0.3
+    p[ParamPacket.FLAGS_FLEX] = p[ParamPacket.FLAGS_INERT] = -1.0
+    p[ParamPacket.CONTACT] = CONTACT_RELAXING
+    p[ParamPacket.K_R], p[ParamPacket.TAU_R] = 3000.0, 2.0
+    ds = np.zeros(int(DeviceState.N))
+    ds[DeviceState.W] = 0.07  # open: the first packet is taken out of contact
+    rs = rendered_init(np.zeros(3))
+    out = np.zeros(int(Render.N_OUT))
+    render_coupled(rs, ds, p, True, cp, rp, H, out)
+    assert rs[Rendered.CONTACT] == CONTACT_RELAXING and rs[Rendered.K_R] == 3000.0
+    for k in range(60):  # close to 4.5 mm per finger in 60 ms, then hold
+        ds[DeviceState.W] = 0.07 - 0.019 * (k + 1) / 60
+        ds[DeviceState.WDOT] = -0.019 / 0.06
+        render_coupled(rs, ds, p, True, cp, rp, H, out)
+    ds[DeviceState.WDOT] = 0.0
+    render_coupled(rs, ds, p, True, cp, rp, H, out)
+    f_e = K * 0.0045**N
+    grid = rs[Rendered.U:Rendered.U + N_GRID]
+    before = grid / np.exp(-H / TAU_GRID)  # held this tick: each strain only decayed after
+    u_rendered = strain_at(before, TAU_GRID, 2.0)
+    assert out[Render.F_FINGER_RAW] - f_e == pytest.approx(3000.0 * u_rendered, rel=1e-9)
+    assert u_rendered == pytest.approx(0.0045, rel=0.03)  # the strain the closing built
+    e0 = rs[Rendered.E_UPDATE]
+    p[ParamPacket.K_R] = 6000.0  # the robot side doubles its estimate, in contact
+    render_coupled(rs, ds, p, True, cp, rp, H, out)
+    u = strain_at(rs[Rendered.U:Rendered.U + N_GRID] / np.exp(-H / TAU_GRID), TAU_GRID, 2.0)
+    dk = cp.rate * H * 6000.0  # the bounded step: rate h of the larger of the two
+    assert rs[Rendered.K_R] == pytest.approx(3000.0 + dk, rel=1e-12)
+    assert rs[Rendered.E_UPDATE] - e0 == pytest.approx(0.5 * dk * u * u, rel=1e-6)
+
+
+def test_the_operator_feels_the_relaxation_at_200_ms(tmp_path: Path) -> None:
+    """docs/estimation.md's "What the operator feels", select's column: at 200 ms each way the
+    rendered finger force follows the true force's variation once the relaxing class is in use,
+    and the finger port's passivity observer never shows energy made."""
+    from mmtele import api
+
+    m = api.run("relax-hold", ["channel.forward.delay=0.2", "channel.backward.delay=0.2"],
+                tmp_path / "r").metrics
+    felt = m["felt"]["finger"]
+    page = (Path(__file__).resolve().parents[1] / "docs" / "estimation.md").read_text()
+    for label, window in (("second squeeze, 42–60 s", "squeezed_again"),
+                          ("release, 32–40 s", "released"),
+                          ("first squeeze, 12–30 s", "squeezed")):
+        row = next(line for line in page.splitlines() if line.startswith(f"| {label}"))
+        said = row.split("|")[2].strip()
+        assert said == f"{felt[window]['followed_vs_true_at_lag_pct']:.2f} %", label
+    assert felt["squeezed_again"]["followed_vs_true_at_lag_pct"] >= 95.0  # issue 29's target
+    assert m["rendered"]["po_finger_J"]["max"] <= 0.0
+
+
+@pytest.mark.long
+def test_hunt_crossley_alone_feels_less_at_200_ms(tmp_path: Path) -> None:
+    """The same page's gauss_newton column, and its passivity observer's most."""
+    from mmtele import api
+
+    m = api.run("relax-hold", ["channel.forward.delay=0.2", "channel.backward.delay=0.2",
+                               "estimation.flexible.method=gauss_newton"], tmp_path / "r").metrics
+    felt = m["felt"]["finger"]
+    page = (Path(__file__).resolve().parents[1] / "docs" / "estimation.md").read_text()
+    for label, window in (("second squeeze, 42–60 s", "squeezed_again"),
+                          ("release, 32–40 s", "released"),
+                          ("first squeeze, 12–30 s", "squeezed")):
+        row = next(line for line in page.splitlines() if line.startswith(f"| {label}"))
+        assert row.split("|")[3].strip() == \
+            f"{felt[window]['followed_vs_true_at_lag_pct']:.2f} %", label
+    assert f"reached {m['rendered']['po_finger_J']['max']:.4f} J" in " ".join(page.split())

@@ -35,10 +35,11 @@ def test_kelvin_voigt_renders_k_x_plus_b_xdot(w: float, wdot: float) -> None:
     k, b = 4.0e3, 30.0
     x, xdot = 0.5 * (0.06 - w), -0.5 * wdot
     out = np.zeros(int(Render.N_OUT))
-    render_step(_packet(CONTACT_KELVIN_VOIGT, k, b, 1.7), True, w, wdot, np.zeros(3), RP, out)
+    u = np.zeros(13)
+    render_step(_packet(CONTACT_KELVIN_VOIGT, k, b, 1.7), True, w, wdot, np.zeros(3), RP, out, u)
     assert out[Render.F_FINGER_RAW] == pytest.approx((k * x + b * xdot) / 2.0, rel=1e-12)
     # the same numbers as a Hunt-Crossley packet give K x^n + B x^n xdot
-    render_step(_packet(CONTACT_HUNT_CROSSLEY, k, b, 1.7), True, w, wdot, np.zeros(3), RP, out)
+    render_step(_packet(CONTACT_HUNT_CROSSLEY, k, b, 1.7), True, w, wdot, np.zeros(3), RP, out, u)
     assert out[Render.F_FINGER_RAW] == pytest.approx(
         (k * x**1.7 + b * x**1.7 * xdot) / 2.0, rel=1e-12)
 

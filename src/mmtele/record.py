@@ -118,6 +118,8 @@ _SPEC: list[tuple[str, int, str]] = [
     ("evidence_hc_hat", 1, "-"),  # select: each class's share of the last stretch it predicted
     ("evidence_kv_hat", 1, "-"),
     ("evidence_relax_hat", 1, "-"),
+    ("k_relax_rx", 1, "N/m"),  # the relaxing branch the operator side renders with (NaN: none)
+    ("tau_relax_rx", 1, "s"),
 ]
 
 COLUMNS, _UNITS = _expand(_SPEC)
@@ -207,6 +209,8 @@ MEANING: dict[str, str] = {
                        "Hunt-Crossley predicted with its parameters frozen at the stretch's start",
     "evidence_kv_hat": "select: the same for Kelvin-Voigt",
     "evidence_relax_hat": "select: the same for the relaxing contact",
+    "k_relax_rx": "the relaxing branch's stiffness the operator side received (NaN: none)",
+    "tau_relax_rx": "its time constant",
 }
 """What each row of the column table means: a name with three entries is one per axis,
 ``_x``, ``_y``, ``_z`` (world frame)."""
@@ -405,5 +409,7 @@ class Col(IntEnum):
     EVIDENCE_HC_HAT = 119
     EVIDENCE_KV_HAT = 120
     EVIDENCE_RELAX_HAT = 121
+    K_RELAX_RX = 122
+    TAU_RELAX_RX = 123
 
 N_COLUMNS = len(COLUMNS)

@@ -58,7 +58,9 @@ def relaxation_metrics(c: dict[str, NDArray[np.float64]], sc: Scenario) -> dict[
     relax = sc.object.contact.relax
     k_true = relax[0].k if relax else 0.0
     tau_true = relax[0].tau if relax else float("nan")
-    fl = c["flex_flags_hat"][fin]
+    # flagged while the relaxing class was in use (under select the branch is sent all along)
+    in_use = fin & (c["model_hat"] == 2.0) if np.any(c["model_hat"] == 2.0) else fin
+    fl = c["flex_flags_hat"][in_use]
     flags: NDArray[np.int64] = fl[np.isfinite(fl)].astype(np.int64)
     out: dict[str, Any] = {
         "k_final": float(k[i]), "k_std": float(c["k_relax_std_hat"][i]), "k_true": k_true,

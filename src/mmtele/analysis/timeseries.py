@@ -51,7 +51,7 @@ writes, and what a reader reads at a time. Fewer, larger groups keep the footer 
 MAX_RECORD_TICKS = 3_600_000
 """The most rows one time series holds (1 h at 1 kHz). A Parquet writer keeps what it knows of
 every row group until it writes the footer, and a reader holds the footer: together about
-0.2 MB per row group of our 122 columns, beside what the run needs anyway. A day's 2880 row
+0.2 MB per row group of our 124 columns, beside what the run needs anyway. A day's 2880 row
 groups would need some 600 MB more, so a longer run is refused before it starts
 (:func:`mmtele.runs.check_recordable`)."""
 

@@ -85,6 +85,10 @@ def param_box(stiffness_max: float, damping_max: float, mass_max: float,
         b.lo[f], b.hi[f] = -1.0, 255.0
         b.nan_ok[f] = 1
     b.lo[ParamPacket.CONTACT], b.hi[ParamPacket.CONTACT] = 0.0, 255.0
+    b.lo[ParamPacket.K_R], b.hi[ParamPacket.K_R] = 0.0, stiffness_max
+    b.lo[ParamPacket.TAU_R], b.hi[ParamPacket.TAU_R] = _TINY, 1000.0
+    for f in (ParamPacket.K_R, ParamPacket.TAU_R):
+        b.nan_ok[f] = 1  # a model without a branch
     return b
 
 

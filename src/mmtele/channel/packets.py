@@ -50,7 +50,9 @@ class ParamPacket(IntEnum):
     FLAGS_FLEX = 13  # identifiable bits: K, B, n, w0 (-1: not assessed)
     FLAGS_INERT = 14  # identifiable bits: m, b_x, b_y, b_z (-1: not assessed)
     CONTACT = 15  # the contact model K, B, n belong to (mmtele.models.contact)
-    N_FIELDS = 16
+    K_R = 16  # the relaxing contact's branch stiffness [N/m] (NaN: the model has none)
+    TAU_R = 17  # and its time constant [s]
+    N_FIELDS = 18
 
 
 class ForcePacket(IntEnum):

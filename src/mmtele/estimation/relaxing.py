@@ -79,16 +79,17 @@ from mmtele.estimation.info_rls import (
     ir_state,
     ir_std,
 )
+from mmtele.models.relaxing import DLN_TAU, TAU_GRID
 
 P_LNK, P_BETA, P_N, P_KR, N_PARAMS = range(5)
 """The parameters' order in each member's estimate: ``ln K``, ``B/K``, ``n``, ``k_r``."""
-TAU_BANK: NDArray[np.float64] = 0.2 * 2.0 ** (0.5 * np.arange(13, dtype=np.float64))
-"""The members' time constants [s]: 0.2 to 12.8 s, a factor of two apart (users' soft materials
-relax over 0.2-10 s)."""
+TAU_BANK: NDArray[np.float64] = TAU_GRID
+"""The members' time constants [s]: the grid of :data:`mmtele.models.relaxing.TAU_GRID`, 0.2 to
+12.8 s, a factor of the square root of two apart, on which the operator side keeps its branch's
+strains too."""
 N_BANK = TAU_BANK.shape[0]
 BANK_EVERY = 10
 """Each member updates on one tick in this many (:func:`relax_step`)."""
-DLN_TAU = 0.5 * math.log(2.0)
 SCALES = (1.0, 1.0, 1.0, 1.0e3)
 """Each parameter's natural size: ``ln K``, ``B/K`` [s/m], ``n``, ``k_r`` [N/m]."""
 INTERP = 0.1

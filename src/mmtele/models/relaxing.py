@@ -39,12 +39,24 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
+from numpy.typing import NDArray
 
 from mmtele.models.contact import CONTACT_KELVIN_VOIGT
 
 MAX_BRANCHES = 2
 """Relaxing branches the plant carries per finger."""
+TAU_GRID: NDArray[np.float64] = 0.2 * 2.0 ** (0.5 * np.arange(13, dtype=np.float64))  # N_GRID
+"""The time constants [s] on which a branch's strain is kept when its own time constant is
+still being estimated: 0.2 to 12.8 s, a factor of the square root of two apart (users' soft
+materials relax over 0.2-10 s). The robot side's estimator runs one member on each
+(:mod:`mmtele.estimation.relaxing`) and the operator side one strain on each, so that a strain
+at the estimate of the moment is there by interpolation, whatever the estimate was when the
+penetration moved (:func:`strain_at`)."""
+N_GRID = 13
+DLN_TAU = 0.5 * math.log(2.0)
+"""The grid's step in ``ln tau``."""
 
 
 @njit(cache=True)
@@ -97,3 +109,26 @@ def branch_potential(q: float, k: float) -> float:
     if k <= 0.0:
         return 0.0
     return 0.5 * q * q / k
+
+
+@njit(cache=True)
+def strains_step(u: NDArray[np.float64], taus: NDArray[np.float64], x: float, xdot: float,
+                 h: float) -> None:
+    """One step ``h`` [s] of a branch's strain [m] on each time constant of ``taus`` [s]
+    (``u``, shape of ``taus``): ``u <- a u + tau (1 - a) xdot`` in contact (``x > 0`` [m]), ``a u``
+    out of it, ``a = exp(-h / tau)``; a branch of stiffness ``k`` then carries ``k u``."""
+    drive = math.isfinite(x) and math.isfinite(xdot) and x > 0.0
+    v = xdot if drive else 0.0
+    for j in range(taus.shape[0]):
+        a = branch_decay(h, taus[j])
+        u[j] = a * u[j] + taus[j] * (1.0 - a) * v  # u <- a u + tau (1 - a) xdot
+
+
+@njit(cache=True)
+def strain_at(u: NDArray[np.float64], taus: NDArray[np.float64], tau: float) -> float:
+    """The strain [m] at time constant ``tau`` [s], interpolated linearly in ``ln tau`` between
+    the grid's (``taus``, a factor ``exp(DLN_TAU)`` apart; clamped at its ends)."""
+    f = (math.log(tau) - math.log(taus[0])) / DLN_TAU
+    j = min(max(int(math.floor(f)), 0), taus.shape[0] - 2)
+    w = min(max(f - j, 0.0), 1.0)
+    return (1.0 - w) * u[j] + w * u[j + 1]

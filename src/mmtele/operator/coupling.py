@@ -10,7 +10,11 @@ so at steady motion ``f_r = -m_hat (a - g)``, as the inertial model says, but no
 ever differentiated: the proxy and the coupling are a passive mechanical system.
 
 **Finger force**: the contact model the packet names (:mod:`mmtele.models.contact`), at the
-device gripper's penetration ``x = (w0_hat - w) / 2`` and rate.
+device gripper's penetration ``x = (w0_hat - w) / 2`` and rate. A relaxing contact
+(:mod:`mmtele.models.relaxing`) adds its branch's force ``k_r u``, whose strain ``u`` evolves here
+from the local penetration on every time constant of the grid
+(:func:`~mmtele.models.relaxing.strains_step`) and is read at the packet's ``tau_r``, so the
+operator feels the relaxation without delay: ``du/dt = xdot - u / tau``, exact over the tick.
 
 **Updates that do not inject energy.** A new mass changes the proxy's kinetic energy by
 ``(m_new - m_old) |v_p|^2 / 2`` and new contact parameters change the finger's stored energy by
@@ -30,6 +34,7 @@ packet; state: :class:`Rendered`; output: the raw forces of :class:`~mmtele.oper
 
 from __future__ import annotations
 
+import math
 from enum import IntEnum
 from typing import NamedTuple
 
@@ -38,8 +43,14 @@ from numba import njit
 from numpy.typing import NDArray
 
 from mmtele.channel.packets import ParamPacket
-from mmtele.models.contact import contact_force, contact_model_of, contact_potential
-from mmtele.operator.render import Render, RenderParams, clamp_to_device
+from mmtele.models.contact import CONTACT_RELAXING, contact_model_of, contact_potential
+from mmtele.models.relaxing import N_GRID, TAU_GRID, strain_at, strains_step
+from mmtele.operator.render import (
+    Render,
+    RenderParams,
+    clamp_to_device,
+    rendered_finger_force,
+)
 from mmtele.seam import DeviceState
 
 
@@ -63,7 +74,10 @@ class Rendered(IntEnum):
     CONTACT = 11  # the rendered contact model (mmtele.models.contact)
     E_UPDATE = 12  # energy the parameter updates added [J], summed over positive steps
     READY = 13  # 1 once rendered parameters exist
-    N = 14
+    K_R = 14  # rendered relaxing branch: stiffness [N/m] (0: none)
+    TAU_R = 15  # its time constant [s]
+    U = 16  # its spring's strain [m] on each time constant of the grid, N_GRID (13) entries
+    N = 29
 
 
 N_RENDERED = int(Rendered.N)
@@ -84,6 +98,16 @@ def _approach(now: float, target: float, step: float) -> float:
 
 
 @njit(cache=True)
+def _branch_of(params: NDArray[np.float64]) -> tuple[float, float]:
+    """The packet's branch: ``(k_r, tau_r)``, ``(0, 1)`` where it has none."""
+    k = params[ParamPacket.K_R]
+    tau = params[ParamPacket.TAU_R]
+    if not (math.isfinite(k) and math.isfinite(tau) and k >= 0.0 and tau > 0.0):
+        return 0.0, 1.0
+    return k, tau
+
+
+@njit(cache=True)
 def rendered_params_step(rs: NDArray[np.float64], params: NDArray[np.float64], m: float,
                          x: float, cp: CouplingParams, h: float, trust_flex: float = 1.0,
                          trust_m: float = 1.0) -> None:
@@ -95,6 +119,7 @@ def rendered_params_step(rs: NDArray[np.float64], params: NDArray[np.float64], m
     n = params[ParamPacket.N_EXP]
     w0 = params[ParamPacket.W0]
     model = float(contact_model_of(params[ParamPacket.CONTACT]))
+    k_r, tau_r = _branch_of(params)
     if rs[Rendered.READY] < 0.5:
         rs[Rendered.M] = m
         rs[Rendered.K] = K
@@ -102,6 +127,8 @@ def rendered_params_step(rs: NDArray[np.float64], params: NDArray[np.float64], m
         rs[Rendered.N_EXP] = n
         rs[Rendered.W0] = w0
         rs[Rendered.CONTACT] = model
+        rs[Rendered.K_R] = k_r
+        rs[Rendered.TAU_R] = tau_r
         rs[Rendered.READY] = 1.0
         return
     if model != rs[Rendered.CONTACT]:
@@ -109,11 +136,15 @@ def rendered_params_step(rs: NDArray[np.float64], params: NDArray[np.float64], m
             rs[Rendered.K] = K
             rs[Rendered.B] = B
             rs[Rendered.N_EXP] = n
+            rs[Rendered.K_R] = k_r
+            rs[Rendered.TAU_R] = tau_r
             rs[Rendered.CONTACT] = model
         else:  # in contact: hold the contact parameters until the finger leaves
             K = rs[Rendered.K]
             B = rs[Rendered.B]
             n = rs[Rendered.N_EXP]
+            k_r = rs[Rendered.K_R]
+            tau_r = rs[Rendered.TAU_R]
     c = int(rs[Rendered.CONTACT])
     step = cp.rate * h * trust_flex
     step_m = cp.rate * h * trust_m
@@ -124,7 +155,12 @@ def rendered_params_step(rs: NDArray[np.float64], params: NDArray[np.float64], m
     V_old = contact_potential(c, x, rs[Rendered.K], rs[Rendered.N_EXP])
     K_new = _approach(rs[Rendered.K], K, step)
     n_new = _approach(rs[Rendered.N_EXP], n, step)
+    kr_new = _approach(rs[Rendered.K_R], k_r, step)
+    u = strain_at(rs[Rendered.U:Rendered.U + N_GRID], TAU_GRID, rs[Rendered.TAU_R]) \
+        if rs[Rendered.TAU_R] > 0.0 else 0.0
     dE = 0.5 * (m_new - rs[Rendered.M]) * v2 + contact_potential(c, x, K_new, n_new) - V_old
+    if c == CONTACT_RELAXING:  # the branch's spring, k_r u^2 / 2, where it is rendered
+        dE += 0.5 * (kr_new - rs[Rendered.K_R]) * u * u
     if dE > 0.0:
         rs[Rendered.E_UPDATE] += dE
     rs[Rendered.M] = m_new
@@ -132,6 +168,8 @@ def rendered_params_step(rs: NDArray[np.float64], params: NDArray[np.float64], m
     rs[Rendered.N_EXP] = n_new
     rs[Rendered.B] = _approach(rs[Rendered.B], B, step)
     rs[Rendered.W0] = _approach(rs[Rendered.W0], w0, step)
+    rs[Rendered.K_R] = kr_new
+    rs[Rendered.TAU_R] = _approach(rs[Rendered.TAU_R], tau_r, step)  # stores no energy
 
 
 @njit(cache=True, inline="always")
@@ -159,8 +197,11 @@ def coupled_render(rs: NDArray[np.float64], ds: NDArray[np.float64], cp: Couplin
         rs[Rendered.P_PROXY + i] += h * rs[Rendered.V_PROXY + i]
     x = 0.5 * (rs[Rendered.W0] - ds[DeviceState.W])
     xdot = -0.5 * ds[DeviceState.WDOT]
-    return contact_force(int(rs[Rendered.CONTACT]), x, xdot, rs[Rendered.K], rs[Rendered.B],
-                         rs[Rendered.N_EXP]) / rp.grip_force_scale
+    strains = rs[Rendered.U:Rendered.U + N_GRID]
+    f = rendered_finger_force(int(rs[Rendered.CONTACT]), x, xdot, rs[Rendered.K], rs[Rendered.B],
+                              rs[Rendered.N_EXP], rs[Rendered.K_R], rs[Rendered.TAU_R], strains)
+    strains_step(strains, TAU_GRID, x, xdot, h)
+    return f / rp.grip_force_scale
 
 
 @njit(cache=True)

@@ -46,7 +46,8 @@ from numba import njit
 from numpy.typing import NDArray
 
 from mmtele.channel.packets import ParamPacket
-from mmtele.models.contact import contact_force, contact_model_of
+from mmtele.models.contact import CONTACT_RELAXING, contact_force, contact_model_of
+from mmtele.models.relaxing import TAU_GRID, relaxing_force, strain_at, strains_step
 
 
 class RenderParams(NamedTuple):
@@ -62,6 +63,7 @@ class RenderParams(NamedTuple):
     shift: float = 0.0  # 1: render the object's shift load on the gripper, 0: the contact alone
     grip_slew: float = math.inf  # the most the device gripper force moves in one tick [N]
     hand_slew: float = math.inf  # the most each axis of the handle force moves in one tick [N]
+    h: float = 1e-3  # the tick [s], for a relaxing contact's branch
 
 
 class Render(IntEnum):
@@ -75,6 +77,18 @@ class Render(IntEnum):
 
 
 @njit(cache=True)
+def rendered_finger_force(model: int, x: float, xdot: float, K: float, B: float, n: float,
+                          k_r: float, tau_r: float, strains: NDArray[np.float64]) -> float:
+    """The local contact's force [N]: the model's, and for the relaxing contact its branch's
+    ``k_r u(tau_r)`` beside it, ``u`` the strain the local penetration built on the grid's time
+    constants (``strains``, :data:`~mmtele.models.relaxing.TAU_GRID`), read at ``tau_r`` [s]."""
+    if model == CONTACT_RELAXING and k_r > 0.0 and tau_r > 0.0:
+        q = k_r * strain_at(strains, TAU_GRID, tau_r)  # q = k_r u
+        return relaxing_force(model, x, xdot, K, B, n, q)
+    return contact_force(model, x, xdot, K, B, n)
+
+
+@njit(cache=True)
 def render_step(
     params: NDArray[np.float64],
     have_params: bool,
@@ -83,11 +97,14 @@ def render_step(
     a_m_W: NDArray[np.float64],
     rp: RenderParams,
     out: NDArray[np.float64],
+    branch: NDArray[np.float64],
 ) -> None:
     """Render finger and hand force from a parameter packet row ``params`` (ParamPacket layout).
 
     Inputs: commanded width ``w_m`` [m] and its rate [m/s]; handle acceleration ``a_m_W``
-    [m/s^2], shape (3,). Output ``out``, shape (N_OUT,), layout :class:`Render`.
+    [m/s^2], shape (3,). Output ``out``, shape (N_OUT,), layout :class:`Render`. State:
+    ``branch`` (N_GRID,), a relaxing contact's branch strain [m] on each time constant of
+    :data:`~mmtele.models.relaxing.TAU_GRID` (:func:`~mmtele.models.relaxing.strains_step`).
     """
     for i in range(out.shape[0]):
         out[i] = 0.0
@@ -96,8 +113,14 @@ def render_step(
     x_m = 0.5 * (params[ParamPacket.W0] - w_m)  # x_m = (w0_hat - w_m) / 2
     xdot_m = -0.5 * wdot_m
     model = contact_model_of(params[ParamPacket.CONTACT])
-    F_grip = contact_force(model, x_m, xdot_m, params[ParamPacket.K], params[ParamPacket.B],
-                           params[ParamPacket.N_EXP])
+    k_r, tau_r = params[ParamPacket.K_R], params[ParamPacket.TAU_R]
+    known = math.isfinite(k_r) and math.isfinite(tau_r)
+    F_grip = rendered_finger_force(model, x_m, xdot_m, params[ParamPacket.K],
+                                   params[ParamPacket.B], params[ParamPacket.N_EXP],
+                                   k_r if known else 0.0, tau_r if known else 0.0, branch)
+    # the strains follow the local penetration always, on every time constant of the grid: a
+    # time constant estimated later, or a class chosen later, reads the strain the grip built
+    strains_step(branch, TAU_GRID, x_m, xdot_m, rp.h)
     if rp.shift > 0.0 and F_grip > 0.0:  # only on a contact that pushes
         F_grip += shift_load(params[ParamPacket.M + 1], a_m_W[1])
     f_finger = F_grip / rp.grip_force_scale

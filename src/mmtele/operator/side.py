@@ -39,8 +39,9 @@ from mmtele.baselines.architectures import (
     ArchParams,
 )
 from mmtele.channel.packets import CommandPacket
+from mmtele.models.relaxing import N_GRID
 from mmtele.operator.baselines import operator_account, operator_command, operator_render
-from mmtele.operator.coupling import CouplingParams, render_coupled
+from mmtele.operator.coupling import CouplingParams, Rendered, render_coupled
 from mmtele.operator.render import Render, RenderParams, clamp_to_device, render_step, slew
 from mmtele.operator.safety import fade_step, po_step, smooth_gain
 from mmtele.seam import DeviceCommand, DeviceState
@@ -105,7 +106,8 @@ def operator_step(op: OperatorSide, age: float) -> float:
         render_coupled(op.rendered, ds, op.params, have, op.cp, op.rp, cfg.h, rend)
     else:
         render_step(op.params, have, ds[DeviceState.W], ds[DeviceState.WDOT],
-                    ds[DeviceState.A:DeviceState.A + 3], op.rp, rend)
+                    ds[DeviceState.A:DeviceState.A + 3], op.rp, rend,
+                    op.rendered[Rendered.U:Rendered.U + N_GRID])
     gain = fade_step(op.fade, age, cfg.link_timeout, cfg.fade_time, cfg.h)
     # then the slew limit, from what the device was told last tick (op.force still holds it);
     # not on a classic architecture (simulation only), whose own passivity controller must

@@ -425,6 +425,11 @@ def _select_flexible(cfg: RobotTickConfig, est: Estimators, x_pen: float, xdot_p
     r = rows[c]
     for i in range(len(_ROW)):
         out[_ROW[i]] = r[i]
+    # the branch goes out whichever class is in use, so that the operator side's local branch
+    # has followed the penetration all along when the relaxing class is chosen: it renders
+    # the branch's force only while that class is in use
+    for i in range(6, 10):
+        out[_ROW[i]] = rows[CONTACT_RELAXING, i]
     for i in range(3):
         out[RobotOut.EVIDENCE + i] = select_evidence(sel, i)
     out[RobotOut.MODEL] = c

@@ -206,6 +206,8 @@ def param_packet(ro: NDArray[np.float64], contact: int, seq: float, t: float,
     out[ParamPacket.STD_M] = ro[RobotOut.STD_M]
     out[ParamPacket.FLAGS_FLEX] = ro[RobotOut.FLEX_FLAGS]
     out[ParamPacket.FLAGS_INERT] = ro[RobotOut.INERT_FLAGS]
+    out[ParamPacket.K_R] = ro[RobotOut.K_R]
+    out[ParamPacket.TAU_R] = ro[RobotOut.TAU_R]
     # the model the estimates belong to: the robot side's (select chooses it), else the method's
     out[ParamPacket.CONTACT] = ro[RobotOut.MODEL] if math.isfinite(ro[RobotOut.MODEL]) \
         else contact

@@ -146,6 +146,8 @@ def record_operator_side(rec: NDArray[np.float64], k: int, op: OperatorSide, age
     rec[k, Col.K_RX] = params[ParamPacket.K] if have else nan
     rec[k, Col.B_RX] = params[ParamPacket.B] if have else nan
     rec[k, Col.N_RX] = params[ParamPacket.N_EXP] if have else nan
+    rec[k, Col.K_RELAX_RX] = params[ParamPacket.K_R] if have else nan
+    rec[k, Col.TAU_RELAX_RX] = params[ParamPacket.TAU_R] if have else nan
     rec[k, Col.PARAM_AGE_RX] = age if have else nan
     rec[k, Col.FLEX_FLAGS_RX] = params[ParamPacket.FLAGS_FLEX] if have else nan
     rec[k, Col.INERT_FLAGS_RX] = params[ParamPacket.FLAGS_INERT] if have else nan
