@@ -17,12 +17,16 @@ of the machine give the context:
   machine adds to any tick of that length (the sleep's cold caches, interrupts, the host's
   pauses); the side's p99 beyond it is the tick's own.
 
+With ``--select`` the robot side also runs with all three contact classes side by side
+(``estimation.flexible.method: select``, the relaxing bank among them), against the scenario's
+own method in the same run.
+
 With ``--mujoco`` (the mujoco extra) the robot side on the MuJoCo Panda too: its two compiled
 halves around MuJoCo's step in the Python loop the runtime runs for that backend, at 1 kHz with
 its sleeps, and the same ticks back to back (no sleep: caches warm), against the robot side on
 the simulated plant in the same run.
 
-    python benchmarks/live_tick.py [--seconds 8] [--mujoco] [--json FILE]
+    python benchmarks/live_tick.py [--seconds 8] [--mujoco] [--select] [--json FILE]
 """
 
 from __future__ import annotations
@@ -135,12 +139,34 @@ def mujoco_robot(seconds: float) -> dict[str, Any]:
     return {"live": pct(live), "back_to_back": pct(cost[skip:])}
 
 
+def select_robot(seconds: float, own: dict[str, float]) -> dict[str, Any]:
+    """The robot side with the three contact classes side by side (``select``): its compiled
+    loop's CPU per tick [us] and its ratios to the scenario's own method's (``own``), measured in
+    the same run."""
+    sc = load_scenario("live", ["estimation.flexible.method=select"])
+    warm_up(sc)
+    n = int(seconds / sc.dt)
+    c = pct(run_side(_agreed(LiveRobotSide(sc, n)), None, n).cost_ns[n // 10:])
+    z = null_tick(c["p50_us"], n, sc.dt)
+    out = {"compiled_loop": c, "null_tick": z, "p99_over_null_us": c["p99_us"] - z["p99_us"],
+           "ratio_p50_to_own": c["p50_us"] / own["p50_us"],
+           "ratio_p99_to_own": c["p99_us"] / own["p99_us"]}
+    print(f"robot, select: compiled loop p50 {c['p50_us']:5.1f} p99 {c['p99_us']:6.1f} us, "
+          f"{out['ratio_p50_to_own']:.2f}x / {out['ratio_p99_to_own']:.2f}x the scenario's own "
+          f"method; null tick p99 {z['p99_us']:6.1f} us")
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=8.0)
     ap.add_argument("--json", type=Path)
     ap.add_argument("--mujoco", action="store_true",
                     help="also the robot side on the MuJoCo robot (the mujoco extra)")
+    ap.add_argument("--select", action="store_true",
+                    help="also the robot side with estimation.flexible.method=select (all three "
+                    "contact classes, the relaxing bank among them), against the scenario's own "
+                    "method in the same run")
     args = ap.parse_args()
     sc = load_scenario("live")
     warm_up(sc)
@@ -171,6 +197,8 @@ def main() -> None:
         print(f"{'':8s} every {every}th tick (a parameter frame's): p50 {with_frame['p50_us']:5.1f}"
               f" p99 {with_frame['p99_us']:6.1f} us; the others p50 {others['p50_us']:5.1f} "
               f"p99 {others['p99_us']:6.1f} us")
+    if args.select:
+        out["robot_select"] = select_robot(args.seconds, out["robot"]["compiled_loop"])
     if args.mujoco:
         mj = out["robot_mujoco"] = mujoco_robot(args.seconds)
         sim = out["robot"]["compiled_loop"]

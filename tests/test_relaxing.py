@@ -396,6 +396,19 @@ def test_a_hand_feels_the_branch_through_the_proxy_and_its_updates_are_counted()
     assert rs[Rendered.E_UPDATE] - e0 == pytest.approx(0.5 * dk * u * u, rel=1e-6)
 
 
+def _felt_cells(column: int) -> dict[str, str]:
+    """docs/estimation.md's "What the operator feels" table: each window's cell in ``column``
+    (2: select, 3: gauss_newton)."""
+    page = (Path(__file__).resolve().parents[1] / "docs" / "estimation.md").read_text()
+    out = {}
+    for label, window in (("second squeeze, 42–60 s", "squeezed_again"),
+                          ("release, 32–40 s", "released"),
+                          ("first squeeze, 12–30 s", "squeezed")):
+        row = next(line for line in page.splitlines() if line.startswith(f"| {label}"))
+        out[window] = row.split("|")[column].strip()
+    return out
+
+
 def test_the_operator_feels_the_relaxation_at_200_ms(tmp_path: Path) -> None:
     """docs/estimation.md's "What the operator feels", select's column: at 200 ms each way the
     rendered finger force follows the true force's variation once the relaxing class is in use,
@@ -405,13 +418,8 @@ def test_the_operator_feels_the_relaxation_at_200_ms(tmp_path: Path) -> None:
     m = api.run("relax-hold", ["channel.forward.delay=0.2", "channel.backward.delay=0.2"],
                 tmp_path / "r").metrics
     felt = m["felt"]["finger"]
-    page = (Path(__file__).resolve().parents[1] / "docs" / "estimation.md").read_text()
-    for label, window in (("second squeeze, 42–60 s", "squeezed_again"),
-                          ("release, 32–40 s", "released"),
-                          ("first squeeze, 12–30 s", "squeezed")):
-        row = next(line for line in page.splitlines() if line.startswith(f"| {label}"))
-        said = row.split("|")[2].strip()
-        assert said == f"{felt[window]['followed_vs_true_at_lag_pct']:.2f} %", label
+    for window, said in _felt_cells(2).items():
+        assert said == f"{felt[window]['followed_vs_true_at_lag_pct']:.2f} %", window
     assert felt["squeezed_again"]["followed_vs_true_at_lag_pct"] >= 95.0  # issue 29's target
     assert m["rendered"]["po_finger_J"]["max"] <= 0.0
 
@@ -424,11 +432,20 @@ def test_hunt_crossley_alone_feels_less_at_200_ms(tmp_path: Path) -> None:
     m = api.run("relax-hold", ["channel.forward.delay=0.2", "channel.backward.delay=0.2",
                                "estimation.flexible.method=gauss_newton"], tmp_path / "r").metrics
     felt = m["felt"]["finger"]
+    for window, said in _felt_cells(3).items():
+        assert said == f"{felt[window]['followed_vs_true_at_lag_pct']:.2f} %", window
     page = (Path(__file__).resolve().parents[1] / "docs" / "estimation.md").read_text()
-    for label, window in (("second squeeze, 42–60 s", "squeezed_again"),
-                          ("release, 32–40 s", "released"),
-                          ("first squeeze, 12–30 s", "squeezed")):
-        row = next(line for line in page.splitlines() if line.startswith(f"| {label}"))
-        assert row.split("|")[3].strip() == \
-            f"{felt[window]['followed_vs_true_at_lag_pct']:.2f} %", label
     assert f"reached {m['rendered']['po_finger_J']['max']:.4f} J" in " ".join(page.split())
+
+
+def test_a_branch_slower_than_the_memory_warns() -> None:
+    """tau_r above a third of the flexible estimator's memory warns, in one line, with the key
+    to change; the shipped scenarios' 20 s memory holds a 2 s branch without one."""
+    from mmtele.analysis.claims import _memory_warnings
+
+    metrics = {"relaxation": {"tau_final_s": 2.0}}
+    short = load_scenario("relax-hold", ["estimation.flexible.forgetting=0.9998"])  # 5 s
+    (w,) = _memory_warnings(short, metrics)
+    assert w["code"] == "memory_short" and "estimation.flexible.forgetting" in w["message"]
+    assert "\n" not in w["message"]
+    assert _memory_warnings(load_scenario("relax-hold"), metrics) == []

@@ -339,12 +339,35 @@ def _operator_warnings(metrics: dict[str, Any]) -> list[dict[str, Any]]:
     return out
 
 
+MEMORY_TAUS = 3.0
+"""The relaxing estimator's memory should hold this many of the time constant it found."""
+
+
+def _memory_warnings(sc: Scenario, metrics: dict[str, Any]) -> list[dict[str, Any]]:
+    """A relaxing branch slower than the estimator's memory can tell apart: within a window
+    shorter than a few time constants the elastic branch and the branch trade off (a 6 s branch
+    under the default 5 s memory gave K 11 % off, flagged; at 20 s, 0.1 %)."""
+    relax = metrics.get("relaxation") or {}
+    tau = relax.get("tau_final_s")
+    lam = sc.estimation.flexible.forgetting
+    if not (isinstance(tau, float) and _finite(tau) and lam < 1.0):
+        return []
+    memory = sc.dt / (1.0 - lam)
+    if tau * MEMORY_TAUS <= memory:
+        return []
+    return [_warn("memory_short", f"the relaxing branch's time constant, {tau:.3g} s, is more "
+                  f"than a third of the flexible estimator's memory ({memory:.3g} s): the elastic "
+                  f"branch and the relaxing one trade off within it; lengthen it "
+                  f"(estimation.flexible.forgetting, {lam:g} now)", "relaxation.tau_final_s",
+                  tau)]
+
+
 def run_warnings(sc: Scenario, metrics: dict[str, Any],
                  marked: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """The warnings of a run (see the module's docstring); ``marked``: what
     :func:`~mmtele.analysis.meaningful.guard` marked."""
     out = _estimate_warnings(sc, metrics) + _noise_warnings(sc, metrics)
-    out += _operator_warnings(metrics)
+    out += _operator_warnings(metrics) + _memory_warnings(sc, metrics)
     clipped = {k: v for k, v in (metrics.get("counters", {}).get("sensor_saturated") or
                                  {}).items() if v}
     if clipped:

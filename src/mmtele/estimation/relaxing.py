@@ -298,6 +298,13 @@ def relax_physical(br: NDArray[np.float64]) -> tuple[float, float, float, float,
             math.exp(br[M_LNTAU]))
 
 
+@njit(cache=True, inline="always")
+def _total_std(st: IRState, br: NDArray[np.float64], i: int, var_u: float) -> float:
+    """Parameter ``i``'s deviation: the best member's, and what ``var(ln tau)`` moves it by."""
+    slope = br[M_SLOPE + i]
+    return math.sqrt(ir_std(st, i) ** 2 + (slope * slope * var_u if slope != 0.0 else 0.0))
+
+
 @njit(cache=True)
 def relax_confidence(bank: RelaxBank, cfg: IRConfig, br: NDArray[np.float64],
                      n_bank: int) -> tuple[float, float, float, float, float, int]:
@@ -326,11 +333,10 @@ def relax_confidence(bank: RelaxBank, cfg: IRConfig, br: NDArray[np.float64],
     held = br[M_HELD] >= tau
     if not held:  # tau is not pinned by a hold: it is known to half a step at best
         var_u = max(var_u, (0.5 * DLN_TAU) ** 2)
-    sd = np.empty(N_PARAMS)
-    for i in range(N_PARAMS):
-        slope = br[M_SLOPE + i]
-        sd[i] = math.sqrt(ir_std(st, i) ** 2 + (slope * slope * var_u if slope != 0.0 else 0.0))
-    std_K, std_B, std_n, std_k = K * sd[P_LNK], K * sd[P_BETA], sd[P_N], sd[P_KR]
+    std_K = K * _total_std(st, br, P_LNK, var_u)  # from ln K
+    std_B = K * _total_std(st, br, P_BETA, var_u)  # from B/K
+    std_n = _total_std(st, br, P_N, var_u)
+    std_k = _total_std(st, br, P_KR, var_u)
     mask = ir_flag_mask(st)
     flags = 0
     for bit, i, v, sdv in ((0, P_LNK, K, std_K), (1, P_BETA, B, std_B), (2, P_N, n, std_n),
