@@ -144,6 +144,30 @@ def _branches_step(x: NDArray[np.float64], p: PlantParams, at: int, pen: float,
 
 
 @njit(cache=True, inline="always")
+def _move_gripper(x: NDArray[np.float64], cmd: NDArray[np.float64], p: PlantParams, w: float,
+                  h: float) -> None:
+    """The gripper from width ``w`` [m] at the commanded rate over the step ``h`` [s], then
+    the relaxing branches (:func:`_relaxing_step`), which the new penetration rates drive."""
+    x[X.WDOT] = cmd[RobotCommand.WDOT]
+    x[X.W] = w + h * cmd[RobotCommand.WDOT]
+    if _relaxes(p):
+        _relaxing_step(x, p, h)
+
+
+@njit(cache=True, inline="always")
+def _relaxing_step(x: NDArray[np.float64], p: PlantParams, h: float) -> None:
+    """Both fingers' relaxing branches over the step ``h`` [s], exactly, driven by the
+    penetration rates the positions just moved with (the state ``x`` after the step): a
+    branch's spring then stretches exactly as its finger presses (a stiff branch, tau -> inf,
+    holds q = k x), as the semi-implicit step needs. Driven by the step's starting rates, the
+    spring ran ahead of the positions and the oscillation of the object between the fingers
+    gained energy every cycle."""
+    _, x1, x2, x1dot, x2dot = _penetrations(x, p)
+    _branches_step(x, p, X.Q1, x1, x1dot, h)
+    _branches_step(x, p, X.Q2, x2, x2dot, h)
+
+
+@njit(cache=True, inline="always")
 def _penetrations(x: NDArray[np.float64],
                   p: PlantParams) -> tuple[float, float, float, float, float]:
     """The shift ``s`` along the closing axis at state ``x``, both penetrations and their
@@ -310,19 +334,7 @@ def plant_step(
         x[X.P_EE + i] += h * x[X.V_EE + i]
         x[X.P_O + i] += h * x[X.V_O + i]
 
-    # --- the gripper moves at the commanded rate
-    x[X.WDOT] = cmd[RobotCommand.WDOT]
-    x[X.W] = w + h * cmd[RobotCommand.WDOT]
-
-    # --- the relaxing branches, exact over the step, driven by the penetration rates the
-    # positions just moved with: a branch's spring then stretches exactly as its finger
-    # presses (a stiff branch, tau -> inf, holds q = k x), as the semi-implicit step needs;
-    # driven by the step's starting rates, the spring ran ahead of the positions and the
-    # oscillation of the object between the fingers gained energy every cycle
-    if _relaxes(p):
-        _, x1n, x2n, x1dotn, x2dotn = _penetrations(x, p)
-        _branches_step(x, p, X.Q1, x1n, x1dotn, h)
-        _branches_step(x, p, X.Q2, x2n, x2dotn, h)
+    _move_gripper(x, cmd, p, w, h)
 
 
 @njit(cache=True)

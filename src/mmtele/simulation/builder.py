@@ -303,6 +303,36 @@ def _robot_control(sc: Scenario) -> RobotControl:
                            safe=safety_state())
 
 
+def _estimators(sc: Scenario, flex_method: int, sigma_f: float, sigma_i: float,
+                w0: float) -> Estimators:
+    """Fresh states of every estimator the robot side holds, at the scenario's initial guesses,
+    for finger-force noise ``sigma_f`` and wrist-force noise ``sigma_i`` [N] and the object
+    width ``w0`` [m] the flexible estimator assumes."""
+    fe = sc.estimation.flexible
+    ie = sc.estimation.inertial
+    n0 = min(max(fe.n0, fe.n_range[0]), fe.n_range[1])
+    st1, st2 = flexible_states(
+        flex_method if flex_method != FLEX_THESIS else FLEX_METHODS["gauss_newton"],
+        fe.K0, fe.B0, n0, sigma_f, fe.P0, fe.n_range, w0 if fe.refine_width else None)
+    return Estimators(
+        flex_theta=thesis_flexible_theta0(fe.K0, fe.B0, fe.n0),
+        flex_P=fe.P0 * np.eye(3), flex_phi=np.zeros(3),
+        flex_counts=np.zeros(2, dtype=np.int64),
+        inert_m=np.full(3, ie.m0), inert_P=np.full(3, ie.P0),
+        inert_counts=np.zeros((3, 2), dtype=np.int64), g_W=GRAVITY_W.copy(),
+        flex_st1=st1, flex_st2=st2,
+        inert_st=mass_bias_state(ie.m0, sigma_i, ie.P0, ie.bias, ie.m_max),
+        width_watch=np.zeros(WW_SIZE + 6),
+        flex_bank=relax_bank(fe.K0, fe.B0, n0, sigma_f, fe.P0, fe.n_range),
+        relax_br=relax_memory(fe.K0, fe.B0, n0), relax_taus=TAU_BANK.copy(),
+        flex_kv=flexible_states(FLEX_KELVIN_VOIGT, fe.K0, fe.B0, n0, sigma_f, fe.P0)[0],
+        kv_watch=np.zeros(WW_SIZE + 6),
+        select=select_state(3, CONTACT_HUNT_CROSSLEY), select_rows=np.zeros((3, N_ROW)),
+        select_frozen=np.full((3, 5), np.nan), select_fhat=np.zeros(3),
+        select_counts=np.zeros(2, dtype=np.int64),
+    )
+
+
 def build_robot_side(sc: Scenario) -> RobotSide:
     """The robot side: its controller, input gate, filters, estimators and send policy."""
     h = sc.dt
@@ -321,27 +351,7 @@ def build_robot_side(sc: Scenario) -> RobotSide:
     sigma_f = fe.noise if fe.noise is not None else max(sc.sensors.finger_force.noise, 1e-6)
     sigma_i = ie.noise if ie.noise is not None else max(max(sc.sensors.wrist_wrench.noise),
                                                         1e-6)
-    n0 = min(max(fe.n0, fe.n_range[0]), fe.n_range[1])
-    st1, st2 = flexible_states(
-        flex_method if flex_method != FLEX_THESIS else FLEX_METHODS["gauss_newton"],
-        fe.K0, fe.B0, n0, sigma_f, fe.P0, fe.n_range, w0 if fe.refine_width else None)
-    est = Estimators(
-        flex_theta=thesis_flexible_theta0(fe.K0, fe.B0, fe.n0),
-        flex_P=fe.P0 * np.eye(3), flex_phi=np.zeros(3),
-        flex_counts=np.zeros(2, dtype=np.int64),
-        inert_m=np.full(3, ie.m0), inert_P=np.full(3, ie.P0),
-        inert_counts=np.zeros((3, 2), dtype=np.int64), g_W=GRAVITY_W.copy(),
-        flex_st1=st1, flex_st2=st2,
-        inert_st=mass_bias_state(ie.m0, sigma_i, ie.P0, ie.bias, ie.m_max),
-        width_watch=np.zeros(WW_SIZE + 6),
-        flex_bank=relax_bank(fe.K0, fe.B0, n0, sigma_f, fe.P0, fe.n_range),
-        relax_br=relax_memory(fe.K0, fe.B0, n0), relax_taus=TAU_BANK.copy(),
-        flex_kv=flexible_states(FLEX_KELVIN_VOIGT, fe.K0, fe.B0, n0, sigma_f, fe.P0)[0],
-        kv_watch=np.zeros(WW_SIZE + 6),
-        select=select_state(3, CONTACT_HUNT_CROSSLEY), select_rows=np.zeros((3, N_ROW)),
-        select_frozen=np.full((3, 5), np.nan), select_fhat=np.zeros(3),
-        select_counts=np.zeros(2, dtype=np.int64),
-    )
+    est = _estimators(sc, flex_method, sigma_f, sigma_i, w0)
 
     def core(c: Any, lam: float, sigma: float, step_max: float, detect: bool = True,
              hold: int = HOLD_DECLARED) -> IRConfig:
