@@ -75,6 +75,43 @@ def test_a_model_switch_waits_until_the_finger_is_out_of_contact() -> None:
     assert rs[Rendered.CONTACT] == CONTACT_KELVIN_VOIGT and out[Render.F_FINGER_RAW] == 0.0
 
 
+def test_hunt_crossley_becomes_relaxing_in_contact_through_the_branch_alone() -> None:
+    """A grip that never opens must still get the class the robot side chose: Hunt-Crossley
+    and the relaxing contact share their elastic branch, so a switch between them in contact
+    moves only the branch's stiffness, at the bounded rate, with its energy counted; back to
+    Hunt-Crossley the branch fades and is dropped once it carries nothing. (Held at the old
+    class, a select run on the relaxing block rendered its first seconds' fit all run.)"""
+    from mmtele.models.contact import CONTACT_RELAXING
+    from mmtele.operator.coupling import KR_DROP
+
+    h, k_r, u0 = 1e-3, 3000.0, 1e-3
+    ds = np.zeros(int(DeviceState.N))
+    ds[DeviceState.W] = 0.055  # 2.5 mm into the object, held
+    rs = rendered_init(np.zeros(3))
+    out = np.zeros(int(Render.N_OUT))
+    hc = _packet(CONTACT_HUNT_CROSSLEY, 8e4, 2.4e4, 1.5)
+    render_coupled(rs, ds, hc, True, CP, RP, h, out)
+    rs[Rendered.U:Rendered.U + 13] = u0  # a squeeze's strain, on every time constant
+    rel = hc.copy()
+    rel[ParamPacket.CONTACT] = CONTACT_RELAXING
+    rel[ParamPacket.K_R], rel[ParamPacket.TAU_R] = k_r, 2.0
+    forces, e0 = [out[Render.F_FINGER_RAW]], rs[Rendered.E_UPDATE]
+    for _ in range(1500):
+        render_coupled(rs, ds, rel, True, CP, RP, h, out)
+        forces.append(out[Render.F_FINGER_RAW])
+    assert rs[Rendered.CONTACT] == CONTACT_RELAXING and rs[Rendered.K_R] == pytest.approx(k_r)
+    steps = np.abs(np.diff(forces))
+    # each tick the branch's stiffness moves by at most rate h k_r: its force by that times u
+    assert steps.max() <= CP.rate * h * k_r * u0 / RP.grip_force_scale * 1.001
+    assert rs[Rendered.E_UPDATE] > e0  # the branch's spring energy, k_r u^2 / 2, was counted
+    for _ in range(20000):  # back to Hunt-Crossley: the branch fades, then goes
+        render_coupled(rs, ds, hc, True, CP, RP, h, out)
+        if rs[Rendered.CONTACT] == CONTACT_HUNT_CROSSLEY:
+            break
+    assert rs[Rendered.CONTACT] == CONTACT_HUNT_CROSSLEY and rs[Rendered.K_R] == 0.0
+    assert KR_DROP > 0.0
+
+
 def test_a_kelvin_voigt_run_renders_what_its_packets_say() -> None:
     sc = load_scenario("paper-squeeze", ["duration=40", "estimation.flexible.method=kelvin_voigt",
                                          "operator.motion=[]", "analysis.inertial_windows={}",

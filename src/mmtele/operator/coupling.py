@@ -22,7 +22,13 @@ operator feels the relaxation without delay: ``du/dt = xdot - u / tau``, exact o
 ones at a bounded rate (``rate``, a fraction per second), so each tick's update energy is at most
 ``rate h`` times the stored energy; every tick's update energy is measured and summed. A packet
 that names another contact model than the one rendered switches model at once when the finger is
-out of contact, and otherwise waits until it is, so a switch never changes the stored energy.
+out of contact. In contact, Hunt-Crossley and the relaxing contact share their elastic branch:
+Hunt-Crossley is rendered as the relaxing contact with no branch, and a switch between them moves
+only the branch's stiffness, at the same bounded rate and with its energy ``dk_r u^2 / 2``
+counted (a grip that never opens still gets the class the robot side chose; held at the old
+class, a select run rendered the first seconds' Hunt-Crossley fit all run, 20 % off the object).
+A switch to or from Kelvin-Voigt waits until the finger is out of contact, so it never changes
+the stored energy.
 
 **Trust.** Parameter packets carry the robot side's identifiability bits and standard deviations;
 a sub-model the robot side does not vouch for (:func:`packet_trust`) is followed at ``unsure``
@@ -43,7 +49,12 @@ from numba import njit
 from numpy.typing import NDArray
 
 from mmtele.channel.packets import ParamPacket
-from mmtele.models.contact import CONTACT_RELAXING, contact_model_of, contact_potential
+from mmtele.models.contact import (
+    CONTACT_HUNT_CROSSLEY,
+    CONTACT_RELAXING,
+    contact_model_of,
+    contact_potential,
+)
 from mmtele.models.relaxing import N_GRID, TAU_GRID, strain_at, strains_step
 from mmtele.operator.render import (
     Render,
@@ -90,6 +101,11 @@ def rendered_init(p0: NDArray[np.float64]) -> NDArray[np.float64]:
     return r
 
 
+KR_DROP = 1.0
+"""Branch stiffness [N/m] below which a fading branch is dropped (a 3 mm strain then carries
+3 mN): the bounded rate moves a stiffness toward zero geometrically and never reaches it."""
+
+
 @njit(cache=True)
 def _approach(now: float, target: float, step: float) -> float:
     """Move ``now`` toward ``target`` by at most ``step`` times ``max(|now|, |target|)``."""
@@ -120,6 +136,8 @@ def rendered_params_step(rs: NDArray[np.float64], params: NDArray[np.float64], m
     w0 = params[ParamPacket.W0]
     model = float(contact_model_of(params[ParamPacket.CONTACT]))
     k_r, tau_r = _branch_of(params)
+    if model == CONTACT_HUNT_CROSSLEY:
+        k_r = 0.0  # a Hunt-Crossley packet renders no branch (select sends one all along)
     if rs[Rendered.READY] < 0.5:
         rs[Rendered.M] = m
         rs[Rendered.K] = K
@@ -139,6 +157,12 @@ def rendered_params_step(rs: NDArray[np.float64], params: NDArray[np.float64], m
             rs[Rendered.K_R] = k_r
             rs[Rendered.TAU_R] = tau_r
             rs[Rendered.CONTACT] = model
+        elif _same_elastic(model, rs[Rendered.CONTACT]):
+            # Hunt-Crossley is the relaxing contact with no branch: render the relaxing one,
+            # its branch's stiffness moving at the bounded rate toward the new class's (0 for
+            # Hunt-Crossley), and drop the branch once it carries nothing. A grip that never
+            # leaves the object still gets the class the robot side chose, without a step.
+            rs[Rendered.CONTACT] = float(CONTACT_RELAXING)
         else:  # in contact: hold the contact parameters until the finger leaves
             K = rs[Rendered.K]
             B = rs[Rendered.B]
@@ -170,6 +194,20 @@ def rendered_params_step(rs: NDArray[np.float64], params: NDArray[np.float64], m
     rs[Rendered.W0] = _approach(rs[Rendered.W0], w0, step)
     rs[Rendered.K_R] = kr_new
     rs[Rendered.TAU_R] = _approach(rs[Rendered.TAU_R], tau_r, step)  # stores no energy
+    if c == CONTACT_RELAXING and model == CONTACT_HUNT_CROSSLEY and kr_new < KR_DROP \
+            and abs(kr_new * u) < KR_DROP * 1e-3:
+        # the branch carries under a millinewton and can carry no more than a few: drop it
+        rs[Rendered.K_R] = 0.0
+        rs[Rendered.CONTACT] = float(CONTACT_HUNT_CROSSLEY)
+
+
+@njit(cache=True)
+def _same_elastic(a: float, b: float) -> bool:
+    """Whether contact classes ``a`` and ``b`` share the elastic branch (Hunt-Crossley and the
+    relaxing contact, whose elastic branch is Hunt-Crossley's), so that one can become the
+    other in contact through the branch's stiffness alone."""
+    hc, rel = float(CONTACT_HUNT_CROSSLEY), float(CONTACT_RELAXING)
+    return (a == hc and b == rel) or (a == rel and b == hc)
 
 
 @njit(cache=True, inline="always")
