@@ -135,8 +135,12 @@ def reflex_step(rp: ReflexParams, safe: NDArray[np.float64], meas: NDArray[np.fl
     return False
 
 
-def grip_held(safe: NDArray[np.float64]) -> dict[str, float | int]:
-    """What the grip rule did, for a summary: the ticks it raised the width, and the most it
-    raised it [mm]."""
+def safety_summary(safe: NDArray[np.float64]) -> dict[str, float | int | str]:
+    """What the robot side's safety did, for a summary: the ticks the grip rule raised the width
+    and the most it raised it [mm], the reflex that tripped (``none``), and the ticks the
+    limiter changed the command or the side stopped."""
     return {"grip_held_ticks": int(safe[SAFE_GRIP_HELD]),
-            "grip_raised_max_mm": float(1e3 * safe[SAFE_GRIP_RAISED])}
+            "grip_raised_max_mm": float(1e3 * safe[SAFE_GRIP_RAISED]),
+            "reflex": REFLEX_NAMES[int(safe[SAFE_REFLEX])],
+            "limited_ticks": int(safe[SAFE_LIMITED]),
+            "stopped_ticks": int(safe[SAFE_STOPPED])}

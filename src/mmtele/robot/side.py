@@ -145,18 +145,19 @@ def robot_control(c: RobotControl, meas: NDArray[np.float64]) -> None:
     p_cmd = c.target[0:3]
     v_cmd = c.target[3:6]
     w_cmd = robot_command(c.arch, c.end, c.held, c.ap, c.h, p_cmd, v_cmd)
-    if c.arch == ARCH_MMT:  # the classic baselines, simulation only, follow their own targets
-        safe = c.safe
-        reflex = reflex_step(c.rp, safe, meas, meas[RobotMeasurement.STAMP])
-        if reflex or safe[SAFE_LOST] != 0.0:
-            limiter_stop(c.lim, c.h, c.ref, p_cmd, v_cmd)
-            safe[SAFE_STOPPED] += 1.0
-        elif not limiter_follow(c.lim, c.h, c.ref, p_cmd, v_cmd, p_cmd, v_cmd):
-            safe[SAFE_LIMITED] += 1.0
-        if safe[SAFE_REFLEX] != 0.0:
-            w_cmd = safe[SAFE_W]  # open to the last safe grasp force
-        else:  # no closing further while the operator feels less than the object
-            w_cmd = grip_guard(c.rp, safe, w_cmd, c.held[CommandPacket.GAIN])
+    # the same safety for every architecture, so that the delay study compares couplings and
+    # not one coupling with its safety against others without theirs
+    safe = c.safe
+    reflex = reflex_step(c.rp, safe, meas, meas[RobotMeasurement.STAMP])
+    if reflex or safe[SAFE_LOST] != 0.0:
+        limiter_stop(c.lim, c.h, c.ref, p_cmd, v_cmd)
+        safe[SAFE_STOPPED] += 1.0
+    elif not limiter_follow(c.lim, c.h, c.ref, p_cmd, v_cmd, p_cmd, v_cmd):
+        safe[SAFE_LIMITED] += 1.0
+    if safe[SAFE_REFLEX] != 0.0:
+        w_cmd = safe[SAFE_W]  # open to the last safe grasp force
+    else:  # no closing further while the operator feels less than the object
+        w_cmd = grip_guard(c.rp, safe, w_cmd, c.held[CommandPacket.GAIN])
     controller_step(c.ctrl, p_cmd, v_cmd, w_cmd, meas, c.cmd)
 
 

@@ -60,13 +60,9 @@ from mmtele.operator.render import Render
 from mmtele.record import N_COLUMNS, Col
 from mmtele.robot.processing import RobotOut
 from mmtele.robot.safety import (
-    REFLEX_NAMES,
-    SAFE_LIMITED,
     SAFE_LOST,
-    SAFE_REFLEX,
     SAFE_REFLEX_T,
-    SAFE_STOPPED,
-    grip_held,
+    safety_summary,
 )
 from mmtele.robot.side import robot_control
 from mmtele.runtime import ticks
@@ -433,13 +429,10 @@ class LiveRobotSide(_Side):
                 "commands_accepted": self.rx.accepted, "commands_rejected": self.rx.rejected,
                 "longest_hold_without_commands_s": self.longest_hold,
                 "samples_rejected": samples_rejected(self.side.gate),
-                "safety": {"reflex": REFLEX_NAMES[int(safe[SAFE_REFLEX])],
-                           "reflex_at_s": None if math.isnan(safe[SAFE_REFLEX_T])
+                "safety": {"reflex_at_s": None if math.isnan(safe[SAFE_REFLEX_T])
                            else float(safe[SAFE_REFLEX_T]),
                            "operator_lost": bool(safe[SAFE_LOST]),
-                           "ticks_limited": int(safe[SAFE_LIMITED]),
-                           "ticks_stopping_or_stopped": int(safe[SAFE_STOPPED]),
-                           **grip_held(safe),
+                           **safety_summary(safe),
                            "reference_m": [float(v) for v in ref[:3]]},
                 "final": {"K": float(self.ro[RobotOut.K]), "B": float(self.ro[RobotOut.B]),
                           "n": float(self.ro[RobotOut.N_EXP]),
