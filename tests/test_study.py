@@ -90,7 +90,10 @@ def test_the_shipped_specs_run_what_the_studies_say() -> None:
     from mmtele.sweeps.spec import expand
 
     runs = expand(delay.study_spec())
-    assert len(runs) == 2 * 4 * 8
+    # two links x four architectures x eight delays; the relaxing block and MuJoCo's flexcomp
+    # x four architectures x four delays; MMT choosing its class on the relaxing block x four
+    assert len(runs) == 2 * 4 * 8 + 2 * 4 * 4 + 4
+    assert {r.values["part"] for r in runs} == set(delay.CONDITIONS) == set(delay.OBJECTS)
     for r in runs:  # each condition's link, as the study states it
         cond = delay.CONDITIONS[r.values["part"]]
         for way in ("forward", "backward"):
@@ -111,15 +114,23 @@ def test_the_shipped_specs_run_what_the_studies_say() -> None:
 
 
 def test_delay_study_quick_writes_its_report_and_resumes(tmp_path: Path, client: Any) -> None:
+    from mmtele.studies import delay
     from mmtele.studies.delay import run_study
 
     r = run_study(tmp_path, quick=True, where=Where(client=client))
     said: list[str] = []
     again = run_study(tmp_path, quick=True, where=Where(client=client), progress=said.append)
-    assert "0 runs done, 24 done before" in said, said  # the same study again: nothing runs
+    # 24 on the thesis block, 5 on the relaxing one (zero delay); --quick leaves MuJoCo out
+    assert "0 runs done, 29 done before" in said, said  # the same study again: nothing runs
     assert json.dumps(again["sweep"]) == json.dumps(r["sweep"])
     # and its report says so, rather than a study of a second
-    assert "24 of them done before" in (tmp_path / "report.html").read_text()
+    report = (tmp_path / "report.html").read_text()
+    assert "29 of them done before" in report
+    assert "What comes from the model and what from the delay" in report
+    assert "mujoco" not in r["sweep"] and set(r["sweep"]["relaxing"]) == set(delay.ARCHS)
+    # every architecture ran with the robot side's safety, and says what it did
+    assert all("reflex" in row["safety"] for archs in r["sweep"].values()
+               for rows in archs.values() for row in rows.values())
     assert again["runs"]["runs_wall_s"] == pytest.approx(r["runs"]["runs_wall_s"])
     for name in ("study.json", "report.html", "transparency_grip.png", "stability_grip.png",
                  "force_jump.png"):

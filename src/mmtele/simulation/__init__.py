@@ -2,13 +2,13 @@
 (:mod:`~mmtele.simulation.loop`), and the recorders that fill the record
 (:mod:`~mmtele.simulation.recorders`; its column table is :mod:`mmtele.record`).
 
-``build``, ``Simulation`` and ``RunResult`` are loaded on first use: the record's column table
-is read by processes that never simulate (the analysis of
-``mmtele run``, which waits while a child process simulates), and they need not load numba."""
+``build``, ``simulate``, ``Simulation`` and ``RunResult`` are loaded on first use: the record's
+column table is read by processes that never simulate (the analysis of ``mmtele run``, which
+waits while a child process simulates), and they need not load numba."""
 
 from typing import Any
 
-__all__ = ["RunResult", "Simulation", "build"]
+__all__ = ["RunResult", "Simulation", "build", "simulate"]
 
 
 def __getattr__(name: str) -> Any:

@@ -96,7 +96,7 @@ from mmtele.robot.processing import (
     Filters,
     RobotTickConfig,
 )
-from mmtele.robot.safety import ReflexParams, grip_held, safety_state
+from mmtele.robot.safety import ReflexParams, safety_state, safety_summary
 from mmtele.robot.side import RobotControl, RobotSend, RobotSide
 from mmtele.scenario import (
     ContactConfig,
@@ -582,7 +582,7 @@ class Simulation:
             "samples_rejected": samples_rejected(rs.gate),
             "update_energy_J": float(self.operator_side.rendered[Rendered.E_UPDATE]),
             "render_slewed": slewed(self.operator_side),
-            "safety": grip_held(rs.control.safe),
+            "safety": safety_summary(rs.control.safe),
             "sensor_saturated": {name: int(v) for name, v in
                                  zip(SENSOR_NAMES, self.robot.sensors.saturated, strict=True)},
         }
@@ -626,5 +626,29 @@ def _link_counts(st: Any, rx: RxState) -> dict[str, int]:
 
 def build(sc: Scenario, keep: bool = True) -> Simulation:
     """Assemble a scenario's blocks into a simulation ready to run (``keep``: hold the whole
-    record in memory; see :class:`Simulation`)."""
+    record in memory; see :class:`Simulation`). This is mmtele's own plant whatever
+    ``robot.backend`` says; :func:`simulate` runs the engine the backend names."""
     return Simulation(sc, keep)
+
+
+def simulate(sc: Scenario, keep: bool = True) -> Any:
+    """The scenario's simulation on the engine its ``robot.backend`` names, ready to
+    ``run()``: mmtele's own plant (:func:`build`), or an engine of its own (the registry's
+    ``simulation``, MuJoCo's), its extra checked and its rendering chosen first. A backend
+    that is not a simulation (a Franka, a recording) is refused in one line: a study's or a
+    sweep's run would otherwise run mmtele's plant under its name."""
+    from mmtele.backends.registry import load, robot_kind
+    from mmtele.errors import ScenarioError
+    from mmtele.extras import require_backend
+
+    kind = robot_kind(sc)
+    if not kind.simulated:
+        raise ScenarioError(f"scenario {sc.name}: robot.backend {kind.name} is not a "
+                            "simulation; a study or sweep task simulates (robot.backend: sim "
+                            "or mujoco)")
+    require_backend(sc)
+    if kind.simulation is None:
+        return build(sc, keep)
+    if kind.before_import is not None:
+        load(kind.before_import)()
+    return load(kind.simulation)(sc, keep=keep)

@@ -17,15 +17,20 @@ their records. Running it again into the same folder resumes.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from mmtele.analysis.meaningful import NOT_MEANINGFUL
 from mmtele.analysis.teleop import E_BOUND, teleop_metrics
 from mmtele.analysis.timeseries import write_metrics
+from mmtele.backends.registry import robot_kind
 from mmtele.scenario import Scenario, load_scenario
-from mmtele.simulation import build
+from mmtele.simulation import simulate
 from mmtele.studies import Where, run_study_spec, shipped_spec
 from mmtele.sweeps.spec import SweepSpec, spec_from_dict
 
@@ -33,22 +38,103 @@ ARCHS = ("mmt", "dfr", "wave", "tdpa")
 CONDITIONS = {
     "clean": {"loss": 0.0, "jitter_fraction": 0.0},
     "impaired": {"loss": 0.05, "jitter_fraction": 0.2},
+    "relaxing": {"loss": 0.0, "jitter_fraction": 0.0},
+    "relaxing-select": {"loss": 0.0, "jitter_fraction": 0.0},
+    "mujoco": {"loss": 0.0, "jitter_fraction": 0.0},
 }
-"""The link conditions, as the spec's parts set them (checked against it in the tests)."""
+"""The spec's parts and the link each sets (checked against it in the tests): the thesis block
+over a clean and an impaired link; the relaxing block, with MMT's contact class Hunt-Crossley
+and, beside it, chosen by evidence; a flexcomp block on the MuJoCo Panda."""
+OBJECTS = {"clean": "the thesis block, clean link", "impaired": "the thesis block, impaired link",
+           "relaxing": "the relaxing block, MMT estimating Hunt-Crossley",
+           "relaxing-select": "the relaxing block, MMT choosing the class by evidence",
+           "mujoco": "a flexcomp block on the MuJoCo Panda"}
+"""What each part holds, for the report."""
+ENGINE_PARTS = ("mujoco",)
+"""The parts that need an extra (the mujoco one), left out of ``--quick``."""
 T_FROM = 10.0  # transparency window start [s]
+LATE_KEYS = ("grip_error_pct", "hand_error_pct", "grip_error_meas_pct", "hand_error_meas_pct")
+"""The errors also taken over the run's second half (``second_half``), where a model the
+operator side approaches at its bounded rate has arrived."""
 QUICK_RTT_MS = (0, 200, 2000)
 
 
 def case_task(sc: Scenario, values: dict[str, Any]) -> dict[str, Any]:
     """The ``delay.case`` task: one run's teleoperation metrics and link counters."""
-    r = build(sc).run()
+    r = simulate(sc).run()
     m = teleop_metrics(r.record, r.columns, sc, T_FROM)
+    truth = reference_truth(r.record, r.columns, sc, m["object_gripped_fraction"])
+    if truth is not None:
+        m = teleop_metrics(r.record, r.columns, sc, T_FROM, truth)
+        m["reference"] = truth  # what "the true object" is on an engine of its own
+    elif robot_kind(sc).truth == "fitted":
+        m.setdefault(NOT_MEANINGFUL, {})["grip_error_pct"] = (
+            f"no batch reference: the object was in the grip for "
+            f"{100 * m['object_gripped_fraction']:.0f} % of the window (a reference needs "
+            f"{100 * GRIPPED:.0f} %), or its penetration spanned less than a squeeze's")
+    late = teleop_metrics(r.record, r.columns, sc, 0.5 * sc.duration, truth)
+    m["second_half"] = {k: late[k] for k in LATE_KEYS}  # after the estimators' transients
     m["update_energy_J"] = r.counters["update_energy_J"] if sc.operator_side.architecture == "mmt" \
         else None
     m["commands_dropped"] = r.counters["commands_dropped"]
+    m["params_refused"] = r.counters["params_refused"]  # by reason
+    m["final"] = final_estimates(r.record, r.columns)
+    m["safety"] = r.counters["safety"]  # the same robot-side safety for every architecture
     m["wall_s"] = r.wall_s
     m["rtt_ms"] = 1e3 * (sc.channel.forward.delay + sc.channel.backward.delay)
     return m
+
+
+FINAL = ("K_hat", "B_hat", "n_hat", "K_std_hat", "k_relax_hat", "tau_relax_hat", "m_x_hat",
+         "model_hat", "flex_flags_hat")
+"""The robot side's estimates kept at the run's end (``final``): what MMT's model ended as."""
+
+
+def final_estimates(record: Any, columns: tuple[str, ...]) -> dict[str, float | None]:
+    """The last finite value of each of :data:`FINAL` (None: never finite)."""
+    out: dict[str, float | None] = {}
+    for name in FINAL:
+        v = record[:, columns.index(name)]
+        fin = np.flatnonzero(np.isfinite(v))
+        out[name] = float(v[fin[-1]]) if fin.size else None
+    return out
+
+
+GRIPPED = 0.9
+"""The share of the window an engine's object must be in the grip for its batch reference to
+stand for it (:func:`reference_truth`)."""
+
+
+def reference_truth(record: Any, columns: tuple[str, ...], sc: Scenario,
+                    gripped: float) -> dict[str, Any] | None:
+    """On an engine whose object is not one of mmtele's models (MuJoCo's flexcomp), the
+    Hunt-Crossley reference fitted in batch to its true finger force over the transparency
+    window (:func:`mmtele.analysis.reference_fit.fit_reference`): the best any Hunt-Crossley
+    model does on it, which the rendered force is judged against at the device's state. Its
+    residual is the model class's own part of the error, which no estimator and no delay
+    changes. None on mmtele's own plant (its parameters are the truth), and where the object
+    was in the grip for less than :data:`GRIPPED` of the window (``gripped``): a fit to a
+    dropped object's few contacts stands for nothing."""
+    from mmtele.analysis.claims import BY_ID
+    from mmtele.analysis.reference_fit import fit_reference
+    from mmtele.analysis.source import ArraySource
+    if robot_kind(sc).truth != "fitted" or not gripped >= GRIPPED:
+        return None
+    src = ArraySource(record, tuple(columns))
+    if penetration_span_mm(src, sc) < BY_ID["grip_squeezed"].yes:
+        return None  # a held grip determines no K and n: its fit ran n to 72 once
+    ref = fit_reference(src, sc.object.width, sc.dt, (T_FROM, sc.duration))
+    return {k: ref[k] for k in ("K", "B", "n", "rms_N", "explained_pct", "samples")}
+
+
+def penetration_span_mm(src: Any, sc: Scenario) -> float:
+    """The true penetration's 1st-to-99th-percentile span [mm] over the transparency window,
+    in contact: the excitation a batch reference needs (the ``grip_squeezed`` claim's)."""
+    r0, r1 = src.rows_between(T_FROM, sc.duration)
+    blk = np.concatenate(list(src.blocks(("w_true", "F1_true"), r0, r1)) or [np.zeros((0, 2))])
+    x = 0.5 * (sc.object.width - blk[:, 0][blk[:, 1] > 0.1])
+    x = x[np.isfinite(x)]
+    return float(1e3 * np.ptp(np.percentile(x, [1.0, 99.0]))) if x.size else 0.0
 
 
 def run_case(arch: str, rtt_ms: float, loss: float, jitter_fraction: float,
@@ -65,6 +151,7 @@ def study_spec(quick: bool = False) -> SweepSpec:
     """The shipped spec (``quick``: the round trips of :data:`QUICK_RTT_MS` alone)."""
     data = shipped_spec("delay")
     if quick:
+        data["parts"] = [p for p in data["parts"] if p["name"] not in ENGINE_PARTS]
         for part in data["parts"]:
             z = part["zip"][0]
             rtts = [2.0 * _ms(v) for v in z["channel.forward.delay"]]
@@ -121,6 +208,9 @@ def run_study(out_dir: Path, progress: Callable[[str], None] | None = None, repo
                                          for arch, rows in archs.items()}
                                   for cond, archs in sweep.items()},
     }
+    from mmtele.studies.delay_attribution import attribution
+
+    results["attribution"] = attribution(results)
     results["wall_s"] = time.perf_counter() - t0  # this invocation's
     results["runs"] = info
     write_metrics(out_dir / "study.json", results)
@@ -136,21 +226,39 @@ def _label(rtt: float) -> str:
     return str(int(rtt)) if float(rtt).is_integer() else str(rtt)
 
 
+def part_rtts(archs: dict[str, dict[str, Any]]) -> list[str]:
+    """The round trips [ms] a part ran, as keys of its rows, in order."""
+    keys = {k for rows in archs.values() for k in rows}
+    return sorted(keys, key=float)
+
+
+def _cell(v: dict[str, Any], grip: str, hand: str) -> str:
+    def f(x: Any) -> str:
+        return "-" if not isinstance(x, int | float) or not math.isfinite(x) else f"{x:.1f}"
+
+    return f"{f(v.get(grip))}/{f(v.get(hand))}{'' if v['stable'] else '*'}"
+
+
 def summary_lines(results: dict[str, Any]) -> list[str]:
-    """The headline table for the terminal: grip / hand error [%] per delay, * where unstable."""
+    """The headline tables for the terminal, per part: grip / hand error [%] against the true
+    object at the device's state (where the engine has one), then against what the robot
+    measured, per round trip; * where unstable."""
     lines = []
     for cond, archs in results["sweep"].items():
-        lines.append(f"{cond}: grip % / hand % (* unstable) by round trip [ms]")
-        lines.append(f"{'':6s}" + "".join(f"{r:>14d}" for r in results["rtt_ms"]))
-        for arch, rows in archs.items():
-            cells = []
-            for r in results["rtt_ms"]:
-                v = rows[str(r)]
-                mark = "" if v["stable"] else "*"
-                cells.append(f"{v['grip_error_pct']:6.1f}/{v['hand_error_pct']:5.1f}{mark:1s}")
-            lines.append(f"{arch:6s}" + "".join(f"{c:>14s}" for c in cells))
+        rtts = part_rtts(archs)
+        for grip, hand, against in (("grip_error_pct", "hand_error_pct", "the true object"),
+                                    ("grip_error_meas_pct", "hand_error_meas_pct",
+                                     "the robot's measured force")):
+            cells = {a: [_cell(rows[r], grip, hand) for r in rtts] for a, rows in archs.items()}
+            if all(c.startswith("-/-") for cs in cells.values() for c in cs):
+                continue  # no true object at the device's state on this engine
+            lines.append(f"{cond}: grip % / hand % against {against} (* unstable), by round "
+                         "trip [ms]")
+            lines.append(f"{'':6s}" + "".join(f"{r:>14s}" for r in rtts))
+            for arch, cs in cells.items():
+                lines.append(f"{arch:6s}" + "".join(f"{c:>14s}" for c in cs))
     return lines
 
 
-__all__ = ["ARCHS", "CONDITIONS", "case_task", "first_unstable", "run_case", "run_study",
-           "study_spec", "summary_lines"]
+__all__ = ["ARCHS", "CONDITIONS", "ENGINE_PARTS", "OBJECTS", "case_task", "first_unstable",
+           "part_rtts", "run_case", "run_study", "study_spec", "summary_lines"]

@@ -44,7 +44,7 @@ from mmtele.analysis.summary import THESIS, Record, compute_metrics
 from mmtele.analysis.timeseries import write_metrics
 from mmtele.estimation.rls import RecursiveLeastSquares
 from mmtele.scenario import Scenario
-from mmtele.simulation import build
+from mmtele.simulation import simulate
 from mmtele.studies import Where, part_of, run_study_spec, shipped_spec
 from mmtele.sweeps.spec import Run, SweepSpec, spec_from_dict
 
@@ -144,7 +144,7 @@ def _case_figures(sc: Scenario, rec: Record, metrics: dict[str, Any]) -> dict[st
 def case_task(sc: Scenario, values: dict[str, Any]) -> dict[str, Any]:
     """The ``estimators.case`` task: one estimator pair on one case, the study's figures (and,
     for :data:`TRACED` cases, the estimates at 50 Hz)."""
-    r = build(sc).run()
+    r = simulate(sc).run()
     metrics = compute_metrics(r.record, r.columns, sc, r.counters, r.wall_s)
     rec = Record(r.record, r.columns)
     out = _case_figures(sc, rec, metrics)
@@ -158,7 +158,7 @@ def case_task(sc: Scenario, values: dict[str, Any]) -> dict[str, Any]:
 def efficiency_task(sc: Scenario, values: dict[str, Any]) -> dict[str, Any]:
     """The ``estimators.efficiency`` task: one seed's final estimates, and the Cramer-Rao bound
     of its data (the study takes the first seed's)."""
-    r = build(sc).run()
+    r = simulate(sc).run()
     rec = Record(r.record, r.columns)
     finals = {p: float(rec(f"{p}_hat")[-1]) for p in ("K", "B", "n")}
     finals["m"] = float(rec("m_x_hat")[-1])
@@ -217,7 +217,7 @@ def _efficiency(runs: list[tuple[Run, dict[str, Any]]]) -> dict[str, Any]:
 def references_task(sc: Scenario, values: dict[str, Any]) -> dict[str, Any]:
     """The ``estimators.references`` task: our RLS, padasip and statsmodels on the same
     filtered data, against batch least squares."""
-    r = build(sc).run()
+    r = simulate(sc).run()
     rec = Record(r.record, r.columns)
     x, xdot, F = rec("x_filt"), rec("xdot_filt"), rec("F1_filt")
     ok = (x > 0) & (F > 0)
