@@ -42,6 +42,21 @@ def test_a_study_task_runs_the_engine_its_backend_names() -> None:
         simulate(load_scenario("franka-standin"))
 
 
+def test_the_study_names_the_mujoco_extra_before_a_run_starts(
+        tmp_path: object, monkeypatch: pytest.MonkeyPatch) -> None:
+    from pathlib import Path
+
+    from mmtele import extras
+    from mmtele.errors import MissingExtraError
+    from mmtele.studies.delay import run_study
+
+    monkeypatch.setattr(extras, "installed", lambda extra: extra != "mujoco")
+    out = Path(str(tmp_path)) / "study"
+    with pytest.raises(MissingExtraError, match=r"--quick leaves it out.*needs the mujoco extra"):
+        run_study(out)
+    assert not out.exists() or not any(out.iterdir())  # nothing ran, nothing written
+
+
 def test_the_relaxing_truth_is_the_plants_own_branch() -> None:
     """:func:`branch_forces` driven by the robot's true penetration gives the plant's own branch
     force (``F1_relax_true``), so the relaxing block's truth at the device's state is the same

@@ -449,3 +449,22 @@ def test_a_branch_slower_than_the_memory_warns() -> None:
     assert w["code"] == "memory_short" and "estimation.flexible.forgetting" in w["message"]
     assert "\n" not in w["message"]
     assert _memory_warnings(load_scenario("relax-hold"), metrics) == []
+
+
+def test_a_branch_never_in_use_has_no_flagged_share() -> None:
+    """Under select on an object that does not relax, the relaxing class is never chosen: its
+    branch's flagged share is none at all ("never in use" in the report), not 0 %."""
+    from mmtele.analysis.model_choice import relaxation_metrics
+    from mmtele.analysis.model_report import model_section
+
+    n = 50
+    c = {"k_relax_hat": np.full(n, 3.0), "tau_relax_hat": np.full(n, 1.0),
+         "k_relax_std_hat": np.ones(n), "tau_relax_std_hat": np.ones(n),
+         "model_hat": np.zeros(n), "flex_flags_hat": np.full(n, float(0b110101))}
+    sc = load_scenario("paper-squeeze")
+    m = relaxation_metrics(c, sc)
+    assert m["never_in_use"] and m["k_identifiable_share"] is None
+    assert "never in use" in model_section({"relaxation": m})
+    c["model_hat"][25:] = 2.0  # chosen halfway: the share is over the ticks it was in use
+    m = relaxation_metrics(c, sc)
+    assert not m["never_in_use"] and m["k_identifiable_share"] == 1.0

@@ -58,16 +58,23 @@ def relaxation_metrics(c: dict[str, NDArray[np.float64]], sc: Scenario) -> dict[
     relax = sc.object.contact.relax
     k_true = relax[0].k if relax else 0.0
     tau_true = relax[0].tau if relax else float("nan")
-    # flagged while the relaxing class was in use (under select the branch is sent all along)
-    in_use = fin & (c["model_hat"] == 2.0) if np.any(c["model_hat"] == 2.0) else fin
+    # flagged while the relaxing class was in use (under select the branch is sent all along,
+    # and a class never chosen was never in use: no share to give)
+    selecting = bool(np.any(np.isfinite(c["model_hat"])))
+    chosen = bool(np.any(c["model_hat"] == 2.0))
+    in_use = fin & (c["model_hat"] == 2.0) if chosen else fin
     fl = c["flex_flags_hat"][in_use]
     flags: NDArray[np.int64] = fl[np.isfinite(fl)].astype(np.int64)
+    never = selecting and not chosen
     out: dict[str, Any] = {
         "k_final": float(k[i]), "k_std": float(c["k_relax_std_hat"][i]), "k_true": k_true,
         "tau_final_s": float(tau[i]), "tau_std_s": float(c["tau_relax_std_hat"][i]),
         "tau_true_s": tau_true, "branches_true": len(relax),
-        "k_identifiable_share": float(np.mean(flags >> 4 & 1)) if flags.size else 0.0,
-        "tau_identifiable_share": float(np.mean(flags >> 5 & 1)) if flags.size else 0.0,
+        "k_identifiable_share": None if never else
+        float(np.mean(flags >> 4 & 1)) if flags.size else 0.0,
+        "tau_identifiable_share": None if never else
+        float(np.mean(flags >> 5 & 1)) if flags.size else 0.0,
+        "never_in_use": never,
     }
     if k_true > 0.0:
         out["k_error_pct"] = 100.0 * (out["k_final"] - k_true) / k_true

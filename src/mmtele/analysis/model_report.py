@@ -35,9 +35,11 @@ def model_section(metrics: dict[str, Any]) -> str:
                  relax.get("k_error_pct"), relax["k_identifiable_share"]),
                 ("tau_r [s]", relax["tau_true_s"], relax["tau_final_s"], relax["tau_std_s"],
                  relax.get("tau_error_pct"), relax["tau_identifiable_share"])]
+        never = bool(relax.get("never_in_use"))
         body = "".join(
             f"<tr><td>{name}</td><td>{truth:.4g}</td><td>{est:.4g}</td><td>{sd:.3g}</td>"
-            f"<td>{'&ndash;' if err is None else f'{err:+.1f} %'}</td><td>{_pct(share)}</td>"
+            f"<td>{'&ndash;' if err is None else f'{err:+.1f} %'}</td>"
+            f"<td>{'never in use' if never else _pct(share)}</td>"
             f"</tr>" for name, truth, est, sd, err, share in rows)
         note = ("" if relax["branches_true"] <= 1 else
                 f"<p class='note'>The object has {relax['branches_true']} branches; the "

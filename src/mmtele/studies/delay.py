@@ -180,6 +180,10 @@ def run_study(out_dir: Path, progress: Callable[[str], None] | None = None, repo
               quick: bool = False, where: Where | None = None) -> dict[str, Any]:
     """Run the sweep into ``out_dir`` on Dask (``where``: a local cluster by default); returns
     its results (also ``study.json``)."""
+    if not quick:  # the MuJoCo part's extra, named before a run starts
+        from mmtele.extras import require
+
+        require("mujoco", "mmtele study delay's mujoco part (--quick leaves it out)")
     t0 = time.perf_counter()
     done, info = run_study_spec(study_spec(quick), out_dir, progress, where)
     sweep: dict[str, dict[str, dict[str, Any]]] = {}

@@ -219,12 +219,14 @@ def grip_sentences(results: dict[str, Any], objects: dict[str, str]) -> list[str
     return _faded_sentences(results, objects) + _object_sentences(results, objects)
 
 
-def sentences(results: dict[str, Any], objects: dict[str, str]) -> list[str]:
-    """The report's statements of the split, one per part, architecture and port, then the
-    model class's part at each round trip; each from the figures of :func:`attribution`."""
+def sentences(results: dict[str, Any], objects: dict[str, str],
+              splits: bool = True) -> list[str]:
+    """The report's statements of the split, one per part, architecture and port (``splits``;
+    the report gives them as a table), then the model class's part at each round trip, the
+    references' and the robot's lag; each from the figures of :func:`attribution`."""
     att = results.get("attribution") or attribution(results)
     out = []
-    for cond, archs in att["by_part"].items():
+    for cond, archs in (att["by_part"] if splits else {}).items():
         for arch, ports in archs.items():
             for port, s in ports.items():
                 if s is not None:

@@ -100,7 +100,8 @@ def _stable_again(results: dict[str, Any]) -> list[str]:
                 row = rows[f"{r:g}"]
                 if not row["stable"] and first is None:
                     first = r
-                elif row["stable"] and first is not None and r > first:
+                elif row["stable"] and first is not None and r > first \
+                        and math.isfinite(key_value(row, "grip_error_pct")):
                     po = max(key_value(row, "po.hand.max_J"), key_value(row, "po.grip.max_J"))
                     out.append(
                         f"{NAMES[arch]}, {html.escape(cond)}, {r:g} ms: its observers' largest "
@@ -163,6 +164,28 @@ def _unstable_table(results: dict[str, Any]) -> list[str]:
         parts.append(f"<tr><td>{html.escape(cond)}</td>{''.join(cells)}</tr>")
     parts.append("</table>")
     return parts
+
+
+def _split_table(results: dict[str, Any]) -> list[str]:
+    """Each architecture's error against the measured force at zero delay and what the delay
+    adds to it, per part and port (:func:`~mmtele.studies.delay_attribution.split`)."""
+    from mmtele.studies.delay_attribution import attribution
+
+    att = results.get("attribution") or attribution(results)
+    rows = ["<table><tr><th>part</th><th>architecture</th><th>port</th>"
+            "<th>at zero delay %</th><th>largest with delay %</th><th>at [ms]</th>"
+            "<th>the delay adds [points]</th></tr>"]
+    for cond, archs in att["by_part"].items():
+        for arch, ports in archs.items():
+            for port, sp in ports.items():
+                if sp is None:
+                    continue
+                rows.append(f"<tr><td>{html.escape(cond)}</td><td>{NAMES[arch]}</td>"
+                            f"<td>{port}</td><td>{_f(sp['at_zero_pct'], 1)}</td>"
+                            f"<td>{_f(sp['worst_pct'], 1)}</td><td>{sp['worst_rtt_ms']:g}</td>"
+                            f"<td>{_f(sp['delay_adds_points'], 1)}</td></tr>")
+    rows.append("</table>")
+    return rows
 
 
 def _part_table(cond: str, archs: dict[str, dict[str, Any]]) -> list[str]:
@@ -242,14 +265,16 @@ def write_delay_report(out_dir: Path, results: dict[str, Any]) -> Path:
     reasons = _stable_again(results)
     if reasons:
         parts.append("<p>Stable again at a longer delay: " + "; ".join(reasons) + ".</p>")
-    said = sentences(results, OBJECTS)
+    parts.append("<h2>What comes from the model and what from the delay</h2><p>Each "
+                 "error against the measured force at zero delay is what the coupling "
+                 "and, for MMT, its model class and estimate make without delay; the delay "
+                 "adds the rest (the largest it adds over the round trips run). Where the "
+                 "same loop ran with only MMT's class changed, the difference is the "
+                 "class's.</p>")
+    parts += _split_table(results)
+    said = sentences(results, OBJECTS, splits=False)
     if said:
-        parts.append("<h2>What comes from the model and what from the delay</h2><p>Each "
-                     "error against the measured force at zero delay is what the coupling "
-                     "and, for MMT, its model class and estimate make without delay; the delay "
-                     "adds the rest. Where the same loop ran with only MMT's class changed, "
-                     "the difference is the class's.</p><ul>"
-                     + "".join(f"<li>{html.escape(x)}</li>" for x in said) + "</ul>")
+        parts.append("<ul>" + "".join(f"<li>{html.escape(x)}</li>" for x in said) + "</ul>")
     grip = grip_sentences(results, OBJECTS)
     if grip:
         parts.append("<h2>What the operator felt, and what the grip did to the object</h2><ul>"
