@@ -64,10 +64,18 @@ def case_task(sc: Scenario, values: dict[str, Any]) -> dict[str, Any]:
     r = simulate(sc).run()
     m = teleop_metrics(r.record, r.columns, sc, T_FROM)
     truth = reference_truth(r.record, r.columns, sc, m["object_gripped_fraction"])
+    kind = robot_kind(sc)
+    if kind.engine is not None:  # its figures change with the engine's version
+        from mmtele.sweeps.spec import engine_version
+
+        m["engine"] = f"{kind.engine} {engine_version(kind.engine)}"
     if truth is not None:
+        engine = m.get("engine")
         m = teleop_metrics(r.record, r.columns, sc, T_FROM, truth)
         m["reference"] = truth  # what "the true object" is on an engine of its own
-    elif robot_kind(sc).truth == "fitted":
+        if engine is not None:
+            m["engine"] = engine
+    elif kind.truth == "fitted":
         m.setdefault(NOT_MEANINGFUL, {})["grip_error_pct"] = (
             f"no batch reference: the object was in the grip for "
             f"{100 * m['object_gripped_fraction']:.0f} % of the window (a reference needs "

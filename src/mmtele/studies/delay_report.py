@@ -190,7 +190,10 @@ def _split_table(results: dict[str, Any]) -> list[str]:
 
 def _part_table(cond: str, archs: dict[str, dict[str, Any]]) -> list[str]:
     rtt = part_rtts(archs)
-    parts = [f"<h2>{html.escape(cond)}: {html.escape(OBJECTS.get(cond, ''))}</h2>"
+    engines = sorted({row["engine"] for rows in archs.values() for row in rows.values()
+                      if row.get("engine")})
+    on = f" ({', '.join(engines)})" if engines else ""
+    parts = [f"<h2>{html.escape(cond)}: {html.escape(OBJECTS.get(cond, ''))}{on}</h2>"
              "<table><tr><th>architecture</th><th>metric</th>"
              + "".join(f"<th>{r} ms</th>" for r in rtt) + "</tr>"]
     for arch, rows in archs.items():
