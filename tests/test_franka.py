@@ -31,7 +31,7 @@ HOST = "127.0.41.1"  # and a loopback address (franky-sim serves libfranka's fix
 MASS = 0.300  # the stand-in's block [kg]
 ROBOT_S = 300.0  # the robot side's longest run [s of the robot's clock]; stopped before
 LOSE_AT = 9000  # the robot side's ticks before the operator side may be killed
-CIRCLES_SEQ = 18000  # and the operator's command that must have come first: 6 s of circles
+CIRCLES_SEQ = 26000  # and the operator's command that must have come first: 14 s of circles
 AFTER = 3000  # the robot side's ticks after that, before it is stopped
 
 
