@@ -32,6 +32,7 @@ from mmtele.backends.registry import robot_kind
 from mmtele.scenario import Scenario, load_scenario
 from mmtele.simulation import simulate
 from mmtele.studies import Where, run_study_spec, shipped_spec
+from mmtele.studies.delay_attribution import OBJECTS, part_rtts
 from mmtele.sweeps.spec import SweepSpec, spec_from_dict
 
 ARCHS = ("mmt", "dfr", "wave", "tdpa")
@@ -45,11 +46,6 @@ CONDITIONS = {
 """The spec's parts and the link each sets (checked against it in the tests): the thesis block
 over a clean and an impaired link; the relaxing block, with MMT's contact class Hunt-Crossley
 and, beside it, chosen by evidence; a flexcomp block on the MuJoCo Panda."""
-OBJECTS = {"clean": "the thesis block, clean link", "impaired": "the thesis block, impaired link",
-           "relaxing": "the relaxing block, MMT estimating Hunt-Crossley",
-           "relaxing-select": "the relaxing block, MMT choosing the class by evidence",
-           "mujoco": "a flexcomp block on the MuJoCo Panda"}
-"""What each part holds, for the report."""
 ENGINE_PARTS = ("mujoco",)
 """The parts that need an extra (the mujoco one), left out of ``--quick``."""
 T_FROM = 10.0  # transparency window start [s]
@@ -62,24 +58,21 @@ QUICK_RTT_MS = (0, 200, 2000)
 def case_task(sc: Scenario, values: dict[str, Any]) -> dict[str, Any]:
     """The ``delay.case`` task: one run's teleoperation metrics and link counters."""
     r = simulate(sc).run()
+    kind = robot_kind(sc)
     m = teleop_metrics(r.record, r.columns, sc, T_FROM)
     truth = reference_truth(r.record, r.columns, sc, m["object_gripped_fraction"])
-    kind = robot_kind(sc)
-    if kind.engine is not None:  # its figures change with the engine's version
-        from mmtele.sweeps.spec import engine_version
-
-        m["engine"] = f"{kind.engine} {engine_version(kind.engine)}"
     if truth is not None:
-        engine = m.get("engine")
         m = teleop_metrics(r.record, r.columns, sc, T_FROM, truth)
         m["reference"] = truth  # what "the true object" is on an engine of its own
-        if engine is not None:
-            m["engine"] = engine
     elif kind.truth == "fitted":
         m.setdefault(NOT_MEANINGFUL, {})["grip_error_pct"] = (
             f"no batch reference: the object was in the grip for "
             f"{100 * m['object_gripped_fraction']:.0f} % of the window (a reference needs "
             f"{100 * GRIPPED:.0f} %), or its penetration spanned less than a squeeze's")
+    if kind.engine is not None:  # its figures change with the engine's version
+        from mmtele.sweeps.spec import engine_version
+
+        m["engine"] = f"{kind.engine} {engine_version(kind.engine)}"
     late = teleop_metrics(r.record, r.columns, sc, 0.5 * sc.duration, truth)
     m["second_half"] = {k: late[k] for k in LATE_KEYS}  # after the estimators' transients
     m["update_energy_J"] = r.counters["update_energy_J"] if sc.operator_side.architecture == "mmt" \
@@ -126,6 +119,7 @@ def reference_truth(record: Any, columns: tuple[str, ...], sc: Scenario,
     from mmtele.analysis.claims import BY_ID
     from mmtele.analysis.reference_fit import fit_reference
     from mmtele.analysis.source import ArraySource
+
     if robot_kind(sc).truth != "fitted" or not gripped >= GRIPPED:
         return None
     src = ArraySource(record, tuple(columns))
@@ -236,12 +230,6 @@ def run_study(out_dir: Path, progress: Callable[[str], None] | None = None, repo
 def _label(rtt: float) -> str:
     """A round trip's key in the results (``"200"``, as before: whole milliseconds)."""
     return str(int(rtt)) if float(rtt).is_integer() else str(rtt)
-
-
-def part_rtts(archs: dict[str, dict[str, Any]]) -> list[str]:
-    """The round trips [ms] a part ran, as keys of its rows, in order."""
-    keys = {k for rows in archs.values() for k in rows}
-    return sorted(keys, key=float)
 
 
 def _cell(v: dict[str, Any], grip: str, hand: str) -> str:

@@ -18,6 +18,19 @@ from __future__ import annotations
 import math
 from typing import Any
 
+OBJECTS = {"clean": "the thesis block, clean link", "impaired": "the thesis block, impaired link",
+           "relaxing": "the relaxing block, MMT estimating Hunt-Crossley",
+           "relaxing-select": "the relaxing block, MMT choosing the class by evidence",
+           "mujoco": "a flexcomp block on the MuJoCo Panda"}
+"""What each part of the study holds, for the report and its sentences."""
+
+def part_rtts(archs: dict[str, dict[str, Any]]) -> list[str]:
+    """The round trips [ms] a part ran, as keys of its rows, in order."""
+    keys = {k for rows in archs.values() for k in rows}
+    return sorted(keys, key=float)
+
+
+
 PORTS = {"grip": "grip_error_meas_pct", "hand": "hand_error_meas_pct"}
 """The error each split is of: against the robot's measured force, which both engines have."""
 NAMES = {"mmt": "MMT", "dfr": "direct force reflection", "wave": "wave variables",
@@ -239,5 +252,5 @@ def sentences(results: dict[str, Any], objects: dict[str, str],
     return out
 
 
-__all__ = ["NAMES", "PORTS", "attribution", "class_effect", "grip_sentences", "sentences",
-           "split"]
+__all__ = ["NAMES", "OBJECTS", "PORTS", "attribution", "class_effect", "grip_sentences",
+           "part_rtts", "sentences", "split"]

@@ -14,8 +14,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from mmtele.analysis.style import CSS  # noqa: E402
 from mmtele.studies import took  # noqa: E402
-from mmtele.studies.delay import OBJECTS, part_rtts  # noqa: E402
-from mmtele.studies.delay_attribution import NAMES, grip_sentences, sentences  # noqa: E402
+from mmtele.studies.delay_attribution import (  # noqa: E402
+    NAMES,
+    OBJECTS,
+    grip_sentences,
+    part_rtts,
+    sentences,
+)
 
 COLORS = {"mmt": "tab:blue", "dfr": "tab:red", "wave": "tab:green", "tdpa": "tab:orange"}
 
