@@ -33,13 +33,17 @@ ESTIMATES = ("K_hat", "B_hat", "n_hat", "m_x_hat", "m_z_hat", "F1_hat", "f_wrist
 
 
 def _read_all(bag: Path) -> dict[str, list[int]]:
+    return {topic: [stamp for stamp, _ in msgs] for topic, msgs in _messages(bag).items()}
+
+
+def _messages(bag: Path) -> dict[str, list[tuple[int, bytes]]]:
     from rosbags.highlevel import AnyReader
 
-    stamps: dict[str, list[int]] = {}
+    out: dict[str, list[tuple[int, bytes]]] = {}
     with AnyReader([bag]) as reader:
-        for conn, stamp, _raw in reader.messages():
-            stamps.setdefault(conn.topic, []).append(stamp)
-    return stamps
+        for conn, stamp, raw in reader.messages():
+            out.setdefault(conn.topic, []).append((stamp, bytes(raw)))
+    return out
 
 
 @pytest.fixture(scope="module")
@@ -77,17 +81,42 @@ def test_the_encoder_writes_what_rosbags_writes() -> None:
 def test_a_runs_bag_opens_with_rosbags_and_with_the_mcap_reader(run_with_bag: Path) -> None:
     from mcap.reader import make_reader
 
+    from mmtele.analysis.timeseries import read_timeseries
+
     bag = run_with_bag / "bag"
-    stamps = _read_all(bag)
-    assert set(stamps) == {t.name for t in TOPICS}
-    expected = np.rint(np.arange(8000) * 1e-3 * 1e9).astype(np.int64)
-    for name, s in stamps.items():
-        assert np.array_equal(np.sort(s), expected), name  # one message per tick, none lost
+    run, cols = read_timeseries(run_with_bag / "timeseries.parquet")
+    msgs = _messages(bag)
+    assert set(msgs) == {t.name for t in TOPICS}
+    ticks = np.rint(np.arange(8000) * 1e-3 * 1e9).astype(np.int64)
+    firsts = ticks[::1000]  # each file's first tick: every held value again
+    sent = ticks[np.isfinite(run[:, cols.index("seq_param_tx")])]
+    assert 700 <= sent.size <= 900  # 100 Hz packets over 8 s
+    ts = typestore()
+    for topic in TOPICS:
+        stamps = np.array([s for s, _ in msgs[topic.name]])
+        assert np.all(np.diff(stamps) > 0), topic.name  # in time order, none twice
+        if topic.publish == "tick":
+            assert np.array_equal(stamps, ticks), topic.name  # one per tick, none lost
+            continue
+        if topic.publish == "sent":
+            assert np.array_equal(stamps, np.union1d(sent, firsts)), topic.name
+        values = Layout(ts, topic).decode([r for _, r in msgs[topic.name]])
+        assert values is not None
+        # as a reader holds them; the time series keeps the estimates as float32
+        held = values[1][np.searchsorted(stamps, ticks, side="right") - 1].astype(np.float32)
+        for j, name in enumerate(topic.columns):
+            want = run[:, cols.index(name)].astype(np.float32)
+            if not Layout(ts, topic).stamped:  # an integer: NaN is -1
+                want = np.where(np.isfinite(want), want, -1.0)
+            on = np.isin(ticks, stamps)
+            assert np.array_equal(held[on, j], want[on], equal_nan=True), (topic.name, name)
+            if topic.publish == "change":  # held between messages, the value is the record's
+                assert np.array_equal(held[:, j], want, equal_nan=True), (topic.name, name)
     count = 0
     for f in sorted(bag.glob("*.mcap")):
         with f.open("rb") as fh:
             count += sum(1 for _ in make_reader(fh).iter_messages())
-    assert count == 8000 * len(TOPICS)
+    assert count == sum(len(m) for m in msgs.values()) < 8000 * len(TOPICS) * 0.9
     assert len(list(bag.glob("*.mcap"))) == 8  # one file per second
 
 
@@ -175,11 +204,16 @@ def test_a_run_killed_mid_way_leaves_a_bag_both_readers_open(tmp_path: Path) -> 
     n = len(stamps["/force_sensor_ros/Force"])
     assert n >= 3000 and n == 1000 * len(_listed(bag))
     expected = np.rint(np.arange(n) * 1e-3 * 1e9).astype(np.int64)
-    for name, s in stamps.items():
-        assert np.array_equal(np.sort(s), expected), name  # contiguous from the start
+    for topic in TOPICS:  # contiguous from the start: every tick, or each file's first and more
+        s = np.sort(stamps[topic.name])
+        if topic.publish == "tick":
+            assert np.array_equal(s, expected), topic.name
+        else:
+            assert np.isin(expected[::1000], s).all() and s[-1] <= expected[-1], topic.name
+    per_file = sum(1000 if t.publish == "tick" else 1 for t in TOPICS)
     for f in bag.glob("*.mcap"):
         with f.open("rb") as fh:
-            assert sum(1 for _ in make_reader(fh).iter_messages()) == 1000 * len(TOPICS)
+            assert sum(1 for _ in make_reader(fh).iter_messages()) >= per_file
     # what the kill cost: the file still open (a second); a file closed but not yet listed is
     # still read by the replay
     present = {f.name for f in bag.glob("*.mcap")}
@@ -215,14 +249,19 @@ def test_bad_recordings_are_named_errors(tmp_path: Path, run_with_bag: Path,
 def test_a_damaged_file_is_skipped_and_the_rest_replays(tmp_path: Path, run_with_bag: Path,
                                                         capsys: pytest.CaptureFixture[str]
                                                         ) -> None:
+    from mcap.reader import make_reader
+
     bag = tmp_path / "one_bad"
     bag.mkdir()
     files = sorted((run_with_bag / "bag").iterdir())
     for f in files:
         (bag / f.name).write_bytes(f.read_bytes())
     victim = sorted(bag.glob("*.mcap"))[3]
+    with victim.open("rb") as fh:
+        chunk = make_reader(fh).get_summary().chunk_indexes[0]  # type: ignore[union-attr]
     data = bytearray(victim.read_bytes())
-    data[len(data) // 3: len(data) // 3 + 64] = bytes(64)  # inside a compressed chunk
+    at = chunk.chunk_start_offset + chunk.chunk_length // 2
+    data[at:at + 64] = bytes(64)  # inside a compressed chunk
     victim.write_bytes(bytes(data))
     assert main(["replay", str(bag), "--no-report", "--out", str(tmp_path / "r")]) == 0
     err = capsys.readouterr().err

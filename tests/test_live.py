@@ -73,8 +73,8 @@ def test_two_processes_over_the_relay_estimate_as_one_process_does(tmp_path: Pat
            robot_p["clock"]["missed_deadlines"])  # what a failure needs to be understood
     assert abs(est["K"]["difference_pct"]) < 2.0 and abs(est["n"]["difference_pct"]) < 1.0, why
     assert abs(est["m_x"]["difference_pct"]) < 2.0
-    # the bag holds one message per tick on every topic: on /omega_x/pose, stamped k h, the
-    # operator side's k-th command
+    # the bag holds one message per tick on every sensor's and the device's topic: on
+    # /omega_x/pose, stamped k h, the operator side's k-th command
     from rosbags.highlevel import AnyReader
 
     with AnyReader([tmp_path / "bag"]) as reader:

@@ -56,8 +56,8 @@ FIGURES = ("inertial_force_x.png", "inertial_force_y.png", "inertial_force_z.png
 PARQUET_BYTES_PER_TICK = 160
 """What the time series takes on disk per tick, with a margin (measured 145 bytes, 8.7 MB per
 simulated minute at 1 kHz, for the paper scenario)."""
-BAG_BYTES_PER_TICK = 520
-"""And the bag (measured 72 MB for the 150 s paper run, 480 bytes a tick)."""
+BAG_BYTES_PER_TICK = 450
+"""And the bag (measured 60 MB for the 150 s paper run, 400 bytes a tick)."""
 
 
 def disk_needed(sc: Scenario, bag: bool) -> int:

@@ -42,6 +42,12 @@ class Topic:
     frame_id: str
     columns: tuple[str | None, ...]
     joints: tuple[str, ...] = ()
+    publish: str = "tick"
+    """When a message goes out: ``tick``, every tick (a sensor's sample, the device's state);
+    ``change``, on a tick whose values differ from the last message's (a held value: a sequence
+    number); ``sent``, on the ticks the robot side sent a parameter packet (the estimates as
+    sent, and the packet's number). A held topic also publishes on the first tick of every file
+    of the bag."""
 
 
 _Q_ID = (None, None, None, None)  # orientation, filled with the identity below
@@ -71,27 +77,60 @@ TOPICS: tuple[Topic, ...] = (
           ("w_meas",), joints=("gripper_width",)),
     # the estimators
     Topic("/flexible_estimator/theta_f", "geometry_msgs/msg/Vector3Stamped", "panda_hand",
-          ("K_hat", "B_hat", "n_hat")),
+          ("K_hat", "B_hat", "n_hat"), publish="sent"),
     Topic("/inertial_estimator/theta_i", "geometry_msgs/msg/Vector3Stamped", "panda_link0",
-          ("m_x_hat", "m_y_hat", "m_z_hat")),
+          ("m_x_hat", "m_y_hat", "m_z_hat"), publish="sent"),
     # the link's sequence numbers, -1 for none (ROS 2 headers carry no sequence number)
-    Topic("/omega_x/command_seq", INT64, "", ("seq_cmd_tx",)),
-    Topic("/omega_passive_node/command_seq", INT64, "", ("seq_cmd_rx",)),
-    Topic("/omega_passive_node/param_seq", INT64, "", ("seq_param_tx",)),
-    Topic("/omega_x/param_seq", INT64, "", ("seq_param_rx",)),
+    Topic("/omega_x/command_seq", INT64, "", ("seq_cmd_tx",), publish="change"),
+    Topic("/omega_passive_node/command_seq", INT64, "", ("seq_cmd_rx",), publish="change"),
+    Topic("/omega_passive_node/param_seq", INT64, "", ("seq_param_tx",), publish="sent"),
+    Topic("/omega_x/param_seq", INT64, "", ("seq_param_rx",), publish="change"),
 )
 """Topic names echo the thesis's node graph (its Appendix D): ``/omega_x`` (the device),
 ``/omega_passive_node`` (the robot's tracking controller and its end-effector state),
 ``/force_sensor_ros/Force`` (the finger force), ``/flexible_estimator/theta_f`` (K, B, n) and
 ``/inertial_estimator/theta_i`` (the mass per axis). The finger force is along the closing axis
 (y) of the finger's frame; the gripper widths are JointState positions (and the device's rate its
-velocity). The ``*_seq`` topics (``std_msgs/msg/Int64``, one message per tick like the rest) give
-the link's sequence numbers: the command the operator side sent (``/omega_x/command_seq``) and
-the one the robot side follows (``/omega_passive_node/command_seq``), the parameter packet the
-robot side sent (``/omega_passive_node/param_seq``, -1 on ticks it sent none) and the one the
-operator side renders from (``/omega_x/param_seq``); -1 means none yet."""
+velocity). The ``*_seq`` topics (``std_msgs/msg/Int64``) give the link's sequence numbers: the
+command the operator side sent (``/omega_x/command_seq``) and the one the robot side follows
+(``/omega_passive_node/command_seq``), the parameter packet the robot side sent
+(``/omega_passive_node/param_seq``) and the one the operator side renders from
+(``/omega_x/param_seq``); -1 means none yet.
+
+Sensors and the device publish every tick. The estimates publish as the robot side sends them,
+on each tick it sends a parameter packet (100 Hz by default), with the packet's number on
+``/omega_passive_node/param_seq``; the received packet's number and the commands' numbers are
+held values and publish when they change (:attr:`Topic.publish`). A reader holds each one until
+its next message; every tick's estimate is in the run's ``timeseries.parquet``. Each file of a
+bag repeats every held value on its first tick, so that a file read alone (or a bag with a
+damaged file) still knows them."""
 
 TOPIC_BY_NAME = {t.name: t for t in TOPICS}
+
+
+SENT_COLUMN = "seq_param_tx"
+"""The column whose ticks (not -1 or NaN) are the ones the robot side sent a packet on."""
+
+
+def published(topic: Topic, values: list[NDArray[np.float64] | None],
+              sent: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """The ticks of one file on which ``topic`` publishes, from its columns' ``values`` there
+    (None: a field left at its default) and the :data:`SENT_COLUMN`'s ``sent``; a held topic
+    publishes on the file's first tick too."""
+    cols = [v for v in values if v is not None]
+    n = sent.shape[0]
+    if topic.publish == "tick" or not cols:
+        return np.ones(n, bool)
+    if topic.publish == "sent":
+        out = np.isfinite(sent) & (sent != -1.0)
+    else:  # change, compared bit for bit: NaN is a value like any other
+        bits = np.column_stack([np.ascontiguousarray(v, np.float64).view(np.int64)
+                                for v in cols])
+        out = np.ones(n, bool)
+        out[1:] = np.any(bits[1:] != bits[:-1], axis=1)
+    if n:
+        out[0] = True
+    return out
 _SENTINEL = 1.2345678901234567e300
 
 

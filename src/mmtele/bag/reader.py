@@ -7,8 +7,8 @@ scenario's tick grid here, and runs them through the robot side (:mod:`mmtele.re
 Resampling: at tick ``k`` (time ``t0 + k h``) each channel holds its newest message stamped at or
 before that time (zero-order hold; a channel with nothing yet is NaN, which the robot side's input
 gate counts and holds over). A bag recorded by this project has one message per tick on every
-topic, so the replay sees the same samples as the run did and its estimates equal the run's to
-the last bit (``tests/test_bag.py``).
+sensor's topic, so the replay sees the same samples as the run did and its estimates equal the
+run's to the last bit (``tests/test_bag.py``).
 """
 
 from __future__ import annotations

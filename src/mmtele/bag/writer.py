@@ -9,9 +9,10 @@ written by rosbags' own writer in a private folder, closed complete, moved into 
 most the file still open: one ``split`` period, a second by default (a file closed and moved
 before the metadata's rewrite is still in the folder, and :mod:`mmtele.bag.reader` reads it).
 Each file compresses its chunks with zstd (MCAP's own chunk compression, which every MCAP reader
-undoes): 72 MB for the 150 s paper run against 250 MB uncompressed. Of the 72 MB, 38 MB are
-MCAP's message indexes, 16 bytes per message that the format leaves uncompressed (16 topics at
-1 kHz); rosbags' reader needs them to find a topic's messages, so they stay. The bag's
+undoes). MCAP also keeps a message index, 16 uncompressed bytes per message, which rosbags'
+reader needs to find a topic's messages; so the bag's size follows its message count, and the
+estimates publish as the robot side sends them and the sequence numbers when they change
+(:attr:`mmtele.bag.messages.Topic.publish`). ``docs/files.md`` gives the sizes. The bag's
 ``custom_data`` carries the scenario that made it, so :mod:`mmtele.replay.replayer` can rebuild the
 robot side.
 """
@@ -26,7 +27,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mmtele.bag.messages import TOPICS, BagError, Layout, typestore
+from mmtele.bag.messages import SENT_COLUMN, TOPICS, BagError, Layout, published, typestore
 
 
 class BagRecorder:
@@ -75,16 +76,18 @@ class BagRecorder:
         # MCAP's own chunk compression: each file stays a plain .mcap any MCAP reader opens
         writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         writer.open()
-        conns = []
-        encoded = []
+        conns, encoded, sends = [], [], []
         for topic, layout in zip(TOPICS, self.layouts, strict=True):
             conns.append(writer.add_connection(topic.name, topic.msgtype, typestore=self.ts))
-            encoded.append(layout.encode(stamps, [rows[:, index[c]] if c else None
-                                                  for c in topic.columns]))
-        for i in range(n):  # tick by tick, every topic: the file is in time order
+            values = [rows[:, index[c]] if c else None for c in topic.columns]
+            encoded.append(layout.encode(stamps, values))
+            sends.append(published(topic, values, rows[:, index[SENT_COLUMN]]))
+        counts = [int(s.sum()) for s in sends]
+        due = np.column_stack(sends)
+        for i in range(n):  # tick by tick, every topic that publishes: the file in time order
             stamp = int(stamps[i])
-            for conn, enc in zip(conns, encoded, strict=True):
-                writer.write(conn, stamp, enc[i].tobytes())
+            for j in np.flatnonzero(due[i]):
+                writer.write(conns[j], stamp, encoded[j][i].tobytes())
         writer.close()
         name = f"{self.path.name}_{len(self.files):05d}.mcap"
         os.replace(next(tmp.glob("*.mcap")), self.path / name)
@@ -94,9 +97,9 @@ class BagRecorder:
         self.files.append({"path": name,
                            "starting_time": {"nanoseconds_since_epoch": int(stamps[0])},
                            "duration": {"nanoseconds": int(stamps[-1] - stamps[0])},
-                           "message_count": n * len(TOPICS)})
-        for topic in TOPICS:
-            self.topic_counts[topic.name] += n
+                           "message_count": sum(counts)})
+        for topic, count in zip(TOPICS, counts, strict=True):
+            self.topic_counts[topic.name] += count
         self.start_ns = int(stamps[0]) if self.start_ns is None else self.start_ns
         self.end_ns = int(stamps[-1])
         self._write_metadata()
