@@ -68,6 +68,45 @@ def test_the_file_beside_holds_only_what_its_set_computed(tmp_path: Path) -> Non
     assert np.array_equal(got[:, 4], run.load(["t"], 1234, 5678)[:, 0])
 
 
+def test_what_both_sets_compute_alike_is_written_once(tmp_path: Path) -> None:
+    """A column the set beside computes to the bit as the run does (a filter both run alike)
+    is left out of its file and read from the run's; one that differs anywhere stays."""
+    from mmtele.analysis.source import OverlaySource, ParquetSource
+    from mmtele.analysis.timeseries import rewrite_without, same_columns
+    from mmtele.record import COLUMNS
+    from mmtele.replay.beside import BORROWED
+
+    out = tmp_path / "b"
+    assert main(["run", SHORT, "--out", str(out), "--no-progress", "--no-report"]) == 0
+    own = ParquetSource(out / "beside.parquet")
+    run = ParquetSource(out / "timeseries.parquet")
+    left_out = [c for c in COLUMNS if c not in own.columns and c not in BORROWED]
+    assert {"a_ee_x_filt", "f_wrist_z_filt", "xdot_filt"} <= set(left_out)  # the same filters
+    assert {"K_hat", "F1_filt", "f_wrist_x_hat"} <= set(own.columns)  # their own results
+    assert same_columns(out / "beside.parquet", out / "timeseries.parquet",
+                        [c for c in own.columns if c != "t"]) == []  # none left to share
+    both = OverlaySource(own, run, (*BORROWED, *left_out))
+    got = both.load(["a_ee_x_filt", "K_hat"], 0, 3000)
+    assert np.array_equal(got[:, 0], run.load(["a_ee_x_filt"], 0, 3000)[:, 0], equal_nan=True)
+    # a column that differs in one value is kept
+    spare = tmp_path / "spare.parquet"
+    spare.write_bytes((out / "timeseries.parquet").read_bytes())
+    assert same_columns(spare, out / "timeseries.parquet", ["K_hat", "t"]) == ["K_hat", "t"]
+    rewrite_without(spare, ["K_hat"])
+    assert "K_hat" not in ParquetSource(spare).columns
+    assert np.array_equal(ParquetSource(spare).load(["t", "F1_meas"]),
+                          run.load(["t", "F1_meas"]), equal_nan=True)
+    import pyarrow as pa
+
+    table = pq.read_table(out / "timeseries.parquet")
+    k = table.column("K_hat").to_numpy().copy()
+    k[-1] = np.nextafter(k[-1], np.float32(np.inf))  # one value, one bit
+    table = table.set_column(table.schema.get_field_index("K_hat"), "K_hat",
+                             pa.array(k, pa.float32()))
+    pq.write_table(table, spare, row_group_size=30000)
+    assert same_columns(spare, out / "timeseries.parquet", ["K_hat", "t"]) == ["t"]
+
+
 def test_a_summary_record_keeps_neither_time_series(tmp_path: Path) -> None:
     out = tmp_path / "s"
     assert main(["run", SHORT, "--out", str(out), "--no-progress", "--no-report",

@@ -5,6 +5,7 @@ grow with the run's length."""
 from __future__ import annotations
 
 import json
+import os
 import platform
 import resource
 import subprocess
@@ -123,6 +124,17 @@ def test_memory_does_not_grow_with_the_runs_length(tmp_path: Path) -> None:
     assert short.private <= 400.0 and long.private <= 400.0, (short, long)
     assert long.private <= 1.1 * short.private, (short, long)
     assert long.tree <= 1.1 * short.tree, (short, long)
+
+
+def test_arrow_allocates_from_the_c_library_unless_the_user_chose() -> None:
+    # mimalloc, Arrow's default, kept what the analysis freed: 389 MB against 322 (heap.py)
+    code = "import mmtele, pyarrow as pa; print(pa.default_memory_pool().backend_name)"
+    env = {k: v for k, v in os.environ.items() if k != "ARROW_DEFAULT_MEMORY_POOL"}
+    for chosen, want in ((None, "system"), ("mimalloc", "mimalloc")):
+        e = env if chosen is None else {**env, "ARROW_DEFAULT_MEMORY_POOL": chosen}
+        out = subprocess.run([sys.executable, "-c", code], env=e, capture_output=True,
+                             text=True, check=True, timeout=120)
+        assert out.stdout.strip() == want
 
 
 def test_force_with_a_bag_refuses_before_it_deletes_anything(

@@ -18,6 +18,10 @@ from mmtele.compiled_cache import use_source_keyed_cache
 
 use_source_keyed_cache()  # before numba is imported: compiled code per version of the source
 
+from mmtele.heap import prefer_system_arrow_pool  # noqa: E402
+
+prefer_system_arrow_pool()  # before pyarrow is imported
+
 from mmtele.errors import (  # noqa: E402
     LogFileError,
     MmteleError,

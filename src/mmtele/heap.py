@@ -10,11 +10,18 @@ memory from 246 to 337 MB over 20 pieces. With the threshold fixed at 1 MB (whic
 its adjustment) the same run went from 246 to 279 MB and stayed there.
 
 ``mallopt`` is glibc's; elsewhere (musl, macOS) this does nothing.
+
+Arrow's own allocator (mimalloc, its default) keeps the pages a run's analysis frees for its next
+allocations: ``mmtele run paper``'s analysing process peaked at 389 MB resident with it and at
+322 MB with the C library's (Arrow's ``system`` pool), its simulating process at 379 and 372 MB.
+So mmtele asks Arrow for the system pool, unless the user chose one (``ARROW_DEFAULT_MEMORY_POOL``)
+or pyarrow was imported before mmtele and has its pool already.
 """
 
 from __future__ import annotations
 
 import ctypes
+import os
 import platform
 
 M_MMAP_THRESHOLD = -3
@@ -36,4 +43,10 @@ def fix_mmap_threshold() -> bool:
         return False
 
 
-__all__ = ["MMAP_THRESHOLD", "fix_mmap_threshold"]
+def prefer_system_arrow_pool() -> None:
+    """Ask Arrow for the C library's allocator in this process and its children, unless the
+    user named a pool; it takes effect if pyarrow is not imported yet."""
+    os.environ.setdefault("ARROW_DEFAULT_MEMORY_POOL", "system")
+
+
+__all__ = ["MMAP_THRESHOLD", "fix_mmap_threshold", "prefer_system_arrow_pool"]

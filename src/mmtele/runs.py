@@ -131,7 +131,10 @@ def beside_metrics(sc: Scenario, run_dir: Path, n_rows: int,
     own = ParquetSource(path)
     if own.n_rows != n_rows:
         return None, None
-    src = OverlaySource(own, ParquetSource(run_dir / TIMESERIES), BORROWED)
+    run = ParquetSource(run_dir / TIMESERIES)
+    # the samples and truth, and what the second set computed as the first did (left out)
+    src = OverlaySource(own, run, (*BORROWED, *(c for c in run.columns
+                                                if c not in own.columns and c not in BORROWED)))
     m = compute_metrics(src, None, second, None, excitation=excitation)
     out = {k: m[k] for k in ("estimators", "has_truth", "truth_final", "headline", "inertial",
                              "flexible", "validation")}

@@ -108,7 +108,8 @@ def simulate_into(run_dir: str, bag: bool, conn: Any, view: bool = False) -> Non
     else:
         sim = build(sc, keep=False)
     try:
-        series = writer = TimeseriesWriter(folder / TIMESERIES, cols)
+        writer = TimeseriesWriter(folder / TIMESERIES, cols)
+        series = [writer]  # what sink writes into, emptied once the run is written
         recorder = None
         chunk = PIECE_TICKS
         if bag:
@@ -120,7 +121,7 @@ def simulate_into(run_dir: str, bag: bool, conn: Any, view: bool = False) -> Non
         written = [0]
 
         def sink(rows: Any) -> None:  # each piece to disk as soon as it has run
-            series.append(rows)
+            series[0].append(rows)
             if recorder is not None:
                 recorder.write_rows(written[0], rows, cols)
             written[0] += rows.shape[0]
@@ -132,7 +133,8 @@ def simulate_into(run_dir: str, bag: bool, conn: Any, view: bool = False) -> Non
         result = sim.run(chunk_ticks=chunk, progress=lambda n: conn.send(("progress", n)),
                          sink=sink, **extra)
         writer.close()
-        writer = None
+        writer = recorder = None  # their buffers freed before the estimators beside
+        series.clear()
         counters = dict(result.counters)
         if sc.estimation.beside is not None:
             from mmtele.replay.beside import run_beside

@@ -91,11 +91,13 @@ def model_figure(path: Path, src: RecordSource, noise_N: float) -> bool:
     names = ("t", "model_hat", *EVIDENCE.values(), "F1_filt", "x_filt")
     if not all(n in src.columns for n in names):
         return False
+    # a block at a time first: without select the evidence is NaN throughout, and loading the
+    # whole record to find that out took an hour-long run's report from 350 to 756 MB
+    if not any(np.isfinite(blk).any() for blk in src.blocks(list(EVIDENCE.values()))):
+        return False
     data = src.load(names)
     t, model = data[:, 0], data[:, 1]
     ev = data[:, 2:5]
-    if not np.isfinite(ev).any():
-        return False
     fig, axes = plt.subplots(3, 1, figsize=(11, 6.5), dpi=DPI, sharex=True,
                              gridspec_kw={"height_ratios": [2, 1, 2]})
     axes[0].plot(t[::10], data[::10, 5], color="0.3", lw=0.7)

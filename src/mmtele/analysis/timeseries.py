@@ -47,6 +47,9 @@ ROW_GROUP = 30000
 writes, and what a reader reads at a time. Fewer, larger groups keep the footer small: with
 10 000 rows the private memory of a 1200 s run was 1.11 times a 150 s run's, with 30 000 it is
 1.03 times (``benchmarks/memory.py``)."""
+ZSTD_LEVEL = 6
+"""zstd's level for a time series: paper's 150 s is 21.3 MB at 6, 22.1 MB at pyarrow's default,
+20.6 MB at 15, which takes 9 times as long to write (1.5 s)."""
 
 MAX_RECORD_TICKS = 3_600_000
 """The most rows one time series holds (1 h at 1 kHz). A Parquet writer keeps what it knows of
@@ -63,6 +66,51 @@ def _schema(columns: tuple[str, ...]) -> pa.Schema:
                        else pa.float32(), metadata={"unit": UNITS.get(name, "")})
               for name in columns]
     return pa.schema(fields, metadata={"producer": "mmtele"})
+
+
+def same_columns(a: Path, b: Path, names: list[str]) -> list[str]:
+    """The columns ``names`` that the time series ``a`` and ``b`` hold bit for bit alike, as
+    stored, compared a row group and a column at a time; none if their row groups differ
+    (both written by :class:`TimeseriesWriter` over the same rows, they do not)."""
+    import pyarrow.parquet as pq
+
+    fa, fb = pq.ParquetFile(a), pq.ParquetFile(b)
+    groups = fa.metadata.num_row_groups
+    if groups != fb.metadata.num_row_groups or any(
+            fa.metadata.row_group(g).num_rows != fb.metadata.row_group(g).num_rows
+            for g in range(groups)):
+        return []
+
+    def alike(name: str) -> bool:
+        for g in range(groups):
+            x = fa.read_row_group(g, columns=[name]).column(0).to_numpy()
+            y = fb.read_row_group(g, columns=[name]).column(0).to_numpy()
+            if x.dtype != y.dtype or not np.array_equal(x.view(np.uint8), y.view(np.uint8)):
+                return False
+        return True
+
+    return [n for n in names if alike(n)]
+
+
+def rewrite_without(path: Path, drop: list[str]) -> None:
+    """Write the time series at ``path`` again without the columns ``drop``, a row group at a
+    time, as :class:`TimeseriesWriter` writes (the same encodings, units and producer)."""
+    import pyarrow.parquet as pq
+
+    f = pq.ParquetFile(path)
+    schema = f.schema_arrow
+    for name in drop:
+        schema = schema.remove(schema.get_field_index(name))
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        with pq.ParquetWriter(tmp, schema, compression="zstd", compression_level=ZSTD_LEVEL,
+                              use_dictionary=False, use_byte_stream_split=True) as w:
+            for g in range(f.metadata.num_row_groups):
+                w.write_table(f.read_row_group(g, columns=schema.names))
+        os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise LogFileError(f"cannot write {str(path)!r}: {exc}") from None
 
 
 class TimeseriesWriter:
@@ -86,7 +134,8 @@ class TimeseriesWriter:
         self.rows = 0
         try:
             self.writer = pq.ParquetWriter(self.tmp, self.schema, compression="zstd",
-                                           use_dictionary=False, use_byte_stream_split=True)
+                                           compression_level=ZSTD_LEVEL, use_dictionary=False,
+                                           use_byte_stream_split=True)
         except OSError as exc:
             raise LogFileError(f"cannot write {str(self.path)!r}: {exc}") from None
 
