@@ -28,10 +28,11 @@ run: $(VENV)/.base
 
 # the suite with two CPU-bound processes beside it, for the length of the suite
 test-busy: $(VENV)/.dev
-	$(BIN)/python tests/under_load.py -n 2 -- $(BIN)/python -m pytest
+	$(BIN)/python tests/under_load.py -n 2 -- $(BIN)/python tests/suite.py
 
+# the real-time tests one at a time, the rest on worker processes (tests/suite.py)
 test: $(VENV)/.dev
-	$(BIN)/python -m pytest
+	$(BIN)/python tests/suite.py
 
 # the MuJoCo study's cases as tests (about 3 minutes on 2 cores)
 test-long: $(VENV)/.dev

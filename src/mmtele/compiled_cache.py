@@ -10,8 +10,8 @@ cache was cleared.)
 So the cache folder is keyed by a hash of every ``.py`` file of the package:
 ``NUMBA_CACHE_DIR`` is set to ``<base>/numba-<hash>`` before numba is imported, where ``<base>``
 is ``$NUMBA_CACHE_DIR`` if the user set one, else ``$XDG_CACHE_HOME/mmtele`` (``~/.cache/mmtele``).
-Any change to the source starts a fresh folder, which compiles once (about two minutes for
-the simulation's loop on a 2-core machine) and is then reused. Folders not used for
+Any change to the source starts a fresh folder, which compiles once (about a minute for the
+simulation's loop on a quiet 2-core machine) and is then reused. Folders not used for
 :data:`KEEP_DAYS` days are removed. Hashing the source takes a few milliseconds per process.
 """
 

@@ -160,13 +160,13 @@ def simulate_into(run_dir: str, bag: bool, conn: Any, view: bool = False) -> Non
 
 
 COMPILING = ("compiling the simulation's loops (numba): once per install or code change, about "
-             "two minutes on a 2-core machine; later runs load them from the cache in a second "
-             "or two")
-"""What the first run says while it waits. The fused loop's compile from an empty cache took
-104-109 s on the 2-core development machine and 1.5-2.5 min on a fresh clone under load;
-``python benchmarks/compile_profile.py`` shows where (numba's own compile events: 57 s of it in
-LLVM, 60 s inside the robot side's processing, which holds every estimator because the method is
-chosen at run time)."""
+             "a minute on a quiet 2-core machine, longer on a busy one; later runs load them "
+             "from the cache in a second or two")
+"""What the first run says while it waits. From an empty cache on the 2-core development
+machine, quiet, the whole first ``mmtele run paper --set duration=10`` took 67 s, of which the
+fused loop's compile 56 s (``python benchmarks/compile_profile.py``: 32 s of it in LLVM, 35 s
+inside the robot side's processing, which holds every estimator because the method is chosen at
+run time); 104-109 s and 1.5-2.5 min were measured on a busier machine."""
 
 
 PREPARING = ("MuJoCo: the arm grasps the object from its support and lifts it (3.5 s of "
