@@ -54,7 +54,7 @@ FIGURES = ("inertial_force_x.png", "inertial_force_y.png", "inertial_force_z.png
            "flexible_force.png", "parameters.png", "spectra.png", "rendered.png", "report.html")
 
 PARQUET_BYTES_PER_TICK = 160
-"""What the time series takes on disk per tick, with a margin (measured 145 bytes, 8.7 MB per
+"""What the time series takes on disk per tick, with a margin (measured 142 bytes, 8.5 MB per
 simulated minute at 1 kHz, for the paper scenario)."""
 BAG_BYTES_PER_TICK = 450
 """And the bag (measured 60 MB for the 150 s paper run, 400 bytes a tick)."""

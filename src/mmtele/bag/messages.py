@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import struct
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -42,7 +42,7 @@ class Topic:
     frame_id: str
     columns: tuple[str | None, ...]
     joints: tuple[str, ...] = ()
-    publish: str = "tick"
+    publish: Literal["tick", "change", "sent"] = "tick"
     """When a message goes out: ``tick``, every tick (a sensor's sample, the device's state);
     ``change``, on a tick whose values differ from the last message's (a held value: a sequence
     number); ``sent``, on the ticks the robot side sent a parameter packet (the estimates as
