@@ -468,3 +468,26 @@ def test_a_branch_never_in_use_has_no_flagged_share() -> None:
     c["model_hat"][25:] = 2.0  # chosen halfway: the share is over the ticks it was in use
     m = relaxation_metrics(c, sc)
     assert not m["never_in_use"] and m["k_identifiable_share"] == 1.0
+
+
+def test_the_model_figure_is_drawn_with_evidence_and_only_then(tmp_path: Path) -> None:
+    """The class figure is drawn from a record with evidence, and none is drawn where every
+    evidence column is NaN (a run without ``select``), which it finds a block at a time."""
+    from mmtele.analysis.model_choice import EVIDENCE
+    from mmtele.analysis.model_report import model_figure
+    from mmtele.analysis.source import ArraySource
+
+    names = ("t", "model_hat", *EVIDENCE.values(), "F1_filt", "x_filt")
+    n = 25_000  # more than one of the source's blocks
+    rec = np.full((n, len(names)), np.nan)
+    rec[:, 0] = np.arange(n) * 1e-3
+    rec[:, 1] = 0.0
+    rec[:, 5] = 10.0 + np.sin(rec[:, 0])
+    rec[:, 6] = 1e-3
+    assert not model_figure(tmp_path / "none.png", ArraySource(rec, names), 0.01)
+    assert not (tmp_path / "none.png").exists()
+    step = np.floor(rec[:, 0])  # a new score each second, from the second block on
+    for j in (2, 3, 4):
+        rec[12_000:, j] = 0.5 + 0.1 * np.sin(step[12_000:] + j)
+    assert model_figure(tmp_path / "some.png", ArraySource(rec, names), 0.01)
+    assert (tmp_path / "some.png").stat().st_size > 10_000
