@@ -120,7 +120,10 @@ def test_the_arm_follows_the_operator_and_stops_when_it_is_lost(franka_run: Path
     # stand-in for longer than the backend's WAIT (50 ms of the wall clock) gives a tick the
     # newest state again, counted: two in 14,000 on a loaded CI machine, so rare is the claim
     assert be["ticks_without_a_new_state"] <= 0.002 * s["clock"]["ticks"], why
-    assert be["cycles_late"] < 0.01 * s["clock"]["ticks"], why
+    # the arm's loop late for franky-sim's next cycle: 1-2 in 12,000 ticks beside two and four
+    # busy processes, 370 in 12,120 (3 %) on a host running at half its speed; a loop that
+    # could not keep the pace would be late on most
+    assert be["cycles_late"] < 0.05 * s["clock"]["ticks"], why
     assert be["arm"] == "stopped" and be["messages"] == []  # no reflex, no error
     r = _record(franka_run / "robot.parquet")
     p = np.column_stack([r[f"p_ee_{a}_meas"] for a in "xyz"])

@@ -54,3 +54,51 @@ def test_nothing_runs_until_every_channel_has_a_good_sample() -> None:
     # the filters start at rest on the first good set
     assert out[RobotOut.F1_FILT] == pytest.approx(GOOD[0], rel=1e-12)
     assert out.shape == (N_OUT,) and GOOD.shape == (N_SENSOR,)
+
+
+def test_a_tick_that_spans_several_robot_cycles_gives_rates_per_robot_time() -> None:
+    # a live side slower than its robot takes the newest state and skips the cycles between:
+    # a constant acceleration, sampled every one or two cycles (a quarter of them two), is
+    # read as that acceleration, where the rates per tick read it 1.25 times too fast
+    from mmtele.robot.processing import note_span
+
+    a, h = 0.2, 1e-3
+    rng = np.random.default_rng(0)
+    spans = np.where(rng.random(3000) < 0.25, 2, 1)
+    spans[:200] = 1  # the filters settle on regular ticks first
+    got = {}
+    for name, stamp in (("per robot time", True), ("per tick", False)):
+        rcfg, gate, filters, est = _robot_side()
+        out = np.zeros(N_OUT)
+        cycle = 0
+        acc = []
+        for k, s in enumerate(spans):
+            cycle += int(s)
+            y = GOOD.copy()
+            y[5] = a * cycle * h  # the end effector's x velocity [m/s]
+            note_span(filters.span, cycle * h if stamp else k * h, h)
+            robot_side_tick(k, y, rcfg, gate, filters, est, out)
+            acc.append(out[RobotOut.A_FILT])
+        got[name] = float(np.mean(acc[1000:]))
+    assert got["per robot time"] == pytest.approx(a, rel=0.01), got
+    assert got["per tick"] == pytest.approx(a * np.mean(spans[1000:]), rel=0.01), got
+
+
+def test_regular_ticks_leave_the_rates_as_they_were() -> None:
+    # every tick one cycle: the span never enters the arithmetic (the simulation's figures
+    # stay the same to the bit)
+    from mmtele.robot.processing import SPAN_SEEN, note_span
+
+    outs = []
+    for noted in (True, False):
+        rcfg, gate, filters, est = _robot_side()
+        out = np.zeros(N_OUT)
+        for k in range(300):
+            y = GOOD.copy()
+            y[5] = 0.1 * math.sin(0.01 * k)
+            if noted:
+                note_span(filters.span, k * 1e-3, 1e-3)
+            robot_side_tick(k, y, rcfg, gate, filters, est, out)
+        assert filters.span[SPAN_SEEN] == 0.0
+        outs.append(out.copy())
+    np.testing.assert_array_equal(outs[0], outs[1])

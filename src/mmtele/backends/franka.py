@@ -23,8 +23,12 @@ robot side waits (up to ``WAIT``) for the state of the robot's next cycle, so a 
 are one robot cycle apart and the estimators' derivatives are in the robot's time. On a real
 arm that is 1 kHz. franky-sim steps MuJoCo slower than real time (0.25x to 0.4x on a 2-core
 machine), so against it the side ticks slower than its own clock, which counts the ticks as
-late; the record's time is the robot's. ``summary()`` gives the robot's cycles, the cycles its
-loop missed and the ticks that found no new state.
+late. A side slower than its robot takes the newest state and skips the cycles between: the
+measurement's stamp is the robot's cycle, and the side's filters take the rates per unit of the
+robot's time from it (:func:`mmtele.robot.processing.note_span`), not per tick. Taken per tick
+on a slow host (15,189 robot cycles in 12,120 ticks, 1.25 a tick), the mass read 265 g of the
+stand-in's 300 g block. ``summary()`` gives the robot's cycles, the cycles its loop
+missed and the ticks that found no new state.
 """
 
 from __future__ import annotations
@@ -87,6 +91,7 @@ class FrankaRobot(RobotBackend):
         self.writes = 0
         self.ticks = 0
         self.cycle = -1.0  # the robot cycle of the state read last
+        self.cycle0 = -1.0  # and of the first state read
         self.no_new_state = 0
         self.width_missing = 0
         self.said: list[str] = []
@@ -173,7 +178,9 @@ class FrankaRobot(RobotBackend):
         cycle apart, whatever the robot's pace)."""
         a, g = self._next_state(), self.grip.read(self._g)
         m = RobotMeasurement
-        meas[m.STAMP] = k * self.dt
+        if self.cycle0 < 0.0:
+            self.cycle0 = self.cycle
+        meas[m.STAMP] = (self.cycle - self.cycle0) * self.dt  # the robot's clock, a cycle a dt
         meas[m.P_EE:m.P_EE + 3] = self._to_w(a[fw.A_P:fw.A_P + 3])
         meas[m.V_EE:m.V_EE + 3] = a[fw.A_V:fw.A_V + 3]
         meas[m.W] = g[fw.G_WIDTH]

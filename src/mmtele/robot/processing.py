@@ -14,7 +14,10 @@ but count, and its outputs are NaN; the filters then start at rest on that first
 
 The filter chain is the thesis's (its Appendix C.2): every measured channel low-passed; the
 acceleration and the width rate as low-pass(d/dt(low-pass(.))); the wrist force through
-``force_stages`` low-pass stages (two match the acceleration's lag). Each estimator predicts
+``force_stages`` low-pass stages (two match the acceleration's lag). A tick may span more than
+one of the robot's cycles (a live side that fell behind its robot; the caller says so with
+:func:`note_span`): the rates are then per unit of the robot's time, not per tick. Each
+estimator predicts
 with its current estimate before it updates, so the predictions are honest one-step-ahead
 forecasts.
 
@@ -134,6 +137,11 @@ _W_FFILT = N_SENSOR + 17  # and out of it (5)
 _W_CLEAN = N_SENSOR + 22  # measurements after the input gate (N_SENSOR)
 N_WORK = 2 * N_SENSOR + 22
 W_CLEAN = _W_CLEAN  # where the gated measurements sit in Filters.work, for the baselines
+SPAN_NOW = 0  # Filters.span layout: this tick's span [the robot's cycles, 1 unless it ran ahead]
+SPAN_FILT = 1  # the spans through the measurements' low-pass
+SPAN_SEEN = 2  # 1 once a tick spanned other than one cycle (until then the rates are per tick)
+SPAN_LAST = 3  # the last measurement's stamp [s, the robot's clock; NaN: none yet]
+N_SPAN = 4
 
 
 class Filters(NamedTuple):
@@ -146,6 +154,8 @@ class Filters(NamedTuple):
     z_force: NDArray[np.float64]  # (5, n_sections, 2): second stage of wrist force, F1, width
     d_prev: NDArray[np.float64]  # (4,)
     work: NDArray[np.float64]  # (N_WORK,) scratch
+    span: NDArray[np.float64]  # (N_SPAN,): the ticks' spans in the robot's cycles (SPAN_NOW ...)
+    z_span: NDArray[np.float64]  # (1, n_sections, 2): their low-pass
 
 
 class Estimators(NamedTuple):
@@ -204,6 +214,39 @@ def _start_at_rest(z: NDArray[np.float64], zi: NDArray[np.float64],
             z[ch, s, 1] = zi[s, 1] * x[ch]
 
 
+@njit(cache=True)
+def note_span(span: NDArray[np.float64], stamp: float, h: float) -> None:
+    """This tick's span from its measurement's ``stamp`` [s, the robot's clock] and the last
+    one's: the robot's cycles of ``h`` [s] between them, at least one (a tick that found no new
+    state spans nothing new, and its rates are zero anyway)."""
+    last = span[SPAN_LAST]
+    if math.isfinite(last) and math.isfinite(stamp):
+        span[SPAN_NOW] = max(1.0, float(round((stamp - last) / h)))  # s_k = (t_k - t_k-1) / h
+    span[SPAN_LAST] = stamp
+
+
+@njit(cache=True, inline="always")
+def _per_robot_time(filters: Filters, d_out: NDArray[np.float64]) -> None:
+    """The rates ``d_out`` (d/dk of the low-passed signals, over ``h``) per unit of the robot's
+    time once a tick has spanned more than one cycle: divided by the spans through the same
+    low-pass, d/dk of the low-passed time. The ratio of two derivatives through one linear
+    filter is exact for a constant rate whatever the spans; dividing each tick by its own span
+    is not (spans of 1 and 2 cycles, a quarter of them 2, leave a rate 9 % high). Nothing
+    changes while every tick has spanned one cycle, as in the simulation."""
+    sp = filters.span
+    if sp[SPAN_SEEN] == 0.0:
+        if sp[SPAN_NOW] == 1.0:
+            return
+        sp[SPAN_SEEN] = 1.0
+        sp[SPAN_FILT] = 1.0  # every span so far was one: the low-pass at rest there
+        _start_at_rest(filters.z_span, filters.zi, sp[SPAN_FILT:SPAN_FILT + 1])
+    sos_bank_step(filters.sos, filters.z_span, sp[SPAN_NOW:SPAN_NOW + 1],
+                  sp[SPAN_FILT:SPAN_FILT + 1])
+    ds = sp[SPAN_FILT]  # = d/dk of the low-passed time, over h
+    for i in range(d_out.shape[0]):
+        d_out[i] /= ds  # dx/dt = (dx/dk) / (dt/dk)
+
+
 @njit(cache=True, inline="always")
 def _filter_step(filters: Filters, cfg: RobotTickConfig, clean: NDArray[np.float64],
                  first: bool) -> None:
@@ -227,7 +270,8 @@ def _filter_step(filters: Filters, cfg: RobotTickConfig, clean: NDArray[np.float
     d_in[3] = y_filt[S_W]
     if first:
         filters.d_prev[:] = d_in
-    diff_bank_step(filters.d_prev, d_in, cfg.h, d_out)  # d/dt of the filtered signals
+    diff_bank_step(filters.d_prev, d_in, cfg.h, d_out)  # d/dk of the filtered signals, over h
+    _per_robot_time(filters, d_out)  # d/dt when the ticks' spans differ
     sos_bank_step(filters.sos, filters.z_rate, d_out, d_filt)
     if cfg.force_stages == 2:
         if first:

@@ -45,6 +45,7 @@ from mmtele.channel.packets import CommandPacket, ParamPacket
 from mmtele.channel.receiver import RX_OFFSET, packet_age
 from mmtele.operator.side import OperatorSide, command_packet, operator_step
 from mmtele.record import Col
+from mmtele.robot.processing import note_span
 from mmtele.robot.side import RobotSide, robot_control, robot_listen, robot_side_finish
 from mmtele.runtime.clock import (
     C_T0,
@@ -261,6 +262,7 @@ def operator_tick(k: int, now: float, wall: float, wr: Wire, ev: F, op: Operator
 
 _SENSORS = int(RobotMeasurement.SENSORS)
 _SENSORS_END = _SENSORS + N_SENSOR
+_STAMP = int(RobotMeasurement.STAMP)
 
 
 @njit(cache=True)
@@ -288,6 +290,9 @@ def robot_tick_finish(k: int, now: float, wall: float, wr: Wire, rs: RobotSide, 
     is agreed; returns its length (0: none)."""
     st = wr.st
     ctl = rs.control
+    # a backend on the robot's clock (a Franka robot) stamps its cycles: a tick that spans more
+    # than one, the side having fallen behind, has its rates taken per unit of that clock
+    note_span(rs.filters.span, meas[_STAMP], rs.cfg.h)
     # no session yet: nothing is sent, and the send policy waits (the first packet is number 1)
     send = robot_side_finish(k, meas[_SENSORS:_SENSORS_END], ctl, rs.send, rs.cfg, rs.gate,
                              rs.filters, rs.est, rs.ro, wall, wr.tx, wr.sess[0] != 0)

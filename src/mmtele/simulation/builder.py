@@ -343,6 +343,7 @@ def build_robot_side(sc: Scenario) -> RobotSide:
         sos=sos, zi=np.ascontiguousarray(signal.sosfilt_zi(sos)),
         z_meas=np.zeros((N_SENSOR, n_sec, 2)), z_rate=np.zeros((4, n_sec, 2)),
         z_force=np.zeros((5, n_sec, 2)), d_prev=np.zeros(4), work=np.zeros(N_WORK),
+        span=np.array([1.0, 1.0, 0.0, np.nan]), z_span=np.zeros((1, n_sec, 2)),
     )
     fe = sc.estimation.flexible
     ie = sc.estimation.inertial
