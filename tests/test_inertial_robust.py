@@ -61,3 +61,27 @@ def test_bad_axes_are_skipped_and_counted() -> None:
     assert st.counts[1] == 3
     np.testing.assert_array_equal(st.theta_s, before[0])
     np.testing.assert_array_equal(st.R, before[1])
+
+
+def test_a_mass_that_the_motion_pulls_faster_than_its_deviation_is_not_flagged() -> None:
+    # the information says the mass is known (bit 0 set every tick); the watch clears the bit
+    # while the mass moves away from its own 5 s average by more than two deviations and half
+    # a percent, and sets it again once it stays
+    from mmtele.estimation.inertial import MW_SIZE, mass_settled_flags
+
+    lam, std, m0 = 0.9998, 0.001, 0.305
+    mw = np.zeros(MW_SIZE)
+    flags = [mass_settled_flags(mw, lam, m0, std, 1, 0) for _ in range(5000)]
+    assert flags[0] == 0 and flags[-1] == 1  # once the watch has an average: settled
+    # a motion onset pulls the mass 2 % down within a second (as on a MuJoCo block under 0.1 N
+    # of wrist noise, its deviation 0.3 %): not flagged while it moves
+    pulled = [mass_settled_flags(mw, lam, m0 * (1 - 0.02 * min(1.0, k / 1000)), std, 1, 0)
+              for k in range(1000)]
+    assert pulled[0] == 1 and pulled[-1] == 0
+    # held there, it settles again when its average has caught up
+    held = [mass_settled_flags(mw, lam, 0.98 * m0, std, 1, 0) for _ in range(20000)]
+    assert held[0] == 0 and held[-1] == 1
+    # the bias bits are the information's alone
+    assert mass_settled_flags(mw, lam, 0.9 * m0, std, 0b1111, 0) == 0b1110
+    # a reset starts the average afresh: not flagged until it has filled again
+    assert mass_settled_flags(mw, lam, 0.9 * m0, std, 1, 1) == 0

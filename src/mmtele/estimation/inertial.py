@@ -21,6 +21,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from mmtele.estimation.flexible_robust import OFF_SAMPLES, SETTLED_SIGMAS, WATCH_FILL
 from mmtele.estimation.info_rls import (
     MODE_LINEAR,
     IRConfig,
@@ -64,6 +65,13 @@ def thesis_inertial_step(
 INERT_THESIS = 0
 INERT_MASS_BIAS = 1
 INERT_METHODS = {"thesis": INERT_THESIS, "mass_bias": INERT_MASS_BIAS}
+MW_SUM, MW_N, MW_OFF, MW_RESETS, MW_SIZE = range(5)  # the mass watch's layout
+MASS_SETTLED_FLOOR = 0.005
+"""A mass that stays within this fraction of its own average over the estimator's window has
+settled, however small its standard deviation: half the 1 % band a mass is judged in. On a
+MuJoCo block carried in circles under 0.1 N of wrist noise per axis, the mass moved 1.6 % within
+a second of the motion's onset with a standard deviation of 0.3 %, and the information rule alone
+kept it flagged at 1.75 % off (891 ticks flagged outside 1 %; none with this rule)."""
 
 
 def mass_bias_state(m0: float, sigma: float, P0: float = 100.0, bias: bool = True,
@@ -112,6 +120,33 @@ def mass_bias_step(st: IRState, cfg: IRConfig, a_W: NDArray[np.float64],
         used += 1
     ir_end(st, cfg)
     return used
+
+
+@njit(cache=True)
+def mass_settled_flags(mw: NDArray[np.float64], lam: float, m: float, std: float, flags: int,
+                       resets: int) -> int:
+    """The identifiability bits ``flags`` of ``mass_bias`` with the mass's bit (0) cleared until
+    ``m`` [kg] has settled, after the watch ``mw`` (``MW_*``) has taken it: within
+    ``SETTLED_SIGMAS`` of its standard deviation ``std`` [kg], or :data:`MASS_SETTLED_FLOOR`, of
+    its own average over the estimator's window (forgetting ``lam``). The information rule
+    says the data determine the mass; a mass that the motion's onsets pull back and forth faster
+    than its deviation allows (a soft block that is not rigid under the hand's acceleration) is
+    not settled, and the bit says so. The average starts afresh after a reset (``resets``, the
+    estimator's count) and after ``OFF_SAMPLES`` ticks in a row without the information's bit,
+    as :func:`mmtele.estimation.flexible_robust.settled_flags` does."""
+    mw[MW_OFF] = 0.0 if flags & 1 else mw[MW_OFF] + 1.0
+    if resets != mw[MW_RESETS] or mw[MW_OFF] > OFF_SAMPLES:  # the average starts afresh
+        mw[MW_SUM] = mw[MW_N] = 0.0
+        mw[MW_RESETS] = resets
+    if math.isfinite(m):
+        mw[MW_SUM] = lam * mw[MW_SUM] + (1.0 - lam) * m  # the window's average of m
+        mw[MW_N] = lam * mw[MW_N] + (1.0 - lam)
+    if mw[MW_N] < WATCH_FILL:
+        return flags & ~1  # too few samples yet to have an average
+    avg = mw[MW_SUM] / mw[MW_N]
+    if not abs(m - avg) <= max(SETTLED_SIGMAS * std, MASS_SETTLED_FLOOR * abs(avg)):
+        flags &= ~1
+    return flags
 
 
 @njit(cache=True)

@@ -66,6 +66,7 @@ from mmtele.estimation.inertial import (
     INERT_THESIS,
     mass_bias_predict,
     mass_bias_step,
+    mass_settled_flags,
     thesis_inertial_step,
 )
 from mmtele.estimation.info_rls import IRConfig, IRState, ir_flag_mask, ir_sigma2, ir_std
@@ -178,6 +179,7 @@ class Estimators(NamedTuple):
     relax_taus: NDArray[np.float64]  # relaxing: the members' time constants [s]
     flex_kv: IRState  # select: Kelvin-Voigt [k, b]
     kv_watch: NDArray[np.float64]  # select: Kelvin-Voigt's settling watch (like width_watch)
+    mass_watch: NDArray[np.float64]  # mass_bias: the mass's settling watch (MW_SIZE,)
     select: NDArray[np.float64]  # select: the evidence and the choice (selection.select_state)
     select_rows: NDArray[np.float64]  # select: each class's outputs this tick (3, N_ROW)
     select_frozen: NDArray[np.float64]  # select: each class's K, B, n, k_r, tau_r frozen (3, 5)
@@ -505,8 +507,11 @@ def _inertial(k: int, cfg: RobotTickConfig, est: Estimators, a_f: NDArray[np.flo
         out[RobotOut.M + i] = st.theta_s[0] * st.s[0]
         out[RobotOut.BIAS + i] = st.theta_s[1 + i] * st.s[1 + i] if st.s.shape[0] == 4 \
             else 0.0
-    out[RobotOut.STD_M] = ir_std(st, 0)
-    out[RobotOut.INERT_FLAGS] = ir_flag_mask(st)
+    std_m = ir_std(st, 0)
+    out[RobotOut.STD_M] = std_m
+    out[RobotOut.INERT_FLAGS] = mass_settled_flags(est.mass_watch, cfg.inert_cfg.lam,
+                                                   out[RobotOut.M], std_m, ir_flag_mask(st),
+                                                   int(st.counts[3]))
 
 
 @njit(cache=True)

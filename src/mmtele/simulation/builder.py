@@ -59,7 +59,7 @@ from mmtele.estimation.flexible_robust import (
     flexible_contact_model,
     flexible_states,
 )
-from mmtele.estimation.inertial import INERT_METHODS, mass_bias_state
+from mmtele.estimation.inertial import INERT_METHODS, MW_SIZE, mass_bias_state
 from mmtele.estimation.info_rls import (
     ALARM_STORMS,
     HOLD_DATA,
@@ -326,7 +326,7 @@ def _estimators(sc: Scenario, flex_method: int, sigma_f: float, sigma_i: float,
         flex_bank=relax_bank(fe.K0, fe.B0, n0, sigma_f, fe.P0, fe.n_range),
         relax_br=relax_memory(fe.K0, fe.B0, n0), relax_taus=TAU_BANK.copy(),
         flex_kv=flexible_states(FLEX_KELVIN_VOIGT, fe.K0, fe.B0, n0, sigma_f, fe.P0)[0],
-        kv_watch=np.zeros(WW_SIZE + 6),
+        kv_watch=np.zeros(WW_SIZE + 6), mass_watch=np.zeros(MW_SIZE),
         select=select_state(3, CONTACT_HUNT_CROSSLEY), select_rows=np.zeros((3, N_ROW)),
         select_frozen=np.full((3, 5), np.nan), select_fhat=np.zeros(3),
         select_counts=np.zeros(2, dtype=np.int64),
