@@ -40,6 +40,9 @@ def test_a_mujoco_case_holds_its_grasp_and_its_estimators(label: str) -> None:
     if "noise x4" not in label and "wrist noise" not in label:
         assert fig["mass_within_1pct_after_motion_s"] <= 5.0
         assert fig["mass_worst_error_moving_pct"] <= 1.0
+    # the mass is never flagged while it is more than 1 % off, at every wrist noise (at 0.1 N
+    # the motion's onsets pull it 1.75 % off: not flagged then, docs/mujoco.md)
+    assert fig["mass_flagged_outside_1pct_ticks"] == 0
     if "width" in label or "held" in label:
         pass
     elif label.startswith(("soft", "heavier")):
@@ -56,6 +59,15 @@ def test_a_mujoco_case_holds_its_grasp_and_its_estimators(label: str) -> None:
         # 2.5 %): not flagged identifiable (docs/mujoco.md)
         assert fig["held_identifiable"]["K"] < 0.15 and fig["held_identifiable"]["n"] < 0.2
     assert fig["held_identifiable"]["B"] <= fig["held_identifiable"]["K"]  # B = (B/K) K
+    if "width" in label and fig["reference_determined"]:
+        # the squeeze's own data do not pin the width to 0.2 mm: its free fit over the three
+        # 4 s windows moves by more than that, and by more than three of its standard errors
+        assert fig["w0_window_spread_mm"] > 0.2
+        assert fig["w0_window_spread_mm"] > 3.0 * fig["w0_window_se_mm"]
+        # along the width the residual barely changes while K does, and it is many times the
+        # pad's noise: the model's misfit, not the noise, places the width
+        assert fig["w0_profile_rms_rise_pct"] < 10.0 and fig["w0_profile_K_ratio"] > 2.0
+        assert fig["residual_over_noise"] > 10.0
     if "width" in label:
         assert fig["w0_below_grip_in_contact_ticks"] == 0  # never below the grip in contact
         assert fig["predicted_zero_in_contact_ticks"] == 0  # never locked out of the contact

@@ -121,7 +121,10 @@ def fit_reference_with_width(src: RecordSource, w0_guess: float, dt: float,
         return np.exp(th[0]) * x ** th[1] * (1.0 + th[2] * xdot) - F
 
     th0 = [np.log(start["K"]), start["n"], start["B"] / start["K"], w0_guess]
-    res = least_squares(resid, x0=th0, method="lm")
+    # a window that determines no width (a held grip) sends the search where x^n overflows:
+    # its answer is then judged by its standard errors, not announced on the console
+    with np.errstate(over="ignore", invalid="ignore"):
+        res = least_squares(resid, x0=th0, method="lm")
     th = res.x
     try:
         cov = np.linalg.inv(res.jac.T @ res.jac) * float(res.fun @ res.fun) / max(1, F.size - 4)

@@ -73,6 +73,11 @@ def _at(t: NDArray[np.float64], v: NDArray[np.float64], when: float) -> float:
     return float(v[max(i, 0)])
 
 
+PROFILE_MM = (-0.5, 0.0, 0.5)
+"""Offsets [mm] from the free fit's width at which the squeeze's batch fit is taken with the
+width fixed: how much the residual and ``K`` change along the width."""
+
+
 def _width_figures(sc: Scenario, src: Any, rec: Record, ref: dict[str, Any],
                    flags: NDArray[np.float64]) -> dict[str, Any]:
     """With the width estimated: the reference with the width free, the estimate's final
@@ -80,7 +85,7 @@ def _width_figures(sc: Scenario, src: Any, rec: Record, ref: dict[str, Any],
     second of contact."""
     out_w: dict[str, Any] = {}
     t = rec("t")
-    from mmtele.analysis.reference_fit import fit_reference_with_width
+    from mmtele.analysis.reference_fit import fit_reference, fit_reference_with_width
 
     free = fit_reference_with_width(src, sc.object.width, sc.dt, (5.0, T_SQUEEZE_END))
     out_w["reference_w0_free"] = {p: free[p] for p in ("w0", "w0_se", "K", "n", "rms_N")}
@@ -103,6 +108,25 @@ def _width_figures(sc: Scenario, src: Any, rec: Record, ref: dict[str, Any],
     out_w["w0_within_3sigma_share"] = (float(np.mean(np.abs(err[late]) <= 3.0 * std[late]))
                                        if late.any() else math.nan)
     out_w["predicted_zero_in_contact_ticks"] = int(np.sum(contact & (rec("F1_hat") <= 0.0)))
+    # what the squeeze's data say of the width: the free fit over each of its windows
+    wins = [fit_reference_with_width(src, sc.object.width, sc.dt, w) for w in CONTACT_WINDOWS]
+    out_w["w0_windows"] = [{"window": list(w), "w0_mm": 1e3 * r["w0"], "w0_se_mm": 1e3 * r["w0_se"],
+                            "K": r["K"], "n": r["n"]}
+                           for w, r in zip(CONTACT_WINDOWS, wins, strict=True)]
+    w0s = [r["w0"] for r in wins]
+    out_w["w0_window_spread_mm"] = float(1e3 * (max(w0s) - min(w0s)))
+    out_w["w0_window_se_mm"] = float(1e3 * max(r["w0_se"] for r in wins))
+    # and along the width: the fit at the free fit's width and half a millimetre either side
+    if math.isfinite(free["w0"]):
+        prof = [fit_reference(src, free["w0"] + 1e-3 * d, sc.dt, (5.0, T_SQUEEZE_END))
+                for d in PROFILE_MM]
+        out_w["w0_profile"] = [{"offset_mm": d, "rms_N": r["rms_N"], "K": r["K"], "n": r["n"]}
+                               for d, r in zip(PROFILE_MM, prof, strict=True)]
+        rms = [r["rms_N"] for r in prof]
+        Ks = [r["K"] for r in prof]
+        out_w["w0_profile_rms_rise_pct"] = float(100.0 * (max(rms) / min(rms) - 1.0))
+        out_w["w0_profile_K_ratio"] = float(max(Ks) / min(Ks))
+        out_w["residual_over_noise"] = float(free["rms_N"] / sc.sensors.finger_force.noise)
     return out_w
 
 
@@ -148,6 +172,12 @@ def case_figures(sc: Scenario, rec: Record, metrics: dict[str, Any]) -> dict[str
     out["mass_within_1pct_after_motion_s"] = convergence_time(t[moving], m[moving], mass, 0.01,
                                                               T_MOTION)
     out["mass_worst_error_moving_pct"] = float(np.max(np.abs(m[moving] - mass)) / mass * 100.0)
+    # the mass's bit in the inertial flags: never set while the mass is outside its band
+    m_flag = (np.nan_to_num(rec("inert_flags_hat"), nan=0.0).astype(int) & 1) == 1
+    since = t >= T_MOTION
+    out["mass_flagged_share_moving"] = float(np.mean(m_flag[moving]))
+    out["mass_flagged_outside_1pct_ticks"] = int(np.sum(
+        m_flag & since & (np.abs(m - mass) > 0.01 * mass)))
     flags = rec("flex_flags_hat")
     held = (t >= 20.0) & np.isfinite(flags)
     fi = flags[held].astype(int)
@@ -212,11 +242,12 @@ TARGETS = {"K_error_pct": 2.0, "n_error_pct": 2.0, "B_error_pct": 10.0,
            "K_error_vs_memory_pct": 2.0, "n_error_vs_memory_pct": 2.0,
            "force_error_of_variation_pct": 1.0, "K_within_2pct_after_squeeze_s": 5.0,
            "K_within_2pct_of_memory_s": 5.0,
-           "mass_within_1pct_after_motion_s": 5.0, "mass_worst_error_moving_pct": 1.0}
+           "mass_within_1pct_after_motion_s": 5.0, "mass_worst_error_moving_pct": 1.0,
+           "mass_flagged_outside_1pct_ticks": 0.0}
 """docs/mujoco.md's targets: the bound each figure must stay within (absolute value)."""
 HEADS = ("K err %", "n err %", "B err %", "K err vs memory %", "n err vs memory %",
          "force err / variation %", "K to 2 % [s]", "K to 2 % of memory [s]", "m to 1 % [s]",
-         "m worst, moving %")
+         "m worst, moving %", "m flagged off by over 1 % [ticks]")
 """The table's headings of :data:`TARGETS`, in its order."""
 
 
