@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from mmtele.analysis.model_choice import CLASSES, EVIDENCE, meaningful, stretches
-from mmtele.analysis.plotting import DPI
+from mmtele.analysis.plotting import DPI, save_png
 from mmtele.analysis.source import RecordSource
 
 FIGURE = "model_choice.png"
@@ -127,6 +127,6 @@ def model_figure(path: Path, src: RecordSource, noise_N: float) -> bool:
     for ax in axes:
         ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path)
+    save_png(fig, path)
     plt.close(fig)
     return True

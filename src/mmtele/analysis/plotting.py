@@ -5,6 +5,7 @@ the finishing of a grid of panels. Used by :mod:`mmtele.analysis.report` and
 
 from __future__ import annotations
 
+import io
 import warnings
 from pathlib import Path
 from typing import Any
@@ -39,13 +40,28 @@ def trace(ax: Any, t: NDArray[np.float64], v: NDArray[np.float64], binned: bool,
                     **style)
 
 
+def save_png(fig: Any, path: Path) -> None:
+    """Write ``fig`` to ``path`` as a PNG of at most 256 colours (Pillow, which matplotlib
+    brings): a report's curves are a handful of colours and their antialiased edges, which a
+    palette holds to the eye. At full RGBA depth ``paper``'s eight figures took 1.55 MB, in a
+    palette 0.67 MB."""
+    from PIL import Image
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    buf.seek(0)
+    with Image.open(buf) as im:
+        im.convert("RGB").quantize(colors=256, method=Image.Quantize.MEDIANCUT).save(
+            path, format="PNG", optimize=True)
+
+
 def finish_grid(fig: Any, axes: Any, path: Path) -> None:
     """Label every panel's time axis, grid it, and write the figure to ``path``."""
     for ax in axes.flat:
         ax.set_xlabel("t [s]")
         ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path)
+    save_png(fig, path)
     plt.close(fig)
 
 

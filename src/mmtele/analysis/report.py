@@ -41,6 +41,7 @@ from mmtele.analysis.plotting import (  # noqa: E402
     DPI,
     finish_grid,
     overview,
+    save_png,
     trace,
     zoom,
 )
@@ -123,7 +124,7 @@ def _force_figure(
         if i == 0:
             sub.legend(fontsize=7, loc="upper right")
     fig.tight_layout()
-    fig.savefig(path)
+    save_png(fig, path)
     plt.close(fig)
 
 
@@ -203,7 +204,7 @@ def _spectra_figure(path: Path, src: RecordSource, dt: float) -> None:
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path)
+    save_png(fig, path)
     plt.close(fig)
 
 
@@ -250,7 +251,7 @@ def _rendered_figure(path: Path, c: Record, sc: Scenario) -> None:
         ax.grid(alpha=0.3)
     axes[0].set_title("operator side: forces rendered on the device")
     fig.tight_layout()
-    fig.savefig(path)
+    save_png(fig, path)
     plt.close(fig)
 
 
