@@ -213,3 +213,27 @@ def test_a_large_sweep_runs_when_it_says_so(tmp_path: Path) -> None:
     with pytest.raises(SweepError, match="--max-runs 4"):
         expand(load_spec(_spec(tmp_path, small + "max_runs: 3")))
     assert len(expand(load_spec(_spec(tmp_path, small + "max_runs: 4")))) == 4
+
+
+def test_one_worker_per_host_warms_first_and_the_rest_load_after_it() -> None:
+    # the first worker of each machine compiles (or loads) before any other starts, so the
+    # rest load what it wrote instead of compiling the same functions side by side
+    from mmtele.sweeps.runner import warm, warm_workers
+
+    class Client:
+        calls: list[list[str]] = []
+
+        def scheduler_info(self) -> dict[str, dict[str, object]]:
+            return {"workers": {a: {} for a in ("tcp://10.0.0.1:1", "tcp://10.0.0.1:2",
+                                                "tcp://10.0.0.2:1", "tcp://10.0.0.2:2",
+                                                "tcp://10.0.0.1:3")}}
+
+        def run(self, f: object, workers: list[str]) -> dict[str, str]:
+            assert f is warm
+            self.calls.append(workers)
+            return {w: "pid" for w in workers}
+
+    c = Client()
+    assert warm_workers(c) == 5
+    assert c.calls == [["tcp://10.0.0.1:1", "tcp://10.0.0.2:1"],
+                       ["tcp://10.0.0.1:2", "tcp://10.0.0.2:2", "tcp://10.0.0.1:3"]]

@@ -10,10 +10,10 @@ for the metrics, so a worker's memory does not grow with the run's length or wit
 runs. The task returns the run's metrics.
 
 **Compiled code.** The compiled steps are cached on disk per source version
-(:mod:`mmtele.compiled_cache`, under ``~/.cache/mmtele``): on one machine the first run compiles
-and every other worker loads. Before the first task, every worker runs :func:`warm` (it loads
-or compiles), so no run's time includes the compiler. On a cluster each machine compiles once,
-or all share the cache if ``NUMBA_CACHE_DIR`` points to a shared folder.
+(:mod:`mmtele.compiled_cache`, under ``~/.cache/mmtele``): before the first task one worker per
+machine runs :func:`warm` (it loads or compiles), then every other worker, which loads what the
+first wrote (:func:`warm_workers`), so no run's time includes the compiler. On a cluster each
+machine compiles once, or all share the cache if ``NUMBA_CACHE_DIR`` points to a shared folder.
 
 **Failures.** A worker that dies loses only the run it was doing: the scheduler gives that task
 to another worker (Dask's ``allowed-failures``, 3 by default, per task). A run that raises is
@@ -58,6 +58,26 @@ def warm() -> str:
         warnings.simplefilter("ignore")  # a run shorter than its protocol, on purpose
         build(load_scenario("paper", ["duration=0.05"])).run()
     return str(os.getpid())
+
+
+def warm_workers(client: Any) -> int:
+    """:func:`warm` on one worker of each host, then on all the others at once; returns the
+    workers' count. On one machine the first compiles (from an empty cache) and the rest load
+    what it wrote: run on all at once, every worker compiled the same functions side by side,
+    each with its compiler's memory, and numba's cache is not made for writers side by side.
+    Two workers on this 2-core machine, empty cache: 100.4 and 106.1 s, one compile and a 2.4 s
+    load; all at once 89.8 s and two compiles: 10-16 s more, for half the compiling."""
+    from urllib.parse import urlparse
+
+    workers = list(client.scheduler_info()["workers"])
+    first: dict[str, str] = {}
+    for addr in workers:
+        first.setdefault(urlparse(addr).hostname or addr, addr)
+    client.run(warm, workers=list(first.values()))
+    rest = [w for w in workers if w not in first.values()]
+    if rest:
+        client.run(warm, workers=rest)
+    return len(workers)
 
 
 def run_one(run: dict[str, Any], root: str, keep: str) -> dict[str, Any]:
@@ -160,7 +180,7 @@ def run_sweep(spec: SweepSpec, out: Path, keep: str = "none", scheduler: str | N
         own = client is None
         client = client or _client(scheduler, workers)
         try:
-            counts["workers"] = len(client.run(warm))
+            counts["workers"] = warm_workers(client)
             _run_all(client, todo, out, keep, done, counts, progress)
         finally:
             if own:
@@ -226,4 +246,4 @@ def sequential(spec: SweepSpec, out: Path, keep: str = "none",
     return {"runs": len(runs)}
 
 
-__all__ = ["KEEP", "read_done", "run_one", "run_sweep", "sequential", "warm"]
+__all__ = ["KEEP", "read_done", "run_one", "run_sweep", "sequential", "warm", "warm_workers"]
